@@ -1,0 +1,38 @@
+cmake_minimum_required(VERSION 3.25)
+project(nephele VERSION 0.1.0 LANGUAGES CXX)
+
+# nephele: volumetric metaball clouds from satellite images (Dobashi et al. 1999 and beyond).
+
+option(NEPHELE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(NEPHELE_BUILD_BENCHMARKS "Build the Google Benchmark programs in bench/" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# One place for the warnings every target gets (pbrt-v4's pbrt_warnings).
+add_library(nephele_warnings INTERFACE)
+target_compile_options(nephele_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+
+find_package(GDAL CONFIG REQUIRED)
+find_package(PNG REQUIRED)
+find_package(TBB REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_subdirectory(src/nephele)
+add_subdirectory(apps/nephele)
+
+if(NEPHELE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(NEPHELE_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,13 @@
+# The CLI: parse, validate, call one library function, write the result.
+add_executable(nephele
+  main.cpp
+  commands.h
+  common_flags.h common_flags.cpp
+  fit_command.cpp
+  mask_command.cpp
+  demo_command.cpp
+)
+target_link_libraries(nephele PRIVATE nephele_lib CLI11::CLI11 nephele_warnings)
+target_compile_definitions(nephele PRIVATE
+  NEPHELE_VERSION="${PROJECT_VERSION}"
+  NEPHELE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,26 @@
+// commands.h: one function per subcommand, each returning its CLI11 app and what runs it.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+namespace nephele::cli {
+
+// A subcommand: its parser (owned by the root app) and the action run after a good parse.
+struct Command {
+    CLI::App* app = nullptr;
+    std::function<int()> run;
+};
+
+Command makeFitCommand(CLI::App& root);
+Command makeMaskCommand(CLI::App& root);
+Command makeDemoCommand(CLI::App& root);
+
+// A usage error found after parsing (exit status 2), e.g. flags that contradict each other.
+struct UsageError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+}  // namespace nephele::cli

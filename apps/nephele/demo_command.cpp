@@ -1,0 +1,100 @@
+// nephele demo [-o DIR]: the whole pipeline on the bundled real Irma infrared frames.
+#include "commands.h"
+#include "common_flags.h"
+
+#include "nephele/error.h"
+#include "nephele/fit.h"
+#include "nephele/overlay_mask.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+namespace nephele::cli {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct DemoArgs {
+    std::string outDir = "nephele-demo";
+    std::string dataDir;
+    int metaballs = 6000;
+    RunFlags run;
+};
+
+// The bundled samples: --data, then $NEPHELE_DATA, then the source tree's data/samples.
+fs::path findSamples(const std::string& given) {
+    std::vector<fs::path> tries;
+    if (!given.empty()) tries.emplace_back(given);
+    if (const char* env = std::getenv("NEPHELE_DATA")) tries.emplace_back(env);
+    tries.emplace_back(fs::path(NEPHELE_SOURCE_DIR) / "data" / "samples");
+    for (const fs::path& p : tries)
+        if (fs::exists(p / "irma_goes13_ir_20170907_1215Z.png")) return p;
+    throw Error(fmt::format("cannot find the bundled samples (irma_goes13_ir_20170907_1215Z.png) in {}; "
+                            "give --data DIR", tries.front().string()));
+}
+
+int runDemo(const DemoArgs& a) {
+    auto scope = applyRunFlags(a.run);
+    fs::path samples = findSamples(a.dataDir);
+    fs::path out(a.outDir);
+    std::error_code ec;
+    fs::create_directories(out, ec);
+    if (ec) throw fileError(out.string(), "cannot create the output folder: " + ec.message());
+
+    // 1. Mask the burnt-in overlays of the NOAA sector: palette entries 0-9 (coastlines, grid,
+    //    logo) and the label bar in the bottom 13 rows.
+    const std::string frame = (samples / "irma_goes13_ir_20170907_1215Z.png").string();
+    OverlayMaskOptions maskOptions;
+    maskOptions.paletteIndices = parseIndexList("0-9");
+    maskOptions.bottomRows = 13;
+    const std::string maskPath = (out / "irma_overlay_mask.png").string();
+    writePng(maskPath, makeOverlayMask({frame}, maskOptions));
+
+    // 2. Fit with the paper's method.
+    FitFlags flags;
+    flags.mask = maskPath;
+    flags.pixelSizeKm = 8.0;  // the NOAA "HU" sector's nominal 8 km pixels (label bar)
+    flags.maxMetaballs = a.metaballs;
+    flags.maxRadius = 32;
+    FitInputs inputs = loadFitInputs(toFitInputSpec(flags, frame));
+    FitOptions options = toFitOptions(flags);
+    options.tolerance = 1e-6;
+    options.progress = makeFitProgress(a.run.quiet, options.maxMetaballs);
+    FitOutputPaths paths{(out / "irma_model.json").string(), (out / "irma_report.json").string(),
+                         (out / "irma_synth.png").string(), (out / "irma_residual.png").string()};
+    checkFitOutputs(paths);
+    spdlog::info("demo: fitting {} ({}x{}, {} pixels masked as overlays)", frame, inputs.target.width,
+                 inputs.target.height, inputs.target.size() - inputs.target.validCount());
+    FitResult result = fitMetaballs(inputs, options);
+    options.progress = nullptr;
+    writeFitOutputs(result, inputs, paths);
+    writePng((out / "irma_source.png").string(), inputs.target);
+
+    fmt::print("nephele demo: {} metaballs fitted to {} with the paper's method in {:.2f} s\n",
+               result.model.metaballs.size(), fs::path(frame).filename().string(), result.seconds);
+    fmt::print("  MSE {:.4e}, PSNR {:.2f} dB over {} unmasked pixels (threshold {:.3f}, background {:.3f})\n",
+               result.error.mse, result.error.psnrDb, result.error.pixels, result.threshold,
+               result.backgroundValue.value_or(0.0f));
+    fmt::print("  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png, "
+               "irma_overlay_mask.png\n", out.string());
+    return 0;
+}
+
+}  // namespace
+
+Command makeDemoCommand(CLI::App& root) {
+    auto args = std::make_shared<DemoArgs>();
+    CLI::App* app = root.add_subcommand("demo", "Run the whole pipeline on the bundled real Irma infrared frames");
+    app->add_option("-o,--output", args->outDir, "Folder for the demo's outputs")->capture_default_str();
+    app->add_option("--data", args->dataDir, "Folder of the bundled samples (default: $NEPHELE_DATA, then data/samples)");
+    app->add_option("--metaballs", args->metaballs, "Metaballs to fit")->check(CLI::PositiveNumber)->capture_default_str();
+    addRunFlags(*app, args->run);
+    return {app, [args] { return runDemo(*args); }};
+}
+
+}  // namespace nephele::cli

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package nephele needs to build, test and run its demo.
+# Idempotent: packages already present are left alone; `apt-get update` runs only when needed.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config git
+  libgdal-dev gdal-bin              # satellite and plain images in (PNG, JPEG, GIF, GeoTIFF, NetCDF)
+  libpng-dev                        # PNG out
+  libopenexr-dev                    # EXR out (linear radiance)
+  libtbb-dev                        # threads
+  libcli11-dev                      # command line
+  nlohmann-json3-dev                # model and report files
+  libspdlog-dev libfmt-dev          # messages
+  libeigen3-dev                     # least squares
+  libgtest-dev libgmock-dev         # tests
+  libbenchmark-dev                  # benchmarks
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+echo "install-deps: installing ${missing[*]}"
+# Update the package lists when they are absent or older than a day.
+if [ -z "$(find /var/lib/apt/lists -maxdepth 1 -name '*Packages*' -mtime -1 2>/dev/null | head -n 1)" ]; then
+  $SUDO apt-get update -q
+fi
+if ! $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"; then
+  $SUDO apt-get update -q
+  $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi

@@ -1,0 +1,20 @@
+// file_io.h: outputs that are never half-written, and early checks on output paths.
+#pragma once
+
+#include <span>
+#include <string>
+
+namespace nephele {
+
+// Writes bytes to path through a temporary file in the same folder, then renames it over path,
+// so a failure never leaves a partial file. Throws Error naming path.
+void writeFileAtomic(const std::string& path, std::span<const char> bytes);
+void writeFileAtomic(const std::string& path, const std::string& text);
+
+// Throws Error naming path unless its folder exists and is writable. Call before long work.
+void checkOutputPath(const std::string& path);
+
+// Reads a whole file; throws Error naming path when it is missing or unreadable.
+std::string readFile(const std::string& path);
+
+}  // namespace nephele

@@ -1,0 +1,185 @@
+#include "nephele/fit.h"
+
+#include "nephele/classify.h"
+#include "nephele/error.h"
+#include "nephele/file_io.h"
+#include "nephele/paper_fit.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+namespace nephele {
+
+namespace fs = std::filesystem;
+
+const char* toString(FitMethod method) {
+    switch (method) {
+        case FitMethod::paper: return "paper";
+    }
+    return "?";
+}
+
+FitInputs loadFitInputs(const FitInputSpec& spec) {
+    FitInputs in;
+    in.imageName = spec.image;
+    in.target = loadImage(spec.image, spec.load);
+    if (!spec.mask.empty()) {
+        in.maskName = spec.mask;
+        applyMask(in.target, loadImage(spec.mask, spec.load), spec.mask);
+    }
+    if (!spec.background.empty()) {
+        in.backgroundName = spec.background;
+        LoadOptions bgLoad = spec.load;
+        bgLoad.resampleTo = std::pair{in.target.width, in.target.height};
+        Image bg = loadImage(spec.background, bgLoad);
+        // The model stores Ib as a 16-bit PNG: fit against exactly the values a reader gets.
+        for (float& v : bg.pixels) v = quantize16(v);
+        in.background = std::move(bg);
+    }
+    if (spec.pixelSizeKm) {
+        if (!(*spec.pixelSizeKm > 0)) throw Error(fmt::format("--pixel-size must be > 0, got {}", *spec.pixelSizeKm));
+        in.pixelSizeKm = *spec.pixelSizeKm;
+        in.pixelSizeSource = "--pixel-size";
+    } else if (in.target.geo.pixelSizeKm) {
+        in.pixelSizeKm = *in.target.geo.pixelSizeKm;
+        in.pixelSizeSource = in.target.geo.source;
+    } else {
+        in.pixelSizeKm = kDefaultPixelSizeKm;
+        in.pixelSizeSource = fmt::format("default ({} km; the file has no georeferencing: give --pixel-size)", kDefaultPixelSizeKm);
+    }
+    return in;
+}
+
+FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    const Image& target = inputs.target;
+    FitResult result;
+    result.validPixels = target.validCount();
+
+    // Step 1: classify cloud and background.
+    result.thresholdEstimated = !options.threshold;
+    result.threshold = options.threshold ? *options.threshold : estimateThreshold(target);
+    std::vector<uint8_t> cloud = classifyClouds(target, result.threshold);
+    result.cloudPixels = size_t(std::count(cloud.begin(), cloud.end(), uint8_t(1)));
+
+    // The background Ib: the given image, the given constant, or the median of clear pixels.
+    CloudModel& model = result.model;
+    model.width = target.width;
+    model.height = target.height;
+    model.pixelSizeKm = inputs.pixelSizeKm;
+    model.baseHeight = options.baseHeight;
+    model.verticalScale = options.verticalScale;
+    model.source = {inputs.imageName, toString(options.method), result.threshold};
+    std::vector<float> background;
+    if (inputs.background) {
+        background = inputs.background->pixels;
+    } else {
+        result.backgroundEstimated = !options.backgroundValue;
+        float value = options.backgroundValue ? *options.backgroundValue : estimateBackgroundValue(target, result.threshold);
+        result.backgroundValue = value;
+        model.synthesis.backgroundValue = value;
+        background.assign(target.size(), value);
+    }
+    std::vector<float> base(background.size());
+    for (size_t i = 0; i < base.size(); ++i) base[i] = model.synthesis.kappa1 * background[i];
+
+    if (result.cloudPixels == 0)
+        spdlog::warn("{}: no pixel is brighter than the threshold {:.4f}; the model has no metaballs",
+                     inputs.imageName, result.threshold);
+    GreedyOutcome fitted = fitPaper(target, base, cloud, model.synthesis.gain, options);
+    model.metaballs = std::move(fitted.metaballs);
+    result.deletedMetaballs = fitted.deleted;
+
+    // Measure on Eq. 6 rebuilt from the model, as any reader of the model file would.
+    result.synthesized = synthesize(model, background);
+    result.error = measureError(target, result.synthesized);
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
+    nlohmann::json background;
+    if (r.backgroundValue)
+        background = {{"value", *r.backgroundValue}, {"estimated", r.backgroundEstimated}};
+    else
+        background = {{"image", r.model.synthesis.backgroundImage}, {"source", in.backgroundName}};
+    return {
+        {"image", in.imageName},
+        {"mask", in.maskName},
+        {"width", r.model.width},
+        {"height", r.model.height},
+        {"metaballs", r.model.metaballs.size()},
+        {"mse", r.error.mse},
+        {"psnr_db", r.error.psnrDb},
+        {"seconds", r.seconds},
+        {"method", r.model.source.method},
+        {"threshold", r.threshold},
+        {"threshold_estimated", r.thresholdEstimated},
+        {"background", background},
+        {"pixels_counted", r.error.pixels},
+        {"pixels_masked", r.model.width * size_t(r.model.height) - r.validPixels},
+        {"cloud_pixels", r.cloudPixels},
+        {"deleted_metaballs", r.deletedMetaballs},
+        {"pixel_size_km", r.model.pixelSizeKm},
+        {"pixel_size_source", in.pixelSizeSource},
+        {"conversion", in.target.conversion},
+    };
+}
+
+std::vector<uint8_t> residualRgb(const Image& target, std::span<const float> synthesized, float scale) {
+    std::vector<uint8_t> rgb(target.size() * 3);
+    for (size_t i = 0; i < target.size(); ++i) {
+        uint8_t* p = &rgb[3 * i];
+        if (!target.valid[i]) {
+            p[0] = p[1] = p[2] = 40;
+            continue;
+        }
+        float t = std::clamp((target.pixels[i] - synthesized[i]) / scale, -1.0f, 1.0f);
+        // White at zero, red for positive (under-fit), blue for negative (over-fit).
+        uint8_t fade = uint8_t(std::lround(255.0f * (1.0f - std::abs(t))));
+        p[0] = t >= 0 ? 255 : fade;
+        p[1] = fade;
+        p[2] = t <= 0 ? 255 : fade;
+    }
+    return rgb;
+}
+
+namespace {
+
+std::string backgroundFileFor(const std::string& modelPath) {
+    fs::path p(modelPath);
+    return (p.parent_path() / (p.stem().string() + ".background.png")).string();
+}
+
+}  // namespace
+
+void checkFitOutputs(const FitOutputPaths& paths) {
+    if (paths.model.empty()) throw Error("no model path given (-o MODEL.json)");
+    for (const std::string* p : {&paths.model, &paths.report, &paths.synth, &paths.residual})
+        if (!p->empty()) checkOutputPath(*p);
+}
+
+void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutputPaths& paths) {
+    if (inputs.background) {
+        std::string bgPath = backgroundFileFor(paths.model);
+        writePng16(bgPath, *inputs.background);
+        result.model.synthesis.backgroundImage = fs::path(bgPath).filename().string();
+    }
+    writeModel(paths.model, result.model);
+    if (!paths.report.empty()) writeFileAtomic(paths.report, fitReport(result, inputs).dump(2) + "\n");
+    if (!paths.synth.empty()) {
+        Image synth = makeImage(inputs.target.width, inputs.target.height);
+        synth.pixels = result.synthesized;
+        writePng(paths.synth, synth);
+    }
+    if (!paths.residual.empty())
+        writePngRgb(paths.residual, inputs.target.width, inputs.target.height, residualRgb(inputs.target, result.synthesized));
+}
+
+}  // namespace nephele

@@ -1,0 +1,102 @@
+// fit.h: fitting metaballs to a satellite image (Sect. 2-3): inputs, options, the fit itself,
+// and its outputs (model, report, synthesized and residual images).
+#pragma once
+
+#include "nephele/image.h"
+#include "nephele/model.h"
+#include "nephele/synthesis.h"
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace nephele {
+
+// What to read for a fit.
+struct FitInputSpec {
+    std::string image;                     // the satellite image (any GDAL raster name)
+    std::string mask;                      // optional: non-zero pixels are ignored (--mask)
+    std::string background;                // optional: a cloud-free image, resampled to fit
+    std::optional<double> pixelSizeKm;     // --pixel-size; overrides the file's georeferencing
+    LoadOptions load;
+};
+
+inline constexpr double kDefaultPixelSizeKm = 1.0;  // when neither the file nor the user says
+
+struct FitInputs {
+    Image target;                          // intensities and valid mask (alpha, NoData, --mask)
+    std::optional<Image> background;       // Ib at the target's size, quantised to 16 bits
+    std::string imageName, maskName, backgroundName;
+    double pixelSizeKm = kDefaultPixelSizeKm;
+    std::string pixelSizeSource;           // "--pixel-size", the georeferencing, or "default"
+};
+
+// Loads and checks the image, mask and background. Throws Error naming the file.
+FitInputs loadFitInputs(const FitInputSpec& spec);
+
+enum class FitMethod { paper };
+const char* toString(FitMethod method);
+
+struct FitProgress {
+    int metaballs = 0;
+    double mse = 0;
+    double seconds = 0;
+};
+
+struct FitOptions {
+    FitMethod method = FitMethod::paper;
+    std::optional<float> threshold;        // cloud if intensity > threshold; default: Otsu
+    std::optional<float> backgroundValue;  // constant Ib when there is no background image; default: estimated
+    double tolerance = 1e-4;               // stop when MSE < tolerance (Eq. 2)
+    int maxMetaballs = 10000;              // stop at this many metaballs
+    float maxRadius = 32;                  // R*, pixels
+    float initialRadius = 1;               // delta, pixels (Sect. 3.3)
+    float radiusStep = 1;                  // d, pixels
+    std::optional<float> densityStep;      // w; default: each metaball's initial density / 256
+    float baseHeight = 0;                  // base plane, pixels above the ground (Sect. 3.2)
+    float verticalScale = 1;               // recorded in the model; vertical semi-axis / radius
+    std::function<void(const FitProgress&)> progress;  // called after each metaball
+};
+
+struct FitResult {
+    CloudModel model;
+    std::vector<float> synthesized;        // Eq. 6 rebuilt from the final model
+    ErrorStats error;                      // Eq. 2 over the valid pixels
+    float threshold = 0;
+    bool thresholdEstimated = false;
+    std::optional<float> backgroundValue;  // set when Ib is a constant
+    bool backgroundEstimated = false;
+    size_t cloudPixels = 0;
+    size_t validPixels = 0;
+    int deletedMetaballs = 0;              // candidates whose search ended at density 0
+    double seconds = 0;
+};
+
+// Fits metaballs to inputs.target with the chosen method. Never throws for an image with no
+// cloud pixel: the model then has no metaballs.
+FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& options);
+
+// The --report contents: width, height, metaballs, mse, psnr_db, seconds, method, threshold,
+// background, and more.
+nlohmann::json fitReport(const FitResult& result, const FitInputs& inputs);
+
+struct FitOutputPaths {
+    std::string model;     // the model file; its background image goes beside it
+    std::string report;    // optional
+    std::string synth;     // optional: synthesized image (Eq. 6) as PNG
+    std::string residual;  // optional: signed residual as a diverging RGB PNG
+};
+
+// Throws Error for an output path that cannot be written; call before fitting.
+void checkFitOutputs(const FitOutputPaths& paths);
+// Writes every output named in paths, each atomically. Sets the model's background image name.
+void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutputPaths& paths);
+
+// Signed residual target - synthesized as RGB: red where the image is brighter than the fit,
+// blue where darker, full colour at |r| >= scale; masked pixels dark grey.
+std::vector<uint8_t> residualRgb(const Image& target, std::span<const float> synthesized, float scale = 0.25f);
+
+}  // namespace nephele

@@ -1,0 +1,528 @@
+#include "nephele/image.h"
+
+#include "nephele/error.h"
+#include "nephele/file_io.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+
+#include <fmt/format.h>
+#include <gdal_priv.h>
+#include <ogr_spatialref.h>
+#include <png.h>
+
+namespace nephele {
+
+namespace {
+
+constexpr double kEarthRadiusKm = 6371.0;  // mean radius, as the globe renderer uses
+constexpr double kPi = 3.14159265358979323846;
+
+void registerGdal() {
+    static std::once_flag once;
+    std::call_once(once, [] { GDALAllRegister(); });
+}
+
+// Collects GDAL's error text for the current thread instead of printing it.
+class GdalErrorCapture {
+public:
+    GdalErrorCapture() {
+        CPLPushErrorHandlerEx(&GdalErrorCapture::handler, this);
+    }
+    ~GdalErrorCapture() { CPLPopErrorHandler(); }
+    GdalErrorCapture(const GdalErrorCapture&) = delete;
+    GdalErrorCapture& operator=(const GdalErrorCapture&) = delete;
+    std::string message(const std::string& fallback = "unknown GDAL error") const {
+        return message_.empty() ? fallback : message_;
+    }
+
+private:
+    static void CPL_STDCALL handler(CPLErr level, CPLErrorNum, const char* msg) {
+        auto* self = static_cast<GdalErrorCapture*>(CPLGetErrorHandlerUserData());
+        if (self && level >= CE_Failure && self->message_.empty() && msg) self->message_ = msg;
+    }
+    std::string message_;
+};
+
+struct DatasetCloser {
+    void operator()(GDALDataset* ds) const { GDALClose(GDALDataset::ToHandle(ds)); }
+};
+using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
+
+// The file a GDAL name refers to: NETCDF:"f.nc":var and HDF5:"f.h5"://var name the file inside.
+std::string fileOfGdalName(const std::string& name) {
+    for (const char* prefix : {"NETCDF:", "HDF5:", "HDF4_SDS:", "GTIFF_DIR:"}) {
+        if (name.rfind(prefix, 0) == 0) {
+            size_t open = name.find('"');
+            size_t close = open == std::string::npos ? open : name.find('"', open + 1);
+            if (close != std::string::npos) return name.substr(open + 1, close - open - 1);
+        }
+    }
+    return name;
+}
+
+double haversineKm(double lat0, double lon0, double lat1, double lon1) {
+    const double d2r = kPi / 180.0;
+    double dlat = (lat1 - lat0) * d2r, dlon = (lon1 - lon0) * d2r;
+    double a = std::sin(dlat / 2) * std::sin(dlat / 2) +
+               std::cos(lat0 * d2r) * std::cos(lat1 * d2r) * std::sin(dlon / 2) * std::sin(dlon / 2);
+    return 2 * kEarthRadiusKm * std::asin(std::min(1.0, std::sqrt(a)));
+}
+
+// Pixel size from a geotransform and its spatial reference.
+GeoInfo geoFromTransform(GDALDataset& ds) {
+    GeoInfo geo;
+    double gt[6];
+    if (ds.GetGeoTransform(gt) != CE_None) return geo;
+    if (gt[0] == 0 && gt[1] == 1 && gt[2] == 0 && gt[3] == 0 && gt[4] == 0 && gt[5] == 1) return geo;
+    const OGRSpatialReference* srs = ds.GetSpatialRef();
+    if (!srs) return geo;
+    double sx = std::hypot(gt[1], gt[4]), sy = std::hypot(gt[2], gt[5]);
+    const char* auth = srs->GetAuthorityName(nullptr);
+    const char* code = srs->GetAuthorityCode(nullptr);
+    std::string crs = auth && code ? fmt::format("{}:{}", auth, code) : std::string(srs->GetName() ? srs->GetName() : "CRS");
+    if (srs->IsGeographic()) {
+        // Degrees to km on the sphere, at the image centre's latitude.
+        double lat = gt[3] + gt[5] * ds.GetRasterYSize() / 2.0 + gt[4] * ds.GetRasterXSize() / 2.0;
+        double kmPerDeg = kPi / 180.0 * kEarthRadiusKm;
+        double dx = sx * kmPerDeg * std::cos(lat * kPi / 180.0), dy = sy * kmPerDeg;
+        geo.pixelSizeKm = 0.5 * (dx + dy);
+        geo.source = fmt::format("{} geotransform: {:.6g} deg/px at latitude {:.2f} ({:.3f} x {:.3f} km)",
+                                 crs, sx, lat, dx, dy);
+    } else if (srs->IsProjected()) {
+        double metres = srs->GetLinearUnits();
+        double dx = sx * metres / 1000.0, dy = sy * metres / 1000.0;
+        geo.pixelSizeKm = 0.5 * (dx + dy);
+        geo.source = fmt::format("{} geotransform: {:.3f} x {:.3f} km", crs, dx, dy);
+    }
+    return geo;
+}
+
+// Pixel size from latitude/longitude variables beside a NetCDF variable (CF 2-D coordinates).
+GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int height) {
+    GeoInfo geo;
+    if (gdalName.rfind("NETCDF:", 0) != 0) return geo;
+    std::string file = fileOfGdalName(gdalName);
+    auto readVar = [&](const char* var) -> std::vector<double> {
+        std::string name = fmt::format("NETCDF:\"{}\":{}", file, var);
+        DatasetPtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+        if (!ds || ds->GetRasterXSize() != width || ds->GetRasterYSize() != height || ds->GetRasterCount() < 1)
+            return {};
+        std::vector<double> v(size_t(width) * height);
+        if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, width, height, v.data(), width, height, GDT_Float64, 0, 0) != CE_None)
+            return {};
+        return v;
+    };
+    GdalErrorCapture quiet;
+    for (auto [latName, lonName] : {std::pair{"latitude", "longitude"}, std::pair{"lat", "lon"}}) {
+        std::vector<double> lat = readVar(latName), lon = readVar(lonName);
+        if (lat.empty() || lon.empty()) continue;
+        // Median spacing between neighbouring pixels with finite coordinates.
+        std::vector<double> dx, dy;
+        auto ok = [&](size_t i) { return std::isfinite(lat[i]) && std::isfinite(lon[i]) && std::abs(lat[i]) <= 90; };
+        for (int y = 0; y + 1 < height; y += std::max(1, height / 64))
+            for (int x = 0; x + 1 < width; x += std::max(1, width / 64)) {
+                size_t i = size_t(y) * width + x, r = i + 1, d = i + width;
+                if (ok(i) && ok(r)) dx.push_back(haversineKm(lat[i], lon[i], lat[r], lon[r]));
+                if (ok(i) && ok(d)) dy.push_back(haversineKm(lat[i], lon[i], lat[d], lon[d]));
+            }
+        if (dx.empty() || dy.empty()) continue;
+        auto median = [](std::vector<double>& v) {
+            std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+            return v[v.size() / 2];
+        };
+        double mx = median(dx), my = median(dy);
+        geo.pixelSizeKm = 0.5 * (mx + my);
+        geo.source = fmt::format("NetCDF variables {}/{}: median spacing {:.3f} x {:.3f} km", latName, lonName, mx, my);
+        return geo;
+    }
+    return geo;
+}
+
+float luma(double r, double g, double b) { return float(0.2126 * r + 0.7152 * g + 0.0722 * b); }
+
+struct BandSet {
+    GDALRasterBand* grey = nullptr;
+    GDALRasterBand* red = nullptr;
+    GDALRasterBand* green = nullptr;
+    GDALRasterBand* blue = nullptr;
+};
+
+BandSet pickBands(GDALDataset& ds, const std::string& name) {
+    BandSet bands;
+    int count = ds.GetRasterCount();
+    for (int b = 1; b <= count; ++b) {
+        GDALRasterBand* band = ds.GetRasterBand(b);
+        switch (band->GetColorInterpretation()) {
+            case GCI_RedBand: bands.red = band; break;
+            case GCI_GreenBand: bands.green = band; break;
+            case GCI_BlueBand: bands.blue = band; break;
+            default: break;
+        }
+    }
+    if (bands.red && bands.green && bands.blue) return bands;
+    bands = {};
+    if (count == 3 || count == 4) {
+        GDALColorInterp c4 = count == 4 ? ds.GetRasterBand(4)->GetColorInterpretation() : GCI_AlphaBand;
+        if (c4 == GCI_AlphaBand || c4 == GCI_Undefined) {
+            bands.red = ds.GetRasterBand(1);
+            bands.green = ds.GetRasterBand(2);
+            bands.blue = ds.GetRasterBand(3);
+            return bands;
+        }
+    }
+    bands.grey = ds.GetRasterBand(1);
+    if (count > 2 && ds.GetRasterBand(2)->GetColorInterpretation() != GCI_AlphaBand)
+        throw fileError(name, fmt::format("has {} bands that are not RGB(A); nephele reads one grey band, "
+                                          "an RGB(A) image or one NetCDF variable (NETCDF:\"file.nc\":var)", count));
+    return bands;
+}
+
+Image resampleImage(const Image& src, int w, int h);
+
+Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& options) {
+    const int srcW = ds.GetRasterXSize(), srcH = ds.GetRasterYSize();
+    if (ds.GetRasterCount() == 0) {
+        char** sub = ds.GetMetadata("SUBDATASETS");
+        std::string hint;
+        for (int i = 0; sub && sub[i]; ++i) {
+            std::string entry = sub[i];
+            if (entry.find("_NAME=") != std::string::npos) hint += "\n  " + entry.substr(entry.find('=') + 1);
+        }
+        if (!hint.empty()) throw fileError(name, "holds several variables; name one, for example:" + hint);
+        throw fileError(name, "has no raster band");
+    }
+    if (srcW <= 0 || srcH <= 0) throw fileError(name, fmt::format("image is {}x{} pixels", srcW, srcH));
+    int64_t srcPixels = int64_t(srcW) * srcH;
+    if (srcPixels > options.maxPixels)
+        throw fileError(name, fmt::format("image is {}x{} pixels ({:.1f} Mpx), over the limit of {:.1f} Mpx; "
+                                          "raise it with --max-pixels", srcW, srcH, srcPixels / 1e6, options.maxPixels / 1e6));
+    const int w = srcW, h = srcH;
+    auto read = [&](GDALRasterBand* band, GDALDataType type, void* out) {
+        GdalErrorCapture errors;
+        if (band->RasterIO(GF_Read, 0, 0, srcW, srcH, out, w, h, type, 0, 0, nullptr) != CE_None)
+            throw fileError(name, "cannot read pixels: " + errors.message());
+    };
+
+    Image img = makeImage(w, h, 0.0f);
+    const size_t n = img.size();
+    BandSet bands = pickBands(ds, name);
+    GDALRasterBand* first = bands.grey ? bands.grey : bands.red;
+
+    // Validity from GDAL's mask (alpha band, NoData, per-dataset masks).
+    int maskFlags = first->GetMaskFlags();
+    if (!(maskFlags & GMF_ALL_VALID)) {
+        std::vector<uint8_t> mask(n);
+        read(first->GetMaskBand(), GDT_Byte, mask.data());
+        for (size_t i = 0; i < n; ++i) img.valid[i] = mask[i] > 127 ? 1 : 0;
+    }
+
+    GDALColorTable* palette = bands.grey ? bands.grey->GetColorTable() : nullptr;
+    GDALDataType type = first->GetRasterDataType();
+    int hasScale = 0, hasOffset = 0;
+    double scale = first->GetScale(&hasScale), offset = first->GetOffset(&hasOffset);
+    bool scaled = (hasScale && scale != 1.0) || (hasOffset && offset != 0.0);
+    bool isInteger8or16 = type == GDT_Byte || type == GDT_UInt16 || type == GDT_Int16;
+
+    if (palette && (type == GDT_Byte || type == GDT_UInt16)) {
+        // Palette: each entry's colour to luma; entries with alpha 0 are masked.
+        std::vector<uint16_t> idx(n);
+        read(bands.grey, GDT_UInt16, idx.data());
+        int entries = palette->GetColorEntryCount();
+        std::vector<float> value(std::max(entries, 1), 0.0f);
+        std::vector<uint8_t> opaque(std::max(entries, 1), 1);
+        for (int e = 0; e < entries; ++e) {
+            const GDALColorEntry* c = palette->GetColorEntry(e);
+            value[e] = luma(c->c1, c->c2, c->c3) / 255.0f;
+            opaque[e] = c->c4 != 0;
+        }
+        for (size_t i = 0; i < n; ++i) {
+            if (idx[i] >= entries) {
+                img.valid[i] = 0;
+                continue;
+            }
+            img.pixels[i] = value[idx[i]];
+            if (!opaque[idx[i]]) img.valid[i] = 0;
+        }
+        img.conversion = "palette expanded, Rec. 709 luma of the entries' RGB / 255";
+    } else if (isInteger8or16 && !scaled) {
+        // Integer data: a fixed linear rule per type.
+        double lo = type == GDT_Int16 ? -32768.0 : 0.0;
+        double range = type == GDT_Byte ? 255.0 : 65535.0;
+        const char* rule = type == GDT_Byte ? "v / 255" : type == GDT_UInt16 ? "v / 65535" : "(v + 32768) / 65535";
+        std::vector<float> buf(n);
+        auto toUnit = [&](float v) { return float((v - lo) / range); };
+        if (bands.grey) {
+            read(bands.grey, GDT_Float32, img.pixels.data());
+            for (auto& v : img.pixels) v = toUnit(v);
+            img.conversion = fmt::format("grey {}", rule);
+        } else {
+            read(bands.red, GDT_Float32, buf.data());
+            for (size_t i = 0; i < n; ++i) img.pixels[i] = 0.2126f * toUnit(buf[i]);
+            read(bands.green, GDT_Float32, buf.data());
+            for (size_t i = 0; i < n; ++i) img.pixels[i] += 0.7152f * toUnit(buf[i]);
+            read(bands.blue, GDT_Float32, buf.data());
+            for (size_t i = 0; i < n; ++i) img.pixels[i] += 0.0722f * toUnit(buf[i]);
+            img.conversion = fmt::format("Rec. 709 luma 0.2126 R + 0.7152 G + 0.0722 B of {}", rule);
+        }
+    } else {
+        // Float or calibrated data: physical values, mapped linearly from their range.
+        if (!bands.grey) throw fileError(name, "colour bands of float data are not supported; give one band");
+        std::vector<double> v(n);
+        read(bands.grey, GDT_Float64, v.data());
+        int hasNoData = 0;
+        double noData = bands.grey->GetNoDataValue(&hasNoData);
+        double lo = INFINITY, hi = -INFINITY;
+        for (size_t i = 0; i < n; ++i) {
+            double x = v[i];
+            if (!std::isfinite(x) || (hasNoData && x == noData)) {
+                img.valid[i] = 0;
+                continue;
+            }
+            if (scaled) x = x * (hasScale ? scale : 1.0) + (hasOffset ? offset : 0.0);
+            v[i] = x;
+            if (img.valid[i]) {
+                lo = std::min(lo, x);
+                hi = std::max(hi, x);
+            }
+        }
+        if (!(lo <= hi)) throw fileError(name, "has no valid pixel: every value is NaN, Inf or NoData");
+        if (options.valueRange) std::tie(lo, hi) = *options.valueRange;
+        double span = hi - lo;
+        for (size_t i = 0; i < n; ++i) {
+            if (!img.valid[i]) continue;
+            img.pixels[i] = span != 0 ? float(std::clamp((v[i] - lo) / span, 0.0, 1.0)) : 0.5f;
+        }
+        img.conversion = fmt::format("{} values mapped linearly: {:.6g} -> 0, {:.6g} -> 1",
+                                     GDALGetDataTypeName(type), lo, hi);
+    }
+    for (size_t i = 0; i < n; ++i)
+        if (!std::isfinite(img.pixels[i])) img.valid[i] = 0, img.pixels[i] = 0;
+
+    img.geo = geoFromTransform(ds);
+    if (!img.geo.pixelSizeKm) img.geo = geoFromLatLonVariables(name, srcW, srcH);
+    if (options.resampleTo) {
+        auto [rw, rh] = *options.resampleTo;
+        if (rw <= 0 || rh <= 0 || int64_t(rw) * rh > options.maxPixels)
+            throw fileError(name, fmt::format("cannot resample to {}x{} pixels", rw, rh));
+        if (rw != w || rh != h) img = resampleImage(img, rw, rh);
+    }
+    return img;
+}
+
+// Bilinear resampling (antialiased when shrinking) of intensities and mask through a GDAL
+// in-memory dataset; a pixel stays valid when at least half of what it draws from was valid.
+Image resampleImage(const Image& src, int w, int h) {
+    GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
+    if (!mem) throw Error("GDAL has no MEM driver");
+    DatasetPtr ds(mem->Create("", src.width, src.height, 2, GDT_Float32, nullptr));
+    if (!ds) throw Error("cannot create a GDAL in-memory dataset");
+    std::vector<float> valid(src.size());
+    for (size_t i = 0; i < src.size(); ++i) valid[i] = src.valid[i] ? 1.0f : 0.0f;
+    std::vector<float> weighted(src.size());
+    for (size_t i = 0; i < src.size(); ++i) weighted[i] = src.valid[i] ? src.pixels[i] : 0.0f;
+    GdalErrorCapture errors;
+    auto io = [&](int band, GDALRWFlag flag, float* data, int bw, int bh, GDALRasterIOExtraArg* extra) {
+        if (ds->GetRasterBand(band)->RasterIO(flag, 0, 0, src.width, src.height, data, bw, bh, GDT_Float32, 0, 0, extra) != CE_None)
+            throw Error("resampling failed: " + errors.message());
+    };
+    io(1, GF_Write, weighted.data(), src.width, src.height, nullptr);
+    io(2, GF_Write, valid.data(), src.width, src.height, nullptr);
+    GDALRasterIOExtraArg extra;
+    INIT_RASTERIO_EXTRA_ARG(extra);
+    extra.eResampleAlg = GRIORA_Bilinear;
+    Image out = makeImage(w, h);
+    std::vector<float> outValid(out.size());
+    io(1, GF_Read, out.pixels.data(), w, h, &extra);
+    io(2, GF_Read, outValid.data(), w, h, &extra);
+    for (size_t i = 0; i < out.size(); ++i) {
+        // Normalised by the valid weight, so masked pixels do not darken their neighbours.
+        out.valid[i] = outValid[i] >= 0.5f ? 1 : 0;
+        out.pixels[i] = outValid[i] > 0 ? std::clamp(out.pixels[i] / outValid[i], 0.0f, 1.0f) : 0.0f;
+    }
+    out.geo = src.geo;
+    if (out.geo.pixelSizeKm) *out.geo.pixelSizeKm *= std::sqrt(double(src.width) * src.height / (double(w) * h));
+    out.conversion = src.conversion + fmt::format(", resampled bilinearly to {}x{}", w, h);
+    return out;
+}
+
+DatasetPtr openDataset(const std::string& gdalName, const std::string& shownName) {
+    registerGdal();
+    GdalErrorCapture errors;
+    DatasetPtr ds(GDALDataset::Open(gdalName.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+    if (!ds) {
+        std::string msg = errors.message("not recognized as a supported file format");
+        if (msg.find("not recognized as a supported file format") != std::string::npos ||
+            msg.find("not recognised") != std::string::npos)
+            msg = "not an image nephele can read (GDAL recognises no raster format in it)";
+        throw fileError(shownName, msg);
+    }
+    return ds;
+}
+
+void pngError(png_structp png, png_const_charp msg) {
+    auto* text = static_cast<std::string*>(png_get_error_ptr(png));
+    if (text) *text = msg;
+    png_longjmp(png, 1);
+}
+
+// libpng with in-memory output; rows are given as pointers into data.
+std::string encodePng(int width, int height, int colorType, int bitDepth, const uint8_t* data, size_t rowBytes) {
+    if (width <= 0 || height <= 0) throw Error(fmt::format("cannot write a {}x{} PNG", width, height));
+    std::string out, errorText;
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &errorText, pngError, nullptr);
+    png_infop info = png ? png_create_info_struct(png) : nullptr;
+    if (!png || !info) {
+        png_destroy_write_struct(&png, &info);
+        throw Error("PNG encoder: out of memory");
+    }
+    std::vector<png_bytep> rows(static_cast<size_t>(height));
+    for (int y = 0; y < height; ++y) rows[y] = const_cast<png_bytep>(data + size_t(y) * rowBytes);
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
+        throw Error("PNG encoder: " + errorText);
+    }
+    png_set_write_fn(png, &out,
+                     [](png_structp p, png_bytep bytes, png_size_t len) {
+                         static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<char*>(bytes), len);
+                     },
+                     nullptr);
+    png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), bitDepth, colorType, PNG_INTERLACE_NONE,
+                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_compression_level(png, 6);
+    png_write_info(png, info);
+    if (bitDepth == 16) png_set_swap(png);  // our uint16 are little-endian; PNG is big-endian
+    png_write_image(png, rows.data());
+    png_write_end(png, nullptr);
+    png_destroy_write_struct(&png, &info);
+    return out;
+}
+
+}  // namespace
+
+size_t Image::validCount() const {
+    return size_t(std::count(valid.begin(), valid.end(), uint8_t(1)));
+}
+
+Image makeImage(int width, int height, float value) {
+    Image img;
+    img.width = width;
+    img.height = height;
+    img.pixels.assign(size_t(width) * size_t(height), value);
+    img.valid.assign(img.pixels.size(), 1);
+    return img;
+}
+
+Image loadImage(const std::string& path, const LoadOptions& options) {
+    std::string file = fileOfGdalName(path);
+    std::error_code ec;
+    if (!std::filesystem::exists(file, ec)) throw fileError(path, "file not found");
+    if (std::filesystem::is_directory(file, ec)) throw fileError(path, "is a folder, not an image");
+    if (file == path && std::filesystem::file_size(file, ec) == 0) throw fileError(path, "file is empty");
+    DatasetPtr ds = openDataset(path, path);
+    return loadDataset(*ds, path, options);
+}
+
+Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& name, const LoadOptions& options) {
+    if (bytes.empty()) throw fileError(name, "file is empty");
+    registerGdal();
+    static std::atomic<int> counter{0};
+    std::string ext = std::filesystem::path(name).extension().string();
+    std::string vsiName = fmt::format("/vsimem/nephele_{}{}", counter++, ext);
+    VSILFILE* f = VSIFileFromMemBuffer(vsiName.c_str(), const_cast<GByte*>(bytes.data()), vsi_l_offset(bytes.size()), FALSE);
+    if (!f) throw fileError(name, "cannot map bytes into memory");
+    VSIFCloseL(f);
+    struct Unlink {
+        std::string n;
+        ~Unlink() { VSIUnlink(n.c_str()); }
+    } unlink{vsiName};
+    DatasetPtr ds = openDataset(vsiName, name);
+    return loadDataset(*ds, name, options);
+}
+
+PaletteImage loadPaletteIndices(const std::string& path, const LoadOptions& options) {
+    std::error_code ec;
+    if (!std::filesystem::exists(fileOfGdalName(path), ec)) throw fileError(path, "file not found");
+    DatasetPtr ds = openDataset(path, path);
+    if (ds->GetRasterCount() != 1 || !ds->GetRasterBand(1)->GetColorTable())
+        throw fileError(path, "not a one-band palette image; overlay colours are picked by palette index");
+    PaletteImage out;
+    out.width = ds->GetRasterXSize();
+    out.height = ds->GetRasterYSize();
+    if (int64_t(out.width) * out.height > options.maxPixels)
+        throw fileError(path, fmt::format("image is {}x{} pixels, over the limit; raise it with --max-pixels", out.width, out.height));
+    out.indices.resize(size_t(out.width) * out.height);
+    GdalErrorCapture errors;
+    if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, out.width, out.height, out.indices.data(), out.width, out.height,
+                                       GDT_UInt16, 0, 0, nullptr) != CE_None)
+        throw fileError(path, "cannot read pixels: " + errors.message());
+    return out;
+}
+
+void applyMask(Image& image, const Image& mask, const std::string& maskName) {
+    if (mask.width != image.width || mask.height != image.height)
+        throw fileError(maskName, fmt::format("mask is {}x{} pixels but the image is {}x{}", mask.width,
+                                              mask.height, image.width, image.height));
+    for (size_t i = 0; i < image.size(); ++i)
+        if (mask.pixels[i] > 0.0f) image.valid[i] = 0;
+}
+
+std::string encodePng8(int width, int height, int channels, std::span<const uint8_t> data) {
+    if (channels != 1 && channels != 3) throw Error("PNG encoder: channels must be 1 or 3");
+    if (data.size() != size_t(width) * height * channels) throw Error("PNG encoder: pixel buffer has the wrong size");
+    return encodePng(width, height, channels == 1 ? PNG_COLOR_TYPE_GRAY : PNG_COLOR_TYPE_RGB, 8, data.data(),
+                     size_t(width) * channels);
+}
+
+std::string encodePng16(int width, int height, std::span<const uint16_t> grey) {
+    if (grey.size() != size_t(width) * height) throw Error("PNG encoder: pixel buffer has the wrong size");
+    return encodePng(width, height, PNG_COLOR_TYPE_GRAY, 16, reinterpret_cast<const uint8_t*>(grey.data()),
+                     size_t(width) * 2);
+}
+
+float quantize16(float v) {
+    return float(std::lround(std::clamp(v, 0.0f, 1.0f) * 65535.0f)) / 65535.0f;
+}
+
+void writePng(const std::string& path, const Image& image) {
+    std::vector<uint8_t> bytes(image.size());
+    for (size_t i = 0; i < image.size(); ++i)
+        bytes[i] = uint8_t(std::lround(std::clamp(image.pixels[i], 0.0f, 1.0f) * 255.0f));
+    std::string png;
+    try {
+        png = encodePng8(image.width, image.height, 1, bytes);
+    } catch (const Error& e) {
+        throw fileError(path, e.what());
+    }
+    writeFileAtomic(path, png);
+}
+
+void writePng16(const std::string& path, const Image& image) {
+    std::vector<uint16_t> grey(image.size());
+    for (size_t i = 0; i < image.size(); ++i)
+        grey[i] = uint16_t(std::lround(std::clamp(image.pixels[i], 0.0f, 1.0f) * 65535.0f));
+    std::string png;
+    try {
+        png = encodePng16(image.width, image.height, grey);
+    } catch (const Error& e) {
+        throw fileError(path, e.what());
+    }
+    writeFileAtomic(path, png);
+}
+
+void writePngRgb(const std::string& path, int width, int height, std::span<const uint8_t> rgb) {
+    std::string png;
+    try {
+        png = encodePng8(width, height, 3, rgb);
+    } catch (const Error& e) {
+        throw fileError(path, e.what());
+    }
+    writeFileAtomic(path, png);
+}
+
+}  // namespace nephele

@@ -1,0 +1,51 @@
+// model.h: the cloud model and its JSON file (the contract in DESIGN.md, "The model file").
+#pragma once
+
+#include "nephele/metaball.h"
+
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace nephele {
+
+// How the fitted image is synthesized (Eq. 6): I = kappa1 * Ib + gain * sum_k q_k F(b_k, R_k).
+struct Synthesis {
+    float kappa1 = 1.0f;  // attenuation of the background, kappa_1
+    float gain = 1.0f;    // I_sun * beta(phi) * kappa_2
+    // The background Ib: a constant value, or a grey image (path relative to the model file).
+    std::optional<float> backgroundValue;
+    std::string backgroundImage;
+};
+
+// Where the model came from; informative, not needed to rebuild Eq. 6.
+struct ModelSource {
+    std::string image;     // the fitted file as given to nephele
+    std::string method;    // "paper" or "refined"
+    float threshold = 0;   // cloud/background split used
+};
+
+struct CloudModel {
+    int width = 0;                // source image size in pixels
+    int height = 0;
+    double pixelSizeKm = 1.0;     // world kilometres per pixel
+    float baseHeight = 0.0f;      // base plane of Sect. 3.2, pixels above the ground
+    float verticalScale = 1.0f;   // a metaball is a spheroid with vertical semi-axis scale * R
+    Synthesis synthesis;
+    ModelSource source;
+    std::vector<Metaball> metaballs;
+};
+
+inline constexpr const char* kModelFormat = "nephele.clouds";
+inline constexpr int kModelVersion = 1;
+
+// Writes the model as JSON, atomically. Throws Error naming path.
+void writeModel(const std::string& path, const CloudModel& model);
+void writeModel(std::ostream& out, const CloudModel& model);
+
+// Reads and validates a model file. Throws Error naming path and the bad key.
+CloudModel readModel(const std::string& path);
+CloudModel readModel(std::istream& in, const std::string& name);
+
+}  // namespace nephele

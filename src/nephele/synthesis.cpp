@@ -1,0 +1,77 @@
+#include "nephele/synthesis.h"
+
+#include "nephele/error.h"
+
+#include <filesystem>
+#include <limits>
+
+#include <fmt/format.h>
+#include <tbb/parallel_for.h>
+
+namespace nephele {
+
+void addFootprint(std::span<float> image, int width, int height, const Metaball& ball, float scale,
+                  int rowBegin, int rowEnd) {
+    const float q = scale * ball.density;
+    if (rowEnd < 0) rowEnd = height;
+    forEachFootprintPixel(width, rowBegin, rowEnd, ball.center[0], ball.center[1], ball.radius,
+                          [&](size_t i, int, int, float b2) { image[i] += q * chordIntegral(b2, ball.radius); });
+}
+
+Image loadBackground(const CloudModel& model, const std::string& modelPath) {
+    if (model.synthesis.backgroundValue) return makeImage(model.width, model.height, *model.synthesis.backgroundValue);
+    std::filesystem::path p(model.synthesis.backgroundImage);
+    if (p.is_relative()) p = std::filesystem::path(modelPath).parent_path() / p;
+    Image bg = loadImage(p.string());
+    if (bg.width != model.width || bg.height != model.height)
+        throw fileError(p.string(), fmt::format("background is {}x{} pixels but the model {} is {}x{}", bg.width,
+                                                bg.height, modelPath, model.width, model.height));
+    return bg;
+}
+
+std::vector<float> synthesize(const CloudModel& model, std::span<const float> background) {
+    const int w = model.width, h = model.height;
+    if (background.size() != size_t(w) * size_t(h))
+        throw Error(fmt::format("background has {} pixels; the model needs {}x{}", background.size(), w, h));
+    std::vector<float> out(background.size());
+    for (size_t i = 0; i < out.size(); ++i) out[i] = model.synthesis.kappa1 * background[i];
+
+    // Bucket metaballs by the band of rows their footprint touches, then let each band add its
+    // metaballs in model order: the same sums, in the same order, as a serial loop.
+    constexpr int kBand = 32;
+    const int bands = (h + kBand - 1) / kBand;
+    std::vector<std::vector<uint32_t>> byBand(static_cast<size_t>(bands));
+    for (size_t k = 0; k < model.metaballs.size(); ++k) {
+        const Metaball& m = model.metaballs[k];
+        int y0 = std::max(0, int(std::floor(m.center[1] - m.radius - 0.5f)) / kBand);
+        int y1 = std::min(bands - 1, int(std::max(0.0f, std::ceil(m.center[1] + m.radius))) / kBand);
+        for (int b = y0; b <= y1; ++b) byBand[size_t(b)].push_back(uint32_t(k));
+    }
+    tbb::parallel_for(0, bands, [&](int band) {
+        int rowStart = band * kBand, rowEnd = std::min(h, rowStart + kBand);
+        for (uint32_t k : byBand[size_t(band)])
+            addFootprint(out, w, h, model.metaballs[k], model.synthesis.gain, rowStart, rowEnd);
+    });
+    return out;
+}
+
+double psnrFromMse(double mse) {
+    return mse > 0 ? 10.0 * std::log10(1.0 / mse) : std::numeric_limits<double>::infinity();
+}
+
+ErrorStats measureError(const Image& target, std::span<const float> synthesized) {
+    if (synthesized.size() != target.size()) throw Error("measureError: image sizes differ");
+    ErrorStats s;
+    double sum = 0;
+    for (size_t i = 0; i < target.size(); ++i) {
+        if (!target.valid[i]) continue;
+        double d = double(target.pixels[i]) - double(synthesized[i]);
+        sum += d * d;
+        ++s.pixels;
+    }
+    s.mse = s.pixels ? sum / double(s.pixels) : 0.0;
+    s.psnrDb = psnrFromMse(s.mse);
+    return s;
+}
+
+}  // namespace nephele

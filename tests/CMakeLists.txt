@@ -1,0 +1,27 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test file per library module (tests/nephele mirrors src/nephele).
+add_executable(nephele_tests
+  nephele/test_util.h nephele/test_util.cpp
+  nephele/metaball_test.cpp
+  nephele/synthesis_test.cpp
+  nephele/image_test.cpp
+  nephele/model_test.cpp
+  nephele/classify_test.cpp
+  nephele/max_tracker_test.cpp
+  nephele/file_io_test.cpp
+  nephele/paper_fit_test.cpp
+  nephele/fit_test.cpp
+  nephele/overlay_mask_test.cpp
+)
+find_package(ZLIB REQUIRED)
+target_link_libraries(nephele_tests PRIVATE nephele_lib GDAL::GDAL ZLIB::ZLIB GTest::gtest GTest::gtest_main nephele_warnings)
+target_compile_definitions(nephele_tests PRIVATE
+  NEPHELE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  NEPHELE_SAMPLES="${PROJECT_SOURCE_DIR}/data/samples")
+gtest_discover_tests(nephele_tests DISCOVERY_TIMEOUT 60)
+
+# The command line: exit codes, messages and no partial outputs (tests/cli/cli_test.sh).
+add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:nephele>
+         ${PROJECT_SOURCE_DIR}/data/samples)

@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# The command line end to end: exit status 0 / 1 (bad input) / 2 (usage), messages that name
+# the file or flag, and no output left behind by a failed run.
+set -u
+nephele=$1
+samples=$2
+frame="$samples/irma_goes13_ir_20170907_1215Z.png"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+passed=0
+failed=0
+
+# expect STATUS PATTERN -- COMMAND...: runs COMMAND, checks its status and that stderr matches.
+expect() {
+  local want=$1 pattern=$2
+  shift 3
+  local err status
+  err=$("$@" 2>&1 >/dev/null)
+  status=$?
+  if [ "$status" -ne "$want" ] || ! grep -qE -- "$pattern" <<<"$err"; then
+    echo "FAIL: $* -> status $status (want $want), stderr: $err (want /$pattern/)"
+    failed=$((failed + 1))
+  else
+    passed=$((passed + 1))
+  fi
+}
+no_file() {
+  if [ -e "$1" ]; then echo "FAIL: $1 was left behind"; failed=$((failed + 1)); else passed=$((passed + 1)); fi
+}
+
+printf 'not an image\n' > "$tmp/text.png"
+: > "$tmp/empty.png"
+head -c 20000 "$frame" > "$tmp/truncated.png"
+printf '\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x01\x86\xa0\x00\x01\x86\xa0\x08\x00\x00\x00\x00\x8d\x39\x54\x14\x00\x00\x00\x0c\x49\x44\x41\x54\x78\x9c\x63\x60\xa0\x0c\x00\x00\x00\x40\x00\x01\xb7\x34\x7c\xef\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82' > "$tmp/huge.png"
+
+expect 1 "missing.png: file not found" -- "$nephele" fit "$tmp/missing.png" -o "$tmp/m.json"
+expect 1 "empty.png: file is empty" -- "$nephele" fit "$tmp/empty.png" -o "$tmp/m.json"
+expect 1 "text.png: not an image" -- "$nephele" fit "$tmp/text.png" -o "$tmp/m.json"
+expect 1 "truncated.png" -- "$nephele" fit "$tmp/truncated.png" -o "$tmp/m.json"
+expect 1 "huge.png: image is 100000x100000 pixels.*--max-pixels" -- "$nephele" fit "$tmp/huge.png" -o "$tmp/m.json"
+no_file "$tmp/m.json"
+expect 1 "nodir/m.json: output folder .* does not exist" -- "$nephele" fit "$frame" -o "$tmp/nodir/m.json"
+expect 1 "nodir/r.json" -- "$nephele" fit "$frame" -o "$tmp/m.json" --report "$tmp/nodir/r.json"
+no_file "$tmp/m.json"
+expect 2 "--threshold" -- "$nephele" fit "$frame" -o "$tmp/m.json" --threshold 1.5
+expect 2 "--max-radius" -- "$nephele" fit "$frame" -o "$tmp/m.json" --max-radius 0
+expect 2 "excludes|--background" -- "$nephele" fit "$frame" -o "$tmp/m.json" --background "$frame" --background-value 0.2
+expect 2 "required" -- "$nephele" fit "$frame"
+expect 2 "" -- "$nephele" nosuchcommand
+expect 2 "" -- "$nephele"
+no_file "$tmp/m.json"
+
+# An image with no cloud pixel: a warning, exit 0 and a valid model without metaballs.
+expect 0 "no pixel is brighter" -- "$nephele" fit "$frame" -o "$tmp/empty_model.json" --threshold 1 --quiet
+if grep -q '"metaballs": \[\]' "$tmp/empty_model.json"; then passed=$((passed + 1)); else echo "FAIL: no-cloud model"; failed=$((failed + 1)); fi
+
+# A real fit writes all four outputs and nothing else.
+if "$nephele" fit "$frame" -o "$tmp/irma.json" --pixel-size 8 --max-metaballs 200 --report "$tmp/irma_report.json" \
+     --synth "$tmp/irma_synth.png" --residual "$tmp/irma_residual.png" --quiet; then
+  passed=$((passed + 1))
+else
+  echo "FAIL: real fit"; failed=$((failed + 1))
+fi
+for f in irma.json irma_report.json irma_synth.png irma_residual.png; do
+  [ -s "$tmp/$f" ] && passed=$((passed + 1)) || { echo "FAIL: $f missing"; failed=$((failed + 1)); }
+done
+if ls "$tmp" | grep -q '\.tmp\.'; then echo "FAIL: temporary files left"; failed=$((failed + 1)); else passed=$((passed + 1)); fi
+grep -q '"metaballs": 200' "$tmp/irma_report.json" && passed=$((passed + 1)) || { echo "FAIL: report count"; failed=$((failed + 1)); }
+
+# Help for every command.
+for c in fit mask demo; do
+  "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
+  "$nephele" "$c" --help >/dev/null && passed=$((passed + 1)) || { echo "FAIL: $c --help"; failed=$((failed + 1)); }
+done
+
+echo "cli: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]

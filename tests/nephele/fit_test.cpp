@@ -1,0 +1,166 @@
+#include "nephele/fit.h"
+
+#include "nephele/error.h"
+#include "nephele/file_io.h"
+#include "nephele/overlay_mask.h"
+#include "test_util.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+
+namespace nephele {
+namespace {
+
+using nlohmann::json;
+
+// The real frame with its overlays masked, as the demo fits it.
+FitInputSpec irmaSpec(const test::TempDir& dir) {
+    OverlayMaskOptions mo;
+    mo.paletteIndices = parseIndexList("0-9");
+    mo.bottomRows = 13;
+    std::string frame = test::sample("irma_goes13_ir_20170907_1215Z.png");
+    writePng(dir.file("mask.png"), makeOverlayMask({frame}, mo));
+    FitInputSpec spec;
+    spec.image = frame;
+    spec.mask = dir.file("mask.png");
+    spec.pixelSizeKm = 8.0;
+    return spec;
+}
+
+// Eq. 6 rebuilt from the JSON alone, in double precision, by code that shares nothing with
+// the library's synthesis: what an independent program would do with the model file.
+std::vector<double> rebuildFromJson(const json& m, const std::vector<double>& background) {
+    int w = m["width"], h = m["height"];
+    double kappa1 = m["synthesis"]["kappa1"], gain = m["synthesis"]["gain"];
+    std::vector<double> img(size_t(w) * h);
+    for (size_t i = 0; i < img.size(); ++i) img[i] = kappa1 * background[i];
+    for (const json& b : m["metaballs"]) {
+        double cx = b["center"][0], cy = b["center"][1], R = b["radius"], q = b["density"];
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                double d2 = (x + 0.5 - cx) * (x + 0.5 - cx) + (y + 0.5 - cy) * (y + 0.5 - cy);
+                if (d2 >= R * R) continue;
+                double eta = std::sqrt(1 - d2 / (R * R));
+                img[size_t(y) * w + x] += gain * q * R * (16.0 / 945.0) * std::pow(eta, 5) * (35 + 24 * eta * eta);
+            }
+    }
+    return img;
+}
+
+TEST(Fit, ModelFileRebuildsTheReportedMse) {
+    test::TempDir dir;
+    FitInputs in = loadFitInputs(irmaSpec(dir));
+    FitOptions o;
+    o.maxMetaballs = 400;
+    FitResult r = fitMetaballs(in, o);
+    FitOutputPaths paths{dir.file("m.json"), dir.file("r.json"), dir.file("s.png"), dir.file("res.png")};
+    writeFitOutputs(r, in, paths);
+
+    json model = json::parse(readFile(paths.model));
+    json report = json::parse(readFile(paths.report));
+    EXPECT_EQ(model["format"], "nephele.clouds");
+    EXPECT_EQ(model["metaballs"].size(), 400u);
+    std::vector<double> bg(in.target.size(), double(model["synthesis"]["background"]["value"]));
+    std::vector<double> img = rebuildFromJson(model, bg);
+    double sum = 0;
+    size_t n = 0;
+    for (size_t i = 0; i < img.size(); ++i) {
+        if (!in.target.valid[i]) continue;
+        double d = in.target.pixels[i] - img[i];
+        sum += d * d;
+        ++n;
+    }
+    EXPECT_EQ(size_t(report["pixels_counted"]), n);
+    EXPECT_NEAR(sum / double(n), double(report["mse"]), 1e-6 * double(report["mse"]));
+    EXPECT_NEAR(double(report["psnr_db"]), 10 * std::log10(double(n) / sum), 1e-3);
+    for (const char* key : {"width", "height", "metaballs", "mse", "psnr_db", "seconds", "method", "threshold", "background"})
+        EXPECT_TRUE(report.contains(key)) << key;
+    EXPECT_TRUE(std::filesystem::exists(paths.synth));
+    EXPECT_TRUE(std::filesystem::exists(paths.residual));
+}
+
+TEST(Fit, BackgroundImageIsResampledStoredAndRebuilt) {
+    test::TempDir dir;
+    // A synthetic scene: a gradient background plus one metaball, and the background at half size.
+    const int w = 40, h = 30;
+    std::vector<double> scene, half;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) scene.push_back(40 + x);
+    for (int y = 0; y < h / 2; ++y)
+        for (int x = 0; x < w / 2; ++x) half.push_back(40 + 2 * x + 0.5);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double d2 = (x - 20) * (x - 20) + (y - 15) * (y - 15);
+            if (d2 < 36) scene[size_t(y) * w + x] += 150 * (1 - d2 / 36);
+        }
+    test::writeRaster(dir.file("scene.png"), w, h, 1, "Byte", scene);
+    test::writeRaster(dir.file("bg.png"), w / 2, h / 2, 1, "Byte", half);
+    FitInputSpec spec;
+    spec.image = dir.file("scene.png");
+    spec.background = dir.file("bg.png");
+    FitInputs in = loadFitInputs(spec);
+    ASSERT_TRUE(in.background.has_value());
+    EXPECT_EQ(in.background->width, w);
+    FitOptions o;
+    o.maxMetaballs = 50;
+    FitResult r = fitMetaballs(in, o);
+    EXPECT_FALSE(r.backgroundValue.has_value());
+    writeFitOutputs(r, in, {dir.file("m.json"), "", "", ""});
+    CloudModel back = readModel(dir.file("m.json"));
+    EXPECT_EQ(back.synthesis.backgroundImage, "m.background.png");
+    Image bg = loadBackground(back, dir.file("m.json"));
+    EXPECT_EQ(bg.pixels, in.background->pixels);  // exactly what the fit used
+    EXPECT_EQ(synthesize(back, bg.pixels), r.synthesized);
+}
+
+TEST(Fit, SameModelForAnyThreadCount) {
+    test::TempDir dir;
+    FitInputs in = loadFitInputs(irmaSpec(dir));
+    FitOptions o;
+    o.maxMetaballs = 300;
+    std::string one, two;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        FitResult r = fitMetaballs(in, o);
+        writeFitOutputs(r, in, {dir.file("one.json"), "", "", ""});
+    }
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+        FitResult r = fitMetaballs(in, o);
+        writeFitOutputs(r, in, {dir.file("two.json"), "", "", ""});
+    }
+    EXPECT_EQ(readFile(dir.file("one.json")), readFile(dir.file("two.json")));
+}
+
+TEST(Fit, PixelSizeFromFlagGeoreferencingOrDefault) {
+    test::TempDir dir;
+    test::writeGeoTiff(dir.file("g.tif"), 8, 8, 10, 0.04, 0.01);
+    FitInputSpec spec;
+    spec.image = dir.file("g.tif");
+    FitInputs geo = loadFitInputs(spec);
+    EXPECT_NEAR(geo.pixelSizeKm, 1.112, 0.01);
+    spec.pixelSizeKm = 3.0;
+    EXPECT_EQ(loadFitInputs(spec).pixelSizeKm, 3.0);
+    test::writeRaster(dir.file("plain.png"), 4, 4, 1, "Byte", std::vector<double>(16, 9));
+    FitInputSpec plain;
+    plain.image = dir.file("plain.png");
+    FitInputs d = loadFitInputs(plain);
+    EXPECT_EQ(d.pixelSizeKm, kDefaultPixelSizeKm);
+    EXPECT_NE(d.pixelSizeSource.find("default"), std::string::npos);
+}
+
+TEST(Fit, OutputChecksNameTheBadPath) {
+    try {
+        checkFitOutputs({"/no/such/dir/m.json", "", "", ""});
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("/no/such/dir"), std::string::npos);
+    }
+}
+
+}  // namespace
+}  // namespace nephele

@@ -1,0 +1,41 @@
+// test_util.h: fixtures for the tests: temporary folders and small images written by GDAL.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace nephele::test {
+
+// A fresh folder under the system temp dir, removed when the object dies.
+class TempDir {
+public:
+    TempDir();
+    ~TempDir();
+    TempDir(const TempDir&) = delete;
+    TempDir& operator=(const TempDir&) = delete;
+    std::string file(const std::string& name) const { return (path_ / name).string(); }
+    const std::filesystem::path& path() const { return path_; }
+
+private:
+    std::filesystem::path path_;
+};
+
+struct PaletteEntry {
+    short r, g, b, a;
+};
+
+// Writes an image through GDAL's driver for the file's extension (.png, .tif, ...).
+// data holds bands * width * height values, band after band. type: "Byte" or "UInt16".
+void writeRaster(const std::string& path, int width, int height, int bands, const std::string& type,
+                 const std::vector<double>& data, const std::vector<PaletteEntry>& palette = {});
+
+// A GeoTIFF with a geographic (EPSG:4326) geotransform of degPerPixel at the given corner.
+void writeGeoTiff(const std::string& path, int width, int height, double lon0, double lat0, double degPerPixel);
+
+std::string testData(const std::string& name);   // tests/data/NAME
+std::string sample(const std::string& name);     // data/samples/NAME
+void writeText(const std::string& path, const std::string& text);
+
+}  // namespace nephele::test
