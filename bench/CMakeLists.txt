@@ -1,4 +1,4 @@
 find_package(benchmark REQUIRED)
 add_executable(nephele_bench fit_bench.cpp)
 target_link_libraries(nephele_bench PRIVATE nephele_lib benchmark::benchmark nephele_warnings)
-target_compile_definitions(nephele_bench PRIVATE NEPHELE_SAMPLES="${PROJECT_SOURCE_DIR}/data/samples")
+target_compile_definitions(nephele_bench PRIVATE NEPHELE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,36 +1,65 @@
-// Fit benchmarks on the bundled real Irma frame (720x480, overlays masked), 5 repetitions each.
-// Run: build/bench/nephele_bench   (median, mean and spread are printed per benchmark)
+// Fit benchmarks on real images. Run: build-bench/bench/nephele_bench
+//   --benchmark_filter=Quality   the README table: 3 methods x 3 images at 6000 metaballs
+//   --benchmark_filter=Scale     refined fit of a full disk at 512^2 ... 5500^2, one metaball per 75 px
+// Images come from data/samples (Irma) and, for the others, from the shared data set beside the
+// checkout (NEPHELE_SHARED_DATA, default ../shared/data/real); missing ones are skipped.
 #include "nephele/fit.h"
 #include "nephele/overlay_mask.h"
 
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 namespace {
 
 using namespace nephele;
 
-const FitInputs& irmaInputs() {
-    static const FitInputs inputs = [] {
-        std::string frame = std::string(NEPHELE_SAMPLES) + "/irma_goes13_ir_20170907_1215Z.png";
+std::string sharedData(const std::string& name) {
+    const char* env = std::getenv("NEPHELE_SHARED_DATA");
+    std::string dir = env ? env : std::string(NEPHELE_SOURCE_DIR) + "/../shared/data/real";
+    return dir + "/" + name;
+}
+
+// The three images of the README table, each at 720x480 to 1024x512-sized pixel counts.
+const FitInputs& inputs(const std::string& which) {
+    static std::map<std::string, FitInputs> cache;
+    auto it = cache.find(which);
+    if (it != cache.end()) return it->second;
+    FitInputSpec spec;
+    if (which == "irma") {
+        // The bundled frame with its overlays (palette 0-9, label bar) masked.
+        std::string frame = std::string(NEPHELE_SOURCE_DIR) + "/data/samples/irma_goes13_ir_20170907_1215Z.png";
         OverlayMaskOptions mo;
         mo.paletteIndices = parseIndexList("0-9");
         mo.bottomRows = 13;
-        Image mask = makeOverlayMask({frame}, mo);
-        FitInputSpec spec;
         spec.image = frame;
         spec.pixelSizeKm = 8.0;
         FitInputs in = loadFitInputs(spec);
-        applyMask(in.target, mask, "overlay mask");
-        return in;
-    }();
-    return inputs;
+        applyMask(in.target, makeOverlayMask({frame}, mo), "overlay mask");
+        return cache[which] = std::move(in);
+    }
+    if (which == "teddy") {
+        spec.image = sharedData("teddy_goes16_abi_visible_20200918_1950Z.png");  // 1400^2 at 1 km
+        spec.load.resampleTo = std::pair{700, 700};
+    } else {
+        spec.image = sharedData("global_clouds_xplanetclouds_2048x1024.png");
+        spec.load.resampleTo = std::pair{1024, 512};
+    }
+    return cache[which] = loadFitInputs(spec);
 }
 
-// The paper's method (Sect. 3.3) at 6000 metaballs and R* = 32, as in the README table.
-void BM_PaperFitIrma(benchmark::State& state) {
-    const FitInputs& in = irmaInputs();
+void fitQuality(benchmark::State& state, FitMethod method, std::string image) {
+    if (image != "irma" && !std::filesystem::exists(sharedData(image == "teddy" ? "teddy_goes16_abi_visible_20200918_1950Z.png" : "global_clouds_xplanetclouds_2048x1024.png"))) {
+        state.SkipWithError("shared data not found");
+        for (auto _ : state) {}
+        return;
+    }
+    const FitInputs& in = inputs(image);
     FitOptions o;
-    o.method = FitMethod::paper;
+    o.method = method;
     o.maxMetaballs = int(state.range(0));
     o.maxRadius = 32;
     o.tolerance = 1e-9;
@@ -39,8 +68,65 @@ void BM_PaperFitIrma(benchmark::State& state) {
     state.counters["metaballs"] = double(r.model.metaballs.size());
     state.counters["mse"] = r.error.mse;
     state.counters["psnr_db"] = r.error.psnrDb;
+    state.counters["pixels"] = double(in.target.size());
 }
-BENCHMARK(BM_PaperFitIrma)->Arg(6000)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5)->UseRealTime();
+
+#define QUALITY(method, image)                                                                   \
+    BENCHMARK_CAPTURE(fitQuality, method##_##image, FitMethod::method, std::string(#image))      \
+        ->Arg(6000)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5)->UseRealTime()
+QUALITY(paper, irma);
+QUALITY(mp, irma);
+QUALITY(refined, irma);
+QUALITY(paper, teddy);
+QUALITY(mp, teddy);
+QUALITY(refined, teddy);
+QUALITY(paper, global);
+QUALITY(mp, global);
+QUALITY(refined, global);
+
+// PSNR against metaball count (the curve in the README) on the Irma frame.
+void fitCurve(benchmark::State& state, FitMethod method) {
+    const FitInputs& in = inputs("irma");
+    FitOptions o;
+    o.method = method;
+    o.maxMetaballs = int(state.range(0));
+    o.tolerance = 1e-9;
+    FitResult r;
+    for (auto _ : state) r = fitMetaballs(in, o);
+    state.counters["metaballs"] = double(r.model.metaballs.size());
+    state.counters["psnr_db"] = r.error.psnrDb;
+}
+BENCHMARK_CAPTURE(fitCurve, paper, FitMethod::paper)->RangeMultiplier(2)->Range(250, 16000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, mp, FitMethod::mp)->RangeMultiplier(2)->Range(250, 16000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, refined, FitMethod::refined)->RangeMultiplier(2)->Range(250, 16000)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// Scale: a real full disk (GK-2A, 2000^2, alpha 0 off the disk) resampled to N x N, one
+// metaball per 75 pixels. Peak memory is the process's maximum resident size so far.
+void fitScale(benchmark::State& state) {
+    std::string disk = sharedData("gk2a_ami_ir_enhanced_disk_20231208_0300Z.png");
+    if (!std::filesystem::exists(disk)) {
+        state.SkipWithError("shared data not found");
+        for (auto _ : state) {}
+        return;
+    }
+    const int n = int(state.range(0));
+    FitInputSpec spec;
+    spec.image = disk;
+    spec.load.resampleTo = std::pair{n, n};
+    FitInputs in = loadFitInputs(spec);
+    FitOptions o;
+    o.method = FitMethod::refined;
+    o.maxMetaballs = int(int64_t(n) * n / 75);
+    o.tolerance = 1e-9;
+    FitResult r;
+    for (auto _ : state) r = fitMetaballs(in, o);
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    state.counters["metaballs"] = double(r.model.metaballs.size());
+    state.counters["psnr_db"] = r.error.psnrDb;
+    state.counters["peak_rss_mb"] = double(ru.ru_maxrss) / 1024.0;
+}
+BENCHMARK(fitScale)->Arg(512)->Arg(1024)->Arg(2048)->Arg(4096)->Arg(5500)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 }  // namespace
 

@@ -12,6 +12,8 @@ add_executable(nephele_tests
   nephele/max_tracker_test.cpp
   nephele/file_io_test.cpp
   nephele/paper_fit_test.cpp
+  nephele/refined_fit_test.cpp
+  nephele/surface_grid_test.cpp
   nephele/fit_test.cpp
   nephele/overlay_mask_test.cpp
 )

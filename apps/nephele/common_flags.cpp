@@ -9,8 +9,10 @@
 namespace nephele::cli {
 
 void addFitFlags(CLI::App& app, FitFlags& f) {
-    app.add_option("--method", f.method, "Fitting method: paper (Sect. 3.3 search of Dobashi et al.)")
-        ->check(CLI::IsMember({"paper"}))
+    app.add_option("--method", f.method,
+                   "Fitting method: refined (nephele's: exact densities, joint refit, Gauss-Newton), "
+                   "paper (the Sect. 3.3 search of Dobashi et al.), or mp (matching pursuit + NNLS baseline)")
+        ->check(CLI::IsMember({"refined", "paper", "mp"}))
         ->capture_default_str();
     auto* bg = app.add_option("--background", f.background,
                               "Cloud-free image of the same scene (resampled if its size differs) used as Ib");
@@ -51,7 +53,7 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
 
 FitOptions toFitOptions(const FitFlags& f) {
     FitOptions o;
-    o.method = FitMethod::paper;
+    o.method = parseFitMethod(f.method);
     o.threshold = f.threshold;
     o.backgroundValue = f.backgroundValue;
     o.tolerance = f.tolerance;

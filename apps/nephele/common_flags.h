@@ -12,7 +12,7 @@
 namespace nephele::cli {
 
 struct FitFlags {
-    std::string method = "paper";
+    std::string method = "refined";
     std::string background;
     std::optional<float> backgroundValue;
     std::optional<float> threshold;

@@ -4,6 +4,7 @@
 #include "nephele/error.h"
 #include "nephele/file_io.h"
 #include "nephele/paper_fit.h"
+#include "nephele/refined_fit.h"
 
 #include <algorithm>
 #include <chrono>
@@ -21,8 +22,16 @@ namespace fs = std::filesystem;
 const char* toString(FitMethod method) {
     switch (method) {
         case FitMethod::paper: return "paper";
+        case FitMethod::refined: return "refined";
+        case FitMethod::mp: return "mp";
     }
     return "?";
+}
+
+FitMethod parseFitMethod(const std::string& name) {
+    for (FitMethod m : {FitMethod::paper, FitMethod::refined, FitMethod::mp})
+        if (name == toString(m)) return m;
+    throw Error(fmt::format("unknown fit method '{}': expected paper, refined or mp", name));
 }
 
 FitInputs loadFitInputs(const FitInputSpec& spec) {
@@ -92,7 +101,14 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& options) {
     if (result.cloudPixels == 0)
         spdlog::warn("{}: no pixel is brighter than the threshold {:.4f}; the model has no metaballs",
                      inputs.imageName, result.threshold);
-    GreedyOutcome fitted = fitPaper(target, base, cloud, model.synthesis.gain, options);
+    GreedyOutcome fitted;
+    switch (options.method) {
+        case FitMethod::paper: fitted = fitPaper(target, base, cloud, model.synthesis.gain, options); break;
+        case FitMethod::refined: fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {}); break;
+        case FitMethod::mp:
+            fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {false, false, 1});
+            break;
+    }
     model.metaballs = std::move(fitted.metaballs);
     result.deletedMetaballs = fitted.deleted;
 

@@ -37,8 +37,12 @@ struct FitInputs {
 // Loads and checks the image, mask and background. Throws Error naming the file.
 FitInputs loadFitInputs(const FitInputSpec& spec);
 
-enum class FitMethod { paper };
+// paper: the search of Sect. 3.3; refined: nephele's fit (docs/fitting.md); mp: matching
+// pursuit with exact densities and a final NNLS refit, the baseline refined is measured against.
+enum class FitMethod { paper, refined, mp };
 const char* toString(FitMethod method);
+// Parses "paper", "refined" or "mp"; throws Error otherwise.
+FitMethod parseFitMethod(const std::string& name);
 
 struct FitProgress {
     int metaballs = 0;
@@ -47,7 +51,7 @@ struct FitProgress {
 };
 
 struct FitOptions {
-    FitMethod method = FitMethod::paper;
+    FitMethod method = FitMethod::refined;
     std::optional<float> threshold;        // cloud if intensity > threshold; default: Otsu
     std::optional<float> backgroundValue;  // constant Ib when there is no background image; default: estimated
     double tolerance = 1e-4;               // stop when MSE < tolerance (Eq. 2)
@@ -55,7 +59,7 @@ struct FitOptions {
     float maxRadius = 32;                  // R*, pixels
     float initialRadius = 1;               // delta, pixels (Sect. 3.3)
     float radiusStep = 1;                  // d, pixels
-    std::optional<float> densityStep;      // w; default: each metaball's initial density / 256
+    std::optional<float> densityStep;      // w (paper only); default: each metaball's initial density / 256
     float baseHeight = 0;                  // base plane, pixels above the ground (Sect. 3.2)
     float verticalScale = 1;               // recorded in the model; vertical semi-axis / radius
     std::function<void(const FitProgress&)> progress;  // called after each metaball

@@ -1,6 +1,7 @@
 #include "nephele/paper_fit.h"
 
 #include "nephele/max_tracker.h"
+#include "nephele/surface_grid.h"
 #include "nephele/synthesis.h"
 
 #include <algorithm>
@@ -10,52 +11,6 @@
 #include <tbb/parallel_for.h>
 
 namespace nephele {
-
-namespace {
-
-// Height at which the vertical ray through (x, y) enters ball from above, or -inf if it misses.
-float topSurface(const Metaball& ball, float x, float y, float verticalScale) {
-    float dx = x - ball.center[0], dy = y - ball.center[1];
-    float rest = ball.radius * ball.radius - dx * dx - dy * dy;
-    if (rest <= 0) return -INFINITY;
-    return ball.center[2] + verticalScale * std::sqrt(rest);
-}
-
-// Metaballs bucketed by the cell of their centre; a cell is at least R* wide, so a pixel's
-// covering metaballs lie in its cell's 3 x 3 neighbourhood.
-struct CentreGrid {
-    float cell;
-    int nx, ny;
-    std::vector<std::vector<uint32_t>> cells;
-
-    CentreGrid(int width, int height, float maxRadius)
-        : cell(std::max(1.0f, std::ceil(maxRadius))),
-          nx(int(std::ceil(width / cell)) + 1),
-          ny(int(std::ceil(height / cell)) + 1),
-          cells(size_t(nx) * size_t(ny)) {}
-
-    void insert(const Metaball& ball, uint32_t index) {
-        int cx = std::clamp(int(ball.center[0] / cell), 0, nx - 1), cy = std::clamp(int(ball.center[1] / cell), 0, ny - 1);
-        cells[size_t(cy) * nx + cx].push_back(index);
-    }
-
-    float surfaceHeight(std::span<const Metaball> balls, float x, float y, float baseHeight, float verticalScale) const {
-        int cx = int(x / cell), cy = int(y / cell);
-        float top = -INFINITY;
-        for (int j = std::max(0, cy - 1); j <= std::min(ny - 1, cy + 1); ++j)
-            for (int i = std::max(0, cx - 1); i <= std::min(nx - 1, cx + 1); ++i)
-                for (uint32_t k : cells[size_t(j) * nx + i]) top = std::max(top, topSurface(balls[k], x, y, verticalScale));
-        return std::isfinite(top) ? top : baseHeight;
-    }
-};
-
-}  // namespace
-
-float nearestSurfaceHeight(std::span<const Metaball> balls, float x, float y, float baseHeight, float verticalScale) {
-    float top = -INFINITY;
-    for (const Metaball& b : balls) top = std::max(top, topSurface(b, x, y, verticalScale));
-    return std::isfinite(top) ? top : baseHeight;
-}
 
 GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud, float gain,
                        const FitOptions& options) {
@@ -83,7 +38,7 @@ GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::sp
     const size_t nR = radii.size();
     std::vector<double> s1(nR), s2(nR);
 
-    CentreGrid grid(w, h, options.maxRadius);
+    SurfaceGrid grid(w, h, options.maxRadius);
     GreedyOutcome out;
     const double mseScale = validPixels ? 1.0 / double(validPixels) : 0.0;
 

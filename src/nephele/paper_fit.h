@@ -3,6 +3,7 @@
 
 #include "nephele/fit.h"
 #include "nephele/metaball.h"
+#include "nephele/surface_grid.h"
 
 #include <cstdint>
 #include <span>
@@ -19,10 +20,5 @@ struct GreedyOutcome {
 // the cloud pixel of largest residual, searching radius and density as Sect. 3.3 does.
 GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud,
                        float gain, const FitOptions& options);
-
-// Height of a new centre under pixel centre (x, y) (Sect. 3.2, Fig. 2): the nearest (highest)
-// intersection of the vertical viewing ray with the metaballs placed so far, their vertical
-// semi-axes scaled by verticalScale; baseHeight when the ray meets none.
-float nearestSurfaceHeight(std::span<const Metaball> balls, float x, float y, float baseHeight, float verticalScale);
 
 }  // namespace nephele

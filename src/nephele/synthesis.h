@@ -15,11 +15,11 @@
 
 namespace nephele {
 
-// Calls fn(index, x, y, b2) for each pixel whose centre (x + 0.5, y + 0.5) lies strictly within
-// radius of (cx, cy) in the image plane; b2 is the squared distance. Rows in order, then x.
-// The rows visited are limited to [rowBegin, rowEnd).
+// Calls fn(rowStart, x0, x1, dy) for each row of pixels whose centres (x + 0.5, y + 0.5) lie
+// within radius of (cx, cy): x0..x1 inclusive, rowStart = y * width, dy = y + 0.5 - cy. Rows are
+// limited to [rowBegin, rowEnd). Pixels at the very rim may have b >= radius (F is 0 there).
 template <class Fn>
-inline void forEachFootprintPixel(int width, int rowBegin, int rowEnd, float cx, float cy, float radius, Fn&& fn) {
+inline void forEachFootprintRow(int width, int rowBegin, int rowEnd, float cx, float cy, float radius, Fn&& fn) {
     int y0 = std::max(rowBegin, int(std::ceil(cy - radius - 0.5f)));
     int y1 = std::min(rowEnd - 1, int(std::floor(cy + radius - 0.5f)));
     float r2 = radius * radius;
@@ -30,13 +30,24 @@ inline void forEachFootprintPixel(int width, int rowBegin, int rowEnd, float cx,
         float half = std::sqrt(rest);
         int x0 = std::max(0, int(std::ceil(cx - half - 0.5f)));
         int x1 = std::min(width - 1, int(std::floor(cx + half - 0.5f)));
-        size_t row = size_t(y) * size_t(width);
+        if (x0 <= x1) fn(size_t(y) * size_t(width), x0, x1, dy);
+    }
+}
+
+// Calls fn(index, x, y, b2) for each pixel whose centre (x + 0.5, y + 0.5) lies strictly within
+// radius of (cx, cy) in the image plane; b2 is the squared distance. Rows in order, then x.
+// The rows visited are limited to [rowBegin, rowEnd).
+template <class Fn>
+inline void forEachFootprintPixel(int width, int rowBegin, int rowEnd, float cx, float cy, float radius, Fn&& fn) {
+    const float r2 = radius * radius;
+    forEachFootprintRow(width, rowBegin, rowEnd, cx, cy, radius, [&](size_t row, int x0, int x1, float dy) {
+        int y = int(row / size_t(width));
         for (int x = x0; x <= x1; ++x) {
             float dx = float(x) + 0.5f - cx;
             float b2 = dx * dx + dy * dy;
             if (b2 < r2) fn(row + size_t(x), x, y, b2);
         }
-    }
+    });
 }
 
 template <class Fn>

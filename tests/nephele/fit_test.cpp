@@ -117,12 +117,14 @@ TEST(Fit, BackgroundImageIsResampledStoredAndRebuilt) {
     EXPECT_EQ(synthesize(back, bg.pixels), r.synthesized);
 }
 
-TEST(Fit, SameModelForAnyThreadCount) {
+class FitThreads : public ::testing::TestWithParam<FitMethod> {};
+
+TEST_P(FitThreads, SameModelForAnyThreadCount) {
     test::TempDir dir;
     FitInputs in = loadFitInputs(irmaSpec(dir));
     FitOptions o;
+    o.method = GetParam();
     o.maxMetaballs = 300;
-    std::string one, two;
     {
         tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
         FitResult r = fitMetaballs(in, o);
@@ -135,6 +137,8 @@ TEST(Fit, SameModelForAnyThreadCount) {
     }
     EXPECT_EQ(readFile(dir.file("one.json")), readFile(dir.file("two.json")));
 }
+INSTANTIATE_TEST_SUITE_P(Methods, FitThreads, ::testing::Values(FitMethod::paper, FitMethod::refined, FitMethod::mp),
+                         [](const auto& info) { return std::string(toString(info.param)); });
 
 TEST(Fit, PixelSizeFromFlagGeoreferencingOrDefault) {
     test::TempDir dir;

@@ -25,6 +25,7 @@ FitInputs syntheticInputs(int w, int h, const std::vector<Metaball>& balls, floa
 TEST(PaperFit, RefitsKnownSeparatedMetaballs) {
     FitInputs in = syntheticInputs(96, 64, {{{20.5f, 20.5f, 0}, 6, 0.08f}, {{60.5f, 30.5f, 0}, 9, 0.06f}, {{35.5f, 48.5f, 0}, 12, 0.04f}}, 0.1f);
     FitOptions o;
+    o.method = FitMethod::paper;
     o.threshold = 0.11f;
     o.backgroundValue = 0.1f;
     o.tolerance = 1e-4;
@@ -41,6 +42,7 @@ TEST(PaperFit, RefitsKnownSeparatedMetaballs) {
 TEST(PaperFit, ErrorNeverRisesAndEveryMetaballIsSane) {
     FitInputs in = syntheticInputs(64, 64, {{{30.5f, 30.5f, 0}, 14, 0.05f}, {{20.5f, 25.5f, 0}, 5, 0.1f}}, 0.2f);
     FitOptions o;
+    o.method = FitMethod::paper;
     o.threshold = 0.21f;
     o.maxMetaballs = 60;
     o.tolerance = 1e-9;
@@ -63,6 +65,7 @@ TEST(PaperFit, SecondMetaballUnderAPixelSitsOnTheFirstsNearSurface) {
     // same pixels; each new centre is at the nearest intersection of its viewing ray.
     FitInputs in = syntheticInputs(64, 64, {{{32.5f, 32.5f, 0}, 20, 0.02f}, {{32.5f, 32.5f, 0}, 3, 0.15f}}, 0.1f);
     FitOptions o;
+    o.method = FitMethod::paper;
     o.threshold = 0.12f;
     o.maxMetaballs = 40;
     o.tolerance = 1e-9;
@@ -82,21 +85,12 @@ TEST(PaperFit, SecondMetaballUnderAPixelSitsOnTheFirstsNearSurface) {
     EXPECT_GT(stacked, 0);
 }
 
-TEST(NearestSurfaceHeight, ConstructedCases) {
-    std::vector<Metaball> balls{{{10, 10, 5}, 4, 1}};
-    EXPECT_FLOAT_EQ(nearestSurfaceHeight(balls, 10, 10, 0, 1), 9);
-    EXPECT_NEAR(nearestSurfaceHeight(balls, 12, 10, 0, 1), 5 + std::sqrt(12.0f), 1e-5);
-    EXPECT_FLOAT_EQ(nearestSurfaceHeight(balls, 10, 10, 0, 0.5f), 7);
-    EXPECT_FLOAT_EQ(nearestSurfaceHeight(balls, 20, 10, 1.5f, 1), 1.5f);  // misses: base plane
-    balls.push_back({{10, 10, 8}, 2, 1});
-    EXPECT_FLOAT_EQ(nearestSurfaceHeight(balls, 10, 10, 0, 1), 10);  // the higher of the two
-}
-
 TEST(PaperFit, NoCloudPixelGivesAnEmptyValidModel) {
     FitInputs in;
     in.imageName = "flat";
     in.target = makeImage(16, 16, 0.3f);
     FitOptions o;
+    o.method = FitMethod::paper;
     o.threshold = 0.5f;
     FitResult r = fitMetaballs(in, o);
     EXPECT_TRUE(r.model.metaballs.empty());
@@ -109,6 +103,7 @@ TEST(PaperFit, MaskedPixelsAreNotFitted) {
     // Mask a bright stripe; the fit must neither centre on it nor count it.
     for (int y = 0; y < 48; ++y) in.target.valid[size_t(y) * 48 + 5] = 0, in.target.pixels[size_t(y) * 48 + 5] = 1.0f;
     FitOptions o;
+    o.method = FitMethod::paper;
     o.threshold = 0.11f;
     o.backgroundValue = 0.1f;
     FitResult r = fitMetaballs(in, o);
