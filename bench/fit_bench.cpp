@@ -6,6 +6,7 @@
 #include "nephele/fit.h"
 #include "nephele/overlay_mask.h"
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -84,7 +85,18 @@ QUALITY(paper, global);
 QUALITY(mp, global);
 QUALITY(refined, global);
 
-// PSNR against metaball count (the curve in the README) on the Irma frame.
+// PSNR against metaball count (the curve in the README) on the Irma frame; main() writes the
+// points to psnr_curve.csv and plots them to psnr_curve.png with gnuplot when it is installed.
+struct CurvePoint {
+    std::string method;
+    int metaballs;
+    double psnr, seconds;
+};
+std::vector<CurvePoint>& curve() {
+    static std::vector<CurvePoint> points;
+    return points;
+}
+
 void fitCurve(benchmark::State& state, FitMethod method) {
     const FitInputs& in = inputs("irma");
     FitOptions o;
@@ -95,10 +107,11 @@ void fitCurve(benchmark::State& state, FitMethod method) {
     for (auto _ : state) r = fitMetaballs(in, o);
     state.counters["metaballs"] = double(r.model.metaballs.size());
     state.counters["psnr_db"] = r.error.psnrDb;
+    curve().push_back({toString(method), int(r.model.metaballs.size()), r.error.psnrDb, r.seconds});
 }
-BENCHMARK_CAPTURE(fitCurve, paper, FitMethod::paper)->RangeMultiplier(2)->Range(250, 16000)->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK_CAPTURE(fitCurve, mp, FitMethod::mp)->RangeMultiplier(2)->Range(250, 16000)->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK_CAPTURE(fitCurve, refined, FitMethod::refined)->RangeMultiplier(2)->Range(250, 16000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, paper, FitMethod::paper)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, mp, FitMethod::mp)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, refined, FitMethod::refined)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // Scale: a real full disk (GK-2A, 2000^2, alpha 0 off the disk) resampled to N x N, one
 // metaball per 75 pixels. Peak memory is the process's maximum resident size so far.
@@ -128,6 +141,34 @@ void fitScale(benchmark::State& state) {
 }
 BENCHMARK(fitScale)->Arg(512)->Arg(1024)->Arg(2048)->Arg(4096)->Arg(5500)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
+void writeCurve() {
+    if (curve().empty()) return;
+    std::FILE* f = std::fopen("psnr_curve.csv", "w");
+    if (!f) return;
+    std::fprintf(f, "method,metaballs,psnr_db,seconds\n");
+    for (const CurvePoint& p : curve()) std::fprintf(f, "%s,%d,%.4f,%.4f\n", p.method.c_str(), p.metaballs, p.psnr, p.seconds);
+    std::fclose(f);
+    std::printf("wrote psnr_curve.csv\n");
+    if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+        std::printf("gnuplot not found: no psnr_curve.png (apt-get install gnuplot-nox)\n");
+        return;
+    }
+    const char* script =
+        "gnuplot -e \"set terminal pngcairo size 800,500; set output 'psnr_curve.png'; set datafile separator ',';"
+        " set logscale x 2; set grid; set key top left; set xlabel 'metaballs'; set ylabel 'PSNR (dB)';"
+        " set title 'Irma IR 1215Z (720x480, overlays masked): PSNR against metaball count';"
+        " plot for [m in 'paper mp refined'] 'psnr_curve.csv' using 2:(stringcolumn(1) eq m ? \\$3 : 1/0)"
+        " with linespoints lw 2 title m\"";
+    if (std::system(script) == 0) std::printf("wrote psnr_curve.png\n");
+}
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+    benchmark::Initialize(&argc, argv);
+    if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    writeCurve();
+    return 0;
+}

@@ -55,7 +55,7 @@ int runDemo(const DemoArgs& a) {
     const std::string maskPath = (out / "irma_overlay_mask.png").string();
     writePng(maskPath, makeOverlayMask({frame}, maskOptions));
 
-    // 2. Fit with the paper's method.
+    // 2. Fit with nephele's refined method, and with the paper's for comparison.
     FitFlags flags;
     flags.mask = maskPath;
     flags.pixelSizeKm = 8.0;  // the NOAA "HU" sector's nominal 8 km pixels (label bar)
@@ -75,13 +75,20 @@ int runDemo(const DemoArgs& a) {
     writeFitOutputs(result, inputs, paths);
     writePng((out / "irma_source.png").string(), inputs.target);
 
-    fmt::print("nephele demo: {} metaballs fitted to {} with the paper's method in {:.2f} s\n",
-               result.model.metaballs.size(), fs::path(frame).filename().string(), result.seconds);
-    fmt::print("  MSE {:.4e}, PSNR {:.2f} dB over {} unmasked pixels (threshold {:.3f}, background {:.3f})\n",
-               result.error.mse, result.error.psnrDb, result.error.pixels, result.threshold,
-               result.backgroundValue.value_or(0.0f));
-    fmt::print("  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png, "
-               "irma_overlay_mask.png\n", out.string());
+    options.method = FitMethod::paper;
+    FitOutputPaths paperPaths{(out / "irma_paper_model.json").string(), (out / "irma_paper_report.json").string(),
+                              (out / "irma_paper_synth.png").string(), (out / "irma_paper_residual.png").string()};
+    FitResult paper = fitMetaballs(inputs, options);
+    writeFitOutputs(paper, inputs, paperPaths);
+
+    fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
+               fs::path(frame).filename().string(), inputs.target.width, inputs.target.height, result.error.pixels,
+               result.threshold, result.backgroundValue.value_or(0.0f));
+    for (const auto& [name, r] : {std::pair<const char*, const FitResult&>{"refined", result}, {"paper", paper}})
+        fmt::print("  {:8} {} metaballs  MSE {:.4e}  PSNR {:.2f} dB  {:.2f} s\n", name, r.model.metaballs.size(),
+                   r.error.mse, r.error.psnrDb, r.seconds);
+    fmt::print("  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
+               "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png\n", out.string());
     return 0;
 }
 

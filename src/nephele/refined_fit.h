@@ -19,7 +19,7 @@ namespace nephele {
 struct RefinedStages {
     bool refine = true;  // Gauss-Newton sweeps over (centre, radius, density) of each metaball
     bool refill = true;  // drop metaballs at density 0 and add new ones in their place
-    int rounds = 2;      // refit / refine / refill rounds after the first greedy pass
+    int rounds = 4;      // refit / refine / refill rounds after the first greedy pass
 };
 
 GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud, float gain,

@@ -138,7 +138,7 @@ TEST_P(FitThreads, SameModelForAnyThreadCount) {
     EXPECT_EQ(readFile(dir.file("one.json")), readFile(dir.file("two.json")));
 }
 INSTANTIATE_TEST_SUITE_P(Methods, FitThreads, ::testing::Values(FitMethod::paper, FitMethod::refined, FitMethod::mp),
-                         [](const auto& info) { return std::string(toString(info.param)); });
+                         [](const ::testing::TestParamInfo<FitMethod>& p) { return std::string(toString(p.param)); });
 
 TEST(Fit, PixelSizeFromFlagGeoreferencingOrDefault) {
     test::TempDir dir;
