@@ -34,13 +34,15 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--density-step", f.densityStep,
                    "Density step w of the paper's search (default: each metaball's initial density / 256)")
         ->check(CLI::PositiveNumber);
-    app.add_option("--base-height", f.baseHeight, "Height of the base plane of Sect. 3.2, in pixels above the ground")
-        ->check(CLI::NonNegativeNumber)
-        ->capture_default_str();
+    app.add_option("--base-height", f.baseHeight,
+                   fmt::format("Height of the base plane of Sect. 3.2, in pixels above the ground (default: {} km)",
+                               kDefaultBaseKm))
+        ->check(CLI::NonNegativeNumber);
     app.add_option("--vertical-scale", f.verticalScale,
-                   "Vertical semi-axis of each metaball as a fraction of its radius (clouds are flat)")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
+                   fmt::format("Vertical semi-axis of each metaball as a fraction of its radius (default: {} km "
+                               "at radius R*, at most 1: clouds are far wider than tall)",
+                               kDefaultMaxHalfThicknessKm))
+        ->check(CLI::PositiveNumber);
     app.add_option("--pixel-size", f.pixelSizeKm,
                    fmt::format("Ground size of a pixel in km (default: from the file's georeferencing, else {} km)",
                                kDefaultPixelSizeKm))

@@ -20,8 +20,8 @@ struct FitFlags {
     int maxMetaballs = FitOptions{}.maxMetaballs;
     float maxRadius = FitOptions{}.maxRadius;
     std::optional<float> densityStep;
-    float baseHeight = FitOptions{}.baseHeight;
-    float verticalScale = FitOptions{}.verticalScale;
+    std::optional<float> baseHeight;
+    std::optional<float> verticalScale;
     std::optional<double> pixelSizeKm;
     std::string mask;
     int64_t maxPixels = LoadOptions{}.maxPixels;

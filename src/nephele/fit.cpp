@@ -65,8 +65,12 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
     return in;
 }
 
-FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& options) {
+FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     const auto start = std::chrono::steady_clock::now();
+    FitOptions options = requested;
+    if (!options.baseHeight) options.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
+    if (!options.verticalScale)
+        options.verticalScale = float(std::min(1.0, kDefaultMaxHalfThicknessKm / (options.maxRadius * inputs.pixelSizeKm)));
     const Image& target = inputs.target;
     FitResult result;
     result.validPixels = target.validCount();
@@ -82,8 +86,8 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& options) {
     model.width = target.width;
     model.height = target.height;
     model.pixelSizeKm = inputs.pixelSizeKm;
-    model.baseHeight = options.baseHeight;
-    model.verticalScale = options.verticalScale;
+    model.baseHeight = *options.baseHeight;
+    model.verticalScale = *options.verticalScale;
     model.source = {inputs.imageName, toString(options.method), result.threshold};
     std::vector<float> background;
     if (inputs.background) {

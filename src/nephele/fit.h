@@ -25,6 +25,8 @@ struct FitInputSpec {
 };
 
 inline constexpr double kDefaultPixelSizeKm = 1.0;  // when neither the file nor the user says
+inline constexpr double kDefaultBaseKm = 2.0;       // default base plane: a typical cloud base
+inline constexpr double kDefaultMaxHalfThicknessKm = 6.0;  // default vertical semi-axis at R*
 
 struct FitInputs {
     Image target;                          // intensities and valid mask (alpha, NoData, --mask)
@@ -60,8 +62,11 @@ struct FitOptions {
     float initialRadius = 1;               // delta, pixels (Sect. 3.3)
     float radiusStep = 1;                  // d, pixels
     std::optional<float> densityStep;      // w (paper only); default: each metaball's initial density / 256
-    float baseHeight = 0;                  // base plane, pixels above the ground (Sect. 3.2)
-    float verticalScale = 1;               // recorded in the model; vertical semi-axis / radius
+    // Base plane, pixels above the ground (Sect. 3.2); default kDefaultBaseKm / pixel size.
+    std::optional<float> baseHeight;
+    // Vertical semi-axis / radius, recorded in the model; default: a metaball of radius R* is
+    // kDefaultMaxHalfThicknessKm thick above and below its centre (at most 1).
+    std::optional<float> verticalScale;
     std::function<void(const FitProgress&)> progress;  // called after each metaball
 };
 

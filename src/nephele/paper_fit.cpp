@@ -50,8 +50,8 @@ GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::sp
         Metaball ball;
         ball.center = {float(px) + 0.5f, float(py) + 0.5f, 0.0f};
         // Sect. 3.2: on the base plane, or at the nearest intersection with placed metaballs.
-        ball.center[2] = grid.surfaceHeight(out.metaballs, ball.center[0], ball.center[1], options.baseHeight,
-                                            options.verticalScale);
+        ball.center[2] = grid.surfaceHeight(out.metaballs, ball.center[0], ball.center[1], *options.baseHeight,
+                                            *options.verticalScale);
 
         // Sect. 3.3. The change of Eq. 2 for radius R and density q is, over the footprint,
         // sum (r - g q F)^2 - r^2 = g^2 q^2 S2(R) - 2 g q S1(R) with S1 = sum F r, S2 = sum F^2,

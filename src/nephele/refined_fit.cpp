@@ -353,7 +353,7 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
                 continue;
             }
             Metaball ball;
-            ball.center = {cx, cy, grid.surfaceHeight(balls, cx, cy, options.baseHeight, options.verticalScale)};
+            ball.center = {cx, cy, grid.surfaceHeight(balls, cx, cy, *options.baseHeight, *options.verticalScale)};
             ball.radius = bestR;
             ball.density = float(bestQ);
             res.sumSq += res.add(ball, 1.0f);

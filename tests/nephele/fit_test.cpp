@@ -168,3 +168,23 @@ TEST(Fit, OutputChecksNameTheBadPath) {
 
 }  // namespace
 }  // namespace nephele
+
+namespace nephele {
+namespace {
+
+TEST(Fit, DefaultBaseHeightAndVerticalScaleFollowThePixelSize) {
+    FitInputs in;
+    in.imageName = "flat";
+    in.target = makeImage(8, 8, 0.2f);
+    in.pixelSizeKm = 8.0;
+    FitOptions o;
+    o.maxRadius = 32;
+    FitResult r = fitMetaballs(in, o);
+    EXPECT_FLOAT_EQ(r.model.baseHeight, float(kDefaultBaseKm / 8.0));
+    EXPECT_FLOAT_EQ(r.model.verticalScale, float(kDefaultMaxHalfThicknessKm / (32 * 8.0)));
+    in.pixelSizeKm = 0.05;  // a fine image: the scale is capped at spheres
+    EXPECT_FLOAT_EQ(fitMetaballs(in, o).model.verticalScale, 1.0f);
+}
+
+}  // namespace
+}  // namespace nephele
