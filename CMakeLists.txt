@@ -25,6 +25,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
 
 add_subdirectory(src/nephele)
 add_subdirectory(apps/nephele)

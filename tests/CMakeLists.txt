@@ -16,9 +16,10 @@ add_executable(nephele_tests
   nephele/surface_grid_test.cpp
   nephele/fit_test.cpp
   nephele/overlay_mask_test.cpp
+  nephele/render_test.cpp
 )
 find_package(ZLIB REQUIRED)
-target_link_libraries(nephele_tests PRIVATE nephele_lib GDAL::GDAL ZLIB::ZLIB GTest::gtest GTest::gtest_main nephele_warnings)
+target_link_libraries(nephele_tests PRIVATE nephele_lib GDAL::GDAL ZLIB::ZLIB OpenEXR::OpenEXR GTest::gtest GTest::gtest_main nephele_warnings)
 target_compile_definitions(nephele_tests PRIVATE
   NEPHELE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
   NEPHELE_SAMPLES="${PROJECT_SOURCE_DIR}/data/samples")

@@ -4,6 +4,7 @@ add_executable(nephele
   commands.h
   common_flags.h common_flags.cpp
   fit_command.cpp
+  render_command.cpp
   mask_command.cpp
   demo_command.cpp
 )

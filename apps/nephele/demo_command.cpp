@@ -5,6 +5,8 @@
 #include "nephele/error.h"
 #include "nephele/fit.h"
 #include "nephele/overlay_mask.h"
+#include "nephele/render.h"
+#include "nephele/synthesis.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -81,14 +83,34 @@ int runDemo(const DemoArgs& a) {
     FitResult paper = fitMetaballs(inputs, options);
     writeFitOutputs(paper, inputs, paperPaths);
 
+    // 3. Render the refined model: an oblique view with a low sun over a Blue Marble ground, and
+    //    the satellite's view over the model's own background.
+    RgbImage ground = groundFromBackground(loadBackground(result.model, paths.model));
+    RenderOptions oblique;
+    oblique.sunAzimuthDeg = 110;
+    oblique.sunElevationDeg = 20;
+    oblique.exposureEv = 1.0f;
+    std::string sea = (samples / "irma_sector_bmng_august.png").string();
+    RenderResult obliqueRender = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, oblique);
+    writeRender((out / "irma_oblique.png").string(), obliqueRender.radiance, oblique.exposureEv);
+    RenderOptions satellite;
+    satellite.view = View::satellite;
+    satellite.width = satellite.height = 0;
+    satellite.sunElevationDeg = 90;
+    RenderResult satelliteRender = renderModel(result.model, ground, satellite);
+    writeRender((out / "irma_satellite.png").string(), satelliteRender.radiance, satellite.exposureEv);
+
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
                fs::path(frame).filename().string(), inputs.target.width, inputs.target.height, result.error.pixels,
                result.threshold, result.backgroundValue.value_or(0.0f));
     for (const auto& [name, r] : {std::pair<const char*, const FitResult&>{"refined", result}, {"paper", paper}})
         fmt::print("  {:8} {} metaballs  MSE {:.4e}  PSNR {:.2f} dB  {:.2f} s\n", name, r.model.metaballs.size(),
                    r.error.mse, r.error.psnrDb, r.seconds);
+    fmt::print("  renders: oblique 1280x720, sun 20 deg, {:.2f} s; satellite view 720x480, sun overhead, {:.2f} s\n",
+               obliqueRender.stats.seconds, satelliteRender.stats.seconds);
     fmt::print("  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
-               "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png\n", out.string());
+               "    irma_oblique.png, irma_satellite.png, irma_paper_*.json/png (the paper's method), irma_overlay_mask.png\n",
+               out.string());
     return 0;
 }
 

@@ -14,13 +14,17 @@ add_library(nephele_lib STATIC
   refined_fit.h  refined_fit.cpp
   overlay_mask.h overlay_mask.cpp
   progress.h     progress.cpp
+  vec3.h
+  camera.h       camera.cpp
+  volume.h       volume.cpp
+  render.h       render.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(nephele_lib
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog TBB::tbb
-  PRIVATE GDAL::GDAL PNG::PNG nephele_warnings)
+  PRIVATE GDAL::GDAL PNG::PNG OpenEXR::OpenEXR nephele_warnings)
 
 # The footprint loops of the fits are float reductions: let GCC vectorise them (reassociation
 # only; NaN and Inf keep their meaning). Results stay the same for any thread count.
-set_source_files_properties(refined_fit.cpp PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(refined_fit.cpp volume.cpp render.cpp PROPERTIES COMPILE_OPTIONS
   "-fno-math-errno;-fassociative-math;-fno-signed-zeros;-fno-trapping-math")

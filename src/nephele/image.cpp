@@ -445,6 +445,45 @@ Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& nam
     return loadDataset(*ds, name, options);
 }
 
+std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options) {
+    Image grey = loadImage(path, options);  // validates the file and gives the mask
+    std::array<Image, 3> out{grey, grey, grey};
+    DatasetPtr ds = openDataset(path, path);
+    BandSet bands = pickBands(*ds, path);
+    const int w = ds->GetRasterXSize(), h = ds->GetRasterYSize();
+    if (w != grey.width || h != grey.height) return out;  // resampled: grey is what we have
+    auto read = [&](GDALRasterBand* band, std::vector<float>& v) {
+        GdalErrorCapture errors;
+        v.resize(size_t(w) * size_t(h));
+        if (band->RasterIO(GF_Read, 0, 0, w, h, v.data(), w, h, GDT_Float32, 0, 0, nullptr) != CE_None)
+            throw fileError(path, "cannot read pixels: " + errors.message());
+    };
+    std::vector<float> v;
+    GDALColorTable* palette = bands.grey ? bands.grey->GetColorTable() : nullptr;
+    if (palette) {
+        read(bands.grey, v);
+        int entries = palette->GetColorEntryCount();
+        for (size_t i = 0; i < v.size(); ++i) {
+            int e = int(v[i]);
+            if (e < 0 || e >= entries) continue;
+            const GDALColorEntry* ce = palette->GetColorEntry(e);
+            out[0].pixels[i] = float(ce->c1) / 255.0f;
+            out[1].pixels[i] = float(ce->c2) / 255.0f;
+            out[2].pixels[i] = float(ce->c3) / 255.0f;
+        }
+    } else if (bands.red) {
+        GDALDataType type = bands.red->GetRasterDataType();
+        if (type != GDT_Byte && type != GDT_UInt16) return out;
+        const float range = type == GDT_Byte ? 255.0f : 65535.0f;
+        GDALRasterBand* rgb[3] = {bands.red, bands.green, bands.blue};
+        for (int c = 0; c < 3; ++c) {
+            read(rgb[c], v);
+            for (size_t i = 0; i < v.size(); ++i) out[size_t(c)].pixels[i] = v[i] / range;
+        }
+    }
+    return out;
+}
+
 PaletteImage loadPaletteIndices(const std::string& path, const LoadOptions& options) {
     std::error_code ec;
     if (!std::filesystem::exists(fileOfGdalName(path), ec)) throw fileError(path, "file not found");

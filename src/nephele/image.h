@@ -1,6 +1,7 @@
 // image.h: satellite images in (one GDAL reader for every format), PNG images out.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -52,6 +53,11 @@ Image loadImage(const std::string& path, const LoadOptions& options = {});
 // The same from bytes in memory; name is used in messages and for the format hint.
 Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& name,
                           const LoadOptions& options = {});
+
+// The red, green and blue channels of an image under the same rules (palette entries'
+// colours; grey replicated; 8-bit v/255, 16-bit v/65535; float data mapped as loadImage does).
+// Used for colour ground textures. Throws Error naming the file.
+std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options = {});
 
 // The raw indices of a one-band palette image (for masks of overlay colours).
 struct PaletteImage {

@@ -67,8 +67,27 @@ done
 if ls "$tmp" | grep -q '\.tmp\.'; then echo "FAIL: temporary files left"; failed=$((failed + 1)); else passed=$((passed + 1)); fi
 grep -q '"metaballs": 200' "$tmp/irma_report.json" && passed=$((passed + 1)) || { echo "FAIL: report count"; failed=$((failed + 1)); }
 
+# Render: bad models and flags, then a real render of the fitted model.
+printf '{"format": "nephele.clouds", "version": 1' > "$tmp/broken.json"
+expect 1 "broken.json: not valid JSON" -- "$nephele" render "$tmp/broken.json" -o "$tmp/r.png"
+expect 1 "missing.json: file not found" -- "$nephele" render "$tmp/missing.json" -o "$tmp/r.png"
+expect 2 "--size" -- "$nephele" render "$tmp/irma.json" -o "$tmp/r.png" --size 12
+expect 2 "--phase" -- "$nephele" render "$tmp/irma.json" -o "$tmp/r.png" --phase hg:1.5
+expect 2 ".png|.exr" -- "$nephele" render "$tmp/irma.json" -o "$tmp/r.bmp"
+expect 1 "nodir/r.png: output folder" -- "$nephele" render "$tmp/irma.json" -o "$tmp/nodir/r.png"
+no_file "$tmp/r.png"
+for out in r.png r.exr; do
+  if "$nephele" render "$tmp/irma.json" -o "$tmp/$out" --size 160x90 --quiet && [ -s "$tmp/$out" ]; then
+    passed=$((passed + 1))
+  else
+    echo "FAIL: render to $out"; failed=$((failed + 1))
+  fi
+done
+"$nephele" render "$tmp/irma.json" -o "$tmp/sat.png" --view satellite --sun-elevation 90 --quiet && [ -s "$tmp/sat.png" ] \
+  && passed=$((passed + 1)) || { echo "FAIL: satellite render"; failed=$((failed + 1)); }
+
 # Help for every command.
-for c in fit mask demo; do
+for c in fit render mask demo; do
   "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
   "$nephele" "$c" --help >/dev/null && passed=$((passed + 1)) || { echo "FAIL: $c --help"; failed=$((failed + 1)); }
 done
