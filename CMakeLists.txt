@@ -26,6 +26,8 @@ find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc video photo)
+find_package(tinyxml2 REQUIRED)
 
 add_subdirectory(src/nephele)
 add_subdirectory(apps/nephele)

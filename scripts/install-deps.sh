@@ -13,6 +13,9 @@ packages=(
   nlohmann-json3-dev                # model and report files
   libspdlog-dev libfmt-dev          # messages
   libeigen3-dev                     # least squares
+  libopencv-dev                     # optical flow between frames (DIS)
+  libtinyxml2-dev                   # SVG flow curves
+  ffmpeg                            # H.264 video of animations
   libgtest-dev libgmock-dev         # tests
   libbenchmark-dev                  # benchmarks
 )

@@ -5,6 +5,7 @@ add_executable(nephele
   common_flags.h common_flags.cpp
   fit_command.cpp
   render_command.cpp
+  animate_command.cpp
   mask_command.cpp
   demo_command.cpp
 )

@@ -1,6 +1,11 @@
 #include "common_flags.h"
 
+#include "commands.h"
+
 #include "nephele/progress.h"
+#include "nephele/synthesis.h"
+
+#include <cstdio>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -75,6 +80,88 @@ FitInputSpec toFitInputSpec(const FitFlags& f, const std::string& image) {
     s.pixelSizeKm = f.pixelSizeKm;
     s.load.maxPixels = f.maxPixels;
     return s;
+}
+
+namespace {
+
+Vec3 parseVec3(const std::string& text, const char* flag) {
+    float v[3];
+    char tail = 0;
+    if (std::sscanf(text.c_str(), "%f,%f,%f%c", &v[0], &v[1], &v[2], &tail) != 3)
+        throw UsageError(fmt::format("{} must be X,Y,Z in km, got '{}'", flag, text));
+    return {v[0], v[1], v[2]};
+}
+
+}  // namespace
+
+void addRenderFlags(CLI::App& app, RenderFlags& f) {
+    RenderOptions& o = f.options;
+    app.add_option("--view", f.view, "satellite (straight down, the source image's frame) or oblique")
+        ->check(CLI::IsMember({"satellite", "oblique"}))
+        ->capture_default_str();
+    app.add_option("--eye", f.eye, "Camera position X,Y,Z in km (x east, y south, z up); overrides --view");
+    app.add_option("--target", f.target, "Point the --eye camera looks at, X,Y,Z in km (default: the field's centre)");
+    app.add_option("--fov", o.fovDeg, "Vertical field of view in degrees (perspective views)")
+        ->check(CLI::Range(1.0f, 170.0f))
+        ->capture_default_str();
+    app.add_option("--size", f.size, "Image size WxH (default 1280x720; satellite view: the model's size)");
+    app.add_option("--elevation", o.obliqueElevationDeg, "Oblique view: camera elevation above the horizon, degrees")
+        ->check(CLI::Range(1.0f, 90.0f))
+        ->capture_default_str();
+    app.add_option("--azimuth", o.obliqueAzimuthDeg, "Oblique view: compass direction the camera looks from, degrees")
+        ->capture_default_str();
+    app.add_option("--sun-azimuth", o.sunAzimuthDeg, "Sun azimuth, degrees clockwise from north")->capture_default_str();
+    app.add_option("--sun-elevation", o.sunElevationDeg, "Sun elevation above the horizon, degrees (<= 0: night)")
+        ->check(CLI::Range(-90.0f, 90.0f))
+        ->capture_default_str();
+    app.add_option("--ground", f.ground, "Ground image (sRGB reflectance) over the model's extent (default: its background)");
+    app.add_option("--extinction", o.extinction, "c of Eq. 5, per km per unit density (default: densest column at optical depth 8)")
+        ->check(CLI::NonNegativeNumber);
+    app.add_option("--phase", f.phase, "Phase function of cloud droplets: hg:G (Henyey-Greenstein)")->capture_default_str();
+    app.add_option("--albedo", o.albedo, "Single-scattering albedo of the cloud")->check(CLI::Range(0.0f, 1.0f))->capture_default_str();
+    app.add_option("--octaves", o.octaves, "Scattering octaves: 1 = single scattering (Eq. 4); more approximate multiple scattering")
+        ->check(CLI::Range(1, 16))
+        ->capture_default_str();
+    app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")
+        ->check(CLI::Range(0.0f, 10.0f))
+        ->capture_default_str();
+    app.add_option("--exposure", o.exposureEv, "Exposure in stops for PNG output")->capture_default_str();
+    app.add_option("--voxel-size", f.voxelKm, "Horizontal spacing of the density lattice in km (default: the pixel size)")
+        ->check(CLI::PositiveNumber);
+}
+
+RenderOptions toRenderOptions(const RenderFlags& f, const CloudModel& model) {
+    RenderOptions o = f.options;
+    if (!f.size.empty()) {
+        int w = 0, h = 0;
+        char tail = 0;
+        if (std::sscanf(f.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
+            throw UsageError(fmt::format("--size must be WxH with 1..16384 each, got '{}'", f.size));
+        o.width = w;
+        o.height = h;
+    } else if (f.view == "satellite") {
+        o.width = o.height = 0;  // the model's own size
+    }
+    float g = 0;
+    char tail = 0;
+    if (std::sscanf(f.phase.c_str(), "hg:%f%c", &g, &tail) != 1 || !(g > -1 && g < 1))
+        throw UsageError(fmt::format("--phase must be hg:G with -1 < G < 1, got '{}'", f.phase));
+    o.g = g;
+    o.view = f.view == "satellite" ? View::satellite : View::oblique;
+    if (!f.eye.empty()) {
+        o.view = View::lookAt;
+        o.eye = parseVec3(f.eye, "--eye");
+        o.target = f.target.empty() ? Vec3{float(model.width * model.pixelSizeKm / 2),
+                                           float(model.height * model.pixelSizeKm / 2), 0.0f}
+                                    : parseVec3(f.target, "--target");
+        if (length(o.target - o.eye) <= 0) throw UsageError("--eye and --target must differ");
+    }
+    if (f.voxelKm) o.volume.voxelKm = *f.voxelKm;
+    return o;
+}
+
+RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {
+    return f.ground.empty() ? groundFromBackground(loadBackground(model, modelPath)) : loadGround(f.ground);
 }
 
 void addRunFlags(CLI::App& app, RunFlags& f) {

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "nephele/fit.h"
+#include "nephele/render.h"
 
 #include <CLI/CLI.hpp>
 
@@ -32,6 +33,18 @@ void addFitFlags(CLI::App& app, FitFlags& flags);
 // The library's options and input spec from the parsed flags.
 FitOptions toFitOptions(const FitFlags& flags);
 FitInputSpec toFitInputSpec(const FitFlags& flags, const std::string& image);
+
+// The render flags of DESIGN.md, shared by render and animate.
+struct RenderFlags {
+    std::string view = "oblique", eye, target, size, phase = "hg:0.8", ground;
+    std::optional<float> voxelKm;
+    RenderOptions options;
+};
+void addRenderFlags(CLI::App& app, RenderFlags& flags);
+// Validated options (throws UsageError); the look-at target defaults to the model's centre.
+RenderOptions toRenderOptions(const RenderFlags& flags, const CloudModel& model);
+// The ground: --ground FILE, else the model's background (read relative to modelPath).
+RgbImage loadRenderGround(const RenderFlags& flags, const CloudModel& model, const std::string& modelPath);
 
 // --threads N and --quiet, shared by every command.
 struct RunFlags {

@@ -18,11 +18,13 @@ add_library(nephele_lib STATIC
   camera.h       camera.cpp
   volume.h       volume.cpp
   render.h       render.cpp
+  flow.h         flow.cpp
+  animate.h      animate.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(nephele_lib
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog TBB::tbb
-  PRIVATE GDAL::GDAL PNG::PNG OpenEXR::OpenEXR nephele_warnings)
+  PRIVATE GDAL::GDAL PNG::PNG OpenEXR::OpenEXR tinyxml2::tinyxml2 ${OpenCV_LIBS} nephele_warnings)
 
 # The footprint loops of the fits are float reductions: let GCC vectorise them (reassociation
 # only; NaN and Inf keep their meaning). Results stay the same for any thread count.

@@ -110,9 +110,14 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             Vec3 p = ray.origin + ray.dir * float(t);
             // Skip blocks of the macro grid that hold no density.
             float fi = (p.x - rho.origin.x) / cellX, fj = (p.y - rho.origin.y) / cellY, fk = (p.z - rho.origin.z) / cellZ;
-            if (!(fi >= 0 && fj >= 0 && fk >= 0)) break;  // left the lattice
-            int bi = int(fi), bj = int(fj), bk = int(fk);
-            if (bi >= s.macro.bx || bj >= s.macro.by || bk >= s.macro.bz) break;
+            // On the box's faces (where rays enter) the index can round to the far side:
+            // clamp it; only a point clearly outside ends the march.
+            constexpr float kSlack = 1e-3f;
+            if (!(fi > -kSlack && fj > -kSlack && fk > -kSlack) || fi > float(s.macro.bx) + kSlack ||
+                fj > float(s.macro.by) + kSlack || fk > float(s.macro.bz) + kSlack)
+                break;
+            int bi = std::clamp(int(fi), 0, s.macro.bx - 1), bj = std::clamp(int(fj), 0, s.macro.by - 1),
+                bk = std::clamp(int(fk), 0, s.macro.bz - 1);
             if (s.macro.at(bi, bj, bk) <= 0) {
                 float exit = INFINITY;
                 const float lo[3] = {rho.origin.x + cellX * float(bi), rho.origin.y + cellY * float(bj), rho.origin.z + cellZ * float(bk)};
@@ -193,6 +198,29 @@ RgbImage loadGround(const std::string& path, const LoadOptions& options) {
     return out;
 }
 
+float cloudTopKm(const CloudModel& model) {
+    float top = 0;
+    for (const Metaball& m : model.metaballs) top = std::max(top, m.center[2] + model.verticalScale * m.radius);
+    return float(top * model.pixelSizeKm);
+}
+
+float defaultExtinction(const CloudModel& model) {
+    double column = maxColumnIntegral(model);
+    return column > 0 ? float(8.0 / column) : 1.0f;
+}
+
+Camera renderCamera(const CloudModel& model, const RenderOptions& o) {
+    const float topKm = std::max(cloudTopKm(model), 0.1f);
+    switch (o.view) {
+        case View::satellite:
+            return makeSatelliteCamera(model, o.width > 0 ? o.width : model.width, o.height > 0 ? o.height : model.height, topKm);
+        case View::oblique:
+            return makeObliqueCamera(model, topKm, o.obliqueElevationDeg, o.obliqueAzimuthDeg, o.fovDeg, o.width, o.height);
+        case View::lookAt: break;
+    }
+    return makeLookAtCamera(o.eye, o.target, o.fovDeg, o.width, o.height);
+}
+
 RenderResult renderModel(const CloudModel& model, const RgbImage& groundImage, const RenderOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
@@ -202,13 +230,7 @@ RenderResult renderModel(const CloudModel& model, const RgbImage& groundImage, c
     result.stats.voxel = rho.voxel;
 
     // Extinction c (Eq. 5): given, or such that the densest column has optical depth 8.
-    float c = 0;
-    if (o.extinction) {
-        c = *o.extinction;
-    } else {
-        double column = maxColumnIntegral(model);
-        c = column > 0 ? float(8.0 / column) : 1.0f;
-    }
+    const float c = o.extinction ? *o.extinction : defaultExtinction(model);
     result.stats.extinction = c;
 
     Vec3 sun = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg);
@@ -216,19 +238,8 @@ RenderResult renderModel(const CloudModel& model, const RgbImage& groundImage, c
     if (sun.z > 1e-3f) tau = buildSunDepth(rho, sun, c);
     MacroGrid macro = buildMacroGrid(rho);
 
-    float topKm = rho.upper().z;
-    Camera cam;
-    int w = o.width, h = o.height;
-    switch (o.view) {
-        case View::satellite:
-            if (w <= 0 || h <= 0) w = model.width, h = model.height;
-            cam = makeSatelliteCamera(model, w, h, topKm);
-            break;
-        case View::oblique:
-            cam = makeObliqueCamera(model, topKm, o.obliqueElevationDeg, o.obliqueAzimuthDeg, o.fovDeg, w, h);
-            break;
-        case View::lookAt: cam = makeLookAtCamera(o.eye, o.target, o.fovDeg, w, h); break;
-    }
+    Camera cam = o.camera ? *o.camera : renderCamera(model, o);
+    const int w = cam.width, h = cam.height;
     result.camera = cam;
 
     GroundSampler ground{groundImage, float(model.width * model.pixelSizeKm), float(model.height * model.pixelSizeKm), {}};

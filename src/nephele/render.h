@@ -51,7 +51,15 @@ struct RenderOptions {
     float exposureEv = 0.0f;    // PNG only
     VolumeOptions volume;
     float stepVoxels = 0.5f;    // view-ray step, in voxels along the ray's dominant axis
+    std::optional<Camera> camera;  // overrides view (animations keep one camera for all frames)
 };
+
+// The camera of options for model (its view, size, and the clouds' top for the oblique framing).
+Camera renderCamera(const CloudModel& model, const RenderOptions& options);
+// Height of the highest metaball top, km.
+float cloudTopKm(const CloudModel& model);
+// The default extinction c: the densest column has optical depth 8.
+float defaultExtinction(const CloudModel& model);
 
 struct RenderStats {
     float extinction = 0;

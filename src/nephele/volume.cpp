@@ -55,19 +55,35 @@ float exactDensity(const std::vector<WorldBall>& balls, Vec3 p) {
     return sum;
 }
 
-Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options) {
+namespace {
+
+struct Extent {
+    float x0, y0, x1, y1, top;
+};
+
+Extent modelExtent(const std::vector<WorldBall>& balls, const CloudModel& model) {
+    const float px = float(model.pixelSizeKm);
+    Extent e{0, 0, float(model.width) * px, float(model.height) * px, 0};
+    for (const WorldBall& b : balls) {
+        e.x0 = std::min(e.x0, b.center.x - b.radiusKm);
+        e.x1 = std::max(e.x1, b.center.x + b.radiusKm);
+        e.y0 = std::min(e.y0, b.center.y - b.radiusKm);
+        e.y1 = std::max(e.y1, b.center.y + b.radiusKm);
+        e.top = std::max(e.top, b.center.z + b.halfHeightKm);
+    }
+    return e;
+}
+
+}  // namespace
+
+Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options) {
     const std::vector<WorldBall> balls = worldBalls(model);
     const float px = float(model.pixelSizeKm);
-    float x0 = 0, y0 = 0, x1 = float(model.width) * px, y1 = float(model.height) * px, top = 0;
+    const Extent e = modelExtent(balls, model);
+    const float x0 = e.x0, y0 = e.y0, x1 = e.x1, y1 = e.y1;
+    float top = e.top;
     std::vector<float> halfHeights;
-    for (const WorldBall& b : balls) {
-        x0 = std::min(x0, b.center.x - b.radiusKm);
-        x1 = std::max(x1, b.center.x + b.radiusKm);
-        y0 = std::min(y0, b.center.y - b.radiusKm);
-        y1 = std::max(y1, b.center.y + b.radiusKm);
-        top = std::max(top, b.center.z + b.halfHeightKm);
-        halfHeights.push_back(b.halfHeightKm);
-    }
+    for (const WorldBall& b : balls) halfHeights.push_back(b.halfHeightKm);
     // Spacing: horizontally the pixel size; vertically a third of the 10th-percentile metaball
     // half-height (the thin ones still get a few nodes); both grow together until it fits.
     float hx = options.voxelKm > 0 ? options.voxelKm : px;
@@ -92,6 +108,15 @@ Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& option
         hz *= 1.1f;
     }
 
+    return {hx, hz};
+}
+
+Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options) {
+    const std::vector<WorldBall> balls = worldBalls(model);
+    const Extent e = modelExtent(balls, model);
+    const float x0 = e.x0, y0 = e.y0, x1 = e.x1, y1 = e.y1;
+    const auto [hx, hz] = latticeSpacing(model, options);
+    const float top = std::max(e.top, hz);
     Lattice L;
     L.voxel = {hx, hx, hz};
     L.origin = {x0 - hx, y0 - hx, 0.0f};

@@ -41,6 +41,13 @@ std::vector<WorldBall> worldBalls(const CloudModel& model);
 // Eq. 1 with spheroids, summed over every metaball (the exact density, for references).
 float exactDensity(const std::vector<WorldBall>& balls, Vec3 p);
 
+// The node spacing (horizontal, vertical) buildDensityLattice uses for model; fix it in
+// options to keep one spacing across the frames of an animation.
+struct Spacing {
+    float horizontal, vertical;
+};
+Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options);
+
 // The lattice of density over [0, W] x [0, H] x [0, top] (and beyond where metaballs reach).
 Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options);
 

@@ -311,3 +311,34 @@ TEST(Render, WritesPngAndExr) {
 
 }  // namespace
 }  // namespace nephele
+
+namespace nephele {
+namespace {
+
+TEST(Render, NoSpacingLosesTheClouds) {
+    // Regression: rays entering through the lattice's top face were dropped when the number of
+    // cell levels was a multiple of the macro block, so some spacings rendered no cloud at all.
+    CloudModel m;
+    m.width = m.height = 32;
+    m.pixelSizeKm = 1.0;
+    m.verticalScale = 0.5f;
+    m.synthesis.backgroundValue = 0.3f;
+    m.metaballs = {{{16, 16, 4}, 8, 0.3f}, {{10, 12, 5}, 5, 0.3f}};
+    RenderOptions o;
+    o.width = 48;
+    o.height = 32;
+    o.extinction = 1.0f;
+    std::vector<double> means;
+    for (int levels = 60; levels < 72; ++levels) {
+        o.volume.voxelZKm = 8.0f / float(levels);
+        RenderResult r = renderModel(m, {2, 2, std::vector<float>(12, 0.3f)}, o);
+        double s = 0;
+        for (float v : r.radiance.rgb) s += v;
+        means.push_back(s / double(r.radiance.rgb.size()));
+    }
+    double lo = *std::min_element(means.begin(), means.end()), hi = *std::max_element(means.begin(), means.end());
+    EXPECT_LT((hi - lo) / hi, 0.02);
+}
+
+}  // namespace
+}  // namespace nephele

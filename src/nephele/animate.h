@@ -1,0 +1,60 @@
+// animate.h: clouds between satellite images taken hours apart (Sect. 4): metaballs of image A
+// moved along the flow, matched to those of image B (case 1), faded out (case 2) or in (case 3).
+#pragma once
+
+#include "nephele/flow.h"
+#include "nephele/model.h"
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace nephele {
+
+// Sect. 4.1: bOfA[i] = the metaball of B that A's metaball i moves into, or -1 (case 2);
+// aOfB[j] = -1 for B's metaballs no A metaball moves into (case 3).
+struct Match {
+    std::vector<int> bOfA, aOfB;
+    int moved = 0, faded = 0, appeared = 0;  // cases 1, 2, 3
+};
+
+// Associates each advected A metaball, in A's order, with the closest not yet associated B
+// metaball within maxDistance pixels (in the image plane).
+Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance);
+
+// One interval A -> B with its flow and match.
+struct Interval {
+    const CloudModel* a = nullptr;
+    const CloudModel* b = nullptr;
+    Flow flow;
+    std::vector<Vec2> advectedA;  // A's centres moved over the whole interval
+    Match match;
+};
+
+// Advects A through flow and matches it to B.
+Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float matchDistance);
+
+// The model at fraction s in [0, 1] of the interval: case 1 interpolates centre (along the
+// flow: advect(A, s) + s (B - advect(A, 1))), height, radius and density linearly; case 2 is
+// advected with density (1 - s) q; case 3 is B advected backwards by (1 - s) with density s q.
+// At s = 0 it is A exactly (A's metaballs, in A's order); at s = 1 it holds B's metaballs.
+CloudModel interpolateModel(const Interval& interval, float s);
+
+// Hours between two files from the time stamps in their names (YYYYMMDD_HHMMZ, as in
+// irma_goes13_ir_20170907_1215Z.png); empty when either has none.
+std::optional<double> hoursBetweenNames(const std::string& a, const std::string& b);
+
+// Writes an H.264 MP4 (yuv420p) of frames DIR/frame_%04d.png with ffmpeg, atomically.
+// Throws Error when ffmpeg is missing or fails.
+void writeVideo(const std::string& frameDir, int firstFrame, double fps, const std::string& output);
+
+// Frames of a sequence of n models with framesPerInterval frames each: (n - 1) * N + 1.
+int frameCount(int models, int framesPerInterval);
+// The interval and fraction of frame f.
+struct FrameTime {
+    int interval;
+    float s;
+};
+FrameTime frameTime(int frame, int models, int framesPerInterval);
+
+}  // namespace nephele
