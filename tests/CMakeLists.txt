@@ -17,6 +17,8 @@ add_executable(nephele_tests
   nephele/fit_test.cpp
   nephele/overlay_mask_test.cpp
   nephele/render_test.cpp
+  nephele/flow_test.cpp
+  nephele/animate_test.cpp
 )
 find_package(ZLIB REQUIRED)
 target_link_libraries(nephele_tests PRIVATE nephele_lib GDAL::GDAL ZLIB::ZLIB OpenEXR::OpenEXR GTest::gtest GTest::gtest_main nephele_warnings)

@@ -72,104 +72,41 @@ int runAnimate(AnimateArgs& a) {
                                             m.height, a.inputs.front(), models.front().width, models.front().height));
     }
 
-    // 2. Flow and matching, interval by interval.
-    const int W = models.front().width, H = models.front().height;
-    std::vector<Bezier> curves;
-    if (a.flow != "auto") {
-        curves = endsWith(a.flow, ".svg") ? readFlowSvg(a.flow, W, H) : readFlowJson(a.flow);
-        for (const Bezier& b : curves)
-            for (const Vec2& p : b.p)
-                if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)
-                    throw fileError(a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0], p[1], W, H));
-    }
-    std::vector<Interval> intervals;
-    nlohmann::json report = {{"inputs", a.inputs}, {"flow", a.flow}, {"frames_per_interval", a.framesPerInterval}};
-    for (size_t i = 0; i + 1 < models.size(); ++i) {
-        Flow flow;
-        if (a.flow == "auto") {
-            std::vector<float> bgA = loadBackground(models[i], modelPaths[i]).pixels;
-            std::vector<float> bgB = loadBackground(models[i + 1], modelPaths[i + 1]).pixels;
-            Image sa = makeImage(W, H), sb = makeImage(W, H);
-            sa.pixels = synthesize(models[i], bgA);
-            sb.pixels = synthesize(models[i + 1], bgB);
-            flow = opticalFlow(sa, sb);
-        } else {
-            flow.curves = curves;
-            flow.influence = a.influence;
-        }
-        intervals.push_back(planInterval(models[i], models[i + 1], std::move(flow), a.matchDistance));
-        const Match& m = intervals.back().match;
-        double hours = hoursBetweenNames(a.inputs[i], a.inputs[i + 1]).value_or(a.intervalHours);
-        spdlog::info("interval {} ({} -> {}, {:.2f} h): {} moved (case 1), {} faded out (case 2), {} appeared (case 3)", i,
-                     fs::path(a.inputs[i]).filename().string(), fs::path(a.inputs[i + 1]).filename().string(), hours,
-                     m.moved, m.faded, m.appeared);
-        report["intervals"].push_back({{"from", a.inputs[i]}, {"to", a.inputs[i + 1]}, {"hours", hours},
-                                       {"case1_moved", m.moved}, {"case2_faded", m.faded}, {"case3_appeared", m.appeared}});
-    }
-
-    // 3. One camera, extinction and lattice spacing for every frame, from the first model (the
-    //    camera framing the highest clouds of the sequence), so frames do not flicker.
-    RenderOptions ro = toRenderOptions(a.render, models.front());
-    CloudModel tallest = models.front();
-    for (const CloudModel& m : models)
-        if (cloudTopKm(m) > cloudTopKm(tallest)) tallest = m;
-    ro.camera = renderCamera(tallest, ro);
-    if (!ro.extinction) ro.extinction = defaultExtinction(models.front());
-    Spacing sp = latticeSpacing(models.front(), ro.volume);
-    ro.volume.voxelKm = sp.horizontal;
-    ro.volume.voxelZKm = sp.vertical;
-    RgbImage ground = loadRenderGround(a.render, models.front(), modelPaths.front());
-
-    // 4. Frames.
+    // 2-4. Flow, matching, frames, video (the library does the work).
+    AnimationOptions ao;
+    ao.outDir = a.outDir;
+    ao.flow = a.flow;
+    ao.influence = a.influence;
+    ao.matchDistance = a.matchDistance;
+    ao.framesPerInterval = a.framesPerInterval;
+    ao.intervalHours = a.intervalHours;
+    ao.render = toRenderOptions(a.render, models.front());
+    ao.video = a.video;
+    ao.fps = a.fps;
     const int total = frameCount(int(models.size()), a.framesPerInterval);
-    int first = 0, last = total - 1;
     if (!a.frames.empty()) {
         char tail = 0;
-        if (std::sscanf(a.frames.c_str(), "%d:%d%c", &first, &last, &tail) != 2 || first < 0 || last < first || last >= total)
+        if (std::sscanf(a.frames.c_str(), "%d:%d%c", &ao.firstFrame, &ao.lastFrame, &tail) != 2 || ao.firstFrame < 0 ||
+            ao.lastFrame < ao.firstFrame || ao.lastFrame >= total)
             throw UsageError(fmt::format("--frames must be A:B with 0 <= A <= B <= {}, got '{}'", total - 1, a.frames));
     }
-    ProgressLine progress(!a.run.quiet);
-    const auto start = std::chrono::steady_clock::now();
-    std::vector<std::vector<uint8_t>> shown;  // tone-mapped frames, for the popping measure
-    for (int f = first; f <= last; ++f) {
-        FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
-        CloudModel frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
-        RenderResult r = renderModel(frameModel, ground, ro);
-        std::string path = (fs::path(a.outDir) / fmt::format("frame_{:04d}.png", f)).string();
-        std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
-        writePngRgb(path, r.radiance.width, r.radiance.height, rgb);
-        shown.push_back(std::move(rgb));
-        if (progress.due())
-            progress.show(fmt::format("animate: frame {}/{} ({} metaballs)", f - first + 1, last - first + 1, frameModel.metaballs.size()));
+    auto progress = std::make_shared<ProgressLine>(!a.run.quiet);
+    ao.progress = [progress](int done, int count) {
+        if (progress->due()) progress->show(fmt::format("animate: frame {}/{}", done, count));
+    };
+    AnimationReport rep = renderAnimation(models, a.inputs, modelPaths, loadRenderGround(a.render, models.front(), modelPaths.front()), ao);
+    progress->finish();
+    for (size_t i = 0; i < rep.intervals.size(); ++i) {
+        const IntervalReport& r = rep.intervals[i];
+        spdlog::info("interval {} ({} -> {}, {:.2f} h): {} moved (case 1), {} faded out (case 2), {} appeared (case 3)", i,
+                     fs::path(r.from).filename().string(), fs::path(r.to).filename().string(), r.hours, r.match.moved,
+                     r.match.faded, r.match.appeared);
     }
-    progress.finish();
-    double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const int rendered = last - first + 1;
-
-    // Popping: the mean absolute change between consecutive frames, largest against median.
-    std::vector<double> changes;
-    for (size_t k = 1; k < shown.size(); ++k) {
-        double sum = 0;
-        for (size_t i = 0; i < shown[k].size(); ++i) sum += std::abs(int(shown[k][i]) - int(shown[k - 1][i]));
-        changes.push_back(sum / double(shown[k].size()));
-    }
-    report["frames"] = {{"first", first}, {"last", last}, {"total", total}};
-    report["seconds_per_frame"] = seconds / rendered;
-    if (changes.size() >= 2) {
-        std::vector<double> sorted = changes;
-        std::sort(sorted.begin(), sorted.end());
-        double median = sorted[sorted.size() / 2], largest = sorted.back();
-        report["frame_change"] = {{"median", median}, {"max", largest}, {"max_over_median", median > 0 ? largest / median : 0.0}};
+    if (rep.medianChange > 0)
         spdlog::info("frame-to-frame change (mean |difference| of 8-bit values): median {:.3f}, max {:.3f} ({:.2f}x the median)",
-                     median, largest, median > 0 ? largest / median : 0.0);
-    }
-    if (!a.video.empty()) {
-        writeVideo(a.outDir, first, a.fps, a.video);
-        report["video"] = a.video;
-    }
-    writeFileAtomic((fs::path(a.outDir) / "animation.json").string(), report.dump(2) + "\n");
-    spdlog::info("wrote {} frames ({}..{}) to {} in {:.1f} s ({:.2f} s per frame){}", rendered, first, last, a.outDir,
-                 seconds, seconds / rendered, a.video.empty() ? "" : ", and " + a.video);
+                     rep.medianChange, rep.maxChange, rep.maxChange / rep.medianChange);
+    spdlog::info("wrote frames {}..{} of {} to {} ({:.2f} s per frame){}", rep.firstFrame, rep.lastFrame, rep.totalFrames,
+                 a.outDir, rep.secondsPerFrame, a.video.empty() ? "" : ", and " + a.video);
     return 0;
 }
 

@@ -2,6 +2,7 @@
 #include "commands.h"
 #include "common_flags.h"
 
+#include "nephele/animate.h"
 #include "nephele/error.h"
 #include "nephele/fit.h"
 #include "nephele/overlay_mask.h"
@@ -100,6 +101,39 @@ int runDemo(const DemoArgs& a) {
     RenderResult satelliteRender = renderModel(result.model, ground, satellite);
     writeRender((out / "irma_satellite.png").string(), satelliteRender.radiance, satellite.exposureEv);
 
+    // 4. Animate the five bundled frames, an hour apart (Sect. 4), with optical flow.
+    std::vector<std::string> frames;
+    for (const char* t : {"1015", "1115", "1215", "1315", "1415"})
+        frames.push_back((samples / fmt::format("irma_goes13_ir_20170907_{}Z.png", t)).string());
+    fs::path animDir = out / "animation";
+    fs::create_directories(animDir, ec);
+    if (ec) throw fileError(animDir.string(), "cannot create the folder: " + ec.message());
+    const std::string seqMask = (animDir / "overlay_mask.png").string();
+    writePng(seqMask, makeOverlayMask(frames, maskOptions));
+    std::vector<CloudModel> models;
+    std::vector<std::string> modelPaths;
+    for (const std::string& f : frames) {
+        FitFlags ff = flags;
+        ff.mask = seqMask;
+        FitInputs fi = loadFitInputs(toFitInputSpec(ff, f));
+        FitOptions fo = toFitOptions(ff);
+        fo.tolerance = 1e-6;
+        FitResult fr = fitMetaballs(fi, fo);
+        std::string mp = (animDir / (fs::path(f).stem().string() + ".model.json")).string();
+        writeFitOutputs(fr, fi, {mp, "", "", ""});
+        models.push_back(std::move(fr.model));
+        modelPaths.push_back(mp);
+    }
+    AnimationOptions ao;
+    ao.outDir = animDir.string();
+    ao.framesPerInterval = 4;
+    ao.render = oblique;
+    ao.render.width = 640;
+    ao.render.height = 360;
+    const bool haveFfmpeg = std::system("command -v ffmpeg >/dev/null 2>&1") == 0;
+    if (haveFfmpeg) ao.video = (out / "irma_animation.mp4").string();
+    AnimationReport anim = renderAnimation(models, frames, modelPaths, fs::exists(sea) ? loadGround(sea) : ground, ao);
+
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
                fs::path(frame).filename().string(), inputs.target.width, inputs.target.height, result.error.pixels,
                result.threshold, result.backgroundValue.value_or(0.0f));
@@ -108,8 +142,16 @@ int runDemo(const DemoArgs& a) {
                    r.error.mse, r.error.psnrDb, r.seconds);
     fmt::print("  renders: oblique 1280x720, sun 20 deg, {:.2f} s; satellite view 720x480, sun overhead, {:.2f} s\n",
                obliqueRender.stats.seconds, satelliteRender.stats.seconds);
+    int moved = 0, faded = 0, appeared = 0;
+    for (const IntervalReport& r : anim.intervals) moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
+    fmt::print("  animation: 5 frames 1015Z-1415Z, {} frames 640x360, {:.2f} s per frame; metaballs moved {}, faded {}, appeared {};\n"
+               "    largest frame-to-frame change {:.2f}x the median{}\n",
+               anim.lastFrame - anim.firstFrame + 1, anim.secondsPerFrame, moved, faded, appeared,
+               anim.medianChange > 0 ? anim.maxChange / anim.medianChange : 0.0,
+               haveFfmpeg ? "" : " (ffmpeg not installed: no MP4)");
     fmt::print("  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
-               "    irma_oblique.png, irma_satellite.png, irma_paper_*.json/png (the paper's method), irma_overlay_mask.png\n",
+               "    irma_oblique.png, irma_satellite.png, irma_animation.mp4, animation/frame_*.png,\n"
+               "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png\n",
                out.string());
     return 0;
 }

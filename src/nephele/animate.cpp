@@ -2,6 +2,9 @@
 
 #include "nephele/error.h"
 #include "nephele/file_io.h"
+#include "nephele/image.h"
+#include "nephele/synthesis.h"
+#include "nephele/volume.h"
 
 #include <cstdio>
 #include <cstdlib>
@@ -9,7 +12,10 @@
 #include <filesystem>
 #include <regex>
 
+#include <chrono>
+
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -164,6 +170,105 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
         std::remove(tmp.c_str());
         throw fileError(output, "cannot rename the temporary video into place");
     }
+}
+
+AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                const std::vector<std::string>& modelPaths, const RgbImage& ground,
+                                const AnimationOptions& a) {
+    if (models.size() < 2) throw Error("an animation needs at least two images or models");
+    for (size_t i = 1; i < models.size(); ++i)
+        if (models[i].width != models[0].width || models[i].height != models[0].height)
+            throw fileError(names[i], fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame",
+                                                  models[i].width, models[i].height, names[0], models[0].width, models[0].height));
+    AnimationReport report;
+
+    // Flow and matching, interval by interval.
+    const int W = models.front().width, H = models.front().height;
+    std::vector<Bezier> curves;
+    if (a.flow != "auto") {
+        const bool svg = a.flow.size() >= 4 && a.flow.substr(a.flow.size() - 4) == ".svg";
+        curves = svg ? readFlowSvg(a.flow, W, H) : readFlowJson(a.flow);
+        for (const Bezier& c : curves)
+            for (const Vec2& p : c.p)
+                if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)
+                    throw fileError(a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0], p[1], W, H));
+    }
+    std::vector<Interval> intervals;
+    for (size_t i = 0; i + 1 < models.size(); ++i) {
+        Flow flow;
+        if (a.flow == "auto") {
+            // Optical flow between the synthesized images (Eq. 6): no overlays, same for images and models.
+            Image sa = makeImage(W, H), sb = makeImage(W, H);
+            sa.pixels = synthesize(models[i], loadBackground(models[i], modelPaths[i]).pixels);
+            sb.pixels = synthesize(models[i + 1], loadBackground(models[i + 1], modelPaths[i + 1]).pixels);
+            flow = opticalFlow(sa, sb);
+        } else {
+            flow.curves = curves;
+            flow.influence = a.influence;
+        }
+        intervals.push_back(planInterval(models[i], models[i + 1], std::move(flow), a.matchDistance));
+        report.intervals.push_back({names[i], names[i + 1], hoursBetweenNames(names[i], names[i + 1]).value_or(a.intervalHours),
+                                    intervals.back().match});
+    }
+
+    // One camera (framing the highest clouds of the sequence), extinction and lattice spacing
+    // for every frame, so that frames do not flicker and any frame range renders the same.
+    RenderOptions ro = a.render;
+    const CloudModel* tallest = &models.front();
+    for (const CloudModel& m : models)
+        if (cloudTopKm(m) > cloudTopKm(*tallest)) tallest = &m;
+    if (!ro.camera) ro.camera = renderCamera(*tallest, ro);
+    if (!ro.extinction) ro.extinction = defaultExtinction(models.front());
+    Spacing sp = latticeSpacing(models.front(), ro.volume);
+    ro.volume.voxelKm = sp.horizontal;
+    ro.volume.voxelZKm = sp.vertical;
+
+    // Frames.
+    const int total = frameCount(int(models.size()), a.framesPerInterval);
+    const int first = a.firstFrame, last = a.lastFrame < 0 ? total - 1 : a.lastFrame;
+    if (first < 0 || last < first || last >= total)
+        throw Error(fmt::format("frame range {}:{} is outside 0:{}", first, last, total - 1));
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<double> changes;
+    std::vector<uint8_t> previous;
+    for (int f = first; f <= last; ++f) {
+        FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+        CloudModel frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
+        RenderResult r = renderModel(frameModel, ground, ro);
+        std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
+        writePngRgb((std::filesystem::path(a.outDir) / fmt::format("frame_{:04d}.png", f)).string(), r.radiance.width,
+                    r.radiance.height, rgb);
+        if (!previous.empty()) {
+            double sum = 0;
+            for (size_t i = 0; i < rgb.size(); ++i) sum += std::abs(int(rgb[i]) - int(previous[i]));
+            changes.push_back(sum / double(rgb.size()));
+        }
+        previous = std::move(rgb);
+        if (a.progress) a.progress(f - first + 1, last - first + 1);
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    report.firstFrame = first;
+    report.lastFrame = last;
+    report.totalFrames = total;
+    report.secondsPerFrame = seconds / double(last - first + 1);
+    if (!changes.empty()) {
+        std::vector<double> sorted = changes;
+        std::sort(sorted.begin(), sorted.end());
+        report.medianChange = sorted[sorted.size() / 2];
+        report.maxChange = sorted.back();
+    }
+    if (!a.video.empty()) writeVideo(a.outDir, first, a.fps, a.video);
+
+    nlohmann::json j = {{"inputs", names}, {"flow", a.flow}, {"frames_per_interval", a.framesPerInterval},
+                        {"frames", {{"first", first}, {"last", last}, {"total", total}}},
+                        {"seconds_per_frame", report.secondsPerFrame},
+                        {"frame_change", {{"median", report.medianChange}, {"max", report.maxChange}}}};
+    for (const IntervalReport& r : report.intervals)
+        j["intervals"].push_back({{"from", r.from}, {"to", r.to}, {"hours", r.hours}, {"case1_moved", r.match.moved},
+                                  {"case2_faded", r.match.faded}, {"case3_appeared", r.match.appeared}});
+    if (!a.video.empty()) j["video"] = a.video;
+    writeFileAtomic((std::filesystem::path(a.outDir) / "animation.json").string(), j.dump(2) + "\n");
+    return report;
 }
 
 int frameCount(int models, int framesPerInterval) {

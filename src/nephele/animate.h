@@ -4,6 +4,9 @@
 
 #include "nephele/flow.h"
 #include "nephele/model.h"
+#include "nephele/render.h"
+
+#include <functional>
 
 #include <optional>
 #include <string>
@@ -47,6 +50,42 @@ std::optional<double> hoursBetweenNames(const std::string& a, const std::string&
 // Writes an H.264 MP4 (yuv420p) of frames DIR/frame_%04d.png with ffmpeg, atomically.
 // Throws Error when ffmpeg is missing or fails.
 void writeVideo(const std::string& frameDir, int firstFrame, double fps, const std::string& output);
+
+// A whole animation: flow and matching per interval, one camera/extinction/lattice spacing for
+// all frames, frames DIR/frame_NNNN.png, an optional video, and DIR/animation.json.
+struct AnimationOptions {
+    std::string outDir;
+    std::string flow = "auto";     // FILE.json, FILE.svg (curves for every interval) or auto
+    float influence = 50;          // D of Eq. 9, pixels
+    float matchDistance = 6;       // pixels
+    int framesPerInterval = 4;
+    double intervalHours = 1.0;    // when the names carry no time stamp
+    int firstFrame = 0, lastFrame = -1;  // -1: the last frame
+    RenderOptions render;
+    std::string video;             // MP4 to write, or empty
+    double fps = 24;
+    std::function<void(int done, int total)> progress;
+};
+
+struct IntervalReport {
+    std::string from, to;
+    double hours = 0;
+    Match match;
+};
+
+struct AnimationReport {
+    std::vector<IntervalReport> intervals;
+    int firstFrame = 0, lastFrame = 0, totalFrames = 0;
+    double secondsPerFrame = 0;
+    // Mean absolute change of the 8-bit frames between consecutive frames: median and largest.
+    double medianChange = 0, maxChange = 0;
+};
+
+// names[i] labels models[i] (and gives its time stamp); modelPaths[i] locates its background.
+// Throws Error for bad flow files, models of different sizes, and failed writes.
+AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                const std::vector<std::string>& modelPaths, const RgbImage& ground,
+                                const AnimationOptions& options);
 
 // Frames of a sequence of n models with framesPerInterval frames each: (n - 1) * N + 1.
 int frameCount(int models, int framesPerInterval);

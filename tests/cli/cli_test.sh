@@ -86,8 +86,39 @@ done
 "$nephele" render "$tmp/irma.json" -o "$tmp/sat.png" --view satellite --sun-elevation 90 --quiet && [ -s "$tmp/sat.png" ] \
   && passed=$((passed + 1)) || { echo "FAIL: satellite render"; failed=$((failed + 1)); }
 
+# Animate: a frame range gives the same frames as the whole run; bad flow files and sequences.
+f1="$samples/irma_goes13_ir_20170907_1115Z.png"
+f2="$samples/irma_goes13_ir_20170907_1215Z.png"
+f3="$samples/irma_goes13_ir_20170907_1315Z.png"
+anim_flags=(--pixel-size 8 --max-metaballs 400 --frames-per-interval 2 --size 160x90 --quiet)
+if "$nephele" animate "$f1" "$f2" "$f3" -o "$tmp/full" "${anim_flags[@]}" && [ -s "$tmp/full/frame_0004.png" ] && [ -s "$tmp/full/animation.json" ]; then
+  passed=$((passed + 1))
+else
+  echo "FAIL: animate full run"; failed=$((failed + 1))
+fi
+"$nephele" animate "$f1" "$f2" "$f3" -o "$tmp/part" "${anim_flags[@]}" --frames 1:3 || { echo "FAIL: animate range"; failed=$((failed + 1)); }
+for f in 1 2 3; do
+  cmp -s "$tmp/full/frame_000$f.png" "$tmp/part/frame_000$f.png" && passed=$((passed + 1)) || { echo "FAIL: frame $f differs between full and range runs"; failed=$((failed + 1)); }
+done
+no_file "$tmp/part/frame_0000.png"
+no_file "$tmp/part/frame_0004.png"
+printf '{"format": "nephele.flow", "version": 1, "curves": [[[0,0],[1' > "$tmp/bad_flow.json"
+expect 1 "bad_flow.json: not valid JSON" -- "$nephele" animate "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" -o "$tmp/a1" --flow "$tmp/bad_flow.json" --quiet
+printf '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 720 480"><rect width="5" height="5"/></svg>' > "$tmp/nopath.svg"
+expect 1 "nopath.svg: the SVG has no <path>" -- "$nephele" animate "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" -o "$tmp/a2" --flow "$tmp/nopath.svg" --quiet
+printf '{"format": "nephele.flow", "version": 1, "curves": [[[0,0],[10,0],[20,0],[99999,0]]]}' > "$tmp/outside.json"
+expect 1 "outside.json: a curve point .* far outside" -- "$nephele" animate "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" -o "$tmp/a3" --flow "$tmp/outside.json" --quiet
+expect 1 "r.png: is 160x90 pixels but" -- "$nephele" animate "$f1" "$tmp/r.png" -o "$tmp/a4" --pixel-size 8 --max-metaballs 50 --quiet
+expect 2 "--frames" -- "$nephele" animate "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" -o "$tmp/a5" --frames 3:99 --quiet
+expect 2 "at least two" -- "$nephele" animate "$f1" -o "$tmp/a6" --quiet
+# A curve file drawn over the frame moves the clouds along it.
+printf '{"format": "nephele.flow", "version": 1, "curves": [[[300,300],[350,300],[400,300],[450,300]]]}' > "$tmp/curve.json"
+"$nephele" animate "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" -o "$tmp/a7" \
+  --flow "$tmp/curve.json" --flow-influence 80 --size 160x90 --frames-per-interval 2 --quiet && [ -s "$tmp/a7/frame_0002.png" ] \
+  && passed=$((passed + 1)) || { echo "FAIL: animate with curves"; failed=$((failed + 1)); }
+
 # Help for every command.
-for c in fit render mask demo; do
+for c in fit render animate mask demo; do
   "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
   "$nephele" "$c" --help >/dev/null && passed=$((passed + 1)) || { echo "FAIL: $c --help"; failed=$((failed + 1)); }
 done
