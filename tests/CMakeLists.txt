@@ -19,6 +19,7 @@ add_executable(nephele_tests
   nephele/render_test.cpp
   nephele/flow_test.cpp
   nephele/animate_test.cpp
+  nephele/background_test.cpp
 )
 find_package(ZLIB REQUIRED)
 target_link_libraries(nephele_tests PRIVATE nephele_lib GDAL::GDAL ZLIB::ZLIB OpenEXR::OpenEXR GTest::gtest GTest::gtest_main nephele_warnings)

@@ -6,6 +6,7 @@ add_executable(nephele
   fit_command.cpp
   render_command.cpp
   animate_command.cpp
+  background_command.cpp
   mask_command.cpp
   demo_command.cpp
 )

@@ -20,6 +20,7 @@ add_library(nephele_lib STATIC
   render.h       render.cpp
   flow.h         flow.cpp
   animate.h      animate.cpp
+  background.h   background.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(nephele_lib

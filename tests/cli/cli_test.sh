@@ -117,8 +117,15 @@ printf '{"format": "nephele.flow", "version": 1, "curves": [[[300,300],[350,300]
   --flow "$tmp/curve.json" --flow-influence 80 --size 160x90 --frames-per-interval 2 --quiet && [ -s "$tmp/a7/frame_0002.png" ] \
   && passed=$((passed + 1)) || { echo "FAIL: animate with curves"; failed=$((failed + 1)); }
 
+# Background: a composite of the sequence, and a clear error for a frame of another size.
+"$nephele" background "$f1" "$f2" "$f3" -o "$tmp/bg.png" --quiet && [ -s "$tmp/bg.png" ] && passed=$((passed + 1)) || { echo "FAIL: background"; failed=$((failed + 1)); }
+expect 1 "r.png: is 160x90 pixels but" -- "$nephele" background "$f1" "$tmp/r.png" -o "$tmp/bg2.png"
+no_file "$tmp/bg2.png"
+"$nephele" fit "$f2" -o "$tmp/withbg.json" --background "$tmp/bg.png" --pixel-size 8 --max-metaballs 100 --quiet && [ -s "$tmp/withbg.background.png" ] \
+  && passed=$((passed + 1)) || { echo "FAIL: fit with the composite background"; failed=$((failed + 1)); }
+
 # Help for every command.
-for c in fit render animate mask demo; do
+for c in fit render animate background mask demo; do
   "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
   "$nephele" "$c" --help >/dev/null && passed=$((passed + 1)) || { echo "FAIL: $c --help"; failed=$((failed + 1)); }
 done
