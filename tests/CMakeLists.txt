@@ -20,6 +20,7 @@ add_executable(nephele_tests
   nephele/flow_test.cpp
   nephele/animate_test.cpp
   nephele/background_test.cpp
+  nephele/vdb_export_test.cpp
 )
 find_package(ZLIB REQUIRED)
 target_link_libraries(nephele_tests PRIVATE nephele_lib GDAL::GDAL ZLIB::ZLIB OpenEXR::OpenEXR GTest::gtest GTest::gtest_main nephele_warnings)
@@ -31,3 +32,8 @@ gtest_discover_tests(nephele_tests DISCOVERY_TIMEOUT 60)
 # The command line: exit codes, messages and no partial outputs (tests/cli/cli_test.sh).
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:nephele>
          ${PROJECT_SOURCE_DIR}/data/samples)
+
+# A real client: Blender imports the OpenVDB export and renders it (skipped without Blender).
+add_test(NAME blender COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/blender_test.sh $<TARGET_FILE:nephele>
+         ${PROJECT_SOURCE_DIR}/data/samples ${PROJECT_SOURCE_DIR}/scripts/blender_render_vdb.py)
+set_tests_properties(blender PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

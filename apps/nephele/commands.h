@@ -19,6 +19,7 @@ Command makeMaskCommand(CLI::App& root);
 Command makeRenderCommand(CLI::App& root);
 Command makeAnimateCommand(CLI::App& root);
 Command makeBackgroundCommand(CLI::App& root);
+Command makeExportCommand(CLI::App& root);
 Command makeDemoCommand(CLI::App& root);
 
 // A usage error found after parsing (exit status 2), e.g. flags that contradict each other.

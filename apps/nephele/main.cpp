@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
                  "nephele"};
     app.set_version_flag("--version", NEPHELE_VERSION);
     app.require_subcommand(1);
-    std::vector<Command> commands{makeFitCommand(app), makeRenderCommand(app), makeAnimateCommand(app), makeBackgroundCommand(app), makeMaskCommand(app), makeDemoCommand(app)};
+    std::vector<Command> commands{makeFitCommand(app), makeRenderCommand(app), makeAnimateCommand(app), makeExportCommand(app), makeBackgroundCommand(app), makeMaskCommand(app), makeDemoCommand(app)};
     std::string helpTopic;
     CLI::App* help = app.add_subcommand("help", "Print the usage of one command");
     help->add_option("COMMAND", helpTopic, "The command to describe");

@@ -21,11 +21,16 @@ add_library(nephele_lib STATIC
   flow.h         flow.cpp
   animate.h      animate.cpp
   background.h   background.cpp
+  vdb_export.h   vdb_export.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
+
+# OpenVDB ships only a Find module (Debian's libopenvdb-dev); it needs boost iostreams.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED COMPONENTS openvdb)
 target_link_libraries(nephele_lib
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog TBB::tbb
-  PRIVATE GDAL::GDAL PNG::PNG OpenEXR::OpenEXR tinyxml2::tinyxml2 ${OpenCV_LIBS} nephele_warnings)
+  PRIVATE GDAL::GDAL PNG::PNG OpenEXR::OpenEXR tinyxml2::tinyxml2 ${OpenCV_LIBS} OpenVDB::openvdb nephele_warnings)
 
 # The footprint loops of the fits are float reductions: let GCC vectorise them (reassociation
 # only; NaN and Inf keep their meaning). Results stay the same for any thread count.

@@ -124,8 +124,18 @@ no_file "$tmp/bg2.png"
 "$nephele" fit "$f2" -o "$tmp/withbg.json" --background "$tmp/bg.png" --pixel-size 8 --max-metaballs 100 --quiet && [ -s "$tmp/withbg.background.png" ] \
   && passed=$((passed + 1)) || { echo "FAIL: fit with the composite background"; failed=$((failed + 1)); }
 
+# Export: an OpenVDB file that OpenVDB's own vdb_print reads.
+expect 2 ".vdb" -- "$nephele" export "$tmp/irma.json" -o "$tmp/irma.txt"
+expect 1 "broken.json" -- "$nephele" export "$tmp/broken.json" -o "$tmp/irma.vdb"
+if "$nephele" export "$tmp/irma.json" -o "$tmp/irma.vdb" --quiet && [ -s "$tmp/irma.vdb" ]; then passed=$((passed + 1)); else echo "FAIL: export"; failed=$((failed + 1)); fi
+if command -v vdb_print >/dev/null 2>&1; then
+  vdb_print "$tmp/irma.vdb" | grep -q "density.*float" && passed=$((passed + 1)) || { echo "FAIL: vdb_print cannot read the export"; failed=$((failed + 1)); }
+else
+  echo "note: vdb_print not installed (libopenvdb-tools): the export was not read back by OpenVDB's tool"
+fi
+
 # Help for every command.
-for c in fit render animate background mask demo; do
+for c in fit render animate export background mask demo; do
   "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
   "$nephele" "$c" --help >/dev/null && passed=$((passed + 1)) || { echo "FAIL: $c --help"; failed=$((failed + 1)); }
 done

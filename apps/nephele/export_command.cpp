@@ -1,0 +1,46 @@
+// nephele export MODEL.json -o FILE.vdb: the density field as an OpenVDB volume.
+#include "commands.h"
+#include "common_flags.h"
+
+#include "nephele/model.h"
+#include "nephele/vdb_export.h"
+
+#include <memory>
+
+#include <spdlog/spdlog.h>
+
+namespace nephele::cli {
+
+namespace {
+
+struct ExportArgs {
+    std::string model, output;
+    VdbExportOptions options;
+    RunFlags run;
+};
+
+int runExport(const ExportArgs& a) {
+    auto scope = applyRunFlags(a.run);
+    if (a.output.size() < 4 || a.output.substr(a.output.size() - 4) != ".vdb") throw UsageError("-o must name a .vdb file");
+    CloudModel model = readModel(a.model);
+    VdbExportStats s = exportVdb(model, a.output, a.options);
+    spdlog::info("wrote {}: grid 'density', {} active voxels of {:.3g} x {:.3g} x {:.3g} km, max density {:.4g}", a.output,
+                 s.activeVoxels, s.voxelKm, s.voxelKm, s.voxelZKm, s.maxDensity);
+    return 0;
+}
+
+}  // namespace
+
+Command makeExportCommand(CLI::App& root) {
+    auto args = std::make_shared<ExportArgs>();
+    CLI::App* app = root.add_subcommand("export", "Export the density field (Eq. 1) as an OpenVDB volume for Blender or Houdini");
+    app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
+    app->add_option("-o,--output", args->output, "OpenVDB file to write (.vdb)")->required();
+    app->add_option("--voxel-size", args->options.voxelKm,
+                    "Horizontal voxel size in km (default: the pixel size; vertical from the thinnest common metaballs)")
+        ->check(CLI::PositiveNumber);
+    addRunFlags(*app, args->run);
+    return {app, [args] { return runExport(*args); }};
+}
+
+}  // namespace nephele::cli

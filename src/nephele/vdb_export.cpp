@@ -1,0 +1,120 @@
+#include "nephele/vdb_export.h"
+
+#include "nephele/error.h"
+#include "nephele/file_io.h"
+#include "nephele/volume.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+
+#include <fmt/format.h>
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Interpolation.h>
+#include <unistd.h>
+
+namespace nephele {
+
+namespace {
+
+void initOpenVdb() {
+    static std::once_flag once;
+    std::call_once(once, [] { openvdb::initialize(); });
+}
+
+}  // namespace
+
+VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options) {
+    initOpenVdb();
+    checkOutputPath(path);
+    VolumeOptions vo;
+    if (options.voxelKm > 0) {
+        // Keep the default's vertical-to-horizontal ratio.
+        Spacing d = latticeSpacing(model, vo);
+        vo.voxelKm = options.voxelKm;
+        vo.voxelZKm = d.vertical * options.voxelKm / d.horizontal;
+        vo.maxNodes = int64_t(1) << 40;  // the user asked for this size
+    }
+    const Spacing sp = latticeSpacing(model, vo);
+    const double hx = sp.horizontal, hz = sp.vertical;
+
+    openvdb::FloatGrid::Ptr grid = openvdb::FloatGrid::create(0.0f);
+    grid->setName("density");
+    grid->setGridClass(openvdb::GRID_FOG_VOLUME);
+    openvdb::math::Mat4d xform = openvdb::math::Mat4d::identity();
+    xform.preScale(openvdb::math::Vec3d(hx, hx, hz));
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(xform));
+    grid->insertMeta("units", openvdb::StringMetadata("km"));
+    grid->insertMeta("source", openvdb::StringMetadata("nephele (Eq. 1 of Dobashi et al. 1999)"));
+
+    // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground).
+    auto acc = grid->getAccessor();
+    float maxDensity = 0;
+    for (const WorldBall& b : worldBalls(model)) {
+        const double cy = -b.center.y;
+        const double invR2 = 1.0 / (double(b.radiusKm) * b.radiusKm), invH2 = 1.0 / (double(b.halfHeightKm) * b.halfHeightKm);
+        const int i0 = int(std::floor((b.center.x - b.radiusKm) / hx)), i1 = int(std::ceil((b.center.x + b.radiusKm) / hx));
+        const int j0 = int(std::floor((cy - b.radiusKm) / hx)), j1 = int(std::ceil((cy + b.radiusKm) / hx));
+        const int k0 = std::max(0, int(std::floor((b.center.z - b.halfHeightKm) / hz))),
+                  k1 = int(std::ceil((b.center.z + b.halfHeightKm) / hz));
+        for (int k = k0; k <= k1; ++k) {
+            double dz = k * hz - b.center.z, sz = dz * dz * invH2;
+            if (sz >= 1) continue;
+            for (int j = j0; j <= j1; ++j) {
+                double dy = j * hx - cy, syz = sz + dy * dy * invR2;
+                if (syz >= 1) continue;
+                for (int i = i0; i <= i1; ++i) {
+                    double dx = i * hx - b.center.x, s = syz + dx * dx * invR2;
+                    if (s >= 1) continue;
+                    float v = b.density * fieldFunction(float(s));
+                    if (v <= 0) continue;
+                    openvdb::Coord ijk(i, j, k);
+                    float total = acc.getValue(ijk) + v;
+                    acc.setValue(ijk, total);
+                    maxDensity = std::max(maxDensity, total);
+                }
+            }
+        }
+    }
+
+    VdbExportStats stats;
+    stats.activeVoxels = int64_t(grid->activeVoxelCount());
+    stats.voxelKm = float(hx);
+    stats.voxelZKm = float(hz);
+    stats.maxDensity = maxDensity;
+
+    // OpenVDB writes to a file name: a temporary beside the target, then a rename.
+    std::string tmp = path + fmt::format(".tmp.{}.vdb", ::getpid());
+    try {
+        openvdb::io::File file(tmp);
+        file.write({grid});
+        file.close();
+    } catch (const std::exception& e) {
+        std::remove(tmp.c_str());
+        throw fileError(path, std::string("cannot write the OpenVDB file: ") + e.what());
+    }
+    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+        std::remove(tmp.c_str());
+        throw fileError(path, "cannot rename the temporary file into place");
+    }
+    return stats;
+}
+
+float sampleVdb(const std::string& path, double x, double y, double z) {
+    initOpenVdb();
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        openvdb::GridBase::Ptr base = file.readGrid("density");
+        file.close();
+        openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
+        if (!grid) throw fileError(path, "grid 'density' is not a float grid");
+        openvdb::tools::GridSampler<openvdb::FloatGrid, openvdb::tools::BoxSampler> sampler(*grid);
+        return sampler.wsSample(openvdb::Vec3R(x, y, z));
+    } catch (const openvdb::Exception& e) {
+        throw fileError(path, std::string("cannot read the OpenVDB file: ") + e.what());
+    }
+}
+
+}  // namespace nephele
