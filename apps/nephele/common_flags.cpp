@@ -56,6 +56,21 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--max-pixels", f.maxPixels, "Refuse images with more pixels than this")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
+    app.add_option("--heights", f.heights,
+                   "Metaball heights: base (the base plane, Sect. 3.2) or ir (tops at the cloud-top height of an "
+                   "infrared brightness temperature)")
+        ->check(CLI::IsMember({"base", "ir"}))
+        ->capture_default_str();
+    app.add_option("--ir", f.ir, "With --heights ir: brightness temperatures from this file; the image's own values are fitted");
+    app.add_option("--bt-units", f.btUnits, "Units of the brightness temperature when the file does not say: C or K")
+        ->check(CLI::IsMember({"C", "K"}));
+    app.add_option("--surface-temperature", f.infrared.surfaceC, "T_surface in deg C (default: the warmest clear pixels)");
+    app.add_option("--lapse-rate", f.infrared.lapseRateKPerKm, "Temperature lapse rate in K per km")
+        ->check(CLI::Range(1.0, 20.0))
+        ->capture_default_str();
+    app.add_option("--tropopause-km", f.infrared.tropopauseKm, "Cap on cloud-top heights, km")
+        ->check(CLI::Range(1.0, 30.0))
+        ->capture_default_str();
 }
 
 FitOptions toFitOptions(const FitFlags& f) {
@@ -79,6 +94,11 @@ FitInputSpec toFitInputSpec(const FitFlags& f, const std::string& image) {
     s.background = f.background;
     s.pixelSizeKm = f.pixelSizeKm;
     s.load.maxPixels = f.maxPixels;
+    s.heights = f.heights == "ir" ? HeightsMode::ir : HeightsMode::base;
+    s.ir = f.ir;
+    s.infrared = f.infrared;
+    if (!f.btUnits.empty()) s.infrared.units = f.btUnits == "K" ? TemperatureUnit::kelvin : TemperatureUnit::celsius;
+    if (!f.ir.empty() && s.heights != HeightsMode::ir) throw UsageError("--ir goes with --heights ir");
     return s;
 }
 

@@ -26,6 +26,8 @@ struct FitFlags {
     std::optional<double> pixelSizeKm;
     std::string mask;
     int64_t maxPixels = LoadOptions{}.maxPixels;
+    std::string heights = "base", ir, btUnits;
+    InfraredOptions infrared;
 };
 
 // Adds the fit flags of DESIGN.md to app, bound to flags.

@@ -22,6 +22,7 @@ add_library(nephele_lib STATIC
   animate.h      animate.cpp
   background.h   background.cpp
   vdb_export.h   vdb_export.cpp
+  heights.h      heights.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 

@@ -37,7 +37,25 @@ FitMethod parseFitMethod(const std::string& name) {
 FitInputs loadFitInputs(const FitInputSpec& spec) {
     FitInputs in;
     in.imageName = spec.image;
-    in.target = loadImage(spec.image, spec.load);
+    std::optional<Image> temperatures;
+    if (spec.heights == HeightsMode::ir) {
+        const std::string& irPath = spec.ir.empty() ? spec.image : spec.ir;
+        temperatures = brightnessTemperatureC(loadPhysicalBand(irPath, spec.load), irPath, spec.infrared);
+    }
+    if (spec.heights == HeightsMode::ir && spec.ir.empty()) {
+        in.target = intensityFromTemperature(*temperatures, spec.infrared);
+        Image geo = loadImage(spec.image, spec.load);  // for the georeferencing
+        in.target.geo = geo.geo;
+    } else {
+        in.target = loadImage(spec.image, spec.load);
+    }
+    if (temperatures) {
+        if (temperatures->width != in.target.width || temperatures->height != in.target.height)
+            throw fileError(spec.ir, fmt::format("is {}x{} pixels but {} is {}x{}", temperatures->width, temperatures->height,
+                                                 spec.image, in.target.width, in.target.height));
+        in.surfaceTemperatureC = surfaceTemperatureC(*temperatures, spec.infrared);
+        in.cloudTopsKm = cloudTopHeightsKm(*temperatures, in.surfaceTemperatureC, spec.infrared);
+    }
     if (!spec.mask.empty()) {
         in.maskName = spec.mask;
         applyMask(in.target, loadImage(spec.mask, spec.load), spec.mask);
@@ -115,6 +133,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     }
     model.metaballs = std::move(fitted.metaballs);
     result.deletedMetaballs = fitted.deleted;
+    if (inputs.cloudTopsKm) placeAtCloudTops(model, *inputs.cloudTopsKm);
 
     // Measure on Eq. 6 rebuilt from the model, as any reader of the model file would.
     result.synthesized = synthesize(model, background);
@@ -149,6 +168,9 @@ nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
         {"pixel_size_km", r.model.pixelSizeKm},
         {"pixel_size_source", in.pixelSizeSource},
         {"conversion", in.target.conversion},
+        {"heights", in.cloudTopsKm ? nlohmann::json{{"mode", "ir"}, {"surface_temperature_c", in.surfaceTemperatureC},
+                                                     {"rule", in.cloudTopsKm->conversion}}
+                                   : nlohmann::json{{"mode", "base"}, {"base_height_px", r.model.baseHeight}}},
     };
 }
 

@@ -2,6 +2,7 @@
 // and its outputs (model, report, synthesized and residual images).
 #pragma once
 
+#include "nephele/heights.h"
 #include "nephele/image.h"
 #include "nephele/model.h"
 #include "nephele/synthesis.h"
@@ -15,8 +16,17 @@
 
 namespace nephele {
 
+// Where metaball centres go in height: the base plane and the surfaces of Sect. 3.2, or the
+// cloud tops of an infrared brightness temperature (the centre's top at the pixel's top).
+enum class HeightsMode { base, ir };
+
 // What to read for a fit.
 struct FitInputSpec {
+    HeightsMode heights = HeightsMode::base;
+    // With ir heights: the brightness temperatures; empty: the image itself is calibrated IR,
+    // fitted with the infrared rule (cold = bright). Otherwise the image is fitted as it is.
+    std::string ir;
+    InfraredOptions infrared;
     std::string image;                     // the satellite image (any GDAL raster name)
     std::string mask;                      // optional: non-zero pixels are ignored (--mask)
     std::string background;                // optional: a cloud-free image, resampled to fit
@@ -34,6 +44,8 @@ struct FitInputs {
     std::string imageName, maskName, backgroundName;
     double pixelSizeKm = kDefaultPixelSizeKm;
     std::string pixelSizeSource;           // "--pixel-size", the georeferencing, or "default"
+    std::optional<Image> cloudTopsKm;      // ir heights: cloud-top height per pixel
+    double surfaceTemperatureC = 0;        // ir heights: the T_surface used
 };
 
 // Loads and checks the image, mask and background. Throws Error naming the file.

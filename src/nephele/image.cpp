@@ -484,6 +484,41 @@ std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOption
     return out;
 }
 
+PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& options) {
+    Image mask = loadImage(path, options);  // checks the file, its size and gives NoData/NaN masks
+    DatasetPtr ds = openDataset(path, path);
+    GDALRasterBand* band = ds->GetRasterBand(1);
+    PhysicalBand out;
+    out.width = ds->GetRasterXSize();
+    out.height = ds->GetRasterYSize();
+    out.values.resize(size_t(out.width) * size_t(out.height));
+    GdalErrorCapture errors;
+    if (band->RasterIO(GF_Read, 0, 0, out.width, out.height, out.values.data(), out.width, out.height, GDT_Float64, 0, 0,
+                       nullptr) != CE_None)
+        throw fileError(path, "cannot read pixels: " + errors.message());
+    int hasScale = 0, hasOffset = 0;
+    double scale = band->GetScale(&hasScale), offset = band->GetOffset(&hasOffset);
+    for (double& v : out.values) v = v * (hasScale ? scale : 1.0) + (hasOffset ? offset : 0.0);
+    out.valid = mask.valid;
+    if (mask.width != out.width) out.valid.assign(out.values.size(), 1);
+    for (size_t i = 0; i < out.values.size(); ++i)
+        if (!std::isfinite(out.values[i])) out.valid[i] = 0;
+    // Units: the band's unit type, else a "units" metadata item (NetCDF's attribute).
+    out.units = band->GetUnitType() ? band->GetUnitType() : "";
+    if (out.units.empty()) {
+        if (const char* u = band->GetMetadataItem("units")) out.units = u;
+    }
+    if (out.units.empty()) {
+        char** md = band->GetMetadata();
+        for (int i = 0; md && md[i]; ++i) {
+            std::string item = md[i];
+            size_t eq = item.find('=');
+            if (eq != std::string::npos && item.substr(0, eq).size() >= 5 && item.substr(eq - 5, 5) == "units") out.units = item.substr(eq + 1);
+        }
+    }
+    return out;
+}
+
 PaletteImage loadPaletteIndices(const std::string& path, const LoadOptions& options) {
     std::error_code ec;
     if (!std::filesystem::exists(fileOfGdalName(path), ec)) throw fileError(path, "file not found");

@@ -59,6 +59,17 @@ Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& nam
 // Used for colour ground textures. Throws Error naming the file.
 std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options = {});
 
+// One band's physical values (scale and offset applied) with NaN, Inf and NoData masked, and
+// its units from the file's metadata ("" when it states none). For calibrated data such as
+// brightness temperatures. Throws Error naming the file.
+struct PhysicalBand {
+    int width = 0, height = 0;
+    std::vector<double> values;
+    std::vector<uint8_t> valid;
+    std::string units;
+};
+PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& options = {});
+
 // The raw indices of a one-band palette image (for masks of overlay colours).
 struct PaletteImage {
     int width = 0;

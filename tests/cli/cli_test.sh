@@ -124,6 +124,15 @@ no_file "$tmp/bg2.png"
 "$nephele" fit "$f2" -o "$tmp/withbg.json" --background "$tmp/bg.png" --pixel-size 8 --max-metaballs 100 --quiet && [ -s "$tmp/withbg.background.png" ] \
   && passed=$((passed + 1)) || { echo "FAIL: fit with the composite background"; failed=$((failed + 1)); }
 
+# Cloud-top heights from infrared: units are never guessed; a missing variable is named.
+nc="$samples/../../tests/data/real/goes16_abi_ir_bt_latlon_20200918_1950Z.nc"
+expect 1 "states no temperature units: give --bt-units" -- "$nephele" fit "NETCDF:\"$nc\":Infrared" -o "$tmp/goes.json" --heights ir
+expect 1 "Nope" -- "$nephele" fit "NETCDF:\"$nc\":Nope" -o "$tmp/goes.json" --heights ir --bt-units C
+no_file "$tmp/goes.json"
+if "$nephele" fit "NETCDF:\"$nc\":Infrared" -o "$tmp/goes.json" --heights ir --bt-units C --max-metaballs 300 --report "$tmp/goes_report.json" --quiet \
+   && grep -q '"mode": "ir"' "$tmp/goes_report.json"; then passed=$((passed + 1)); else echo "FAIL: fit with ir heights"; failed=$((failed + 1)); fi
+expect 2 "--ir goes with --heights ir" -- "$nephele" fit "$f1" -o "$tmp/x.json" --ir "$f1"
+
 # Export: an OpenVDB file that OpenVDB's own vdb_print reads.
 expect 2 ".vdb" -- "$nephele" export "$tmp/irma.json" -o "$tmp/irma.txt"
 expect 1 "broken.json" -- "$nephele" export "$tmp/broken.json" -o "$tmp/irma.vdb"
