@@ -4,7 +4,9 @@
 // Images come from data/samples (Irma) and, for the others, from the shared data set beside the
 // checkout (NEPHELE_SHARED_DATA, default ../shared/data/real); missing ones are skipped.
 #include "nephele/fit.h"
+#include "nephele/error.h"
 #include "nephele/overlay_mask.h"
+#include "nephele/plot.h"
 
 #include <cstdio>
 #include <cstdlib>
@@ -149,17 +151,24 @@ void writeCurve() {
     for (const CurvePoint& p : curve()) std::fprintf(f, "%s,%d,%.4f,%.4f\n", p.method.c_str(), p.metaballs, p.psnr, p.seconds);
     std::fclose(f);
     std::printf("wrote psnr_curve.csv\n");
-    if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
-        std::printf("gnuplot not found: no psnr_curve.png (apt-get install gnuplot-nox)\n");
-        return;
+    std::vector<PlotSeries> series;
+    for (const char* m : {"paper", "mp", "refined"}) {
+        PlotSeries s{m, {}, {}};
+        for (const CurvePoint& p : curve())
+            if (p.method == m) s.x.push_back(p.metaballs), s.y.push_back(p.psnr);
+        series.push_back(s);
     }
-    const char* script =
-        "gnuplot -e \"set terminal pngcairo size 800,500; set output 'psnr_curve.png'; set datafile separator ',';"
-        " set logscale x 2; set grid; set key top left; set xlabel 'metaballs'; set ylabel 'PSNR (dB)';"
-        " set title 'Irma IR 1215Z (720x480, overlays masked): PSNR against metaball count';"
-        " plot for [m in 'paper mp refined'] 'psnr_curve.csv' using 2:(stringcolumn(1) eq m ? \\$3 : 1/0)"
-        " with linespoints lw 2 title m\"";
-    if (std::system(script) == 0) std::printf("wrote psnr_curve.png\n");
+    PlotOptions po;
+    po.title = "Irma IR 1215Z (720x480, overlays masked): PSNR against metaball count";
+    po.xLabel = "metaballs";
+    po.yLabel = "PSNR (dB)";
+    po.logX = true;
+    try {
+        writeLinePlot("psnr_curve.png", series, po);
+        std::printf("wrote psnr_curve.png\n");
+    } catch (const Error& e) {
+        std::printf("%s\n", e.what());
+    }
 }
 
 }  // namespace

@@ -16,6 +16,7 @@ packages=(
   libopencv-dev                     # optical flow between frames (DIS)
   libtinyxml2-dev                   # SVG flow curves
   ffmpeg                            # H.264 video of animations
+  gnuplot-nox                       # PNG plots (fit --plot, benchmarks)
   libopenvdb-dev libboost-iostreams-dev libopenvdb-tools  # OpenVDB export (vdb_print for tests)
   libgtest-dev libgmock-dev         # tests
   libbenchmark-dev                  # benchmarks

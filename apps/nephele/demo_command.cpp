@@ -4,6 +4,7 @@
 
 #include "nephele/animate.h"
 #include "nephele/error.h"
+#include "nephele/file_io.h"
 #include "nephele/fit.h"
 #include "nephele/overlay_mask.h"
 #include "nephele/render.h"
@@ -134,6 +135,36 @@ int runDemo(const DemoArgs& a) {
     if (haveFfmpeg) ao.video = (out / "irma_animation.mp4").string();
     AnimationReport anim = renderAnimation(models, frames, modelPaths, fs::exists(sea) ? loadGround(sea) : ground, ao);
 
+    // 5. A page that shows the whole pipeline at a glance.
+    int moved = 0, faded = 0, appeared = 0;
+    for (const IntervalReport& r : anim.intervals) moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
+    auto figure = [](const std::string& src, const std::string& caption) {
+        return fmt::format("<figure><img src=\"{}\"><figcaption>{}</figcaption></figure>\n", src, caption);
+    };
+    std::string html =
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>nephele demo</title><style>"
+        "body{font-family:sans-serif;max-width:1400px;margin:2em auto;background:#111;color:#ddd}"
+        "figure{display:inline-block;margin:0.5em;vertical-align:top}img,video{max-width:660px}"
+        "figcaption{max-width:660px;font-size:0.9em}</style></head><body>\n"
+        "<h1>nephele: metaball clouds from a satellite image</h1>\n<p>Hurricane Irma, GOES-East infrared, "
+        "2017-09-07 12:15Z (NOAA). Metaballs fitted after Dobashi et al. 1999, rendered and animated.</p>\n";
+    html += figure("irma_source.png", fmt::format("The fitted intensities (overlays masked: {} pixels counted).", result.error.pixels));
+    html += figure("irma_synth.png", fmt::format("Synthesized image (Eq. 6) of {} metaballs, refined fit: PSNR {:.2f} dB, {:.2f} s.",
+                                                 result.model.metaballs.size(), result.error.psnrDb, result.seconds));
+    html += figure("irma_residual.png", "Residual: red where the image is brighter than the fit, blue where darker, grey masked.");
+    html += figure("irma_paper_synth.png", fmt::format("The paper's search (Sect. 3.3), same count: PSNR {:.2f} dB, {:.2f} s.",
+                                                       paper.error.psnrDb, paper.seconds));
+    html += figure("irma_oblique.png", fmt::format("Oblique view, sun 20 degrees above the horizon, over a Blue Marble ground "
+                                                   "(1280x720, {:.2f} s).", obliqueRender.stats.seconds));
+    html += figure("irma_satellite.png", fmt::format("The satellite's view with the sun overhead ({:.2f} s).", satelliteRender.stats.seconds));
+    if (!ao.video.empty())
+        html += fmt::format("<figure><video src=\"irma_animation.mp4\" controls loop autoplay muted></video><figcaption>"
+                            "Five frames 10:15Z-14:15Z, an hour apart, animated along the optical flow (Sect. 4): {} metaballs "
+                            "moved, {} faded out, {} appeared; {:.2f} s per frame.</figcaption></figure>\n",
+                            moved, faded, appeared, anim.secondsPerFrame);
+    html += "</body></html>\n";
+    writeFileAtomic((out / "index.html").string(), html);
+
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
                fs::path(frame).filename().string(), inputs.target.width, inputs.target.height, result.error.pixels,
                result.threshold, result.backgroundValue.value_or(0.0f));
@@ -142,13 +173,12 @@ int runDemo(const DemoArgs& a) {
                    r.error.mse, r.error.psnrDb, r.seconds);
     fmt::print("  renders: oblique 1280x720, sun 20 deg, {:.2f} s; satellite view 720x480, sun overhead, {:.2f} s\n",
                obliqueRender.stats.seconds, satelliteRender.stats.seconds);
-    int moved = 0, faded = 0, appeared = 0;
-    for (const IntervalReport& r : anim.intervals) moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
     fmt::print("  animation: 5 frames 1015Z-1415Z, {} frames 640x360, {:.2f} s per frame; metaballs moved {}, faded {}, appeared {};\n"
                "    largest frame-to-frame change {:.2f}x the median{}\n",
                anim.lastFrame - anim.firstFrame + 1, anim.secondsPerFrame, moved, faded, appeared,
                anim.medianChange > 0 ? anim.maxChange / anim.medianChange : 0.0,
                haveFfmpeg ? "" : " (ffmpeg not installed: no MP4)");
+    fmt::print("  open {} for the whole pipeline at a glance\n", (out / "index.html").string());
     fmt::print("  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
                "    irma_oblique.png, irma_satellite.png, irma_animation.mp4, animation/frame_*.png,\n"
                "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png\n",

@@ -3,6 +3,10 @@
 #include "common_flags.h"
 
 #include "nephele/fit.h"
+#include "nephele/file_io.h"
+#include "nephele/plot.h"
+
+#include <cmath>
 
 #include <memory>
 
@@ -13,7 +17,7 @@ namespace nephele::cli {
 namespace {
 
 struct FitArgs {
-    std::string image;
+    std::string image, plot;
     FitOutputPaths out;
     FitFlags fit;
     RunFlags run;
@@ -23,15 +27,48 @@ int runFit(const FitArgs& a) {
     auto scope = applyRunFlags(a.run);
     FitOutputPaths paths = a.out;
     checkFitOutputs(paths);  // fail now, not after a long fit
+    if (!a.plot.empty()) checkOutputPath(a.plot);
     FitInputs inputs = loadFitInputs(toFitInputSpec(a.fit, a.image));
     FitOptions options = toFitOptions(a.fit);
-    options.progress = makeFitProgress(a.run.quiet, options.maxMetaballs);
+    auto line = makeFitProgress(a.run.quiet, options.maxMetaballs);
+    // The plot: the first greedy pass point by point (about 1% apart in count), then each later
+    // report (the refined method's rounds) as a point.
+    PlotSeries psnr{"PSNR, greedy pass (dB)", {}, {}}, mse{"MSE, greedy pass", {}, {}, true};
+    PlotSeries rounds{"PSNR after each refinement round", {}, {}, false, true};
+    bool firstPass = true;
+    int lastCount = 0;
+    options.progress = [&](const FitProgress& p) {
+        line(p);
+        if (a.plot.empty()) return;
+        const double db = p.mse > 0 ? 10 * std::log10(1 / p.mse) : 99;
+        if (firstPass && p.metaballs <= lastCount) firstPass = false;  // a report without growth: a round
+        lastCount = p.metaballs;
+        if (firstPass) {
+            if (psnr.x.empty() || p.metaballs >= psnr.x.back() * 1.01 + 1) {
+                psnr.x.push_back(p.metaballs), psnr.y.push_back(db);
+                mse.x.push_back(p.metaballs), mse.y.push_back(p.mse);
+            }
+        } else if (rounds.x.empty() || p.metaballs >= rounds.x.back()) {
+            rounds.x.push_back(p.metaballs), rounds.y.push_back(db);
+        }
+    };
     spdlog::info("{}: {}x{} pixels, {} masked; pixel size {:.4g} km ({})", a.image, inputs.target.width,
                  inputs.target.height, inputs.target.size() - inputs.target.validCount(), inputs.pixelSizeKm,
                  inputs.pixelSizeSource);
     FitResult result = fitMetaballs(inputs, options);
     options.progress = nullptr;
     writeFitOutputs(result, inputs, paths);
+    if (!a.plot.empty()) {
+        PlotOptions po;
+        po.title = fmt::format("{} ({}): PSNR against metaball count", a.image, result.model.source.method);
+        po.xLabel = "metaballs";
+        po.yLabel = "PSNR (dB)";
+        po.y2Label = "MSE";
+        po.logX = po.logY2 = true;
+        std::vector<PlotSeries> series{psnr, mse};
+        if (!rounds.x.empty()) series.push_back(rounds);
+        writeLinePlot(a.plot, series, po);
+    }
     spdlog::info("fit ({}): threshold {:.4f}{}, background {}, {} metaballs, MSE {:.4e}, PSNR {:.2f} dB, {:.2f} s",
                  result.model.source.method, result.threshold, result.thresholdEstimated ? " (estimated)" : "",
                  result.backgroundValue ? fmt::format("{:.4f}{}", *result.backgroundValue,
@@ -52,6 +89,7 @@ Command makeFitCommand(CLI::App& root) {
     app->add_option("-o,--output", args->out.model, "Model file to write (JSON)")->required();
     app->add_option("--report", args->out.report, "Also write a JSON report: size, metaballs, MSE, PSNR, seconds, ...");
     app->add_option("--synth", args->out.synth, "Also write the synthesized image of Eq. 6 (PNG)");
+    app->add_option("--plot", args->plot, "Also write a PNG plot of PSNR against metaball count during the fit (gnuplot)");
     app->add_option("--residual", args->out.residual, "Also write the signed residual (PNG; red = under-fit, blue = over-fit)");
     addFitFlags(*app, args->fit);
     addRunFlags(*app, args->run);

@@ -23,6 +23,7 @@ add_library(nephele_lib STATIC
   background.h   background.cpp
   vdb_export.h   vdb_export.cpp
   heights.h      heights.cpp
+  plot.h         plot.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 

@@ -143,6 +143,13 @@ else
   echo "note: vdb_print not installed (libopenvdb-tools): the export was not read back by OpenVDB's tool"
 fi
 
+# The fit's plot (gnuplot) when gnuplot is installed.
+if command -v gnuplot >/dev/null 2>&1; then
+  "$nephele" fit "$f2" -o "$tmp/plotted.json" --pixel-size 8 --max-metaballs 200 --plot "$tmp/fit_plot.png" --quiet && [ -s "$tmp/fit_plot.png" ] \
+    && passed=$((passed + 1)) || { echo "FAIL: fit --plot"; failed=$((failed + 1)); }
+fi
+expect 1 "nodir/p.png" -- "$nephele" fit "$f2" -o "$tmp/p.json" --plot "$tmp/nodir/p.png"
+
 # Help for every command.
 for c in fit render animate export background mask demo; do
   "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
