@@ -146,6 +146,10 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
         ->check(CLI::Range(0.0f, 10.0f))
         ->capture_default_str();
     app.add_option("--exposure", o.exposureEv, "Exposure in stops for PNG output")->capture_default_str();
+    app.add_option("--vertical-exaggeration", o.verticalExaggeration,
+                   "Multiply heights and thicknesses by this (clouds are a thin layer: 3-5 shows their relief)")
+        ->check(CLI::Range(0.1f, 100.0f))
+        ->capture_default_str();
     app.add_option("--voxel-size", f.voxelKm, "Horizontal spacing of the density lattice in km (default: the pixel size)")
         ->check(CLI::PositiveNumber);
 }

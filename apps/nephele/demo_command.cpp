@@ -92,6 +92,7 @@ int runDemo(const DemoArgs& a) {
     oblique.sunAzimuthDeg = 110;
     oblique.sunElevationDeg = 20;
     oblique.exposureEv = 1.0f;
+    oblique.verticalExaggeration = 3.0f;  // a 16 km layer over 5800 km: shown 3x taller
     std::string sea = (samples / "irma_sector_bmng_august.png").string();
     RenderResult obliqueRender = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, oblique);
     writeRender((out / "irma_oblique.png").string(), obliqueRender.radiance, oblique.exposureEv);
@@ -154,8 +155,8 @@ int runDemo(const DemoArgs& a) {
     html += figure("irma_residual.png", "Residual: red where the image is brighter than the fit, blue where darker, grey masked.");
     html += figure("irma_paper_synth.png", fmt::format("The paper's search (Sect. 3.3), same count: PSNR {:.2f} dB, {:.2f} s.",
                                                        paper.error.psnrDb, paper.seconds));
-    html += figure("irma_oblique.png", fmt::format("Oblique view, sun 20 degrees above the horizon, over a Blue Marble ground "
-                                                   "(1280x720, {:.2f} s).", obliqueRender.stats.seconds));
+    html += figure("irma_oblique.png", fmt::format("Oblique view, sun 20 degrees above the horizon, heights exaggerated 3x, over a "
+                                                   "Blue Marble ground (1280x720, {:.2f} s).", obliqueRender.stats.seconds));
     html += figure("irma_satellite.png", fmt::format("The satellite's view with the sun overhead ({:.2f} s).", satelliteRender.stats.seconds));
     if (!ao.video.empty())
         html += fmt::format("<figure><video src=\"irma_animation.mp4\" controls loop autoplay muted></video><figcaption>"

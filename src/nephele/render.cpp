@@ -221,8 +221,16 @@ Camera renderCamera(const CloudModel& model, const RenderOptions& o) {
     return makeLookAtCamera(o.eye, o.target, o.fovDeg, o.width, o.height);
 }
 
-RenderResult renderModel(const CloudModel& model, const RgbImage& groundImage, const RenderOptions& o) {
+RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, const RenderOptions& o) {
     const auto start = std::chrono::steady_clock::now();
+    if (!(o.verticalExaggeration > 0)) throw Error("vertical exaggeration must be > 0");
+    CloudModel exaggerated;
+    if (o.verticalExaggeration != 1.0f) {
+        exaggerated = source;
+        exaggerated.verticalScale *= o.verticalExaggeration;
+        for (Metaball& m : exaggerated.metaballs) m.center[2] *= o.verticalExaggeration;
+    }
+    const CloudModel& model = o.verticalExaggeration != 1.0f ? exaggerated : source;
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
     RenderResult result;
     Lattice rho = buildDensityLattice(model, o.volume);

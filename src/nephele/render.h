@@ -52,6 +52,9 @@ struct RenderOptions {
     VolumeOptions volume;
     float stepVoxels = 0.5f;    // view-ray step, in voxels along the ray's dominant axis
     std::optional<Camera> camera;  // overrides view (animations keep one camera for all frames)
+    // Heights and vertical semi-axes times this (1 = true scale). Weather clouds are a thin
+    // layer over thousands of km: exaggerating it shows their relief from an oblique camera.
+    float verticalExaggeration = 1.0f;
 };
 
 // The camera of options for model (its view, size, and the clouds' top for the oblique framing).

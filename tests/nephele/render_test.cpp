@@ -315,6 +315,30 @@ TEST(Render, WritesPngAndExr) {
 namespace nephele {
 namespace {
 
+TEST(Render, VerticalExaggerationScalesHeightsAndThicknesses) {
+    CloudModel m;
+    m.width = m.height = 32;
+    m.pixelSizeKm = 1.0;
+    m.verticalScale = 0.25f;
+    m.synthesis.backgroundValue = 0.3f;
+    m.metaballs = {{{16, 16, 3}, 8, 0.3f}, {{10, 12, 4}, 5, 0.3f}};
+    CloudModel tall = m;
+    tall.verticalScale *= 3;
+    for (Metaball& b : tall.metaballs) b.center[2] *= 3;
+    RenderOptions o;
+    o.view = View::lookAt;
+    o.width = 32;
+    o.height = 24;
+    o.eye = {16, 60, 20};
+    o.target = {16, 16, 2};
+    o.extinction = 1.0f;
+    RgbImage ground{2, 2, std::vector<float>(12, 0.3f)};
+    RenderResult a = renderModel(tall, ground, o);
+    o.verticalExaggeration = 3;
+    RenderResult b = renderModel(m, ground, o);
+    EXPECT_EQ(a.radiance.rgb, b.radiance.rgb);
+}
+
 TEST(Render, NoSpacingLosesTheClouds) {
     // Regression: rays entering through the lattice's top face were dropped when the number of
     // cell levels was a multiple of the macro block, so some spacings rendered no cloud at all.
