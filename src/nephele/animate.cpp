@@ -10,7 +10,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
-#include <regex>
+#include <cctype>
 
 #include <chrono>
 
@@ -131,18 +131,25 @@ CloudModel interpolateModel(const Interval& iv, float s) {
 }
 
 std::optional<double> hoursBetweenNames(const std::string& a, const std::string& b) {
+    // The last YYYYMMDD_HHMMZ in the file's name, as hours since the epoch.
     auto stamp = [](const std::string& name) -> std::optional<double> {
-        static const std::regex re("(\\d{4})(\\d{2})(\\d{2})_(\\d{2})(\\d{2})Z");
-        std::smatch m;
-        std::string base = std::filesystem::path(name).filename().string();
-        if (!std::regex_search(base, m, re)) return std::nullopt;
-        std::tm t{};
-        t.tm_year = std::stoi(m[1]) - 1900;
-        t.tm_mon = std::stoi(m[2]) - 1;
-        t.tm_mday = std::stoi(m[3]);
-        t.tm_hour = std::stoi(m[4]);
-        t.tm_min = std::stoi(m[5]);
-        return double(timegm(&t)) / 3600.0;
+        const std::string base = std::filesystem::path(name).filename().string();
+        auto digits = [&](size_t at, size_t n) {
+            for (size_t k = 0; k < n; ++k)
+                if (at + k >= base.size() || !std::isdigit(static_cast<unsigned char>(base[at + k]))) return false;
+            return true;
+        };
+        for (size_t i = base.size(); i-- > 0;) {
+            if (i + 14 > base.size() || !digits(i, 8) || base[i + 8] != '_' || !digits(i + 9, 4) || base[i + 13] != 'Z') continue;
+            std::tm t{};
+            t.tm_year = std::stoi(base.substr(i, 4)) - 1900;
+            t.tm_mon = std::stoi(base.substr(i + 4, 2)) - 1;
+            t.tm_mday = std::stoi(base.substr(i + 6, 2));
+            t.tm_hour = std::stoi(base.substr(i + 9, 2));
+            t.tm_min = std::stoi(base.substr(i + 11, 2));
+            return double(timegm(&t)) / 3600.0;
+        }
+        return std::nullopt;
     };
     auto ta = stamp(a), tb = stamp(b);
     if (!ta || !tb) return std::nullopt;
