@@ -66,10 +66,6 @@ int runAnimate(AnimateArgs& a) {
             models.push_back(std::move(r.model));
             modelPaths.push_back(path);
         }
-        const CloudModel& m = models.back();
-        if (m.width != models.front().width || m.height != models.front().height)
-            throw fileError(in, fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame", m.width,
-                                            m.height, a.inputs.front(), models.front().width, models.front().height));
     }
 
     // 2-4. Flow, matching, frames, video (the library does the work).

@@ -165,18 +165,12 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
         for (char ch : s) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
         return q + "'";
     };
-    std::string tmp = output + ".tmp.mp4";
-    std::string cmd = fmt::format("ffmpeg -y -loglevel error -framerate {} -start_number {} -i {} -c:v libx264 -pix_fmt yuv420p "
-                                  "-movflags +faststart {} </dev/null",
-                                  fps, firstFrame, quote(frameDir + "/frame_%04d.png"), quote(tmp));
-    if (std::system(cmd.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        throw fileError(output, "ffmpeg failed to encode the frames");
-    }
-    if (std::rename(tmp.c_str(), output.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        throw fileError(output, "cannot rename the temporary video into place");
-    }
+    writeFileAtomicWith(output, ".mp4", [&](const std::string& tmp) {
+        std::string cmd = fmt::format("ffmpeg -y -loglevel error -framerate {} -start_number {} -i {} -c:v libx264 "
+                                      "-pix_fmt yuv420p -movflags +faststart {} </dev/null",
+                                      fps, firstFrame, quote(frameDir + "/frame_%04d.png"), quote(tmp));
+        if (std::system(cmd.c_str()) != 0) throw fileError(output, "ffmpeg failed to encode the frames");
+    });
 }
 
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,

@@ -81,6 +81,28 @@ void writeFileAtomic(const std::string& path, const std::string& text) {
     writeFileAtomic(path, std::span<const char>(text.data(), text.size()));
 }
 
+void writeFileAtomicWith(const std::string& path, const std::string& suffix,
+                         const std::function<void(const std::string& temporary)>& write) {
+    checkOutputPath(path);
+    const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + suffix;
+    try {
+        write(tmp);
+    } catch (const Error& e) {
+        std::remove(tmp.c_str());
+        throw;
+    } catch (const std::exception& e) {
+        std::remove(tmp.c_str());
+        throw fileError(path, e.what());
+    }
+    std::error_code ec;
+    if (!fs::exists(tmp, ec)) throw fileError(path, "the writer produced no file");
+    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+        int err = errno;
+        std::remove(tmp.c_str());
+        throw fileError(path, std::string("cannot rename the temporary file into place: ") + std::strerror(err));
+    }
+}
+
 std::string readFile(const std::string& path) {
     std::error_code ec;
     if (!fs::exists(path, ec)) throw fileError(path, "file not found");

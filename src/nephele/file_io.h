@@ -1,6 +1,7 @@
 // file_io.h: outputs that are never half-written, and early checks on output paths.
 #pragma once
 
+#include <functional>
 #include <span>
 #include <string>
 
@@ -10,6 +11,13 @@ namespace nephele {
 // so a failure never leaves a partial file. Throws Error naming path.
 void writeFileAtomic(const std::string& path, std::span<const char> bytes);
 void writeFileAtomic(const std::string& path, const std::string& text);
+
+// For writers that only take a file name (OpenEXR, OpenVDB, ffmpeg, gnuplot): calls
+// write(temporary) with a temporary name beside path (ending in suffix, so tools that go by the
+// extension see the right one), then renames it over path. On any failure the temporary is
+// removed and Error names path (with what the writer threw).
+void writeFileAtomicWith(const std::string& path, const std::string& suffix,
+                         const std::function<void(const std::string& temporary)>& write);
 
 // Throws Error naming path unless its folder exists and is writable. Call before long work.
 void checkOutputPath(const std::string& path);

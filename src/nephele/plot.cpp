@@ -29,39 +29,33 @@ void writeLinePlot(const std::string& path, const std::vector<PlotSeries>& serie
     if (std::system("command -v gnuplot >/dev/null 2>&1") != 0)
         throw fileError(path, "gnuplot is not installed (apt-get install gnuplot-nox): cannot draw the plot");
     namespace fs = std::filesystem;
-    const std::string base = path + fmt::format(".tmp.{}", ::getpid());
-    const std::string data = base + ".dat", script = base + ".gp", png = base + ".png";
-    {
-        std::ofstream d(data);
-        for (const PlotSeries& s : series) {
-            for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) d << s.x[i] << ' ' << s.y[i] << '\n';
-            d << "\n\n";  // a gnuplot data block per series
+    writeFileAtomicWith(path, ".png", [&](const std::string& png) {
+        const std::string data = png + ".dat", script = png + ".gp";
+        {
+            std::ofstream d(data);
+            for (const PlotSeries& s : series) {
+                for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) d << s.x[i] << ' ' << s.y[i] << '\n';
+                d << "\n\n";  // a gnuplot data block per series
+            }
+            std::ofstream g(script);
+            g << "set terminal pngcairo size " << o.width << "," << o.height << "\n"
+              << "set termoption noenhanced\n"
+              << "set output " << gq(png) << "\nset grid\nset key bottom right\n"
+              << "set title " << gq(o.title) << "\nset xlabel " << gq(o.xLabel) << "\nset ylabel " << gq(o.yLabel) << "\n";
+            if (o.logX) g << "set logscale x\n";
+            if (!o.y2Label.empty()) g << "set y2label " << gq(o.y2Label) << "\nset y2tics\nset ytics nomirror\n";
+            if (o.logY2) g << "set logscale y2\n";
+            g << "plot ";
+            for (size_t k = 0; k < series.size(); ++k)
+                g << (k ? ", " : "") << gq(data) << " index " << k << (series[k].secondAxis ? " axes x1y2" : "")
+                  << (series[k].points ? " with points pt 7 ps 1.5" : " with lines lw 2") << " title " << gq(series[k].title);
+            g << "\n";
         }
-        std::ofstream g(script);
-        g << "set terminal pngcairo size " << o.width << "," << o.height << "\n"
-          << "set termoption noenhanced\n"
-          << "set output " << gq(png) << "\nset grid\nset key bottom right\n"
-          << "set title " << gq(o.title) << "\nset xlabel " << gq(o.xLabel) << "\nset ylabel " << gq(o.yLabel) << "\n";
-        if (o.logX) g << "set logscale x\n";
-        if (!o.y2Label.empty()) g << "set y2label " << gq(o.y2Label) << "\nset y2tics\nset ytics nomirror\n";
-        if (o.logY2) g << "set logscale y2\n";
-        g << "plot ";
-        for (size_t k = 0; k < series.size(); ++k)
-            g << (k ? ", " : "") << gq(data) << " index " << k << (series[k].secondAxis ? " axes x1y2" : "")
-              << (series[k].points ? " with points pt 7 ps 1.5" : " with lines lw 2") << " title " << gq(series[k].title);
-        g << "\n";
-    }
-    int status = std::system(fmt::format("gnuplot {} 2>/dev/null", gq(script)).c_str());
-    std::remove(data.c_str());
-    std::remove(script.c_str());
-    if (status != 0 || !fs::exists(png)) {
-        std::remove(png.c_str());
-        throw fileError(path, "gnuplot failed to draw the plot");
-    }
-    if (std::rename(png.c_str(), path.c_str()) != 0) {
-        std::remove(png.c_str());
-        throw fileError(path, "cannot rename the temporary plot into place");
-    }
+        int status = std::system(fmt::format("gnuplot {} 2>/dev/null", gq(script)).c_str());
+        std::remove(data.c_str());
+        std::remove(script.c_str());
+        if (status != 0) throw fileError(path, "gnuplot failed to draw the plot");
+    });
 }
 
 }  // namespace nephele

@@ -293,24 +293,18 @@ void writeRender(const std::string& path, const RgbImage& radiance, float exposu
         return;
     }
     if (ext != ".exr") throw fileError(path, "unknown image type; use .png (tone-mapped) or .exr (linear)");
-    checkOutputPath(path);
     std::vector<Imf::Rgba> pixels(size_t(radiance.width) * size_t(radiance.height));
     for (size_t i = 0; i < pixels.size(); ++i)
         pixels[i] = Imf::Rgba(radiance.rgb[3 * i], radiance.rgb[3 * i + 1], radiance.rgb[3 * i + 2], 1.0f);
-    // OpenEXR writes to a file name: write a temporary beside the target, then rename it.
-    std::string tmp = path + fmt::format(".tmp.{}", ::getpid());
-    try {
-        Imf::RgbaOutputFile file(tmp.c_str(), radiance.width, radiance.height, Imf::WRITE_RGBA);
-        file.setFrameBuffer(pixels.data(), 1, size_t(radiance.width));
-        file.writePixels(radiance.height);
-    } catch (const std::exception& e) {
-        std::remove(tmp.c_str());
-        throw fileError(path, std::string("cannot write EXR: ") + e.what());
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        throw fileError(path, "cannot rename the temporary EXR into place");
-    }
+    writeFileAtomicWith(path, ".exr", [&](const std::string& tmp) {
+        try {
+            Imf::RgbaOutputFile file(tmp.c_str(), radiance.width, radiance.height, Imf::WRITE_RGBA);
+            file.setFrameBuffer(pixels.data(), 1, size_t(radiance.width));
+            file.writePixels(radiance.height);
+        } catch (const std::exception& e) {
+            throw fileError(path, std::string("cannot write EXR: ") + e.what());
+        }
+    });
 }
 
 }  // namespace nephele

@@ -27,7 +27,7 @@ void initOpenVdb() {
 
 VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options) {
     initOpenVdb();
-    checkOutputPath(path);
+    checkOutputPath(path);  // before the work
     VolumeOptions vo;
     if (options.voxelKm > 0) {
         // Keep the default's vertical-to-horizontal ratio.
@@ -84,20 +84,15 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     stats.voxelZKm = float(hz);
     stats.maxDensity = maxDensity;
 
-    // OpenVDB writes to a file name: a temporary beside the target, then a rename.
-    std::string tmp = path + fmt::format(".tmp.{}.vdb", ::getpid());
-    try {
-        openvdb::io::File file(tmp);
-        file.write({grid});
-        file.close();
-    } catch (const std::exception& e) {
-        std::remove(tmp.c_str());
-        throw fileError(path, std::string("cannot write the OpenVDB file: ") + e.what());
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        throw fileError(path, "cannot rename the temporary file into place");
-    }
+    writeFileAtomicWith(path, ".vdb", [&](const std::string& tmp) {
+        try {
+            openvdb::io::File file(tmp);
+            file.write({grid});
+            file.close();
+        } catch (const std::exception& e) {
+            throw fileError(path, std::string("cannot write the OpenVDB file: ") + e.what());
+        }
+    });
     return stats;
 }
 

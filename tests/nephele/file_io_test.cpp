@@ -48,3 +48,30 @@ TEST(ReadFile, MissingIsNamed) {
 
 }  // namespace
 }  // namespace nephele
+
+namespace nephele {
+namespace {
+
+TEST(WriteFileAtomicWith, RenamesOnSuccessAndLeavesNothingOnFailure) {
+    test::TempDir dir;
+    const std::string path = dir.file("out.bin");
+    writeFileAtomicWith(path, ".bin", [](const std::string& tmp) { test::writeText(tmp, "data"); });
+    EXPECT_EQ(readFile(path), "data");
+    try {
+        writeFileAtomicWith(path, ".bin", [](const std::string& tmp) {
+            test::writeText(tmp, "half");
+            throw std::runtime_error("disk full");
+        });
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
+        EXPECT_NE(std::string(e.what()).find("disk full"), std::string::npos);
+    }
+    EXPECT_EQ(readFile(path), "data");  // the earlier output is intact
+    int files = 0;
+    for (auto& entry : std::filesystem::directory_iterator(dir.path())) files += entry.is_regular_file();
+    EXPECT_EQ(files, 1);  // no temporary left
+}
+
+}  // namespace
+}  // namespace nephele
