@@ -30,6 +30,7 @@ struct AnimateArgs {
     std::string outDir, flow = "auto", frames, video;
     float influence = 50, matchDistance = 6;
     int framesPerInterval = 4;
+    bool force = false;
     double intervalHours = 1.0, fps = 24;
     FitFlags fit;
     RenderFlags render;
@@ -78,6 +79,7 @@ int runAnimate(AnimateArgs& a) {
     ao.intervalHours = a.intervalHours;
     ao.render = toRenderOptions(a.render, models.front());
     ao.video = a.video;
+    ao.force = a.force;
     ao.fps = a.fps;
     const int total = frameCount(int(models.size()), a.framesPerInterval);
     if (!a.frames.empty()) {
@@ -101,8 +103,9 @@ int runAnimate(AnimateArgs& a) {
     if (rep.medianChange > 0)
         spdlog::info("frame-to-frame change (mean |difference| of 8-bit values): median {:.3f}, max {:.3f} ({:.2f}x the median)",
                      rep.medianChange, rep.maxChange, rep.maxChange / rep.medianChange);
-    spdlog::info("wrote frames {}..{} of {} to {} ({:.2f} s per frame){}", rep.firstFrame, rep.lastFrame, rep.totalFrames,
-                 a.outDir, rep.secondsPerFrame, a.video.empty() ? "" : ", and " + a.video);
+    spdlog::info("wrote frames {}..{} of {} to {} ({:.2f} s per frame, {} kept from an earlier run){}", rep.firstFrame,
+                 rep.lastFrame, rep.totalFrames, a.outDir, rep.secondsPerFrame, rep.keptFrames,
+                 a.video.empty() ? "" : ", and " + a.video);
     return 0;
 }
 
@@ -127,6 +130,7 @@ Command makeAnimateCommand(CLI::App& root) {
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
     app->add_option("--frames", args->frames, "Render only frames A to B (inclusive), e.g. for a render farm");
+    app->add_flag("--force", args->force, "Re-render frames that already exist in the folder (default: keep them and resume)");
     app->add_option("--video", args->video, "Also encode the frames as an H.264 MP4 with ffmpeg");
     app->add_option("--fps", args->fps, "Video frame rate")->check(CLI::PositiveNumber)->capture_default_str();
     addFitFlags(*app, args->fit);

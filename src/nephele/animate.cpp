@@ -233,12 +233,19 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
     std::vector<double> changes;
     std::vector<uint8_t> previous;
     for (int f = first; f <= last; ++f) {
+        const std::string framePath = (std::filesystem::path(a.outDir) / fmt::format("frame_{:04d}.png", f)).string();
+        // Frames are written atomically, so one that exists is complete: keep it (resume).
+        if (!a.force && std::filesystem::exists(framePath)) {
+            ++report.keptFrames;
+            previous.clear();
+            if (a.progress) a.progress(f - first + 1, last - first + 1);
+            continue;
+        }
         FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
         CloudModel frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
         RenderResult r = renderModel(frameModel, ground, ro);
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
-        writePngRgb((std::filesystem::path(a.outDir) / fmt::format("frame_{:04d}.png", f)).string(), r.radiance.width,
-                    r.radiance.height, rgb);
+        writePngRgb(framePath, r.radiance.width, r.radiance.height, rgb);
         if (!previous.empty()) {
             double sum = 0;
             for (size_t i = 0; i < rgb.size(); ++i) sum += std::abs(int(rgb[i]) - int(previous[i]));
@@ -251,7 +258,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
     report.firstFrame = first;
     report.lastFrame = last;
     report.totalFrames = total;
-    report.secondsPerFrame = seconds / double(last - first + 1);
+    report.secondsPerFrame = seconds / double(std::max(1, last - first + 1 - report.keptFrames));
     if (!changes.empty()) {
         std::vector<double> sorted = changes;
         std::sort(sorted.begin(), sorted.end());
@@ -261,7 +268,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
     if (!a.video.empty()) writeVideo(a.outDir, first, a.fps, a.video);
 
     nlohmann::json j = {{"inputs", names}, {"flow", a.flow}, {"frames_per_interval", a.framesPerInterval},
-                        {"frames", {{"first", first}, {"last", last}, {"total", total}}},
+                        {"frames", {{"first", first}, {"last", last}, {"total", total}, {"kept", report.keptFrames}}},
                         {"seconds_per_frame", report.secondsPerFrame},
                         {"frame_change", {{"median", report.medianChange}, {"max", report.maxChange}}}};
     for (const IntervalReport& r : report.intervals)

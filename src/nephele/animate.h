@@ -62,6 +62,7 @@ struct AnimationOptions {
     double intervalHours = 1.0;    // when the names carry no time stamp
     int firstFrame = 0, lastFrame = -1;  // -1: the last frame
     RenderOptions render;
+    bool force = false;            // re-render frames that already exist in outDir (else kept: resume)
     std::string video;             // MP4 to write, or empty
     double fps = 24;
     std::function<void(int done, int total)> progress;
@@ -76,6 +77,7 @@ struct IntervalReport {
 struct AnimationReport {
     std::vector<IntervalReport> intervals;
     int firstFrame = 0, lastFrame = 0, totalFrames = 0;
+    int keptFrames = 0;  // frames found complete in outDir and not re-rendered
     double secondsPerFrame = 0;
     // Mean absolute change of the 8-bit frames between consecutive frames: median and largest.
     double medianChange = 0, maxChange = 0;

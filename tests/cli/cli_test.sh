@@ -102,6 +102,14 @@ for f in 1 2 3; do
 done
 no_file "$tmp/part/frame_0000.png"
 no_file "$tmp/part/frame_0004.png"
+# Resume: a second run keeps the frames already there (unless --force) and completes the rest.
+touch -d '2000-01-01' "$tmp/part/frame_0002.png"
+"$nephele" animate "$f1" "$f2" "$f3" -o "$tmp/part" "${anim_flags[@]}" || { echo "FAIL: animate resume"; failed=$((failed + 1)); }
+[ "$(stat -c %Y "$tmp/part/frame_0002.png")" = "$(date -d '2000-01-01' +%s)" ] && passed=$((passed + 1)) || { echo "FAIL: resume re-rendered a kept frame"; failed=$((failed + 1)); }
+cmp -s "$tmp/full/frame_0004.png" "$tmp/part/frame_0004.png" && passed=$((passed + 1)) || { echo "FAIL: resumed frame 4 differs"; failed=$((failed + 1)); }
+grep -q '"kept": 3' "$tmp/part/animation.json" && passed=$((passed + 1)) || { echo "FAIL: kept count"; failed=$((failed + 1)); }
+"$nephele" animate "$f1" "$f2" "$f3" -o "$tmp/part" "${anim_flags[@]}" --frames 2:2 --force || true
+[ "$(stat -c %Y "$tmp/part/frame_0002.png")" != "$(date -d '2000-01-01' +%s)" ] && passed=$((passed + 1)) || { echo "FAIL: --force kept the frame"; failed=$((failed + 1)); }
 printf '{"format": "nephele.flow", "version": 1, "curves": [[[0,0],[1' > "$tmp/bad_flow.json"
 expect 1 "bad_flow.json: not valid JSON" -- "$nephele" animate "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" -o "$tmp/a1" --flow "$tmp/bad_flow.json" --quiet
 printf '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 720 480"><rect width="5" height="5"/></svg>' > "$tmp/nopath.svg"
