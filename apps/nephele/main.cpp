@@ -2,6 +2,7 @@
 #include "commands.h"
 
 #include "nephele/error.h"
+#include "nephele/interrupt.h"
 
 #include <cstdio>
 #include <string>
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
     help->add_option("COMMAND", helpTopic, "The command to describe");
 
     std::string name = "nephele";
+    nephele::installInterruptHandler();
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -64,6 +66,9 @@ int main(int argc, char** argv) {
         name = "nephele " + c.app->get_name();
         try {
             return c.run();
+        } catch (const nephele::Interrupted&) {
+            std::fprintf(stderr, "%s: interrupted; outputs already written are complete, none is partial\n", name.c_str());
+            return 130;
         } catch (const UsageError& e) {
             std::fprintf(stderr, "%s: %s\nRun '%s --help' for usage.\n", name.c_str(), e.what(), name.c_str());
             return 2;

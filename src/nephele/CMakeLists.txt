@@ -24,6 +24,7 @@ add_library(nephele_lib STATIC
   vdb_export.h   vdb_export.cpp
   heights.h      heights.cpp
   plot.h         plot.cpp
+  interrupt.h    interrupt.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 

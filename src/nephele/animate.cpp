@@ -3,6 +3,7 @@
 #include "nephele/error.h"
 #include "nephele/file_io.h"
 #include "nephele/image.h"
+#include "nephele/interrupt.h"
 #include "nephele/synthesis.h"
 #include "nephele/volume.h"
 
@@ -233,6 +234,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
     std::vector<double> changes;
     std::vector<uint8_t> previous;
     for (int f = first; f <= last; ++f) {
+        checkInterrupt();
         const std::string framePath = (std::filesystem::path(a.outDir) / fmt::format("frame_{:04d}.png", f)).string();
         // Frames are written atomically, so one that exists is complete: keep it (resume).
         if (!a.force && std::filesystem::exists(framePath)) {

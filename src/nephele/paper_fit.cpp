@@ -1,5 +1,6 @@
 #include "nephele/paper_fit.h"
 
+#include "nephele/interrupt.h"
 #include "nephele/max_tracker.h"
 #include "nephele/surface_grid.h"
 #include "nephele/synthesis.h"
@@ -43,6 +44,7 @@ GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::sp
     const double mseScale = validPixels ? 1.0 / double(validPixels) : 0.0;
 
     while (int(out.metaballs.size()) < options.maxMetaballs && sumSq * mseScale >= options.tolerance) {
+        if ((out.metaballs.size() & 63) == 0) checkInterrupt();
         // Steps 2 and 6: the cloud pixel of largest residual.
         MaxTracker::Best best = tracker.best();
         if (!best.found || best.value <= 0) break;

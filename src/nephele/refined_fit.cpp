@@ -1,5 +1,6 @@
 #include "nephele/refined_fit.h"
 
+#include "nephele/interrupt.h"
 #include "nephele/max_tracker.h"
 #include "nephele/surface_grid.h"
 #include "nephele/synthesis.h"
@@ -260,6 +261,7 @@ double sweepByTiles(std::vector<Metaball>& balls, int w, int h, float reach, Fn&
     std::vector<double> changes(tiles.size(), 0.0);
     tbb::enumerable_thread_specific<std::vector<float>> scratch;
     for (int colour = 0; colour < 4; ++colour) {
+        checkInterrupt();
         std::vector<size_t> mine;
         for (int j = colour / 2; j < ty; j += 2)
             for (int i = colour % 2; i < tx; i += 2)
@@ -330,6 +332,7 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
         SurfaceGrid grid(w, h, options.maxRadius);
         for (size_t k = 0; k < balls.size(); ++k) grid.insert(balls[k], uint32_t(k));
         while (int(balls.size()) < options.maxMetaballs && res.mse(validPixels) >= options.tolerance) {
+            if ((balls.size() & 63) == 0) checkInterrupt();
             MaxTracker::Best best = tracker.best();
             if (!best.found || best.value <= 0) break;
             const int px = int(best.index % size_t(w)), py = int(best.index / size_t(w));

@@ -2,6 +2,7 @@
 
 #include "nephele/error.h"
 #include "nephele/file_io.h"
+#include "nephele/interrupt.h"
 
 #include <algorithm>
 #include <array>
@@ -262,6 +263,7 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     img.height = h;
     img.rgb.assign(size_t(w) * size_t(h) * 3, 0.0f);
     tbb::parallel_for(0, h, [&](int y) {
+        if (interrupted()) return;  // finish quickly; the caller throws below
         for (int x = 0; x < w; ++x) {
             Vec3 L = shade(scene, generateRay(cam, float(x) + 0.5f, float(y) + 0.5f));
             float* p = &img.rgb[(size_t(y) * size_t(w) + size_t(x)) * 3];
@@ -270,6 +272,7 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
             p[2] = L.z;
         }
     });
+    checkInterrupt();
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;
 }

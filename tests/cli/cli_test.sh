@@ -158,6 +158,24 @@ if command -v gnuplot >/dev/null 2>&1; then
 fi
 expect 1 "nodir/p.png" -- "$nephele" fit "$f2" -o "$tmp/p.json" --plot "$tmp/nodir/p.png"
 
+# Ctrl-C: a long animation stops within a second with status 130, frames written are whole
+# and no temporary file is left.
+"$nephele" animate "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" \
+  -o "$tmp/int" --frames-per-interval 400 --size 320x180 --quiet &
+pid=$!
+sleep 3
+kill -INT "$pid"
+start=$(date +%s%N)
+wait "$pid"
+status=$?
+elapsed_ms=$(( ($(date +%s%N) - start) / 1000000 ))
+if [ "$status" -eq 130 ] && [ "$elapsed_ms" -lt 2000 ]; then passed=$((passed + 1)); else echo "FAIL: Ctrl-C gave status $status after ${elapsed_ms} ms"; failed=$((failed + 1)); fi
+if ls "$tmp/int" | grep -q '\.tmp\.'; then echo "FAIL: temporary files left after Ctrl-C"; failed=$((failed + 1)); else passed=$((passed + 1)); fi
+for f in "$tmp"/int/frame_*.png; do
+  [ -e "$f" ] || continue
+  "$nephele" background "$f" "$f" -o "$tmp/check.png" --quiet 2>/dev/null || { echo "FAIL: $f unreadable after Ctrl-C"; failed=$((failed + 1)); }
+done
+
 # Help for every command.
 for c in fit render animate export background mask demo; do
   "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
