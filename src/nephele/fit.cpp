@@ -38,14 +38,16 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
     FitInputs in;
     in.imageName = spec.image;
     std::optional<Image> temperatures;
+    GeoInfo irGeo;
     if (spec.heights == HeightsMode::ir) {
         const std::string& irPath = spec.ir.empty() ? spec.image : spec.ir;
-        temperatures = brightnessTemperatureC(loadPhysicalBand(irPath, spec.load), irPath, spec.infrared);
+        PhysicalBand band = loadPhysicalBand(irPath, spec.load);
+        irGeo = band.geo;
+        temperatures = brightnessTemperatureC(band, irPath, spec.infrared);
     }
     if (spec.heights == HeightsMode::ir && spec.ir.empty()) {
         in.target = intensityFromTemperature(*temperatures, spec.infrared);
-        Image geo = loadImage(spec.image, spec.load);  // for the georeferencing
-        in.target.geo = geo.geo;
+        in.target.geo = irGeo;  // the image is the IR band itself
     } else {
         in.target = loadImage(spec.image, spec.load);
     }

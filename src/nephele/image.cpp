@@ -500,6 +500,7 @@ PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& option
     double scale = band->GetScale(&hasScale), offset = band->GetOffset(&hasOffset);
     for (double& v : out.values) v = v * (hasScale ? scale : 1.0) + (hasOffset ? offset : 0.0);
     out.valid = mask.valid;
+    out.geo = mask.geo;
     if (mask.width != out.width) out.valid.assign(out.values.size(), 1);
     for (size_t i = 0; i < out.values.size(); ++i)
         if (!std::isfinite(out.values[i])) out.valid[i] = 0;

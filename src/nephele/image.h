@@ -67,6 +67,7 @@ struct PhysicalBand {
     std::vector<double> values;
     std::vector<uint8_t> valid;
     std::string units;
+    GeoInfo geo;
 };
 PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& options = {});
 

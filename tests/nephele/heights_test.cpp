@@ -13,7 +13,7 @@ namespace nephele {
 namespace {
 
 TEST(CloudTopHeights, ConstructedTemperatures) {
-    PhysicalBand band{4, 1, {288.15, 255.65, 223.15, 150.0}, {1, 1, 1, 1}, "K"};
+    PhysicalBand band{4, 1, {288.15, 255.65, 223.15, 150.0}, {1, 1, 1, 1}, "K", {}};
     InfraredOptions o;
     Image t = brightnessTemperatureC(band, "t.nc", o);
     EXPECT_NEAR(t.pixels[0], 15.0f, 1e-4);
@@ -33,7 +33,7 @@ TEST(CloudTopHeights, ConstructedTemperatures) {
 }
 
 TEST(CloudTopHeights, UnitsAreNeverGuessed) {
-    PhysicalBand band{1, 1, {-20}, {1}, ""};
+    PhysicalBand band{1, 1, {-20}, {1}, "", {}};
     try {
         brightnessTemperatureC(band, "bt.nc", {});
         FAIL();
@@ -43,7 +43,7 @@ TEST(CloudTopHeights, UnitsAreNeverGuessed) {
     InfraredOptions c;
     c.units = TemperatureUnit::celsius;
     EXPECT_FLOAT_EQ(brightnessTemperatureC(band, "bt.nc", c).pixels[0], -20.0f);
-    PhysicalBand nan{1, 1, {0}, {0}, "K"};
+    PhysicalBand nan{1, 1, {0}, {0}, "K", {}};
     EXPECT_THROW(brightnessTemperatureC(nan, "nan.nc", {}), Error);  // all invalid
 }
 

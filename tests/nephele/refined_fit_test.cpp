@@ -106,14 +106,7 @@ TEST(RefinedFit, BeatsPaperOnASyntheticImage) {
 }
 
 TEST(RefinedFit, BeatsPaperOnARealFrame) {
-    OverlayMaskOptions mo;
-    mo.paletteIndices = parseIndexList("0-9");
-    mo.bottomRows = 13;
-    std::string frame = test::sample("irma_goes13_ir_20170907_1215Z.png");
-    FitInputSpec spec;
-    spec.image = frame;
-    FitInputs in = loadFitInputs(spec);
-    applyMask(in.target, makeOverlayMask({frame}, mo), "mask");
+    FitInputs in = test::maskedIrmaFrame();
     FitOptions o;
     o.maxMetaballs = 1500;
     o.tolerance = 1e-12;

@@ -227,15 +227,7 @@ TEST(Render, ShadowFallsWhereTheSunSays) {
 }
 
 TEST(Render, SatelliteViewWithOverheadSunResemblesTheSource) {
-    OverlayMaskOptions mo;
-    mo.paletteIndices = parseIndexList("0-9");
-    mo.bottomRows = 13;
-    std::string path = test::sample("irma_goes13_ir_20170907_1215Z.png");
-    FitInputSpec spec;
-    spec.image = path;
-    spec.pixelSizeKm = 8.0;
-    FitInputs in = loadFitInputs(spec);
-    applyMask(in.target, makeOverlayMask({path}, mo), "mask");
+    FitInputs in = test::maskedIrmaFrame();
     FitOptions fo;
     fo.maxMetaballs = 3000;
     FitResult fit = fitMetaballs(in, fo);

@@ -1,5 +1,7 @@
 #include "test_util.h"
 
+#include "nephele/overlay_mask.h"
+
 #include <fstream>
 #include <random>
 #include <stdexcept>
@@ -86,6 +88,19 @@ void writeGeoTiff(const std::string& path, int width, int height, double lon0, d
     srs.importFromEPSG(4326);
     ds->SetSpatialRef(&srs);
     copyTo(ds, path, "GTiff");
+}
+
+FitInputs maskedIrmaFrame() {
+    OverlayMaskOptions mo;
+    mo.paletteIndices = parseIndexList("0-9");
+    mo.bottomRows = 13;
+    const std::string frame = sample("irma_goes13_ir_20170907_1215Z.png");
+    FitInputSpec spec;
+    spec.image = frame;
+    spec.pixelSizeKm = 8.0;
+    FitInputs in = loadFitInputs(spec);
+    applyMask(in.target, makeOverlayMask({frame}, mo), "overlay mask");
+    return in;
 }
 
 std::string testData(const std::string& name) { return std::string(NEPHELE_TEST_DATA) + "/" + name; }

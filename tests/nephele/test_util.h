@@ -1,6 +1,8 @@
 // test_util.h: fixtures for the tests: temporary folders and small images written by GDAL.
 #pragma once
 
+#include "nephele/fit.h"
+
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -33,6 +35,10 @@ void writeRaster(const std::string& path, int width, int height, int bands, cons
 
 // A GeoTIFF with a geographic (EPSG:4326) geotransform of degPerPixel at the given corner.
 void writeGeoTiff(const std::string& path, int width, int height, double lon0, double lat0, double degPerPixel);
+
+// The bundled Irma frame 1215Z as the demo fits it: overlays (palette 0-9, the 13-row label
+// bar) masked, 8 km pixels.
+FitInputs maskedIrmaFrame();
 
 std::string testData(const std::string& name);   // tests/data/NAME
 std::string sample(const std::string& name);     // data/samples/NAME
