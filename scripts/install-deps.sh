@@ -19,6 +19,8 @@ packages=(
   gnuplot-nox                       # PNG plots (fit --plot, benchmarks)
   libopenvdb-dev libboost-iostreams-dev libopenvdb-tools  # OpenVDB export (vdb_print for tests)
   libgtest-dev libgmock-dev         # tests
+  python3                           # tests: the bad-input catalogue (tests/bad)
+  clang libclang-rt-14-dev          # fuzzing (libFuzzer) of the readers, scripts/fuzz.sh
   libbenchmark-dev                  # benchmarks
 )
 

@@ -38,3 +38,12 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TAR
 add_test(NAME blender COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/blender_test.sh $<TARGET_FILE:nephele>
          ${PROJECT_SOURCE_DIR}/data/samples ${PROJECT_SOURCE_DIR}/scripts/blender_render_vdb.py)
 set_tests_properties(blender PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# The catalogue of bad inputs (tests/bad/catalogue.txt): one ctest per line, bad/NAME.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/bad/catalogue.txt bad_cases REGEX "^[a-z_0-9]+ \\| ")
+foreach(line IN LISTS bad_cases)
+  string(REGEX MATCH "^[a-z_0-9]+" case "${line}")
+  add_test(NAME bad/${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad/run_case.sh $<TARGET_FILE:nephele>
+           ${PROJECT_SOURCE_DIR} ${case})
+endforeach()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bad/catalogue.txt)

@@ -46,6 +46,7 @@ bool endsWith(const std::string& s, const std::string& e) {
 int runAnimate(AnimateArgs& a) {
     auto scope = applyRunFlags(a.run);
     if (a.inputs.size() < 2) throw UsageError("give at least two images or models, in time order");
+    if (a.flow != "auto") readFlowFile(a.flow, 1, 1);  // a bad flow file fails before any fitting
     std::error_code ec;
     fs::create_directories(a.outDir, ec);
     if (ec || !fs::is_directory(a.outDir)) throw fileError(a.outDir, "cannot create the output folder");

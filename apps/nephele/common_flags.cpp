@@ -192,11 +192,17 @@ void addRunFlags(CLI::App& app, RunFlags& f) {
     app.add_option("--threads", f.threads, "Worker threads (0 = all cores); results do not depend on it")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
-    app.add_flag("--quiet,-q", f.quiet, "Print only warnings and errors; no progress line");
+    auto* quiet = app.add_flag("--quiet,-q", f.quiet, "Print only warnings and errors; no progress line");
+    app.add_flag("--verbose,-v", f.verbose, "Also print details: memory estimates, lattice sizes, timings")->excludes(quiet);
+    app.add_option("--memory-budget", f.memoryBudgetGiB,
+                   "Refuse work whose estimated memory need is over this many GiB")
+        ->check(CLI::Range(0.001, 1e6))
+        ->capture_default_str();
 }
 
 std::shared_ptr<void> applyRunFlags(const RunFlags& f) {
-    spdlog::set_level(f.quiet ? spdlog::level::warn : spdlog::level::info);
+    spdlog::set_level(f.quiet ? spdlog::level::warn : f.verbose ? spdlog::level::debug : spdlog::level::info);
+    setMemoryBudget(uint64_t(f.memoryBudgetGiB * double(kGiB)));
     if (f.threads > 0)
         return std::make_shared<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(f.threads));
     return nullptr;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "nephele/fit.h"
+#include "nephele/limits.h"
 #include "nephele/render.h"
 
 #include <CLI/CLI.hpp>
@@ -48,14 +49,16 @@ RenderOptions toRenderOptions(const RenderFlags& flags, const CloudModel& model)
 // The ground: --ground FILE, else the model's background (read relative to modelPath).
 RgbImage loadRenderGround(const RenderFlags& flags, const CloudModel& model, const std::string& modelPath);
 
-// --threads N and --quiet, shared by every command.
+// --threads N, --quiet, --verbose and --memory-budget, shared by every command.
 struct RunFlags {
     int threads = 0;
-    bool quiet = false;
+    bool quiet = false, verbose = false;
+    double memoryBudgetGiB = double(kDefaultMemoryBudget) / double(kGiB);
 };
 void addRunFlags(CLI::App& app, RunFlags& flags);
 
-// Applies --threads (0 = all cores) for as long as the returned object lives, and --quiet.
+// Applies --threads (0 = all cores) for as long as the returned object lives, --quiet,
+// --verbose and --memory-budget.
 std::shared_ptr<void> applyRunFlags(const RunFlags& flags);
 
 // A FitOptions::progress that prints count, MSE and rate on a terminal line.

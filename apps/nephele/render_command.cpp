@@ -31,7 +31,13 @@ int runRender(RenderArgs& a) {
     checkImageOutput(a.output);
     CloudModel model = readModel(a.model);
     RenderOptions o = toRenderOptions(a.render, model);
-    RenderResult r = renderModel(model, loadRenderGround(a.render, model, a.model), o);
+    RgbImage ground = loadRenderGround(a.render, model, a.model);
+    RenderResult r;
+    try {
+        r = renderModel(model, ground, o);
+    } catch (const Error& e) {  // the budget and option checks: say which model
+        throw fileError(a.model, e.what());
+    }
     writeRender(a.output, r.radiance, o.exposureEv);
     spdlog::info("rendered {} metaballs to {} ({}x{}) in {:.2f} s: extinction {:.4g}/km, lattice {:.1f} M nodes "
                  "({:.3g} x {:.3g} x {:.3g} km)", model.metaballs.size(), a.output, r.radiance.width,

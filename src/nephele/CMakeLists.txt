@@ -25,6 +25,7 @@ add_library(nephele_lib STATIC
   heights.h      heights.cpp
   plot.h         plot.cpp
   interrupt.h    interrupt.cpp
+  limits.h       limits.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 

@@ -174,6 +174,11 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
     });
 }
 
+std::vector<Bezier> readFlowFile(const std::string& path, int width, int height) {
+    const bool svg = path.size() >= 4 && path.substr(path.size() - 4) == ".svg";
+    return svg ? readFlowSvg(path, width, height) : readFlowJson(path);
+}
+
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& a) {
@@ -188,8 +193,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
     const int W = models.front().width, H = models.front().height;
     std::vector<Bezier> curves;
     if (a.flow != "auto") {
-        const bool svg = a.flow.size() >= 4 && a.flow.substr(a.flow.size() - 4) == ".svg";
-        curves = svg ? readFlowSvg(a.flow, W, H) : readFlowJson(a.flow);
+        curves = readFlowFile(a.flow, W, H);
         for (const Bezier& c : curves)
             for (const Vec2& p : c.p)
                 if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)

@@ -83,6 +83,9 @@ struct AnimationReport {
     double medianChange = 0, maxChange = 0;
 };
 
+// Flow curves from a .svg (paths drawn over a width x height image) or a nephele.flow JSON file.
+std::vector<Bezier> readFlowFile(const std::string& path, int width, int height);
+
 // names[i] labels models[i] (and gives its time stamp); modelPaths[i] locates its background.
 // Throws Error for bad flow files, models of different sizes, and failed writes.
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,

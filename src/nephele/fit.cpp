@@ -3,6 +3,7 @@
 #include "nephele/classify.h"
 #include "nephele/error.h"
 #include "nephele/file_io.h"
+#include "nephele/limits.h"
 #include "nephele/paper_fit.h"
 #include "nephele/refined_fit.h"
 
@@ -92,6 +93,10 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     if (!options.verticalScale)
         options.verticalScale = float(std::min(1.0, kDefaultMaxHalfThicknessKm / (options.maxRadius * inputs.pixelSizeKm)));
     const Image& target = inputs.target;
+    // Measured peak: 29 bytes a pixel at 5500 x 5500 with 402,867 metaballs (README); with margin.
+    requireMemory(fmt::format("fitting {} ({} x {} pixels, up to {} metaballs)", inputs.imageName, target.width,
+                              target.height, options.maxMetaballs),
+                  uint64_t(target.size()) * 36 + uint64_t(std::max(0, options.maxMetaballs)) * 256);
     FitResult result;
     result.validPixels = target.validCount();
 

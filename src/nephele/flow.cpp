@@ -175,7 +175,7 @@ std::vector<Bezier> readFlowJson(std::istream& in, const std::string& name) {
     nlohmann::json j;
     try {
         j = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::parse_error& e) {
+    } catch (const nlohmann::json::exception& e) {
         std::string what = e.what();
         size_t pos = what.find("] ");
         throw fileError(name, "not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos + 2)));
@@ -197,7 +197,7 @@ std::vector<Bezier> readFlowJson(std::istream& in, const std::string& name) {
             if (!xy.is_array() || xy.size() != 2 || !xy[0].is_number() || !xy[1].is_number())
                 throw fileError(name, fmt::format("curves[{}][{}] must be [x, y]", c, k));
             double x = xy[0].get<double>(), y = xy[1].get<double>();
-            if (!std::isfinite(x) || !std::isfinite(y)) throw fileError(name, fmt::format("curves[{}][{}] is not finite", c, k));
+            if (!std::isfinite(float(x)) || !std::isfinite(float(y))) throw fileError(name, fmt::format("curves[{}][{}] is not finite", c, k));
             p.push_back({float(x), float(y)});
         }
         for (size_t s = 0; s + 3 < p.size(); s += 3) out.push_back({{p[s], p[s + 1], p[s + 2], p[s + 3]}});

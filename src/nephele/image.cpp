@@ -2,6 +2,7 @@
 
 #include "nephele/error.h"
 #include "nephele/file_io.h"
+#include "nephele/limits.h"
 
 #include <algorithm>
 #include <atomic>
@@ -202,6 +203,8 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
     if (srcPixels > options.maxPixels)
         throw fileError(name, fmt::format("image is {}x{} pixels ({:.1f} Mpx), over the limit of {:.1f} Mpx; "
                                           "raise it with --max-pixels", srcW, srcH, srcPixels / 1e6, options.maxPixels / 1e6));
+    // The decoded bands (up to 4 read as float) plus the intensities and the valid mask.
+    requireMemory(fmt::format("reading {} ({} x {} pixels)", name, srcW, srcH), uint64_t(srcPixels) * 21);
     const int w = srcW, h = srcH;
     auto read = [&](GDALRasterBand* band, GDALDataType type, void* out) {
         GdalErrorCapture errors;

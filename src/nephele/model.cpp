@@ -2,8 +2,11 @@
 
 #include "nephele/error.h"
 #include "nephele/file_io.h"
+#include "nephele/limits.h"
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <istream>
 #include <ostream>
 #include <sstream>
@@ -55,6 +58,9 @@ struct Reader {
     int integer(const json& obj, const char* key) const {
         const json& v = get(obj, key, "");
         if (!v.is_number_integer()) throw fileError(name, fmt::format("'{}' must be an integer", key));
+        const bool fits = v.is_number_unsigned() ? v.get<uint64_t>() <= uint64_t(INT32_MAX)
+                                                 : v.get<int64_t>() >= INT32_MIN && v.get<int64_t>() <= INT32_MAX;
+        if (!fits) throw fileError(name, fmt::format("'{}' is {}, out of range", key, v.dump()));
         return v.get<int>();
     }
 };
@@ -73,15 +79,25 @@ CloudModel fromJson(const json& j, const std::string& name) {
     m.width = r.integer(j, "width");
     m.height = r.integer(j, "height");
     if (m.width <= 0 || m.height <= 0) throw fileError(name, fmt::format("image size {}x{} is not positive", m.width, m.height));
+    if (int64_t(m.width) * m.height > kMaxModelPixels)
+        throw fileError(name, fmt::format("image size {}x{} is over the limit of {} pixels", m.width, m.height, kMaxModelPixels));
     m.pixelSizeKm = r.number(j, "pixel_size_km");
-    if (!(m.pixelSizeKm > 0)) throw fileError(name, "'pixel_size_km' must be > 0");
+    // The Earth's circumference is 40,075 km: a pixel cannot be wider.
+    if (!(m.pixelSizeKm > 0 && m.pixelSizeKm <= 40075))
+        throw fileError(name, fmt::format("'pixel_size_km' is {}; it must be > 0 and at most 40075", m.pixelSizeKm));
+    const float extent = float(std::max(m.width, m.height));
     m.baseHeight = float(r.number(j, "base_height"));
+    if (std::abs(m.baseHeight) > extent)
+        throw fileError(name, fmt::format("'base_height' is {} pixels, beyond the image's size of {}", m.baseHeight, extent));
     m.verticalScale = float(r.number(j, "vertical_scale"));
-    if (!(m.verticalScale > 0)) throw fileError(name, "'vertical_scale' must be > 0");
+    if (!(m.verticalScale > 0 && m.verticalScale <= 100))
+        throw fileError(name, fmt::format("'vertical_scale' is {}; it must be > 0 and at most 100", m.verticalScale));
 
     const json& syn = r.get(j, "synthesis", "");
     m.synthesis.kappa1 = float(r.number(syn, "kappa1", "synthesis."));
     m.synthesis.gain = float(r.number(syn, "gain", "synthesis."));
+    if (!std::isfinite(m.synthesis.kappa1) || !std::isfinite(m.synthesis.gain))
+        throw fileError(name, "'synthesis.kappa1' and 'synthesis.gain' must be finite single-precision numbers");
     const json& bg = r.get(syn, "background", "synthesis.");
     if (bg.is_object() && bg.contains("value")) {
         m.synthesis.backgroundValue = float(r.number(bg, "value", "synthesis.background."));
@@ -113,10 +129,21 @@ CloudModel fromJson(const json& j, const std::string& name) {
             if (!std::isfinite(v)) throw fileError(name, fmt::format("'{}center' must be finite", where));
             ball.center[k] = float(v);
         }
+        // Metaballs live over the image: their centres within one image size of it, their radii
+        // at most its size. Anything else is a corrupt file, not a cloud.
+        const float lo[3] = {-float(m.width), -float(m.height), -extent};
+        const float hi[3] = {2.0f * float(m.width), 2.0f * float(m.height), extent};
+        for (int k = 0; k < 3; ++k)
+            if (!(ball.center[k] >= lo[k] && ball.center[k] <= hi[k]))
+                throw fileError(name, fmt::format("'{}center' [{}, {}, {}] is far outside the {}x{} image", where,
+                                                  ball.center[0], ball.center[1], ball.center[2], m.width, m.height));
         ball.radius = float(r.number(b, "radius", where));
         ball.density = float(r.number(b, "density", where));
-        if (!(ball.radius > 0)) throw fileError(name, fmt::format("'{}radius' is {}; it must be > 0", where, ball.radius));
-        if (ball.density < 0) throw fileError(name, fmt::format("'{}density' is {}; it must be >= 0", where, ball.density));
+        if (!(ball.radius > 0 && ball.radius <= extent))
+            throw fileError(name, fmt::format("'{}radius' is {}; it must be > 0 and at most the image's size {}", where,
+                                              ball.radius, extent));
+        if (!(ball.density >= 0 && std::isfinite(ball.density)))
+            throw fileError(name, fmt::format("'{}density' is {}; it must be finite and >= 0", where, ball.density));
         m.metaballs.push_back(ball);
     }
     return m;
@@ -138,7 +165,7 @@ CloudModel readModel(std::istream& in, const std::string& name) {
     json j;
     try {
         j = json::parse(in);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers such as 1e999
         std::string what = e.what();
         // nlohmann prefixes "[json.exception.parse_error.101] parse error at ..."; keep the rest.
         size_t pos = what.find("] ");
@@ -148,6 +175,10 @@ CloudModel readModel(std::istream& in, const std::string& name) {
 }
 
 CloudModel readModel(const std::string& path) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    // The parsed JSON tree takes about 6 times the text (measured on fitted models, README).
+    if (!ec) requireMemory(fmt::format("reading {} ({})", path, formatBytes(size)), uint64_t(size) * 6 + (1 << 20));
     std::string text = readFile(path);
     if (text.empty()) throw fileError(path, "file is empty");
     std::istringstream in(text);

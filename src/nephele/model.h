@@ -3,6 +3,7 @@
 
 #include "nephele/metaball.h"
 
+#include <cstdint>
 #include <iosfwd>
 #include <optional>
 #include <string>
@@ -39,6 +40,8 @@ struct CloudModel {
 
 inline constexpr const char* kModelFormat = "nephele.clouds";
 inline constexpr int kModelVersion = 1;
+// Models of larger images are refused as corrupt (a 21,696 x 21,696 full disk has 4.7e8 pixels).
+inline constexpr int64_t kMaxModelPixels = int64_t(1) << 31;
 
 // Writes the model as JSON, atomically. Throws Error naming path.
 void writeModel(const std::string& path, const CloudModel& model);

@@ -3,6 +3,7 @@
 #include "nephele/error.h"
 #include "nephele/file_io.h"
 #include "nephele/interrupt.h"
+#include "nephele/limits.h"
 
 #include <algorithm>
 #include <array>
@@ -232,6 +233,10 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
         for (Metaball& m : exaggerated.metaballs) m.center[2] *= o.verticalExaggeration;
     }
     const CloudModel& model = o.verticalExaggeration != 1.0f ? exaggerated : source;
+    Camera cam = o.camera ? *o.camera : renderCamera(model, o);
+    const int w = cam.width, h = cam.height;
+    // Linear radiance, then 8-bit or half-float pixels for the file.
+    requireMemory(fmt::format("a {} x {} image", w, h), uint64_t(w) * uint64_t(h) * 20);
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
     RenderResult result;
     Lattice rho = buildDensityLattice(model, o.volume);
@@ -247,8 +252,6 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     if (sun.z > 1e-3f) tau = buildSunDepth(rho, sun, c);
     MacroGrid macro = buildMacroGrid(rho);
 
-    Camera cam = o.camera ? *o.camera : renderCamera(model, o);
-    const int w = cam.width, h = cam.height;
     result.camera = cam;
 
     GroundSampler ground{groundImage, float(model.width * model.pixelSizeKm), float(model.height * model.pixelSizeKm), {}};

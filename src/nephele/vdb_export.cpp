@@ -2,6 +2,7 @@
 
 #include "nephele/error.h"
 #include "nephele/file_io.h"
+#include "nephele/limits.h"
 #include "nephele/volume.h"
 
 #include <algorithm>
@@ -21,6 +22,28 @@ namespace {
 void initOpenVdb() {
     static std::once_flag once;
     std::call_once(once, [] { openvdb::initialize(); });
+}
+
+// OpenVDB stamps each file with a random UUID (used only to tell files apart in caches). Replace
+// it with one derived from the rest of the file (64-bit FNV-1a, twice), so that the same model
+// and flags give byte-identical files. The header is: magic (8 bytes), file version, library
+// major and minor (4 each), a grid-offsets flag (1), then the UUID as 36 ASCII characters.
+void makeUuidDeterministic(const std::string& file, const std::string& name) {
+    constexpr size_t kAt = 21, kLength = 36;
+    std::string bytes = readFile(file);
+    if (bytes.size() < kAt + kLength || bytes[kAt + 8] != '-') throw fileError(name, "unexpected OpenVDB header");
+    uint64_t h[2] = {0xcbf29ce484222325ull, 0x84222325cbf29ce4ull};
+    for (size_t i = 0; i < bytes.size(); ++i) {
+        if (i >= kAt && i < kAt + kLength) continue;
+        for (uint64_t& v : h) v = (v ^ uint8_t(bytes[i])) * 0x100000001b3ull;
+    }
+    const std::string hex = fmt::format("{:016x}{:016x}", h[0], h[1]);
+    const std::string uuid = hex.substr(0, 8) + "-" + hex.substr(8, 4) + "-" + hex.substr(12, 4) + "-" + hex.substr(16, 4) +
+                             "-" + hex.substr(20, 12);
+    std::FILE* f = std::fopen(file.c_str(), "r+b");
+    bool ok = f && std::fseek(f, long(kAt), SEEK_SET) == 0 && std::fwrite(uuid.data(), 1, kLength, f) == kLength;
+    if (f) ok = std::fclose(f) == 0 && ok;
+    if (!ok) throw fileError(name, "write failed (cannot stamp the file's UUID)");
 }
 
 }  // namespace
@@ -48,10 +71,20 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     grid->insertMeta("units", openvdb::StringMetadata("km"));
     grid->insertMeta("source", openvdb::StringMetadata("nephele (Eq. 1 of Dobashi et al. 1999)"));
 
+    // Memory: at most every voxel of every metaball's box active (leaf nodes hold 4 bytes a
+    // voxel and their masks; 8 with the tree above them), and never more than the whole box.
+    const std::vector<WorldBall> balls = worldBalls(model);
+    double boxVoxels = 0;
+    for (const WorldBall& b : balls)
+        boxVoxels += (2 * b.radiusKm / hx + 2) * (2 * b.radiusKm / hx + 2) * (2 * b.halfHeightKm / hz + 2);
+    requireMemory(fmt::format("the OpenVDB grid of {} metaballs at {:.3g} x {:.3g} x {:.3g} km voxels", balls.size(), hx,
+                              hx, hz),
+                  uint64_t(std::min(boxVoxels * 8.0, 1e19)));
+
     // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground).
     auto acc = grid->getAccessor();
     float maxDensity = 0;
-    for (const WorldBall& b : worldBalls(model)) {
+    for (const WorldBall& b : balls) {
         const double cy = -b.center.y;
         const double invR2 = 1.0 / (double(b.radiusKm) * b.radiusKm), invH2 = 1.0 / (double(b.halfHeightKm) * b.halfHeightKm);
         const int i0 = int(std::floor((b.center.x - b.radiusKm) / hx)), i1 = int(std::ceil((b.center.x + b.radiusKm) / hx));
@@ -92,6 +125,18 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
         } catch (const std::exception& e) {
             throw fileError(path, std::string("cannot write the OpenVDB file: ") + e.what());
         }
+        // io::File does not report failed writes (a full disk leaves a short file and no
+        // error): read the grid back and compare, so a bad file is never renamed into place.
+        try {
+            openvdb::io::File back(tmp);
+            back.open();
+            openvdb::GridBase::Ptr read = back.readGrid("density");
+            back.close();
+            if (!read || read->activeVoxelCount() != grid->activeVoxelCount()) throw std::runtime_error("grid differs");
+        } catch (const std::exception& e) {
+            throw fileError(path, std::string("write failed (the file read back is incomplete; is the disk full?): ") + e.what());
+        }
+        makeUuidDeterministic(tmp, path);
     });
     return stats;
 }

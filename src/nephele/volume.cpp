@@ -1,6 +1,7 @@
 #include "nephele/volume.h"
 
 #include "nephele/error.h"
+#include "nephele/limits.h"
 #include "nephele/synthesis.h"
 
 #include <algorithm>
@@ -99,11 +100,11 @@ Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options) {
     }
     top = std::max(top, hz);
     auto count = [&](float sx, float sz) {
-        return int64_t(std::ceil((x1 - x0) / sx) + 3) * int64_t(std::ceil((y1 - y0) / sx) + 3) * int64_t(std::ceil(top / sz) + 3);
+        return (std::ceil((x1 - x0) / sx) + 3) * (std::ceil((y1 - y0) / sx) + 3) * (std::ceil(top / sz) + 3);
     };
     // Too many nodes: coarsen the vertical spacing first (down to 64 levels), then both.
-    while (count(hx, hz) > options.maxNodes && top / hz > 64.0f) hz *= 1.1f;
-    while (count(hx, hz) > options.maxNodes) {
+    while (count(hx, hz) > double(options.maxNodes) && top / hz > 64.0f) hz *= 1.1f;
+    while (count(hx, hz) > double(options.maxNodes)) {
         hx *= 1.1f;
         hz *= 1.1f;
     }
@@ -123,6 +124,8 @@ Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& option
     L.nx = int(std::ceil((x1 - x0) / hx)) + 3;
     L.ny = int(std::ceil((y1 - y0) / hx)) + 3;
     L.nz = int(std::ceil(top / hz)) + 3;
+    requireMemory(fmt::format("the density lattice ({} x {} x {} nodes)", L.nx, L.ny, L.nz),
+                  uint64_t(L.nx) * uint64_t(L.ny) * uint64_t(L.nz) * sizeof(float));
     L.values.assign(size_t(L.nx) * size_t(L.ny) * size_t(L.nz), 0.0f);
 
     // Splat each metaball over the nodes of its box. Rows of nodes (in y) are shared out in
@@ -179,6 +182,9 @@ SunDepth buildSunDepth(const Lattice& density, Vec3 sun, float extinction) {
     S.nx = density.nx + int(std::ceil(std::abs(shiftX) / S.voxel.x)) + 1;
     S.ny = density.ny + int(std::ceil(std::abs(shiftY) / S.voxel.y)) + 1;
     S.nz = density.nz;
+    // A low sun shears the lattice far: its size grows as 1 / tan(elevation).
+    requireMemory(fmt::format("the sun's optical-depth lattice ({} x {} x {} nodes)", S.nx, S.ny, S.nz),
+                  uint64_t(S.nx) * uint64_t(S.ny) * uint64_t(S.nz) * sizeof(float));
     S.values.assign(size_t(S.nx) * size_t(S.ny) * size_t(S.nz), 0.0f);
     const float hz = density.voxel.z, step = hz / sun.z;
     const float scale = 0.5f * extinction * step;

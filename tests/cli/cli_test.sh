@@ -28,17 +28,7 @@ no_file() {
   if [ -e "$1" ]; then echo "FAIL: $1 was left behind"; failed=$((failed + 1)); else passed=$((passed + 1)); fi
 }
 
-printf 'not an image\n' > "$tmp/text.png"
-: > "$tmp/empty.png"
-head -c 20000 "$frame" > "$tmp/truncated.png"
-printf '\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x01\x86\xa0\x00\x01\x86\xa0\x08\x00\x00\x00\x00\x8d\x39\x54\x14\x00\x00\x00\x0c\x49\x44\x41\x54\x78\x9c\x63\x60\xa0\x0c\x00\x00\x00\x40\x00\x01\xb7\x34\x7c\xef\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82' > "$tmp/huge.png"
-
-expect 1 "missing.png: file not found" -- "$nephele" fit "$tmp/missing.png" -o "$tmp/m.json"
-expect 1 "empty.png: file is empty" -- "$nephele" fit "$tmp/empty.png" -o "$tmp/m.json"
-expect 1 "text.png: not an image" -- "$nephele" fit "$tmp/text.png" -o "$tmp/m.json"
-expect 1 "truncated.png" -- "$nephele" fit "$tmp/truncated.png" -o "$tmp/m.json"
-expect 1 "huge.png: image is 100000x100000 pixels.*--max-pixels" -- "$nephele" fit "$tmp/huge.png" -o "$tmp/m.json"
-no_file "$tmp/m.json"
+# Bad input files are in the catalogue (tests/bad/catalogue.txt); here: flags and outputs.
 expect 1 "nodir/m.json: output folder .* does not exist" -- "$nephele" fit "$frame" -o "$tmp/nodir/m.json"
 expect 1 "nodir/r.json" -- "$nephele" fit "$frame" -o "$tmp/m.json" --report "$tmp/nodir/r.json"
 no_file "$tmp/m.json"
@@ -68,9 +58,6 @@ if ls "$tmp" | grep -q '\.tmp\.'; then echo "FAIL: temporary files left"; failed
 grep -q '"metaballs": 200' "$tmp/irma_report.json" && passed=$((passed + 1)) || { echo "FAIL: report count"; failed=$((failed + 1)); }
 
 # Render: bad models and flags, then a real render of the fitted model.
-printf '{"format": "nephele.clouds", "version": 1' > "$tmp/broken.json"
-expect 1 "broken.json: not valid JSON" -- "$nephele" render "$tmp/broken.json" -o "$tmp/r.png"
-expect 1 "missing.json: file not found" -- "$nephele" render "$tmp/missing.json" -o "$tmp/r.png"
 expect 2 "--size" -- "$nephele" render "$tmp/irma.json" -o "$tmp/r.png" --size 12
 expect 2 "--phase" -- "$nephele" render "$tmp/irma.json" -o "$tmp/r.png" --phase hg:1.5
 expect 2 ".png|.exr" -- "$nephele" render "$tmp/irma.json" -o "$tmp/r.bmp"
@@ -143,7 +130,6 @@ expect 2 "--ir goes with --heights ir" -- "$nephele" fit "$f1" -o "$tmp/x.json" 
 
 # Export: an OpenVDB file that OpenVDB's own vdb_print reads.
 expect 2 ".vdb" -- "$nephele" export "$tmp/irma.json" -o "$tmp/irma.txt"
-expect 1 "broken.json" -- "$nephele" export "$tmp/broken.json" -o "$tmp/irma.vdb"
 if "$nephele" export "$tmp/irma.json" -o "$tmp/irma.vdb" --quiet && [ -s "$tmp/irma.vdb" ]; then passed=$((passed + 1)); else echo "FAIL: export"; failed=$((failed + 1)); fi
 if command -v vdb_print >/dev/null 2>&1; then
   vdb_print "$tmp/irma.vdb" | grep -q "density.*float" && passed=$((passed + 1)) || { echo "FAIL: vdb_print cannot read the export"; failed=$((failed + 1)); }
@@ -174,6 +160,18 @@ if ls "$tmp/int" | grep -q '\.tmp\.'; then echo "FAIL: temporary files left afte
 for f in "$tmp"/int/frame_*.png; do
   [ -e "$f" ] || continue
   "$nephele" background "$f" "$f" -o "$tmp/check.png" --quiet 2>/dev/null || { echo "FAIL: $f unreadable after Ctrl-C"; failed=$((failed + 1)); }
+done
+
+# Determinism: the same input and flags give byte-identical files with any --threads.
+for t in 1 2; do
+  "$nephele" fit "$frame" -o "$tmp/det$t.json" --max-metaballs 400 --synth "$tmp/det$t.png" --threads $t --quiet
+  "$nephele" render "$tmp/det1.json" -o "$tmp/detr$t.png" --size 320x180 --threads $t --quiet
+  "$nephele" render "$tmp/det1.json" -o "$tmp/detr$t.exr" --size 320x180 --threads $t --quiet
+  "$nephele" export "$tmp/det1.json" -o "$tmp/det$t.vdb" --threads $t --quiet
+done
+for pair in "det1.json det2.json" "det1.png det2.png" "detr1.png detr2.png" "detr1.exr detr2.exr" "det1.vdb det2.vdb"; do
+  set -- $pair
+  if cmp -s "$tmp/$1" "$tmp/$2"; then passed=$((passed + 1)); else echo "FAIL: $1 and $2 differ (--threads 1 vs 2)"; failed=$((failed + 1)); fi
 done
 
 # Help for every command.
