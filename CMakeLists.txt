@@ -5,6 +5,9 @@ project(nephele VERSION 0.1.0 LANGUAGES CXX)
 
 option(NEPHELE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(NEPHELE_BUILD_BENCHMARKS "Build the Google Benchmark programs in bench/" OFF)
+# libFuzzer targets for the readers (needs clang; the `fuzz` preset, scripts/fuzz.sh). Without
+# it, the same targets build as replay programs that the tests run on the corpus.
+option(NEPHELE_BUILD_FUZZERS "Build the fuzz targets with libFuzzer (clang)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -16,7 +19,8 @@ endif()
 
 # One place for the warnings every target gets (pbrt-v4's pbrt_warnings).
 add_library(nephele_warnings INTERFACE)
-target_compile_options(nephele_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+target_compile_options(nephele_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<IF:$<CXX_COMPILER_ID:GNU>,-Wshadow=local,-Wshadow-uncaptured-local>)
 
 find_package(GDAL CONFIG REQUIRED)
 find_package(PNG REQUIRED)
@@ -35,6 +39,9 @@ add_subdirectory(apps/nephele)
 if(NEPHELE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(NEPHELE_BUILD_TESTS OR NEPHELE_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 if(NEPHELE_BUILD_BENCHMARKS)
   add_subdirectory(bench)

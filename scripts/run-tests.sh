@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what nephele needs, builds it with its tests, and runs the whole suite with ctest;
 # then the same suite built with AddressSanitizer and UndefinedBehaviorSanitizer (the
-# `sanitize` preset). NEPHELE_SKIP_SANITIZE=1 skips the second pass.
+# `sanitize` preset); then a short fuzzing run of every reader (scripts/fuzz.sh,
+# NEPHELE_FUZZ_SECONDS each, default 60). NEPHELE_SKIP_SANITIZE=1 and NEPHELE_SKIP_FUZZ=1 skip them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -11,4 +12,7 @@ if [ "${NEPHELE_SKIP_SANITIZE:-0}" != 1 ]; then
   cmake --preset sanitize
   cmake --build --preset sanitize -j "$(nproc)"
   ctest --preset sanitize -j "$(nproc)"
+fi
+if [ "${NEPHELE_SKIP_FUZZ:-0}" != 1 ]; then
+  bash scripts/fuzz.sh "${NEPHELE_FUZZ_SECONDS:-60}"
 fi

@@ -180,7 +180,7 @@ std::vector<Bezier> readFlowJson(std::istream& in, const std::string& name) {
         size_t pos = what.find("] ");
         throw fileError(name, "not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos + 2)));
     }
-    if (!j.is_object() || j.value("format", std::string()) != "nephele.flow")
+    if (!j.is_object() || !j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "nephele.flow")
         throw fileError(name, "not a nephele flow file: expected \"format\": \"nephele.flow\"");
     if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() != 1)
         throw fileError(name, "flow file version must be 1");

@@ -116,7 +116,8 @@ Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& option
     const std::vector<WorldBall> balls = worldBalls(model);
     const Extent e = modelExtent(balls, model);
     const float x0 = e.x0, y0 = e.y0, x1 = e.x1, y1 = e.y1;
-    const auto [hx, hz] = latticeSpacing(model, options);
+    const Spacing spacing = latticeSpacing(model, options);
+    const float hx = spacing.horizontal, hz = spacing.vertical;
     const float top = std::max(e.top, hz);
     Lattice L;
     L.voxel = {hx, hx, hz};

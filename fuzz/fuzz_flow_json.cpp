@@ -1,0 +1,18 @@
+// Fuzz target: the flow curve JSON reader (readFlowJson), then the flow field it defines.
+#include "nephele/error.h"
+#include "nephele/flow.h"
+
+#include <cstddef>
+#include <cstdint>
+#include <sstream>
+#include <string>
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+    std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
+    try {
+        std::vector<nephele::Bezier> curves = nephele::readFlowJson(in, "fuzz.json");
+        for (const nephele::Bezier& c : curves) (void)nephele::closestPoint(c, {10.0f, 10.0f});
+    } catch (const nephele::Error&) {
+    }
+    return 0;
+}

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Fuzzes each reader with libFuzzer (clang, AddressSanitizer + UBSan): scripts/fuzz.sh [SECONDS]
+# runs every target for SECONDS (default 60), seeded from fuzz/corpus (crops of the real
+# satellite images, a real model, real flow curves), the bad-input catalogue and the kept
+# regressions. Resident memory is capped at 2 GiB, single allocations at 8 GiB (the default
+# --memory-budget: libnetcdf reserves up to a declared size that it never touches). A crash
+# input is copied to fuzz/regressions/TARGET/ (commit it with the fix: the replay tests run it
+# ever after) and the script exits 1. Prints the executions of each target.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=${1:-60}
+cmake --preset fuzz >/dev/null
+cmake --build --preset fuzz -j "$(nproc)"
+status=0
+summary=""
+for t in fuzz_model fuzz_flow_json fuzz_svg fuzz_image; do
+  work=build-fuzz/corpus/$t crashes=build-fuzz/crashes/$t
+  mkdir -p "$work" "$crashes"
+  cp fuzz/corpus/$t/* "$work/"
+  find fuzz/regressions/$t -type f ! -name .keep -exec cp {} "$work/" \;
+  case $t in
+    fuzz_model) cp tests/data/bad/model_*.json "$work/" ;;
+    fuzz_flow_json) cp tests/data/bad/flow_*.json "$work/" ;;
+    fuzz_svg) cp tests/data/bad/flow_*.svg "$work/" ;;
+    fuzz_image) cp tests/data/bad/*.png tests/data/bad/*.tif tests/data/bad/*.nc "$work/" ;;
+  esac
+  log=build-fuzz/$t.log
+  echo "fuzz: $t for $seconds s"
+  set +e
+  build-fuzz/fuzz/$t "$work" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=8192 -max_len=65536 \
+    -print_final_stats=1 -artifact_prefix="$crashes/" >"$log" 2>&1
+  rc=$?
+  set -e
+  runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  found=$(find "$crashes" -type f | wc -l)
+  summary+=$(printf '%-15s %10s executions in %s s, %s crash inputs' "$t" "${runs:-?}" "$seconds" "$found")$'\n'
+  if [ "$rc" != 0 ] || [ "$found" != 0 ]; then
+    status=1
+    tail -40 "$log"
+    find "$crashes" -type f -exec cp {} fuzz/regressions/$t/ \;
+  fi
+done
+printf '%s' "$summary"
+exit $status
