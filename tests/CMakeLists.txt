@@ -22,6 +22,9 @@ add_executable(nephele_tests
   nephele/background_test.cpp
   nephele/vdb_export_test.cpp
   nephele/heights_test.cpp
+  nephele/geo_test.cpp
+  nephele/atmosphere_test.cpp
+  nephele/globe_test.cpp
 )
 find_package(ZLIB REQUIRED)
 target_link_libraries(nephele_tests PRIVATE nephele_lib GDAL::GDAL ZLIB::ZLIB OpenEXR::OpenEXR GTest::gtest GTest::gtest_main nephele_warnings)

@@ -2,6 +2,7 @@
 
 #include "commands.h"
 
+#include "nephele/geo.h"
 #include "nephele/progress.h"
 #include "nephele/synthesis.h"
 
@@ -71,6 +72,14 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--tropopause-km", f.infrared.tropopauseKm, "Cap on cloud-top heights, km")
         ->check(CLI::Range(1.0, 30.0))
         ->capture_default_str();
+    app.add_option("--projection", f.projection,
+                   "planar (a regional image) or equirectangular (a 2:1 whole-Earth map: longitude left to right "
+                   "from --lon-west, latitude 90 to -90 top to bottom; wraps across its edges)")
+        ->check(CLI::IsMember({"planar", "equirectangular"}))
+        ->capture_default_str();
+    app.add_option("--lon-west", f.lonWest, "Equirectangular maps: longitude of the left edge, degrees (-180: centred on 0; 0: on 180)")
+        ->check(CLI::Range(-360.0, 360.0))
+        ->capture_default_str();
 }
 
 FitOptions toFitOptions(const FitFlags& f) {
@@ -99,6 +108,11 @@ FitInputSpec toFitInputSpec(const FitFlags& f, const std::string& image) {
     s.infrared = f.infrared;
     if (!f.btUnits.empty()) s.infrared.units = f.btUnits == "K" ? TemperatureUnit::kelvin : TemperatureUnit::celsius;
     if (!f.ir.empty() && s.heights != HeightsMode::ir) throw UsageError("--ir goes with --heights ir");
+    if (f.projection == "equirectangular") {
+        if (f.pixelSizeKm) throw UsageError("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
+        s.projection.kind = MapProjection::Kind::equirectangular;
+        s.projection.lonWestDeg = f.lonWest;
+    }
     return s;
 }
 
@@ -116,14 +130,21 @@ Vec3 parseVec3(const std::string& text, const char* flag) {
 
 void addRenderFlags(CLI::App& app, RenderFlags& f) {
     RenderOptions& o = f.options;
-    app.add_option("--view", f.view, "satellite (straight down, the source image's frame) or oblique")
-        ->check(CLI::IsMember({"satellite", "oblique"}))
+    app.add_option("--view", f.view,
+                   "satellite (straight down, the source image's frame), oblique, or globe (a whole-Earth model "
+                   "on the sphere, seen from --eye-latlon at --altitude)")
+        ->check(CLI::IsMember({"satellite", "oblique", "globe"}))
         ->capture_default_str();
+    app.add_option("--eye-latlon", f.eyeLatLon, "Globe view: the point under the camera, LAT,LON in degrees (default 15,-60)");
+    app.add_option("--altitude", o.globe.altitudeKm, "Globe view: the camera's height above the ground, km (default: geostationary)")
+        ->check(CLI::Range(1.0, 1e6))
+        ->capture_default_str();
+    app.add_option("--sun-latlon", f.sunLatLon, "Globe view: the sub-solar point (sun overhead), LAT,LON in degrees (default 5,-40)");
+    app.add_flag("--no-atmosphere", f.noAtmosphere, "No air: no scattering in the globe view, white sunlight in the flat views");
     app.add_option("--eye", f.eye, "Camera position X,Y,Z in km (x east, y south, z up); overrides --view");
     app.add_option("--target", f.target, "Point the --eye camera looks at, X,Y,Z in km (default: the field's centre)");
-    app.add_option("--fov", o.fovDeg, "Vertical field of view in degrees (perspective views)")
-        ->check(CLI::Range(1.0f, 170.0f))
-        ->capture_default_str();
+    app.add_option("--fov", f.fov, "Vertical field of view in degrees (default 40; globe view: the whole disk)")
+        ->check(CLI::Range(1.0f, 170.0f));
     app.add_option("--size", f.size, "Image size WxH (default 1280x720; satellite view: the model's size)");
     app.add_option("--elevation", o.obliqueElevationDeg, "Oblique view: camera elevation above the horizon, degrees")
         ->check(CLI::Range(1.0f, 90.0f))
@@ -171,8 +192,31 @@ RenderOptions toRenderOptions(const RenderFlags& f, const CloudModel& model) {
     if (std::sscanf(f.phase.c_str(), "hg:%f%c", &g, &tail) != 1 || !(g > -1 && g < 1))
         throw UsageError(fmt::format("--phase must be hg:G with -1 < G < 1, got '{}'", f.phase));
     o.g = g;
-    o.view = f.view == "satellite" ? View::satellite : View::oblique;
-    if (!f.eye.empty()) {
+    o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
+    o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;
+    o.globe.atmosphere = o.sunlightThroughAir = !f.noAtmosphere;
+    if (!f.eyeLatLon.empty() || !f.sunLatLon.empty()) {
+        if (o.view != View::globe) throw UsageError("--eye-latlon and --sun-latlon go with --view globe");
+        try {
+            if (!f.eyeLatLon.empty()) {
+                LatLon e = parseLatLon(f.eyeLatLon, "--eye-latlon");
+                o.globe.eyeLatDeg = e.latDeg;
+                o.globe.eyeLonDeg = e.lonDeg;
+            }
+            if (!f.sunLatLon.empty()) {
+                LatLon s = parseLatLon(f.sunLatLon, "--sun-latlon");
+                o.globe.sunLatDeg = s.latDeg;
+                o.globe.sunLonDeg = s.lonDeg;
+            }
+        } catch (const Error& e) {
+            throw UsageError(e.what());
+        }
+    }
+    if (o.view == View::globe && !model.projection.wraps())
+        throw UsageError("--view globe needs a whole-Earth model (nephele fit MAP --projection equirectangular)");
+    if (o.view == View::globe && !f.eye.empty()) throw UsageError("--eye goes with the flat views; the globe view takes --eye-latlon");
+    if (o.view == View::globe && f.size.empty()) o.width = o.height = 1024;
+    if (!f.eye.empty() && o.view != View::globe) {
         o.view = View::lookAt;
         o.eye = parseVec3(f.eye, "--eye");
         o.target = f.target.empty() ? Vec3{float(model.width * model.pixelSizeKm / 2),

@@ -28,6 +28,8 @@ struct FitFlags {
     std::string mask;
     int64_t maxPixels = LoadOptions{}.maxPixels;
     std::string heights = "base", ir, btUnits;
+    std::string projection = "planar";
+    double lonWest = -180;
     InfraredOptions infrared;
 };
 
@@ -40,7 +42,9 @@ FitInputSpec toFitInputSpec(const FitFlags& flags, const std::string& image);
 // The render flags of DESIGN.md, shared by render and animate.
 struct RenderFlags {
     std::string view = "oblique", eye, target, size, phase = "hg:0.8", ground;
-    std::optional<float> voxelKm;
+    std::string eyeLatLon, sunLatLon;
+    std::optional<float> voxelKm, fov;
+    bool noAtmosphere = false;
     RenderOptions options;
 };
 void addRenderFlags(CLI::App& app, RenderFlags& flags);

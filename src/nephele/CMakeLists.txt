@@ -26,6 +26,9 @@ add_library(nephele_lib STATIC
   plot.h         plot.cpp
   interrupt.h    interrupt.cpp
   limits.h       limits.cpp
+  geo.h          geo.cpp
+  atmosphere.h   atmosphere.cpp
+  globe.h        globe.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 
@@ -38,5 +41,5 @@ target_link_libraries(nephele_lib
 
 # The footprint loops of the fits are float reductions: let GCC vectorise them (reassociation
 # only; NaN and Inf keep their meaning). Results stay the same for any thread count.
-set_source_files_properties(refined_fit.cpp volume.cpp render.cpp PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(refined_fit.cpp volume.cpp render.cpp globe.cpp atmosphere.cpp PROPERTIES COMPILE_OPTIONS
   "-fno-math-errno;-fassociative-math;-fno-signed-zeros;-fno-trapping-math")

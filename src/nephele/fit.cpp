@@ -3,6 +3,7 @@
 #include "nephele/classify.h"
 #include "nephele/error.h"
 #include "nephele/file_io.h"
+#include "nephele/geo.h"
 #include "nephele/limits.h"
 #include "nephele/paper_fit.h"
 #include "nephele/refined_fit.h"
@@ -83,11 +84,83 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
         in.pixelSizeKm = kDefaultPixelSizeKm;
         in.pixelSizeSource = fmt::format("default ({} km; the file has no georeferencing: give --pixel-size)", kDefaultPixelSizeKm);
     }
+    in.projection = spec.projection;
+    if (spec.projection.wraps()) {
+        if (std::abs(in.target.width - 2 * in.target.height) > 1)
+            throw fileError(spec.image, fmt::format("is {}x{} pixels; an equirectangular whole-Earth map is 2:1 (360 x 180 degrees)",
+                                                    in.target.width, in.target.height));
+        if (spec.pixelSizeKm) throw Error("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
+        in.pixelSizeKm = mapPixelSizeKm(in.target.width);
+        in.pixelSizeSource = "equirectangular whole-Earth map (2 pi x 6371 km / width)";
+    }
     return in;
 }
 
+namespace {
+
+// The image with `pad` columns of the opposite edge added on each side (a map that wraps).
+Image padColumns(const Image& src, int pad) {
+    Image out = makeImage(src.width + 2 * pad, src.height, 0.0f);
+    out.geo = src.geo;
+    out.conversion = src.conversion;
+    for (int y = 0; y < src.height; ++y)
+        for (int x = 0; x < out.width; ++x) {
+            int sx = ((x - pad) % src.width + src.width) % src.width;
+            size_t to = size_t(y) * size_t(out.width) + size_t(x), from = size_t(y) * size_t(src.width) + size_t(sx);
+            out.pixels[to] = src.pixels[from];
+            out.valid[to] = src.valid[from];
+        }
+    return out;
+}
+
+FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
+    const int W = inputs.target.width;
+    // Wide enough for the largest footprint and a Gauss-Newton move of the centre.
+    const int pad = std::min(W, int(std::ceil(options.maxRadius)) + 6);
+    FitInputs padded;
+    padded.target = padColumns(inputs.target, pad);
+    if (inputs.background) padded.background = padColumns(*inputs.background, pad);
+    if (inputs.cloudTopsKm) padded.cloudTopsKm = padColumns(*inputs.cloudTopsKm, pad);
+    padded.imageName = inputs.imageName;
+    padded.pixelSizeKm = inputs.pixelSizeKm;
+    FitOptions o = options;
+    o.maxMetaballs = int(std::lround(double(options.maxMetaballs) * double(W + 2 * pad) / double(W)));
+    if (!o.baseHeight) o.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
+    if (!o.verticalScale)
+        o.verticalScale = float(std::min(1.0, kDefaultMaxHalfThicknessKm / (o.maxRadius * inputs.pixelSizeKm)));
+    FitResult r = fitMetaballs(padded, o);
+
+    // Back to the map: the metaballs centred on it, in their order.
+    CloudModel& m = r.model;
+    std::vector<Metaball> kept;
+    for (Metaball b : m.metaballs) {
+        b.center[0] -= float(pad);
+        if (b.center[0] >= 0 && b.center[0] < float(W)) kept.push_back(b);
+    }
+    r.deletedMetaballs += int(m.metaballs.size() - kept.size());
+    m.metaballs = std::move(kept);
+    m.width = W;
+    m.projection = inputs.projection;
+    std::vector<float> background =
+        inputs.background ? inputs.background->pixels : std::vector<float>(inputs.target.size(), m.synthesis.backgroundValue.value_or(0.0f));
+    r.synthesized = synthesize(m, background);
+    r.error = measureError(inputs.target, r.synthesized);
+    r.validPixels = inputs.target.validCount();
+    r.cloudPixels = 0;
+    for (size_t i = 0; i < inputs.target.size(); ++i)
+        if (inputs.target.valid[i] && inputs.target.pixels[i] > r.threshold) ++r.cloudPixels;
+    return r;
+}
+
+}  // namespace
+
 FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     const auto start = std::chrono::steady_clock::now();
+    if (inputs.projection.wraps()) {
+        FitResult r = fitWrapped(inputs, requested);
+        r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return r;
+    }
     FitOptions options = requested;
     if (!options.baseHeight) options.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
     if (!options.verticalScale)

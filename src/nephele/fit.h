@@ -32,6 +32,7 @@ struct FitInputSpec {
     std::string background;                // optional: a cloud-free image, resampled to fit
     std::optional<double> pixelSizeKm;     // --pixel-size; overrides the file's georeferencing
     LoadOptions load;
+    MapProjection projection;              // equirectangular: a whole-Earth map (--projection)
 };
 
 inline constexpr double kDefaultPixelSizeKm = 1.0;  // when neither the file nor the user says
@@ -46,6 +47,7 @@ struct FitInputs {
     std::string pixelSizeSource;           // "--pixel-size", the georeferencing, or "default"
     std::optional<Image> cloudTopsKm;      // ir heights: cloud-top height per pixel
     double surfaceTemperatureC = 0;        // ir heights: the T_surface used
+    MapProjection projection;              // equirectangular maps wrap across their edges
 };
 
 // Loads and checks the image, mask and background. Throws Error naming the file.
@@ -97,7 +99,9 @@ struct FitResult {
 };
 
 // Fits metaballs to inputs.target with the chosen method. Never throws for an image with no
-// cloud pixel: the model then has no metaballs.
+// cloud pixel: the model then has no metaballs. A map that wraps (equirectangular) is fitted
+// with columns from the other edge added on both sides, so footprints cross the edges as the
+// periodic field of the model does; metaballs whose centres fall outside the map are dropped.
 FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& options);
 
 // The --report contents: width, height, metaballs, mse, psnr_db, seconds, method, threshold,

@@ -26,7 +26,7 @@ json toJson(const CloudModel& m) {
     json balls = json::array();
     for (const Metaball& b : m.metaballs)
         balls.push_back({{"center", {b.center[0], b.center[1], b.center[2]}}, {"radius", b.radius}, {"density", b.density}});
-    return json{
+    json out{
         {"format", kModelFormat},
         {"version", kModelVersion},
         {"width", m.width},
@@ -38,6 +38,9 @@ json toJson(const CloudModel& m) {
         {"source", {{"image", m.source.image}, {"method", m.source.method}, {"threshold", m.source.threshold}}},
         {"metaballs", balls},
     };
+    if (m.projection.kind == MapProjection::Kind::equirectangular)
+        out["projection"] = {{"type", "equirectangular"}, {"lon_west", m.projection.lonWestDeg}};
+    return out;
 }
 
 // Typed access with messages that name the key.
@@ -114,6 +117,22 @@ CloudModel fromJson(const json& j, const std::string& name) {
         if (s.contains("threshold") && s.at("threshold").is_number()) m.source.threshold = s.at("threshold").get<float>();
     }
 
+    if (j.contains("projection")) {
+        const json& p = j.at("projection");
+        const json& type = r.get(p, "type", "projection.");
+        if (type == "equirectangular") {
+            m.projection.kind = MapProjection::Kind::equirectangular;
+            m.projection.lonWestDeg = r.number(p, "lon_west", "projection.");
+            if (std::abs(m.projection.lonWestDeg) > 360)
+                throw fileError(name, "'projection.lon_west' must be within -360 .. 360 degrees");
+            if (std::abs(m.width - 2 * m.height) > 1)
+                throw fileError(name, fmt::format("an equirectangular model is a 2:1 whole-Earth map; {}x{} is not",
+                                                  m.width, m.height));
+        } else if (type != "planar") {
+            throw fileError(name, fmt::format("'projection.type' is {}; expected \"planar\" or \"equirectangular\"", type.dump()));
+        }
+    }
+
     const json& balls = r.get(j, "metaballs", "");
     if (!balls.is_array()) throw fileError(name, "'metaballs' must be an array");
     m.metaballs.reserve(balls.size());
@@ -150,6 +169,17 @@ CloudModel fromJson(const json& j, const std::string& name) {
 }
 
 }  // namespace
+
+std::vector<Metaball> wrappedMetaballs(const CloudModel& model) {
+    std::vector<Metaball> out = model.metaballs;
+    if (!model.projection.wraps()) return out;
+    const float w = float(model.width);
+    for (const Metaball& m : model.metaballs) {
+        if (m.center[0] - m.radius < 0) out.push_back({{m.center[0] + w, m.center[1], m.center[2]}, m.radius, m.density});
+        if (m.center[0] + m.radius > w) out.push_back({{m.center[0] - w, m.center[1], m.center[2]}, m.radius, m.density});
+    }
+    return out;
+}
 
 void writeModel(std::ostream& out, const CloudModel& model) {
     out << toJson(model).dump(1) << '\n';

@@ -27,6 +27,17 @@ struct ModelSource {
     float threshold = 0;   // cloud/background split used
 };
 
+// How the image maps onto the Earth. planar: a flat field, x east and y south (regional images).
+// equirectangular: a whole-Earth map, 2:1, longitude lonWest .. lonWest + 360 from left to
+// right and latitude 90 .. -90 from top to bottom; x wraps around (the date line, or wherever
+// the map's edges are), and the renderer puts metaballs on the sphere (docs/globe.md).
+struct MapProjection {
+    enum class Kind { planar, equirectangular };
+    Kind kind = Kind::planar;
+    double lonWestDeg = -180;  // longitude of the map's left edge (equirectangular)
+    bool wraps() const { return kind == Kind::equirectangular; }
+};
+
 struct CloudModel {
     int width = 0;                // source image size in pixels
     int height = 0;
@@ -35,8 +46,14 @@ struct CloudModel {
     float verticalScale = 1.0f;   // a metaball is a spheroid with vertical semi-axis scale * R
     Synthesis synthesis;
     ModelSource source;
+    MapProjection projection;
     std::vector<Metaball> metaballs;
 };
+
+// The metaballs, plus, for a map that wraps, a copy shifted by -width or +width of each one whose
+// footprint crosses the right or left edge: the set whose footprints cover [0, width) exactly as
+// the periodic field does.
+std::vector<Metaball> wrappedMetaballs(const CloudModel& model);
 
 inline constexpr const char* kModelFormat = "nephele.clouds";
 inline constexpr int kModelVersion = 1;

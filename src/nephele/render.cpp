@@ -1,6 +1,8 @@
 #include "nephele/render.h"
 
+#include "nephele/atmosphere.h"
 #include "nephele/error.h"
+#include "nephele/globe.h"
 #include "nephele/file_io.h"
 #include "nephele/interrupt.h"
 #include "nephele/limits.h"
@@ -64,6 +66,7 @@ struct Scene {
     Vec3 sun;
     float extinction, albedo, g, ambient, stepVoxels;
     int octaves;
+    Vec3 sunColour;  // sunlight through the air (sunlightColour)
 };
 
 // Parametric interval of the ray inside the box [lo, hi]; false if it misses.
@@ -152,7 +155,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             }
             float dT = std::exp(-sigma * h);
             float scattered = T * (1.0f - dT) * s.albedo;
-            L = L + Vec3{J, J, J} * scattered + kSkyColour * (skyIn * scattered);
+            L = L + s.sunColour * (J * scattered) + kSkyColour * (skyIn * scattered);
             T *= dT;
         }
     }
@@ -163,7 +166,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         Vec3 refl = s.ground.at(p.x, p.y);
         float direct = 0;
         if (s.tau && s.sun.z > 0) direct = kSunIrradiance * s.sun.z * std::exp(-s.tau->atGround(p.x, p.y));
-        Vec3 E = Vec3{direct, direct, direct} + kSkyColour * (s.ambient * kSunIrradiance);
+        Vec3 E = s.sunColour * direct + kSkyColour * (s.ambient * kSunIrradiance);
         L = L + Vec3{refl.x * E.x, refl.y * E.y, refl.z * E.z} * (T / kPi);
     } else {
         // Sky above the horizon: brighter toward the horizon.
@@ -218,12 +221,25 @@ Camera renderCamera(const CloudModel& model, const RenderOptions& o) {
             return makeSatelliteCamera(model, o.width > 0 ? o.width : model.width, o.height > 0 ? o.height : model.height, topKm);
         case View::oblique:
             return makeObliqueCamera(model, topKm, o.obliqueElevationDeg, o.obliqueAzimuthDeg, o.fovDeg, o.width, o.height);
+        case View::globe:
+            return makeGlobeCamera({o.globe.eyeLatDeg, o.globe.eyeLonDeg}, o.globe.altitudeKm, o.fovDeg,
+                                   o.width > 0 ? o.width : 1024, o.height > 0 ? o.height : 1024);
         case View::lookAt: break;
     }
     return makeLookAtCamera(o.eye, o.target, o.fovDeg, o.width, o.height);
 }
 
+Vec3 sunlightColour(const RenderOptions& o) {
+    if (!o.sunlightThroughAir) return {1, 1, 1};
+    const TransmittanceTable& air = earthTransmittance();
+    const Vec3 overhead = air.at(1.0f, 1.0f), here = air.at(1.0f, std::sin(o.sunElevationDeg * kPi / 180.0f));
+    return {here.x / overhead.x, here.y / overhead.y, here.z / overhead.z};
+}
+
 RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, const RenderOptions& o) {
+    if (o.view == View::globe) return renderGlobe(source, groundImage, o);
+    if (source.projection.wraps() && o.view != View::satellite && !o.camera)
+        throw Error("a whole-Earth (equirectangular) model is seen with --view globe or --view satellite");
     const auto start = std::chrono::steady_clock::now();
     if (!(o.verticalExaggeration > 0)) throw Error("vertical exaggeration must be > 0");
     CloudModel exaggerated;
@@ -260,7 +276,7 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     size_t texels = std::max<size_t>(1, groundImage.rgb.size() / 3);
     ground.mean = {float(sum[0] / texels), float(sum[1] / texels), float(sum[2] / texels)};
 
-    Scene scene{rho, tau ? &*tau : nullptr, macro, ground, sun, c, o.albedo, o.g, o.ambient, o.stepVoxels, o.octaves};
+    Scene scene{rho, tau ? &*tau : nullptr, macro, ground, sun, c, o.albedo, o.g, o.ambient, o.stepVoxels, o.octaves, sunlightColour(o)};
     RgbImage& img = result.radiance;
     img.width = w;
     img.height = h;

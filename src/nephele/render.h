@@ -33,7 +33,16 @@ inline constexpr float kSunIrradiance = 3.14159265358979f;  // a white Lambertia
 inline constexpr float kOctaveA = 0.75f, kOctaveB = 0.5f, kOctaveC = 0.5f;
 inline constexpr Vec3 kSkyColour{0.55f, 0.70f, 1.0f};
 
-enum class View { satellite, oblique, lookAt };
+// satellite, oblique and lookAt see a flat field; globe the whole Earth (globe.h).
+enum class View { satellite, oblique, lookAt, globe };
+
+// The globe view: where the camera is and where the sun is overhead.
+struct GlobeOptions {
+    double eyeLatDeg = 15, eyeLonDeg = -60;  // the point under the camera
+    double altitudeKm = 35786;               // geostationary, where the images were taken
+    double sunLatDeg = 5, sunLonDeg = -40;   // the sub-solar point
+    bool atmosphere = true;                  // Rayleigh and Mie scattering (atmosphere.h)
+};
 
 struct RenderOptions {
     View view = View::oblique;
@@ -55,7 +64,15 @@ struct RenderOptions {
     // Heights and vertical semi-axes times this (1 = true scale). Weather clouds are a thin
     // layer over thousands of km: exaggerating it shows their relief from an oblique camera.
     float verticalExaggeration = 1.0f;
+    GlobeOptions globe;
+    // Sunlight through the atmosphere: reddened when the sun is low (1 = on; atmosphere.h),
+    // relative to an overhead sun so that midday colours stay white.
+    bool sunlightThroughAir = true;
 };
+
+// The sunlight colour of the flat views for options' sun elevation: transmittance through the
+// atmosphere to 1 km height relative to the overhead sun's; white when sunlightThroughAir is off.
+Vec3 sunlightColour(const RenderOptions& options);
 
 // The camera of options for model (its view, size, and the clouds' top for the oblique framing).
 Camera renderCamera(const CloudModel& model, const RenderOptions& options);

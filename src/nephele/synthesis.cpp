@@ -38,11 +38,13 @@ std::vector<float> synthesize(const CloudModel& model, std::span<const float> ba
 
     // Bucket metaballs by the band of rows their footprint touches, then let each band add its
     // metaballs in model order: the same sums, in the same order, as a serial loop.
+    // A map that wraps adds each footprint that crosses an edge on the other side too.
+    const std::vector<Metaball> balls = wrappedMetaballs(model);
     constexpr int kBand = 32;
     const int bands = (h + kBand - 1) / kBand;
     std::vector<std::vector<uint32_t>> byBand(static_cast<size_t>(bands));
-    for (size_t k = 0; k < model.metaballs.size(); ++k) {
-        const Metaball& m = model.metaballs[k];
+    for (size_t k = 0; k < balls.size(); ++k) {
+        const Metaball& m = balls[k];
         int y0 = std::max(0, int(std::floor(m.center[1] - m.radius - 0.5f)) / kBand);
         int y1 = std::min(bands - 1, int(std::max(0.0f, std::ceil(m.center[1] + m.radius))) / kBand);
         for (int b = y0; b <= y1; ++b) byBand[size_t(b)].push_back(uint32_t(k));
@@ -50,7 +52,7 @@ std::vector<float> synthesize(const CloudModel& model, std::span<const float> ba
     tbb::parallel_for(0, bands, [&](int band) {
         int rowStart = band * kBand, rowEnd = std::min(h, rowStart + kBand);
         for (uint32_t k : byBand[size_t(band)])
-            addFootprint(out, w, h, model.metaballs[k], model.synthesis.gain, rowStart, rowEnd);
+            addFootprint(out, w, h, balls[k], model.synthesis.gain, rowStart, rowEnd);
     });
     return out;
 }

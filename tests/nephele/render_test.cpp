@@ -62,13 +62,13 @@ struct Reference {
             float dT = std::exp(-extinction * rho * viewStep);
             float scattered = T * (1 - dT) * o.albedo;
             float sky = o.ambient * kSunIrradiance / kPi;
-            L = L + Vec3{J, J, J} * scattered + kSkyColour * (sky * scattered);
+            L = L + sunlightColour(o) * (J * scattered) + kSkyColour * (sky * scattered);
             T *= dT;
         }
         if (std::isfinite(tGround)) {
             Vec3 p = ray.origin + ray.dir * tGround;
             float direct = kSunIrradiance * sun.z * std::exp(-sunDepth(p, sun, zTop));
-            Vec3 E = Vec3{direct, direct, direct} + kSkyColour * (o.ambient * kSunIrradiance);
+            Vec3 E = sunlightColour(o) * direct + kSkyColour * (o.ambient * kSunIrradiance);
             L = L + Vec3{ground.x * E.x, ground.y * E.y, ground.z * E.z} * (T / kPi);
         }
         return L;
@@ -186,12 +186,13 @@ TEST(Render, ZeroExtinctionShowsTheBareGround) {
     Vec3 colour{0.2f, 0.5f, 0.1f};
     RenderResult r = renderModel(m, flatGround(colour), o);
     float sunZ = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg).z;
+    const Vec3 sunlight = sunlightColour(o);
     for (int y = 0; y < r.radiance.height; ++y)
         for (int x = 0; x < r.radiance.width; ++x) {
             Ray ray = generateRay(r.camera, float(x) + 0.5f, float(y) + 0.5f);
             if (ray.dir.z >= 0) continue;
             const float* p = &r.radiance.rgb[(size_t(y) * r.radiance.width + x) * 3];
-            for (int c = 0; c < 3; ++c) EXPECT_NEAR(p[c], colour[c] * sunZ, 1e-5) << x << "," << y;
+            for (int c = 0; c < 3; ++c) EXPECT_NEAR(p[c], colour[c] * sunZ * sunlight[c], 1e-5) << x << "," << y;
         }
 }
 

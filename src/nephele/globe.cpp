@@ -1,0 +1,261 @@
+#include "nephele/globe.h"
+
+#include "nephele/atmosphere.h"
+#include "nephele/error.h"
+#include "nephele/interrupt.h"
+#include "nephele/limits.h"
+#include "nephele/volume.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+
+#include <fmt/format.h>
+#include <tbb/parallel_for.h>
+
+namespace nephele {
+
+namespace {
+
+constexpr float kPiF = 3.14159265358979f;
+constexpr float kRadToDeg = 180.0f / kPiF;
+
+Vec3 mul(Vec3 a, Vec3 b) { return {a.x * b.x, a.y * b.y, a.z * b.z}; }
+
+// An equirectangular reflectance map, bilinear, wrapping in longitude.
+struct MapSampler {
+    const RgbImage& image;
+    Vec3 mean{0.2f, 0.2f, 0.2f};
+
+    // u, v in [0, 1): fractions of the map's width (from its left edge) and height (from 90 N).
+    Vec3 at(float u, float v) const {
+        if (image.width == 0) return mean;
+        float fx = u * float(image.width) - 0.5f, fy = std::clamp(v * float(image.height) - 0.5f, 0.0f, float(image.height - 1));
+        fx -= std::floor(fx / float(image.width)) * float(image.width);
+        int i = std::min(int(fx), image.width - 1), j = std::min(int(fy), image.height - 1);
+        int i1 = (i + 1) % image.width, j1 = std::min(j + 1, image.height - 1);
+        float tx = fx - float(i), ty = fy - float(j);
+        auto px = [&](int a, int b) {
+            const float* p = &image.rgb[(size_t(b) * size_t(image.width) + size_t(a)) * 3];
+            return Vec3{p[0], p[1], p[2]};
+        };
+        Vec3 top = px(i, j) * (1 - tx) + px(i1, j) * tx, bottom = px(i, j1) * (1 - tx) + px(i1, j1) * tx;
+        return top * (1 - ty) + bottom * ty;
+    }
+};
+
+// The clouds in map space: density on a lattice over (x, y) = map pixels times the equatorial
+// pixel size (km) and z = height (km), exactly the field of the fitted image (a footprint round
+// in the map is a ground ellipse narrowing as cos(latitude) toward the poles), and the integral
+// of density above each node for the sunlight (the independent-column approximation).
+struct GlobeVolume {
+    Lattice rho, above;
+    float widthKm = 0, heightKm = 0, topKm = 0;
+};
+
+GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& options) {
+    CloudModel flat = model;
+    flat.projection = {};
+    flat.metaballs = wrappedMetaballs(model);  // footprints across the map's edges on both sides
+    // Seen from orbit the cloud layer is a film: spend the nodes horizontally (24 levels).
+    VolumeOptions o = options;
+    if (o.voxelZKm <= 0) o.voxelZKm = std::max(0.05f, cloudTopKm(flat) / 24.0f);
+    o.maxNodes = std::max(o.maxNodes, int64_t(40'000'000));
+    GlobeVolume v;
+    v.rho = buildDensityLattice(flat, o);
+    v.widthKm = float(model.width * model.pixelSizeKm);
+    v.heightKm = float(model.height * model.pixelSizeKm);
+    v.topKm = v.rho.upper().z;
+    v.above = v.rho;
+    const Lattice& L = v.rho;
+    tbb::parallel_for(0, L.ny, [&](int j) {
+        for (int i = 0; i < L.nx; ++i) {
+            double sum = 0;
+            for (int k = L.nz - 1; k >= 0; --k) {
+                if (k < L.nz - 1) sum += 0.5 * double(L.voxel.z) * (L.values[L.index(i, j, k)] + L.values[L.index(i, j, k + 1)]);
+                v.above.values[v.above.index(i, j, k)] = float(sum);
+            }
+        }
+    });
+    return v;
+}
+
+struct GlobeScene {
+    const GlobeVolume& volume;
+    const MapSampler& ground;
+    const TransmittanceTable& air;
+    MapProjection projection;
+    Vec3 sun;
+    float extinction, albedo, g, ambient;
+    int octaves;
+    bool atmosphere;
+};
+
+// Map-space point (km) of a planet-centred point p at distance r from the centre.
+Vec3 mapPoint(const GlobeScene& s, Vec3 p, float r) {
+    float lat = std::asin(std::clamp(p.z / r, -1.0f, 1.0f)) * kRadToDeg;
+    float lon = std::atan2(p.y, p.x) * kRadToDeg;
+    float u = (lon - float(s.projection.lonWestDeg)) / 360.0f;
+    u -= std::floor(u);
+    return {u * s.volume.widthKm, (90.0f - lat) / 180.0f * s.volume.heightKm, r - float(kEarthRadiusKm)};
+}
+
+// Sky light on the day side, fading out through twilight.
+float daylight(float muSun) { return std::clamp((muSun + 0.1f) / 0.2f, 0.0f, 1.0f); }
+
+Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
+    const float R = float(kEarthRadiusKm), Rtop = R + s.air.atmosphere().topKm;
+    float a0, a1;
+    if (!intersectSphere(ray.origin, ray.dir, Rtop, a0, a1) || a1 <= 0) return {0, 0, 0};  // space
+    a0 = std::max(a0, 0.0f);
+    float g0, g1;
+    const bool hitGround = intersectSphere(ray.origin, ray.dir, R, g0, g1) && g0 > 0;
+    const float tEnd = hitGround ? g0 : a1;
+
+    // Clouds: march the part of the ray inside the cloud shell.
+    Vec3 Lc{0, 0, 0};
+    float Tc = 1, tFirst = -1;
+    float c0, c1;
+    const Lattice& rho = s.volume.rho;
+    if (intersectSphere(ray.origin, ray.dir, R + s.volume.topKm, c0, c1) && c1 > 0) {
+        c0 = std::max(c0, 0.0f);
+        c1 = std::min(c1, tEnd);
+        const float cosTheta = dot(s.sun, ray.dir);
+        std::array<float, 16> weight{};
+        float wa = 1, gi = s.g;
+        for (int i = 0; i < s.octaves; ++i, wa *= kOctaveA, gi *= kOctaveC) weight[size_t(i)] = wa * phaseHG(cosTheta, gi);
+        // Step: a fraction of the vertical spacing along the vertical, at most half a horizontal one.
+        const Vec3 entry = ray.origin + ray.dir * c0;
+        const float muView = std::abs(dot(ray.dir, entry * (1.0f / length(entry))));
+        const float dt = std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
+        for (double t = c0; t < c1 && Tc > 1e-3f; t += dt) {
+            const float h = float(std::min(double(dt), c1 - t));
+            const Vec3 p = ray.origin + ray.dir * float(t + 0.5 * h);
+            const float r = length(p);
+            const Vec3 m = mapPoint(s, p, r);
+            const float density = rho.sample(m);
+            if (density <= 0) continue;
+            const float sigma = s.extinction * density;
+            const float muSun = dot(p, s.sun) / r;
+            Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, m.z, muSun) : (muSun > 0 ? Vec3{1, 1, 1} : Vec3{0, 0, 0});
+            float J = 0;
+            if (sunlight.x + sunlight.y + sunlight.z > 0) {
+                float trans = std::exp(-s.extinction * s.volume.above.sample(m) / std::max(muSun, 0.02f));
+                for (int i = 0; i < s.octaves; ++i) {
+                    J += weight[size_t(i)] * trans;
+                    trans = std::sqrt(trans);  // exp(-b^i tau), b = 1/2
+                }
+            }
+            const float dT = std::exp(-sigma * h);
+            const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
+            Lc = Lc + sunlight * (J * scattered) + kSkyColour * (s.ambient / kPiF * daylight(muSun) * scattered);
+            Tc *= dT;
+            if (tFirst < 0 && Tc < 0.7f) tFirst = float(t);
+        }
+    }
+
+    // The ground: the map's reflectance lit by the sun through the air and the clouds above.
+    Vec3 Lg{0, 0, 0};
+    if (hitGround) {
+        const Vec3 p = ray.origin + ray.dir * g0;
+        const Vec3 m = mapPoint(s, p, R);
+        const Vec3 refl = s.ground.at(m.x / s.volume.widthKm, m.y / s.volume.heightKm);
+        const float muSun = dot(p, s.sun) / R;
+        Vec3 E{0, 0, 0};
+        if (muSun > 0) {
+            const Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, 0, muSun) : Vec3{1, 1, 1};
+            E = sunlight * (kSunIrradiance * muSun * std::exp(-s.extinction * s.volume.above.sample({m.x, m.y, 0}) / std::max(muSun, 0.02f)));
+        }
+        E = E + kSkyColour * (s.ambient * kSunIrradiance * daylight(muSun));
+        Lg = mul(refl, E) * (1.0f / kPiF);
+    }
+    if (!s.atmosphere) return Lc + Lg * Tc;
+
+    // The air in front of the clouds, then behind them (Nishita et al. 1993, single scattering).
+    const float split = tFirst > 0 ? std::clamp(tFirst, a0, tEnd) : tEnd;
+    const AirLight front = integrateAir(s.air, ray.origin, ray.dir, a0, split, s.sun, 12);
+    const AirLight back = integrateAir(s.air, ray.origin, ray.dir, split, tEnd, s.sun, 6);
+    const Vec3 behind = (back.radiance * kSunIrradiance + mul(back.transmittance, Lg)) * Tc;
+    return front.radiance * kSunIrradiance + mul(front.transmittance, Lc + behind);
+}
+
+}  // namespace
+
+Camera makeGlobeCamera(LatLon eye, double altitudeKm, float fovDeg, int width, int height) {
+    Camera c;
+    c.projection = Projection::perspective;
+    c.width = width;
+    c.height = height;
+    c.eye = ecefFromLatLon(eye, kEarthRadiusKm + altitudeKm);
+    c.forward = normalize(-c.eye);
+    Vec3 north{0, 0, 1};
+    if (std::abs(dot(c.forward, north)) > 0.999f) north = {-1, 0, 0};  // over a pole: 180 E up
+    c.right = normalize(cross(c.forward, north));
+    c.up = cross(c.right, c.forward);
+    float fov = fovDeg;
+    if (!(fov > 0)) {
+        // The whole disk and the limb's glow, with a margin, in the shorter image side.
+        const double edge = std::asin(std::min(1.0, (kEarthRadiusKm + 80.0) / (kEarthRadiusKm + altitudeKm)));
+        fov = float(2.0 * edge * 1.06 * 180.0 / double(kPiF));
+        if (width < height) fov = float(2.0 * std::atan(std::tan(0.5 * fov * double(kPiF) / 180.0) * height / width) * 180.0 / double(kPiF));
+        fov = std::min(fov, 150.0f);
+    }
+    c.tanHalfFovY = std::tan(0.5f * fov * kPiF / 180.0f);
+    return c;
+}
+
+RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, const RenderOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    if (!model.projection.wraps())
+        throw Error("the globe view needs a whole-Earth model: fit an equirectangular map with --projection equirectangular");
+    const GlobeOptions& go = o.globe;
+    if (!(go.altitudeKm > 1)) throw Error(fmt::format("the globe camera's altitude must be > 1 km, got {}", go.altitudeKm));
+    if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
+    const int w = o.width > 0 ? o.width : 1024, h = o.height > 0 ? o.height : 1024;
+    requireMemory(fmt::format("a {} x {} image", w, h), uint64_t(w) * uint64_t(h) * 20);
+    RenderResult result;
+    result.camera = o.camera ? *o.camera : makeGlobeCamera({go.eyeLatDeg, go.eyeLonDeg}, go.altitudeKm, o.fovDeg, w, h);
+
+    CloudModel exaggerated = model;
+    if (o.verticalExaggeration != 1.0f) {
+        exaggerated.verticalScale *= o.verticalExaggeration;
+        for (Metaball& m : exaggerated.metaballs) m.center[2] *= o.verticalExaggeration;
+    }
+    GlobeVolume volume = buildGlobeVolume(exaggerated, o.volume);
+    result.stats.nodes = int64_t(volume.rho.values.size());
+    result.stats.voxel = volume.rho.voxel;
+    const float c = o.extinction ? *o.extinction : defaultExtinction(exaggerated);
+    result.stats.extinction = c;
+
+    MapSampler ground{groundImage};
+    if (!groundImage.rgb.empty()) {
+        double sum[3] = {0, 0, 0};
+        for (size_t i = 0; i < groundImage.rgb.size(); ++i) sum[i % 3] += groundImage.rgb[i];
+        const double n = double(groundImage.rgb.size() / 3);
+        ground.mean = {float(sum[0] / n), float(sum[1] / n), float(sum[2] / n)};
+    }
+    const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
+                           sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
+                           go.atmosphere};
+    const Camera& cam = result.camera;
+    RgbImage& img = result.radiance;
+    img.width = cam.width;
+    img.height = cam.height;
+    img.rgb.assign(size_t(cam.width) * size_t(cam.height) * 3, 0.0f);
+    tbb::parallel_for(0, cam.height, [&](int y) {
+        if (interrupted()) return;
+        for (int x = 0; x < cam.width; ++x) {
+            const Vec3 L = shadeGlobe(scene, generateRay(cam, float(x) + 0.5f, float(y) + 0.5f));
+            float* p = &img.rgb[(size_t(y) * size_t(cam.width) + size_t(x)) * 3];
+            p[0] = L.x;
+            p[1] = L.y;
+            p[2] = L.z;
+        }
+    });
+    checkInterrupt();
+    result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+}  // namespace nephele

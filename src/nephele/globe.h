@@ -1,0 +1,19 @@
+// globe.h: the whole Earth from space (the paper's Fig. 8): a whole-Earth model's metaballs on
+// the sphere at their heights, the ground map, the atmosphere (atmosphere.h), the sun anywhere
+// and the night side dark. renderModel (render.h) calls it for View::globe. See docs/globe.md.
+#pragma once
+
+#include "nephele/geo.h"
+#include "nephele/render.h"
+
+namespace nephele {
+
+// The camera above eye at altitudeKm, looking at the Earth's centre, north up; fovDeg 0
+// frames the whole disk and the atmosphere's limb.
+Camera makeGlobeCamera(LatLon eye, double altitudeKm, float fovDeg, int width, int height);
+
+// Renders an equirectangular model (MapProjection::Kind::equirectangular) over ground, an
+// equirectangular reflectance map (any size; empty: grey). Throws Error for a planar model.
+RenderResult renderGlobe(const CloudModel& model, const RgbImage& ground, const RenderOptions& options);
+
+}  // namespace nephele
