@@ -4,6 +4,7 @@
 #include "common_flags.h"
 
 #include "nephele/animate.h"
+#include "nephele/geo.h"
 #include "nephele/error.h"
 #include "nephele/file_io.h"
 #include "nephele/progress.h"
@@ -27,7 +28,7 @@ namespace {
 
 struct AnimateArgs {
     std::vector<std::string> inputs;
-    std::string outDir, flow = "auto", frames, video;
+    std::string outDir, flow = "auto", frames, video, sunPath;
     float influence = 50, matchDistance = 6;
     int framesPerInterval = 4;
     bool force = false;
@@ -45,7 +46,19 @@ bool endsWith(const std::string& s, const std::string& e) {
 
 int runAnimate(AnimateArgs& a) {
     auto scope = applyRunFlags(a.run);
-    if (a.inputs.size() < 2) throw UsageError("give at least two images or models, in time order");
+    std::optional<std::pair<LatLon, LatLon>> sunPath;
+    if (!a.sunPath.empty()) {
+        const size_t colon = a.sunPath.find(':');
+        try {
+            if (colon == std::string::npos) throw Error("");
+            sunPath = std::pair{parseLatLon(a.sunPath.substr(0, colon), "--sun-path"), parseLatLon(a.sunPath.substr(colon + 1), "--sun-path")};
+        } catch (const Error&) {
+            throw UsageError(fmt::format("--sun-path must be LAT0,LON0:LAT1,LON1 in degrees, got '{}'", a.sunPath));
+        }
+        if (a.render.view != "globe") throw UsageError("--sun-path goes with --view globe");
+    }
+    if (a.inputs.size() < 2 && !sunPath)
+        throw UsageError("give at least two images or models, in time order (or one with --sun-path)");
     if (a.flow != "auto") readFlowFile(a.flow, 1, 1);  // a bad flow file fails before any fitting
     std::error_code ec;
     fs::create_directories(a.outDir, ec);
@@ -82,6 +95,7 @@ int runAnimate(AnimateArgs& a) {
     ao.video = a.video;
     ao.force = a.force;
     ao.fps = a.fps;
+    ao.sunPath = sunPath;
     const int total = frameCount(int(models.size()), a.framesPerInterval);
     if (!a.frames.empty()) {
         char tail = 0;
@@ -115,7 +129,9 @@ int runAnimate(AnimateArgs& a) {
 Command makeAnimateCommand(CLI::App& root) {
     auto args = std::make_shared<AnimateArgs>();
     CLI::App* app = root.add_subcommand("animate", "Animate clouds between satellite images taken hours apart (Sect. 4)");
-    app->add_option("INPUT", args->inputs, "Two or more images (fitted with the fit flags) or model files, in time order")->required();
+    app->add_option("INPUT", args->inputs,
+                    "Two or more images (fitted with the fit flags) or model files, in time order; one with --sun-path")
+        ->required();
     app->add_option("-o,--output", args->outDir, "Folder for frame_0000.png, ... and animation.json")->required();
     app->add_option("--flow", args->flow, "Flow: curves FILE.json or FILE.svg (Sect. 4.2), or auto (optical flow)")->capture_default_str();
     app->add_option("--flow-influence", args->influence, "D of Eq. 9: a curve moves metaballs within this many pixels")
@@ -134,6 +150,9 @@ Command makeAnimateCommand(CLI::App& root) {
     app->add_flag("--force", args->force, "Re-render frames that already exist in the folder (default: keep them and resume)");
     app->add_option("--video", args->video, "Also encode the frames as an H.264 MP4 with ffmpeg");
     app->add_option("--fps", args->fps, "Video frame rate")->check(CLI::PositiveNumber)->capture_default_str();
+    app->add_option("--sun-path", args->sunPath,
+                    "Globe view: the sub-solar point moves from LAT0,LON0 to LAT1,LON1 over the frames (e.g. 10,20:10,-160 "
+                    "turns day into night); one model is then enough, --frames-per-interval frames");
     addFitFlags(*app, args->fit);
     addRenderFlags(*app, args->render);
     addRunFlags(*app, args->run);

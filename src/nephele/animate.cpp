@@ -1,6 +1,7 @@
 #include "nephele/animate.h"
 
 #include "nephele/error.h"
+#include "nephele/globe.h"
 #include "nephele/file_io.h"
 #include "nephele/image.h"
 #include "nephele/interrupt.h"
@@ -182,7 +183,9 @@ std::vector<Bezier> readFlowFile(const std::string& path, int width, int height)
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& a) {
-    if (models.size() < 2) throw Error("an animation needs at least two images or models");
+    if (models.empty() || (models.size() < 2 && !a.sunPath))
+        throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
+    if (a.sunPath && a.render.view != View::globe) throw Error("a moving sun (--sun-path) goes with the globe view");
     for (size_t i = 1; i < models.size(); ++i)
         if (models[i].width != models[0].width || models[i].height != models[0].height)
             throw fileError(names[i], fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame",
@@ -225,6 +228,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
         if (cloudTopKm(m) > cloudTopKm(*tallest)) tallest = &m;
     if (!ro.camera) ro.camera = renderCamera(*tallest, ro);
     if (!ro.extinction) ro.extinction = defaultExtinction(models.front());
+    if (ro.view == View::globe) ro.volume = globeVolumeOptions(models.front(), ro.volume);
     Spacing sp = latticeSpacing(models.front(), ro.volume);
     ro.volume.voxelKm = sp.horizontal;
     ro.volume.voxelZKm = sp.vertical;
@@ -247,8 +251,16 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
             if (a.progress) a.progress(f - first + 1, last - first + 1);
             continue;
         }
-        FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
-        CloudModel frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
+        CloudModel frameModel = models.front();
+        if (models.size() > 1) {
+            FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+            frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
+        }
+        if (a.sunPath) {
+            const double s = total > 1 ? double(f) / double(total - 1) : 0.0;
+            ro.globe.sunLatDeg = a.sunPath->first.latDeg + s * (a.sunPath->second.latDeg - a.sunPath->first.latDeg);
+            ro.globe.sunLonDeg = a.sunPath->first.lonDeg + s * (a.sunPath->second.lonDeg - a.sunPath->first.lonDeg);
+        }
         RenderResult r = renderModel(frameModel, ground, ro);
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
         writePngRgb(framePath, r.radiance.width, r.radiance.height, rgb);
@@ -273,7 +285,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
     }
     if (!a.video.empty()) writeVideo(a.outDir, first, a.fps, a.video);
 
-    nlohmann::json j = {{"inputs", names}, {"flow", a.flow}, {"frames_per_interval", a.framesPerInterval},
+    nlohmann::json j = {{"inputs", names}, {"flow", models.size() > 1 ? a.flow : "none"}, {"frames_per_interval", a.framesPerInterval},
                         {"frames", {{"first", first}, {"last", last}, {"total", total}, {"kept", report.keptFrames}}},
                         {"seconds_per_frame", report.secondsPerFrame},
                         {"frame_change", {{"median", report.medianChange}, {"max", report.maxChange}}}};
@@ -281,12 +293,16 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
         j["intervals"].push_back({{"from", r.from}, {"to", r.to}, {"hours", r.hours}, {"case1_moved", r.match.moved},
                                   {"case2_faded", r.match.faded}, {"case3_appeared", r.match.appeared}});
     if (!a.video.empty()) j["video"] = a.video;
+    if (a.sunPath)
+        j["sun_path"] = {{"from", {a.sunPath->first.latDeg, a.sunPath->first.lonDeg}},
+                         {"to", {a.sunPath->second.latDeg, a.sunPath->second.lonDeg}}};
     writeFileAtomic((std::filesystem::path(a.outDir) / "animation.json").string(), j.dump(2) + "\n");
     return report;
 }
 
 int frameCount(int models, int framesPerInterval) {
-    if (models < 2) throw Error("an animation needs at least two images or models");
+    if (models < 1) throw Error("an animation needs at least one model");
+    if (models == 1) return framesPerInterval;
     return (models - 1) * framesPerInterval + 1;
 }
 

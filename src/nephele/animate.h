@@ -4,6 +4,7 @@
 
 #include "nephele/flow.h"
 #include "nephele/model.h"
+#include "nephele/geo.h"
 #include "nephele/render.h"
 
 #include <functional>
@@ -66,6 +67,9 @@ struct AnimationOptions {
     std::string video;             // MP4 to write, or empty
     double fps = 24;
     std::function<void(int done, int total)> progress;
+    // The globe view's sub-solar point moving linearly from first to second over the frames
+    // (a day-to-night sequence); with it one model is enough.
+    std::optional<std::pair<LatLon, LatLon>> sunPath;
 };
 
 struct IntervalReport {
@@ -92,7 +96,8 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& options);
 
-// Frames of a sequence of n models with framesPerInterval frames each: (n - 1) * N + 1.
+// Frames of a sequence of n models with framesPerInterval frames each: (n - 1) * N + 1; one
+// model (a moving sun only): N.
 int frameCount(int models, int framesPerInterval);
 // The interval and fraction of frame f.
 struct FrameTime {

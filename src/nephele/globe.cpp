@@ -58,12 +58,8 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
     CloudModel flat = model;
     flat.projection = {};
     flat.metaballs = wrappedMetaballs(model);  // footprints across the map's edges on both sides
-    // Seen from orbit the cloud layer is a film: spend the nodes horizontally (24 levels).
-    VolumeOptions o = options;
-    if (o.voxelZKm <= 0) o.voxelZKm = std::max(0.05f, cloudTopKm(flat) / 24.0f);
-    o.maxNodes = std::max(o.maxNodes, int64_t(40'000'000));
     GlobeVolume v;
-    v.rho = buildDensityLattice(flat, o);
+    v.rho = buildDensityLattice(flat, globeVolumeOptions(flat, options));
     v.widthKm = float(model.width * model.pixelSizeKm);
     v.heightKm = float(model.height * model.pixelSizeKm);
     v.topKm = v.rho.upper().z;
@@ -181,6 +177,13 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
 }
 
 }  // namespace
+
+VolumeOptions globeVolumeOptions(const CloudModel& model, const VolumeOptions& options) {
+    VolumeOptions o = options;
+    if (o.voxelZKm <= 0) o.voxelZKm = std::max(0.05f, cloudTopKm(model) / 24.0f);
+    o.maxNodes = std::max(o.maxNodes, int64_t(40'000'000));
+    return o;
+}
 
 Camera makeGlobeCamera(LatLon eye, double altitudeKm, float fovDeg, int width, int height) {
     Camera c;

@@ -12,6 +12,10 @@ namespace nephele {
 // frames the whole disk and the atmosphere's limb.
 Camera makeGlobeCamera(LatLon eye, double altitudeKm, float fovDeg, int width, int height);
 
+// The lattice the globe samples: 24 levels (the cloud layer is a film seen from orbit) and
+// up to 40 M nodes, unless options fix the spacing.
+VolumeOptions globeVolumeOptions(const CloudModel& model, const VolumeOptions& options);
+
 // Renders an equirectangular model (MapProjection::Kind::equirectangular) over ground, an
 // equirectangular reflectance map (any size; empty: grey). Throws Error for a planar model.
 RenderResult renderGlobe(const CloudModel& model, const RgbImage& ground, const RenderOptions& options);

@@ -162,6 +162,26 @@ for f in "$tmp"/int/frame_*.png; do
   "$nephele" background "$f" "$f" -o "$tmp/check.png" --quiet 2>/dev/null || { echo "FAIL: $f unreadable after Ctrl-C"; failed=$((failed + 1)); }
 done
 
+# The globe: a whole-Earth map (halved) fitted on the sphere, rendered from space, the sun moving.
+map="$samples/global_clouds_xplanetclouds_2048x1024.png"
+gdal_translate -q -outsize 512 256 "$map" "$tmp/map.png"
+if "$nephele" fit "$tmp/map.png" --projection equirectangular -o "$tmp/earth.json" --max-metaballs 500 --quiet \
+   && grep -q '"equirectangular"' "$tmp/earth.json"; then passed=$((passed + 1)); else echo "FAIL: equirectangular fit"; failed=$((failed + 1)); fi
+if "$nephele" render "$tmp/earth.json" --view globe --eye-latlon 10,-40 --sun-latlon 0,-80 --size 128x128 \
+     --ground "$samples/background_nasa_bmng_august_2048x1024.png" -o "$tmp/earth.png" --quiet && [ -s "$tmp/earth.png" ]; then
+  passed=$((passed + 1)); else echo "FAIL: globe render"; failed=$((failed + 1)); fi
+expect 2 "--view globe needs a whole-Earth model" -- "$nephele" render "$tmp/irma.json" --view globe -o "$tmp/g.png"
+expect 2 "--eye-latlon and --sun-latlon go with --view globe" -- "$nephele" render "$tmp/earth.json" --eye-latlon 0,0 -o "$tmp/g.png"
+expect 2 "--sun-latlon must be LAT,LON" -- "$nephele" render "$tmp/earth.json" --view globe --sun-latlon 100,0 -o "$tmp/g.png"
+expect 1 "seen with --view globe or --view satellite" -- "$nephele" render "$tmp/earth.json" -o "$tmp/g.png"
+expect 2 "--pixel-size does not go with --projection equirectangular" -- "$nephele" fit "$tmp/map.png" --projection equirectangular --pixel-size 4 -o "$tmp/x.json"
+expect 1 "2:1" -- "$nephele" fit "$frame" --projection equirectangular -o "$tmp/x.json"
+expect 2 "--sun-path goes with --view globe" -- "$nephele" animate "$tmp/earth.json" --sun-path 0,0:0,-90 -o "$tmp/sun"
+expect 2 "--sun-path must be" -- "$nephele" animate "$tmp/earth.json" --view globe --sun-path 0,0 -o "$tmp/sun"
+if "$nephele" animate "$tmp/earth.json" --view globe --sun-path 10,20:10,-160 --frames-per-interval 3 --size 64x64 -o "$tmp/sun" --quiet \
+   && [ "$(ls "$tmp"/sun/frame_*.png | wc -l)" = 3 ] && grep -q sun_path "$tmp/sun/animation.json"; then
+  passed=$((passed + 1)); else echo "FAIL: sun-path animation"; failed=$((failed + 1)); fi
+
 # Determinism: the same input and flags give byte-identical files with any --threads.
 for t in 1 2; do
   "$nephele" fit "$frame" -o "$tmp/det$t.json" --max-metaballs 400 --synth "$tmp/det$t.png" --threads $t --quiet

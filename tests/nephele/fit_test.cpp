@@ -2,11 +2,13 @@
 
 #include "nephele/error.h"
 #include "nephele/file_io.h"
+#include "nephele/geo.h"
 #include "nephele/overlay_mask.h"
 #include "test_util.h"
 
 #include <cmath>
 #include <filesystem>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -184,6 +186,71 @@ TEST(Fit, DefaultBaseHeightAndVerticalScaleFollowThePixelSize) {
     EXPECT_FLOAT_EQ(r.model.verticalScale, float(kDefaultMaxHalfThicknessKm / (32 * 8.0)));
     in.pixelSizeKm = 0.05;  // a fine image: the scale is capped at spheres
     EXPECT_FLOAT_EQ(fitMetaballs(in, o).model.verticalScale, 1.0f);
+}
+
+}  // namespace
+}  // namespace nephele
+
+namespace nephele {
+namespace {
+
+TEST(FitEquirectangular, ACloudAcrossTheDateLineIsFittedOnBothEdges) {
+    // A 2:1 whole-Earth map with one bright disc centred on the left edge (the date line):
+    // half of it shows at the left edge, half at the right.
+    const int W = 128, H = 64;
+    FitInputs in;
+    in.target = makeImage(W, H, 0.1f);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            float dx = std::min(float(x) + 0.5f, float(W) - float(x) - 0.5f), dy = float(y) + 0.5f - 32;
+            if (dx * dx + dy * dy < 100) in.target.pixels[size_t(y) * W + x] = 0.8f;
+        }
+    in.projection.kind = MapProjection::Kind::equirectangular;
+    in.pixelSizeKm = mapPixelSizeKm(W);
+    in.imageName = "map";
+    FitOptions o;
+    o.maxMetaballs = 200;
+    o.maxRadius = 8;
+    o.backgroundValue = 0.1f;
+    FitResult r = fitMetaballs(in, o);
+    EXPECT_EQ(r.model.projection.kind, MapProjection::Kind::equirectangular);
+    EXPECT_EQ(r.model.width, W);
+    bool left = false, right = false;
+    for (const Metaball& b : r.model.metaballs) {
+        EXPECT_GE(b.center[0], 0.0f);
+        EXPECT_LT(b.center[0], float(W));
+        left |= b.center[0] < 10;
+        right |= b.center[0] > W - 10;
+    }
+    EXPECT_TRUE(left && right);
+    // Both halves are reproduced: the error near each edge is as small as the whole map's.
+    double edgeLeft = 0, edgeRight = 0;
+    for (int y = 22; y < 42; ++y)
+        for (int x = 0; x < 10; ++x) {
+            edgeLeft += std::pow(r.synthesized[size_t(y) * W + x] - in.target.pixels[size_t(y) * W + x], 2.0);
+            edgeRight += std::pow(r.synthesized[size_t(y) * W + (W - 1 - x)] - in.target.pixels[size_t(y) * W + (W - 1 - x)], 2.0);
+        }
+    EXPECT_GT(r.error.psnrDb, 25.0);
+    EXPECT_LT(edgeLeft / 200, 0.01);
+    EXPECT_LT(edgeRight / 200, 0.01);
+    // The model file keeps the projection, and Eq. 6 rebuilt from it wraps the same way.
+    std::ostringstream out;
+    writeModel(out, r.model);
+    std::istringstream back(out.str());
+    CloudModel m = readModel(back, "map.json");
+    EXPECT_EQ(m.projection.kind, MapProjection::Kind::equirectangular);
+    EXPECT_EQ(m.projection.lonWestDeg, -180);
+    std::vector<float> again = synthesize(m, std::vector<float>(size_t(W) * H, 0.1f));
+    for (size_t i = 0; i < again.size(); ++i) ASSERT_NEAR(again[i], r.synthesized[i], 1e-4f);
+}
+
+TEST(FitEquirectangular, AMapThatIsNotTwoToOneIsRefused) {
+    test::TempDir dir;
+    test::writeRaster(dir.file("map.png"), 100, 80, 1, "Byte", std::vector<double>(8000, 50));
+    FitInputSpec spec;
+    spec.image = dir.file("map.png");
+    spec.projection.kind = MapProjection::Kind::equirectangular;
+    EXPECT_THROW(loadFitInputs(spec), Error);
 }
 
 }  // namespace
