@@ -136,7 +136,41 @@ int runDemo(const DemoArgs& a) {
     if (haveFfmpeg) ao.video = (out / "irma_animation.mp4").string();
     AnimationReport anim = renderAnimation(models, frames, modelPaths, fs::exists(sea) ? loadGround(sea) : ground, ao);
 
-    // 5. A page that shows the whole pipeline at a glance.
+    // 5. The Earth from space (Fig. 8): the global cloud map fitted on the sphere, seen at noon,
+    //    at the terminator with a low, reddened sun, and from the night side.
+    const std::string globalMap = (samples / "global_clouds_xplanetclouds_2048x1024.png").string();
+    FitFlags gf;
+    gf.projection = "equirectangular";
+    gf.maxMetaballs = 8000;
+    FitInputs globeInputs = loadFitInputs(toFitInputSpec(gf, globalMap));
+    FitOptions globeFit = toFitOptions(gf);
+    FitResult earth = fitMetaballs(globeInputs, globeFit);
+    writeFitOutputs(earth, globeInputs, {(out / "earth_model.json").string(), "", (out / "earth_synth.png").string(), ""});
+    const std::string bmng = (samples / "background_nasa_bmng_august_2048x1024.png").string();
+    const RgbImage earthGround = loadGround(bmng);
+    struct GlobeShot {
+        const char* file;
+        GlobeOptions view;
+        const char* caption;
+    };
+    const GlobeShot shots[] = {
+        {"earth_noon.png", {10, -40, 35786, 10, -40, true}, "Noon over the Atlantic: the sun overhead, seen from geostationary orbit"},
+        {"earth_terminator.png", {20, -30, 20000, 15, 50, true}, "The terminator: clouds reddened by the low sun, the night side dark"},
+        {"earth_night.png", {0, 150, 35786, -5, -40, true}, "From over the night side: the sun behind the Earth lights the limb"},
+    };
+    std::vector<double> globeSeconds;
+    for (const GlobeShot& shot : shots) {
+        RenderOptions go;
+        go.view = View::globe;
+        go.width = go.height = 1024;
+        go.fovDeg = 0;
+        go.globe = shot.view;
+        RenderResult g = renderModel(earth.model, earthGround, go);
+        writeRender((out / shot.file).string(), g.radiance, 0.0f);
+        globeSeconds.push_back(g.stats.seconds);
+    }
+
+    // 6. A page that shows the whole pipeline at a glance.
     int moved = 0, faded = 0, appeared = 0;
     for (const IntervalReport& r : anim.intervals) moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
     auto figure = [](const std::string& src, const std::string& caption) {
@@ -163,6 +197,13 @@ int runDemo(const DemoArgs& a) {
                             "Five frames 10:15Z-14:15Z, an hour apart, animated along the optical flow (Sect. 4): {} metaballs "
                             "moved, {} faded out, {} appeared; {:.2f} s per frame.</figcaption></figure>\n",
                             moved, faded, appeared, anim.secondsPerFrame);
+    html += "<h2>The Earth from space (after Fig. 8)</h2>\n";
+    html += figure("earth_synth.png", fmt::format("A global cloud map (xplanetclouds, 2048x1024) fitted on the sphere: {} metaballs, "
+                                                 "PSNR {:.2f} dB, {:.2f} s.", earth.model.metaballs.size(), earth.error.psnrDb,
+                                                 earth.seconds));
+    for (size_t i = 0; i < std::size(shots); ++i)
+        html += figure(shots[i].file, fmt::format("{} (1024x1024, Rayleigh and Mie scattering, {:.2f} s).", shots[i].caption,
+                                                  globeSeconds[i]));
     html += "</body></html>\n";
     writeFileAtomic((out / "index.html").string(), html);
 
@@ -179,10 +220,14 @@ int runDemo(const DemoArgs& a) {
                anim.lastFrame - anim.firstFrame + 1, anim.secondsPerFrame, moved, faded, appeared,
                anim.medianChange > 0 ? anim.maxChange / anim.medianChange : 0.0,
                haveFfmpeg ? "" : " (ffmpeg not installed: no MP4)");
+    fmt::print("  globe: {} metaballs on the sphere (PSNR {:.2f} dB, {:.2f} s); noon, terminator and night views 1024x1024 "
+               "in {:.2f}, {:.2f}, {:.2f} s\n", earth.model.metaballs.size(), earth.error.psnrDb, earth.seconds,
+               globeSeconds[0], globeSeconds[1], globeSeconds[2]);
     fmt::print("  open {} for the whole pipeline at a glance\n", (out / "index.html").string());
     fmt::print("  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
                "    irma_oblique.png, irma_satellite.png, irma_animation.mp4, animation/frame_*.png,\n"
-               "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png\n",
+               "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png,\n"
+               "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png\n",
                out.string());
     return 0;
 }

@@ -236,6 +236,10 @@ Vec3 sunlightColour(const RenderOptions& o) {
     return {here.x / overhead.x, here.y / overhead.y, here.z / overhead.z};
 }
 
+float skylightScale(const RenderOptions& o) {
+    return o.sunlightThroughAir ? std::clamp((o.sunElevationDeg + 6.0f) / 26.0f, 0.0f, 1.0f) : 1.0f;
+}
+
 RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, const RenderOptions& o) {
     if (o.view == View::globe) return renderGlobe(source, groundImage, o);
     if (source.projection.wraps() && o.view != View::satellite && !o.camera)
@@ -276,7 +280,8 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     size_t texels = std::max<size_t>(1, groundImage.rgb.size() / 3);
     ground.mean = {float(sum[0] / texels), float(sum[1] / texels), float(sum[2] / texels)};
 
-    Scene scene{rho, tau ? &*tau : nullptr, macro, ground, sun, c, o.albedo, o.g, o.ambient, o.stepVoxels, o.octaves, sunlightColour(o)};
+    Scene scene{rho, tau ? &*tau : nullptr, macro, ground, sun, c, o.albedo, o.g, o.ambient * skylightScale(o), o.stepVoxels, o.octaves,
+                sunlightColour(o)};
     RgbImage& img = result.radiance;
     img.width = w;
     img.height = h;

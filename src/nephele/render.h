@@ -73,6 +73,9 @@ struct RenderOptions {
 // The sunlight colour of the flat views for options' sun elevation: transmittance through the
 // atmosphere to 1 km height relative to the overhead sun's; white when sunlightThroughAir is off.
 Vec3 sunlightColour(const RenderOptions& options);
+// The sky light's share at options' sun elevation: 1 from 20 degrees up, falling linearly to 0
+// at 6 degrees below the horizon (civil twilight); 1 when sunlightThroughAir is off.
+float skylightScale(const RenderOptions& options);
 
 // The camera of options for model (its view, size, and the clouds' top for the oblique framing).
 Camera renderCamera(const CloudModel& model, const RenderOptions& options);

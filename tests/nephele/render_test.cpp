@@ -61,14 +61,14 @@ struct Reference {
             J *= kSunIrradiance;
             float dT = std::exp(-extinction * rho * viewStep);
             float scattered = T * (1 - dT) * o.albedo;
-            float sky = o.ambient * kSunIrradiance / kPi;
+            float sky = o.ambient * skylightScale(o) * kSunIrradiance / kPi;
             L = L + sunlightColour(o) * (J * scattered) + kSkyColour * (sky * scattered);
             T *= dT;
         }
         if (std::isfinite(tGround)) {
             Vec3 p = ray.origin + ray.dir * tGround;
             float direct = kSunIrradiance * sun.z * std::exp(-sunDepth(p, sun, zTop));
-            Vec3 E = sunlightColour(o) * direct + kSkyColour * (o.ambient * kSunIrradiance);
+            Vec3 E = sunlightColour(o) * direct + kSkyColour * (o.ambient * skylightScale(o) * kSunIrradiance);
             L = L + Vec3{ground.x * E.x, ground.y * E.y, ground.z * E.z} * (T / kPi);
         }
         return L;
