@@ -1,5 +1,6 @@
 // Render benchmarks: a 1280x720 oblique view (sun 20 degrees) of models fitted (refined) to the
-// bundled Irma frame with 1000, 6000 and 30000 metaballs, 5 repetitions each.
+// bundled Irma frame with 1000, 6000 and 30000 metaballs; a 1024x1024 globe of the bundled
+// global cloud map fitted on the sphere with 8000 metaballs (noon and terminator); 5 repetitions.
 // Run: build-bench/bench/nephele_render_bench
 #include "nephele/fit.h"
 #include "nephele/overlay_mask.h"
@@ -44,6 +45,37 @@ void renderOblique(benchmark::State& state) {
     state.counters["lattice_mnodes"] = double(r.stats.nodes) / 1e6;
 }
 BENCHMARK(renderOblique)->Arg(1000)->Arg(6000)->Arg(30000)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5)->UseRealTime();
+
+const CloudModel& globeModel() {
+    static const CloudModel model = [] {
+        FitInputSpec spec;
+        spec.image = std::string(NEPHELE_SOURCE_DIR) + "/data/samples/global_clouds_xplanetclouds_2048x1024.png";
+        spec.projection.kind = MapProjection::Kind::equirectangular;
+        FitOptions o;
+        o.maxMetaballs = 8000;
+        return fitMetaballs(loadFitInputs(spec), o).model;
+    }();
+    return model;
+}
+
+// Arg 0: noon over the Atlantic; 1: the terminator (sun 80 degrees from the view's centre).
+void renderGlobeView(benchmark::State& state) {
+    const CloudModel& model = globeModel();
+    static const RgbImage ground = loadGround(std::string(NEPHELE_SOURCE_DIR) + "/data/samples/background_nasa_bmng_august_2048x1024.png");
+    RenderOptions o;
+    o.view = View::globe;
+    o.width = o.height = 1024;
+    o.fovDeg = 0;
+    o.globe.eyeLatDeg = 10;
+    o.globe.eyeLonDeg = -40;
+    o.globe.sunLatDeg = 10;
+    o.globe.sunLonDeg = state.range(0) == 0 ? -40 : 40;
+    RenderResult r;
+    for (auto _ : state) r = renderModel(model, ground, o);
+    state.counters["metaballs"] = double(model.metaballs.size());
+    state.counters["lattice_mnodes"] = double(r.stats.nodes) / 1e6;
+}
+BENCHMARK(renderGlobeView)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5)->UseRealTime();
 
 }  // namespace
 

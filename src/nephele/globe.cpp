@@ -160,8 +160,19 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
         const float muSun = dot(p, s.sun) / R;
         Vec3 E{0, 0, 0};
         if (muSun > 0) {
+            // The clouds' shadow: density summed along the sun ray through the cloud shell, so
+            // that a low sun casts it aside, away from the sun.
+            float u0, u1, column = 0;
+            if (intersectSphere(p, s.sun, R + s.volume.topKm, u0, u1) && u1 > 0) {
+                constexpr int kSteps = 8;
+                const float du = u1 / kSteps;
+                for (int i = 0; i < kSteps; ++i) {
+                    const Vec3 q = p + s.sun * ((float(i) + 0.5f) * du);
+                    column += s.volume.rho.sample(mapPoint(s, q, length(q))) * du;
+                }
+            }
             const Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, 0, muSun) : Vec3{1, 1, 1};
-            E = sunlight * (kSunIrradiance * muSun * std::exp(-s.extinction * s.volume.above.sample({m.x, m.y, 0}) / std::max(muSun, 0.02f)));
+            E = sunlight * (kSunIrradiance * muSun * std::exp(-s.extinction * column));
         }
         E = E + kSkyColour * (s.ambient * kSunIrradiance * daylight(muSun));
         Lg = mul(refl, E) * (1.0f / kPiF);
@@ -241,22 +252,7 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
                            sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
                            go.atmosphere};
-    const Camera& cam = result.camera;
-    RgbImage& img = result.radiance;
-    img.width = cam.width;
-    img.height = cam.height;
-    img.rgb.assign(size_t(cam.width) * size_t(cam.height) * 3, 0.0f);
-    tbb::parallel_for(0, cam.height, [&](int y) {
-        if (interrupted()) return;
-        for (int x = 0; x < cam.width; ++x) {
-            const Vec3 L = shadeGlobe(scene, generateRay(cam, float(x) + 0.5f, float(y) + 0.5f));
-            float* p = &img.rgb[(size_t(y) * size_t(cam.width) + size_t(x)) * 3];
-            p[0] = L.x;
-            p[1] = L.y;
-            p[2] = L.z;
-        }
-    });
-    checkInterrupt();
+    result.radiance = traceImage(result.camera, [&](const Ray& ray) { return shadeGlobe(scene, ray); });
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;
 }

@@ -282,23 +282,25 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
 
     Scene scene{rho, tau ? &*tau : nullptr, macro, ground, sun, c, o.albedo, o.g, o.ambient * skylightScale(o), o.stepVoxels, o.octaves,
                 sunlightColour(o)};
-    RgbImage& img = result.radiance;
-    img.width = w;
-    img.height = h;
-    img.rgb.assign(size_t(w) * size_t(h) * 3, 0.0f);
-    tbb::parallel_for(0, h, [&](int y) {
-        if (interrupted()) return;  // finish quickly; the caller throws below
-        for (int x = 0; x < w; ++x) {
-            Vec3 L = shade(scene, generateRay(cam, float(x) + 0.5f, float(y) + 0.5f));
-            float* p = &img.rgb[(size_t(y) * size_t(w) + size_t(x)) * 3];
+    result.radiance = traceImage(cam, [&](const Ray& ray) { return shade(scene, ray); });
+    result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+RgbImage traceImage(const Camera& cam, const std::function<Vec3(const Ray&)>& shadeRay) {
+    RgbImage img{cam.width, cam.height, std::vector<float>(size_t(cam.width) * size_t(cam.height) * 3, 0.0f)};
+    tbb::parallel_for(0, cam.height, [&](int y) {
+        if (interrupted()) return;  // finish quickly; throw below
+        for (int x = 0; x < cam.width; ++x) {
+            const Vec3 L = shadeRay(generateRay(cam, float(x) + 0.5f, float(y) + 0.5f));
+            float* p = &img.rgb[(size_t(y) * size_t(cam.width) + size_t(x)) * 3];
             p[0] = L.x;
             p[1] = L.y;
             p[2] = L.z;
         }
     });
     checkInterrupt();
-    result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    return result;
+    return img;
 }
 
 std::vector<uint8_t> toneMap(const RgbImage& radiance, float exposureEv) {

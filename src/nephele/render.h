@@ -8,6 +8,7 @@
 #include "nephele/model.h"
 #include "nephele/volume.h"
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -99,6 +100,10 @@ struct RenderResult {
 
 // Renders model over ground (its size sets only the texture resolution).
 RenderResult renderModel(const CloudModel& model, const RgbImage& ground, const RenderOptions& options);
+
+// The radiance shadeRay gives each pixel's ray, rows in parallel. Ctrl-C ends it early with
+// Interrupted (interrupt.h).
+RgbImage traceImage(const Camera& camera, const std::function<Vec3(const Ray&)>& shadeRay);
 
 // Henyey-Greenstein phase function (per steradian) for the cosine between the light's
 // propagation direction and the scattered direction.
