@@ -23,6 +23,9 @@ int runExport(const ExportArgs& a) {
     auto scope = applyRunFlags(a.run);
     if (a.output.size() < 4 || a.output.substr(a.output.size() - 4) != ".vdb") throw UsageError("-o must name a .vdb file");
     CloudModel model = readModel(a.model);
+    if (model.projection.wraps())
+        spdlog::warn("{} is a whole-Earth map: the grid is in map space (x = longitude, y = latitude, both as equatorial "
+                     "km; z = height), not bent onto the sphere", a.model);
     VdbExportStats s = exportVdb(model, a.output, a.options);
     spdlog::info("wrote {}: grid 'density', {} active voxels of {:.3g} x {:.3g} x {:.3g} km, max density {:.4g}", a.output,
                  s.activeVoxels, s.voxelKm, s.voxelKm, s.voxelZKm, s.maxDensity);
