@@ -51,8 +51,55 @@ struct MapSampler {
 // of density above each node for the sunlight (the independent-column approximation).
 struct GlobeVolume {
     Lattice rho, above;
+    // Zonal means (over longitude) of both, per row and level: a map's top and bottom rows are
+    // each one point, the pole, so toward the poles the field is blended into its zonal mean
+    // (from 80 to 88 degrees of latitude) instead of showing the map's columns as a star.
+    // docs/globe.md.
+    Lattice zonalRho, zonalAbove;
     float widthKm = 0, heightKm = 0, topKm = 0;
+
+    float poleWeight(float y) const {
+        const float lat = std::abs(90.0f - 180.0f * y / heightKm);
+        return std::clamp((lat - 80.0f) / 8.0f, 0.0f, 1.0f);
+    }
+    float density(Vec3 m) const { return blend(rho, zonalRho, m); }
+    float densityAbove(Vec3 m) const { return blend(above, zonalAbove, m); }
+
+private:
+    float blend(const Lattice& field, const Lattice& zonal, Vec3 m) const {
+        const float w = poleWeight(m.y);
+        const float v = w < 1 ? field.sample(m) : 0.0f;
+        // Nearer the pole than 84 degrees, the ring at 84 (the rows nearest the pole hold little).
+        const float ring = 6.0f / 180.0f * heightKm;
+        return w > 0 ? v + w * (zonal.sample({0.5f, std::clamp(m.y, ring, heightKm - ring), m.z}) - v) : v;
+    }
 };
+
+// The zonal mean of field over the nodes with x in [0, widthKm), as a lattice two nodes wide
+// (x = 0 and 1) with field's rows and levels.
+Lattice zonalMean(const Lattice& field, float widthKm) {
+    Lattice z;
+    z.nx = 2;
+    z.ny = field.ny;
+    z.nz = field.nz;
+    z.origin = {0.0f, field.origin.y, field.origin.z};
+    z.voxel = {1.0f, field.voxel.y, field.voxel.z};
+    z.values.assign(size_t(2) * size_t(z.ny) * size_t(z.nz), 0.0f);
+    for (int k = 0; k < field.nz; ++k)
+        for (int j = 0; j < field.ny; ++j) {
+            double sum = 0;
+            int n = 0;
+            for (int i = 0; i < field.nx; ++i) {
+                const float x = field.origin.x + float(i) * field.voxel.x;
+                if (x < 0 || x >= widthKm) continue;
+                sum += field.values[field.index(i, j, k)];
+                ++n;
+            }
+            const float mean = n ? float(sum / n) : 0.0f;
+            z.values[z.index(0, j, k)] = z.values[z.index(1, j, k)] = mean;
+        }
+    return z;
+}
 
 GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& options) {
     CloudModel flat = model;
@@ -74,6 +121,8 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
             }
         }
     });
+    v.zonalRho = zonalMean(v.rho, v.widthKm);
+    v.zonalAbove = zonalMean(v.above, v.widthKm);
     return v;
 }
 
@@ -96,6 +145,45 @@ Vec3 mapPoint(const GlobeScene& s, Vec3 p, float r) {
     u -= std::floor(u);
     return {u * s.volume.widthKm, (90.0f - lat) / 180.0f * s.volume.heightKm, r - float(kEarthRadiusKm)};
 }
+
+// Map coordinates along a ray: exact (asin, atan2) at knots 64 km apart and linear between
+// them (the error over a knot is ~0.3 km, far below a lattice cell); exact everywhere within
+// 15 degrees of a pole, where longitude turns fast.
+struct MapTrack {
+    static constexpr float kKnotKm = 64.0f;
+    const GlobeScene& s;
+    const Ray& ray;
+    float t0, t1;
+    Vec3 m0, m1;
+
+    MapTrack(const GlobeScene& scene, const Ray& r, float start) : s(scene), ray(r), t0(start), t1(start) {
+        m1 = point(t1);
+        advance();
+    }
+    Vec3 point(float t) const {
+        const Vec3 p = ray.origin + ray.dir * t;
+        return mapPoint(s, p, length(p));
+    }
+    void advance() {
+        t0 = t1;
+        m0 = m1;
+        t1 = t0 + kKnotKm;
+        m1 = point(t1);
+        // Unwrap x across the map's edge so that the knots interpolate the short way.
+        if (m1.x - m0.x > 0.5f * s.volume.widthKm) m1.x -= s.volume.widthKm;
+        else if (m0.x - m1.x > 0.5f * s.volume.widthKm) m1.x += s.volume.widthKm;
+    }
+    Vec3 at(float t, Vec3 p, float r) {
+        const float polar = 15.0f / 180.0f * s.volume.heightKm;
+        if (m0.y < polar || m0.y > s.volume.heightKm - polar) return mapPoint(s, p, r);
+        while (t > t1) advance();
+        const float f = (t - t0) / kKnotKm;
+        float x = m0.x + f * (m1.x - m0.x);
+        if (x < 0) x += s.volume.widthKm;
+        else if (x >= s.volume.widthKm) x -= s.volume.widthKm;
+        return {x, m0.y + f * (m1.y - m0.y), r - float(kEarthRadiusKm)};
+    }
+};
 
 // Sky light on the day side, fading out through twilight.
 float daylight(float muSun) { return std::clamp((muSun + 0.1f) / 0.2f, 0.0f, 1.0f); }
@@ -125,19 +213,20 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
         const Vec3 entry = ray.origin + ray.dir * c0;
         const float muView = std::abs(dot(ray.dir, entry * (1.0f / length(entry))));
         const float dt = std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
+        MapTrack track{s, ray, float(c0)};
         for (double t = c0; t < c1 && Tc > 1e-3f; t += dt) {
             const float h = float(std::min(double(dt), c1 - t));
             const Vec3 p = ray.origin + ray.dir * float(t + 0.5 * h);
             const float r = length(p);
-            const Vec3 m = mapPoint(s, p, r);
-            const float density = rho.sample(m);
+            const Vec3 m = track.at(float(t + 0.5 * h), p, r);
+            const float density = s.volume.density(m);
             if (density <= 0) continue;
             const float sigma = s.extinction * density;
             const float muSun = dot(p, s.sun) / r;
             Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, m.z, muSun) : (muSun > 0 ? Vec3{1, 1, 1} : Vec3{0, 0, 0});
             float J = 0;
             if (sunlight.x + sunlight.y + sunlight.z > 0) {
-                float trans = std::exp(-s.extinction * s.volume.above.sample(m) / std::max(muSun, 0.02f));
+                float trans = std::exp(-s.extinction * s.volume.densityAbove(m) / std::max(muSun, 0.02f));
                 for (int i = 0; i < s.octaves; ++i) {
                     J += weight[size_t(i)] * trans;
                     trans = std::sqrt(trans);  // exp(-b^i tau), b = 1/2
@@ -168,7 +257,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                 const float du = u1 / kSteps;
                 for (int i = 0; i < kSteps; ++i) {
                     const Vec3 q = p + s.sun * ((float(i) + 0.5f) * du);
-                    column += s.volume.rho.sample(mapPoint(s, q, length(q))) * du;
+                    column += s.volume.density(mapPoint(s, q, length(q))) * du;
                 }
             }
             const Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, 0, muSun) : Vec3{1, 1, 1};

@@ -106,6 +106,33 @@ TEST(Globe, CloudsAtTheTerminatorAreRedderThanAtNoon) {
     EXPECT_GT(b.x / b.z, 1.5f * a.x / a.z);
 }
 
+// The pixel where camera c sees point p.
+std::pair<int, int> project(const Camera& c, Vec3 p) {
+    Vec3 d = normalize(p - c.eye);
+    float f = dot(d, c.forward), aspect = float(c.width) / float(c.height);
+    float u = dot(d, c.right) / f / (c.tanHalfFovY * aspect), v = dot(d, c.up) / f / c.tanHalfFovY;
+    return {int((u + 1) / 2 * float(c.width)), int((1 - v) / 2 * float(c.height))};
+}
+
+TEST(Globe, ThePoleIsOnePoint) {
+    // Clouds on the map's rows near the top, but only at the eastern longitudes: at the pole
+    // itself the map's columns all meet, so the view from above must not show them as a star.
+    CloudModel m = globeModel({});
+    for (int x = 0; x < kW / 2; x += 3)
+        for (float y : {1.5f, 4.5f, 7.5f}) m.metaballs.push_back({{float(x), y, 0.05f}, 4.0f, 1.0f});
+    RenderOptions o = globeView({90, 0}, {90, 0}, false);
+    o.width = o.height = 400;
+    RenderResult r = renderGlobe(m, blackGround(), o);
+    for (float lat : {88.5f, 89.5f}) {
+        const float R = float(kEarthRadiusKm) + 5;
+        auto [x0, y0] = project(r.camera, ecefFromLatLon({lat, 0}, R));
+        auto [x1, y1] = project(r.camera, ecefFromLatLon({lat, -180}, R));
+        const float a = pixel(r, x0, y0).x, b = pixel(r, x1, y1).x;
+        EXPECT_GT(a, 0.01f);
+        EXPECT_NEAR(a, b, 0.02f * a) << lat;  // the zonal mean of the 84 degree ring
+    }
+}
+
 TEST(Globe, ThePlanarModelIsRefused) {
     CloudModel m = globeModel({{0, 0}});
     m.projection = {};
