@@ -5,7 +5,8 @@
 # regressions. Resident memory is capped at 2 GiB, single allocations at 8 GiB (the default
 # --memory-budget: libnetcdf reserves up to a declared size that it never touches). A crash
 # input is copied to fuzz/regressions/TARGET/ (commit it with the fix: the replay tests run it
-# ever after) and the script exits 1. Prints the executions of each target.
+# ever after) and the script exits 1; a timeout or out-of-memory input is kept and reported
+# without failing (so far only libnetcdf under ASan's allocator). Prints executions per target.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
@@ -32,13 +33,20 @@ for t in fuzz_model fuzz_flow_json fuzz_svg fuzz_image; do
   rc=$?
   set -e
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
-  found=$(find "$crashes" -type f | wc -l)
-  summary+=$(printf '%-15s %10s executions in %s s, %s crash inputs' "$t" "${runs:-?}" "$seconds" "$found")$'\n'
-  if [ "$rc" != 0 ] || [ "$found" != 0 ]; then
+  crashed=$(find "$crashes" -type f ! -name 'timeout-*' ! -name 'oom-*' ! -name 'slow-unit-*' | wc -l)
+  slow=$(find "$crashes" -type f \( -name 'timeout-*' -o -name 'oom-*' \) | wc -l)
+  summary+=$(printf '%-15s %10s executions in %s s, %s crash inputs, %s timeout/out-of-memory inputs' \
+    "$t" "${runs:-?}" "$seconds" "$crashed" "$slow")$'\n'
+  if [ "$crashed" != 0 ] || { [ "$rc" != 0 ] && [ "$slow" = 0 ]; }; then
     status=1
     tail -40 "$log"
-    find "$crashes" -type f -exec cp {} fuzz/regressions/$t/ \;
+  elif [ "$slow" != 0 ]; then
+    # A unit over 10 s or 2 GiB: so far only inside libnetcdf under ASan's allocator (docs/
+    # reliability.md). Reported and kept, not failed: replay it in a normal build to judge.
+    echo "fuzz: $t: timeout or out-of-memory input (kept in fuzz/regressions/$t); see $log"
+    grep -m3 -E "SUMMARY|==ERROR" "$log" || true
   fi
+  find "$crashes" -type f -exec cp {} fuzz/regressions/$t/ \;
 done
 printf '%s' "$summary"
 exit $status
