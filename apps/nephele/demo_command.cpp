@@ -31,15 +31,17 @@ struct DemoArgs {
 };
 
 // The bundled samples: --data, then $NEPHELE_DATA, then the source tree's data/samples.
+// The first of them that is given is the one used; it must hold every sample.
 fs::path findSamples(const std::string& given) {
-    std::vector<fs::path> tries;
-    if (!given.empty()) tries.emplace_back(given);
-    if (const char* env = std::getenv("NEPHELE_DATA")) tries.emplace_back(env);
-    tries.emplace_back(fs::path(NEPHELE_SOURCE_DIR) / "data" / "samples");
-    for (const fs::path& p : tries)
-        if (fs::exists(p / "irma_goes13_ir_20170907_1215Z.png")) return p;
-    throw Error(fmt::format("cannot find the bundled samples (irma_goes13_ir_20170907_1215Z.png) in {}; "
-                            "give --data DIR", tries.front().string()));
+    fs::path dir = fs::path(NEPHELE_SOURCE_DIR) / "data" / "samples";
+    if (!given.empty()) dir = given;
+    else if (const char* env = std::getenv("NEPHELE_DATA")) dir = env;
+    for (const char* name : {"irma_goes13_ir_20170907_1215Z.png", "global_clouds_xplanetclouds_2048x1024.png",
+                             "background_nasa_bmng_august_2048x1024.png"})
+        if (!fs::exists(dir / name))
+            throw fileError(dir.string(), fmt::format("has no {}: give the bundled samples' folder with --data DIR "
+                                                      "(or $NEPHELE_DATA)", name));
+    return dir;
 }
 
 int runDemo(const DemoArgs& a) {

@@ -182,6 +182,11 @@ if "$nephele" animate "$tmp/earth.json" --view globe --sun-path 10,20:10,-160 --
    && [ "$(ls "$tmp"/sun/frame_*.png | wc -l)" = 3 ] && grep -q sun_path "$tmp/sun/animation.json"; then
   passed=$((passed + 1)); else echo "FAIL: sun-path animation"; failed=$((failed + 1)); fi
 
+# A sequence of global maps animates on the globe (Sect. 4 with the sun moving).
+if "$nephele" animate "$tmp/earth.json" "$tmp/earth.json" --view globe --sun-path 0,0:0,-30 --frames-per-interval 2 \
+     --size 64x64 -o "$tmp/seq" --quiet && [ "$(ls "$tmp"/seq/frame_*.png | wc -l)" = 3 ]; then
+  passed=$((passed + 1)); else echo "FAIL: globe sequence"; failed=$((failed + 1)); fi
+
 # Determinism: the same input and flags give byte-identical files with any --threads.
 for t in 1 2; do
   "$nephele" fit "$frame" -o "$tmp/det$t.json" --max-metaballs 400 --synth "$tmp/det$t.png" --threads $t --quiet
