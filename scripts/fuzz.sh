@@ -2,8 +2,9 @@
 # Fuzzes each reader with libFuzzer (clang, AddressSanitizer + UBSan): scripts/fuzz.sh [SECONDS]
 # runs every target for SECONDS (default 60), seeded from fuzz/corpus (crops of the real
 # satellite images, a real model, real flow curves), the bad-input catalogue and the kept
-# regressions. Resident memory is capped at 2 GiB, single allocations at 8 GiB (the default
-# --memory-budget: libnetcdf reserves up to a declared size that it never touches). A crash
+# regressions. Resident memory is capped at 2 GiB; single reservations may reach 64 GiB, since
+# libnetcdf reserves a corrupt header's declared size and never touches it (0.06 s and 50 MB
+# in a normal build). A crash
 # input is copied to fuzz/regressions/TARGET/ (commit it with the fix: the replay tests run it
 # ever after) and the script exits 1; a timeout or out-of-memory input is kept and reported
 # without failing (so far only libnetcdf under ASan's allocator). Prints executions per target.
@@ -28,7 +29,7 @@ for t in fuzz_model fuzz_flow_json fuzz_svg fuzz_image; do
   log=build-fuzz/$t.log
   echo "fuzz: $t for $seconds s"
   set +e
-  build-fuzz/fuzz/$t "$work" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=8192 -max_len=65536 \
+  build-fuzz/fuzz/$t "$work" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -malloc_limit_mb=65536 -max_len=65536 \
     -print_final_stats=1 -artifact_prefix="$crashes/" >"$log" 2>&1
   rc=$?
   set -e
