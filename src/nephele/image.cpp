@@ -421,12 +421,21 @@ Image makeImage(int width, int height, float value) {
     return img;
 }
 
-Image loadImage(const std::string& path, const LoadOptions& options) {
+namespace {
+
+// The checks GDAL's messages do not make clear: a missing file, a folder, an empty file.
+void checkImageFile(const std::string& path) {
     std::string file = fileOfGdalName(path);
     std::error_code ec;
     if (!std::filesystem::exists(file, ec)) throw fileError(path, "file not found");
     if (std::filesystem::is_directory(file, ec)) throw fileError(path, "is a folder, not an image");
     if (file == path && std::filesystem::file_size(file, ec) == 0) throw fileError(path, "file is empty");
+}
+
+}  // namespace
+
+Image loadImage(const std::string& path, const LoadOptions& options) {
+    checkImageFile(path);
     DatasetPtr ds = openDataset(path, path);
     return loadDataset(*ds, path, options);
 }
@@ -524,8 +533,7 @@ PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& option
 }
 
 PaletteImage loadPaletteIndices(const std::string& path, const LoadOptions& options) {
-    std::error_code ec;
-    if (!std::filesystem::exists(fileOfGdalName(path), ec)) throw fileError(path, "file not found");
+    checkImageFile(path);
     DatasetPtr ds = openDataset(path, path);
     if (ds->GetRasterCount() != 1 || !ds->GetRasterBand(1)->GetColorTable())
         throw fileError(path, "not a one-band palette image; overlay colours are picked by palette index");
