@@ -363,6 +363,9 @@ DatasetPtr openDataset(const std::string& gdalName, const std::string& shownName
         if (msg.find("not recognized as a supported file format") != std::string::npos ||
             msg.find("not recognised") != std::string::npos)
             msg = "not an image nephele can read (GDAL recognises no raster format in it)";
+        // Drivers often start with the file's name, which fileError already gives.
+        for (const std::string& name : {gdalName + ": ", shownName + ": "})
+            if (msg.rfind(name, 0) == 0) msg = msg.substr(name.size());
         throw fileError(shownName, msg);
     }
     return ds;
