@@ -133,6 +133,36 @@ TEST(Globe, ThePoleIsOnePoint) {
     }
 }
 
+TEST(Globe, CloudsCastShadowsAwayFromALowSun) {
+    // A cloud at (0, 0), 167 km in radius, 11 km up; the sun 5 degrees above the eastern horizon.
+    // The ground 60 km beyond its western edge lies in its shadow; 60 km beyond its eastern edge
+    // it is as bright as without the cloud.
+    CloudModel m;
+    m.width = 720;
+    m.height = 360;
+    m.pixelSizeKm = mapPixelSizeKm(720);
+    m.verticalScale = 0.02f;
+    m.projection.kind = MapProjection::Kind::equirectangular;
+    m.synthesis.backgroundValue = 0.1f;
+    m.metaballs.push_back({{360.0f, 180.0f, 0.2f}, 3.0f, 1.0f});
+    CloudModel clear = m;
+    clear.metaballs.clear();
+    RgbImage grey{2, 1, std::vector<float>(6, 0.5f)};
+    RenderOptions o = globeView({0, 0}, {0, 85}, false);
+    o.globe.altitudeKm = 3000;
+    o.width = o.height = 300;
+    o.extinction = 2.0f;
+    RenderResult withCloud = renderGlobe(m, grey, o), without = renderGlobe(clear, grey, o);
+    const double edgeDeg = (3.0 * m.pixelSizeKm + 60.0) / (kEarthRadiusKm * 3.14159265358979 / 180);
+    auto ground = [&](const RenderResult& r, double lon) {
+        auto [x, y] = project(r.camera, ecefFromLatLon({0, lon}, kEarthRadiusKm));
+        return pixel(r, x, y).x;
+    };
+    EXPECT_LT(ground(withCloud, -edgeDeg), 0.5f * ground(without, -edgeDeg));  // shadowed
+    EXPECT_NEAR(ground(withCloud, edgeDeg), ground(without, edgeDeg), 0.01f * ground(without, edgeDeg));
+    EXPECT_GT(ground(without, edgeDeg), 0.0f);
+}
+
 TEST(Globe, ThePlanarModelIsRefused) {
     CloudModel m = globeModel({{0, 0}});
     m.projection = {};
