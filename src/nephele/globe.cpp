@@ -185,6 +185,25 @@ struct MapTrack {
     }
 };
 
+// Where to read the column above a cloud sample m (map space, at planet-centred p) so that it
+// approximates the optical depth along the slanted sun ray: the column half way along the ray's
+// way out of the cloud layer, shifted toward the sun (at most 150 km). A low sun then shades
+// the sides of clouds that face away from it, not only their undersides.
+Vec3 towardSun(const GlobeScene& s, Vec3 p, float r, Vec3 m, float muSun) {
+    const float sinTheta = std::sqrt(std::max(0.0f, 1.0f - muSun * muSun));
+    const float shift = std::min(150.0f, 0.5f * std::max(0.0f, s.volume.topKm - m.z) * sinTheta / std::max(muSun, 1e-4f));
+    const float horizontal = std::sqrt(p.x * p.x + p.y * p.y);  // r cos(lat)
+    if (shift < 0.1f * s.volume.rho.voxel.x || horizontal < 1e-3f * r) return m;  // a high sun: the column itself
+    const Vec3 up = p * (1.0f / r), east{-p.y / horizontal, p.x / horizontal, 0.0f};
+    const Vec3 north = cross(up, east);
+    const float se = dot(s.sun, east), sn = dot(s.sun, north), sh = std::sqrt(se * se + sn * sn);
+    if (sh < 1e-6f) return m;
+    float x = m.x + shift * se / sh * (r / horizontal), y = m.y - shift * sn / sh;  // map x is km at the equator
+    if (x < 0) x += s.volume.widthKm;
+    else if (x >= s.volume.widthKm) x -= s.volume.widthKm;
+    return {x, std::clamp(y, 0.0f, s.volume.heightKm), m.z};
+}
+
 // Sky light on the day side, fading out through twilight.
 float daylight(float muSun) { return std::clamp((muSun + 0.1f) / 0.2f, 0.0f, 1.0f); }
 
@@ -226,7 +245,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
             Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, m.z, muSun) : (muSun > 0 ? Vec3{1, 1, 1} : Vec3{0, 0, 0});
             float J = 0;
             if (sunlight.x + sunlight.y + sunlight.z > 0) {
-                float trans = std::exp(-s.extinction * s.volume.densityAbove(m) / std::max(muSun, 0.02f));
+                float trans = std::exp(-s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) / std::max(muSun, 0.02f));
                 for (int i = 0; i < s.octaves; ++i) {
                     J += weight[size_t(i)] * trans;
                     trans = std::sqrt(trans);  // exp(-b^i tau), b = 1/2
