@@ -19,7 +19,9 @@ for t in fuzz_model fuzz_flow_json fuzz_svg fuzz_image; do
   work=build-fuzz/corpus/$t crashes=build-fuzz/crashes/$t
   mkdir -p "$work" "$crashes"
   cp fuzz/corpus/$t/* "$work/"
-  find fuzz/regressions/$t -type f ! -name .keep -exec cp {} "$work/" \;
+  # Crash inputs seed the run; the kept timeout / out-of-memory ones would end it at once
+  # (ctest replays them all, without the fuzzer's limits).
+  find fuzz/regressions/$t -type f ! -name .keep ! -name 'oom-*' ! -name 'timeout-*' -exec cp {} "$work/" \;
   case $t in
     fuzz_model) cp tests/data/bad/model_*.json "$work/" ;;
     fuzz_flow_json) cp tests/data/bad/flow_*.json "$work/" ;;
