@@ -1,8 +1,9 @@
 // Fit benchmarks on real images. Run: build-bench/bench/nephele_bench
 //   --benchmark_filter=Quality   the README table: 3 methods x 3 images at 6000 metaballs
 //   --benchmark_filter=Scale     refined fit of a full disk at 512^2 ... 5500^2, one metaball per 75 px
-// Images come from data/samples (Irma) and, for the others, from the shared data set beside the
-// checkout (NEPHELE_SHARED_DATA, default ../shared/data/real); missing ones are skipped.
+// Images come from data/samples (Irma, the global map) and, for Teddy and the full disk, from
+// the shared data set beside the checkout (NEPHELE_SHARED_DATA, default ../shared/data/real);
+// missing ones are skipped.
 #include "nephele/fit.h"
 #include "nephele/error.h"
 #include "nephele/overlay_mask.h"
@@ -48,14 +49,14 @@ const FitInputs& inputs(const std::string& which) {
         spec.image = sharedData("teddy_goes16_abi_visible_20200918_1950Z.png");  // 1400^2 at 1 km
         spec.load.resampleTo = std::pair{700, 700};
     } else {
-        spec.image = sharedData("global_clouds_xplanetclouds_2048x1024.png");
+        spec.image = std::string(NEPHELE_SOURCE_DIR) + "/data/samples/global_clouds_xplanetclouds_2048x1024.png";  // bundled
         spec.load.resampleTo = std::pair{1024, 512};
     }
     return cache[which] = loadFitInputs(spec);
 }
 
 void fitQuality(benchmark::State& state, FitMethod method, std::string image) {
-    if (image != "irma" && !std::filesystem::exists(sharedData(image == "teddy" ? "teddy_goes16_abi_visible_20200918_1950Z.png" : "global_clouds_xplanetclouds_2048x1024.png"))) {
+    if (image == "teddy" && !std::filesystem::exists(sharedData("teddy_goes16_abi_visible_20200918_1950Z.png"))) {
         state.SkipWithError("shared data not found");
         for (auto _ : state) {}
         return;
