@@ -125,10 +125,7 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     padded.pixelSizeKm = inputs.pixelSizeKm;
     FitOptions o = options;
     o.maxMetaballs = int(std::lround(double(options.maxMetaballs) * double(W + 2 * pad) / double(W)));
-    if (!o.baseHeight) o.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
-    if (!o.verticalScale)
-        o.verticalScale = float(std::min(1.0, kDefaultMaxHalfThicknessKm / (o.maxRadius * inputs.pixelSizeKm)));
-    FitResult r = fitMetaballs(padded, o);
+    FitResult r = fitMetaballs(padded, o);  // the same pixel size and R*: the same default heights
 
     // Back to the map: the metaballs centred on it, in their order.
     CloudModel& m = r.model;
@@ -146,9 +143,8 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     r.synthesized = synthesize(m, background);
     r.error = measureError(inputs.target, r.synthesized);
     r.validPixels = inputs.target.validCount();
-    r.cloudPixels = 0;
-    for (size_t i = 0; i < inputs.target.size(); ++i)
-        if (inputs.target.valid[i] && inputs.target.pixels[i] > r.threshold) ++r.cloudPixels;
+    const std::vector<uint8_t> cloud = classifyClouds(inputs.target, r.threshold);
+    r.cloudPixels = size_t(std::count(cloud.begin(), cloud.end(), uint8_t(1)));
     return r;
 }
 

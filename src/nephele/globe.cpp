@@ -334,16 +334,13 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     const GlobeOptions& go = o.globe;
     if (!(go.altitudeKm > 1)) throw Error(fmt::format("the globe camera's altitude must be > 1 km, got {}", go.altitudeKm));
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
-    const int w = o.width > 0 ? o.width : 1024, h = o.height > 0 ? o.height : 1024;
-    requireMemory(fmt::format("a {} x {} image", w, h), uint64_t(w) * uint64_t(h) * 20);
     RenderResult result;
-    result.camera = o.camera ? *o.camera : makeGlobeCamera({go.eyeLatDeg, go.eyeLonDeg}, go.altitudeKm, o.fovDeg, w, h);
+    if (o.view != View::globe) throw Error("renderGlobe renders options with view = View::globe");
+    result.camera = o.camera ? *o.camera : renderCamera(model, o);  // the globe camera of o.globe
+    requireImageMemory(result.camera);
 
-    CloudModel exaggerated = model;
-    if (o.verticalExaggeration != 1.0f) {
-        exaggerated.verticalScale *= o.verticalExaggeration;
-        for (Metaball& m : exaggerated.metaballs) m.center[2] *= o.verticalExaggeration;
-    }
+    CloudModel scaled;
+    const CloudModel& exaggerated = verticallyExaggerated(model, o.verticalExaggeration, scaled);
     GlobeVolume volume = buildGlobeVolume(exaggerated, o.volume);
     result.stats.nodes = int64_t(volume.rho.values.size());
     result.stats.voxel = volume.rho.voxel;

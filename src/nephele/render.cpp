@@ -229,6 +229,20 @@ Camera renderCamera(const CloudModel& model, const RenderOptions& o) {
     return makeLookAtCamera(o.eye, o.target, o.fovDeg, o.width, o.height);
 }
 
+const CloudModel& verticallyExaggerated(const CloudModel& model, float factor, CloudModel& scaled) {
+    if (!(factor > 0)) throw Error(fmt::format("vertical exaggeration must be > 0, got {}", factor));
+    if (factor == 1.0f) return model;
+    scaled = model;
+    scaled.verticalScale *= factor;
+    for (Metaball& m : scaled.metaballs) m.center[2] *= factor;
+    return scaled;
+}
+
+void requireImageMemory(const Camera& camera) {
+    // Linear radiance, then 8-bit or half-float pixels for the file.
+    requireMemory(fmt::format("a {} x {} image", camera.width, camera.height), uint64_t(camera.width) * uint64_t(camera.height) * 20);
+}
+
 Vec3 sunlightColour(const RenderOptions& o) {
     if (!o.sunlightThroughAir) return {1, 1, 1};
     const TransmittanceTable& air = earthTransmittance();
@@ -245,18 +259,10 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     if (source.projection.wraps() && o.view != View::satellite && !o.camera)
         throw Error("a whole-Earth (equirectangular) model is seen with --view globe or --view satellite");
     const auto start = std::chrono::steady_clock::now();
-    if (!(o.verticalExaggeration > 0)) throw Error("vertical exaggeration must be > 0");
     CloudModel exaggerated;
-    if (o.verticalExaggeration != 1.0f) {
-        exaggerated = source;
-        exaggerated.verticalScale *= o.verticalExaggeration;
-        for (Metaball& m : exaggerated.metaballs) m.center[2] *= o.verticalExaggeration;
-    }
-    const CloudModel& model = o.verticalExaggeration != 1.0f ? exaggerated : source;
+    const CloudModel& model = verticallyExaggerated(source, o.verticalExaggeration, exaggerated);
     Camera cam = o.camera ? *o.camera : renderCamera(model, o);
-    const int w = cam.width, h = cam.height;
-    // Linear radiance, then 8-bit or half-float pixels for the file.
-    requireMemory(fmt::format("a {} x {} image", w, h), uint64_t(w) * uint64_t(h) * 20);
+    requireImageMemory(cam);
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
     RenderResult result;
     Lattice rho = buildDensityLattice(model, o.volume);

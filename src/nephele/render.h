@@ -78,6 +78,13 @@ Vec3 sunlightColour(const RenderOptions& options);
 // at 6 degrees below the horizon (civil twilight); 1 when sunlightThroughAir is off.
 float skylightScale(const RenderOptions& options);
 
+// model with heights and vertical semi-axes times factor (> 0; Error otherwise): model itself
+// when factor is 1, else scaled, which it fills.
+const CloudModel& verticallyExaggerated(const CloudModel& model, float factor, CloudModel& scaled);
+
+// Refuses (Error) a render of camera's size whose pixels would exceed the memory budget.
+void requireImageMemory(const Camera& camera);
+
 // The camera of options for model (its view, size, and the clouds' top for the oblique framing).
 Camera renderCamera(const CloudModel& model, const RenderOptions& options);
 // Height of the highest metaball top, km.
