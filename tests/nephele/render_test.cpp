@@ -102,16 +102,7 @@ double relativeRmsOf(const CloudModel& model, const RenderOptions& o, Vec3 groun
     return std::sqrt(num / den);
 }
 
-CloudModel smallModel(std::vector<Metaball> balls) {
-    CloudModel m;
-    m.width = 32;
-    m.height = 32;
-    m.pixelSizeKm = 1.0;
-    m.verticalScale = 0.5f;
-    m.synthesis.backgroundValue = 0.3f;
-    m.metaballs = std::move(balls);
-    return m;
-}
+CloudModel smallModel(std::vector<Metaball> balls) { return test::squareModel(32, 0.5f, std::move(balls)); }
 
 RenderOptions testView(const CloudModel& m) {
     RenderOptions o;
@@ -309,12 +300,7 @@ namespace nephele {
 namespace {
 
 TEST(Render, VerticalExaggerationScalesHeightsAndThicknesses) {
-    CloudModel m;
-    m.width = m.height = 32;
-    m.pixelSizeKm = 1.0;
-    m.verticalScale = 0.25f;
-    m.synthesis.backgroundValue = 0.3f;
-    m.metaballs = {{{16, 16, 3}, 8, 0.3f}, {{10, 12, 4}, 5, 0.3f}};
+    CloudModel m = test::squareModel(32, 0.25f, {{{16, 16, 3}, 8, 0.3f}, {{10, 12, 4}, 5, 0.3f}});
     CloudModel tall = m;
     tall.verticalScale *= 3;
     for (Metaball& b : tall.metaballs) b.center[2] *= 3;
@@ -335,12 +321,7 @@ TEST(Render, VerticalExaggerationScalesHeightsAndThicknesses) {
 TEST(Render, NoSpacingLosesTheClouds) {
     // Regression: rays entering through the lattice's top face were dropped when the number of
     // cell levels was a multiple of the macro block, so some spacings rendered no cloud at all.
-    CloudModel m;
-    m.width = m.height = 32;
-    m.pixelSizeKm = 1.0;
-    m.verticalScale = 0.5f;
-    m.synthesis.backgroundValue = 0.3f;
-    m.metaballs = {{{16, 16, 4}, 8, 0.3f}, {{10, 12, 5}, 5, 0.3f}};
+    CloudModel m = smallModel({{{16, 16, 4}, 8, 0.3f}, {{10, 12, 5}, 5, 0.3f}});
     RenderOptions o;
     o.width = 48;
     o.height = 32;

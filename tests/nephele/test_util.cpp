@@ -110,4 +110,14 @@ void writeText(const std::string& path, const std::string& text) {
     std::ofstream(path, std::ios::binary) << text;
 }
 
+CloudModel squareModel(int size, float verticalScale, std::vector<Metaball> balls) {
+    CloudModel m;
+    m.width = m.height = size;
+    m.pixelSizeKm = 1.0;
+    m.verticalScale = verticalScale;
+    m.synthesis.backgroundValue = 0.3f;
+    m.metaballs = std::move(balls);
+    return m;
+}
+
 }  // namespace nephele::test

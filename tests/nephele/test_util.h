@@ -40,6 +40,9 @@ void writeGeoTiff(const std::string& path, int width, int height, double lon0, d
 // bar) masked, 8 km pixels.
 FitInputs maskedIrmaFrame();
 
+// A size x size model of 1 km pixels over a constant background of 0.3, with these metaballs.
+CloudModel squareModel(int size, float verticalScale, std::vector<Metaball> balls);
+
 std::string testData(const std::string& name);   // tests/data/NAME
 std::string sample(const std::string& name);     // data/samples/NAME
 void writeText(const std::string& path, const std::string& text);

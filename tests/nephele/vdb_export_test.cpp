@@ -13,12 +13,8 @@ namespace nephele {
 namespace {
 
 TEST(VdbExport, ReadBackEqualsTheAnalyticDensity) {
-    CloudModel m;
-    m.width = m.height = 40;
-    m.pixelSizeKm = 1.0;
-    m.verticalScale = 0.5f;
-    m.synthesis.backgroundValue = 0.2f;
-    m.metaballs = {{{20, 20, 6}, 8, 0.3f}, {{14, 22, 8}, 5, 0.2f}, {{26, 16, 5}, 6, 0.25f}};
+    // (The background does not enter the exported density.)
+    CloudModel m = test::squareModel(40, 0.5f, {{{20, 20, 6}, 8, 0.3f}, {{14, 22, 8}, 5, 0.2f}, {{26, 16, 5}, 6, 0.25f}});
     test::TempDir dir;
     VdbExportOptions o;
     o.voxelKm = 0.25f;
