@@ -2,12 +2,14 @@
 # Fuzzes each reader with libFuzzer (clang, AddressSanitizer + UBSan): scripts/fuzz.sh [SECONDS]
 # runs every target for SECONDS (default 60), seeded from fuzz/corpus (crops of the real
 # satellite images, a real model, real flow curves), the bad-input catalogue and the kept
-# regressions. Resident memory is capped at 2 GiB; single reservations may reach 64 GiB, since
-# libnetcdf reserves a corrupt header's declared size and never touches it (0.06 s and 50 MB
-# in a normal build). A crash
-# input is copied to fuzz/regressions/TARGET/ (commit it with the fix: the replay tests run it
-# ever after) and the script exits 1; a timeout or out-of-memory input is kept and reported
-# without failing (so far only libnetcdf under ASan's allocator). Prints executions per target.
+# regressions. NEPHELE_FUZZ_SEED=N fixes libFuzzer's random seed (CI uses 1, so a run there
+# repeats, as a prefix, one checked here); unset, every run explores anew.
+# Resident memory is capped at 2 GiB, and any single allocation over 3 GiB fails (returns
+# NULL, as malloc does on a machine without the memory or overcommit), the same on every
+# machine: a library that then crashes is a crash found (libnetcdf did: netcdf_header.h).
+# A crash input is copied to fuzz/regressions/TARGET/ (commit it with the fix: the replay tests
+# run it ever after) and the script exits 1; a timeout or out-of-memory input is kept and
+# reported without failing. Prints executions per target.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
@@ -31,8 +33,9 @@ for t in fuzz_model fuzz_flow_json fuzz_svg fuzz_image; do
   log=build-fuzz/$t.log
   echo "fuzz: $t for $seconds s"
   set +e
-  build-fuzz/fuzz/$t "$work" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -malloc_limit_mb=65536 -max_len=65536 \
-    -print_final_stats=1 -artifact_prefix="$crashes/" >"$log" 2>&1
+  ASAN_OPTIONS=allocator_may_return_null=1:max_allocation_size_mb=3072:detect_leaks=0 \
+  build-fuzz/fuzz/$t "$work" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 -max_len=65536 -reload=0 \
+    ${NEPHELE_FUZZ_SEED:+-seed="$NEPHELE_FUZZ_SEED"} -print_final_stats=1 -artifact_prefix="$crashes/" >"$log" 2>&1
   rc=$?
   set -e
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
@@ -44,8 +47,8 @@ for t in fuzz_model fuzz_flow_json fuzz_svg fuzz_image; do
     status=1
     tail -40 "$log"
   elif [ "$slow" != 0 ]; then
-    # A unit over 10 s or 2 GiB: so far only inside libnetcdf under ASan's allocator (docs/
-    # reliability.md). Reported and kept, not failed: replay it in a normal build to judge.
+    # A unit over 30 s or 2 GiB resident (docs/reliability.md). Reported and kept, not failed:
+    # replay it in a normal build to judge.
     echo "fuzz: $t: timeout or out-of-memory input (kept in fuzz/regressions/$t); see $log"
     grep -m3 -E "SUMMARY|==ERROR" "$log" || true
   fi

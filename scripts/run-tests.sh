@@ -2,7 +2,7 @@
 # Installs what nephele needs, builds it with its tests, and runs the whole suite with ctest;
 # then the same suite built with AddressSanitizer and UndefinedBehaviorSanitizer (the
 # `sanitize` preset); then a short fuzzing run of every reader (scripts/fuzz.sh,
-# NEPHELE_FUZZ_SECONDS each, default 60). NEPHELE_SKIP_SANITIZE=1 and NEPHELE_SKIP_FUZZ=1 skip them.
+# NEPHELE_FUZZ_SECONDS each, default 60, seed NEPHELE_FUZZ_SEED, default 1). NEPHELE_SKIP_SANITIZE=1 and NEPHELE_SKIP_FUZZ=1 skip them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -14,5 +14,5 @@ if [ "${NEPHELE_SKIP_SANITIZE:-0}" != 1 ]; then
   ctest --preset sanitize -j "$(nproc)"
 fi
 if [ "${NEPHELE_SKIP_FUZZ:-0}" != 1 ]; then
-  bash scripts/fuzz.sh "${NEPHELE_FUZZ_SECONDS:-60}"
+  NEPHELE_FUZZ_SEED=${NEPHELE_FUZZ_SEED:-1} bash scripts/fuzz.sh "${NEPHELE_FUZZ_SECONDS:-60}"
 fi

@@ -7,6 +7,7 @@ add_executable(nephele_tests
   nephele/metaball_test.cpp
   nephele/synthesis_test.cpp
   nephele/image_test.cpp
+  nephele/netcdf_header_test.cpp
   nephele/model_test.cpp
   nephele/classify_test.cpp
   nephele/max_tracker_test.cpp

@@ -3,6 +3,7 @@ add_library(nephele_lib STATIC
   error.h        error.cpp
   file_io.h      file_io.cpp
   image.h        image.cpp
+  netcdf_header.h netcdf_header.cpp
   metaball.h     metaball.cpp
   model.h        model.cpp
   synthesis.h    synthesis.cpp

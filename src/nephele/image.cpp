@@ -3,6 +3,7 @@
 #include "nephele/error.h"
 #include "nephele/file_io.h"
 #include "nephele/limits.h"
+#include "nephele/netcdf_header.h"
 
 #include <algorithm>
 #include <atomic>
@@ -354,8 +355,26 @@ Image resampleImage(const Image& src, int w, int h) {
     return out;
 }
 
+// Refuses a classic NetCDF header whose counts its file cannot hold before libnetcdf allocates
+// from them (netcdf_header.h says why).
+void checkNetcdfHeader(const std::string& gdalName, const std::string& shownName) {
+    std::string file = fileOfGdalName(gdalName);
+    VSIStatBufL stat;
+    if (VSIStatL(file.c_str(), &stat) != 0 || !VSI_ISREG(stat.st_mode)) return;
+    VSILFILE* f = VSIFOpenL(file.c_str(), "rb");
+    if (!f) return;
+    ReadAt read = [f](uint64_t offset, std::span<uint8_t> out) -> size_t {
+        if (VSIFSeekL(f, vsi_l_offset(offset), SEEK_SET) != 0) return 0;
+        return VSIFReadL(out.data(), 1, out.size(), f);
+    };
+    std::string problem = classicNetcdfHeaderProblem(read, uint64_t(stat.st_size));
+    VSIFCloseL(f);
+    if (!problem.empty()) throw fileError(shownName, problem);
+}
+
 DatasetPtr openDataset(const std::string& gdalName, const std::string& shownName) {
     registerGdal();
+    checkNetcdfHeader(gdalName, shownName);
     GdalErrorCapture errors;
     DatasetPtr ds(GDALDataset::Open(gdalName.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
     if (!ds) {

@@ -94,6 +94,10 @@ def main():
     write("nan_inf.tif", tiff_float(64, 48, nan_inf))
     write("all_nan.tif", tiff_float(16, 16, [float("nan")] * 256))
     write("mask_wrong_size.png", png(5, 3, b"".join(b"\0" + b"\0" * 5 for _ in range(3))))
+    # A classic NetCDF header declaring 2^31 - 1 variables in a 64-byte file: libnetcdf would
+    # allocate tables for them first (and crash when that fails; netcdf_header.h).
+    write("huge_count.nc", b"CDF\x01" + struct.pack(">I", 0) + struct.pack(">II", 10, 1) + struct.pack(">I", 1) + b"x\0\0\0"
+          + struct.pack(">I", 3) + struct.pack(">II", 0, 0) + struct.pack(">II", 11, 0x7FFFFFFF) + b"\0" * 20)
     nc = [f for f in os.listdir(NETCDF) if f.endswith(".nc")]
     if nc:
         write("truncated.nc", open(os.path.join(NETCDF, nc[0]), "rb").read()[:2048])

@@ -50,6 +50,7 @@ const char* driverFor(const std::string& path) {
     if (ext == ".tif") return "GTiff";
     if (ext == ".jpg") return "JPEG";
     if (ext == ".gif") return "GIF";
+    if (ext == ".nc") return "netCDF";
     throw std::runtime_error("no driver for " + path);
 }
 
