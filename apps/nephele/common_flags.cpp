@@ -233,7 +233,7 @@ RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const s
 }
 
 void addRunFlags(CLI::App& app, RunFlags& f) {
-    app.add_option("--threads", f.threads, "Worker threads (0 = all cores); renders do not depend on it, large fits may (use 1 to reproduce one)")
+    app.add_option("--threads", f.threads, "Worker threads (0 = all cores); outputs do not depend on it")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     auto* quiet = app.add_flag("--quiet,-q", f.quiet, "Print only warnings and errors; no progress line");

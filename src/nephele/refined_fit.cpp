@@ -69,20 +69,52 @@ struct Residual {
         }
     }
 
+    double mse(size_t validPixels) const { return validPixels ? std::max(0.0, sumSq) / double(validPixels) : 0.0; }
+};
+
+// The rectangle [x0, x1) x [y0, y1) of the image that one worker reads and writes: the whole
+// image for the greedy pass, or one tile's reach in a parallel sweep, where it is a private copy
+// of the residual (so a sweep never writes memory another worker reads; docs/fitting.md).
+struct Window {
+    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    size_t width() const { return size_t(std::max(0, x1 - x0)); }
+    size_t size() const { return width() * size_t(std::max(0, y1 - y0)); }
+};
+
+// The residual seen through a window, in image coordinates: r holds the window's rows; the
+// weights and the valid mask are the image's own (read only).
+struct ResidualView {
+    float* r;
+    Window win;
+    const Residual& res;
+
+    // Calls fn(rr, ww, vv, xa, xb, y, dy) for each row of the disc of radius R about (cx, cy)
+    // inside the window: rr[i], ww[i], vv[i] are pixel (xa + i, y) for i in [0, xb - xa].
+    template <class Fn>
+    void forEachRow(float cx, float cy, float R, Fn&& fn) const {
+        forEachFootprintRow(res.w, win.y0, win.y1, cx, cy, R, [&](size_t row, int xa, int xb, float dy) {
+            xa = std::max(xa, win.x0);
+            xb = std::min(xb, win.x1 - 1);
+            if (xa > xb) return;
+            const int y = int(row / size_t(res.w));
+            const size_t image = row + size_t(xa);
+            fn(r + size_t(y - win.y0) * win.width() + size_t(xa - win.x0), res.wt.data() + image,
+               res.target.valid.data() + image, xa, xb, y, dy);
+        });
+    }
+
     // Footprint sums S1 = sum F r and S2 = sum F^2 over the valid pixels.
     std::pair<double, double> sums(float cx, float cy, float R) const {
         const float invR2 = 1.0f / (R * R), rk = R * (16.0f / 945.0f);
         double s1 = 0, s2 = 0;
-        forEachFootprintRow(w, 0, h, cx, cy, R, [&](size_t row, int x0, int x1, float dy) {
-            const float* rr = r.data() + row;
-            const float* ww = wt.data() + row;
+        forEachRow(cx, cy, R, [&](const float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
             const float dy2 = dy * dy;
             float a = 0, b = 0;
-            for (int x = x0; x <= x1; ++x) {
+            for (int i = 0, x = xa; x <= xb; ++x, ++i) {
                 float dx = float(x) + 0.5f - cx;
                 float F = chordRow(dx * dx + dy2, invR2, rk);
-                a += F * rr[x];
-                b += F * F * ww[x];
+                a += F * rr[i];
+                b += F * F * ww[i];
             }
             s1 += a;
             s2 += b;
@@ -90,51 +122,49 @@ struct Residual {
         return {s1, s2};
     }
 
-    // Adds scale * gain * q F of ball to the model (r decreases); returns the change of sumSq,
-    // which the caller adds (so tiles processed in parallel can each keep their own).
-    double add(const Metaball& ball, float scale) {
-        const float c = scale * gain * ball.density, R = ball.radius;
+    // Adds scale * gain * q F of ball to the model (r decreases); returns the change of the
+    // squared error, which the caller adds (each tile of a sweep keeps its own).
+    double add(const Metaball& ball, float scale) const {
+        const float c = scale * res.gain * ball.density, R = ball.radius;
         const float invR2 = 1.0f / (R * R), rk = R * (16.0f / 945.0f);
         const float cx = ball.center[0];
         double change = 0;
-        forEachFootprintRow(w, 0, h, cx, ball.center[1], R, [&](size_t row, int x0, int x1, float dy) {
-            float* rr = r.data() + row;
-            const float* ww = wt.data() + row;
+        forEachRow(cx, ball.center[1], R, [&](float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
             const float dy2 = dy * dy;
             float ch = 0;
-            for (int x = x0; x <= x1; ++x) {
+            for (int i = 0, x = xa; x <= xb; ++x, ++i) {
                 float dx = float(x) + 0.5f - cx;
-                float old = rr[x];
-                float nr = old - c * chordRow(dx * dx + dy2, invR2, rk) * ww[x];
-                rr[x] = nr;
+                float old = rr[i];
+                float nr = old - c * chordRow(dx * dx + dy2, invR2, rk) * ww[i];
+                rr[i] = nr;
                 ch += nr * nr - old * old;
             }
             change += ch;
         });
         return change;
     }
-
-    double mse(size_t validPixels) const { return validPixels ? std::max(0.0, sumSq) / double(validPixels) : 0.0; }
 };
+
+ResidualView wholeImage(Residual& res) { return {res.r.data(), {0, 0, res.w, res.h}, res}; }
 
 // Moves one density to its exact optimum with the others fixed (NNLS coordinate descent,
 // clamped at 0); returns the change of the squared error.
-double refitOne(Residual& res, Metaball& b) {
-    auto [s1, s2] = res.sums(b.center[0], b.center[1], b.radius);
+double refitOne(const ResidualView& view, Metaball& b) {
+    auto [s1, s2] = view.sums(b.center[0], b.center[1], b.radius);
     if (s2 <= 0) return 0;
-    double q = std::max(0.0, double(b.density) + s1 / (double(res.gain) * s2));
+    double q = std::max(0.0, double(b.density) + s1 / (double(view.res.gain) * s2));
     float dq = float(q) - b.density;
     if (dq == 0.0f) return 0;
     Metaball delta = b;
     delta.density = dq;
     b.density = float(q);
-    return res.add(delta, 1.0f);
+    return view.add(delta, 1.0f);
 }
 
 struct RefineLimits {
     float minRadius, maxRadius;
     float width, height;
-    float maxMove;  // largest change of centre or radius in one step (keeps tiles independent)
+    float maxMove;  // largest move of the centre (a distance) or change of radius in one step
 };
 
 // Gaussian elimination with partial pivoting on a 4 x 4 system; false if singular.
@@ -164,22 +194,28 @@ bool solve4(std::array<double, 16> A, std::array<double, 4> b, std::array<double
 
 // One damped Gauss-Newton (Levenberg-Marquardt) step on (q, cx, cy, R) of one metaball against
 // the current residual; applied only if Eq. 2 decreases. Returns the change of the squared error.
-double refineOne(Residual& res, Metaball& ball, const RefineLimits& lim, std::vector<float>& scratch) {
-    const float g = res.gain;
+// It reads and writes only the disc of radius R* + maxMove about the centre it starts from.
+double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& lim, std::vector<float>& scratch) {
+    const float g = view.res.gain;
     const float q = ball.density, R = ball.radius, cx = ball.center[0], cy = ball.center[1];
     if (q <= 0) return 0;
 
     // Normal equations J^T J and J^T r over the footprint; J = d(g q F)/d(q, cx, cy, R).
     std::array<double, 16> H{};
     std::array<double, 4> grad{};
-    forEachFootprintPixel(res.w, res.h, cx, cy, R, [&](size_t i, int x, int y, float b2) {
-        if (!res.target.valid[i]) return;
-        ChordTerms t = chordTerms(b2, R);
-        float dx = float(x) + 0.5f - cx, dy = float(y) + 0.5f - cy;
-        float J[4] = {g * t.F, g * q * (-2.0f * dx) * t.dFdb2, g * q * (-2.0f * dy) * t.dFdb2, g * q * t.dFdR};
-        for (int a = 0; a < 4; ++a) {
-            grad[a] += double(J[a]) * res.r[i];
-            for (int c = a; c < 4; ++c) H[a * 4 + c] += double(J[a]) * J[c];
+    const float R2 = R * R;
+    view.forEachRow(cx, cy, R, [&](const float* rr, const float*, const uint8_t* vv, int xa, int xb, int y, float) {
+        const float dy = float(y) + 0.5f - cy;
+        for (int i = 0, x = xa; x <= xb; ++x, ++i) {
+            const float dx = float(x) + 0.5f - cx;
+            const float b2 = dx * dx + dy * dy;
+            if (!vv[i] || !(b2 < R2)) continue;
+            ChordTerms t = chordTerms(b2, R);
+            float J[4] = {g * t.F, g * q * (-2.0f * dx) * t.dFdb2, g * q * (-2.0f * dy) * t.dFdb2, g * q * t.dFdR};
+            for (int a = 0; a < 4; ++a) {
+                grad[a] += double(J[a]) * rr[i];
+                for (int c = a; c < 4; ++c) H[a * 4 + c] += double(J[a]) * J[c];
+            }
         }
     });
     for (int a = 0; a < 4; ++a)
@@ -190,8 +226,8 @@ double refineOne(Residual& res, Metaball& ball, const RefineLimits& lim, std::ve
         for (int a = 0; a < 4; ++a) A[a * 4 + a] += lambda * H[a * 4 + a] + 1e-12;
         std::array<double, 4> step{};
         if (!solve4(A, grad, step)) continue;
-        // Keep the step within maxMove in centre and radius.
-        double move = std::max({std::abs(step[1]), std::abs(step[2]), std::abs(step[3])});
+        // Keep the centre's move and the radius's change within maxMove.
+        double move = std::max(std::hypot(step[1], step[2]), std::abs(step[3]));
         if (move > lim.maxMove) {
             double s = lim.maxMove / move;
             for (double& v : step) v *= s;
@@ -211,30 +247,27 @@ double refineOne(Residual& res, Metaball& ball, const RefineLimits& lim, std::ve
         const float ncx = next.center[0], ncy = next.center[1], gq = g * q, gn = g * next.density;
         double change = 0;
         scratch.clear();
-        forEachFootprintRow(res.w, 0, res.h, cx, cy, reach, [&](size_t row, int x0, int x1, float dy) {
-            const float* rr = res.r.data() + row;
-            const float* ww = res.wt.data() + row;
+        view.forEachRow(cx, cy, reach, [&](const float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
             const float ody2 = dy * dy;
             const float ndy = dy + cy - ncy, ndy2 = ndy * ndy;
             size_t at = scratch.size();
-            scratch.resize(at + size_t(x1 - x0 + 1));
+            scratch.resize(at + size_t(xb - xa + 1));
             float* d = scratch.data() + at;
             float ch = 0;
-            for (int x = x0; x <= x1; ++x) {
+            for (int i = 0, x = xa; x <= xb; ++x, ++i) {
                 float px = float(x) + 0.5f;
                 float odx = px - cx, ndx = px - ncx;
-                float delta = (gq * chordRow(odx * odx + ody2, oInv, oRk) - gn * chordRow(ndx * ndx + ndy2, nInv, nRk)) * ww[x];
-                float nr = rr[x] + delta;
-                ch += nr * nr - rr[x] * rr[x];
-                d[x - x0] = delta;
+                float delta = (gq * chordRow(odx * odx + ody2, oInv, oRk) - gn * chordRow(ndx * ndx + ndy2, nInv, nRk)) * ww[i];
+                float nr = rr[i] + delta;
+                ch += nr * nr - rr[i] * rr[i];
+                d[i] = delta;
             }
             change += ch;
         });
         if (change < 0) {
             size_t at = 0;
-            forEachFootprintRow(res.w, 0, res.h, cx, cy, reach, [&](size_t row, int x0, int x1, float) {
-                float* rr = res.r.data() + row;
-                for (int x = x0; x <= x1; ++x) rr[x] += scratch[at++];
+            view.forEachRow(cx, cy, reach, [&](float* rr, const float*, const uint8_t*, int xa, int xb, int, float) {
+                for (int i = 0; i <= xb - xa; ++i) rr[i] += scratch[at++];
             });
             ball = next;
             return change;
@@ -243,34 +276,74 @@ double refineOne(Residual& res, Metaball& ball, const RefineLimits& lim, std::ve
     return 0;
 }
 
-// Runs fn(ball, scratch) -> change on every metaball. Metaballs are bucketed by the square tile
-// of their centre; tiles of one colour of a 2 x 2 colouring are at least one tile apart, wider
-// than any footprint reach, so their metaballs never touch the same pixel and run in parallel.
-// Within a tile, metaballs go in index order; the changes are summed in tile order, so the
-// result does not depend on the number of threads.
-template <class Fn>
-double sweepByTiles(std::vector<Metaball>& balls, int w, int h, float reach, Fn&& fn) {
-    const float tile = std::max(16.0f, 2.0f * reach + 2.0f);
-    const int tx = int(std::ceil(float(w) / tile)) + 1, ty = int(std::ceil(float(h) / tile)) + 1;
+// Runs fn(view, ball, scratch) -> change on every metaball. Metaballs are bucketed by the square
+// tile of their centre; a metaball touches only pixels within reachOf(ball) <= reach of its
+// centre, and tiles of one colour of a 2 x 2 colouring are 2 (reach + 1) wide, so the pixels the
+// metaballs of two such tiles touch never meet and the tiles run in parallel.
+// Each tile works on a private copy of the window its metaballs reach, taken before the colour
+// starts; the windows, disjoint, are written back once all are done, and the changes are summed
+// in tile order. So no worker ever writes memory another reads, and the result does not
+// depend on the number of threads or on how the tiles are scheduled. Within a tile, metaballs
+// go in index order.
+template <class Reach, class Fn>
+double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Reach&& reachOf, Fn&& fn) {
+    const int w = res.w, h = res.h;
+    const int margin = int(std::ceil(reach)) + 1;
+    const int tile = std::max(16, 2 * margin);
+    const int tx = (w + tile - 1) / tile + 1, ty = (h + tile - 1) / tile + 1;
     std::vector<std::vector<uint32_t>> tiles(size_t(tx) * size_t(ty));
     for (size_t k = 0; k < balls.size(); ++k) {
-        int i = std::clamp(int(std::floor(balls[k].center[0] / tile)), 0, tx - 1);
-        int j = std::clamp(int(std::floor(balls[k].center[1] / tile)), 0, ty - 1);
+        int i = std::clamp(int(std::floor(balls[k].center[0] / float(tile))), 0, tx - 1);
+        int j = std::clamp(int(std::floor(balls[k].center[1] / float(tile))), 0, ty - 1);
         tiles[size_t(j) * size_t(tx) + size_t(i)].push_back(uint32_t(k));
     }
     std::vector<double> changes(tiles.size(), 0.0);
     tbb::enumerable_thread_specific<std::vector<float>> scratch;
+    std::vector<float> copies;
     for (int colour = 0; colour < 4; ++colour) {
         checkInterrupt();
+        // The tiles of this colour, and the window each one's metaballs can reach.
         std::vector<size_t> mine;
+        std::vector<Window> windows;
+        std::vector<size_t> offsets{0};
         for (int j = colour / 2; j < ty; j += 2)
-            for (int i = colour % 2; i < tx; i += 2)
-                if (!tiles[size_t(j) * size_t(tx) + size_t(i)].empty()) mine.push_back(size_t(j) * size_t(tx) + size_t(i));
+            for (int i = colour % 2; i < tx; i += 2) {
+                const size_t t = size_t(j) * size_t(tx) + size_t(i);
+                if (tiles[t].empty()) continue;
+                Window win{w, h, 0, 0};
+                for (uint32_t k : tiles[t]) {
+                    const Metaball& b = balls[k];
+                    const int around = int(std::ceil(std::min(reachOf(b), reach))) + 1;
+                    win.x0 = std::min(win.x0, int(std::floor(b.center[0])) - around);
+                    win.y0 = std::min(win.y0, int(std::floor(b.center[1])) - around);
+                    win.x1 = std::max(win.x1, int(std::floor(b.center[0])) + around + 1);
+                    win.y1 = std::max(win.y1, int(std::floor(b.center[1])) + around + 1);
+                }
+                win = {std::max(win.x0, 0), std::max(win.y0, 0), std::min(win.x1, w), std::min(win.y1, h)};
+                mine.push_back(t);
+                windows.push_back(win);
+                offsets.push_back(offsets.back() + win.size());
+            }
+        copies.resize(offsets.back());
         tbb::parallel_for(size_t(0), mine.size(), [&](size_t m) {
+            const Window& win = windows[m];
+            float* copy = copies.data() + offsets[m];
+            for (int y = win.y0; y < win.y1; ++y)
+                std::copy_n(res.r.data() + size_t(y) * size_t(w) + size_t(win.x0), win.width(),
+                            copy + size_t(y - win.y0) * win.width());
+            const ResidualView view{copy, win, res};
             std::vector<float>& s = scratch.local();
             double sum = 0;
-            for (uint32_t k : tiles[mine[m]]) sum += fn(balls[k], s);
+            for (uint32_t k : tiles[mine[m]]) sum += fn(view, balls[k], s);
             changes[mine[m]] = sum;
+        });
+        // The windows of one colour are disjoint (each lies within its tile widened by
+        // reach + 1), so writing them back in parallel is as deterministic as in order.
+        tbb::parallel_for(size_t(0), mine.size(), [&](size_t m) {
+            const Window& win = windows[m];
+            for (int y = win.y0; y < win.y1; ++y)
+                std::copy_n(copies.data() + offsets[m] + size_t(y - win.y0) * win.width(), win.width(),
+                            res.r.data() + size_t(y) * size_t(w) + size_t(win.x0));
         });
     }
     double total = 0;
@@ -300,7 +373,8 @@ std::vector<Metaball> refitDensities(const Image& target, std::span<const float>
     float reach = 0;
     for (const Metaball& b : balls) reach = std::max(reach, b.radius);
     for (int s = 0; s < sweeps; ++s)
-        res.sumSq += sweepByTiles(balls, res.w, res.h, reach, [&](Metaball& b, std::vector<float>&) { return refitOne(res, b); });
+        res.sumSq += sweepByTiles(res, balls, reach, [](const Metaball& b) { return b.radius; },
+                                  [](const ResidualView& view, Metaball& b, std::vector<float>&) { return refitOne(view, b); });
     return balls;
 }
 
@@ -328,6 +402,7 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
     // Greedy pass: at the cloud pixel of largest residual, the radius whose exact density
     // (closed form) lowers Eq. 2 the most; stops at the budget or the tolerance.
     auto greedy = [&] {
+        const ResidualView whole = wholeImage(res);
         MaxTracker tracker(w, h, res.r, candidate);
         SurfaceGrid grid(w, h, options.maxRadius);
         for (size_t k = 0; k < balls.size(); ++k) grid.insert(balls[k], uint32_t(k));
@@ -340,7 +415,7 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
             double bestGain = 0, bestQ = 0;
             float bestR = 0;
             for (float R : radii) {
-                auto [s1, s2] = res.sums(cx, cy, R);
+                auto [s1, s2] = whole.sums(cx, cy, R);
                 if (s1 <= 0 || s2 <= 0) continue;
                 double decrease = s1 * s1 / s2;  // -(change of the squared error) at q = S1 / (g S2)
                 if (decrease > bestGain) {
@@ -359,7 +434,7 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
             ball.center = {cx, cy, grid.surfaceHeight(balls, cx, cy, *options.baseHeight, *options.verticalScale)};
             ball.radius = bestR;
             ball.density = float(bestQ);
-            res.sumSq += res.add(ball, 1.0f);
+            res.sumSq += whole.add(ball, 1.0f);
             grid.insert(ball, uint32_t(balls.size()));
             balls.push_back(ball);
             const int around = int(std::ceil(bestR)) + 1;
@@ -369,11 +444,14 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
     };
 
     auto refit = [&] {
-        res.sumSq += sweepByTiles(balls, w, h, reach, [&](Metaball& b, std::vector<float>&) { return refitOne(res, b); });
+        res.sumSq += sweepByTiles(res, balls, reach, [](const Metaball& b) { return b.radius; },
+                                  [](const ResidualView& view, Metaball& b, std::vector<float>&) { return refitOne(view, b); });
     };
+    // A step moves the centre and changes the radius by at most maxMove each.
     auto refine = [&] {
-        res.sumSq += sweepByTiles(balls, w, h, reach,
-                                  [&](Metaball& b, std::vector<float>& scratch) { return refineOne(res, b, limits, scratch); });
+        res.sumSq += sweepByTiles(
+            res, balls, reach, [&](const Metaball& b) { return b.radius + 2.0f * limits.maxMove; },
+            [&](const ResidualView& view, Metaball& b, std::vector<float>& scratch) { return refineOne(view, b, limits, scratch); });
     };
 
     greedy();

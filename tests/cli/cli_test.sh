@@ -199,6 +199,18 @@ for pair in "det1.json det2.json" "det1.png det2.png" "detr1.png detr2.png" "det
   if cmp -s "$tmp/$1" "$tmp/$2"; then passed=$((passed + 1)); else echo "FAIL: $1 and $2 differ (--threads 1 vs 2)"; failed=$((failed + 1)); fi
 done
 
+# A large fit too: the global map, 8000 metaballs, whose parallel sweeps run hundreds of tiles a
+# colour (before they worked on private windows, 1 to 3 runs in 8 differed in the last digits).
+globe_map="$samples/global_clouds_xplanetclouds_2048x1024.png"
+for m in refined mp; do
+  "$nephele" fit "$globe_map" --projection equirectangular --method $m --max-metaballs 8000 -o "$tmp/big_$m.1.json" --threads 1 --quiet
+  for run in a b c; do
+    "$nephele" fit "$globe_map" --projection equirectangular --method $m --max-metaballs 8000 -o "$tmp/big_$m.2$run.json" --threads 2 --quiet
+    if cmp -s "$tmp/big_$m.1.json" "$tmp/big_$m.2$run.json"; then passed=$((passed + 1));
+    else echo "FAIL: global map $m fit differs with --threads 2 (run $run)"; failed=$((failed + 1)); fi
+  done
+done
+
 # Help for every command.
 for c in fit render animate export background mask demo; do
   "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
