@@ -26,34 +26,64 @@
 
 namespace nephele {
 
-Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance) {
+Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance,
+                     int wrapWidth) {
     Match m;
     m.bOfA.assign(advectedA.size(), -1);
     m.aOfB.assign(b.size(), -1);
-    // B's centres bucketed in cells of maxDistance, so a query looks at 3 x 3 cells.
-    const float cell = std::max(1.0f, maxDistance);
+    // B's centres bucketed in cells of at least maxDistance, so a query looks at 3 x 3 cells. On a
+    // map that wraps, the cells tile the width exactly and the columns of cells wrap too.
+    const bool wraps = wrapWidth > 0;
+    float cell = std::max(1.0f, maxDistance);
     float minX = 0, minY = 0;
-    for (const Metaball& mb : b) minX = std::min(minX, mb.center[0]), minY = std::min(minY, mb.center[1]);
     int nx = 1, ny = 1;
+    if (wraps) {
+        nx = std::max(1, int(std::floor(float(wrapWidth) / cell)));
+        cell = float(wrapWidth) / float(nx);
+    } else {
+        for (const Metaball& mb : b) minX = std::min(minX, mb.center[0]);
+    }
+    for (const Metaball& mb : b) minY = std::min(minY, mb.center[1]);
+    auto column = [&](float x) {
+        if (wraps) return std::min(nx - 1, int(wrapX(x, wrapWidth) / cell));
+        return int(std::floor((x - minX) / cell));
+    };
     for (const Metaball& mb : b) {
-        nx = std::max(nx, int((mb.center[0] - minX) / cell) + 1);
+        if (!wraps) nx = std::max(nx, column(mb.center[0]) + 1);
         ny = std::max(ny, int((mb.center[1] - minY) / cell) + 1);
     }
     std::vector<std::vector<int>> cells(size_t(nx) * size_t(ny));
     for (size_t j = 0; j < b.size(); ++j)
-        cells[size_t(int((b[j].center[1] - minY) / cell)) * size_t(nx) + size_t(int((b[j].center[0] - minX) / cell))].push_back(int(j));
+        cells[size_t(int((b[j].center[1] - minY) / cell)) * size_t(nx) + size_t(column(b[j].center[0]))].push_back(int(j));
+    auto dxOf = [&](float bx, float qx) {
+        float d = bx - qx;
+        if (!wraps) return d;
+        d = std::fmod(d, float(wrapWidth));
+        if (d > 0.5f * float(wrapWidth)) d -= float(wrapWidth);
+        if (d < -0.5f * float(wrapWidth)) d += float(wrapWidth);
+        return d;
+    };
     for (size_t i = 0; i < advectedA.size(); ++i) {
         const Vec2 q = advectedA[i];
-        int cx = int(std::floor((q[0] - minX) / cell)), cy = int(std::floor((q[1] - minY) / cell));
+        const int cx = column(q[0]), cy = int(std::floor((q[1] - minY) / cell));
         int best = -1;
         float bestD = maxDistance;
-        for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y)
-            for (int x = std::max(0, cx - 1); x <= std::min(nx - 1, cx + 1); ++x)
-                for (int j : cells[size_t(y) * size_t(nx) + size_t(x)]) {
-                    if (m.aOfB[size_t(j)] >= 0) continue;
-                    float d = std::hypot(b[size_t(j)].center[0] - q[0], b[size_t(j)].center[1] - q[1]);
-                    if (d < bestD || (d == bestD && best >= 0 && j < best)) bestD = d, best = j;
-                }
+        auto look = [&](int x, int y) {
+            for (int j : cells[size_t(y) * size_t(nx) + size_t(x)]) {
+                if (m.aOfB[size_t(j)] >= 0) continue;
+                float d = std::hypot(dxOf(b[size_t(j)].center[0], q[0]), b[size_t(j)].center[1] - q[1]);
+                if (d < bestD || (d == bestD && best >= 0 && j < best)) bestD = d, best = j;
+            }
+        };
+        for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y) {
+            if (wraps) {
+                // Each column once, even when fewer than three span the map.
+                const int first = cx - 1, count = std::min(3, nx);
+                for (int k = 0; k < count; ++k) look(((first + k) % nx + nx) % nx, y);
+            } else {
+                for (int x = std::max(0, cx - 1); x <= std::min(nx - 1, cx + 1); ++x) look(x, y);
+            }
+        }
         if (best >= 0) {
             m.bOfA[i] = best;
             m.aOfB[size_t(best)] = int(i);
@@ -72,11 +102,13 @@ Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float
     iv.b = &b;
     iv.flow = std::move(flow);
     iv.advectedA.resize(a.metaballs.size());
+    const int wrapWidth = a.projection.wraps() ? a.width : 0;
     tbb::parallel_for(size_t(0), a.metaballs.size(), [&](size_t i) {
         const Metaball& m = a.metaballs[i];
-        iv.advectedA[i] = advect(iv.flow, {m.center[0], m.center[1]}, 1.0f);
+        Vec2 p = advect(iv.flow, {m.center[0], m.center[1]}, 1.0f);
+        iv.advectedA[i] = {wrapX(p[0], wrapWidth), p[1]};
     });
-    iv.match = matchMetaballs(iv.advectedA, b.metaballs, matchDistance);
+    iv.match = matchMetaballs(iv.advectedA, b.metaballs, matchDistance, wrapWidth);
     return iv;
 }
 
@@ -87,6 +119,14 @@ CloudModel interpolateModel(const Interval& iv, float s) {
     CloudModel out = s >= 1.0f ? B : A;
     std::vector<Metaball> balls(A.metaballs.size());
     std::vector<uint8_t> keep(A.metaballs.size(), 1);
+    // On a map that wraps, differences in x go the short way round and centres stay on the map.
+    const int wrapWidth = A.projection.wraps() ? A.width : 0;
+    auto shortDx = [&](float d) {
+        if (!wrapWidth) return d;
+        const float w = float(wrapWidth);
+        d = std::fmod(d, w);
+        return d > 0.5f * w ? d - w : d < -0.5f * w ? d + w : d;
+    };
     tbb::parallel_for(size_t(0), A.metaballs.size(), [&](size_t i) {
         const Metaball& a = A.metaballs[i];
         const int j = iv.match.bOfA[i];
@@ -98,7 +138,7 @@ CloudModel interpolateModel(const Interval& iv, float s) {
                 m = b;
             } else {
                 Vec2 p = advect(iv.flow, {a.center[0], a.center[1]}, s);
-                m.center[0] = p[0] + s * (b.center[0] - iv.advectedA[i][0]);
+                m.center[0] = wrapX(p[0] + s * shortDx(b.center[0] - iv.advectedA[i][0]), wrapWidth);
                 m.center[1] = p[1] + s * (b.center[1] - iv.advectedA[i][1]);
                 m.center[2] = a.center[2] + s * (b.center[2] - a.center[2]);
                 m.radius = a.radius + s * (b.radius - a.radius);
@@ -107,7 +147,7 @@ CloudModel interpolateModel(const Interval& iv, float s) {
         } else {
             // Case 2: advected while fading out.
             Vec2 p = advect(iv.flow, {a.center[0], a.center[1]}, s);
-            m.center[0] = p[0];
+            m.center[0] = wrapX(p[0], wrapWidth);
             m.center[1] = p[1];
             m.density = a.density * (1.0f - s);
             keep[i] = m.density > 0;
@@ -123,7 +163,7 @@ CloudModel interpolateModel(const Interval& iv, float s) {
         Metaball m = B.metaballs[j];
         if (s < 1.0f) {
             Vec2 p = advect(iv.flow, {m.center[0], m.center[1]}, -(1.0f - s));
-            m.center[0] = p[0];
+            m.center[0] = wrapX(p[0], wrapWidth);
             m.center[1] = p[1];
             m.density *= s;
         }
@@ -190,6 +230,8 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
         if (models[i].width != models[0].width || models[i].height != models[0].height)
             throw fileError(names[i], fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame",
                                                   models[i].width, models[i].height, names[0], models[0].width, models[0].height));
+        else if (models[i].projection.kind != models[0].projection.kind || models[i].projection.lonWestDeg != models[0].projection.lonWestDeg)
+            throw fileError(names[i], fmt::format("has another map projection than {}: a sequence must share one frame", names[0]));
     AnimationReport report;
 
     // Flow and matching, interval by interval.
@@ -210,7 +252,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
             Image sa = makeImage(W, H), sb = makeImage(W, H);
             sa.pixels = synthesize(models[i], loadBackground(models[i], modelPaths[i]).pixels);
             sb.pixels = synthesize(models[i + 1], loadBackground(models[i + 1], modelPaths[i + 1]).pixels);
-            flow = opticalFlow(sa, sb);
+            flow = opticalFlow(sa, sb, models[i].projection.wraps());
         } else {
             flow.curves = curves;
             flow.influence = a.influence;

@@ -23,8 +23,10 @@ struct Match {
 };
 
 // Associates each advected A metaball, in A's order, with the closest not yet associated B
-// metaball within maxDistance pixels (in the image plane).
-Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance);
+// metaball within maxDistance pixels (in the image plane). With wrapWidth > 0 (a whole-Earth
+// map of that width) x distances are measured the short way round, across the date line.
+Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance,
+                     int wrapWidth = 0);
 
 // One interval A -> B with its flow and match.
 struct Interval {
@@ -35,13 +37,15 @@ struct Interval {
     Match match;
 };
 
-// Advects A through flow and matches it to B.
+// Advects A through flow and matches it to B. On a map that wraps (a's projection) positions
+// are kept in [0, width) and matched across the date line.
 Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float matchDistance);
 
 // The model at fraction s in [0, 1] of the interval: case 1 interpolates centre (along the
 // flow: advect(A, s) + s (B - advect(A, 1))), height, radius and density linearly; case 2 is
 // advected with density (1 - s) q; case 3 is B advected backwards by (1 - s) with density s q.
 // At s = 0 it is A exactly (A's metaballs, in A's order); at s = 1 it holds B's metaballs.
+// On a map that wraps a metaball crossing the date line goes the short way round.
 CloudModel interpolateModel(const Interval& interval, float s);
 
 // Hours between two files from the time stamps in their names (YYYYMMDD_HHMMZ, as in

@@ -98,29 +98,14 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
 
 namespace {
 
-// The image with `pad` columns of the opposite edge added on each side (a map that wraps).
-Image padColumns(const Image& src, int pad) {
-    Image out = makeImage(src.width + 2 * pad, src.height, 0.0f);
-    out.geo = src.geo;
-    out.conversion = src.conversion;
-    for (int y = 0; y < src.height; ++y)
-        for (int x = 0; x < out.width; ++x) {
-            int sx = ((x - pad) % src.width + src.width) % src.width;
-            size_t to = size_t(y) * size_t(out.width) + size_t(x), from = size_t(y) * size_t(src.width) + size_t(sx);
-            out.pixels[to] = src.pixels[from];
-            out.valid[to] = src.valid[from];
-        }
-    return out;
-}
-
 FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     const int W = inputs.target.width;
     // Wide enough for the largest footprint and a Gauss-Newton move of the centre.
     const int pad = std::min(W, int(std::ceil(options.maxRadius)) + 6);
     FitInputs padded;
-    padded.target = padColumns(inputs.target, pad);
-    if (inputs.background) padded.background = padColumns(*inputs.background, pad);
-    if (inputs.cloudTopsKm) padded.cloudTopsKm = padColumns(*inputs.cloudTopsKm, pad);
+    padded.target = wrapColumns(inputs.target, pad);
+    if (inputs.background) padded.background = wrapColumns(*inputs.background, pad);
+    if (inputs.cloudTopsKm) padded.cloudTopsKm = wrapColumns(*inputs.cloudTopsKm, pad);
     padded.imageName = inputs.imageName;
     padded.pixelSizeKm = inputs.pixelSizeKm;
     FitOptions o = options;

@@ -342,11 +342,23 @@ std::vector<Bezier> readFlowSvg(const std::string& path, int W, int H) {
 
 Vec2 Flow::at(Vec2 q) const {
     if (!isDense()) return curveFlow(curves, influence, q);
-    // Bilinear on pixel centres, clamped at the borders.
-    float fx = std::clamp(q[0] - 0.5f, 0.0f, float(width - 1)), fy = std::clamp(q[1] - 0.5f, 0.0f, float(height - 1));
-    int x0 = std::min(int(fx), std::max(0, width - 2)), y0 = std::min(int(fy), std::max(0, height - 2));
-    int x1 = std::min(x0 + 1, width - 1), y1 = std::min(y0 + 1, height - 1);
-    float tx = fx - float(x0), ty = fy - float(y0);
+    // Bilinear on pixel centres, clamped at the borders (in x, wrapped on a map that wraps).
+    float fy = std::clamp(q[1] - 0.5f, 0.0f, float(height - 1));
+    int y0 = std::min(int(fy), std::max(0, height - 2)), y1 = std::min(y0 + 1, height - 1);
+    int x0, x1;
+    float tx;
+    if (wraps) {
+        float fx = wrapX(q[0] - 0.5f, width);
+        x0 = std::min(int(fx), width - 1);
+        x1 = (x0 + 1) % width;
+        tx = fx - float(x0);
+    } else {
+        float fx = std::clamp(q[0] - 0.5f, 0.0f, float(width - 1));
+        x0 = std::min(int(fx), std::max(0, width - 2));
+        x1 = std::min(x0 + 1, width - 1);
+        tx = fx - float(x0);
+    }
+    float ty = fy - float(y0);
     auto v = [&](int x, int y) { return dense[size_t(y) * size_t(width) + size_t(x)]; };
     Vec2 out;
     for (int c = 0; c < 2; ++c) {
@@ -357,9 +369,32 @@ Vec2 Flow::at(Vec2 q) const {
     return out;
 }
 
-Flow opticalFlow(const Image& a, const Image& b) {
+float wrapX(float x, int width) {
+    if (width <= 0) return x;
+    const float w = float(width);
+    float r = std::fmod(x, w);
+    if (r < 0) r += w;
+    return r < w ? r : 0.0f;  // fmod of a tiny negative x can round up to w
+}
+
+Flow opticalFlow(const Image& a, const Image& b, bool wraps) {
     if (a.width != b.width || a.height != b.height)
         throw Error(fmt::format("images of different sizes ({}x{} and {}x{}) have no common flow", a.width, a.height, b.width, b.height));
+    if (wraps) {
+        // Widen both maps by an eighth of their width on each side (DIS's coarsest level sees
+        // motion of tens of pixels), compute, and keep the middle.
+        const int pad = std::min(a.width, std::max(16, a.width / 8));
+        Flow wide = opticalFlow(wrapColumns(a, pad), wrapColumns(b, pad), false);
+        Flow out;
+        out.width = a.width;
+        out.height = a.height;
+        out.wraps = true;
+        out.dense.resize(size_t(a.width) * size_t(a.height));
+        for (int y = 0; y < a.height; ++y)
+            std::copy_n(wide.dense.begin() + std::ptrdiff_t(size_t(y) * size_t(wide.width) + size_t(pad)), a.width,
+                        out.dense.begin() + std::ptrdiff_t(size_t(y) * size_t(a.width)));
+        return out;
+    }
     cv::setNumThreads(1);  // the same flow for any thread count
     auto to8 = [](const Image& img) {
         cv::Mat m(img.height, img.width, CV_8U), mask(img.height, img.width, CV_8U);

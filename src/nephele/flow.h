@@ -55,14 +55,20 @@ struct Flow {
     float influence = 50;  // D of Eq. 9, pixels
     int width = 0, height = 0;   // dense grid size (0: curves)
     std::vector<Vec2> dense;     // velocity at pixel centres
+    bool wraps = false;          // a whole-Earth map: x wraps at the left and right edges
 
     bool isDense() const { return width > 0; }
     Vec2 at(Vec2 q) const;
 };
 
 // Dense optical flow from a to b (OpenCV's DIS, medium preset) on their intensities; masked
-// pixels take their neighbours' flow. Throws Error if the sizes differ.
-Flow opticalFlow(const Image& a, const Image& b);
+// pixels take their neighbours' flow. With wraps (whole-Earth maps) the images are widened by
+// columns of their other edge first, so clouds crossing the date line are followed across it.
+// Throws Error if the sizes differ.
+Flow opticalFlow(const Image& a, const Image& b, bool wraps = false);
+
+// x moved into [0, width) when the map wraps (width > 0); x itself otherwise.
+float wrapX(float x, int width);
 
 // Moves q through the flow for `fraction` of an interval (negative: backwards in time) with
 // midpoint (RK2) steps, `steps` per whole interval.

@@ -434,6 +434,20 @@ size_t Image::validCount() const {
     return size_t(std::count(valid.begin(), valid.end(), uint8_t(1)));
 }
 
+Image wrapColumns(const Image& src, int pad) {
+    Image out = makeImage(src.width + 2 * pad, src.height, 0.0f);
+    out.geo = src.geo;
+    out.conversion = src.conversion;
+    for (int y = 0; y < src.height; ++y)
+        for (int x = 0; x < out.width; ++x) {
+            int sx = ((x - pad) % src.width + src.width) % src.width;
+            size_t to = size_t(y) * size_t(out.width) + size_t(x), from = size_t(y) * size_t(src.width) + size_t(sx);
+            out.pixels[to] = src.pixels[from];
+            out.valid[to] = src.valid[from];
+        }
+    return out;
+}
+
 Image makeImage(int width, int height, float value) {
     Image img;
     img.width = width;

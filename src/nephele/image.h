@@ -35,6 +35,11 @@ struct Image {
 // A width x height image filled with value, every pixel valid.
 Image makeImage(int width, int height, float value = 0.0f);
 
+// The image with `pad` columns of the opposite edge added on each side, for maps that wrap at
+// their left and right edges (whole-Earth maps): column x of the result is column
+// (x - pad) mod width of src.
+Image wrapColumns(const Image& src, int pad);
+
 struct LoadOptions {
     // Refuse larger images before allocating anything (the header's size is checked).
     int64_t maxPixels = int64_t(8192) * 8192;

@@ -72,6 +72,44 @@ TEST(InterpolateModel, EndsAreTheInputsExactly) {
     EXPECT_NEAR(mid.metaballs[3].density, 0.15f, 1e-6);       // case 3: faded in halfway
 }
 
+TEST(MatchMetaballs, AcrossTheDateLineOfAMapThatWraps) {
+    // On a 360 px wide map, A's metaball advected to x = 358 and B's at x = 1 are 3 px apart.
+    std::vector<Vec2> advected{{358, 40}, {180, 40}};
+    std::vector<Metaball> b{{{1, 41, 0}, 2, 1}, {{183, 40, 0}, 2, 1}};
+    Match plain = matchMetaballs(advected, b, 5);
+    EXPECT_EQ(plain.bOfA, (std::vector<int>{-1, 1}));
+    Match wrapped = matchMetaballs(advected, b, 5, 360);
+    EXPECT_EQ(wrapped.bOfA, (std::vector<int>{0, 1}));
+    EXPECT_EQ(wrapped.appeared, 0);
+    // Every pair closer than the distance is found whatever cell it falls in: brute force.
+    std::vector<Vec2> qs;
+    std::vector<Metaball> bs;
+    for (int k = 0; k < 60; ++k) {
+        qs.push_back({float((k * 37) % 360) + 0.25f, float((k * 11) % 50)});
+        bs.push_back({{float((k * 37 + 359 - (k % 5)) % 360), float((k * 11) % 50) + 0.5f, 0}, 2, 1});
+    }
+    Match m = matchMetaballs(qs, bs, 7, 360);
+    for (size_t i = 0; i < qs.size(); ++i) EXPECT_GE(m.bOfA[i], 0) << i;
+}
+
+TEST(InterpolateModel, CrossesTheDateLineTheShortWayRound) {
+    CloudModel a = modelOf({{{358, 50, 1}, 5, 0.1f}});
+    CloudModel b = modelOf({{{2, 50, 1}, 5, 0.1f}});
+    a.width = b.width = 360;
+    a.projection.kind = b.projection.kind = MapProjection::Kind::equirectangular;
+    Flow still;  // no flow: the match and the linear correction carry the whole move
+    still.curves = {};
+    Interval iv = planInterval(a, b, still, 6);
+    ASSERT_EQ(iv.match.moved, 1);
+    CloudModel mid = interpolateModel(iv, 0.5f);
+    ASSERT_EQ(mid.metaballs.size(), 1u);
+    EXPECT_NEAR(mid.metaballs[0].center[0], 0.0f, 1e-4);  // at the date line, not at x = 180
+    CloudModel quarter = interpolateModel(iv, 0.25f);
+    EXPECT_NEAR(quarter.metaballs[0].center[0], 359.0f, 1e-4);
+    CloudModel late = interpolateModel(iv, 0.75f);
+    EXPECT_NEAR(late.metaballs[0].center[0], 1.0f, 1e-4);
+}
+
 TEST(FrameTime, CoversTheSequence) {
     EXPECT_EQ(frameCount(3, 4), 9);
     FrameTime t = frameTime(5, 3, 4);

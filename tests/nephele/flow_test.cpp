@@ -113,5 +113,50 @@ TEST(OpticalFlow, RecoversAKnownShift) {
     EXPECT_THROW(opticalFlow(a, makeImage(10, 10)), Error);
 }
 
+TEST(OpticalFlow, FollowsCloudsAcrossTheDateLineOfAMapThatWraps) {
+    // A whole-Earth map with one cloud that moves 4 px east across the date line: at x = 254 of
+    // 256 in the first image, at x = 2 in the second.
+    const int W = 256, H = 64;
+    auto cloud = [&](float x, float y, float at) {
+        float d = std::fmod(x - at + 1.5f * float(W), float(W)) - 0.5f * float(W);  // the short way round
+        return 0.2f + 0.6f * std::exp(-(d * d + (y - 32) * (y - 32)) / 40.0f);
+    };
+    Image a = makeImage(W, H), b = makeImage(W, H);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            a.pixels[size_t(y) * W + x] = cloud(float(x) + 0.5f, float(y) + 0.5f, 254);
+            b.pixels[size_t(y) * W + x] = cloud(float(x) + 0.5f, float(y) + 0.5f, 2);
+        }
+    Flow wrapped = opticalFlow(a, b, true);
+    EXPECT_TRUE(wrapped.wraps);
+    Vec2 v = wrapped.at({254, 32});
+    EXPECT_NEAR(v[0], 4, 1.0);
+    EXPECT_NEAR(v[1], 0, 0.5);
+    // Advected across the edge, the cloud's centre comes back on the map's other side.
+    Vec2 p = advect(wrapped, {254, 32}, 1.0f);
+    EXPECT_NEAR(wrapX(p[0], W), 2.0f, 1.0);
+    // Sampled on either side of the date line, the wrapped field is continuous.
+    EXPECT_NEAR(wrapped.at({0.01f, 32})[0], wrapped.at({255.99f, 32})[0], 0.05);
+}
+
+TEST(Flow, BilinearSamplingWrapsOnAMapThatWraps) {
+    Flow f;
+    f.width = 8;
+    f.height = 2;
+    f.wraps = true;
+    f.dense.assign(16, Vec2{0, 0});
+    f.dense[7] = f.dense[15] = Vec2{4, 0};  // the last column
+    // Between the last column's centre (7.5) and the first's (0.5 + 8): halfway at x = 0.
+    EXPECT_NEAR(f.at({0.0f, 1.0f})[0], 2.0f, 1e-6);
+    EXPECT_NEAR(f.at({8.0f, 1.0f})[0], 2.0f, 1e-6);
+    EXPECT_NEAR(f.at({-1.0f, 1.0f})[0], 2.0f, 1e-6);  // x = 7 of the map: between columns 6 and 7
+    EXPECT_NEAR(f.at({7.5f, 1.0f})[0], 4.0f, 1e-6);
+    f.wraps = false;
+    EXPECT_NEAR(f.at({0.0f, 1.0f})[0], 0.0f, 1e-6);  // clamped: the first column only
+    EXPECT_FLOAT_EQ(wrapX(-0.5f, 8), 7.5f);
+    EXPECT_FLOAT_EQ(wrapX(17.25f, 8), 1.25f);
+    EXPECT_FLOAT_EQ(wrapX(-3.0f, 0), -3.0f);
+}
+
 }  // namespace
 }  // namespace nephele
