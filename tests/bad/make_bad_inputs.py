@@ -120,6 +120,9 @@ def main():
     write("model_huge_size.json", model([GOOD_BALL], width=2_000_000_000, height=2_000_000_000))
     write("model_missing_key.json", model([GOOD_BALL]).replace('"pixel_size_km": 4.0,', ""))
     write("model_good.json", model([GOOD_BALL]))
+    # One 64x32 frame, planar and as a whole-Earth map: an animation may not mix them.
+    write("model_planar_64x32.json", model([GOOD_BALL], height=32))
+    write("model_map_projection.json", model([GOOD_BALL], height=32, projection={"type": "equirectangular", "lon_west": -180}))
 
     # Flow fields.
     write("flow_malformed.json", '{"curves": [[[0, 0], [1, 1]')
