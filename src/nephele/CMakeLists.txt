@@ -16,6 +16,7 @@ add_library(nephele_lib STATIC
   overlay_mask.h overlay_mask.cpp
   progress.h     progress.cpp
   vec3.h
+  bilinear.h
   camera.h       camera.cpp
   volume.h       volume.cpp
   render.h       render.cpp

@@ -1,5 +1,7 @@
 #include "nephele/flow.h"
 
+#include "nephele/bilinear.h"
+
 #include "nephele/error.h"
 #include "nephele/file_io.h"
 
@@ -343,29 +345,10 @@ std::vector<Bezier> readFlowSvg(const std::string& path, int W, int H) {
 Vec2 Flow::at(Vec2 q) const {
     if (!isDense()) return curveFlow(curves, influence, q);
     // Bilinear on pixel centres, clamped at the borders (in x, wrapped on a map that wraps).
-    float fy = std::clamp(q[1] - 0.5f, 0.0f, float(height - 1));
-    int y0 = std::min(int(fy), std::max(0, height - 2)), y1 = std::min(y0 + 1, height - 1);
-    int x0, x1;
-    float tx;
-    if (wraps) {
-        float fx = wrapX(q[0] - 0.5f, width);
-        x0 = std::min(int(fx), width - 1);
-        x1 = (x0 + 1) % width;
-        tx = fx - float(x0);
-    } else {
-        float fx = std::clamp(q[0] - 0.5f, 0.0f, float(width - 1));
-        x0 = std::min(int(fx), std::max(0, width - 2));
-        x1 = std::min(x0 + 1, width - 1);
-        tx = fx - float(x0);
-    }
-    float ty = fy - float(y0);
+    const BilinearTaps t = bilinearTaps(width, height, q[0] - 0.5f, q[1] - 0.5f, wraps);
     auto v = [&](int x, int y) { return dense[size_t(y) * size_t(width) + size_t(x)]; };
     Vec2 out;
-    for (int c = 0; c < 2; ++c) {
-        float top = v(x0, y0)[c] + tx * (v(x1, y0)[c] - v(x0, y0)[c]);
-        float bottom = v(x0, y1)[c] + tx * (v(x1, y1)[c] - v(x0, y1)[c]);
-        out[c] = top + ty * (bottom - top);
-    }
+    for (int c = 0; c < 2; ++c) out[c] = bilinear(t, v(t.x0, t.y0)[c], v(t.x1, t.y0)[c], v(t.x0, t.y1)[c], v(t.x1, t.y1)[c]);
     return out;
 }
 

@@ -31,17 +31,9 @@ struct MapSampler {
     // u, v in [0, 1): fractions of the map's width (from its left edge) and height (from 90 N).
     Vec3 at(float u, float v) const {
         if (image.width == 0) return mean;
-        float fx = u * float(image.width) - 0.5f, fy = std::clamp(v * float(image.height) - 0.5f, 0.0f, float(image.height - 1));
-        fx -= std::floor(fx / float(image.width)) * float(image.width);
-        int i = std::min(int(fx), image.width - 1), j = std::min(int(fy), image.height - 1);
-        int i1 = (i + 1) % image.width, j1 = std::min(j + 1, image.height - 1);
-        float tx = fx - float(i), ty = fy - float(j);
-        auto px = [&](int a, int b) {
-            const float* p = &image.rgb[(size_t(b) * size_t(image.width) + size_t(a)) * 3];
-            return Vec3{p[0], p[1], p[2]};
-        };
-        Vec3 top = px(i, j) * (1 - tx) + px(i1, j) * tx, bottom = px(i, j1) * (1 - tx) + px(i1, j1) * tx;
-        return top * (1 - ty) + bottom * ty;
+        const BilinearTaps t = bilinearTaps(image.width, image.height, u * float(image.width) - 0.5f,
+                                            v * float(image.height) - 0.5f, true);
+        return sampleRgb(image, t);
     }
 };
 

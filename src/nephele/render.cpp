@@ -34,6 +34,17 @@ float linearToSrgb(float v) {
     return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
 }
 
+}  // namespace
+
+Vec3 sampleRgb(const RgbImage& image, const BilinearTaps& t) {
+    auto px = [&](int a, int b, int c) { return image.rgb[(size_t(b) * size_t(image.width) + size_t(a)) * 3 + size_t(c)]; };
+    float out[3];
+    for (int c = 0; c < 3; ++c) out[c] = bilinear(t, px(t.x0, t.y0, c), px(t.x1, t.y0, c), px(t.x0, t.y1, c), px(t.x1, t.y1, c));
+    return {out[0], out[1], out[2]};
+}
+
+namespace {
+
 struct GroundSampler {
     const RgbImage& image;
     float widthKm, heightKm;
@@ -41,20 +52,8 @@ struct GroundSampler {
 
     Vec3 at(float x, float y) const {
         if (image.width == 0 || x < 0 || y < 0 || x >= widthKm || y >= heightKm) return mean;
-        float fx = x / widthKm * float(image.width) - 0.5f, fy = y / heightKm * float(image.height) - 0.5f;
-        fx = std::clamp(fx, 0.0f, float(image.width - 1));
-        fy = std::clamp(fy, 0.0f, float(image.height - 1));
-        int i = std::min(int(fx), image.width - 2 < 0 ? 0 : image.width - 2), j = std::min(int(fy), image.height - 2 < 0 ? 0 : image.height - 2);
-        int i1 = std::min(i + 1, image.width - 1), j1 = std::min(j + 1, image.height - 1);
-        float tx = fx - float(i), ty = fy - float(j);
-        auto px = [&](int a, int b, int c) { return image.rgb[(size_t(b) * size_t(image.width) + size_t(a)) * 3 + size_t(c)]; };
-        float out[3];
-        for (int c = 0; c < 3; ++c) {
-            float top = px(i, j, c) + tx * (px(i1, j, c) - px(i, j, c));
-            float bottom = px(i, j1, c) + tx * (px(i1, j1, c) - px(i, j1, c));
-            out[c] = top + ty * (bottom - top);
-        }
-        return {out[0], out[1], out[2]};
+        return sampleRgb(image, bilinearTaps(image.width, image.height, x / widthKm * float(image.width) - 0.5f,
+                                             y / heightKm * float(image.height) - 0.5f, false));
     }
 };
 

@@ -3,6 +3,7 @@
 // light, and a ground lit by the sun and shadowed by the clouds. See docs/rendering.md.
 #pragma once
 
+#include "nephele/bilinear.h"
 #include "nephele/camera.h"
 #include "nephele/image.h"
 #include "nephele/model.h"
@@ -20,6 +21,9 @@ struct RgbImage {
     int width = 0, height = 0;
     std::vector<float> rgb;
 };
+
+// The image's colour between the four pixels of t (bilinear.h).
+Vec3 sampleRgb(const RgbImage& image, const BilinearTaps& t);
 
 // The ground's reflectance (linear RGB in [0, 1]) stretched over the model's image extent.
 // PNG/JPEG values are sRGB-encoded and decoded here; a grey image gives grey ground.
