@@ -19,6 +19,9 @@ status=0
 summary=""
 for t in fuzz_model fuzz_flow_json fuzz_svg fuzz_image; do
   work=build-fuzz/corpus/$t crashes=build-fuzz/crashes/$t
+  # A seeded run starts from the seeds alone, so it repeats exactly; otherwise the corpus of
+  # earlier runs here is kept and grown.
+  if [ -n "${NEPHELE_FUZZ_SEED:-}" ]; then rm -rf "$work"; fi
   mkdir -p "$work" "$crashes"
   cp fuzz/corpus/$t/* "$work/"
   # Crash inputs seed the run; the kept timeout / out-of-memory ones would end it at once
