@@ -55,14 +55,6 @@ Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metab
     std::vector<std::vector<int>> cells(size_t(nx) * size_t(ny));
     for (size_t j = 0; j < b.size(); ++j)
         cells[size_t(int((b[j].center[1] - minY) / cell)) * size_t(nx) + size_t(column(b[j].center[0]))].push_back(int(j));
-    auto dxOf = [&](float bx, float qx) {
-        float d = bx - qx;
-        if (!wraps) return d;
-        d = std::fmod(d, float(wrapWidth));
-        if (d > 0.5f * float(wrapWidth)) d -= float(wrapWidth);
-        if (d < -0.5f * float(wrapWidth)) d += float(wrapWidth);
-        return d;
-    };
     for (size_t i = 0; i < advectedA.size(); ++i) {
         const Vec2 q = advectedA[i];
         const int cx = column(q[0]), cy = int(std::floor((q[1] - minY) / cell));
@@ -71,7 +63,7 @@ Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metab
         auto look = [&](int x, int y) {
             for (int j : cells[size_t(y) * size_t(nx) + size_t(x)]) {
                 if (m.aOfB[size_t(j)] >= 0) continue;
-                float d = std::hypot(dxOf(b[size_t(j)].center[0], q[0]), b[size_t(j)].center[1] - q[1]);
+                float d = std::hypot(wrapDx(b[size_t(j)].center[0] - q[0], wrapWidth), b[size_t(j)].center[1] - q[1]);
                 if (d < bestD || (d == bestD && best >= 0 && j < best)) bestD = d, best = j;
             }
         };
@@ -121,12 +113,6 @@ CloudModel interpolateModel(const Interval& iv, float s) {
     std::vector<uint8_t> keep(A.metaballs.size(), 1);
     // On a map that wraps, differences in x go the short way round and centres stay on the map.
     const int wrapWidth = A.projection.wraps() ? A.width : 0;
-    auto shortDx = [&](float d) {
-        if (!wrapWidth) return d;
-        const float w = float(wrapWidth);
-        d = std::fmod(d, w);
-        return d > 0.5f * w ? d - w : d < -0.5f * w ? d + w : d;
-    };
     tbb::parallel_for(size_t(0), A.metaballs.size(), [&](size_t i) {
         const Metaball& a = A.metaballs[i];
         const int j = iv.match.bOfA[i];
@@ -138,7 +124,7 @@ CloudModel interpolateModel(const Interval& iv, float s) {
                 m = b;
             } else {
                 Vec2 p = advect(iv.flow, {a.center[0], a.center[1]}, s);
-                m.center[0] = wrapX(p[0] + s * shortDx(b.center[0] - iv.advectedA[i][0]), wrapWidth);
+                m.center[0] = wrapX(p[0] + s * wrapDx(b.center[0] - iv.advectedA[i][0], wrapWidth), wrapWidth);
                 m.center[1] = p[1] + s * (b.center[1] - iv.advectedA[i][1]);
                 m.center[2] = a.center[2] + s * (b.center[2] - a.center[2]);
                 m.radius = a.radius + s * (b.radius - a.radius);

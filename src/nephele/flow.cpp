@@ -360,6 +360,13 @@ float wrapX(float x, int width) {
     return r < w ? r : 0.0f;  // fmod of a tiny negative x can round up to w
 }
 
+float wrapDx(float d, int width) {
+    if (width <= 0) return d;
+    const float w = float(width);
+    d = std::fmod(d, w);
+    return d > 0.5f * w ? d - w : d < -0.5f * w ? d + w : d;
+}
+
 Flow opticalFlow(const Image& a, const Image& b, bool wraps) {
     if (a.width != b.width || a.height != b.height)
         throw Error(fmt::format("images of different sizes ({}x{} and {}x{}) have no common flow", a.width, a.height, b.width, b.height));

@@ -69,6 +69,9 @@ Flow opticalFlow(const Image& a, const Image& b, bool wraps = false);
 
 // x moved into [0, width) when the map wraps (width > 0); x itself otherwise.
 float wrapX(float x, int width);
+// A difference in x the short way round, in [-width / 2, width / 2], when the map wraps
+// (width > 0); d itself otherwise.
+float wrapDx(float d, int width);
 
 // Moves q through the flow for `fraction` of an interval (negative: backwards in time) with
 // midpoint (RK2) steps, `steps` per whole interval.
