@@ -41,7 +41,13 @@ target_link_libraries(nephele_lib
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog TBB::tbb
   PRIVATE GDAL::GDAL PNG::PNG OpenEXR::OpenEXR tinyxml2::tinyxml2 ${OpenCV_LIBS} OpenVDB::openvdb nephele_warnings)
 
-# The footprint loops of the fits are float reductions: let GCC vectorise them (reassociation
-# only; NaN and Inf keep their meaning). Results stay the same for any thread count.
+# Floating point keeps IEEE order and rounding everywhere: no -ffast-math or -fassociative-math,
+# and no contraction into FMA (which -march=native builds would otherwise do). The same source
+# then gives the same bits in every code path the compiler makes of a loop (vector body, vector
+# epilogue, scalar remainder, versions for pointers that may alias), so no result can depend on
+# which thread ran a piece of work. The fit's float sums keep SIMD speed through explicit lanes
+# (laneSums in refined_fit.cpp); docs/reliability.md, "Determinism".
+target_compile_options(nephele_lib PRIVATE -ffp-contract=off)
+# The footprint and ray loops: sqrt inlined, floating point free of side effects.
 set_source_files_properties(refined_fit.cpp volume.cpp render.cpp globe.cpp atmosphere.cpp PROPERTIES COMPILE_OPTIONS
-  "-fno-math-errno;-fassociative-math;-fno-signed-zeros;-fno-trapping-math")
+  "-fno-math-errno;-fno-trapping-math")

@@ -41,6 +41,35 @@ inline float chordRow(float b2, float invR2, float rk) {
     return rk * e2 * e2 * e * (35.0f + 24.0f * e2);
 }
 
+// Sums K terms over i in [0, n) in 8 lanes (lane j takes i = j, j + 8, j + 16, ...) and adds
+// the lanes in a fixed tree at the end. The order of every addition is written here, so a sum
+// is the same bits in whatever code the compiler makes of a loop, on any thread, while the 8
+// lanes still run as SIMD. (This file is compiled without -fassociative-math, which let GCC
+// reorder such sums itself: differently in the vector and the scalar version of one loop, with
+// the version chosen at run time by an aliasing check, so one tile's result could depend on the
+// thread that ran it; docs/reliability.md.)
+template <int K, class Term>
+inline std::array<float, K> laneSums(int n, Term&& term) {
+    constexpr int L = 8;
+    std::array<std::array<float, L>, K> acc{};
+    int i = 0;
+    for (; i + L <= n; i += L)
+        for (int j = 0; j < L; ++j) {
+            const std::array<float, K> t = term(i + j);
+            for (int k = 0; k < K; ++k) acc[size_t(k)][size_t(j)] += t[size_t(k)];
+        }
+    for (int j = 0; i + j < n; ++j) {
+        const std::array<float, K> t = term(i + j);
+        for (int k = 0; k < K; ++k) acc[size_t(k)][size_t(j)] += t[size_t(k)];
+    }
+    std::array<float, K> out;
+    for (int k = 0; k < K; ++k) {
+        const std::array<float, L>& a = acc[size_t(k)];
+        out[size_t(k)] = ((a[0] + a[4]) + (a[1] + a[5])) + ((a[2] + a[6]) + (a[3] + a[7]));
+    }
+    return out;
+}
+
 // The residual r = I_true - I of the current model on the valid pixels (0 elsewhere), with
 // weights wt = 1 on valid pixels and 0 elsewhere, so the footprint loops need no branch.
 struct Residual {
@@ -109,15 +138,13 @@ struct ResidualView {
         double s1 = 0, s2 = 0;
         forEachRow(cx, cy, R, [&](const float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
             const float dy2 = dy * dy;
-            float a = 0, b = 0;
-            for (int i = 0, x = xa; x <= xb; ++x, ++i) {
-                float dx = float(x) + 0.5f - cx;
-                float F = chordRow(dx * dx + dy2, invR2, rk);
-                a += F * rr[i];
-                b += F * F * ww[i];
-            }
-            s1 += a;
-            s2 += b;
+            const std::array<float, 2> ab = laneSums<2>(xb - xa + 1, [&](int i) {
+                const float dx = float(xa + i) + 0.5f - cx;
+                const float F = chordRow(dx * dx + dy2, invR2, rk);
+                return std::array<float, 2>{F * rr[i], F * F * ww[i]};
+            });
+            s1 += ab[0];
+            s2 += ab[1];
         });
         return {s1, s2};
     }
@@ -131,15 +158,13 @@ struct ResidualView {
         double change = 0;
         forEachRow(cx, ball.center[1], R, [&](float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
             const float dy2 = dy * dy;
-            float ch = 0;
-            for (int i = 0, x = xa; x <= xb; ++x, ++i) {
-                float dx = float(x) + 0.5f - cx;
-                float old = rr[i];
-                float nr = old - c * chordRow(dx * dx + dy2, invR2, rk) * ww[i];
+            change += laneSums<1>(xb - xa + 1, [&](int i) {
+                const float dx = float(xa + i) + 0.5f - cx;
+                const float old = rr[i];
+                const float nr = old - c * chordRow(dx * dx + dy2, invR2, rk) * ww[i];
                 rr[i] = nr;
-                ch += nr * nr - old * old;
-            }
-            change += ch;
+                return std::array<float, 1>{nr * nr - old * old};
+            })[0];
         });
         return change;
     }
@@ -204,8 +229,7 @@ double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& l
     std::array<double, 16> H{};
     std::array<double, 4> grad{};
     const float R2 = R * R;
-    view.forEachRow(cx, cy, R, [&](const float* rr, const float*, const uint8_t* vv, int xa, int xb, int y, float) {
-        const float dy = float(y) + 0.5f - cy;
+    view.forEachRow(cx, cy, R, [&](const float* rr, const float*, const uint8_t* vv, int xa, int xb, int, float dy) {
         for (int i = 0, x = xa; x <= xb; ++x, ++i) {
             const float dx = float(x) + 0.5f - cx;
             const float b2 = dx * dx + dy * dy;
@@ -253,16 +277,14 @@ double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& l
             size_t at = scratch.size();
             scratch.resize(at + size_t(xb - xa + 1));
             float* d = scratch.data() + at;
-            float ch = 0;
-            for (int i = 0, x = xa; x <= xb; ++x, ++i) {
-                float px = float(x) + 0.5f;
-                float odx = px - cx, ndx = px - ncx;
-                float delta = (gq * chordRow(odx * odx + ody2, oInv, oRk) - gn * chordRow(ndx * ndx + ndy2, nInv, nRk)) * ww[i];
-                float nr = rr[i] + delta;
-                ch += nr * nr - rr[i] * rr[i];
+            change += laneSums<1>(xb - xa + 1, [&](int i) {
+                const float px = float(xa + i) + 0.5f;
+                const float odx = px - cx, ndx = px - ncx;
+                const float delta = (gq * chordRow(odx * odx + ody2, oInv, oRk) - gn * chordRow(ndx * ndx + ndy2, nInv, nRk)) * ww[i];
+                const float nr = rr[i] + delta;
                 d[i] = delta;
-            }
-            change += ch;
+                return std::array<float, 1>{nr * nr - rr[i] * rr[i]};
+            })[0];
         });
         if (change < 0) {
             size_t at = 0;
@@ -351,6 +373,12 @@ double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Re
     return total;
 }
 
+// One sweep of refitOne over every metaball; returns the change of the squared error.
+double refitSweep(Residual& res, std::vector<Metaball>& balls, float reach) {
+    return sweepByTiles(res, balls, reach, [](const Metaball& b) { return b.radius; },
+                        [](const ResidualView& view, Metaball& b, std::vector<float>&) { return refitOne(view, b); });
+}
+
 // The radii the greedy pass tries: delta, delta sqrt 2, delta 2, ... up to R* (and R* itself).
 std::vector<float> greedyRadii(float delta, float maxRadius) {
     std::vector<float> radii;
@@ -373,8 +401,7 @@ std::vector<Metaball> refitDensities(const Image& target, std::span<const float>
     float reach = 0;
     for (const Metaball& b : balls) reach = std::max(reach, b.radius);
     for (int s = 0; s < sweeps; ++s)
-        res.sumSq += sweepByTiles(res, balls, reach, [](const Metaball& b) { return b.radius; },
-                                  [](const ResidualView& view, Metaball& b, std::vector<float>&) { return refitOne(view, b); });
+        res.sumSq += refitSweep(res, balls, reach);
     return balls;
 }
 
@@ -443,10 +470,7 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
         }
     };
 
-    auto refit = [&] {
-        res.sumSq += sweepByTiles(res, balls, reach, [](const Metaball& b) { return b.radius; },
-                                  [](const ResidualView& view, Metaball& b, std::vector<float>&) { return refitOne(view, b); });
-    };
+    auto refit = [&] { res.sumSq += refitSweep(res, balls, reach); };
     // A step moves the centre and changes the radius by at most maxMove each.
     auto refine = [&] {
         res.sumSq += sweepByTiles(

@@ -200,14 +200,15 @@ for pair in "det1.json det2.json" "det1.png det2.png" "detr1.png detr2.png" "det
 done
 
 # A large fit too: the global map, 8000 metaballs, whose parallel sweeps run hundreds of tiles a
-# colour (before they worked on private windows, 1 to 3 runs in 8 differed in the last digits).
+# colour (before they worked on private windows, 1 to 3 runs in 8 differed in the last digits;
+# built with -fassociative-math, 5 in 8 did after one refactor: docs/reliability.md).
 globe_map="$samples/global_clouds_xplanetclouds_2048x1024.png"
 for m in refined mp; do
   "$nephele" fit "$globe_map" --projection equirectangular --method $m --max-metaballs 8000 -o "$tmp/big_$m.1.json" --threads 1 --quiet
-  for run in a b c; do
-    "$nephele" fit "$globe_map" --projection equirectangular --method $m --max-metaballs 8000 -o "$tmp/big_$m.2$run.json" --threads 2 --quiet
-    if cmp -s "$tmp/big_$m.1.json" "$tmp/big_$m.2$run.json"; then passed=$((passed + 1));
-    else echo "FAIL: global map $m fit differs with --threads 2 (run $run)"; failed=$((failed + 1)); fi
+  for run in 2a 2b 3; do
+    "$nephele" fit "$globe_map" --projection equirectangular --method $m --max-metaballs 8000 -o "$tmp/big_$m.$run.json" --threads "${run%[ab]}" --quiet
+    if cmp -s "$tmp/big_$m.1.json" "$tmp/big_$m.$run.json"; then passed=$((passed + 1));
+    else echo "FAIL: global map $m fit differs with --threads ${run%[ab]} (run $run)"; failed=$((failed + 1)); fi
   done
 done
 
