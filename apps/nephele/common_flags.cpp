@@ -233,7 +233,7 @@ RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const s
 }
 
 void addRunFlags(CLI::App& app, RunFlags& f) {
-    app.add_option("--threads", f.threads, "Worker threads (0 = all cores); renders do not depend on it, and fits have not in any test, but use 1 to guarantee a reproducible fit")
+    app.add_option("--threads", f.threads, "Worker threads (0 = all cores); outputs are byte-identical for any N")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     auto* quiet = app.add_flag("--quiet,-q", f.quiet, "Print only warnings and errors; no progress line");

@@ -44,10 +44,9 @@ inline float chordRow(float b2, float invR2, float rk) {
 // Sums K terms over i in [0, n) in 8 lanes (lane j takes i = j, j + 8, j + 16, ...) and adds
 // the lanes in a fixed tree at the end. The order of every addition is written here, so a sum
 // is the same bits in whatever code the compiler makes of a loop, on any thread, while the 8
-// lanes still run as SIMD. (This file is compiled without -fassociative-math, which let GCC
-// reorder such sums itself: differently in the vector and the scalar version of one loop, with
-// the version chosen at run time by an aliasing check, so one tile's result could depend on the
-// thread that ran it; docs/reliability.md.)
+// lanes still run as SIMD. (This file was compiled with -fassociative-math so that GCC would
+// vectorise plain sums; then the versions it makes of one loop need not round alike, and fits on
+// 2 threads differed from 1 thread in the last digits: docs/reliability.md, "Determinism".)
 template <int K, class Term>
 inline std::array<float, K> laneSums(int n, Term&& term) {
     constexpr int L = 8;
