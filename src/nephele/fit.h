@@ -82,6 +82,9 @@ struct FitOptions {
     // kDefaultMaxHalfThicknessKm thick above and below its centre (at most 1).
     std::optional<float> verticalScale;
     std::function<void(const FitProgress&)> progress;  // called after each metaball
+    // For tests of determinism: the parallel sweeps of `refined` and `mp` run the tiles of each
+    // colour last to first. The model must not change (docs/reliability.md, "Determinism").
+    bool reverseTileOrder = false;
 };
 
 struct FitResult {

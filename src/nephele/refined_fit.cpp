@@ -304,10 +304,12 @@ double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& l
 // Each tile works on a private copy of the window its metaballs reach, taken before the colour
 // starts; the windows, disjoint, are written back once all are done, and the changes are summed
 // in tile order. So no worker ever writes memory another reads, and the result does not
-// depend on the number of threads or on how the tiles are scheduled. Within a tile, metaballs
-// go in index order.
+// depend on the number of threads or on how the tiles are scheduled (reverse runs each colour's
+// tiles last to first, which tests use to check exactly that). Within a tile, metaballs go in
+// index order.
 template <class Reach, class Fn>
-double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Reach&& reachOf, Fn&& fn) {
+double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Reach&& reachOf, Fn&& fn,
+                    bool reverse = false) {
     const int w = res.w, h = res.h;
     const int margin = int(std::ceil(reach)) + 1;
     const int tile = std::max(16, 2 * margin);
@@ -346,7 +348,8 @@ double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Re
                 offsets.push_back(offsets.back() + win.size());
             }
         copies.resize(offsets.back());
-        tbb::parallel_for(size_t(0), mine.size(), [&](size_t m) {
+        tbb::parallel_for(size_t(0), mine.size(), [&](size_t at) {
+            const size_t m = reverse ? mine.size() - 1 - at : at;
             const Window& win = windows[m];
             float* copy = copies.data() + offsets[m];
             for (int y = win.y0; y < win.y1; ++y)
@@ -373,9 +376,10 @@ double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Re
 }
 
 // One sweep of refitOne over every metaball; returns the change of the squared error.
-double refitSweep(Residual& res, std::vector<Metaball>& balls, float reach) {
-    return sweepByTiles(res, balls, reach, [](const Metaball& b) { return b.radius; },
-                        [](const ResidualView& view, Metaball& b, std::vector<float>&) { return refitOne(view, b); });
+double refitSweep(Residual& res, std::vector<Metaball>& balls, float reach, bool reverse = false) {
+    return sweepByTiles(
+        res, balls, reach, [](const Metaball& b) { return b.radius; },
+        [](const ResidualView& view, Metaball& b, std::vector<float>&) { return refitOne(view, b); }, reverse);
 }
 
 // The radii the greedy pass tries: delta, delta sqrt 2, delta 2, ... up to R* (and R* itself).
@@ -469,12 +473,13 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
         }
     };
 
-    auto refit = [&] { res.sumSq += refitSweep(res, balls, reach); };
+    auto refit = [&] { res.sumSq += refitSweep(res, balls, reach, options.reverseTileOrder); };
     // A step moves the centre and changes the radius by at most maxMove each.
     auto refine = [&] {
         res.sumSq += sweepByTiles(
             res, balls, reach, [&](const Metaball& b) { return b.radius + 2.0f * limits.maxMove; },
-            [&](const ResidualView& view, Metaball& b, std::vector<float>& scratch) { return refineOne(view, b, limits, scratch); });
+            [&](const ResidualView& view, Metaball& b, std::vector<float>& scratch) { return refineOne(view, b, limits, scratch); },
+            options.reverseTileOrder);
     };
 
     greedy();

@@ -7,6 +7,7 @@
 #include "test_util.h"
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 
@@ -140,6 +141,36 @@ TEST_P(FitThreads, SameModelForAnyThreadCount) {
     EXPECT_EQ(readFile(dir.file("one.json")), readFile(dir.file("two.json")));
 }
 INSTANTIATE_TEST_SUITE_P(Methods, FitThreads, ::testing::Values(FitMethod::paper, FitMethod::refined, FitMethod::mp),
+                         [](const ::testing::TestParamInfo<FitMethod>& p) { return std::string(toString(p.param)); });
+
+// The parallel sweeps must not depend on the order in which the tiles of one colour run, which
+// is what any thread count and schedule amounts to. This is checked in one thread, so it fails
+// every time the property breaks instead of when a schedule happens to expose it: built with
+// -fassociative-math, this fit gave a different model with the tiles reversed.
+class FitTileOrder : public ::testing::TestWithParam<FitMethod> {};
+
+TEST_P(FitTileOrder, SameModelWithTheTilesReversed) {
+    test::TempDir dir;
+    FitInputs in = loadFitInputs(irmaSpec(dir));
+    FitOptions o;
+    o.method = GetParam();
+    o.maxMetaballs = 2000;
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    FitResult forward = fitMetaballs(in, o);
+    o.reverseTileOrder = true;
+    FitResult reversed = fitMetaballs(in, o);
+    writeFitOutputs(forward, in, {dir.file("forward.json"), "", "", ""});
+    writeFitOutputs(reversed, in, {dir.file("reversed.json"), "", "", ""});
+    ASSERT_GT(forward.model.metaballs.size(), 1500u);
+    ASSERT_EQ(forward.model.metaballs.size(), reversed.model.metaballs.size());
+    size_t first = 0;
+    while (first < forward.model.metaballs.size() &&
+           std::memcmp(&forward.model.metaballs[first], &reversed.model.metaballs[first], sizeof(Metaball)) == 0)
+        ++first;
+    EXPECT_EQ(first, forward.model.metaballs.size()) << "metaball " << first << " differs";
+    EXPECT_TRUE(readFile(dir.file("forward.json")) == readFile(dir.file("reversed.json"))) << "the model files differ";
+}
+INSTANTIATE_TEST_SUITE_P(Methods, FitTileOrder, ::testing::Values(FitMethod::refined, FitMethod::mp),
                          [](const ::testing::TestParamInfo<FitMethod>& p) { return std::string(toString(p.param)); });
 
 TEST(Fit, PixelSizeFromFlagGeoreferencingOrDefault) {
