@@ -7,7 +7,6 @@
 #include "test_util.h"
 
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 #include <sstream>
 
@@ -120,55 +119,50 @@ TEST(Fit, BackgroundImageIsResampledStoredAndRebuilt) {
     EXPECT_EQ(synthesize(back, bg.pixels), r.synthesized);
 }
 
-class FitThreads : public ::testing::TestWithParam<FitMethod> {};
+// Fits with at most `threads` workers and returns the text of the model file written to path.
+std::string fittedModelText(const FitInputs& in, const FitOptions& o, int threads, const std::string& path) {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, size_t(threads));
+    FitResult r = fitMetaballs(in, o);
+    writeFitOutputs(r, in, {path, "", "", ""});
+    return readFile(path);
+}
 
-TEST_P(FitThreads, SameModelForAnyThreadCount) {
+// The Irma frame, fitted with the method under test.
+class FitIrma : public ::testing::TestWithParam<FitMethod> {
+protected:
+    FitOptions options(int maxMetaballs) const {
+        FitOptions o;
+        o.method = GetParam();
+        o.maxMetaballs = maxMetaballs;
+        return o;
+    }
     test::TempDir dir;
     FitInputs in = loadFitInputs(irmaSpec(dir));
-    FitOptions o;
-    o.method = GetParam();
-    o.maxMetaballs = 300;
-    {
-        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
-        FitResult r = fitMetaballs(in, o);
-        writeFitOutputs(r, in, {dir.file("one.json"), "", "", ""});
-    }
-    {
-        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
-        FitResult r = fitMetaballs(in, o);
-        writeFitOutputs(r, in, {dir.file("two.json"), "", "", ""});
-    }
-    EXPECT_EQ(readFile(dir.file("one.json")), readFile(dir.file("two.json")));
+};
+
+class FitThreads : public FitIrma {};
+
+TEST_P(FitThreads, SameModelForAnyThreadCount) {
+    const FitOptions o = options(300);
+    EXPECT_TRUE(fittedModelText(in, o, 1, dir.file("one.json")) == fittedModelText(in, o, 2, dir.file("two.json")))
+        << "the model files differ";
 }
 INSTANTIATE_TEST_SUITE_P(Methods, FitThreads, ::testing::Values(FitMethod::paper, FitMethod::refined, FitMethod::mp),
                          [](const ::testing::TestParamInfo<FitMethod>& p) { return std::string(toString(p.param)); });
 
 // The parallel sweeps must not depend on the order in which the tiles of one colour run, which
-// is what any thread count and schedule amounts to. This is checked in one thread, so it fails
-// every time the property breaks instead of when a schedule happens to expose it: built with
-// -fassociative-math, this fit gave a different model with the tiles reversed.
-class FitTileOrder : public ::testing::TestWithParam<FitMethod> {};
+// is what any thread count and schedule amounts to. This is checked in one thread, so no lucky
+// schedule can hide a fault: built with -fassociative-math, the plain-loop version of the sweeps
+// gave a different model with the tiles reversed.
+class FitTileOrder : public FitIrma {};
 
 TEST_P(FitTileOrder, SameModelWithTheTilesReversed) {
-    test::TempDir dir;
-    FitInputs in = loadFitInputs(irmaSpec(dir));
-    FitOptions o;
-    o.method = GetParam();
-    o.maxMetaballs = 2000;
-    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
-    FitResult forward = fitMetaballs(in, o);
+    FitOptions o = options(2000);
+    const std::string forward = fittedModelText(in, o, 1, dir.file("forward.json"));
     o.reverseTileOrder = true;
-    FitResult reversed = fitMetaballs(in, o);
-    writeFitOutputs(forward, in, {dir.file("forward.json"), "", "", ""});
-    writeFitOutputs(reversed, in, {dir.file("reversed.json"), "", "", ""});
-    ASSERT_GT(forward.model.metaballs.size(), 1500u);
-    ASSERT_EQ(forward.model.metaballs.size(), reversed.model.metaballs.size());
-    size_t first = 0;
-    while (first < forward.model.metaballs.size() &&
-           std::memcmp(&forward.model.metaballs[first], &reversed.model.metaballs[first], sizeof(Metaball)) == 0)
-        ++first;
-    EXPECT_EQ(first, forward.model.metaballs.size()) << "metaball " << first << " differs";
-    EXPECT_TRUE(readFile(dir.file("forward.json")) == readFile(dir.file("reversed.json"))) << "the model files differ";
+    const std::string reversed = fittedModelText(in, o, 1, dir.file("reversed.json"));
+    EXPECT_GT(nlohmann::json::parse(forward)["metaballs"].size(), 1500u);
+    EXPECT_TRUE(forward == reversed) << "the model files differ";
 }
 INSTANTIATE_TEST_SUITE_P(Methods, FitTileOrder, ::testing::Values(FitMethod::refined, FitMethod::mp),
                          [](const ::testing::TestParamInfo<FitMethod>& p) { return std::string(toString(p.param)); });
