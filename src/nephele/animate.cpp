@@ -94,7 +94,7 @@ Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float
     iv.b = &b;
     iv.flow = std::move(flow);
     iv.advectedA.resize(a.metaballs.size());
-    const int wrapWidth = a.projection.wraps() ? a.width : 0;
+    const int wrapWidth = a.wrapWidth();
     tbb::parallel_for(size_t(0), a.metaballs.size(), [&](size_t i) {
         const Metaball& m = a.metaballs[i];
         Vec2 p = advect(iv.flow, {m.center[0], m.center[1]}, 1.0f);
@@ -112,7 +112,7 @@ CloudModel interpolateModel(const Interval& iv, float s) {
     std::vector<Metaball> balls(A.metaballs.size());
     std::vector<uint8_t> keep(A.metaballs.size(), 1);
     // On a map that wraps, differences in x go the short way round and centres stay on the map.
-    const int wrapWidth = A.projection.wraps() ? A.width : 0;
+    const int wrapWidth = A.wrapWidth();
     tbb::parallel_for(size_t(0), A.metaballs.size(), [&](size_t i) {
         const Metaball& a = A.metaballs[i];
         const int j = iv.match.bOfA[i];
@@ -216,7 +216,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
         if (models[i].width != models[0].width || models[i].height != models[0].height)
             throw fileError(names[i], fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame",
                                                   models[i].width, models[i].height, names[0], models[0].width, models[0].height));
-        else if (models[i].projection.kind != models[0].projection.kind || models[i].projection.lonWestDeg != models[0].projection.lonWestDeg)
+        else if (models[i].projection != models[0].projection)
             throw fileError(names[i], fmt::format("has another map projection than {}: a sequence must share one frame", names[0]));
     AnimationReport report;
 

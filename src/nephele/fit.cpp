@@ -147,7 +147,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     if (!options.verticalScale)
         options.verticalScale = float(std::min(1.0, kDefaultMaxHalfThicknessKm / (options.maxRadius * inputs.pixelSizeKm)));
     const Image& target = inputs.target;
-    // Measured peak: 29 bytes a pixel at 5500 x 5500 with 402,843 metaballs (README); with margin.
+    // Measured peak: 29 bytes a pixel at 5500 x 5500 with 402,850 metaballs (README); with margin.
     requireMemory(fmt::format("fitting {} ({} x {} pixels, up to {} metaballs)", inputs.imageName, target.width,
                               target.height, options.maxMetaballs),
                   uint64_t(target.size()) * 36 + uint64_t(std::max(0, options.maxMetaballs)) * 256);

@@ -36,6 +36,7 @@ struct MapProjection {
     Kind kind = Kind::planar;
     double lonWestDeg = -180;  // longitude of the map's left edge (equirectangular)
     bool wraps() const { return kind == Kind::equirectangular; }
+    bool operator==(const MapProjection&) const = default;
 };
 
 struct CloudModel {
@@ -48,6 +49,9 @@ struct CloudModel {
     ModelSource source;
     MapProjection projection;
     std::vector<Metaball> metaballs;
+
+    // The period of x in pixels on a map that wraps, 0 otherwise (as wrapX and wrapDx take it).
+    int wrapWidth() const { return projection.wraps() ? width : 0; }
 };
 
 // The metaballs, plus, for a map that wraps, a copy shifted by -width or +width of each one whose

@@ -309,7 +309,7 @@ double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& l
 // index order.
 template <class Reach, class Fn>
 double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Reach&& reachOf, Fn&& fn,
-                    bool reverse = false) {
+                    bool reverse) {
     const int w = res.w, h = res.h;
     const int margin = int(std::ceil(reach)) + 1;
     const int tile = std::max(16, 2 * margin);
