@@ -60,30 +60,7 @@ int runAnimate(AnimateArgs& a) {
     if (a.inputs.size() < 2 && !sunPath)
         throw UsageError("give at least two images or models, in time order (or one with --sun-path)");
     if (a.flow != "auto") readFlowFile(a.flow, 1, 1);  // a bad flow file fails before any fitting
-    std::error_code ec;
-    fs::create_directories(a.outDir, ec);
-    if (ec || !fs::is_directory(a.outDir)) throw fileError(a.outDir, "cannot create the output folder");
-    if (!a.video.empty()) checkOutputPath(a.video);
 
-    // 1. Models: read, or fit each image with the fit flags.
-    std::vector<CloudModel> models;
-    std::vector<std::string> modelPaths;
-    for (const std::string& in : a.inputs) {
-        if (endsWith(in, ".json")) {
-            models.push_back(readModel(in));
-            modelPaths.push_back(in);
-        } else {
-            FitInputs inputs = loadFitInputs(toFitInputSpec(a.fit, in));
-            FitResult r = fitMetaballs(inputs, toFitOptions(a.fit));
-            spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(), r.error.psnrDb, r.seconds);
-            std::string path = (fs::path(a.outDir) / (fs::path(in).stem().string() + ".model.json")).string();
-            writeFitOutputs(r, inputs, {path, "", "", ""});
-            models.push_back(std::move(r.model));
-            modelPaths.push_back(path);
-        }
-    }
-
-    // 2-4. Flow, matching, frames, video (the library does the work).
     AnimationOptions ao;
     ao.outDir = a.outDir;
     ao.flow = a.flow;
@@ -91,18 +68,62 @@ int runAnimate(AnimateArgs& a) {
     ao.matchDistance = a.matchDistance;
     ao.framesPerInterval = a.framesPerInterval;
     ao.intervalHours = a.intervalHours;
-    ao.render = toRenderOptions(a.render, models.front());
     ao.video = a.video;
     ao.force = a.force;
     ao.fps = a.fps;
     ao.sunPath = sunPath;
-    const int total = frameCount(int(models.size()), a.framesPerInterval);
+    const int total = frameCount(int(a.inputs.size()), a.framesPerInterval);
     if (!a.frames.empty()) {
         char tail = 0;
         if (std::sscanf(a.frames.c_str(), "%d:%d%c", &ao.firstFrame, &ao.lastFrame, &tail) != 2 || ao.firstFrame < 0 ||
             ao.lastFrame < ao.firstFrame || ao.lastFrame >= total)
             throw UsageError(fmt::format("--frames must be A:B with 0 <= A <= B <= {}, got '{}'", total - 1, a.frames));
     }
+
+    // 1. What the run reads and writes: model files are read now (their background images are
+    //    inputs too); images are fitted into DIR/NAME.model.json. No output may be an input,
+    //    with --force or not, and no two outputs may be one file.
+    std::vector<std::optional<CloudModel>> given(a.inputs.size());
+    std::vector<std::string> modelPaths(a.inputs.size());
+    std::vector<FileRole> reads{{a.flow == "auto" ? "" : a.flow, "flow file"}, {a.render.ground, "ground (--ground)"}};
+    std::vector<FileRole> writes = animationOutputFiles(ao, int(a.inputs.size()));
+    for (size_t i = 0; i < a.inputs.size(); ++i) {
+        const std::string& in = a.inputs[i];
+        if (endsWith(in, ".json")) {
+            given[i] = readModel(in);
+            modelPaths[i] = in;
+            reads.push_back({in, "model"});
+            reads.push_back({backgroundImagePath(*given[i], in), "model's background image"});
+        } else {
+            const FitInputSpec spec = toFitInputSpec(a.fit, in);
+            modelPaths[i] = (fs::path(a.outDir) / (fs::path(fileOfImageName(in)).stem().string() + ".model.json")).string();
+            for (FileRole& r : fitInputFiles(spec)) reads.push_back({r.path, r.role + " of frame " + std::to_string(i)});
+            for (FileRole& r : fitOutputFiles({modelPaths[i], "", "", ""}, spec)) writes.push_back({r.path, r.role + " of " + in});
+        }
+    }
+    refuseOverwrite(reads, writes);
+    std::error_code ec;
+    fs::create_directories(a.outDir, ec);
+    if (ec || !fs::is_directory(a.outDir)) throw fileError(a.outDir, "cannot create the output folder");
+    if (!a.video.empty()) checkOutputPath(a.video);
+
+    // 2. Models: read, or fit each image with the fit flags.
+    std::vector<CloudModel> models;
+    for (size_t i = 0; i < a.inputs.size(); ++i) {
+        const std::string& in = a.inputs[i];
+        if (given[i]) {
+            models.push_back(std::move(*given[i]));
+        } else {
+            FitInputs inputs = loadFitInputs(toFitInputSpec(a.fit, in));
+            FitResult r = fitMetaballs(inputs, toFitOptions(a.fit));
+            spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(), r.error.psnrDb, r.seconds);
+            writeFitOutputs(r, inputs, {modelPaths[i], "", "", ""});
+            models.push_back(std::move(r.model));
+        }
+    }
+
+    // 3-5. Flow, matching, frames, video (the library does the work).
+    ao.render = toRenderOptions(a.render, models.front());
     auto progress = std::make_shared<ProgressLine>(!a.run.quiet);
     ao.progress = [progress](int done, int count) {
         if (progress->due()) progress->show(fmt::format("animate: frame {}/{}", done, count));

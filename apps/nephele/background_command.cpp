@@ -23,6 +23,9 @@ struct BackgroundArgs {
 
 int runBackground(const BackgroundArgs& a) {
     auto scope = applyRunFlags(a.run);
+    std::vector<FileRole> reads{{fileOfImageName(a.mask), "mask"}};
+    for (const std::string& image : a.images) reads.push_back({fileOfImageName(image), "image"});
+    refuseOverwrite(reads, {{a.output, "background"}});
     checkOutputPath(a.output);
     LoadOptions load;
     load.maxPixels = a.maxPixels;

@@ -1,6 +1,8 @@
 // commands.h: one function per subcommand, each returning its CLI11 app and what runs it.
 #pragma once
 
+#include "nephele/error.h"
+
 #include <CLI/CLI.hpp>
 
 #include <functional>
@@ -23,8 +25,6 @@ Command makeExportCommand(CLI::App& root);
 Command makeDemoCommand(CLI::App& root);
 
 // A usage error found after parsing (exit status 2), e.g. flags that contradict each other.
-struct UsageError : std::runtime_error {
-    using std::runtime_error::runtime_error;
-};
+using nephele::UsageError;
 
 }  // namespace nephele::cli

@@ -48,6 +48,12 @@ int runDemo(const DemoArgs& a) {
     auto scope = applyRunFlags(a.run);
     fs::path samples = findSamples(a.dataDir);
     fs::path out(a.outDir);
+    // The demo writes fixed names (irma_model.json, animation/overlay_mask.png, ...) into its
+    // folder: never into the folder it reads the samples from.
+    for (const fs::path& dir : {out, out / "animation"})
+        if (sameFile(dir.string(), samples.string()))
+            throw UsageError(fmt::format("output folder {} is the samples folder {} it reads: choose another -o", dir.string(),
+                                         samples.string()));
     std::error_code ec;
     fs::create_directories(out, ec);
     if (ec) throw fileError(out.string(), "cannot create the output folder: " + ec.message());
@@ -73,7 +79,7 @@ int runDemo(const DemoArgs& a) {
     options.progress = makeFitProgress(a.run.quiet, options.maxMetaballs);
     FitOutputPaths paths{(out / "irma_model.json").string(), (out / "irma_report.json").string(),
                          (out / "irma_synth.png").string(), (out / "irma_residual.png").string()};
-    checkFitOutputs(paths);
+    checkFitOutputs(paths, toFitInputSpec(flags, frame));
     spdlog::info("demo: fitting {} ({}x{}, {} pixels masked as overlays)", frame, inputs.target.width,
                  inputs.target.height, inputs.target.size() - inputs.target.validCount());
     FitResult result = fitMetaballs(inputs, options);

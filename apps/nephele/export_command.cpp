@@ -2,6 +2,7 @@
 #include "commands.h"
 #include "common_flags.h"
 
+#include "nephele/file_io.h"
 #include "nephele/model.h"
 #include "nephele/vdb_export.h"
 
@@ -22,6 +23,7 @@ struct ExportArgs {
 int runExport(const ExportArgs& a) {
     auto scope = applyRunFlags(a.run);
     if (a.output.size() < 4 || a.output.substr(a.output.size() - 4) != ".vdb") throw UsageError("-o must name a .vdb file");
+    refuseOverwrite({{a.model, "model"}}, {{a.output, "volume"}});
     CloudModel model = readModel(a.model);
     if (model.projection.wraps())
         spdlog::warn("{} is a whole-Earth map: the grid is in map space (x = longitude, y = latitude, both as equatorial "

@@ -25,10 +25,11 @@ struct FitArgs {
 
 int runFit(const FitArgs& a) {
     auto scope = applyRunFlags(a.run);
-    FitOutputPaths paths = a.out;
-    checkFitOutputs(paths);  // fail now, not after a long fit
+    const FitOutputPaths paths = a.out;
+    const FitInputSpec spec = toFitInputSpec(a.fit, a.image);
+    checkFitOutputs(paths, spec, {{a.plot, "plot"}});  // fail now, not after a long fit
     if (!a.plot.empty()) checkOutputPath(a.plot);
-    FitInputs inputs = loadFitInputs(toFitInputSpec(a.fit, a.image));
+    FitInputs inputs = loadFitInputs(spec);
     FitOptions options = toFitOptions(a.fit);
     auto line = makeFitProgress(a.run.quiet, options.maxMetaballs);
     // The plot: the first greedy pass point by point (about 1% apart in count), then each later

@@ -3,6 +3,7 @@
 #include "common_flags.h"
 
 #include "nephele/file_io.h"
+#include "nephele/image.h"
 #include "nephele/overlay_mask.h"
 
 #include <memory>
@@ -23,6 +24,9 @@ struct MaskArgs {
 
 int runMask(MaskArgs& a) {
     auto scope = applyRunFlags(a.run);
+    std::vector<FileRole> reads;
+    for (const std::string& image : a.images) reads.push_back({fileOfImageName(image), "image"});
+    refuseOverwrite(reads, {{a.output, "mask"}});
     checkOutputPath(a.output);
     if (!a.indices.empty()) a.options.paletteIndices = parseIndexList(a.indices);
     Image mask = makeOverlayMask(a.images, a.options);

@@ -4,6 +4,7 @@
 
 #include "nephele/file_io.h"
 #include "nephele/render.h"
+#include "nephele/synthesis.h"
 
 #include <memory>
 
@@ -30,6 +31,10 @@ int runRender(RenderArgs& a) {
     auto scope = applyRunFlags(a.run);
     checkImageOutput(a.output);
     CloudModel model = readModel(a.model);
+    refuseOverwrite({{a.model, "model"},
+                     {a.render.ground.empty() ? backgroundImagePath(model, a.model) : a.render.ground,
+                      a.render.ground.empty() ? "model's background image" : "ground (--ground)"}},
+                    {{a.output, "image"}});
     RenderOptions o = toRenderOptions(a.render, model);
     RgbImage ground = loadRenderGround(a.render, model, a.model);
     RenderResult r;

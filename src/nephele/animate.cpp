@@ -206,11 +206,36 @@ std::vector<Bezier> readFlowFile(const std::string& path, int width, int height)
     return svg ? readFlowSvg(path, width, height) : readFlowJson(path);
 }
 
+std::string framePath(const std::string& outDir, int frame) {
+    return (std::filesystem::path(outDir) / fmt::format("frame_{:04d}.png", frame)).string();
+}
+
+std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, int models) {
+    const int total = frameCount(models, a.framesPerInterval);
+    const int first = std::max(0, a.firstFrame), last = a.lastFrame < 0 ? total - 1 : std::min(a.lastFrame, total - 1);
+    std::vector<FileRole> out;
+    for (int f = first; f <= last; ++f) out.push_back({framePath(a.outDir, f), fmt::format("frame {}", f)});
+    out.push_back({(std::filesystem::path(a.outDir) / "animation.json").string(), "animation report"});
+    out.push_back({a.video, "video"});
+    return out;
+}
+
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& a) {
     if (models.empty() || (models.size() < 2 && !a.sunPath))
         throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
+    {
+        std::vector<FileRole> reads{{a.flow == "auto" ? "" : a.flow, "flow file"}};
+        for (size_t i = 0; i < models.size(); ++i) {
+            if (i < names.size()) reads.push_back({fileOfImageName(names[i]), "input"});
+            if (i < modelPaths.size()) {
+                reads.push_back({modelPaths[i], "model"});
+                reads.push_back({backgroundImagePath(models[i], modelPaths[i]), "model's background image"});
+            }
+        }
+        refuseOverwrite(reads, animationOutputFiles(a, int(models.size())));
+    }
     if (a.sunPath && a.render.view != View::globe) throw Error("a moving sun (--sun-path) goes with the globe view");
     for (size_t i = 1; i < models.size(); ++i)
         if (models[i].width != models[0].width || models[i].height != models[0].height)
@@ -271,9 +296,9 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
     std::vector<uint8_t> previous;
     for (int f = first; f <= last; ++f) {
         checkInterrupt();
-        const std::string framePath = (std::filesystem::path(a.outDir) / fmt::format("frame_{:04d}.png", f)).string();
+        const std::string frameFile = framePath(a.outDir, f);
         // Frames are written atomically, so one that exists is complete: keep it (resume).
-        if (!a.force && std::filesystem::exists(framePath)) {
+        if (!a.force && std::filesystem::exists(frameFile)) {
             ++report.keptFrames;
             previous.clear();
             if (a.progress) a.progress(f - first + 1, last - first + 1);
@@ -291,7 +316,7 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
         }
         RenderResult r = renderModel(frameModel, ground, ro);
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
-        writePngRgb(framePath, r.radiance.width, r.radiance.height, rgb);
+        writePngRgb(frameFile, r.radiance.width, r.radiance.height, rgb);
         if (!previous.empty()) {
             double sum = 0;
             for (size_t i = 0; i < rgb.size(); ++i) sum += std::abs(int(rgb[i]) - int(previous[i]));

@@ -2,6 +2,7 @@
 // moved along the flow, matched to those of image B (case 1), faded out (case 2) or in (case 3).
 #pragma once
 
+#include "nephele/file_io.h"
 #include "nephele/flow.h"
 #include "nephele/model.h"
 #include "nephele/geo.h"
@@ -94,8 +95,17 @@ struct AnimationReport {
 // Flow curves from a .svg (paths drawn over a width x height image) or a nephele.flow JSON file.
 std::vector<Bezier> readFlowFile(const std::string& path, int width, int height);
 
+// The path of frame f in outDir: outDir/frame_NNNN.png.
+std::string framePath(const std::string& outDir, int frame);
+
+// The files renderAnimation writes for a sequence of `models` models (frames firstFrame to
+// lastFrame, animation.json, the video), named for refuseOverwrite.
+std::vector<FileRole> animationOutputFiles(const AnimationOptions& options, int models);
+
 // names[i] labels models[i] (and gives its time stamp); modelPaths[i] locates its background.
-// Throws Error for bad flow files, models of different sizes, and failed writes.
+// Throws Error for bad flow files, models of different sizes, and failed writes, and
+// UsageError (refuseOverwrite, before any work) when a file it would write is one it reads:
+// names and modelPaths that are files, their background images, the flow file.
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& options);

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include <fcntl.h>
@@ -24,7 +25,68 @@ fs::path folderOf(const std::string& path) {
     return parent.empty() ? fs::path(".") : parent;
 }
 
+fs::path resolved(const std::string& path) {
+    std::error_code ec;
+    fs::path abs = fs::absolute(path, ec);
+    if (ec) return fs::path(path).lexically_normal();
+    fs::path canonical = fs::weakly_canonical(abs, ec);
+    return ec ? abs.lexically_normal() : canonical;
+}
+
+// What identifies the file a path reaches: its device and inode when it exists (so hard and
+// symbolic links count), else its resolved absolute path.
+struct FileKey {
+    bool exists = false;
+    dev_t device = 0;
+    ino_t inode = 0;
+    std::string path;
+    auto operator<=>(const FileKey&) const = default;
+};
+
+FileKey keyOf(const std::string& path) {
+    FileKey k;
+    struct stat st {};
+    if (::stat(path.c_str(), &st) == 0) {
+        k.exists = true;
+        k.device = st.st_dev;
+        k.inode = st.st_ino;
+    } else {
+        k.path = resolved(path).string();
+    }
+    return k;
+}
+
+// "the input image a.png", or "... a.png (the same file, through a link ...)" when the two
+// names differ.
+std::string describe(const FileRole& f, const std::string& other) {
+    std::string text = f.role + " " + f.path;
+    if (fs::path(f.path).lexically_normal() != fs::path(other).lexically_normal())
+        text += " (the same file, through a link or another name)";
+    return text;
+}
+
 }  // namespace
+
+bool sameFile(const std::string& a, const std::string& b) {
+    if (a.empty() || b.empty()) return false;
+    return keyOf(a) == keyOf(b);
+}
+
+void refuseOverwrite(const std::vector<FileRole>& inputs, const std::vector<FileRole>& outputs) {
+    std::map<FileKey, const FileRole*> read, written;
+    for (const FileRole& in : inputs)
+        if (!in.path.empty()) read.emplace(keyOf(in.path), &in);
+    for (const FileRole& out : outputs) {
+        if (out.path.empty()) continue;
+        const FileKey key = keyOf(out.path);
+        if (auto it = read.find(key); it != read.end())
+            throw UsageError("output " + out.path + " is the input " + describe(*it->second, out.path) +
+                             ": nephele never writes over a file it reads; choose another output name");
+        if (auto [it, fresh] = written.emplace(key, &out); !fresh)
+            throw UsageError("output " + out.path + " (" + out.role + ") is also the " + describe(*it->second, out.path) +
+                             ": one would replace the other; give them different names");
+    }
+}
 
 void checkOutputPath(const std::string& path) {
     if (path.empty()) throw Error("output path is empty");

@@ -4,8 +4,26 @@
 #include <functional>
 #include <span>
 #include <string>
+#include <vector>
 
 namespace nephele {
+
+// A file a command reads or writes, with what it is to the command ("input image", "mask",
+// "report"): the words the refusal below names it with.
+struct FileRole {
+    std::string path;
+    std::string role;
+};
+
+// True when a and b name the same file: for two existing paths, the same inode
+// (std::filesystem::equivalent, so symbolic and hard links count); otherwise their resolved
+// absolute paths (std::filesystem::weakly_canonical) are equal.
+bool sameFile(const std::string& a, const std::string& b);
+
+// The guard every command runs before any work: throws UsageError ("output a.png is the input
+// image a.png") when an output is one of the inputs, or when two outputs are the same file (the
+// second would replace the first). Empty paths are skipped.
+void refuseOverwrite(const std::vector<FileRole>& inputs, const std::vector<FileRole>& outputs);
 
 // Writes bytes to path through a temporary file in the same folder, then renames it over path,
 // so a failure never leaves a partial file. Throws Error naming path.

@@ -262,8 +262,27 @@ std::string backgroundFileFor(const std::string& modelPath) {
 
 }  // namespace
 
-void checkFitOutputs(const FitOutputPaths& paths) {
+std::vector<FileRole> fitInputFiles(const FitInputSpec& spec) {
+    return {{fileOfImageName(spec.image), "image"},
+            {fileOfImageName(spec.ir), "infrared image (--ir)"},
+            {fileOfImageName(spec.mask), "mask"},
+            {fileOfImageName(spec.background), "background"}};
+}
+
+std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInputSpec& spec) {
+    std::vector<FileRole> out{{paths.model, "model"}};
+    if (!spec.background.empty()) out.push_back({backgroundFileFor(paths.model), "model's background image"});
+    out.push_back({paths.report, "report"});
+    out.push_back({paths.synth, "synthesized image"});
+    out.push_back({paths.residual, "residual image"});
+    return out;
+}
+
+void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std::vector<FileRole> extraOutputs) {
     if (paths.model.empty()) throw Error("no model path given (-o MODEL.json)");
+    std::vector<FileRole> outputs = fitOutputFiles(paths, spec);
+    outputs.insert(outputs.end(), extraOutputs.begin(), extraOutputs.end());
+    refuseOverwrite(fitInputFiles(spec), outputs);
     for (const std::string* p : {&paths.model, &paths.report, &paths.synth, &paths.residual})
         if (!p->empty()) checkOutputPath(*p);
 }

@@ -2,6 +2,7 @@
 // and its outputs (model, report, synthesized and residual images).
 #pragma once
 
+#include "nephele/file_io.h"
 #include "nephele/heights.h"
 #include "nephele/image.h"
 #include "nephele/model.h"
@@ -118,8 +119,15 @@ struct FitOutputPaths {
     std::string residual;  // optional: signed residual as a diverging RGB PNG
 };
 
-// Throws Error for an output path that cannot be written; call before fitting.
-void checkFitOutputs(const FitOutputPaths& paths);
+// The files a fit reads (image, IR, mask, background) and writes (model, the background image
+// written beside it, report, synthesized and residual images), named for refuseOverwrite.
+std::vector<FileRole> fitInputFiles(const FitInputSpec& spec);
+std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInputSpec& spec);
+
+// Call before fitting: throws Error for an output path that cannot be written, and UsageError
+// (refuseOverwrite) for an output that is one of the inputs or another output. extraOutputs:
+// what the caller writes besides (the CLI's --plot), checked with the others.
+void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std::vector<FileRole> extraOutputs = {});
 // Writes every output named in paths, each atomically. Sets the model's background image name.
 void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutputPaths& paths);
 

@@ -56,18 +56,6 @@ struct DatasetCloser {
 };
 using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
 
-// The file a GDAL name refers to: NETCDF:"f.nc":var and HDF5:"f.h5"://var name the file inside.
-std::string fileOfGdalName(const std::string& name) {
-    for (const char* prefix : {"NETCDF:", "HDF5:", "HDF4_SDS:", "GTIFF_DIR:"}) {
-        if (name.rfind(prefix, 0) == 0) {
-            size_t open = name.find('"');
-            size_t close = open == std::string::npos ? open : name.find('"', open + 1);
-            if (close != std::string::npos) return name.substr(open + 1, close - open - 1);
-        }
-    }
-    return name;
-}
-
 double haversineKm(double lat0, double lon0, double lat1, double lon1) {
     const double d2r = kPi / 180.0;
     double dlat = (lat1 - lat0) * d2r, dlon = (lon1 - lon0) * d2r;
@@ -109,7 +97,7 @@ GeoInfo geoFromTransform(GDALDataset& ds) {
 GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int height) {
     GeoInfo geo;
     if (gdalName.rfind("NETCDF:", 0) != 0) return geo;
-    std::string file = fileOfGdalName(gdalName);
+    std::string file = fileOfImageName(gdalName);
     auto readVar = [&](const char* var) -> std::vector<double> {
         std::string name = fmt::format("NETCDF:\"{}\":{}", file, var);
         DatasetPtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
@@ -358,7 +346,7 @@ Image resampleImage(const Image& src, int w, int h) {
 // Refuses a classic NetCDF header whose counts its file cannot hold before libnetcdf allocates
 // from them (netcdf_header.h says why).
 void checkNetcdfHeader(const std::string& gdalName, const std::string& shownName) {
-    std::string file = fileOfGdalName(gdalName);
+    std::string file = fileOfImageName(gdalName);
     VSIStatBufL stat;
     if (VSIStatL(file.c_str(), &stat) != 0 || !VSI_ISREG(stat.st_mode)) return;
     VSILFILE* f = VSIFOpenL(file.c_str(), "rb");
@@ -430,6 +418,17 @@ std::string encodePng(int width, int height, int colorType, int bitDepth, const 
 
 }  // namespace
 
+std::string fileOfImageName(const std::string& name) {
+    for (const char* prefix : {"NETCDF:", "HDF5:", "HDF4_SDS:", "GTIFF_DIR:"}) {
+        if (name.rfind(prefix, 0) == 0) {
+            size_t open = name.find('"');
+            size_t close = open == std::string::npos ? open : name.find('"', open + 1);
+            if (close != std::string::npos) return name.substr(open + 1, close - open - 1);
+        }
+    }
+    return name;
+}
+
 size_t Image::validCount() const {
     return size_t(std::count(valid.begin(), valid.end(), uint8_t(1)));
 }
@@ -461,7 +460,7 @@ namespace {
 
 // The checks GDAL's messages do not make clear: a missing file, a folder, an empty file.
 void checkImageFile(const std::string& path) {
-    std::string file = fileOfGdalName(path);
+    std::string file = fileOfImageName(path);
     std::error_code ec;
     if (!std::filesystem::exists(file, ec)) throw fileError(path, "file not found");
     if (std::filesystem::is_directory(file, ec)) throw fileError(path, "is a folder, not an image");

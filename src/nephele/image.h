@@ -49,6 +49,10 @@ struct LoadOptions {
     std::optional<std::pair<double, double>> valueRange;
 };
 
+// The file a GDAL raster name refers to: NETCDF:"f.nc":var and HDF5:"f.h5"://var name the
+// file inside the quotes; any other name is a file name as it is.
+std::string fileOfImageName(const std::string& name);
+
 // Reads any raster GDAL can open (PNG, JPEG, GIF, TIFF/GeoTIFF, NetCDF as NETCDF:"f.nc":var,
 // ...) into intensities. Rules (docs/input.md): palette expanded; colour to Rec. 709 luma
 // Y = 0.2126 R + 0.7152 G + 0.0722 B of the stored values; 8-bit v/255, 16-bit v/65535;

@@ -18,10 +18,16 @@ void addFootprint(std::span<float> image, int width, int height, const Metaball&
                           [&](size_t i, int, int, float b2) { image[i] += q * chordIntegral(b2, ball.radius); });
 }
 
-Image loadBackground(const CloudModel& model, const std::string& modelPath) {
-    if (model.synthesis.backgroundValue) return makeImage(model.width, model.height, *model.synthesis.backgroundValue);
+std::string backgroundImagePath(const CloudModel& model, const std::string& modelPath) {
+    if (model.synthesis.backgroundValue) return {};
     std::filesystem::path p(model.synthesis.backgroundImage);
     if (p.is_relative()) p = std::filesystem::path(modelPath).parent_path() / p;
+    return p.string();
+}
+
+Image loadBackground(const CloudModel& model, const std::string& modelPath) {
+    if (model.synthesis.backgroundValue) return makeImage(model.width, model.height, *model.synthesis.backgroundValue);
+    const std::filesystem::path p = backgroundImagePath(model, modelPath);
     Image bg = loadImage(p.string());
     if (bg.width != model.width || bg.height != model.height)
         throw fileError(p.string(), fmt::format("background is {}x{} pixels but the model {} is {}x{}", bg.width,

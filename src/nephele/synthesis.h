@@ -63,6 +63,8 @@ void addFootprint(std::span<float> image, int width, int height, const Metaball&
 // The background Ib of a model as an image of its size: its constant, or its background image
 // read relative to the model file's folder. Throws Error naming the file.
 Image loadBackground(const CloudModel& model, const std::string& modelPath);
+// The file loadBackground reads (empty for a constant background).
+std::string backgroundImagePath(const CloudModel& model, const std::string& modelPath);
 
 // Eq. 6: kappa1 * Ib + gain * sum_k q_k F(b_k, R_k) at every pixel.
 std::vector<float> synthesize(const CloudModel& model, std::span<const float> background);

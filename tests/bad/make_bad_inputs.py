@@ -120,6 +120,12 @@ def main():
     write("model_huge_size.json", model([GOOD_BALL], width=2_000_000_000, height=2_000_000_000))
     write("model_missing_key.json", model([GOOD_BALL]).replace('"pixel_size_km": 4.0,', ""))
     write("model_good.json", model([GOOD_BALL]))
+    # A model whose background is an image beside it, and a good flow file: the inputs of the
+    # "never overwrite an input" cases (run_case.sh's "inputs" option copies them).
+    write("m.json", model([GOOD_BALL], synthesis={"kappa1": 1.0, "gain": 1.0, "background": {"image": "m.background.png"}}))
+    write("m.background.png", png(64, 48, b"".join(b"\0" + bytes([40 + x for x in range(64)]) for _ in range(48))))
+    write("flow_good.json", json.dumps({"format": "nephele.flow", "version": 1,
+                                        "curves": [[[10, 10], [20, 10], [30, 10], [40, 10]]]}))
     # One 64x32 frame, planar and as a whole-Earth map: an animation may not mix them.
     write("model_planar_64x32.json", model([GOOD_BALL], height=32))
     write("model_map_projection.json", model([GOOD_BALL], height=32, projection={"type": "equirectangular", "lon_west": -180}))

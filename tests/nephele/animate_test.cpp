@@ -1,6 +1,11 @@
 #include "nephele/animate.h"
 
+#include "nephele/error.h"
+#include "nephele/model.h"
+#include "test_util.h"
+
 #include <algorithm>
+#include <filesystem>
 
 #include <gtest/gtest.h>
 
@@ -120,6 +125,32 @@ TEST(FrameTime, CoversTheSequence) {
     EXPECT_FLOAT_EQ(last.s, 1.0f);
     EXPECT_EQ(hoursBetweenNames("a_20170907_1015Z.png", "b_20170907_1245Z.png").value(), 2.5);
     EXPECT_FALSE(hoursBetweenNames("a.png", "b_20170907_1245Z.png").has_value());
+}
+
+// renderAnimation refuses, before any work, a frame, report or video that is one of the files
+// it reads (a model, its background image, the flow file); the model's bytes stay.
+TEST(RenderAnimation, RefusesToWriteOverItsInputs) {
+    test::TempDir dir;
+    CloudModel m = test::squareModel(16, 0.5f, {{{8, 8, 2}, 4, 0.3f}});
+    const std::string modelPath = framePath(dir.path().string(), 1);  // a model named like frame 1
+    writeModel(modelPath, m);
+    const std::string before = readFile(modelPath);
+    AnimationOptions o;
+    o.outDir = dir.path().string();
+    o.framesPerInterval = 2;
+    o.render.width = 8;
+    o.render.height = 8;
+    EXPECT_EQ(animationOutputFiles(o, 2).size(), 3u + 2u);  // frames 0-2, animation.json, video
+    try {
+        renderAnimation({m, m}, {modelPath, modelPath}, {modelPath, modelPath}, RgbImage{}, o);
+        FAIL() << "frame 1 would have replaced the model";
+    } catch (const UsageError& e) {
+        EXPECT_NE(std::string(e.what()).find("output " + modelPath + " is the input"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(readFile(modelPath), before);
+    EXPECT_FALSE(std::filesystem::exists(framePath(o.outDir, 0)));
+    o.firstFrame = o.lastFrame = 2;  // a shard that does not touch frame 1 may run
+    EXPECT_EQ(animationOutputFiles(o, 2).front().path, framePath(o.outDir, 2));
 }
 
 }  // namespace

@@ -184,9 +184,35 @@ TEST(Fit, PixelSizeFromFlagGeoreferencingOrDefault) {
     EXPECT_NE(d.pixelSizeSource.find("default"), std::string::npos);
 }
 
+// Every file a fit writes is checked against every file it reads before any work: a GDAL name
+// (NETCDF:"f.nc":var) counts as its file, and the background image written beside the model
+// counts as an output.
+TEST(Fit, OutputsThatAreInputsAreRefused) {
+    test::TempDir dir;
+    FitInputSpec spec;
+    spec.image = "NETCDF:\"" + dir.file("goes.nc") + "\":CMI";
+    auto refused = [&](const FitOutputPaths& paths) {
+        try {
+            checkFitOutputs(paths, spec);
+        } catch (const UsageError& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    EXPECT_NE(refused({dir.file("goes.nc"), "", "", ""}).find("is the input image " + dir.file("goes.nc")), std::string::npos);
+    EXPECT_EQ(refused({dir.file("m.json"), "", "", ""}), "");
+    spec.background = dir.file("m.background.png");
+    EXPECT_NE(refused({dir.file("m.json"), "", "", ""}).find("output " + dir.file("m.background.png") + " is the input background"),
+              std::string::npos);
+    EXPECT_EQ(refused({dir.file("n.json"), "", "", ""}), "");
+    spec.mask = dir.file("mask.png");
+    EXPECT_NE(refused({dir.file("n.json"), "", dir.file("mask.png"), ""}).find("is the input mask"), std::string::npos);
+    EXPECT_NE(refused({dir.file("n.json"), dir.file("n.json"), "", ""}).find("(report) is also the model"), std::string::npos);
+}
+
 TEST(Fit, OutputChecksNameTheBadPath) {
     try {
-        checkFitOutputs({"/no/such/dir/m.json", "", "", ""});
+        checkFitOutputs({"/no/such/dir/m.json", "", "", ""}, {});
         FAIL();
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("/no/such/dir"), std::string::npos);
