@@ -8,6 +8,8 @@ option(NEPHELE_BUILD_BENCHMARKS "Build the Google Benchmark programs in bench/" 
 # libFuzzer targets for the readers (needs clang; the `fuzz` preset, scripts/fuzz.sh). Without
 # it, the same targets build as replay programs that the tests run on the corpus.
 option(NEPHELE_BUILD_FUZZERS "Build the fuzz targets with libFuzzer (clang)" OFF)
+# Warnings as errors (the `werror` preset; scripts/run-tests.sh and so CI build with it).
+option(NEPHELE_WERROR "Treat compiler warnings as errors" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -21,6 +23,9 @@ endif()
 add_library(nephele_warnings INTERFACE)
 target_compile_options(nephele_warnings INTERFACE -Wall -Wextra -Wpedantic
                        $<IF:$<CXX_COMPILER_ID:GNU>,-Wshadow=local,-Wshadow-uncaptured-local>)
+if(NEPHELE_WERROR)
+  target_compile_options(nephele_warnings INTERFACE -Werror)
+endif()
 
 find_package(GDAL CONFIG REQUIRED)
 find_package(PNG REQUIRED)

@@ -4,10 +4,10 @@
 // Images come from data/samples (Irma, the global map) and, for Teddy and the full disk, from
 // the shared data set beside the checkout (NEPHELE_SHARED_DATA, default ../shared/data/real);
 // missing ones are skipped.
-#include "nephele/fit.h"
-#include "nephele/error.h"
-#include "nephele/overlay_mask.h"
-#include "nephele/plot.h"
+#include "nephele/fit/fit.h"
+#include "nephele/util/error.h"
+#include "nephele/fit/overlay_mask.h"
+#include "nephele/util/plot.h"
 
 #include <cstdio>
 #include <cstdlib>

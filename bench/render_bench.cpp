@@ -2,9 +2,10 @@
 // bundled Irma frame with 1000, 6000 and 30000 metaballs; a 1024x1024 globe of the bundled
 // global cloud map fitted on the sphere with 8000 metaballs (noon and terminator); 5 repetitions.
 // Run: build-bench/bench/nephele_render_bench
-#include "nephele/fit.h"
-#include "nephele/overlay_mask.h"
-#include "nephele/render.h"
+#include "nephele/fit/fit.h"
+#include "nephele/fit/overlay_mask.h"
+#include "nephele/render/render.h"
+#include "nephele/render/ground.h"
 
 #include <map>
 

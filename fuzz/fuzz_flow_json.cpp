@@ -1,6 +1,6 @@
 // Fuzz target: the flow curve JSON reader (readFlowJson), then the flow field it defines.
-#include "nephele/error.h"
-#include "nephele/flow.h"
+#include "nephele/util/error.h"
+#include "nephele/animate/flow.h"
 
 #include <cstddef>
 #include <cstdint>

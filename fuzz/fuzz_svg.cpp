@@ -1,7 +1,7 @@
 // Fuzz target: SVG flow curves: the path-data parser (parseSvgPath) on the raw input, and the
 // whole SVG reader (XML, transforms, viewBox) on it as a document.
-#include "nephele/error.h"
-#include "nephele/flow.h"
+#include "nephele/util/error.h"
+#include "nephele/animate/flow.h"
 
 #include <cstddef>
 #include <cstdint>

@@ -21,6 +21,7 @@ packages=(
   libgtest-dev libgmock-dev         # tests
   python3                           # tests: the bad-input catalogue (tests/bad)
   clang libclang-rt-14-dev          # fuzzing (libFuzzer) of the readers, scripts/fuzz.sh
+  clang-format                      # the formatting check (scripts/check-format.sh, .clang-format)
   libbenchmark-dev                  # benchmarks
 )
 

@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
-# Installs what nephele needs, builds it with its tests, and runs the whole suite with ctest;
+# Installs what nephele needs, checks the library's layering (scripts/check-layers.py) and the
+# formatting (scripts/check-format.sh), builds it with its tests and warnings as errors, and
+# runs the whole suite with ctest;
 # then the same suite built with AddressSanitizer and UndefinedBehaviorSanitizer (the
 # `sanitize` preset); then a short fuzzing run of every reader (scripts/fuzz.sh,
 # NEPHELE_FUZZ_SECONDS each, default 60, seed NEPHELE_FUZZ_SEED, default 1). NEPHELE_SKIP_SANITIZE=1 and NEPHELE_SKIP_FUZZ=1 skip them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-bash scripts/build.sh -DNEPHELE_BUILD_TESTS=ON
+python3 scripts/check-layers.py
+bash scripts/check-format.sh
+bash scripts/build.sh -DNEPHELE_BUILD_TESTS=ON -DNEPHELE_WERROR=ON
 ctest --test-dir build --output-on-failure -j "$(nproc)"
 if [ "${NEPHELE_SKIP_SANITIZE:-0}" != 1 ]; then
   cmake --preset sanitize

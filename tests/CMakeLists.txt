@@ -1,32 +1,33 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test file per library module (tests/nephele mirrors src/nephele).
+# One test file per library module, in the folders of src/nephele (tests/nephele mirrors it).
 add_executable(nephele_tests
   nephele/test_util.h nephele/test_util.cpp
-  nephele/metaball_test.cpp
-  nephele/synthesis_test.cpp
-  nephele/image_test.cpp
-  nephele/netcdf_header_test.cpp
-  nephele/model_test.cpp
-  nephele/classify_test.cpp
-  nephele/max_tracker_test.cpp
-  nephele/file_io_test.cpp
-  nephele/paper_fit_test.cpp
-  nephele/refined_fit_test.cpp
-  nephele/surface_grid_test.cpp
-  nephele/fit_test.cpp
-  nephele/overlay_mask_test.cpp
-  nephele/render_test.cpp
-  nephele/flow_test.cpp
-  nephele/animate_test.cpp
-  nephele/background_test.cpp
-  nephele/vdb_export_test.cpp
-  nephele/heights_test.cpp
-  nephele/geo_test.cpp
-  nephele/atmosphere_test.cpp
-  nephele/globe_test.cpp
+  nephele/util/file_io_test.cpp
+  nephele/util/max_tracker_test.cpp
+  nephele/core/geo_test.cpp
+  nephele/core/metaball_test.cpp
+  nephele/core/model_test.cpp
+  nephele/core/synthesis_test.cpp
+  nephele/io/image_io_test.cpp
+  nephele/io/netcdf_header_test.cpp
+  nephele/io/vdb_export_test.cpp
+  nephele/fit/background_test.cpp
+  nephele/fit/classify_test.cpp
+  nephele/fit/fit_test.cpp
+  nephele/fit/heights_test.cpp
+  nephele/fit/overlay_mask_test.cpp
+  nephele/fit/paper_fit_test.cpp
+  nephele/fit/refined_fit_test.cpp
+  nephele/fit/surface_grid_test.cpp
+  nephele/render/atmosphere_test.cpp
+  nephele/render/globe_test.cpp
+  nephele/render/render_test.cpp
+  nephele/animate/animate_test.cpp
+  nephele/animate/flow_test.cpp
 )
+target_include_directories(nephele_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/nephele)
 find_package(ZLIB REQUIRED)
 target_link_libraries(nephele_tests PRIVATE nephele_lib GDAL::GDAL ZLIB::ZLIB OpenEXR::OpenEXR GTest::gtest GTest::gtest_main nephele_warnings)
 target_compile_definitions(nephele_tests PRIVATE

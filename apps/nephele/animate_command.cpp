@@ -3,12 +3,14 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/animate.h"
-#include "nephele/geo.h"
-#include "nephele/error.h"
-#include "nephele/file_io.h"
-#include "nephele/progress.h"
-#include "nephele/synthesis.h"
+#include "nephele/animate/animate.h"
+#include "nephele/core/geo.h"
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+#include "nephele/util/progress.h"
+#include "nephele/core/synthesis.h"
+#include "nephele/io/background_file.h"
+#include "nephele/io/image_io.h"
 
 #include <algorithm>
 #include <chrono>
@@ -28,51 +30,30 @@ namespace {
 
 struct AnimateArgs {
     std::vector<std::string> inputs;
-    std::string outDir, flow = "auto", frames, video, sunPath;
-    float influence = 50, matchDistance = 6;
-    int framesPerInterval = 4;
-    bool force = false;
-    double intervalHours = 1.0, fps = 24;
+    std::string frames, sunPath;
+    AnimationOptions animation;  // bound to the flags; render options and frames set after parsing
     FitFlags fit;
     RenderFlags render;
     RunFlags run;
 };
 
-bool endsWith(const std::string& s, const std::string& e) {
-    return s.size() >= e.size() && std::equal(e.rbegin(), e.rend(), s.rbegin(), [](char a, char b) {
-               return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b));
-           });
-}
-
 int runAnimate(AnimateArgs& a) {
     auto scope = applyRunFlags(a.run);
-    std::optional<std::pair<LatLon, LatLon>> sunPath;
+    AnimationOptions& ao = a.animation;
     if (!a.sunPath.empty()) {
         const size_t colon = a.sunPath.find(':');
         try {
             if (colon == std::string::npos) throw Error("");
-            sunPath = std::pair{parseLatLon(a.sunPath.substr(0, colon), "--sun-path"), parseLatLon(a.sunPath.substr(colon + 1), "--sun-path")};
+            ao.sunPath = std::pair{parseLatLon(a.sunPath.substr(0, colon), "--sun-path"), parseLatLon(a.sunPath.substr(colon + 1), "--sun-path")};
         } catch (const Error&) {
             throw UsageError(fmt::format("--sun-path must be LAT0,LON0:LAT1,LON1 in degrees, got '{}'", a.sunPath));
         }
         if (a.render.view != "globe") throw UsageError("--sun-path goes with --view globe");
     }
-    if (a.inputs.size() < 2 && !sunPath)
+    if (a.inputs.size() < 2 && !ao.sunPath)
         throw UsageError("give at least two images or models, in time order (or one with --sun-path)");
-    if (a.flow != "auto") readFlowFile(a.flow, 1, 1);  // a bad flow file fails before any fitting
-
-    AnimationOptions ao;
-    ao.outDir = a.outDir;
-    ao.flow = a.flow;
-    ao.influence = a.influence;
-    ao.matchDistance = a.matchDistance;
-    ao.framesPerInterval = a.framesPerInterval;
-    ao.intervalHours = a.intervalHours;
-    ao.video = a.video;
-    ao.force = a.force;
-    ao.fps = a.fps;
-    ao.sunPath = sunPath;
-    const int total = frameCount(int(a.inputs.size()), a.framesPerInterval);
+    if (ao.flow != "auto") readFlowFile(ao.flow, 1, 1);  // a bad flow file fails before any fitting
+    const int total = frameCount(int(a.inputs.size()), ao.framesPerInterval);
     if (!a.frames.empty()) {
         char tail = 0;
         if (std::sscanf(a.frames.c_str(), "%d:%d%c", &ao.firstFrame, &ao.lastFrame, &tail) != 2 || ao.firstFrame < 0 ||
@@ -80,55 +61,42 @@ int runAnimate(AnimateArgs& a) {
             throw UsageError(fmt::format("--frames must be A:B with 0 <= A <= B <= {}, got '{}'", total - 1, a.frames));
     }
 
-    // 1. What the run reads and writes: model files are read now (their background images are
-    //    inputs too); images are fitted into DIR/NAME.model.json. No output may be an input,
-    //    with --force or not, and no two outputs may be one file.
-    std::vector<std::optional<CloudModel>> given(a.inputs.size());
-    std::vector<std::string> modelPaths(a.inputs.size());
-    std::vector<FileRole> reads{{a.flow == "auto" ? "" : a.flow, "flow file"}, {a.render.ground, "ground (--ground)"}};
+    // 1. What the run reads and writes: model files (their background images are inputs too),
+    //    and the models fitted into DIR/NAME.model.json. No output may be an input, with
+    //    --force or not, and no two outputs may be one file.
+    const FitInputSpec spec = toFitInputSpec(a.fit, "");
+    std::vector<FileRole> reads{{ao.flow == "auto" ? "" : ao.flow, "flow file"}, {a.render.ground, "ground (--ground)"}};
     std::vector<FileRole> writes = animationOutputFiles(ao, int(a.inputs.size()));
     for (size_t i = 0; i < a.inputs.size(); ++i) {
         const std::string& in = a.inputs[i];
-        if (endsWith(in, ".json")) {
-            given[i] = readModel(in);
-            modelPaths[i] = in;
+        if (isModelFile(in)) {
             reads.push_back({in, "model"});
-            reads.push_back({backgroundImagePath(*given[i], in), "model's background image"});
+            reads.push_back({backgroundImagePath(readModel(in), in), "model's background image"});
         } else {
-            const FitInputSpec spec = toFitInputSpec(a.fit, in);
-            modelPaths[i] = (fs::path(a.outDir) / (fs::path(fileOfImageName(in)).stem().string() + ".model.json")).string();
-            for (FileRole& r : fitInputFiles(spec)) reads.push_back({r.path, r.role + " of frame " + std::to_string(i)});
-            for (FileRole& r : fitOutputFiles({modelPaths[i], "", "", ""}, spec)) writes.push_back({r.path, r.role + " of " + in});
+            const FitInputSpec frame = toFitInputSpec(a.fit, in);
+            for (FileRole& r : fitInputFiles(frame)) reads.push_back({r.path, r.role + " of frame " + std::to_string(i)});
+            for (FileRole& r : fitOutputFiles({sequenceModelPath(ao.outDir, in), "", "", ""}, frame))
+                writes.push_back({r.path, r.role + " of " + in});
         }
     }
     refuseOverwrite(reads, writes);
     std::error_code ec;
-    fs::create_directories(a.outDir, ec);
-    if (ec || !fs::is_directory(a.outDir)) throw fileError(a.outDir, "cannot create the output folder");
-    if (!a.video.empty()) checkOutputPath(a.video);
+    fs::create_directories(ao.outDir, ec);
+    if (ec || !fs::is_directory(ao.outDir)) throw fileError(ao.outDir, "cannot create the output folder");
+    if (!ao.video.empty()) checkOutputPath(ao.video);
 
     // 2. Models: read, or fit each image with the fit flags.
-    std::vector<CloudModel> models;
-    for (size_t i = 0; i < a.inputs.size(); ++i) {
-        const std::string& in = a.inputs[i];
-        if (given[i]) {
-            models.push_back(std::move(*given[i]));
-        } else {
-            FitInputs inputs = loadFitInputs(toFitInputSpec(a.fit, in));
-            FitResult r = fitMetaballs(inputs, toFitOptions(a.fit));
-            spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(), r.error.psnrDb, r.seconds);
-            writeFitOutputs(r, inputs, {modelPaths[i], "", "", ""});
-            models.push_back(std::move(r.model));
-        }
-    }
+    SequenceModels seq = fitSequence(a.inputs, spec, a.fit.options, ao.outDir, [](const std::string& in, const FitResult& r) {
+        spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(), r.error.psnrDb, r.seconds);
+    });
 
     // 3-5. Flow, matching, frames, video (the library does the work).
-    ao.render = toRenderOptions(a.render, models.front());
+    ao.render = toRenderOptions(a.render, seq.models.front());
     auto progress = std::make_shared<ProgressLine>(!a.run.quiet);
     ao.progress = [progress](int done, int count) {
         if (progress->due()) progress->show(fmt::format("animate: frame {}/{}", done, count));
     };
-    AnimationReport rep = renderAnimation(models, a.inputs, modelPaths, loadRenderGround(a.render, models.front(), modelPaths.front()), ao);
+    AnimationReport rep = renderAnimation(seq.models, a.inputs, seq.paths, loadRenderGround(a.render, seq.models.front(), seq.paths.front()), ao);
     progress->finish();
     for (size_t i = 0; i < rep.intervals.size(); ++i) {
         const IntervalReport& r = rep.intervals[i];
@@ -140,8 +108,8 @@ int runAnimate(AnimateArgs& a) {
         spdlog::info("frame-to-frame change (mean |difference| of 8-bit values): median {:.3f}, max {:.3f} ({:.2f}x the median)",
                      rep.medianChange, rep.maxChange, rep.maxChange / rep.medianChange);
     spdlog::info("wrote frames {}..{} of {} to {} ({:.2f} s per frame, {} kept from an earlier run){}", rep.firstFrame,
-                 rep.lastFrame, rep.totalFrames, a.outDir, rep.secondsPerFrame, rep.keptFrames,
-                 a.video.empty() ? "" : ", and " + a.video);
+                 rep.lastFrame, rep.totalFrames, ao.outDir, rep.secondsPerFrame, rep.keptFrames,
+                 ao.video.empty() ? "" : ", and " + ao.video);
     return 0;
 }
 
@@ -153,24 +121,24 @@ Command makeAnimateCommand(CLI::App& root) {
     app->add_option("INPUT", args->inputs,
                     "Two or more images (fitted with the fit flags) or model files, in time order; one with --sun-path")
         ->required();
-    app->add_option("-o,--output", args->outDir, "Folder for frame_0000.png, ... and animation.json")->required();
-    app->add_option("--flow", args->flow, "Flow: curves FILE.json or FILE.svg (Sect. 4.2), or auto (optical flow)")->capture_default_str();
-    app->add_option("--flow-influence", args->influence, "D of Eq. 9: a curve moves metaballs within this many pixels")
+    app->add_option("-o,--output", args->animation.outDir, "Folder for frame_0000.png, ... and animation.json")->required();
+    app->add_option("--flow", args->animation.flow, "Flow: curves FILE.json or FILE.svg (Sect. 4.2), or auto (optical flow)")->capture_default_str();
+    app->add_option("--flow-influence", args->animation.influence, "D of Eq. 9: a curve moves metaballs within this many pixels")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    app->add_option("--match-distance", args->matchDistance, "Largest distance (pixels) between an advected metaball and its match")
+    app->add_option("--match-distance", args->animation.matchDistance, "Largest distance (pixels) between an advected metaball and its match")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    app->add_option("--frames-per-interval", args->framesPerInterval, "Frames between two consecutive inputs")
+    app->add_option("--frames-per-interval", args->animation.framesPerInterval, "Frames between two consecutive inputs")
         ->check(CLI::Range(1, 10000))
         ->capture_default_str();
-    app->add_option("--interval-hours", args->intervalHours, "Hours between inputs (when their names carry no YYYYMMDD_HHMMZ stamp)")
+    app->add_option("--interval-hours", args->animation.intervalHours, "Hours between inputs (when their names carry no YYYYMMDD_HHMMZ stamp)")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
     app->add_option("--frames", args->frames, "Render only frames A to B (inclusive), e.g. for a render farm");
-    app->add_flag("--force", args->force, "Re-render frames that already exist in the folder (default: keep them and resume)");
-    app->add_option("--video", args->video, "Also encode the frames as an H.264 MP4 with ffmpeg");
-    app->add_option("--fps", args->fps, "Video frame rate")->check(CLI::PositiveNumber)->capture_default_str();
+    app->add_flag("--force", args->animation.force, "Re-render frames that already exist in the folder (default: keep them and resume)");
+    app->add_option("--video", args->animation.video, "Also encode the frames as an H.264 MP4 with ffmpeg");
+    app->add_option("--fps", args->animation.fps, "Video frame rate")->check(CLI::PositiveNumber)->capture_default_str();
     app->add_option("--sun-path", args->sunPath,
                     "Globe view: the sub-solar point moves from LAT0,LON0 to LAT1,LON1 over the frames (e.g. 10,20:10,-160 "
                     "turns day into night); one model is then enough, --frames-per-interval frames");

@@ -2,8 +2,10 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/background.h"
-#include "nephele/file_io.h"
+#include "nephele/fit/background.h"
+#include "nephele/util/file_io.h"
+#include "nephele/io/image_io.h"
+#include "nephele/io/png.h"
 
 #include <memory>
 

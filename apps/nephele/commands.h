@@ -1,7 +1,7 @@
 // commands.h: one function per subcommand, each returning its CLI11 app and what runs it.
 #pragma once
 
-#include "nephele/error.h"
+#include "nephele/util/error.h"
 
 #include <CLI/CLI.hpp>
 

@@ -2,11 +2,14 @@
 
 #include "commands.h"
 
-#include "nephele/geo.h"
-#include "nephele/progress.h"
-#include "nephele/synthesis.h"
+#include "nephele/core/geo.h"
+#include "nephele/util/progress.h"
+#include "nephele/core/synthesis.h"
+#include "nephele/io/background_file.h"
+#include "nephele/render/ground.h"
 
 #include <cstdio>
+#include <map>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -14,105 +17,98 @@
 
 namespace nephele::cli {
 
+namespace {
+
+// name -> enumerator for CLI11's CheckedTransformer (the flag then takes exactly these names).
+std::map<std::string, FitMethod> fitMethodNames() {
+    std::map<std::string, FitMethod> names;
+    for (FitMethod m : kFitMethods) names[toString(m)] = m;
+    return names;
+}
+
+}  // namespace
+
 void addFitFlags(CLI::App& app, FitFlags& f) {
-    app.add_option("--method", f.method,
+    FitOptions& o = f.options;
+    FitInputSpec& in = f.input;
+    app.add_option("--method", o.method,
                    "Fitting method: refined (nephele's: exact densities, joint refit, Gauss-Newton), "
                    "paper (the Sect. 3.3 search of Dobashi et al.), or mp (matching pursuit + NNLS baseline)")
-        ->check(CLI::IsMember({"refined", "paper", "mp"}))
-        ->capture_default_str();
-    auto* bg = app.add_option("--background", f.background,
+        ->transform(CLI::CheckedTransformer(fitMethodNames()))
+        ->default_str(toString(o.method));
+    auto* bg = app.add_option("--background", in.background,
                               "Cloud-free image of the same scene (resampled if its size differs) used as Ib");
-    app.add_option("--background-value", f.backgroundValue,
+    app.add_option("--background-value", o.backgroundValue,
                    "Constant background intensity Ib in [0,1] (default: median of the non-cloud pixels)")
         ->check(CLI::Range(0.0f, 1.0f))
         ->excludes(bg);
-    app.add_option("--threshold", f.threshold, "Cloud if intensity > T, on [0,1] intensities (default: Otsu's threshold)")
+    app.add_option("--threshold", o.threshold, "Cloud if intensity > T, on [0,1] intensities (default: Otsu's threshold)")
         ->check(CLI::Range(0.0f, 1.0f));
-    app.add_option("--tolerance", f.tolerance, "Stop when the MSE (Eq. 2) falls below this")
+    app.add_option("--tolerance", o.tolerance, "Stop when the MSE (Eq. 2) falls below this")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    app.add_option("--max-metaballs", f.maxMetaballs, "Stop at this many metaballs")
+    app.add_option("--max-metaballs", o.maxMetaballs, "Stop at this many metaballs")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
-    app.add_option("--max-radius", f.maxRadius, "Largest metaball radius R*, in pixels")
+    app.add_option("--max-radius", o.maxRadius, "Largest metaball radius R*, in pixels")
         ->check(CLI::Range(1.0f, 4096.0f))
         ->capture_default_str();
-    app.add_option("--density-step", f.densityStep,
+    app.add_option("--density-step", o.densityStep,
                    "Density step w of the paper's search (default: each metaball's initial density / 256)")
         ->check(CLI::PositiveNumber);
-    app.add_option("--base-height", f.baseHeight,
+    app.add_option("--base-height", o.baseHeight,
                    fmt::format("Height of the base plane of Sect. 3.2, in pixels above the ground (default: {} km)",
                                kDefaultBaseKm))
         ->check(CLI::NonNegativeNumber);
-    app.add_option("--vertical-scale", f.verticalScale,
+    app.add_option("--vertical-scale", o.verticalScale,
                    fmt::format("Vertical semi-axis of each metaball as a fraction of its radius (default: {} km "
                                "at radius R*, at most 1: clouds are far wider than tall)",
                                kDefaultMaxHalfThicknessKm))
         ->check(CLI::PositiveNumber);
-    app.add_option("--pixel-size", f.pixelSizeKm,
+    app.add_option("--pixel-size", in.pixelSizeKm,
                    fmt::format("Ground size of a pixel in km (default: from the file's georeferencing, else {} km)",
                                kDefaultPixelSizeKm))
         ->check(CLI::PositiveNumber);
-    app.add_option("--mask", f.mask, "Image whose non-zero pixels are ignored (overlays such as coastlines)");
-    app.add_option("--max-pixels", f.maxPixels, "Refuse images with more pixels than this")
+    app.add_option("--mask", in.mask, "Image whose non-zero pixels are ignored (overlays such as coastlines)");
+    app.add_option("--max-pixels", in.load.maxPixels, "Refuse images with more pixels than this")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    app.add_option("--heights", f.heights,
+    app.add_option("--heights", in.heights,
                    "Metaball heights: base (the base plane, Sect. 3.2) or ir (tops at the cloud-top height of an "
                    "infrared brightness temperature)")
-        ->check(CLI::IsMember({"base", "ir"}))
-        ->capture_default_str();
-    app.add_option("--ir", f.ir, "With --heights ir: brightness temperatures from this file; the image's own values are fitted");
-    app.add_option("--bt-units", f.btUnits, "Units of the brightness temperature when the file does not say: C or K")
-        ->check(CLI::IsMember({"C", "K"}));
-    app.add_option("--surface-temperature", f.infrared.surfaceC, "T_surface in deg C (default: the warmest clear pixels)");
-    app.add_option("--lapse-rate", f.infrared.lapseRateKPerKm, "Temperature lapse rate in K per km")
+        ->transform(CLI::CheckedTransformer(std::map<std::string, HeightsMode>{{"base", HeightsMode::base}, {"ir", HeightsMode::ir}}))
+        ->default_str("base");
+    app.add_option("--ir", in.ir, "With --heights ir: brightness temperatures from this file; the image's own values are fitted");
+    app.add_option("--bt-units", in.infrared.units, "Units of the brightness temperature when the file does not say: C or K")
+        ->transform(CLI::CheckedTransformer(
+            std::map<std::string, TemperatureUnit>{{"C", TemperatureUnit::celsius}, {"K", TemperatureUnit::kelvin}}));
+    app.add_option("--surface-temperature", in.infrared.surfaceC, "T_surface in deg C (default: the warmest clear pixels)");
+    app.add_option("--lapse-rate", in.infrared.lapseRateKPerKm, "Temperature lapse rate in K per km")
         ->check(CLI::Range(1.0, 20.0))
         ->capture_default_str();
-    app.add_option("--tropopause-km", f.infrared.tropopauseKm, "Cap on cloud-top heights, km")
+    app.add_option("--tropopause-km", in.infrared.tropopauseKm, "Cap on cloud-top heights, km")
         ->check(CLI::Range(1.0, 30.0))
         ->capture_default_str();
-    app.add_option("--projection", f.projection,
+    app.add_option("--projection", in.projection.kind,
                    "planar (a regional image) or equirectangular (a 2:1 whole-Earth map: longitude left to right "
                    "from --lon-west, latitude 90 to -90 top to bottom; wraps across its edges)")
-        ->check(CLI::IsMember({"planar", "equirectangular"}))
-        ->capture_default_str();
-    app.add_option("--lon-west", f.lonWest, "Equirectangular maps: longitude of the left edge, degrees (-180: centred on 0; 0: on 180)")
+        ->transform(CLI::CheckedTransformer(std::map<std::string, MapProjection::Kind>{
+            {"planar", MapProjection::Kind::planar}, {"equirectangular", MapProjection::Kind::equirectangular}}))
+        ->default_str("planar");
+    app.add_option("--lon-west", in.projection.lonWestDeg,
+                   "Equirectangular maps: longitude of the left edge, degrees (-180: centred on 0; 0: on 180)")
         ->check(CLI::Range(-360.0, 360.0))
         ->capture_default_str();
 }
 
-FitOptions toFitOptions(const FitFlags& f) {
-    FitOptions o;
-    o.method = parseFitMethod(f.method);
-    o.threshold = f.threshold;
-    o.backgroundValue = f.backgroundValue;
-    o.tolerance = f.tolerance;
-    o.maxMetaballs = f.maxMetaballs;
-    o.maxRadius = f.maxRadius;
-    o.densityStep = f.densityStep;
-    o.baseHeight = f.baseHeight;
-    o.verticalScale = f.verticalScale;
-    return o;
-}
-
 FitInputSpec toFitInputSpec(const FitFlags& f, const std::string& image) {
-    FitInputSpec s;
+    FitInputSpec s = f.input;
     s.image = image;
-    s.mask = f.mask;
-    s.background = f.background;
-    s.pixelSizeKm = f.pixelSizeKm;
-    s.load.maxPixels = f.maxPixels;
-    s.heights = f.heights == "ir" ? HeightsMode::ir : HeightsMode::base;
-    s.ir = f.ir;
-    s.infrared = f.infrared;
-    if (!f.btUnits.empty()) s.infrared.units = f.btUnits == "K" ? TemperatureUnit::kelvin : TemperatureUnit::celsius;
-    if (!f.ir.empty() && s.heights != HeightsMode::ir) throw UsageError("--ir goes with --heights ir");
-    if (f.projection == "equirectangular") {
-        if (f.pixelSizeKm) throw UsageError("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
-        s.projection.kind = MapProjection::Kind::equirectangular;
-        s.projection.lonWestDeg = f.lonWest;
-    }
+    if (!s.ir.empty() && s.heights != HeightsMode::ir) throw UsageError("--ir goes with --heights ir");
+    if (!s.projection.wraps() && s.projection.lonWestDeg != MapProjection{}.lonWestDeg)
+        throw UsageError("--lon-west goes with --projection equirectangular");
+    if (s.projection.wraps() && s.pixelSizeKm)
+        throw UsageError("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
     return s;
 }
 

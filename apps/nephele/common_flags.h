@@ -1,9 +1,10 @@
 // common_flags.h: flags shared by the commands that fit (fit, demo, and later animate).
 #pragma once
 
-#include "nephele/fit.h"
-#include "nephele/limits.h"
-#include "nephele/render.h"
+#include "nephele/fit/fit.h"
+#include "nephele/util/limits.h"
+#include "nephele/render/render.h"
+#include "nephele/io/image_io.h"
 
 #include <CLI/CLI.hpp>
 
@@ -13,30 +14,16 @@
 
 namespace nephele::cli {
 
+// The fit flags, bound to the library's own structs: what to fit and how. Only the image is
+// left empty (each command names its own).
 struct FitFlags {
-    std::string method = "refined";
-    std::string background;
-    std::optional<float> backgroundValue;
-    std::optional<float> threshold;
-    double tolerance = FitOptions{}.tolerance;
-    int maxMetaballs = FitOptions{}.maxMetaballs;
-    float maxRadius = FitOptions{}.maxRadius;
-    std::optional<float> densityStep;
-    std::optional<float> baseHeight;
-    std::optional<float> verticalScale;
-    std::optional<double> pixelSizeKm;
-    std::string mask;
-    int64_t maxPixels = LoadOptions{}.maxPixels;
-    std::string heights = "base", ir, btUnits;
-    std::string projection = "planar";
-    double lonWest = -180;
-    InfraredOptions infrared;
+    FitOptions options;
+    FitInputSpec input;
 };
 
 // Adds the fit flags of DESIGN.md to app, bound to flags.
 void addFitFlags(CLI::App& app, FitFlags& flags);
-// The library's options and input spec from the parsed flags.
-FitOptions toFitOptions(const FitFlags& flags);
+// The input spec for image, checked for flags that do not go together (throws UsageError).
 FitInputSpec toFitInputSpec(const FitFlags& flags, const std::string& image);
 
 // The render flags of DESIGN.md, shared by render and animate.

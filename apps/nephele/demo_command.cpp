@@ -2,17 +2,22 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/animate.h"
-#include "nephele/error.h"
-#include "nephele/file_io.h"
-#include "nephele/fit.h"
-#include "nephele/overlay_mask.h"
-#include "nephele/render.h"
-#include "nephele/synthesis.h"
+#include "nephele/animate/animate.h"
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+#include "nephele/fit/fit.h"
+#include "nephele/fit/overlay_mask.h"
+#include "nephele/render/render.h"
+#include "nephele/core/synthesis.h"
+#include "nephele/io/background_file.h"
+#include "nephele/io/png.h"
+#include "nephele/render/ground.h"
+#include "nephele/render/tonemap.h"
 
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <span>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -44,6 +49,61 @@ fs::path findSamples(const std::string& given) {
     return dir;
 }
 
+// What the demo's page shows: the fits, renders, animation and globes with their numbers.
+struct GlobeShot {
+    const char* file;
+    GlobeOptions view;
+    const char* caption;
+};
+struct DemoResults {
+    const FitResult& refined;
+    const FitResult& paper;
+    double obliqueSeconds, satelliteSeconds;
+    bool video;
+    const AnimationReport& animation;
+    int moved, faded, appeared;
+    const FitResult& earth;
+    std::span<const GlobeShot> shots;
+    std::span<const double> globeSeconds;
+};
+
+// index.html: the whole pipeline at a glance.
+std::string demoPage(const DemoResults& d) {
+    auto figure = [](const std::string& src, const std::string& caption) {
+        return fmt::format("<figure><img src=\"{}\"><figcaption>{}</figcaption></figure>\n", src, caption);
+    };
+    std::string html =
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>nephele demo</title><style>"
+        "body{font-family:sans-serif;max-width:1400px;margin:2em auto;background:#111;color:#ddd}"
+        "figure{display:inline-block;margin:0.5em;vertical-align:top}img,video{max-width:660px}"
+        "figcaption{max-width:660px;font-size:0.9em}</style></head><body>\n"
+        "<h1>nephele: metaball clouds from a satellite image</h1>\n<p>Hurricane Irma, GOES-East infrared, "
+        "2017-09-07 12:15Z (NOAA). Metaballs fitted after Dobashi et al. 1999, rendered and animated.</p>\n";
+    html += figure("irma_source.png", fmt::format("The fitted intensities (overlays masked: {} pixels counted).", d.refined.error.pixels));
+    html += figure("irma_synth.png", fmt::format("Synthesized image (Eq. 6) of {} metaballs, refined fit: PSNR {:.2f} dB, {:.2f} s.",
+                                                 d.refined.model.metaballs.size(), d.refined.error.psnrDb, d.refined.seconds));
+    html += figure("irma_residual.png", "Residual: red where the image is brighter than the fit, blue where darker, grey masked.");
+    html += figure("irma_paper_synth.png", fmt::format("The paper's search (Sect. 3.3), same count: PSNR {:.2f} dB, {:.2f} s.",
+                                                       d.paper.error.psnrDb, d.paper.seconds));
+    html += figure("irma_oblique.png", fmt::format("Oblique view, sun 20 degrees above the horizon, heights exaggerated 3x, over a "
+                                                   "Blue Marble ground (1280x720, {:.2f} s).", d.obliqueSeconds));
+    html += figure("irma_satellite.png", fmt::format("The satellite's view with the sun overhead ({:.2f} s).", d.satelliteSeconds));
+    if (d.video)
+        html += fmt::format("<figure><video src=\"irma_animation.mp4\" controls loop autoplay muted></video><figcaption>"
+                            "Five frames 10:15Z-14:15Z, an hour apart, animated along the optical flow (Sect. 4): {} metaballs "
+                            "moved, {} faded out, {} appeared; {:.2f} s per frame.</figcaption></figure>\n",
+                            d.moved, d.faded, d.appeared, d.animation.secondsPerFrame);
+    html += "<h2>The Earth from space (after Fig. 8)</h2>\n";
+    html += figure("earth_synth.png", fmt::format("A global cloud map (xplanetclouds, 2048x1024) fitted on the sphere: {} metaballs, "
+                                                 "PSNR {:.2f} dB, {:.2f} s.", d.earth.model.metaballs.size(), d.earth.error.psnrDb,
+                                                 d.earth.seconds));
+    for (size_t i = 0; i < d.shots.size(); ++i)
+        html += figure(d.shots[i].file, fmt::format("{} (1024x1024, Rayleigh and Mie scattering, {:.2f} s).", d.shots[i].caption,
+                                                  d.globeSeconds[i]));
+    html += "</body></html>\n";
+    return html;
+}
+
 int runDemo(const DemoArgs& a) {
     auto scope = applyRunFlags(a.run);
     fs::path samples = findSamples(a.dataDir);
@@ -61,25 +121,24 @@ int runDemo(const DemoArgs& a) {
     // 1. Mask the burnt-in overlays of the NOAA sector: palette entries 0-9 (coastlines, grid,
     //    logo) and the label bar in the bottom 13 rows.
     const std::string frame = (samples / "irma_goes13_ir_20170907_1215Z.png").string();
-    OverlayMaskOptions maskOptions;
-    maskOptions.paletteIndices = parseIndexList("0-9");
-    maskOptions.bottomRows = 13;
+    const OverlayMaskOptions maskOptions = noaaSectorOverlays();
     const std::string maskPath = (out / "irma_overlay_mask.png").string();
     writePng(maskPath, makeOverlayMask({frame}, maskOptions));
 
     // 2. Fit with nephele's refined method, and with the paper's for comparison.
-    FitFlags flags;
-    flags.mask = maskPath;
-    flags.pixelSizeKm = 8.0;  // the NOAA "HU" sector's nominal 8 km pixels (label bar)
-    flags.maxMetaballs = a.metaballs;
-    flags.maxRadius = 32;
-    FitInputs inputs = loadFitInputs(toFitInputSpec(flags, frame));
-    FitOptions options = toFitOptions(flags);
+    FitInputSpec spec;
+    spec.image = frame;
+    spec.mask = maskPath;
+    spec.pixelSizeKm = 8.0;  // the NOAA "HU" sector's nominal 8 km pixels (label bar)
+    FitOptions options;
+    options.maxMetaballs = a.metaballs;
+    options.maxRadius = 32;
     options.tolerance = 1e-6;
+    FitInputs inputs = loadFitInputs(spec);
     options.progress = makeFitProgress(a.run.quiet, options.maxMetaballs);
     FitOutputPaths paths{(out / "irma_model.json").string(), (out / "irma_report.json").string(),
                          (out / "irma_synth.png").string(), (out / "irma_residual.png").string()};
-    checkFitOutputs(paths, toFitInputSpec(flags, frame));
+    checkFitOutputs(paths, spec);
     spdlog::info("demo: fitting {} ({}x{}, {} pixels masked as overlays)", frame, inputs.target.width,
                  inputs.target.height, inputs.target.size() - inputs.target.validCount());
     FitResult result = fitMetaballs(inputs, options);
@@ -120,20 +179,10 @@ int runDemo(const DemoArgs& a) {
     if (ec) throw fileError(animDir.string(), "cannot create the folder: " + ec.message());
     const std::string seqMask = (animDir / "overlay_mask.png").string();
     writePng(seqMask, makeOverlayMask(frames, maskOptions));
-    std::vector<CloudModel> models;
-    std::vector<std::string> modelPaths;
-    for (const std::string& f : frames) {
-        FitFlags ff = flags;
-        ff.mask = seqMask;
-        FitInputs fi = loadFitInputs(toFitInputSpec(ff, f));
-        FitOptions fo = toFitOptions(ff);
-        fo.tolerance = 1e-6;
-        FitResult fr = fitMetaballs(fi, fo);
-        std::string mp = (animDir / (fs::path(f).stem().string() + ".model.json")).string();
-        writeFitOutputs(fr, fi, {mp, "", "", ""});
-        models.push_back(std::move(fr.model));
-        modelPaths.push_back(mp);
-    }
+    FitInputSpec seqSpec = spec;
+    seqSpec.mask = seqMask;
+    options.method = FitMethod::refined;
+    const SequenceModels seq = fitSequence(frames, seqSpec, options, animDir.string());
     AnimationOptions ao;
     ao.outDir = animDir.string();
     ao.framesPerInterval = 4;
@@ -142,25 +191,21 @@ int runDemo(const DemoArgs& a) {
     ao.render.height = 360;
     const bool haveFfmpeg = std::system("command -v ffmpeg >/dev/null 2>&1") == 0;
     if (haveFfmpeg) ao.video = (out / "irma_animation.mp4").string();
-    AnimationReport anim = renderAnimation(models, frames, modelPaths, fs::exists(sea) ? loadGround(sea) : ground, ao);
+    AnimationReport anim = renderAnimation(seq.models, frames, seq.paths, fs::exists(sea) ? loadGround(sea) : ground, ao);
 
     // 5. The Earth from space (Fig. 8): the global cloud map fitted on the sphere, seen at noon,
     //    at the terminator with a low, reddened sun, and from the night side.
     const std::string globalMap = (samples / "global_clouds_xplanetclouds_2048x1024.png").string();
-    FitFlags gf;
-    gf.projection = "equirectangular";
-    gf.maxMetaballs = 8000;
-    FitInputs globeInputs = loadFitInputs(toFitInputSpec(gf, globalMap));
-    FitOptions globeFit = toFitOptions(gf);
+    FitInputSpec globeSpec;
+    globeSpec.image = globalMap;
+    globeSpec.projection.kind = MapProjection::Kind::equirectangular;
+    FitInputs globeInputs = loadFitInputs(globeSpec);
+    FitOptions globeFit;
+    globeFit.maxMetaballs = 8000;
     FitResult earth = fitMetaballs(globeInputs, globeFit);
     writeFitOutputs(earth, globeInputs, {(out / "earth_model.json").string(), "", (out / "earth_synth.png").string(), ""});
     const std::string bmng = (samples / "background_nasa_bmng_august_2048x1024.png").string();
     const RgbImage earthGround = loadGround(bmng);
-    struct GlobeShot {
-        const char* file;
-        GlobeOptions view;
-        const char* caption;
-    };
     const GlobeShot shots[] = {
         {"earth_noon.png", {10, -40, 35786, 10, -40, true}, "Noon over the Atlantic: the sun overhead, seen from geostationary orbit"},
         {"earth_terminator.png", {20, -30, 20000, 15, 50, true}, "The terminator: clouds reddened by the low sun, the night side dark"},
@@ -181,38 +226,8 @@ int runDemo(const DemoArgs& a) {
     // 6. A page that shows the whole pipeline at a glance.
     int moved = 0, faded = 0, appeared = 0;
     for (const IntervalReport& r : anim.intervals) moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
-    auto figure = [](const std::string& src, const std::string& caption) {
-        return fmt::format("<figure><img src=\"{}\"><figcaption>{}</figcaption></figure>\n", src, caption);
-    };
-    std::string html =
-        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>nephele demo</title><style>"
-        "body{font-family:sans-serif;max-width:1400px;margin:2em auto;background:#111;color:#ddd}"
-        "figure{display:inline-block;margin:0.5em;vertical-align:top}img,video{max-width:660px}"
-        "figcaption{max-width:660px;font-size:0.9em}</style></head><body>\n"
-        "<h1>nephele: metaball clouds from a satellite image</h1>\n<p>Hurricane Irma, GOES-East infrared, "
-        "2017-09-07 12:15Z (NOAA). Metaballs fitted after Dobashi et al. 1999, rendered and animated.</p>\n";
-    html += figure("irma_source.png", fmt::format("The fitted intensities (overlays masked: {} pixels counted).", result.error.pixels));
-    html += figure("irma_synth.png", fmt::format("Synthesized image (Eq. 6) of {} metaballs, refined fit: PSNR {:.2f} dB, {:.2f} s.",
-                                                 result.model.metaballs.size(), result.error.psnrDb, result.seconds));
-    html += figure("irma_residual.png", "Residual: red where the image is brighter than the fit, blue where darker, grey masked.");
-    html += figure("irma_paper_synth.png", fmt::format("The paper's search (Sect. 3.3), same count: PSNR {:.2f} dB, {:.2f} s.",
-                                                       paper.error.psnrDb, paper.seconds));
-    html += figure("irma_oblique.png", fmt::format("Oblique view, sun 20 degrees above the horizon, heights exaggerated 3x, over a "
-                                                   "Blue Marble ground (1280x720, {:.2f} s).", obliqueRender.stats.seconds));
-    html += figure("irma_satellite.png", fmt::format("The satellite's view with the sun overhead ({:.2f} s).", satelliteRender.stats.seconds));
-    if (!ao.video.empty())
-        html += fmt::format("<figure><video src=\"irma_animation.mp4\" controls loop autoplay muted></video><figcaption>"
-                            "Five frames 10:15Z-14:15Z, an hour apart, animated along the optical flow (Sect. 4): {} metaballs "
-                            "moved, {} faded out, {} appeared; {:.2f} s per frame.</figcaption></figure>\n",
-                            moved, faded, appeared, anim.secondsPerFrame);
-    html += "<h2>The Earth from space (after Fig. 8)</h2>\n";
-    html += figure("earth_synth.png", fmt::format("A global cloud map (xplanetclouds, 2048x1024) fitted on the sphere: {} metaballs, "
-                                                 "PSNR {:.2f} dB, {:.2f} s.", earth.model.metaballs.size(), earth.error.psnrDb,
-                                                 earth.seconds));
-    for (size_t i = 0; i < std::size(shots); ++i)
-        html += figure(shots[i].file, fmt::format("{} (1024x1024, Rayleigh and Mie scattering, {:.2f} s).", shots[i].caption,
-                                                  globeSeconds[i]));
-    html += "</body></html>\n";
+    const std::string html = demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds, !ao.video.empty(), anim,
+                                       moved, faded, appeared, earth, shots, globeSeconds});
     writeFileAtomic((out / "index.html").string(), html);
 
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",

@@ -2,9 +2,9 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/file_io.h"
-#include "nephele/model.h"
-#include "nephele/vdb_export.h"
+#include "nephele/util/file_io.h"
+#include "nephele/core/model.h"
+#include "nephele/io/vdb_export.h"
 
 #include <memory>
 
@@ -22,7 +22,7 @@ struct ExportArgs {
 
 int runExport(const ExportArgs& a) {
     auto scope = applyRunFlags(a.run);
-    if (a.output.size() < 4 || a.output.substr(a.output.size() - 4) != ".vdb") throw UsageError("-o must name a .vdb file");
+    if (!hasExtension(a.output, ".vdb")) throw UsageError("-o must name a .vdb file");
     refuseOverwrite({{a.model, "model"}}, {{a.output, "volume"}});
     CloudModel model = readModel(a.model);
     if (model.projection.wraps())

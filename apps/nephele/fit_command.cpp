@@ -2,9 +2,9 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/fit.h"
-#include "nephele/file_io.h"
-#include "nephele/plot.h"
+#include "nephele/fit/fit.h"
+#include "nephele/util/file_io.h"
+#include "nephele/util/plot.h"
 
 #include <cmath>
 
@@ -30,7 +30,7 @@ int runFit(const FitArgs& a) {
     checkFitOutputs(paths, spec, {{a.plot, "plot"}});  // fail now, not after a long fit
     if (!a.plot.empty()) checkOutputPath(a.plot);
     FitInputs inputs = loadFitInputs(spec);
-    FitOptions options = toFitOptions(a.fit);
+    FitOptions options = a.fit.options;
     auto line = makeFitProgress(a.run.quiet, options.maxMetaballs);
     // The plot: the first greedy pass point by point (about 1% apart in count), then each later
     // report (the refined method's rounds) as a point.

@@ -1,8 +1,8 @@
 // nephele: volumetric metaball clouds from satellite images. Dispatches to one subcommand.
 #include "commands.h"
 
-#include "nephele/error.h"
-#include "nephele/interrupt.h"
+#include "nephele/util/error.h"
+#include "nephele/util/interrupt.h"
 
 #include <cstdio>
 #include <string>

@@ -2,9 +2,11 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/file_io.h"
-#include "nephele/image.h"
-#include "nephele/overlay_mask.h"
+#include "nephele/util/file_io.h"
+#include "nephele/core/image.h"
+#include "nephele/fit/overlay_mask.h"
+#include "nephele/io/image_io.h"
+#include "nephele/io/png.h"
 
 #include <memory>
 

@@ -2,9 +2,11 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/file_io.h"
-#include "nephele/render.h"
-#include "nephele/synthesis.h"
+#include "nephele/util/file_io.h"
+#include "nephele/render/render.h"
+#include "nephele/core/synthesis.h"
+#include "nephele/io/background_file.h"
+#include "nephele/render/tonemap.h"
 
 #include <memory>
 
@@ -23,8 +25,7 @@ struct RenderArgs {
 
 void checkImageOutput(const std::string& path) {
     checkOutputPath(path);
-    std::string ext = path.size() >= 4 ? path.substr(path.size() - 4) : "";
-    if (ext != ".png" && ext != ".exr") throw UsageError("-o must name a .png (tone-mapped) or .exr (linear) file");
+    if (!hasExtension(path, ".png") && !hasExtension(path, ".exr")) throw UsageError("-o must name a .png (tone-mapped) or .exr (linear) file");
 }
 
 int runRender(RenderArgs& a) {

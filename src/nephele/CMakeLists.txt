@@ -1,36 +1,53 @@
 # The library: all the real work. Header and source of each module on one line.
 add_library(nephele_lib STATIC
-  error.h        error.cpp
-  file_io.h      file_io.cpp
-  image.h        image.cpp
-  netcdf_header.h netcdf_header.cpp
-  metaball.h     metaball.cpp
-  model.h        model.cpp
-  synthesis.h    synthesis.cpp
-  classify.h     classify.cpp
-  max_tracker.h  max_tracker.cpp
-  surface_grid.h surface_grid.cpp
-  fit.h          fit.cpp
-  paper_fit.h    paper_fit.cpp
-  refined_fit.h  refined_fit.cpp
-  overlay_mask.h overlay_mask.cpp
-  progress.h     progress.cpp
-  vec3.h
-  bilinear.h
-  camera.h       camera.cpp
-  volume.h       volume.cpp
-  render.h       render.cpp
-  flow.h         flow.cpp
-  animate.h      animate.cpp
-  background.h   background.cpp
-  vdb_export.h   vdb_export.cpp
-  heights.h      heights.cpp
-  plot.h         plot.cpp
-  interrupt.h    interrupt.cpp
-  limits.h       limits.cpp
-  geo.h          geo.cpp
-  atmosphere.h   atmosphere.cpp
-  globe.h        globe.cpp
+  # util/: the leaf layer; its headers include nothing outside util/ (scripts/check-layers.py).
+  util/error.h        util/error.cpp
+  util/check.h
+  util/file_io.h      util/file_io.cpp
+  util/limits.h       util/limits.cpp
+  util/interrupt.h    util/interrupt.cpp
+  util/progress.h     util/progress.cpp
+  util/plot.h         util/plot.cpp
+  util/max_tracker.h  util/max_tracker.cpp
+  util/vec3.h
+  util/bilinear.h
+  # core/: the model and the math every stage shares (Eq. 1, 6-8; the sphere; images; lattices).
+  core/metaball.h     core/metaball.cpp
+  core/model.h        core/model.cpp
+  core/geo.h          core/geo.cpp
+  core/image.h        core/image.cpp
+  core/synthesis.h    core/synthesis.cpp
+  core/volume.h       core/volume.cpp
+  # io/: files in and out, one heavy dependency each (GDAL, libpng, OpenEXR, OpenVDB).
+  io/image_io.h       io/image_io.cpp
+  io/georef.h         io/georef.cpp
+  io/netcdf_header.h  io/netcdf_header.cpp
+  io/png.h            io/png.cpp
+  io/exr.h            io/exr.cpp
+  io/background_file.h io/background_file.cpp
+  io/vdb_export.h     io/vdb_export.cpp
+  # fit/: from an image to metaballs (Sect. 2-3).
+  fit/fit_options.h
+  fit/classify.h      fit/classify.cpp
+  fit/surface_grid.h  fit/surface_grid.cpp
+  fit/heights.h       fit/heights.cpp
+  fit/background.h    fit/background.cpp
+  fit/overlay_mask.h  fit/overlay_mask.cpp
+  fit/paper_fit.h     fit/paper_fit.cpp
+  fit/refined_fit.h   fit/refined_fit.cpp
+  fit/fit.h           fit/fit.cpp
+  # render/: from metaballs to pictures (Eq. 3-5; the globe with its atmosphere).
+  render/render_options.h
+  render/camera.h     render/camera.cpp
+  render/shading.h    render/shading.cpp
+  render/tonemap.h    render/tonemap.cpp
+  render/ground.h     render/ground.cpp
+  render/atmosphere.h render/atmosphere.cpp
+  render/globe.h      render/globe.cpp
+  render/render.h     render/render.cpp
+  # animate/: from a sequence of models to frames (Sect. 4).
+  animate/flow.h      animate/flow.cpp
+  animate/animate.h   animate/animate.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 
@@ -49,5 +66,5 @@ target_link_libraries(nephele_lib
 # (laneSums in refined_fit.cpp); docs/reliability.md, "Determinism".
 target_compile_options(nephele_lib PRIVATE -ffp-contract=off)
 # The footprint and ray loops: sqrt inlined, floating point free of side effects.
-set_source_files_properties(refined_fit.cpp volume.cpp render.cpp globe.cpp atmosphere.cpp PROPERTIES COMPILE_OPTIONS
+set_source_files_properties(fit/refined_fit.cpp core/volume.cpp render/render.cpp render/globe.cpp render/atmosphere.cpp PROPERTIES COMPILE_OPTIONS
   "-fno-math-errno;-fno-trapping-math")

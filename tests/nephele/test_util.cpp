@@ -1,6 +1,6 @@
 #include "test_util.h"
 
-#include "nephele/overlay_mask.h"
+#include "nephele/fit/overlay_mask.h"
 
 #include <fstream>
 #include <random>
@@ -92,9 +92,7 @@ void writeGeoTiff(const std::string& path, int width, int height, double lon0, d
 }
 
 FitInputs maskedIrmaFrame() {
-    OverlayMaskOptions mo;
-    mo.paletteIndices = parseIndexList("0-9");
-    mo.bottomRows = 13;
+    const OverlayMaskOptions mo = noaaSectorOverlays();
     const std::string frame = sample("irma_goes13_ir_20170907_1215Z.png");
     FitInputSpec spec;
     spec.image = frame;

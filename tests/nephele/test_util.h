@@ -1,7 +1,7 @@
 // test_util.h: fixtures for the tests: temporary folders and small images written by GDAL.
 #pragma once
 
-#include "nephele/fit.h"
+#include "nephele/fit/fit.h"
 
 #include <cstdint>
 #include <filesystem>

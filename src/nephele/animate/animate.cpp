@@ -1,0 +1,373 @@
+#include "nephele/animate/animate.h"
+
+#include "nephele/io/background_file.h"
+#include "nephele/io/image_io.h"
+#include "nephele/io/png.h"
+#include "nephele/render/shading.h"
+#include "nephele/render/tonemap.h"
+
+#include "nephele/util/error.h"
+#include "nephele/render/globe.h"
+#include "nephele/util/file_io.h"
+#include "nephele/core/image.h"
+#include "nephele/util/interrupt.h"
+#include "nephele/core/synthesis.h"
+#include "nephele/core/volume.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <cctype>
+
+#include <chrono>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+namespace nephele {
+
+Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance,
+                     int wrapWidth) {
+    Match m;
+    m.bOfA.assign(advectedA.size(), -1);
+    m.aOfB.assign(b.size(), -1);
+    // B's centres bucketed in cells of at least maxDistance, so a query looks at 3 x 3 cells. On a
+    // map that wraps, the cells tile the width exactly and the columns of cells wrap too.
+    const bool wraps = wrapWidth > 0;
+    float cell = std::max(1.0f, maxDistance);
+    float minX = 0, minY = 0;
+    int nx = 1, ny = 1;
+    if (wraps) {
+        nx = std::max(1, int(std::floor(float(wrapWidth) / cell)));
+        cell = float(wrapWidth) / float(nx);
+    } else {
+        for (const Metaball& mb : b) minX = std::min(minX, mb.center[0]);
+    }
+    for (const Metaball& mb : b) minY = std::min(minY, mb.center[1]);
+    auto column = [&](float x) {
+        if (wraps) return std::min(nx - 1, int(wrapX(x, wrapWidth) / cell));
+        return int(std::floor((x - minX) / cell));
+    };
+    for (const Metaball& mb : b) {
+        if (!wraps) nx = std::max(nx, column(mb.center[0]) + 1);
+        ny = std::max(ny, int((mb.center[1] - minY) / cell) + 1);
+    }
+    std::vector<std::vector<int>> cells(size_t(nx) * size_t(ny));
+    for (size_t j = 0; j < b.size(); ++j)
+        cells[size_t(int((b[j].center[1] - minY) / cell)) * size_t(nx) + size_t(column(b[j].center[0]))].push_back(int(j));
+    for (size_t i = 0; i < advectedA.size(); ++i) {
+        const Vec2 q = advectedA[i];
+        const int cx = column(q[0]), cy = int(std::floor((q[1] - minY) / cell));
+        int best = -1;
+        float bestD = maxDistance;
+        auto look = [&](int x, int y) {
+            for (int j : cells[size_t(y) * size_t(nx) + size_t(x)]) {
+                if (m.aOfB[size_t(j)] >= 0) continue;
+                float d = std::hypot(wrapDx(b[size_t(j)].center[0] - q[0], wrapWidth), b[size_t(j)].center[1] - q[1]);
+                if (d < bestD || (d == bestD && best >= 0 && j < best)) bestD = d, best = j;
+            }
+        };
+        for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y) {
+            if (wraps) {
+                // Each column once, even when fewer than three span the map.
+                const int first = cx - 1, count = std::min(3, nx);
+                for (int k = 0; k < count; ++k) look(((first + k) % nx + nx) % nx, y);
+            } else {
+                for (int x = std::max(0, cx - 1); x <= std::min(nx - 1, cx + 1); ++x) look(x, y);
+            }
+        }
+        if (best >= 0) {
+            m.bOfA[i] = best;
+            m.aOfB[size_t(best)] = int(i);
+            ++m.moved;
+        } else {
+            ++m.faded;
+        }
+    }
+    for (int a : m.aOfB) m.appeared += a < 0;
+    return m;
+}
+
+Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float matchDistance) {
+    Interval iv;
+    iv.a = &a;
+    iv.b = &b;
+    iv.flow = std::move(flow);
+    iv.advectedA.resize(a.metaballs.size());
+    const int wrapWidth = a.wrapWidth();
+    tbb::parallel_for(size_t(0), a.metaballs.size(), [&](size_t i) {
+        const Metaball& m = a.metaballs[i];
+        Vec2 p = advect(iv.flow, {m.center[0], m.center[1]}, 1.0f);
+        iv.advectedA[i] = {wrapX(p[0], wrapWidth), p[1]};
+    });
+    iv.match = matchMetaballs(iv.advectedA, b.metaballs, matchDistance, wrapWidth);
+    return iv;
+}
+
+CloudModel interpolateModel(const Interval& iv, float s) {
+    const CloudModel& A = *iv.a;
+    const CloudModel& B = *iv.b;
+    if (s <= 0.0f) return A;
+    CloudModel out = s >= 1.0f ? B : A;
+    std::vector<Metaball> balls(A.metaballs.size());
+    std::vector<uint8_t> keep(A.metaballs.size(), 1);
+    // On a map that wraps, differences in x go the short way round and centres stay on the map.
+    const int wrapWidth = A.wrapWidth();
+    tbb::parallel_for(size_t(0), A.metaballs.size(), [&](size_t i) {
+        const Metaball& a = A.metaballs[i];
+        const int j = iv.match.bOfA[i];
+        Metaball m = a;
+        if (j >= 0) {
+            // Case 1: along the flow, corrected linearly so that it ends exactly on B's metaball.
+            const Metaball& b = B.metaballs[size_t(j)];
+            if (s >= 1.0f) {
+                m = b;
+            } else {
+                Vec2 p = advect(iv.flow, {a.center[0], a.center[1]}, s);
+                m.center[0] = wrapX(p[0] + s * wrapDx(b.center[0] - iv.advectedA[i][0], wrapWidth), wrapWidth);
+                m.center[1] = p[1] + s * (b.center[1] - iv.advectedA[i][1]);
+                m.center[2] = a.center[2] + s * (b.center[2] - a.center[2]);
+                m.radius = a.radius + s * (b.radius - a.radius);
+                m.density = a.density + s * (b.density - a.density);
+            }
+        } else {
+            // Case 2: advected while fading out.
+            Vec2 p = advect(iv.flow, {a.center[0], a.center[1]}, s);
+            m.center[0] = wrapX(p[0], wrapWidth);
+            m.center[1] = p[1];
+            m.density = a.density * (1.0f - s);
+            keep[i] = m.density > 0;
+        }
+        balls[i] = m;
+    });
+    out.metaballs.clear();
+    for (size_t i = 0; i < balls.size(); ++i)
+        if (keep[i]) out.metaballs.push_back(balls[i]);
+    // Case 3: B's unmatched metaballs, advected backwards from B, fading in.
+    for (size_t j = 0; j < B.metaballs.size(); ++j) {
+        if (iv.match.aOfB[j] >= 0) continue;
+        Metaball m = B.metaballs[j];
+        if (s < 1.0f) {
+            Vec2 p = advect(iv.flow, {m.center[0], m.center[1]}, -(1.0f - s));
+            m.center[0] = wrapX(p[0], wrapWidth);
+            m.center[1] = p[1];
+            m.density *= s;
+        }
+        out.metaballs.push_back(m);
+    }
+    return out;
+}
+
+std::optional<double> hoursBetweenNames(const std::string& a, const std::string& b) {
+    // The last YYYYMMDD_HHMMZ in the file's name, as hours since the epoch.
+    auto stamp = [](const std::string& name) -> std::optional<double> {
+        const std::string base = std::filesystem::path(name).filename().string();
+        auto digits = [&](size_t at, size_t n) {
+            for (size_t k = 0; k < n; ++k)
+                if (at + k >= base.size() || !std::isdigit(static_cast<unsigned char>(base[at + k]))) return false;
+            return true;
+        };
+        for (size_t i = base.size(); i-- > 0;) {
+            if (i + 14 > base.size() || !digits(i, 8) || base[i + 8] != '_' || !digits(i + 9, 4) || base[i + 13] != 'Z') continue;
+            std::tm t{};
+            t.tm_year = std::stoi(base.substr(i, 4)) - 1900;
+            t.tm_mon = std::stoi(base.substr(i + 4, 2)) - 1;
+            t.tm_mday = std::stoi(base.substr(i + 6, 2));
+            t.tm_hour = std::stoi(base.substr(i + 9, 2));
+            t.tm_min = std::stoi(base.substr(i + 11, 2));
+            return double(timegm(&t)) / 3600.0;
+        }
+        return std::nullopt;
+    };
+    auto ta = stamp(a), tb = stamp(b);
+    if (!ta || !tb) return std::nullopt;
+    return *tb - *ta;
+}
+
+void writeVideo(const std::string& frameDir, int firstFrame, double fps, const std::string& output) {
+    if (std::system("command -v ffmpeg >/dev/null 2>&1") != 0)
+        throw fileError(output, "ffmpeg is not installed (apt-get install ffmpeg): cannot write the video");
+    checkOutputPath(output);
+    auto quote = [](const std::string& s) {
+        std::string q = "'";
+        for (char ch : s) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+        return q + "'";
+    };
+    writeFileAtomicWith(output, ".mp4", [&](const std::string& tmp) {
+        std::string cmd = fmt::format("ffmpeg -y -loglevel error -framerate {} -start_number {} -i {} -c:v libx264 "
+                                      "-pix_fmt yuv420p -movflags +faststart {} </dev/null",
+                                      fps, firstFrame, quote(frameDir + "/frame_%04d.png"), quote(tmp));
+        if (std::system(cmd.c_str()) != 0) throw fileError(output, "ffmpeg failed to encode the frames");
+    });
+}
+
+std::vector<Bezier> readFlowFile(const std::string& path, int width, int height) {
+    return hasExtension(path, ".svg") ? readFlowSvg(path, width, height) : readFlowJson(path);
+}
+
+std::string framePath(const std::string& outDir, int frame) {
+    return (std::filesystem::path(outDir) / fmt::format("frame_{:04d}.png", frame)).string();
+}
+
+std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, int models) {
+    const int total = frameCount(models, a.framesPerInterval);
+    const int first = std::max(0, a.firstFrame), last = a.lastFrame < 0 ? total - 1 : std::min(a.lastFrame, total - 1);
+    std::vector<FileRole> out;
+    for (int f = first; f <= last; ++f) out.push_back({framePath(a.outDir, f), fmt::format("frame {}", f)});
+    out.push_back({(std::filesystem::path(a.outDir) / "animation.json").string(), "animation report"});
+    out.push_back({a.video, "video"});
+    return out;
+}
+
+AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                const std::vector<std::string>& modelPaths, const RgbImage& ground,
+                                const AnimationOptions& a) {
+    if (models.empty() || (models.size() < 2 && !a.sunPath))
+        throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
+    {
+        std::vector<FileRole> reads{{a.flow == "auto" ? "" : a.flow, "flow file"}};
+        for (size_t i = 0; i < models.size(); ++i) {
+            if (i < names.size()) reads.push_back({fileOfImageName(names[i]), "input"});
+            if (i < modelPaths.size()) {
+                reads.push_back({modelPaths[i], "model"});
+                reads.push_back({backgroundImagePath(models[i], modelPaths[i]), "model's background image"});
+            }
+        }
+        refuseOverwrite(reads, animationOutputFiles(a, int(models.size())));
+    }
+    if (a.sunPath && a.render.view != View::globe) throw Error("a moving sun (--sun-path) goes with the globe view");
+    for (size_t i = 1; i < models.size(); ++i)
+        if (models[i].width != models[0].width || models[i].height != models[0].height)
+            throw fileError(names[i], fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame",
+                                                  models[i].width, models[i].height, names[0], models[0].width, models[0].height));
+        else if (models[i].projection != models[0].projection)
+            throw fileError(names[i], fmt::format("has another map projection than {}: a sequence must share one frame", names[0]));
+    AnimationReport report;
+
+    // Flow and matching, interval by interval.
+    const int W = models.front().width, H = models.front().height;
+    std::vector<Bezier> curves;
+    if (a.flow != "auto") {
+        curves = readFlowFile(a.flow, W, H);
+        for (const Bezier& c : curves)
+            for (const Vec2& p : c.p)
+                if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)
+                    throw fileError(a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0], p[1], W, H));
+    }
+    std::vector<Interval> intervals;
+    for (size_t i = 0; i + 1 < models.size(); ++i) {
+        Flow flow;
+        if (a.flow == "auto") {
+            // Optical flow between the synthesized images (Eq. 6): no overlays, same for images and models.
+            Image sa = makeImage(W, H), sb = makeImage(W, H);
+            sa.pixels = synthesize(models[i], loadBackground(models[i], modelPaths[i]).pixels);
+            sb.pixels = synthesize(models[i + 1], loadBackground(models[i + 1], modelPaths[i + 1]).pixels);
+            flow = opticalFlow(sa, sb, models[i].projection.wraps());
+        } else {
+            flow.curves = curves;
+            flow.influence = a.influence;
+        }
+        intervals.push_back(planInterval(models[i], models[i + 1], std::move(flow), a.matchDistance));
+        report.intervals.push_back({names[i], names[i + 1], hoursBetweenNames(names[i], names[i + 1]).value_or(a.intervalHours),
+                                    intervals.back().match});
+    }
+
+    // One camera (framing the highest clouds of the sequence), extinction and lattice spacing
+    // for every frame, so that frames do not flicker and any frame range renders the same.
+    RenderOptions ro = a.render;
+    const CloudModel* tallest = &models.front();
+    for (const CloudModel& m : models)
+        if (cloudTopKm(m) > cloudTopKm(*tallest)) tallest = &m;
+    if (!ro.camera) ro.camera = renderCamera(*tallest, ro);
+    if (!ro.extinction) ro.extinction = defaultExtinction(models.front());
+    if (ro.view == View::globe) ro.volume = globeVolumeOptions(models.front(), ro.volume);
+    Spacing sp = latticeSpacing(models.front(), ro.volume);
+    ro.volume.voxelKm = sp.horizontal;
+    ro.volume.voxelZKm = sp.vertical;
+
+    // Frames.
+    const int total = frameCount(int(models.size()), a.framesPerInterval);
+    const int first = a.firstFrame, last = a.lastFrame < 0 ? total - 1 : a.lastFrame;
+    if (first < 0 || last < first || last >= total)
+        throw Error(fmt::format("frame range {}:{} is outside 0:{}", first, last, total - 1));
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<double> changes;
+    std::vector<uint8_t> previous;
+    for (int f = first; f <= last; ++f) {
+        checkInterrupt();
+        const std::string frameFile = framePath(a.outDir, f);
+        // Frames are written atomically, so one that exists is complete: keep it (resume).
+        if (!a.force && std::filesystem::exists(frameFile)) {
+            ++report.keptFrames;
+            previous.clear();
+            if (a.progress) a.progress(f - first + 1, last - first + 1);
+            continue;
+        }
+        CloudModel frameModel = models.front();
+        if (models.size() > 1) {
+            FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+            frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
+        }
+        if (a.sunPath) {
+            const double s = total > 1 ? double(f) / double(total - 1) : 0.0;
+            ro.globe.sunLatDeg = a.sunPath->first.latDeg + s * (a.sunPath->second.latDeg - a.sunPath->first.latDeg);
+            ro.globe.sunLonDeg = a.sunPath->first.lonDeg + s * (a.sunPath->second.lonDeg - a.sunPath->first.lonDeg);
+        }
+        RenderResult r = renderModel(frameModel, ground, ro);
+        std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
+        writePngRgb(frameFile, r.radiance.width, r.radiance.height, rgb);
+        if (!previous.empty()) {
+            double sum = 0;
+            for (size_t i = 0; i < rgb.size(); ++i) sum += std::abs(int(rgb[i]) - int(previous[i]));
+            changes.push_back(sum / double(rgb.size()));
+        }
+        previous = std::move(rgb);
+        if (a.progress) a.progress(f - first + 1, last - first + 1);
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    report.firstFrame = first;
+    report.lastFrame = last;
+    report.totalFrames = total;
+    report.secondsPerFrame = seconds / double(std::max(1, last - first + 1 - report.keptFrames));
+    if (!changes.empty()) {
+        std::vector<double> sorted = changes;
+        std::sort(sorted.begin(), sorted.end());
+        report.medianChange = sorted[sorted.size() / 2];
+        report.maxChange = sorted.back();
+    }
+    if (!a.video.empty()) writeVideo(a.outDir, first, a.fps, a.video);
+
+    nlohmann::json j = {{"inputs", names}, {"flow", models.size() > 1 ? a.flow : "none"}, {"frames_per_interval", a.framesPerInterval},
+                        {"frames", {{"first", first}, {"last", last}, {"total", total}, {"kept", report.keptFrames}}},
+                        {"seconds_per_frame", report.secondsPerFrame},
+                        {"frame_change", {{"median", report.medianChange}, {"max", report.maxChange}}}};
+    for (const IntervalReport& r : report.intervals)
+        j["intervals"].push_back({{"from", r.from}, {"to", r.to}, {"hours", r.hours}, {"case1_moved", r.match.moved},
+                                  {"case2_faded", r.match.faded}, {"case3_appeared", r.match.appeared}});
+    if (!a.video.empty()) j["video"] = a.video;
+    if (a.sunPath)
+        j["sun_path"] = {{"from", {a.sunPath->first.latDeg, a.sunPath->first.lonDeg}},
+                         {"to", {a.sunPath->second.latDeg, a.sunPath->second.lonDeg}}};
+    writeFileAtomic((std::filesystem::path(a.outDir) / "animation.json").string(), j.dump(2) + "\n");
+    return report;
+}
+
+int frameCount(int models, int framesPerInterval) {
+    if (models < 1) throw Error("an animation needs at least one model");
+    if (models == 1) return framesPerInterval;
+    return (models - 1) * framesPerInterval + 1;
+}
+
+FrameTime frameTime(int frame, int models, int framesPerInterval) {
+    const int last = frameCount(models, framesPerInterval) - 1;
+    if (frame >= last) return {models - 2, 1.0f};
+    return {frame / framesPerInterval, float(frame % framesPerInterval) / float(framesPerInterval)};
+}
+
+}  // namespace nephele

@@ -1,0 +1,123 @@
+// animate.h: clouds between satellite images taken hours apart (Sect. 4): metaballs of image A
+// moved along the flow, matched to those of image B (case 1), faded out (case 2) or in (case 3).
+#pragma once
+
+#include "nephele/util/file_io.h"
+#include "nephele/animate/flow.h"
+#include "nephele/core/model.h"
+#include "nephele/core/geo.h"
+#include "nephele/render/render.h"
+
+#include <functional>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace nephele {
+
+// Sect. 4.1: bOfA[i] = the metaball of B that A's metaball i moves into, or -1 (case 2);
+// aOfB[j] = -1 for B's metaballs no A metaball moves into (case 3).
+struct Match {
+    std::vector<int> bOfA, aOfB;
+    int moved = 0, faded = 0, appeared = 0;  // cases 1, 2, 3
+};
+
+// Associates each advected A metaball, in A's order, with the closest not yet associated B
+// metaball within maxDistance pixels (in the image plane). With wrapWidth > 0 (a whole-Earth
+// map of that width) x distances are measured the short way round, across the date line.
+Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance,
+                     int wrapWidth = 0);
+
+// One interval A -> B with its flow and match.
+struct Interval {
+    const CloudModel* a = nullptr;
+    const CloudModel* b = nullptr;
+    Flow flow;
+    std::vector<Vec2> advectedA;  // A's centres moved over the whole interval
+    Match match;
+};
+
+// Advects A through flow and matches it to B. On a map that wraps (a's projection) positions
+// are kept in [0, width) and matched across the date line.
+Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float matchDistance);
+
+// The model at fraction s in [0, 1] of the interval: case 1 interpolates centre (along the
+// flow: advect(A, s) + s (B - advect(A, 1))), height, radius and density linearly; case 2 is
+// advected with density (1 - s) q; case 3 is B advected backwards by (1 - s) with density s q.
+// At s = 0 it is A exactly (A's metaballs, in A's order); at s = 1 it holds B's metaballs.
+// On a map that wraps a metaball crossing the date line goes the short way round.
+CloudModel interpolateModel(const Interval& interval, float s);
+
+// Hours between two files from the time stamps in their names (YYYYMMDD_HHMMZ, as in
+// irma_goes13_ir_20170907_1215Z.png); empty when either has none.
+std::optional<double> hoursBetweenNames(const std::string& a, const std::string& b);
+
+// Writes an H.264 MP4 (yuv420p) of frames DIR/frame_%04d.png with ffmpeg, atomically.
+// Throws Error when ffmpeg is missing or fails.
+void writeVideo(const std::string& frameDir, int firstFrame, double fps, const std::string& output);
+
+// A whole animation: flow and matching per interval, one camera/extinction/lattice spacing for
+// all frames, frames DIR/frame_NNNN.png, an optional video, and DIR/animation.json.
+struct AnimationOptions {
+    std::string outDir;
+    std::string flow = "auto";     // FILE.json, FILE.svg (curves for every interval) or auto
+    float influence = 50;          // D of Eq. 9, pixels
+    float matchDistance = 6;       // pixels
+    int framesPerInterval = 4;
+    double intervalHours = 1.0;    // when the names carry no time stamp
+    int firstFrame = 0, lastFrame = -1;  // -1: the last frame
+    RenderOptions render;
+    bool force = false;            // re-render frames that already exist in outDir (else kept: resume)
+    std::string video;             // MP4 to write, or empty
+    double fps = 24;
+    std::function<void(int done, int total)> progress;
+    // The globe view's sub-solar point moving linearly from first to second over the frames
+    // (a day-to-night sequence); with it one model is enough.
+    std::optional<std::pair<LatLon, LatLon>> sunPath;
+};
+
+struct IntervalReport {
+    std::string from, to;
+    double hours = 0;
+    Match match;
+};
+
+struct AnimationReport {
+    std::vector<IntervalReport> intervals;
+    int firstFrame = 0, lastFrame = 0, totalFrames = 0;
+    int keptFrames = 0;  // frames found complete in outDir and not re-rendered
+    double secondsPerFrame = 0;
+    // Mean absolute change of the 8-bit frames between consecutive frames: median and largest.
+    double medianChange = 0, maxChange = 0;
+};
+
+// Flow curves from a .svg (paths drawn over a width x height image) or a nephele.flow JSON file.
+std::vector<Bezier> readFlowFile(const std::string& path, int width, int height);
+
+// The path of frame f in outDir: outDir/frame_NNNN.png.
+std::string framePath(const std::string& outDir, int frame);
+
+// The files renderAnimation writes for a sequence of `models` models (frames firstFrame to
+// lastFrame, animation.json, the video), named for refuseOverwrite.
+std::vector<FileRole> animationOutputFiles(const AnimationOptions& options, int models);
+
+// names[i] labels models[i] (and gives its time stamp); modelPaths[i] locates its background.
+// Throws Error for bad flow files, models of different sizes, and failed writes, and
+// UsageError (refuseOverwrite, before any work) when a file it would write is one it reads:
+// names and modelPaths that are files, their background images, the flow file.
+AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                const std::vector<std::string>& modelPaths, const RgbImage& ground,
+                                const AnimationOptions& options);
+
+// Frames of a sequence of n models with framesPerInterval frames each: (n - 1) * N + 1; one
+// model (a moving sun only): N.
+int frameCount(int models, int framesPerInterval);
+// The interval and fraction of frame f.
+struct FrameTime {
+    int interval;
+    float s;
+};
+FrameTime frameTime(int frame, int models, int framesPerInterval);
+
+}  // namespace nephele

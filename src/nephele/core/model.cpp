@@ -1,0 +1,218 @@
+#include "nephele/core/model.h"
+
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+#include "nephele/util/limits.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <istream>
+#include <ostream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+namespace nephele {
+
+using nlohmann::json;
+
+namespace {
+
+json toJson(const CloudModel& m) {
+    json background = m.synthesis.backgroundValue ? json{{"value", *m.synthesis.backgroundValue}}
+                                                   : json{{"image", m.synthesis.backgroundImage}};
+    json balls = json::array();
+    for (const Metaball& b : m.metaballs)
+        balls.push_back({{"center", {b.center[0], b.center[1], b.center[2]}}, {"radius", b.radius}, {"density", b.density}});
+    json out{
+        {"format", kModelFormat},
+        {"version", kModelVersion},
+        {"width", m.width},
+        {"height", m.height},
+        {"pixel_size_km", m.pixelSizeKm},
+        {"base_height", m.baseHeight},
+        {"vertical_scale", m.verticalScale},
+        {"synthesis", {{"kappa1", m.synthesis.kappa1}, {"gain", m.synthesis.gain}, {"background", background}}},
+        {"source", {{"image", m.source.image}, {"method", m.source.method}, {"threshold", m.source.threshold}}},
+        {"metaballs", balls},
+    };
+    if (m.projection.kind == MapProjection::Kind::equirectangular)
+        out["projection"] = {{"type", "equirectangular"}, {"lon_west", m.projection.lonWestDeg}};
+    return out;
+}
+
+// Typed access with messages that name the key.
+struct Reader {
+    const std::string& name;
+
+    const json& get(const json& obj, const char* key, const std::string& where) const {
+        if (!obj.is_object() || !obj.contains(key)) throw fileError(name, fmt::format("missing key '{}{}'", where, key));
+        return obj.at(key);
+    }
+    double number(const json& obj, const char* key, const std::string& where = "") const {
+        const json& v = get(obj, key, where);
+        if (!v.is_number()) throw fileError(name, fmt::format("'{}{}' must be a number, found {}", where, key, v.type_name()));
+        double d = v.get<double>();
+        if (!std::isfinite(d)) throw fileError(name, fmt::format("'{}{}' must be finite", where, key));
+        return d;
+    }
+    int integer(const json& obj, const char* key) const {
+        const json& v = get(obj, key, "");
+        if (!v.is_number_integer()) throw fileError(name, fmt::format("'{}' must be an integer", key));
+        const bool fits = v.is_number_unsigned() ? v.get<uint64_t>() <= uint64_t(INT32_MAX)
+                                                 : v.get<int64_t>() >= INT32_MIN && v.get<int64_t>() <= INT32_MAX;
+        if (!fits) throw fileError(name, fmt::format("'{}' is {}, out of range", key, v.dump()));
+        return v.get<int>();
+    }
+};
+
+CloudModel fromJson(const json& j, const std::string& name) {
+    Reader r{name};
+    if (!j.is_object()) throw fileError(name, "not a nephele model: the top level is not a JSON object");
+    const json& format = r.get(j, "format", "");
+    if (!format.is_string() || format.get<std::string>() != kModelFormat)
+        throw fileError(name, fmt::format("not a nephele model: 'format' is {}, expected \"{}\"", format.dump(), kModelFormat));
+    int version = r.integer(j, "version");
+    if (version != kModelVersion)
+        throw fileError(name, fmt::format("model version {} is not supported (this nephele reads version {})", version, kModelVersion));
+
+    CloudModel m;
+    m.width = r.integer(j, "width");
+    m.height = r.integer(j, "height");
+    if (m.width <= 0 || m.height <= 0) throw fileError(name, fmt::format("image size {}x{} is not positive", m.width, m.height));
+    if (int64_t(m.width) * m.height > kMaxModelPixels)
+        throw fileError(name, fmt::format("image size {}x{} is over the limit of {} pixels", m.width, m.height, kMaxModelPixels));
+    m.pixelSizeKm = r.number(j, "pixel_size_km");
+    // The Earth's circumference is 40,075 km: a pixel cannot be wider.
+    if (!(m.pixelSizeKm > 0 && m.pixelSizeKm <= 40075))
+        throw fileError(name, fmt::format("'pixel_size_km' is {}; it must be > 0 and at most 40075", m.pixelSizeKm));
+    const float extent = float(std::max(m.width, m.height));
+    m.baseHeight = float(r.number(j, "base_height"));
+    if (std::abs(m.baseHeight) > extent)
+        throw fileError(name, fmt::format("'base_height' is {} pixels, beyond the image's size of {}", m.baseHeight, extent));
+    m.verticalScale = float(r.number(j, "vertical_scale"));
+    if (!(m.verticalScale > 0 && m.verticalScale <= 100))
+        throw fileError(name, fmt::format("'vertical_scale' is {}; it must be > 0 and at most 100", m.verticalScale));
+
+    const json& syn = r.get(j, "synthesis", "");
+    m.synthesis.kappa1 = float(r.number(syn, "kappa1", "synthesis."));
+    m.synthesis.gain = float(r.number(syn, "gain", "synthesis."));
+    if (!std::isfinite(m.synthesis.kappa1) || !std::isfinite(m.synthesis.gain))
+        throw fileError(name, "'synthesis.kappa1' and 'synthesis.gain' must be finite single-precision numbers");
+    const json& bg = r.get(syn, "background", "synthesis.");
+    if (bg.is_object() && bg.contains("value")) {
+        m.synthesis.backgroundValue = float(r.number(bg, "value", "synthesis.background."));
+    } else if (bg.is_object() && bg.contains("image") && bg.at("image").is_string() && !bg.at("image").get<std::string>().empty()) {
+        m.synthesis.backgroundImage = bg.at("image").get<std::string>();
+    } else {
+        throw fileError(name, "'synthesis.background' must be {\"value\": v} or {\"image\": \"path\"}");
+    }
+
+    if (j.contains("source") && j.at("source").is_object()) {
+        const json& s = j.at("source");
+        if (s.contains("image") && s.at("image").is_string()) m.source.image = s.at("image").get<std::string>();
+        if (s.contains("method") && s.at("method").is_string()) m.source.method = s.at("method").get<std::string>();
+        if (s.contains("threshold") && s.at("threshold").is_number()) m.source.threshold = s.at("threshold").get<float>();
+    }
+
+    if (j.contains("projection")) {
+        const json& p = j.at("projection");
+        const json& type = r.get(p, "type", "projection.");
+        if (type == "equirectangular") {
+            m.projection.kind = MapProjection::Kind::equirectangular;
+            m.projection.lonWestDeg = r.number(p, "lon_west", "projection.");
+            if (std::abs(m.projection.lonWestDeg) > 360)
+                throw fileError(name, "'projection.lon_west' must be within -360 .. 360 degrees");
+            if (std::abs(m.width - 2 * m.height) > 1)
+                throw fileError(name, fmt::format("an equirectangular model is a 2:1 whole-Earth map; {}x{} is not",
+                                                  m.width, m.height));
+        } else if (type != "planar") {
+            throw fileError(name, fmt::format("'projection.type' is {}; expected \"planar\" or \"equirectangular\"", type.dump()));
+        }
+    }
+
+    const json& balls = r.get(j, "metaballs", "");
+    if (!balls.is_array()) throw fileError(name, "'metaballs' must be an array");
+    m.metaballs.reserve(balls.size());
+    for (size_t i = 0; i < balls.size(); ++i) {
+        const json& b = balls[i];
+        std::string where = fmt::format("metaballs[{}].", i);
+        const json& c = r.get(b, "center", where);
+        if (!c.is_array() || c.size() != 3 || !c[0].is_number() || !c[1].is_number() || !c[2].is_number())
+            throw fileError(name, fmt::format("'{}center' must be an array of 3 numbers", where));
+        Metaball ball;
+        for (int k = 0; k < 3; ++k) {
+            double v = c[k].get<double>();
+            if (!std::isfinite(v)) throw fileError(name, fmt::format("'{}center' must be finite", where));
+            ball.center[k] = float(v);
+        }
+        // Metaballs live over the image: their centres within one image size of it, their radii
+        // at most its size. Anything else is a corrupt file, not a cloud.
+        const float lo[3] = {-float(m.width), -float(m.height), -extent};
+        const float hi[3] = {2.0f * float(m.width), 2.0f * float(m.height), extent};
+        for (int k = 0; k < 3; ++k)
+            if (!(ball.center[k] >= lo[k] && ball.center[k] <= hi[k]))
+                throw fileError(name, fmt::format("'{}center' [{}, {}, {}] is far outside the {}x{} image", where,
+                                                  ball.center[0], ball.center[1], ball.center[2], m.width, m.height));
+        ball.radius = float(r.number(b, "radius", where));
+        ball.density = float(r.number(b, "density", where));
+        if (!(ball.radius > 0 && ball.radius <= extent))
+            throw fileError(name, fmt::format("'{}radius' is {}; it must be > 0 and at most the image's size {}", where,
+                                              ball.radius, extent));
+        if (!(ball.density >= 0 && std::isfinite(ball.density)))
+            throw fileError(name, fmt::format("'{}density' is {}; it must be finite and >= 0", where, ball.density));
+        m.metaballs.push_back(ball);
+    }
+    return m;
+}
+
+}  // namespace
+
+std::vector<Metaball> wrappedMetaballs(const CloudModel& model) {
+    std::vector<Metaball> out = model.metaballs;
+    if (!model.projection.wraps()) return out;
+    const float w = float(model.width);
+    for (const Metaball& m : model.metaballs) {
+        if (m.center[0] - m.radius < 0) out.push_back({{m.center[0] + w, m.center[1], m.center[2]}, m.radius, m.density});
+        if (m.center[0] + m.radius > w) out.push_back({{m.center[0] - w, m.center[1], m.center[2]}, m.radius, m.density});
+    }
+    return out;
+}
+
+void writeModel(std::ostream& out, const CloudModel& model) {
+    out << toJson(model).dump(1) << '\n';
+}
+
+void writeModel(const std::string& path, const CloudModel& model) {
+    std::ostringstream ss;
+    writeModel(ss, model);
+    writeFileAtomic(path, ss.str());
+}
+
+CloudModel readModel(std::istream& in, const std::string& name) {
+    json j;
+    try {
+        j = json::parse(in);
+    } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers such as 1e999
+        std::string what = e.what();
+        // nlohmann prefixes "[json.exception.parse_error.101] parse error at ..."; keep the rest.
+        size_t pos = what.find("] ");
+        throw fileError(name, "not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos + 2)));
+    }
+    return fromJson(j, name);
+}
+
+CloudModel readModel(const std::string& path) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    // The parsed JSON tree takes about 6 times the text (measured on fitted models, README).
+    if (!ec) requireMemory(fmt::format("reading {} ({})", path, formatBytes(size)), uint64_t(size) * 6 + (1 << 20));
+    std::string text = readFile(path);
+    if (text.empty()) throw fileError(path, "file is empty");
+    std::istringstream in(text);
+    return readModel(in, path);
+}
+
+}  // namespace nephele

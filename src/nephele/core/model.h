@@ -1,0 +1,64 @@
+// model.h: the cloud model and its JSON file (the contract in DESIGN.md, "The model file").
+#pragma once
+
+#include "nephele/core/geo.h"
+#include "nephele/core/metaball.h"
+
+#include <cstdint>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace nephele {
+
+// How the fitted image is synthesized (Eq. 6): I = kappa1 * Ib + gain * sum_k q_k F(b_k, R_k).
+struct Synthesis {
+    float kappa1 = 1.0f;  // attenuation of the background, kappa_1
+    float gain = 1.0f;    // I_sun * beta(phi) * kappa_2
+    // The background Ib: a constant value, or a grey image (path relative to the model file).
+    std::optional<float> backgroundValue;
+    std::string backgroundImage;
+};
+
+// Where the model came from; informative, not needed to rebuild Eq. 6.
+struct ModelSource {
+    std::string image;     // the fitted file as given to nephele
+    std::string method;    // "paper" or "refined"
+    float threshold = 0;   // cloud/background split used
+};
+
+struct CloudModel {
+    int width = 0;                // source image size in pixels
+    int height = 0;
+    double pixelSizeKm = 1.0;     // world kilometres per pixel
+    float baseHeight = 0.0f;      // base plane of Sect. 3.2, pixels above the ground
+    float verticalScale = 1.0f;   // a metaball is a spheroid with vertical semi-axis scale * R
+    Synthesis synthesis;
+    ModelSource source;
+    MapProjection projection;
+    std::vector<Metaball> metaballs;
+
+    // The period of x in pixels on a map that wraps, 0 otherwise (as wrapX and wrapDx take it).
+    int wrapWidth() const { return projection.wraps() ? width : 0; }
+};
+
+// The metaballs, plus, for a map that wraps, a copy shifted by -width or +width of each one whose
+// footprint crosses the right or left edge: the set whose footprints cover [0, width) exactly as
+// the periodic field does.
+std::vector<Metaball> wrappedMetaballs(const CloudModel& model);
+
+inline constexpr const char* kModelFormat = "nephele.clouds";
+inline constexpr int kModelVersion = 1;
+// Models of larger images are refused as corrupt (a 21,696 x 21,696 full disk has 4.7e8 pixels).
+inline constexpr int64_t kMaxModelPixels = int64_t(1) << 31;
+
+// Writes the model as JSON, atomically. Throws Error naming path.
+void writeModel(const std::string& path, const CloudModel& model);
+void writeModel(std::ostream& out, const CloudModel& model);
+
+// Reads and validates a model file. Throws Error naming path and the bad key.
+CloudModel readModel(const std::string& path);
+CloudModel readModel(std::istream& in, const std::string& name);
+
+}  // namespace nephele

@@ -1,0 +1,81 @@
+// volume.h: the cloud as a voxel lattice in world kilometres, the acceleration structure of
+// the renderer: Eq. 1's density sampled on nodes, the optical depth toward the sun on the same
+// nodes, and a coarse grid of block maxima for skipping empty space.
+#pragma once
+
+#include "nephele/core/model.h"
+#include "nephele/util/vec3.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace nephele {
+
+// Values on the nodes origin + (i, j, k) * voxel, read back by trilinear interpolation.
+struct Lattice {
+    int nx = 0, ny = 0, nz = 0;
+    Vec3 origin;  // z = 0 is the ground
+    Vec3 voxel;   // node spacing, km
+    std::vector<float> values;
+
+    size_t index(int i, int j, int k) const { return (size_t(k) * size_t(ny) + size_t(j)) * size_t(nx) + size_t(i); }
+    // Trilinear value at p; 0 outside the lattice (no cloud there).
+    float sample(Vec3 p) const;
+    // Bilinear value at (x, y) on node level k; 0 outside.
+    float sampleLevel(float x, float y, int k) const;
+    Vec3 upper() const { return origin + Vec3{voxel.x * float(nx - 1), voxel.y * float(ny - 1), voxel.z * float(nz - 1)}; }
+};
+
+struct VolumeOptions {
+    float voxelKm = 0;        // horizontal node spacing; 0: the model's pixel size
+    float voxelZKm = 0;       // vertical node spacing; 0: from the thinnest common metaballs
+    int64_t maxNodes = 24'000'000;  // spacing grows until the lattice fits
+};
+
+// World position (km) of a metaball's centre, and its horizontal and vertical semi-axes (km).
+struct WorldBall {
+    Vec3 center;
+    float radiusKm, halfHeightKm, density;
+};
+std::vector<WorldBall> worldBalls(const CloudModel& model);
+// Eq. 1 with spheroids, summed over every metaball (the exact density, for references).
+float exactDensity(const std::vector<WorldBall>& balls, Vec3 p);
+
+// The node spacing (horizontal, vertical) buildDensityLattice uses for model; fix it in
+// options to keep one spacing across the frames of an animation.
+struct Spacing {
+    float horizontal, vertical;
+};
+Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options);
+
+// The lattice of density over [0, W] x [0, H] x [0, top] (and beyond where metaballs reach).
+Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options);
+
+// Optical depth c * integral of density from a point toward the sun (Eq. 5's tau(s)), stored
+// on a lattice sheared along the sun: node (i, j, k) lies on the sun ray through ground point
+// (u0 + i h, v0 + j h) at height k hz. Each ray is summed once from the top down (trapezoid
+// rule, one bilinear density sample a level), so a lookup interpolates only once and shadows
+// keep their edges, unlike a level-by-level sweep that re-interpolates and blurs.
+struct SunDepth {
+    Lattice sheared;  // x, y of its nodes are the ground point (u, v) of each sun ray
+    float shearX = 0, shearY = 0;  // sunDir.xy / sunDir.z
+
+    float at(Vec3 p) const { return sheared.sample({p.x - p.z * shearX, p.y - p.z * shearY, p.z}); }
+    float atGround(float x, float y) const { return sheared.sampleLevel(x, y, 0); }
+};
+SunDepth buildSunDepth(const Lattice& density, Vec3 sunDir, float extinction);
+
+// Maxima of blocks of 4 x 4 x 4 cells (nodes shared with neighbours included).
+struct MacroGrid {
+    int bx = 0, by = 0, bz = 0;
+    static constexpr int kBlock = 4;
+    std::vector<float> maxValue;
+    float at(int i, int j, int k) const { return maxValue[(size_t(k) * size_t(by) + size_t(j)) * size_t(bx) + size_t(i)]; }
+};
+MacroGrid buildMacroGrid(const Lattice& density);
+
+// The largest vertical integral of density (km x density units) over the model's pixels:
+// the optical depth of the densest column is extinction times this.
+double maxColumnIntegral(const CloudModel& model);
+
+}  // namespace nephele

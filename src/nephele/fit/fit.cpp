@@ -1,0 +1,331 @@
+#include "nephele/fit/fit.h"
+
+#include "nephele/io/background_file.h"
+#include "nephele/io/png.h"
+
+#include "nephele/fit/classify.h"
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+#include "nephele/core/geo.h"
+#include "nephele/util/limits.h"
+#include "nephele/fit/paper_fit.h"
+#include "nephele/fit/refined_fit.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+namespace nephele {
+
+namespace fs = std::filesystem;
+
+const char* toString(FitMethod method) {
+    switch (method) {
+        case FitMethod::paper: return "paper";
+        case FitMethod::refined: return "refined";
+        case FitMethod::mp: return "mp";
+    }
+    return "?";
+}
+
+FitMethod parseFitMethod(const std::string& name) {
+    for (FitMethod m : kFitMethods)
+        if (name == toString(m)) return m;
+    throw Error(fmt::format("unknown fit method '{}': expected paper, refined or mp", name));
+}
+
+FitInputs loadFitInputs(const FitInputSpec& spec) {
+    FitInputs in;
+    in.imageName = spec.image;
+    std::optional<Image> temperatures;
+    GeoInfo irGeo;
+    if (spec.heights == HeightsMode::ir) {
+        const std::string& irPath = spec.ir.empty() ? spec.image : spec.ir;
+        PhysicalBand band = loadPhysicalBand(irPath, spec.load);
+        irGeo = band.geo;
+        temperatures = brightnessTemperatureC(band, irPath, spec.infrared);
+    }
+    if (spec.heights == HeightsMode::ir && spec.ir.empty()) {
+        in.target = intensityFromTemperature(*temperatures, spec.infrared);
+        in.target.geo = irGeo;  // the image is the IR band itself
+    } else {
+        in.target = loadImage(spec.image, spec.load);
+    }
+    if (temperatures) {
+        if (temperatures->width != in.target.width || temperatures->height != in.target.height)
+            throw fileError(spec.ir, fmt::format("is {}x{} pixels but {} is {}x{}", temperatures->width, temperatures->height,
+                                                 spec.image, in.target.width, in.target.height));
+        in.surfaceTemperatureC = surfaceTemperatureC(*temperatures, spec.infrared);
+        in.cloudTopsKm = cloudTopHeightsKm(*temperatures, in.surfaceTemperatureC, spec.infrared);
+    }
+    if (!spec.mask.empty()) {
+        in.maskName = spec.mask;
+        applyMask(in.target, loadImage(spec.mask, spec.load), spec.mask);
+    }
+    if (!spec.background.empty()) {
+        in.backgroundName = spec.background;
+        LoadOptions bgLoad = spec.load;
+        bgLoad.resampleTo = std::pair{in.target.width, in.target.height};
+        Image bg = loadImage(spec.background, bgLoad);
+        // The model stores Ib as a 16-bit PNG: fit against exactly the values a reader gets.
+        for (float& v : bg.pixels) v = quantize16(v);
+        in.background = std::move(bg);
+    }
+    if (spec.pixelSizeKm) {
+        if (!(*spec.pixelSizeKm > 0)) throw Error(fmt::format("--pixel-size must be > 0, got {}", *spec.pixelSizeKm));
+        in.pixelSizeKm = *spec.pixelSizeKm;
+        in.pixelSizeSource = "--pixel-size";
+    } else if (in.target.geo.pixelSizeKm) {
+        in.pixelSizeKm = *in.target.geo.pixelSizeKm;
+        in.pixelSizeSource = in.target.geo.source;
+    } else {
+        in.pixelSizeKm = kDefaultPixelSizeKm;
+        in.pixelSizeSource = fmt::format("default ({} km; the file has no georeferencing: give --pixel-size)", kDefaultPixelSizeKm);
+    }
+    in.projection = spec.projection;
+    if (spec.projection.wraps()) {
+        if (std::abs(in.target.width - 2 * in.target.height) > 1)
+            throw fileError(spec.image, fmt::format("is {}x{} pixels; an equirectangular whole-Earth map is 2:1 (360 x 180 degrees)",
+                                                    in.target.width, in.target.height));
+        if (spec.pixelSizeKm) throw Error("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
+        in.pixelSizeKm = mapPixelSizeKm(in.target.width);
+        in.pixelSizeSource = "equirectangular whole-Earth map (2 pi x 6371 km / width)";
+    }
+    return in;
+}
+
+namespace {
+
+FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
+    const int W = inputs.target.width;
+    // Wide enough for the largest footprint and a Gauss-Newton move of the centre.
+    const int pad = std::min(W, int(std::ceil(options.maxRadius)) + 6);
+    FitInputs padded;
+    padded.target = wrapColumns(inputs.target, pad);
+    if (inputs.background) padded.background = wrapColumns(*inputs.background, pad);
+    if (inputs.cloudTopsKm) padded.cloudTopsKm = wrapColumns(*inputs.cloudTopsKm, pad);
+    padded.imageName = inputs.imageName;
+    padded.pixelSizeKm = inputs.pixelSizeKm;
+    FitOptions o = options;
+    o.maxMetaballs = int(std::lround(double(options.maxMetaballs) * double(W + 2 * pad) / double(W)));
+    FitResult r = fitMetaballs(padded, o);  // the same pixel size and R*: the same default heights
+
+    // Back to the map: the metaballs centred on it, in their order.
+    CloudModel& m = r.model;
+    std::vector<Metaball> kept;
+    for (Metaball b : m.metaballs) {
+        b.center[0] -= float(pad);
+        if (b.center[0] >= 0 && b.center[0] < float(W)) kept.push_back(b);
+    }
+    r.deletedMetaballs += int(m.metaballs.size() - kept.size());
+    m.metaballs = std::move(kept);
+    m.width = W;
+    m.projection = inputs.projection;
+    std::vector<float> background =
+        inputs.background ? inputs.background->pixels : std::vector<float>(inputs.target.size(), m.synthesis.backgroundValue.value_or(0.0f));
+    r.synthesized = synthesize(m, background);
+    r.error = measureError(inputs.target, r.synthesized);
+    r.validPixels = inputs.target.validCount();
+    const std::vector<uint8_t> cloud = classifyClouds(inputs.target, r.threshold);
+    r.cloudPixels = size_t(std::count(cloud.begin(), cloud.end(), uint8_t(1)));
+    return r;
+}
+
+}  // namespace
+
+FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
+    const auto start = std::chrono::steady_clock::now();
+    if (inputs.projection.wraps()) {
+        FitResult r = fitWrapped(inputs, requested);
+        r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return r;
+    }
+    FitOptions options = requested;
+    if (!options.baseHeight) options.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
+    if (!options.verticalScale)
+        options.verticalScale = float(std::min(1.0, kDefaultMaxHalfThicknessKm / (options.maxRadius * inputs.pixelSizeKm)));
+    const Image& target = inputs.target;
+    // Measured peak: 29 bytes a pixel at 5500 x 5500 with 402,850 metaballs (README); with margin.
+    requireMemory(fmt::format("fitting {} ({} x {} pixels, up to {} metaballs)", inputs.imageName, target.width,
+                              target.height, options.maxMetaballs),
+                  uint64_t(target.size()) * 36 + uint64_t(std::max(0, options.maxMetaballs)) * 256);
+    FitResult result;
+    result.validPixels = target.validCount();
+
+    // Step 1: classify cloud and background.
+    result.thresholdEstimated = !options.threshold;
+    result.threshold = options.threshold ? *options.threshold : estimateThreshold(target);
+    std::vector<uint8_t> cloud = classifyClouds(target, result.threshold);
+    result.cloudPixels = size_t(std::count(cloud.begin(), cloud.end(), uint8_t(1)));
+
+    // The background Ib: the given image, the given constant, or the median of clear pixels.
+    CloudModel& model = result.model;
+    model.width = target.width;
+    model.height = target.height;
+    model.pixelSizeKm = inputs.pixelSizeKm;
+    model.baseHeight = *options.baseHeight;
+    model.verticalScale = *options.verticalScale;
+    model.source = {inputs.imageName, toString(options.method), result.threshold};
+    std::vector<float> background;
+    if (inputs.background) {
+        background = inputs.background->pixels;
+    } else {
+        result.backgroundEstimated = !options.backgroundValue;
+        float value = options.backgroundValue ? *options.backgroundValue : estimateBackgroundValue(target, result.threshold);
+        result.backgroundValue = value;
+        model.synthesis.backgroundValue = value;
+        background.assign(target.size(), value);
+    }
+    std::vector<float> base(background.size());
+    for (size_t i = 0; i < base.size(); ++i) base[i] = model.synthesis.kappa1 * background[i];
+
+    if (result.cloudPixels == 0)
+        spdlog::warn("{}: no pixel is brighter than the threshold {:.4f}; the model has no metaballs",
+                     inputs.imageName, result.threshold);
+    GreedyOutcome fitted;
+    switch (options.method) {
+        case FitMethod::paper: fitted = fitPaper(target, base, cloud, model.synthesis.gain, options); break;
+        case FitMethod::refined: fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {}); break;
+        case FitMethod::mp:
+            fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {false, false, 1});
+            break;
+    }
+    model.metaballs = std::move(fitted.metaballs);
+    result.deletedMetaballs = fitted.deleted;
+    if (inputs.cloudTopsKm) placeAtCloudTops(model, *inputs.cloudTopsKm);
+
+    // Measure on Eq. 6 rebuilt from the model, as any reader of the model file would.
+    result.synthesized = synthesize(model, background);
+    result.error = measureError(target, result.synthesized);
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
+    nlohmann::json background;
+    if (r.backgroundValue)
+        background = {{"value", *r.backgroundValue}, {"estimated", r.backgroundEstimated}};
+    else
+        background = {{"image", r.model.synthesis.backgroundImage}, {"source", in.backgroundName}};
+    return {
+        {"image", in.imageName},
+        {"mask", in.maskName},
+        {"width", r.model.width},
+        {"height", r.model.height},
+        {"metaballs", r.model.metaballs.size()},
+        {"mse", r.error.mse},
+        {"psnr_db", r.error.psnrDb},
+        {"seconds", r.seconds},
+        {"method", r.model.source.method},
+        {"threshold", r.threshold},
+        {"threshold_estimated", r.thresholdEstimated},
+        {"background", background},
+        {"pixels_counted", r.error.pixels},
+        {"pixels_masked", r.model.width * size_t(r.model.height) - r.validPixels},
+        {"cloud_pixels", r.cloudPixels},
+        {"deleted_metaballs", r.deletedMetaballs},
+        {"pixel_size_km", r.model.pixelSizeKm},
+        {"pixel_size_source", in.pixelSizeSource},
+        {"conversion", in.target.conversion},
+        {"heights", in.cloudTopsKm ? nlohmann::json{{"mode", "ir"}, {"surface_temperature_c", in.surfaceTemperatureC},
+                                                     {"rule", in.cloudTopsKm->conversion}}
+                                   : nlohmann::json{{"mode", "base"}, {"base_height_px", r.model.baseHeight}}},
+    };
+}
+
+std::vector<uint8_t> residualRgb(const Image& target, std::span<const float> synthesized, float scale) {
+    std::vector<uint8_t> rgb(target.size() * 3);
+    for (size_t i = 0; i < target.size(); ++i) {
+        uint8_t* p = &rgb[3 * i];
+        if (!target.valid[i]) {
+            p[0] = p[1] = p[2] = 40;
+            continue;
+        }
+        float t = std::clamp((target.pixels[i] - synthesized[i]) / scale, -1.0f, 1.0f);
+        // White at zero, red for positive (under-fit), blue for negative (over-fit).
+        uint8_t fade = uint8_t(std::lround(255.0f * (1.0f - std::abs(t))));
+        p[0] = t >= 0 ? 255 : fade;
+        p[1] = fade;
+        p[2] = t <= 0 ? 255 : fade;
+    }
+    return rgb;
+}
+
+
+std::string sequenceModelPath(const std::string& outDir, const std::string& image) {
+    return (fs::path(outDir) / (fs::path(fileOfImageName(image)).stem().string() + ".model.json")).string();
+}
+
+bool isModelFile(const std::string& input) { return hasExtension(input, ".json"); }
+
+SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInputSpec& spec, const FitOptions& options,
+                           const std::string& outDir,
+                           const std::function<void(const std::string& input, const FitResult& result)>& fitted) {
+    SequenceModels out;
+    for (const std::string& input : inputs) {
+        if (isModelFile(input)) {
+            out.models.push_back(readModel(input));
+            out.paths.push_back(input);
+            continue;
+        }
+        FitInputSpec s = spec;
+        s.image = input;
+        FitInputs in = loadFitInputs(s);
+        FitResult r = fitMetaballs(in, options);
+        if (fitted) fitted(input, r);
+        const std::string path = sequenceModelPath(outDir, input);
+        writeFitOutputs(r, in, {path, "", "", ""});
+        out.models.push_back(std::move(r.model));
+        out.paths.push_back(path);
+    }
+    return out;
+}
+
+std::vector<FileRole> fitInputFiles(const FitInputSpec& spec) {
+    return {{fileOfImageName(spec.image), "image"},
+            {fileOfImageName(spec.ir), "infrared image (--ir)"},
+            {fileOfImageName(spec.mask), "mask"},
+            {fileOfImageName(spec.background), "background"}};
+}
+
+std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInputSpec& spec) {
+    std::vector<FileRole> out{{paths.model, "model"}};
+    if (!spec.background.empty()) out.push_back({backgroundFileFor(paths.model), "model's background image"});
+    out.push_back({paths.report, "report"});
+    out.push_back({paths.synth, "synthesized image"});
+    out.push_back({paths.residual, "residual image"});
+    return out;
+}
+
+void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std::vector<FileRole> extraOutputs) {
+    if (paths.model.empty()) throw Error("no model path given (-o MODEL.json)");
+    std::vector<FileRole> outputs = fitOutputFiles(paths, spec);
+    outputs.insert(outputs.end(), extraOutputs.begin(), extraOutputs.end());
+    refuseOverwrite(fitInputFiles(spec), outputs);
+    for (const std::string* p : {&paths.model, &paths.report, &paths.synth, &paths.residual})
+        if (!p->empty()) checkOutputPath(*p);
+}
+
+void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutputPaths& paths) {
+    if (inputs.background) {
+        std::string bgPath = backgroundFileFor(paths.model);
+        writePng16(bgPath, *inputs.background);
+        result.model.synthesis.backgroundImage = fs::path(bgPath).filename().string();
+    }
+    writeModel(paths.model, result.model);
+    if (!paths.report.empty()) writeFileAtomic(paths.report, fitReport(result, inputs).dump(2) + "\n");
+    if (!paths.synth.empty()) {
+        Image synth = makeImage(inputs.target.width, inputs.target.height);
+        synth.pixels = result.synthesized;
+        writePng(paths.synth, synth);
+    }
+    if (!paths.residual.empty())
+        writePngRgb(paths.residual, inputs.target.width, inputs.target.height, residualRgb(inputs.target, result.synthesized));
+}
+
+}  // namespace nephele

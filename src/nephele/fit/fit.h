@@ -1,0 +1,120 @@
+// fit.h: fitting metaballs to a satellite image (Sect. 2-3): inputs, options, the fit itself,
+// and its outputs (model, report, synthesized and residual images).
+#pragma once
+
+#include "nephele/core/image.h"
+#include "nephele/core/model.h"
+#include "nephele/core/synthesis.h"
+#include "nephele/fit/fit_options.h"
+#include "nephele/fit/heights.h"
+#include "nephele/io/image_io.h"
+#include "nephele/util/file_io.h"
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace nephele {
+
+// Where metaball centres go in height: the base plane and the surfaces of Sect. 3.2, or the
+// cloud tops of an infrared brightness temperature (the centre's top at the pixel's top).
+enum class HeightsMode { base, ir };
+
+// What to read for a fit.
+struct FitInputSpec {
+    HeightsMode heights = HeightsMode::base;
+    // With ir heights: the brightness temperatures; empty: the image itself is calibrated IR,
+    // fitted with the infrared rule (cold = bright). Otherwise the image is fitted as it is.
+    std::string ir;
+    InfraredOptions infrared;
+    std::string image;                     // the satellite image (any GDAL raster name)
+    std::string mask;                      // optional: non-zero pixels are ignored (--mask)
+    std::string background;                // optional: a cloud-free image, resampled to fit
+    std::optional<double> pixelSizeKm;     // --pixel-size; overrides the file's georeferencing
+    LoadOptions load;
+    MapProjection projection;              // equirectangular: a whole-Earth map (--projection)
+};
+
+inline constexpr double kDefaultPixelSizeKm = 1.0;  // when neither the file nor the user says
+inline constexpr double kDefaultBaseKm = 2.0;       // default base plane: a typical cloud base
+inline constexpr double kDefaultMaxHalfThicknessKm = 6.0;  // default vertical semi-axis at R*
+
+struct FitInputs {
+    Image target;                          // intensities and valid mask (alpha, NoData, --mask)
+    std::optional<Image> background;       // Ib at the target's size, quantised to 16 bits
+    std::string imageName, maskName, backgroundName;
+    double pixelSizeKm = kDefaultPixelSizeKm;
+    std::string pixelSizeSource;           // "--pixel-size", the georeferencing, or "default"
+    std::optional<Image> cloudTopsKm;      // ir heights: cloud-top height per pixel
+    double surfaceTemperatureC = 0;        // ir heights: the T_surface used
+    MapProjection projection;              // equirectangular maps wrap across their edges
+};
+
+// Loads and checks the image, mask and background. Throws Error naming the file.
+FitInputs loadFitInputs(const FitInputSpec& spec);
+
+struct FitResult {
+    CloudModel model;
+    std::vector<float> synthesized;        // Eq. 6 rebuilt from the final model
+    ErrorStats error;                      // Eq. 2 over the valid pixels
+    float threshold = 0;
+    bool thresholdEstimated = false;
+    std::optional<float> backgroundValue;  // set when Ib is a constant
+    bool backgroundEstimated = false;
+    size_t cloudPixels = 0;
+    size_t validPixels = 0;
+    int deletedMetaballs = 0;              // candidates whose search ended at density 0
+    double seconds = 0;
+};
+
+// Fits metaballs to inputs.target with the chosen method. Never throws for an image with no
+// cloud pixel: the model then has no metaballs. A map that wraps (equirectangular) is fitted
+// with columns from the other edge added on both sides, so footprints cross the edges as the
+// periodic field of the model does; metaballs whose centres fall outside the map are dropped.
+FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& options);
+
+// The --report contents: width, height, metaballs, mse, psnr_db, seconds, method, threshold,
+// background, and more.
+nlohmann::json fitReport(const FitResult& result, const FitInputs& inputs);
+
+struct FitOutputPaths {
+    std::string model;     // the model file; its background image goes beside it
+    std::string report;    // optional
+    std::string synth;     // optional: synthesized image (Eq. 6) as PNG
+    std::string residual;  // optional: signed residual as a diverging RGB PNG
+};
+
+// The files a fit reads (image, IR, mask, background) and writes (model, the background image
+// written beside it, report, synthesized and residual images), named for refuseOverwrite.
+std::vector<FileRole> fitInputFiles(const FitInputSpec& spec);
+std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInputSpec& spec);
+
+// Call before fitting: throws Error for an output path that cannot be written, and UsageError
+// (refuseOverwrite) for an output that is one of the inputs or another output. extraOutputs:
+// what the caller writes besides (the CLI's --plot), checked with the others.
+void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std::vector<FileRole> extraOutputs = {});
+// Writes every output named in paths, each atomically. Sets the model's background image name.
+void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutputPaths& paths);
+
+// A sequence for an animation: each image fitted with the same spec (its image replaced) and
+// options into outDir/NAME.model.json (sequenceModelPath), with its background image beside it;
+// inputs ending in .json are model files and are read instead. fitted(input, result) is called
+// after each fit. Throws Error naming the file.
+struct SequenceModels {
+    std::vector<CloudModel> models;
+    std::vector<std::string> paths;  // where each model's file is (its background is relative to it)
+};
+std::string sequenceModelPath(const std::string& outDir, const std::string& image);
+bool isModelFile(const std::string& input);
+SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInputSpec& spec, const FitOptions& options,
+                           const std::string& outDir,
+                           const std::function<void(const std::string& input, const FitResult& result)>& fitted = {});
+
+// Signed residual target - synthesized as RGB: red where the image is brighter than the fit,
+// blue where darker, full colour at |r| >= scale; masked pixels dark grey.
+std::vector<uint8_t> residualRgb(const Image& target, std::span<const float> synthesized, float scale = 0.25f);
+
+}  // namespace nephele

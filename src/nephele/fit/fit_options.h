@@ -1,0 +1,46 @@
+// fit_options.h: what a fit is asked to do (method, threshold, budget, the search's steps)
+// and the progress it reports; below fit.h and the methods (paper_fit, refined_fit) alike.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+
+namespace nephele {
+
+// paper: the search of Sect. 3.3; refined: nephele's fit (docs/fitting.md); mp: matching
+// pursuit with exact densities and a final NNLS refit, the baseline refined is measured against.
+enum class FitMethod { paper, refined, mp };
+inline constexpr FitMethod kFitMethods[] = {FitMethod::refined, FitMethod::paper, FitMethod::mp};
+const char* toString(FitMethod method);
+// Parses "paper", "refined" or "mp"; throws Error otherwise.
+FitMethod parseFitMethod(const std::string& name);
+
+struct FitProgress {
+    int metaballs = 0;
+    double mse = 0;
+    double seconds = 0;
+};
+
+struct FitOptions {
+    FitMethod method = FitMethod::refined;
+    std::optional<float> threshold;        // cloud if intensity > threshold; default: Otsu
+    std::optional<float> backgroundValue;  // constant Ib when there is no background image; default: estimated
+    double tolerance = 1e-4;               // stop when MSE < tolerance (Eq. 2)
+    int maxMetaballs = 10000;              // stop at this many metaballs
+    float maxRadius = 32;                  // R*, pixels
+    float initialRadius = 1;               // delta, pixels (Sect. 3.3)
+    float radiusStep = 1;                  // d, pixels
+    std::optional<float> densityStep;      // w (paper only); default: each metaball's initial density / 256
+    // Base plane, pixels above the ground (Sect. 3.2); default kDefaultBaseKm / pixel size.
+    std::optional<float> baseHeight;
+    // Vertical semi-axis / radius, recorded in the model; default: a metaball of radius R* is
+    // kDefaultMaxHalfThicknessKm thick above and below its centre (at most 1).
+    std::optional<float> verticalScale;
+    std::function<void(const FitProgress&)> progress;  // called after each metaball
+    // For tests of determinism: the parallel sweeps of `refined` and `mp` run the tiles of each
+    // colour last to first. The model must not change (docs/reliability.md, "Determinism").
+    bool reverseTileOrder = false;
+};
+
+}  // namespace nephele

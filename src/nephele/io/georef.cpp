@@ -1,0 +1,91 @@
+#include "nephele/io/georef.h"
+
+#include "nephele/core/geo.h"
+#include "nephele/io/gdal_session.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include <fmt/format.h>
+#include <gdal_priv.h>
+#include <ogr_spatialref.h>
+
+namespace nephele {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+}  // namespace
+
+GeoInfo geoFromTransform(GDALDataset& ds) {
+    GeoInfo geo;
+    double gt[6];
+    if (ds.GetGeoTransform(gt) != CE_None) return geo;
+    if (gt[0] == 0 && gt[1] == 1 && gt[2] == 0 && gt[3] == 0 && gt[4] == 0 && gt[5] == 1) return geo;
+    const OGRSpatialReference* srs = ds.GetSpatialRef();
+    if (!srs) return geo;
+    double sx = std::hypot(gt[1], gt[4]), sy = std::hypot(gt[2], gt[5]);
+    const char* auth = srs->GetAuthorityName(nullptr);
+    const char* code = srs->GetAuthorityCode(nullptr);
+    std::string crs = auth && code ? fmt::format("{}:{}", auth, code) : std::string(srs->GetName() ? srs->GetName() : "CRS");
+    if (srs->IsGeographic()) {
+        // Degrees to km on the sphere, at the image centre's latitude.
+        double lat = gt[3] + gt[5] * ds.GetRasterYSize() / 2.0 + gt[4] * ds.GetRasterXSize() / 2.0;
+        double kmPerDeg = kPi / 180.0 * kEarthRadiusKm;
+        double dx = sx * kmPerDeg * std::cos(lat * kPi / 180.0), dy = sy * kmPerDeg;
+        geo.pixelSizeKm = 0.5 * (dx + dy);
+        geo.source = fmt::format("{} geotransform: {:.6g} deg/px at latitude {:.2f} ({:.3f} x {:.3f} km)",
+                                 crs, sx, lat, dx, dy);
+    } else if (srs->IsProjected()) {
+        double metres = srs->GetLinearUnits();
+        double dx = sx * metres / 1000.0, dy = sy * metres / 1000.0;
+        geo.pixelSizeKm = 0.5 * (dx + dy);
+        geo.source = fmt::format("{} geotransform: {:.3f} x {:.3f} km", crs, dx, dy);
+    }
+    return geo;
+}
+
+GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int height) {
+    GeoInfo geo;
+    if (gdalName.rfind("NETCDF:", 0) != 0) return geo;
+    std::string file = fileOfImageName(gdalName);
+    auto readVar = [&](const char* var) -> std::vector<double> {
+        std::string name = fmt::format("NETCDF:\"{}\":{}", file, var);
+        gdal::DatasetPtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+        if (!ds || ds->GetRasterXSize() != width || ds->GetRasterYSize() != height || ds->GetRasterCount() < 1)
+            return {};
+        std::vector<double> v(size_t(width) * height);
+        if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, width, height, v.data(), width, height, GDT_Float64, 0, 0) != CE_None)
+            return {};
+        return v;
+    };
+    gdal::ErrorCapture quiet;
+    for (auto [latName, lonName] : {std::pair{"latitude", "longitude"}, std::pair{"lat", "lon"}}) {
+        std::vector<double> lat = readVar(latName), lon = readVar(lonName);
+        if (lat.empty() || lon.empty()) continue;
+        // Median spacing between neighbouring pixels with finite coordinates.
+        std::vector<double> dx, dy;
+        auto ok = [&](size_t i) { return std::isfinite(lat[i]) && std::isfinite(lon[i]) && std::abs(lat[i]) <= 90; };
+        for (int y = 0; y + 1 < height; y += std::max(1, height / 64))
+            for (int x = 0; x + 1 < width; x += std::max(1, width / 64)) {
+                size_t i = size_t(y) * width + x, r = i + 1, d = i + width;
+                if (ok(i) && ok(r)) dx.push_back(greatCircleKm({lat[i], lon[i]}, {lat[r], lon[r]}));
+                if (ok(i) && ok(d)) dy.push_back(greatCircleKm({lat[i], lon[i]}, {lat[d], lon[d]}));
+            }
+        if (dx.empty() || dy.empty()) continue;
+        auto median = [](std::vector<double>& v) {
+            std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+            return v[v.size() / 2];
+        };
+        double mx = median(dx), my = median(dy);
+        geo.pixelSizeKm = 0.5 * (mx + my);
+        geo.source = fmt::format("NetCDF variables {}/{}: median spacing {:.3f} x {:.3f} km", latName, lonName, mx, my);
+        return geo;
+    }
+    return geo;
+}
+
+}  // namespace nephele

@@ -1,0 +1,160 @@
+#include "nephele/io/vdb_export.h"
+
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+#include "nephele/util/limits.h"
+#include "nephele/core/volume.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+
+#include <fmt/format.h>
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Interpolation.h>
+#include <unistd.h>
+
+namespace nephele {
+
+namespace {
+
+void initOpenVdb() {
+    static std::once_flag once;
+    std::call_once(once, [] { openvdb::initialize(); });
+}
+
+// OpenVDB stamps each file with a random UUID (used only to tell files apart in caches). Replace
+// it with one derived from the rest of the file (64-bit FNV-1a, twice), so that the same model
+// and flags give byte-identical files. The header is: magic (8 bytes), file version, library
+// major and minor (4 each), a grid-offsets flag (1), then the UUID as 36 ASCII characters.
+void makeUuidDeterministic(const std::string& file, const std::string& name) {
+    constexpr size_t kAt = 21, kLength = 36;
+    std::string bytes = readFile(file);
+    if (bytes.size() < kAt + kLength || bytes[kAt + 8] != '-') throw fileError(name, "unexpected OpenVDB header");
+    uint64_t h[2] = {0xcbf29ce484222325ull, 0x84222325cbf29ce4ull};
+    for (size_t i = 0; i < bytes.size(); ++i) {
+        if (i >= kAt && i < kAt + kLength) continue;
+        for (uint64_t& v : h) v = (v ^ uint8_t(bytes[i])) * 0x100000001b3ull;
+    }
+    const std::string hex = fmt::format("{:016x}{:016x}", h[0], h[1]);
+    const std::string uuid = hex.substr(0, 8) + "-" + hex.substr(8, 4) + "-" + hex.substr(12, 4) + "-" + hex.substr(16, 4) +
+                             "-" + hex.substr(20, 12);
+    std::FILE* f = std::fopen(file.c_str(), "r+b");
+    bool ok = f && std::fseek(f, long(kAt), SEEK_SET) == 0 && std::fwrite(uuid.data(), 1, kLength, f) == kLength;
+    if (f) ok = std::fclose(f) == 0 && ok;
+    if (!ok) throw fileError(name, "write failed (cannot stamp the file's UUID)");
+}
+
+}  // namespace
+
+VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options) {
+    initOpenVdb();
+    checkOutputPath(path);  // before the work
+    VolumeOptions vo;
+    if (options.voxelKm > 0) {
+        // Keep the default's vertical-to-horizontal ratio.
+        Spacing d = latticeSpacing(model, vo);
+        vo.voxelKm = options.voxelKm;
+        vo.voxelZKm = d.vertical * options.voxelKm / d.horizontal;
+        vo.maxNodes = int64_t(1) << 40;  // the user asked for this size
+    }
+    const Spacing sp = latticeSpacing(model, vo);
+    const double hx = sp.horizontal, hz = sp.vertical;
+
+    openvdb::FloatGrid::Ptr grid = openvdb::FloatGrid::create(0.0f);
+    grid->setName("density");
+    grid->setGridClass(openvdb::GRID_FOG_VOLUME);
+    openvdb::math::Mat4d xform = openvdb::math::Mat4d::identity();
+    xform.preScale(openvdb::math::Vec3d(hx, hx, hz));
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(xform));
+    grid->insertMeta("units", openvdb::StringMetadata("km"));
+    grid->insertMeta("source", openvdb::StringMetadata("nephele (Eq. 1 of Dobashi et al. 1999)"));
+
+    // Memory: at most every voxel of every metaball's box active (leaf nodes hold 4 bytes a
+    // voxel and their masks; 8 with the tree above them), and never more than the whole box.
+    const std::vector<WorldBall> balls = worldBalls(model);
+    double boxVoxels = 0;
+    for (const WorldBall& b : balls)
+        boxVoxels += (2 * b.radiusKm / hx + 2) * (2 * b.radiusKm / hx + 2) * (2 * b.halfHeightKm / hz + 2);
+    requireMemory(fmt::format("the OpenVDB grid of {} metaballs at {:.3g} x {:.3g} x {:.3g} km voxels", balls.size(), hx,
+                              hx, hz),
+                  uint64_t(std::min(boxVoxels * 8.0, 1e19)));
+
+    // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground).
+    auto acc = grid->getAccessor();
+    float maxDensity = 0;
+    for (const WorldBall& b : balls) {
+        const double cy = -b.center.y;
+        const double invR2 = 1.0 / (double(b.radiusKm) * b.radiusKm), invH2 = 1.0 / (double(b.halfHeightKm) * b.halfHeightKm);
+        const int i0 = int(std::floor((b.center.x - b.radiusKm) / hx)), i1 = int(std::ceil((b.center.x + b.radiusKm) / hx));
+        const int j0 = int(std::floor((cy - b.radiusKm) / hx)), j1 = int(std::ceil((cy + b.radiusKm) / hx));
+        const int k0 = std::max(0, int(std::floor((b.center.z - b.halfHeightKm) / hz))),
+                  k1 = int(std::ceil((b.center.z + b.halfHeightKm) / hz));
+        for (int k = k0; k <= k1; ++k) {
+            double dz = k * hz - b.center.z, sz = dz * dz * invH2;
+            if (sz >= 1) continue;
+            for (int j = j0; j <= j1; ++j) {
+                double dy = j * hx - cy, syz = sz + dy * dy * invR2;
+                if (syz >= 1) continue;
+                for (int i = i0; i <= i1; ++i) {
+                    double dx = i * hx - b.center.x, s = syz + dx * dx * invR2;
+                    if (s >= 1) continue;
+                    float v = b.density * fieldFunction(float(s));
+                    if (v <= 0) continue;
+                    openvdb::Coord ijk(i, j, k);
+                    float total = acc.getValue(ijk) + v;
+                    acc.setValue(ijk, total);
+                    maxDensity = std::max(maxDensity, total);
+                }
+            }
+        }
+    }
+
+    VdbExportStats stats;
+    stats.activeVoxels = int64_t(grid->activeVoxelCount());
+    stats.voxelKm = float(hx);
+    stats.voxelZKm = float(hz);
+    stats.maxDensity = maxDensity;
+
+    writeFileAtomicWith(path, ".vdb", [&](const std::string& tmp) {
+        try {
+            openvdb::io::File file(tmp);
+            file.write({grid});
+            file.close();
+        } catch (const std::exception& e) {
+            throw fileError(path, std::string("cannot write the OpenVDB file: ") + e.what());
+        }
+        // io::File does not report failed writes (a full disk leaves a short file and no
+        // error): read the grid back and compare, so a bad file is never renamed into place.
+        try {
+            openvdb::io::File back(tmp);
+            back.open();
+            openvdb::GridBase::Ptr read = back.readGrid("density");
+            back.close();
+            if (!read || read->activeVoxelCount() != grid->activeVoxelCount()) throw std::runtime_error("grid differs");
+        } catch (const std::exception& e) {
+            throw fileError(path, std::string("write failed (the file read back is incomplete; is the disk full?): ") + e.what());
+        }
+        makeUuidDeterministic(tmp, path);
+    });
+    return stats;
+}
+
+float sampleVdb(const std::string& path, double x, double y, double z) {
+    initOpenVdb();
+    try {
+        openvdb::io::File file(path);
+        file.open();
+        openvdb::GridBase::Ptr base = file.readGrid("density");
+        file.close();
+        openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
+        if (!grid) throw fileError(path, "grid 'density' is not a float grid");
+        openvdb::tools::GridSampler<openvdb::FloatGrid, openvdb::tools::BoxSampler> sampler(*grid);
+        return sampler.wsSample(openvdb::Vec3R(x, y, z));
+    } catch (const openvdb::Exception& e) {
+        throw fileError(path, std::string("cannot read the OpenVDB file: ") + e.what());
+    }
+}
+
+}  // namespace nephele

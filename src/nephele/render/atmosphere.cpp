@@ -1,0 +1,120 @@
+#include "nephele/render/atmosphere.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <tbb/parallel_for.h>
+
+namespace nephele {
+
+namespace {
+constexpr float kPi = std::numbers::pi_v<float>;
+
+Vec3 expV(Vec3 v) { return {std::exp(-v.x), std::exp(-v.y), std::exp(-v.z)}; }
+Vec3 mul(Vec3 a, Vec3 b) { return {a.x * b.x, a.y * b.y, a.z * b.z}; }
+}  // namespace
+
+Vec3 Atmosphere::rayleigh(float h) const { return rayleighScattering * std::exp(-std::max(h, 0.0f) / rayleighScaleKm); }
+float Atmosphere::mie(float h) const { return mieScattering * std::exp(-std::max(h, 0.0f) / mieScaleKm); }
+Vec3 Atmosphere::extinction(float h) const {
+    const float ozone = std::max(0.0f, 1.0f - std::abs(h - ozoneCentreKm) / ozoneHalfWidthKm);
+    const float m = mieExtinction * std::exp(-std::max(h, 0.0f) / mieScaleKm);
+    return rayleigh(h) + Vec3{m, m, m} + ozoneAbsorption * ozone;
+}
+
+const Atmosphere& earthAtmosphere() {
+    static const Atmosphere a;
+    return a;
+}
+
+float rayleighPhase(float c) { return 3.0f / (16.0f * kPi) * (1.0f + c * c); }
+float miePhase(float c, float g) {
+    const float g2 = g * g, d = 1.0f + g2 - 2.0f * g * c;
+    return 3.0f / (8.0f * kPi) * (1.0f - g2) * (1.0f + c * c) / ((2.0f + g2) * d * std::sqrt(d));
+}
+
+bool intersectSphere(Vec3 o, Vec3 d, float radius, float& t0, float& t1) {
+    // Solve |o + t d|^2 = r^2 in double: o is thousands of km from the centre.
+    const double b = double(o.x) * d.x + double(o.y) * d.y + double(o.z) * d.z;
+    const double c = double(o.x) * o.x + double(o.y) * o.y + double(o.z) * o.z - double(radius) * radius;
+    const double disc = b * b - c;
+    if (disc < 0) return false;
+    const double s = std::sqrt(disc);
+    t0 = float(-b - s);
+    t1 = float(-b + s);
+    return true;
+}
+
+Vec3 opticalDepthToTop(const Atmosphere& a, float h, float mu, int steps) {
+    const float r = a.groundRadiusKm + h;
+    // Distance to the ground and to the top along mu, from the planet-centred geometry.
+    const double disc = double(r) * r * (double(mu) * mu - 1.0) + double(a.groundRadiusKm) * a.groundRadiusKm;
+    if (mu < 0 && disc >= 0) return {INFINITY, INFINITY, INFINITY};
+    const double top = a.groundRadiusKm + a.topKm;
+    const double length = -double(r) * mu + std::sqrt(std::max(0.0, double(r) * r * (double(mu) * mu - 1.0) + top * top));
+    const double dx = length / steps;
+    Vec3 sum{0, 0, 0};
+    for (int i = 0; i <= steps; ++i) {
+        const double t = i * dx;
+        const double ri = std::sqrt(t * t + 2.0 * r * mu * t + double(r) * r);
+        const float w = (i == 0 || i == steps) ? 0.5f : 1.0f;
+        sum = sum + a.extinction(float(ri - a.groundRadiusKm)) * w;
+    }
+    return sum * float(dx);
+}
+
+// Rows: altitude with u = sqrt(h / top) (finer near the ground); columns: x in [-1, 1] with
+// mu = x |x| (finer near the horizon, where transmittance changes fastest).
+TransmittanceTable::TransmittanceTable(const Atmosphere& a) : atmosphere_(a), table_(size_t(kH) * kMu) {
+    tbb::parallel_for(0, kH, [&](int i) {
+        const float u = float(i) / float(kH - 1), h = u * u * a.topKm;
+        for (int j = 0; j < kMu; ++j) {
+            const float x = -1.0f + 2.0f * float(j) / float(kMu - 1), mu = x * std::abs(x);
+            const Vec3 tau = opticalDepthToTop(a, h, mu, 256);
+            table_[size_t(i) * kMu + size_t(j)] = std::isfinite(tau.x) ? expV(tau) : Vec3{0, 0, 0};
+        }
+    });
+}
+
+Vec3 TransmittanceTable::at(float h, float mu) const {
+    const float u = std::sqrt(std::clamp(h / atmosphere_.topKm, 0.0f, 1.0f)) * float(kH - 1);
+    mu = std::clamp(mu, -1.0f, 1.0f);
+    const float x = (mu >= 0 ? std::sqrt(mu) : -std::sqrt(-mu));
+    const float v = (x + 1.0f) * 0.5f * float(kMu - 1);
+    const int i = std::min(int(u), kH - 2), j = std::min(int(v), kMu - 2);
+    const float fu = u - float(i), fv = v - float(j);
+    auto T = [&](int a, int b) { return table_[size_t(a) * kMu + size_t(b)]; };
+    const Vec3 top = T(i, j) * (1 - fv) + T(i, j + 1) * fv, bottom = T(i + 1, j) * (1 - fv) + T(i + 1, j + 1) * fv;
+    return top * (1 - fu) + bottom * fu;
+}
+
+const TransmittanceTable& earthTransmittance() {
+    static const TransmittanceTable table(earthAtmosphere());
+    return table;
+}
+
+AirLight integrateAir(const TransmittanceTable& table, Vec3 o, Vec3 d, float t0, float t1, Vec3 sun, int steps) {
+    AirLight out;
+    if (!(t1 > t0)) return out;
+    const Atmosphere& a = table.atmosphere();
+    const float cosTheta = dot(d, sun);
+    const float pr = rayleighPhase(cosTheta), pm = miePhase(cosTheta, a.mieG);
+    const float dt = (t1 - t0) / float(steps);
+    Vec3 depth{0, 0, 0};  // optical depth from t0 to the current point
+    for (int i = 0; i < steps; ++i) {
+        const float t = t0 + (float(i) + 0.5f) * dt;
+        const Vec3 p = o + d * t;
+        const float r = length(p), h = r - a.groundRadiusKm;
+        const Vec3 ext = a.extinction(h);
+        const Vec3 half = depth + ext * (0.5f * dt);  // to the sample's midpoint
+        const Vec3 sunT = table.at(h, dot(p, sun) / r);
+        const Vec3 scatter = a.rayleigh(h) * pr + Vec3{1, 1, 1} * (a.mie(h) * pm);
+        out.radiance = out.radiance + mul(mul(expV(half), sunT), scatter) * dt;
+        depth = depth + ext * dt;
+    }
+    out.transmittance = expV(depth);
+    return out;
+}
+
+}  // namespace nephele

@@ -1,0 +1,70 @@
+// atmosphere.h: single scattering of sunlight by air molecules (Rayleigh) and aerosols (Mie) in
+// a spherical atmosphere of exponential density, after Nishita, Sirai, Tadamura and Nakamae 1993
+// ("Display of the Earth taking into account atmospheric scattering"), with the coefficients and
+// the precomputed transmittance of Bruneton and Neyret 2008 / Bruneton 2017. See docs/globe.md.
+#pragma once
+
+#include "nephele/util/vec3.h"
+
+#include <vector>
+
+namespace nephele {
+
+// Coefficients per km at sea level for red, green, blue (680, 550, 440 nm), as in Bruneton 2017.
+struct Atmosphere {
+    Vec3 rayleighScattering{5.802e-3f, 13.558e-3f, 33.1e-3f};
+    float rayleighScaleKm = 8.0f;
+    float mieScattering = 3.996e-3f, mieExtinction = 4.440e-3f;
+    float mieScaleKm = 1.2f, mieG = 0.8f;
+    // Ozone absorbs (a tent of density 1 at 25 km falling to 0 at 10 and 40 km): the blue of twilight.
+    Vec3 ozoneAbsorption{0.650e-3f, 1.881e-3f, 0.085e-3f};
+    float ozoneCentreKm = 25.0f, ozoneHalfWidthKm = 15.0f;
+    float groundRadiusKm = 6371.0f, topKm = 60.0f;
+
+    Vec3 extinction(float heightKm) const;  // per km
+    Vec3 rayleigh(float heightKm) const;    // scattering, per km
+    float mie(float heightKm) const;        // scattering, per km
+};
+
+const Atmosphere& earthAtmosphere();
+
+// Phase functions (per steradian): Rayleigh 3/(16 pi) (1 + c^2); Mie by Cornette and Shanks 1992.
+float rayleighPhase(float cosTheta);
+float miePhase(float cosTheta, float g);
+
+// Optical depth from altitude heightKm along cos(zenith) = mu to the top of the atmosphere, by
+// the trapezoid rule with `steps` steps; infinite where the ray meets the ground. The reference
+// the table is tested against.
+Vec3 opticalDepthToTop(const Atmosphere& atmosphere, float heightKm, float mu, int steps);
+
+// Transmittance to the top of the atmosphere, tabulated over altitude and mu (0 below the
+// horizon: the Earth's shadow). Built once, read with bilinear interpolation.
+class TransmittanceTable {
+public:
+    explicit TransmittanceTable(const Atmosphere& atmosphere);
+    Vec3 at(float heightKm, float mu) const;
+    const Atmosphere& atmosphere() const { return atmosphere_; }
+
+private:
+    static constexpr int kH = 96, kMu = 512;
+    Atmosphere atmosphere_;
+    std::vector<Vec3> table_;
+};
+const TransmittanceTable& earthTransmittance();
+
+// Sunlight (a fraction per channel of the sunlight above the atmosphere) that reaches a point at
+// heightKm with the sun at cos(zenith) = muSun. 0 on the night side.
+inline Vec3 sunlightAt(const TransmittanceTable& table, float heightKm, float muSun) { return table.at(heightKm, muSun); }
+
+// Air light along the segment [t0, t1] of the ray origin + t dir (planet-centred km): the
+// sunlight scattered once toward the origin (radiance per unit solar irradiance) and the
+// transmittance of the segment.
+struct AirLight {
+    Vec3 radiance, transmittance{1, 1, 1};
+};
+AirLight integrateAir(const TransmittanceTable& table, Vec3 origin, Vec3 dir, float t0, float t1, Vec3 sun, int steps);
+
+// Ray-sphere intersection (centre 0): the two distances along dir (unit); false if it misses.
+bool intersectSphere(Vec3 origin, Vec3 dir, float radius, float& t0, float& t1);
+
+}  // namespace nephele

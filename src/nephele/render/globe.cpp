@@ -1,0 +1,325 @@
+#include "nephele/render/globe.h"
+
+#include "nephele/render/atmosphere.h"
+#include "nephele/render/camera.h"
+#include "nephele/render/shading.h"
+#include "nephele/util/error.h"
+#include "nephele/util/interrupt.h"
+#include "nephele/util/limits.h"
+#include "nephele/core/volume.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+#include <tbb/parallel_for.h>
+
+namespace nephele {
+
+namespace {
+
+constexpr float kPiF = std::numbers::pi_v<float>;
+constexpr float kRadToDeg = 180.0f / kPiF;
+
+Vec3 mul(Vec3 a, Vec3 b) { return {a.x * b.x, a.y * b.y, a.z * b.z}; }
+
+// An equirectangular reflectance map, bilinear, wrapping in longitude.
+struct MapSampler {
+    const RgbImage& image;
+    Vec3 mean{0.2f, 0.2f, 0.2f};
+
+    // u, v in [0, 1): fractions of the map's width (from its left edge) and height (from 90 N).
+    Vec3 at(float u, float v) const {
+        if (image.width == 0) return mean;
+        const BilinearTaps t = bilinearTaps(image.width, image.height, u * float(image.width) - 0.5f,
+                                            v * float(image.height) - 0.5f, true);
+        return sampleRgb(image, t);
+    }
+};
+
+// The clouds in map space: density on a lattice over (x, y) = map pixels times the equatorial
+// pixel size (km) and z = height (km), exactly the field of the fitted image (a footprint round
+// in the map is a ground ellipse narrowing as cos(latitude) toward the poles), and the integral
+// of density above each node for the sunlight (the independent-column approximation).
+struct GlobeVolume {
+    Lattice rho, above;
+    // Zonal means (over longitude) of both, per row and level: a map's top and bottom rows are
+    // each one point, the pole, so toward the poles the field is blended into its zonal mean
+    // (from 80 to 88 degrees of latitude) instead of showing the map's columns as a star.
+    // docs/globe.md.
+    Lattice zonalRho, zonalAbove;
+    float widthKm = 0, heightKm = 0, topKm = 0;
+
+    float poleWeight(float y) const {
+        const float lat = std::abs(90.0f - 180.0f * y / heightKm);
+        return std::clamp((lat - 80.0f) / 8.0f, 0.0f, 1.0f);
+    }
+    float density(Vec3 m) const { return blend(rho, zonalRho, m); }
+    float densityAbove(Vec3 m) const { return blend(above, zonalAbove, m); }
+
+private:
+    float blend(const Lattice& field, const Lattice& zonal, Vec3 m) const {
+        const float w = poleWeight(m.y);
+        const float v = w < 1 ? field.sample(m) : 0.0f;
+        // Nearer the pole than 84 degrees, the ring at 84 (the rows nearest the pole hold little).
+        const float ring = 6.0f / 180.0f * heightKm;
+        return w > 0 ? v + w * (zonal.sample({0.5f, std::clamp(m.y, ring, heightKm - ring), m.z}) - v) : v;
+    }
+};
+
+// The zonal mean of field over the nodes with x in [0, widthKm), as a lattice two nodes wide
+// (x = 0 and 1) with field's rows and levels.
+Lattice zonalMean(const Lattice& field, float widthKm) {
+    Lattice z;
+    z.nx = 2;
+    z.ny = field.ny;
+    z.nz = field.nz;
+    z.origin = {0.0f, field.origin.y, field.origin.z};
+    z.voxel = {1.0f, field.voxel.y, field.voxel.z};
+    z.values.assign(size_t(2) * size_t(z.ny) * size_t(z.nz), 0.0f);
+    for (int k = 0; k < field.nz; ++k)
+        for (int j = 0; j < field.ny; ++j) {
+            double sum = 0;
+            int n = 0;
+            for (int i = 0; i < field.nx; ++i) {
+                const float x = field.origin.x + float(i) * field.voxel.x;
+                if (x < 0 || x >= widthKm) continue;
+                sum += field.values[field.index(i, j, k)];
+                ++n;
+            }
+            const float mean = n ? float(sum / n) : 0.0f;
+            z.values[z.index(0, j, k)] = z.values[z.index(1, j, k)] = mean;
+        }
+    return z;
+}
+
+GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& options) {
+    CloudModel flat = model;
+    flat.projection = {};
+    flat.metaballs = wrappedMetaballs(model);  // footprints across the map's edges on both sides
+    GlobeVolume v;
+    v.rho = buildDensityLattice(flat, globeVolumeOptions(flat, options));
+    v.widthKm = float(model.width * model.pixelSizeKm);
+    v.heightKm = float(model.height * model.pixelSizeKm);
+    v.topKm = v.rho.upper().z;
+    v.above = v.rho;
+    const Lattice& L = v.rho;
+    tbb::parallel_for(0, L.ny, [&](int j) {
+        for (int i = 0; i < L.nx; ++i) {
+            double sum = 0;
+            for (int k = L.nz - 1; k >= 0; --k) {
+                if (k < L.nz - 1) sum += 0.5 * double(L.voxel.z) * (L.values[L.index(i, j, k)] + L.values[L.index(i, j, k + 1)]);
+                v.above.values[v.above.index(i, j, k)] = float(sum);
+            }
+        }
+    });
+    v.zonalRho = zonalMean(v.rho, v.widthKm);
+    v.zonalAbove = zonalMean(v.above, v.widthKm);
+    return v;
+}
+
+struct GlobeScene {
+    const GlobeVolume& volume;
+    const MapSampler& ground;
+    const TransmittanceTable& air;
+    MapProjection projection;
+    Vec3 sun;
+    float extinction, albedo, g, ambient;
+    int octaves;
+    bool atmosphere;
+};
+
+// Map-space point (km) of a planet-centred point p at distance r from the centre.
+Vec3 mapPoint(const GlobeScene& s, Vec3 p, float r) {
+    float lat = std::asin(std::clamp(p.z / r, -1.0f, 1.0f)) * kRadToDeg;
+    float lon = std::atan2(p.y, p.x) * kRadToDeg;
+    float u = (lon - float(s.projection.lonWestDeg)) / 360.0f;
+    u -= std::floor(u);
+    return {u * s.volume.widthKm, (90.0f - lat) / 180.0f * s.volume.heightKm, r - float(kEarthRadiusKm)};
+}
+
+// Map coordinates along a ray: exact (asin, atan2) at knots 64 km apart and linear between
+// them (the error over a knot is ~0.3 km, far below a lattice cell); exact everywhere within
+// 15 degrees of a pole, where longitude turns fast.
+struct MapTrack {
+    static constexpr float kKnotKm = 64.0f;
+    const GlobeScene& s;
+    const Ray& ray;
+    float t0, t1;
+    Vec3 m0, m1;
+
+    MapTrack(const GlobeScene& scene, const Ray& r, float start) : s(scene), ray(r), t0(start), t1(start) {
+        m1 = point(t1);
+        advance();
+    }
+    Vec3 point(float t) const {
+        const Vec3 p = ray.origin + ray.dir * t;
+        return mapPoint(s, p, length(p));
+    }
+    void advance() {
+        t0 = t1;
+        m0 = m1;
+        t1 = t0 + kKnotKm;
+        m1 = point(t1);
+        // Unwrap x across the map's edge so that the knots interpolate the short way.
+        if (m1.x - m0.x > 0.5f * s.volume.widthKm) m1.x -= s.volume.widthKm;
+        else if (m0.x - m1.x > 0.5f * s.volume.widthKm) m1.x += s.volume.widthKm;
+    }
+    Vec3 at(float t, Vec3 p, float r) {
+        const float polar = 15.0f / 180.0f * s.volume.heightKm;
+        if (m0.y < polar || m0.y > s.volume.heightKm - polar) return mapPoint(s, p, r);
+        while (t > t1) advance();
+        const float f = (t - t0) / kKnotKm;
+        float x = m0.x + f * (m1.x - m0.x);
+        if (x < 0) x += s.volume.widthKm;
+        else if (x >= s.volume.widthKm) x -= s.volume.widthKm;
+        return {x, m0.y + f * (m1.y - m0.y), r - float(kEarthRadiusKm)};
+    }
+};
+
+// Where to read the column above a cloud sample m (map space, at planet-centred p) so that it
+// approximates the optical depth along the slanted sun ray: the column half way along the ray's
+// way out of the cloud layer, shifted toward the sun (at most 150 km). A low sun then shades
+// the sides of clouds that face away from it, not only their undersides.
+Vec3 towardSun(const GlobeScene& s, Vec3 p, float r, Vec3 m, float muSun) {
+    const float sinTheta = std::sqrt(std::max(0.0f, 1.0f - muSun * muSun));
+    const float shift = std::min(150.0f, 0.5f * std::max(0.0f, s.volume.topKm - m.z) * sinTheta / std::max(muSun, 1e-4f));
+    const float horizontal = std::sqrt(p.x * p.x + p.y * p.y);  // r cos(lat)
+    if (shift < 0.1f * s.volume.rho.voxel.x || horizontal < 1e-3f * r) return m;  // a high sun: the column itself
+    const Vec3 up = p * (1.0f / r), east{-p.y / horizontal, p.x / horizontal, 0.0f};
+    const Vec3 north = cross(up, east);
+    const float se = dot(s.sun, east), sn = dot(s.sun, north), sh = std::sqrt(se * se + sn * sn);
+    if (sh < 1e-6f) return m;
+    float x = m.x + shift * se / sh * (r / horizontal), y = m.y - shift * sn / sh;  // map x is km at the equator
+    if (x < 0) x += s.volume.widthKm;
+    else if (x >= s.volume.widthKm) x -= s.volume.widthKm;
+    return {x, std::clamp(y, 0.0f, s.volume.heightKm), m.z};
+}
+
+// Sky light on the day side, fading out through twilight.
+float daylight(float muSun) { return std::clamp((muSun + 0.1f) / 0.2f, 0.0f, 1.0f); }
+
+Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
+    const float R = float(kEarthRadiusKm), Rtop = R + s.air.atmosphere().topKm;
+    float a0, a1;
+    if (!intersectSphere(ray.origin, ray.dir, Rtop, a0, a1) || a1 <= 0) return {0, 0, 0};  // space
+    a0 = std::max(a0, 0.0f);
+    float g0, g1;
+    const bool hitGround = intersectSphere(ray.origin, ray.dir, R, g0, g1) && g0 > 0;
+    const float tEnd = hitGround ? g0 : a1;
+
+    // Clouds: march the part of the ray inside the cloud shell.
+    Vec3 Lc{0, 0, 0};
+    float Tc = 1, tFirst = -1;
+    float c0, c1;
+    const Lattice& rho = s.volume.rho;
+    if (intersectSphere(ray.origin, ray.dir, R + s.volume.topKm, c0, c1) && c1 > 0) {
+        c0 = std::max(c0, 0.0f);
+        c1 = std::min(c1, tEnd);
+        const Octaves octaves(dot(s.sun, ray.dir), s.g, s.octaves);
+        // Step: a fraction of the vertical spacing along the vertical, at most half a horizontal one.
+        const Vec3 entry = ray.origin + ray.dir * c0;
+        const float muView = std::abs(dot(ray.dir, entry * (1.0f / length(entry))));
+        const float dt = std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
+        MapTrack track{s, ray, float(c0)};
+        for (double t = c0; t < c1 && Tc > 1e-3f; t += dt) {
+            const float h = float(std::min(double(dt), c1 - t));
+            const Vec3 p = ray.origin + ray.dir * float(t + 0.5 * h);
+            const float r = length(p);
+            const Vec3 m = track.at(float(t + 0.5 * h), p, r);
+            const float density = s.volume.density(m);
+            if (density <= 0) continue;
+            const float sigma = s.extinction * density;
+            const float muSun = dot(p, s.sun) / r;
+            Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, m.z, muSun) : (muSun > 0 ? Vec3{1, 1, 1} : Vec3{0, 0, 0});
+            float J = 0;
+            if (sunlight.x + sunlight.y + sunlight.z > 0)
+                J = octaves.inScattered(
+                    std::exp(-s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) / std::max(muSun, 0.02f)));
+            const float dT = std::exp(-sigma * h);
+            const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
+            Lc = Lc + sunlight * (J * scattered) + kSkyColour * (s.ambient / kPiF * daylight(muSun) * scattered);
+            Tc *= dT;
+            if (tFirst < 0 && Tc < 0.7f) tFirst = float(t);
+        }
+    }
+
+    // The ground: the map's reflectance lit by the sun through the air and the clouds above.
+    Vec3 Lg{0, 0, 0};
+    if (hitGround) {
+        const Vec3 p = ray.origin + ray.dir * g0;
+        const Vec3 m = mapPoint(s, p, R);
+        const Vec3 refl = s.ground.at(m.x / s.volume.widthKm, m.y / s.volume.heightKm);
+        const float muSun = dot(p, s.sun) / R;
+        Vec3 E{0, 0, 0};
+        if (muSun > 0) {
+            // The clouds' shadow: density summed along the sun ray through the cloud shell, so
+            // that a low sun casts it aside, away from the sun.
+            float u0, u1, column = 0;
+            if (intersectSphere(p, s.sun, R + s.volume.topKm, u0, u1) && u1 > 0) {
+                constexpr int kSteps = 8;
+                const float du = u1 / kSteps;
+                for (int i = 0; i < kSteps; ++i) {
+                    const Vec3 q = p + s.sun * ((float(i) + 0.5f) * du);
+                    column += s.volume.density(mapPoint(s, q, length(q))) * du;
+                }
+            }
+            const Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, 0, muSun) : Vec3{1, 1, 1};
+            E = sunlight * (kSunIrradiance * muSun * std::exp(-s.extinction * column));
+        }
+        E = E + kSkyColour * (s.ambient * kSunIrradiance * daylight(muSun));
+        Lg = mul(refl, E) * (1.0f / kPiF);
+    }
+    if (!s.atmosphere) return Lc + Lg * Tc;
+
+    // The air in front of the clouds, then behind them (Nishita et al. 1993, single scattering).
+    const float split = tFirst > 0 ? std::clamp(tFirst, a0, tEnd) : tEnd;
+    const AirLight front = integrateAir(s.air, ray.origin, ray.dir, a0, split, s.sun, 12);
+    const AirLight back = integrateAir(s.air, ray.origin, ray.dir, split, tEnd, s.sun, 6);
+    const Vec3 behind = (back.radiance * kSunIrradiance + mul(back.transmittance, Lg)) * Tc;
+    return front.radiance * kSunIrradiance + mul(front.transmittance, Lc + behind);
+}
+
+}  // namespace
+
+VolumeOptions globeVolumeOptions(const CloudModel& model, const VolumeOptions& options) {
+    VolumeOptions o = options;
+    if (o.voxelZKm <= 0) o.voxelZKm = std::max(0.05f, cloudTopKm(model) / 24.0f);
+    o.maxNodes = std::max(o.maxNodes, int64_t(40'000'000));
+    return o;
+}
+
+RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, const RenderOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    if (!model.projection.wraps())
+        throw Error("the globe view needs a whole-Earth model: fit an equirectangular map with --projection equirectangular");
+    const GlobeOptions& go = o.globe;
+    if (!(go.altitudeKm > 1)) throw Error(fmt::format("the globe camera's altitude must be > 1 km, got {}", go.altitudeKm));
+    if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
+    RenderResult result;
+    if (o.view != View::globe) throw Error("renderGlobe renders options with view = View::globe");
+    result.camera = o.camera ? *o.camera : renderCamera(model, o);  // the globe camera of o.globe
+    requireImageMemory(result.camera);
+
+    CloudModel scaled;
+    const CloudModel& exaggerated = verticallyExaggerated(model, o.verticalExaggeration, scaled);
+    GlobeVolume volume = buildGlobeVolume(exaggerated, o.volume);
+    result.stats.nodes = int64_t(volume.rho.values.size());
+    result.stats.voxel = volume.rho.voxel;
+    const float c = o.extinction ? *o.extinction : defaultExtinction(exaggerated);
+    result.stats.extinction = c;
+
+    MapSampler ground{groundImage};
+    if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
+    const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
+                           sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
+                           go.atmosphere};
+    result.radiance = traceImage(result.camera, [&](const Ray& ray) { return shadeGlobe(scene, ray); });
+    result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+}  // namespace nephele

@@ -1,0 +1,30 @@
+#include "nephele/render/ground.h"
+
+#include "nephele/render/tonemap.h"
+
+#include <algorithm>
+#include <array>
+
+namespace nephele {
+
+RgbImage groundFromBackground(const Image& background) {
+    RgbImage out{background.width, background.height, std::vector<float>(background.size() * 3)};
+    for (size_t i = 0; i < background.size(); ++i) {
+        float v = srgbToLinear(std::clamp(background.pixels[i], 0.0f, 1.0f));
+        out.rgb[3 * i] = out.rgb[3 * i + 1] = out.rgb[3 * i + 2] = v;
+    }
+    return out;
+}
+
+RgbImage loadGround(const std::string& path, const LoadOptions& options) {
+    RgbImage out;
+    std::array<Image, 3> channels = loadImageChannels(path, options);
+    out.width = channels[0].width;
+    out.height = channels[0].height;
+    out.rgb.resize(channels[0].size() * 3);
+    for (size_t i = 0; i < channels[0].size(); ++i)
+        for (int c = 0; c < 3; ++c) out.rgb[3 * i + size_t(c)] = srgbToLinear(std::clamp(channels[size_t(c)].pixels[i], 0.0f, 1.0f));
+    return out;
+}
+
+}  // namespace nephele

@@ -1,0 +1,178 @@
+#include "nephele/render/render.h"
+
+#include "nephele/render/globe.h"
+#include "nephele/render/shading.h"
+#include "nephele/util/error.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+
+namespace nephele {
+
+namespace {
+
+constexpr float kPi = std::numbers::pi_v<float>;
+
+struct GroundSampler {
+    const RgbImage& image;
+    float widthKm, heightKm;
+    Vec3 mean;
+
+    Vec3 at(float x, float y) const {
+        if (image.width == 0 || x < 0 || y < 0 || x >= widthKm || y >= heightKm) return mean;
+        return sampleRgb(image, bilinearTaps(image.width, image.height, x / widthKm * float(image.width) - 0.5f,
+                                             y / heightKm * float(image.height) - 0.5f, false));
+    }
+};
+
+struct Scene {
+    const Lattice& rho;
+    const SunDepth* tau;  // null: the sun is below the horizon
+    const MacroGrid& macro;
+    const GroundSampler& ground;
+    Vec3 sun;
+    float extinction, albedo, g, ambient, stepVoxels;
+    int octaves;
+    Vec3 sunColour;  // sunlight through the air (sunlightColour)
+};
+
+// Parametric interval of the ray inside the box [lo, hi]; false if it misses.
+bool clipToBox(const Ray& r, Vec3 lo, Vec3 hi, float& t0, float& t1) {
+    t0 = 0;
+    t1 = INFINITY;
+    for (int a = 0; a < 3; ++a) {
+        float o = r.origin[a], d = r.dir[a];
+        if (std::abs(d) < 1e-12f) {
+            if (o < lo[a] || o > hi[a]) return false;
+            continue;
+        }
+        float ta = (lo[a] - o) / d, tb = (hi[a] - o) / d;
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(t0, ta);
+        t1 = std::min(t1, tb);
+    }
+    return t0 < t1;
+}
+
+Vec3 shade(const Scene& s, const Ray& ray) {
+    Vec3 L{0, 0, 0};
+    float T = 1.0f;
+    const Lattice& rho = s.rho;
+    // Where the ray meets the ground (z = 0).
+    float tGround = ray.dir.z < 0 && ray.origin.z >= 0 ? -ray.origin.z / ray.dir.z : INFINITY;
+
+    // Eq. 4 along the ray through the cloud volume, with the phase weights of the octaves
+    // (constant along a ray for a directional sun).
+    float t0, t1;
+    if (clipToBox(ray, rho.origin, rho.upper(), t0, t1)) {
+        t1 = std::min(t1, tGround);
+        const Octaves octaves(dot(s.sun, ray.dir), s.g, s.octaves);
+        const float skyIn = s.ambient * kSunIrradiance / kPi;  // isotropic sky radiance
+        const float dt = s.stepVoxels / std::max({std::abs(ray.dir.x) / rho.voxel.x, std::abs(ray.dir.y) / rho.voxel.y,
+                                                  std::abs(ray.dir.z) / rho.voxel.z});
+        const float cellX = rho.voxel.x * MacroGrid::kBlock, cellY = rho.voxel.y * MacroGrid::kBlock,
+                    cellZ = rho.voxel.z * MacroGrid::kBlock;
+        // The camera can be thousands of km away: keep the ray parameter in double so that
+        // small steps still advance it.
+        double t = t0;
+        while (t < t1 && T > 1e-4f) {
+            Vec3 p = ray.origin + ray.dir * float(t);
+            // Skip blocks of the macro grid that hold no density.
+            float fi = (p.x - rho.origin.x) / cellX, fj = (p.y - rho.origin.y) / cellY, fk = (p.z - rho.origin.z) / cellZ;
+            // On the box's faces (where rays enter) the index can round to the far side:
+            // clamp it; only a point clearly outside ends the march.
+            constexpr float kSlack = 1e-3f;
+            if (!(fi > -kSlack && fj > -kSlack && fk > -kSlack) || fi > float(s.macro.bx) + kSlack ||
+                fj > float(s.macro.by) + kSlack || fk > float(s.macro.bz) + kSlack)
+                break;
+            int bi = std::clamp(int(fi), 0, s.macro.bx - 1), bj = std::clamp(int(fj), 0, s.macro.by - 1),
+                bk = std::clamp(int(fk), 0, s.macro.bz - 1);
+            if (s.macro.at(bi, bj, bk) <= 0) {
+                float exit = INFINITY;
+                const float lo[3] = {rho.origin.x + cellX * float(bi), rho.origin.y + cellY * float(bj), rho.origin.z + cellZ * float(bk)};
+                const float size[3] = {cellX, cellY, cellZ};
+                for (int ax = 0; ax < 3; ++ax) {
+                    float d = ray.dir[ax];
+                    if (d > 1e-12f) exit = std::min(exit, (lo[ax] + size[ax] - p[ax]) / d);
+                    else if (d < -1e-12f) exit = std::min(exit, (lo[ax] - p[ax]) / d);
+                }
+                t += double(std::max(exit, 0.0f)) + 1e-3 * dt;  // exit >= 0: p lies in this block
+                continue;
+            }
+            float h = float(std::min(double(dt), t1 - t));
+            Vec3 mid = ray.origin + ray.dir * float(t + 0.5 * h);
+            t += h;
+            float density = rho.sample(mid);
+            if (density <= 0) continue;
+            float sigma = s.extinction * density;
+            // In-scattered light J: sunlight through the optical depth toward the sun (Eq. 5),
+            // one term per octave, plus sky light.
+            float J = 0;
+            if (s.tau) J = octaves.inScattered(std::exp(-s.tau->at(mid))) * kSunIrradiance;
+            float dT = std::exp(-sigma * h);
+            float scattered = T * (1.0f - dT) * s.albedo;
+            L = L + s.sunColour * (J * scattered) + kSkyColour * (skyIn * scattered);
+            T *= dT;
+        }
+    }
+
+    // The ground, lit by the sun through the clouds (their shadows) and by the sky (Eq. 3's Ib).
+    if (std::isfinite(tGround)) {
+        Vec3 p = ray.origin + ray.dir * tGround;
+        Vec3 refl = s.ground.at(p.x, p.y);
+        float direct = 0;
+        if (s.tau && s.sun.z > 0) direct = kSunIrradiance * s.sun.z * std::exp(-s.tau->atGround(p.x, p.y));
+        Vec3 E = s.sunColour * direct + kSkyColour * (s.ambient * kSunIrradiance);
+        L = L + Vec3{refl.x * E.x, refl.y * E.y, refl.z * E.z} * (T / kPi);
+    } else {
+        // Sky above the horizon: brighter toward the horizon.
+        float up = std::max(0.0f, ray.dir.z);
+        L = L + kSkyColour * (T * s.ambient * (1.5f - up));
+    }
+    return L;
+}
+
+}  // namespace
+
+RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, const RenderOptions& o) {
+    if (o.view == View::globe) return renderGlobe(source, groundImage, o);
+    if (source.projection.wraps() && o.view != View::satellite && !o.camera)
+        throw Error("a whole-Earth (equirectangular) model is seen with --view globe or --view satellite");
+    const auto start = std::chrono::steady_clock::now();
+    CloudModel exaggerated;
+    const CloudModel& model = verticallyExaggerated(source, o.verticalExaggeration, exaggerated);
+    Camera cam = o.camera ? *o.camera : renderCamera(model, o);
+    requireImageMemory(cam);
+    if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
+    RenderResult result;
+    Lattice rho = buildDensityLattice(model, o.volume);
+    result.stats.nodes = int64_t(rho.values.size());
+    result.stats.voxel = rho.voxel;
+
+    // Extinction c (Eq. 5): given, or such that the densest column has optical depth 8.
+    const float c = o.extinction ? *o.extinction : defaultExtinction(model);
+    result.stats.extinction = c;
+
+    Vec3 sun = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg);
+    std::optional<SunDepth> tau;
+    if (sun.z > 1e-3f) tau = buildSunDepth(rho, sun, c);
+    MacroGrid macro = buildMacroGrid(rho);
+
+    result.camera = cam;
+
+    GroundSampler ground{groundImage, float(model.width * model.pixelSizeKm), float(model.height * model.pixelSizeKm), {}};
+    ground.mean = meanColour(groundImage);
+
+    Scene scene{rho, tau ? &*tau : nullptr, macro, ground, sun, c, o.albedo, o.g, o.ambient * skylightScale(o), o.stepVoxels, o.octaves,
+                sunlightColour(o)};
+    result.radiance = traceImage(cam, [&](const Ray& ray) { return shade(scene, ray); });
+    result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+}  // namespace nephele

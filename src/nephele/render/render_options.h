@@ -1,0 +1,74 @@
+// render_options.h: what `nephele render` is asked for (view, camera, sun, the cloud's optics,
+// exposure) and what it gives back; below render.h and globe.h, which both take them. The
+// constants of the shading model are public here so that references can match it.
+#pragma once
+
+#include "nephele/core/image.h"
+#include "nephele/core/volume.h"
+#include "nephele/render/camera.h"
+#include "nephele/util/vec3.h"
+
+#include <cstdint>
+#include <numbers>
+#include <optional>
+
+namespace nephele {
+
+// Constants of the shading model (docs/rendering.md), public so that references can match it.
+inline constexpr float kSunIrradiance = std::numbers::pi_v<float>;  // a white Lambertian under an overhead sun has radiance 1
+// Multiple-scattering octaves (Wrenninge, Kulla and Lundqvist 2013): octave i scatters with
+// weight a^i, sees the sun through b^i of the optical depth, with phase asymmetry c^i g.
+inline constexpr float kOctaveA = 0.75f, kOctaveB = 0.5f, kOctaveC = 0.5f;
+inline constexpr Vec3 kSkyColour{0.55f, 0.70f, 1.0f};
+
+// satellite, oblique and lookAt see a flat field; globe the whole Earth (globe.h).
+enum class View { satellite, oblique, lookAt, globe };
+
+// The globe view: where the camera is and where the sun is overhead.
+struct GlobeOptions {
+    double eyeLatDeg = 15, eyeLonDeg = -60;  // the point under the camera
+    double altitudeKm = 35786;               // geostationary, where the images were taken
+    double sunLatDeg = 5, sunLonDeg = -40;   // the sub-solar point
+    bool atmosphere = true;                  // Rayleigh and Mie scattering (atmosphere.h)
+};
+
+struct RenderOptions {
+    View view = View::oblique;
+    int width = 1280, height = 720;  // satellite view: 0 x 0 means the model's size
+    Vec3 eye, target;                // lookAt, km
+    float fovDeg = 40;               // vertical field of view (perspective)
+    float obliqueElevationDeg = 30, obliqueAzimuthDeg = 180;
+    float sunAzimuthDeg = 135, sunElevationDeg = 35;
+    // c of Eq. 5, per km per unit density; default: the densest column has optical depth 8.
+    std::optional<float> extinction;
+    float albedo = 1.0f;        // single-scattering albedo of cloud droplets
+    float g = 0.8f;             // Henyey-Greenstein asymmetry of the phase function
+    int octaves = 6;            // 1: single scattering only (Eq. 4); more: multiple-scattering octaves
+    float ambient = 0.15f;      // sky light, as a fraction of the sun's irradiance
+    float exposureEv = 0.0f;    // PNG only
+    VolumeOptions volume;
+    float stepVoxels = 0.5f;    // view-ray step, in voxels along the ray's dominant axis
+    std::optional<Camera> camera;  // overrides view (animations keep one camera for all frames)
+    // Heights and vertical semi-axes times this (1 = true scale). Weather clouds are a thin
+    // layer over thousands of km: exaggerating it shows their relief from an oblique camera.
+    float verticalExaggeration = 1.0f;
+    GlobeOptions globe;
+    // Sunlight through the atmosphere: reddened when the sun is low (1 = on; atmosphere.h),
+    // relative to an overhead sun so that midday colours stay white.
+    bool sunlightThroughAir = true;
+};
+
+struct RenderStats {
+    float extinction = 0;
+    int64_t nodes = 0;
+    Vec3 voxel;
+    double seconds = 0;
+};
+
+struct RenderResult {
+    RgbImage radiance;  // linear; a white Lambertian ground under an overhead sun is 1
+    Camera camera;
+    RenderStats stats;
+};
+
+}  // namespace nephele

@@ -1,0 +1,71 @@
+// shading.h: what the flat and the globe renderers share: the phase function and the
+// multiple-scattering octaves (one loop for both), the camera and the default extinction of a
+// model, vertical exaggeration, the sunlight's colour, and the parallel pixel loop.
+#pragma once
+
+#include "nephele/core/image.h"
+#include "nephele/core/model.h"
+#include "nephele/render/camera.h"
+#include "nephele/render/render_options.h"
+
+#include <array>
+#include <cmath>
+#include <functional>
+
+namespace nephele {
+
+// Henyey-Greenstein phase function (per steradian) for the cosine between the light's
+// propagation direction and the scattered direction.
+float phaseHG(float cosTheta, float g);
+
+// The octaves' weights a^i p(cos theta; c^i g) for one ray (constant along it for a sun at
+// infinity), and the in-scattered sunlight they give at a point whose transmittance toward the
+// sun is T: sum_i weight_i T^(b^i), with T^(b^i) by repeated square roots (b = 1/2).
+struct Octaves {
+    std::array<float, 16> weight{};
+    int count = 0;
+
+    Octaves(float cosTheta, float g, int octaves) : count(octaves) {
+        float a = 1, gi = g;
+        for (int i = 0; i < octaves; ++i, a *= kOctaveA, gi *= kOctaveC) weight[size_t(i)] = a * phaseHG(cosTheta, gi);
+    }
+    float inScattered(float sunTransmittance) const {
+        float J = 0, trans = sunTransmittance;
+        for (int i = 0; i < count; ++i) {
+            J += weight[size_t(i)] * trans;
+            trans = std::sqrt(trans);
+        }
+        return J;
+    }
+};
+static_assert(kOctaveB == 0.5f, "Octaves::inScattered takes exp(-b^i tau) by repeated square roots");
+
+// The mean colour of an image (black when it is empty).
+Vec3 meanColour(const RgbImage& image);
+
+// The sunlight colour of the flat views for options' sun elevation: transmittance through the
+// atmosphere to 1 km height relative to the overhead sun's; white when sunlightThroughAir is off.
+Vec3 sunlightColour(const RenderOptions& options);
+// The sky light's share at options' sun elevation: 1 from 20 degrees up, falling linearly to 0
+// at 6 degrees below the horizon (civil twilight); 1 when sunlightThroughAir is off.
+float skylightScale(const RenderOptions& options);
+
+// model with heights and vertical semi-axes times factor (> 0; Error otherwise): model itself
+// when factor is 1, else scaled, which it fills.
+const CloudModel& verticallyExaggerated(const CloudModel& model, float factor, CloudModel& scaled);
+
+// Refuses (Error) a render of camera's size whose pixels would exceed the memory budget.
+void requireImageMemory(const Camera& camera);
+
+// The camera of options for model (its view, size, and the clouds' top for the oblique framing).
+Camera renderCamera(const CloudModel& model, const RenderOptions& options);
+// Height of the highest metaball top, km.
+float cloudTopKm(const CloudModel& model);
+// The default extinction c: the densest column has optical depth 8.
+float defaultExtinction(const CloudModel& model);
+
+// The radiance shadeRay gives each pixel's ray, rows in parallel. Ctrl-C ends it early with
+// Interrupted (interrupt.h).
+RgbImage traceImage(const Camera& camera, const std::function<Vec3(const Ray&)>& shadeRay);
+
+}  // namespace nephele

@@ -1,0 +1,157 @@
+#include "nephele/animate/animate.h"
+
+#include "nephele/util/error.h"
+#include "nephele/core/model.h"
+#include "test_util.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+namespace nephele {
+namespace {
+
+TEST(MatchMetaballs, PairsFadesAndAppearances) {
+    std::vector<Vec2> advected{{10, 10}, {50, 50}, {11, 10}, {200, 200}};
+    std::vector<Metaball> b{{{10.5f, 10, 0}, 2, 1}, {{52, 50, 0}, 2, 1}, {{100, 100, 0}, 2, 1}, {{12, 11, 0}, 2, 1}};
+    Match m = matchMetaballs(advected, b, 5);
+    EXPECT_EQ(m.bOfA, (std::vector<int>{0, 1, 3, -1}));  // A2's closest (B0) is taken: next closest B3
+    EXPECT_EQ(m.aOfB, (std::vector<int>{0, 1, -1, 2}));
+    EXPECT_EQ(m.moved, 3);
+    EXPECT_EQ(m.faded, 1);
+    EXPECT_EQ(m.appeared, 1);
+    // No metaball of B is associated twice.
+    std::vector<int> used;
+    for (int j : m.bOfA)
+        if (j >= 0) used.push_back(j);
+    std::sort(used.begin(), used.end());
+    EXPECT_TRUE(std::adjacent_find(used.begin(), used.end()) == used.end());
+}
+
+CloudModel modelOf(std::vector<Metaball> balls) {
+    CloudModel m;
+    m.width = 100;
+    m.height = 100;
+    m.synthesis.backgroundValue = 0.2f;
+    m.metaballs = std::move(balls);
+    return m;
+}
+
+TEST(InterpolateModel, EndsAreTheInputsExactly) {
+    CloudModel a = modelOf({{{20, 20, 1}, 5, 0.1f}, {{60, 60, 2}, 8, 0.05f}, {{80, 10, 1}, 3, 0.2f}});
+    CloudModel b = modelOf({{{26.5f, 21, 1.5f}, 6, 0.12f}, {{66, 61, 2}, 7, 0.04f}, {{10, 90, 1}, 4, 0.3f}});
+    // Two straight curves, 6 px per interval eastward, near the first two metaballs only.
+    Flow flow;
+    flow.curves = {{{Vec2{20, 20}, Vec2{22, 20}, Vec2{24, 20}, Vec2{26, 20}}}, {{Vec2{60, 60}, Vec2{62, 60}, Vec2{64, 60}, Vec2{66, 60}}}};
+    flow.influence = 10;
+    Interval iv = planInterval(a, b, flow, 3);
+    EXPECT_EQ(iv.match.moved, 2);
+    EXPECT_EQ(iv.match.faded, 1);
+    EXPECT_EQ(iv.match.appeared, 1);
+
+    CloudModel at0 = interpolateModel(iv, 0);
+    ASSERT_EQ(at0.metaballs.size(), a.metaballs.size());
+    for (size_t i = 0; i < a.metaballs.size(); ++i) {
+        EXPECT_EQ(at0.metaballs[i].center, a.metaballs[i].center);
+        EXPECT_EQ(at0.metaballs[i].radius, a.metaballs[i].radius);
+        EXPECT_EQ(at0.metaballs[i].density, a.metaballs[i].density);
+    }
+    CloudModel at1 = interpolateModel(iv, 1);
+    auto key = [](const Metaball& m) { return std::tuple(m.center[0], m.center[1], m.center[2], m.radius, m.density); };
+    std::vector<std::tuple<float, float, float, float, float>> got, want;
+    for (const Metaball& m : at1.metaballs) got.push_back(key(m));
+    for (const Metaball& m : b.metaballs) want.push_back(key(m));
+    std::sort(got.begin(), got.end());
+    std::sort(want.begin(), want.end());
+    EXPECT_EQ(got, want);
+
+    // Halfway: case 1 halfway in size and density; case 2 at half density, advected;
+    // case 3 at half density.
+    CloudModel mid = interpolateModel(iv, 0.5f);
+    ASSERT_EQ(mid.metaballs.size(), 4u);
+    EXPECT_NEAR(mid.metaballs[0].radius, 5.5f, 1e-5);
+    EXPECT_NEAR(mid.metaballs[0].density, 0.11f, 1e-6);
+    EXPECT_NEAR(mid.metaballs[0].center[0], 23.25f, 0.05f);  // 3 px along the flow + half the 0.5 px correction
+    EXPECT_NEAR(mid.metaballs[2].density, 0.1f, 1e-6);        // case 2: faded halfway
+    EXPECT_NEAR(mid.metaballs[3].density, 0.15f, 1e-6);       // case 3: faded in halfway
+}
+
+TEST(MatchMetaballs, AcrossTheDateLineOfAMapThatWraps) {
+    // On a 360 px wide map, A's metaball advected to x = 358 and B's at x = 1 are 3 px apart.
+    std::vector<Vec2> advected{{358, 40}, {180, 40}};
+    std::vector<Metaball> b{{{1, 41, 0}, 2, 1}, {{183, 40, 0}, 2, 1}};
+    Match plain = matchMetaballs(advected, b, 5);
+    EXPECT_EQ(plain.bOfA, (std::vector<int>{-1, 1}));
+    Match wrapped = matchMetaballs(advected, b, 5, 360);
+    EXPECT_EQ(wrapped.bOfA, (std::vector<int>{0, 1}));
+    EXPECT_EQ(wrapped.appeared, 0);
+    // Every pair closer than the distance is found whatever cell it falls in: brute force.
+    std::vector<Vec2> qs;
+    std::vector<Metaball> bs;
+    for (int k = 0; k < 60; ++k) {
+        qs.push_back({float((k * 37) % 360) + 0.25f, float((k * 11) % 50)});
+        bs.push_back({{float((k * 37 + 359 - (k % 5)) % 360), float((k * 11) % 50) + 0.5f, 0}, 2, 1});
+    }
+    Match m = matchMetaballs(qs, bs, 7, 360);
+    for (size_t i = 0; i < qs.size(); ++i) EXPECT_GE(m.bOfA[i], 0) << i;
+}
+
+TEST(InterpolateModel, CrossesTheDateLineTheShortWayRound) {
+    CloudModel a = modelOf({{{358, 50, 1}, 5, 0.1f}});
+    CloudModel b = modelOf({{{2, 50, 1}, 5, 0.1f}});
+    a.width = b.width = 360;
+    a.projection.kind = b.projection.kind = MapProjection::Kind::equirectangular;
+    Flow still;  // no flow: the match and the linear correction carry the whole move
+    still.curves = {};
+    Interval iv = planInterval(a, b, still, 6);
+    ASSERT_EQ(iv.match.moved, 1);
+    CloudModel mid = interpolateModel(iv, 0.5f);
+    ASSERT_EQ(mid.metaballs.size(), 1u);
+    EXPECT_NEAR(mid.metaballs[0].center[0], 0.0f, 1e-4);  // at the date line, not at x = 180
+    CloudModel quarter = interpolateModel(iv, 0.25f);
+    EXPECT_NEAR(quarter.metaballs[0].center[0], 359.0f, 1e-4);
+    CloudModel late = interpolateModel(iv, 0.75f);
+    EXPECT_NEAR(late.metaballs[0].center[0], 1.0f, 1e-4);
+}
+
+TEST(FrameTime, CoversTheSequence) {
+    EXPECT_EQ(frameCount(3, 4), 9);
+    FrameTime t = frameTime(5, 3, 4);
+    EXPECT_EQ(t.interval, 1);
+    EXPECT_FLOAT_EQ(t.s, 0.25f);
+    FrameTime last = frameTime(8, 3, 4);
+    EXPECT_EQ(last.interval, 1);
+    EXPECT_FLOAT_EQ(last.s, 1.0f);
+    EXPECT_EQ(hoursBetweenNames("a_20170907_1015Z.png", "b_20170907_1245Z.png").value(), 2.5);
+    EXPECT_FALSE(hoursBetweenNames("a.png", "b_20170907_1245Z.png").has_value());
+}
+
+// renderAnimation refuses, before any work, a frame, report or video that is one of the files
+// it reads (a model, its background image, the flow file); the model's bytes stay.
+TEST(RenderAnimation, RefusesToWriteOverItsInputs) {
+    test::TempDir dir;
+    CloudModel m = test::squareModel(16, 0.5f, {{{8, 8, 2}, 4, 0.3f}});
+    const std::string modelPath = framePath(dir.path().string(), 1);  // a model named like frame 1
+    writeModel(modelPath, m);
+    const std::string before = readFile(modelPath);
+    AnimationOptions o;
+    o.outDir = dir.path().string();
+    o.framesPerInterval = 2;
+    o.render.width = 8;
+    o.render.height = 8;
+    EXPECT_EQ(animationOutputFiles(o, 2).size(), 3u + 2u);  // frames 0-2, animation.json, video
+    try {
+        renderAnimation({m, m}, {modelPath, modelPath}, {modelPath, modelPath}, RgbImage{}, o);
+        FAIL() << "frame 1 would have replaced the model";
+    } catch (const UsageError& e) {
+        EXPECT_NE(std::string(e.what()).find("output " + modelPath + " is the input"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(readFile(modelPath), before);
+    EXPECT_FALSE(std::filesystem::exists(framePath(o.outDir, 0)));
+    o.firstFrame = o.lastFrame = 2;  // a shard that does not touch frame 1 may run
+    EXPECT_EQ(animationOutputFiles(o, 2).front().path, framePath(o.outDir, 2));
+}
+
+}  // namespace
+}  // namespace nephele

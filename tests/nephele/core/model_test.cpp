@@ -1,0 +1,108 @@
+#include "nephele/core/model.h"
+
+#include "nephele/util/error.h"
+#include "test_util.h"
+
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+namespace nephele {
+namespace {
+
+CloudModel sampleModel() {
+    CloudModel m;
+    m.width = 720;
+    m.height = 480;
+    m.pixelSizeKm = 8.0;
+    m.baseHeight = 1.5f;
+    m.verticalScale = 0.2f;
+    m.synthesis.kappa1 = 0.9f;
+    m.synthesis.gain = 1.1f;
+    m.synthesis.backgroundValue = 0.27f;
+    m.source = {"irma.png", "paper", 0.5f};
+    m.metaballs = {{{412.5f, 300.5f, 3.2f}, 12.0f, 0.031f}, {{1.5f, 2.5f, 0.0f}, 1.0f, 0.123456789f}};
+    return m;
+}
+
+TEST(Model, RoundTripIsExact) {
+    test::TempDir dir;
+    CloudModel m = sampleModel();
+    writeModel(dir.file("m.json"), m);
+    CloudModel r = readModel(dir.file("m.json"));
+    EXPECT_EQ(r.width, m.width);
+    EXPECT_EQ(r.height, m.height);
+    EXPECT_EQ(r.pixelSizeKm, m.pixelSizeKm);
+    EXPECT_EQ(r.baseHeight, m.baseHeight);
+    EXPECT_EQ(r.verticalScale, m.verticalScale);
+    EXPECT_EQ(r.synthesis.kappa1, m.synthesis.kappa1);
+    EXPECT_EQ(r.synthesis.gain, m.synthesis.gain);
+    EXPECT_EQ(r.synthesis.backgroundValue, m.synthesis.backgroundValue);
+    EXPECT_EQ(r.source.method, "paper");
+    ASSERT_EQ(r.metaballs.size(), m.metaballs.size());
+    for (size_t i = 0; i < m.metaballs.size(); ++i) {
+        EXPECT_EQ(r.metaballs[i].center, m.metaballs[i].center);
+        EXPECT_EQ(r.metaballs[i].radius, m.metaballs[i].radius);
+        EXPECT_EQ(r.metaballs[i].density, m.metaballs[i].density);
+    }
+}
+
+TEST(Model, BackgroundImageReference) {
+    CloudModel m = sampleModel();
+    m.synthesis.backgroundValue.reset();
+    m.synthesis.backgroundImage = "m.background.png";
+    std::stringstream ss;
+    writeModel(ss, m);
+    EXPECT_NE(ss.str().find("\"image\": \"m.background.png\""), std::string::npos);
+    CloudModel r = readModel(ss, "m.json");
+    EXPECT_FALSE(r.synthesis.backgroundValue.has_value());
+    EXPECT_EQ(r.synthesis.backgroundImage, "m.background.png");
+}
+
+// Every malformed model gives an Error whose message names the file and the problem.
+void expectBad(const std::string& text, const std::string& what) {
+    std::istringstream in(text);
+    try {
+        readModel(in, "bad.json");
+        FAIL() << "accepted: " << text;
+    } catch (const Error& e) {
+        std::string msg = e.what();
+        EXPECT_NE(msg.find("bad.json"), std::string::npos) << msg;
+        EXPECT_NE(msg.find(what), std::string::npos) << msg;
+    }
+}
+
+std::string withBall(const std::string& ball) {
+    return R"({"format":"nephele.clouds","version":1,"width":4,"height":4,"pixel_size_km":1,"base_height":0,
+      "vertical_scale":1,"synthesis":{"kappa1":1,"gain":1,"background":{"value":0.1}},"metaballs":[)" + ball + "]}";
+}
+
+TEST(Model, RejectsMalformedFiles) {
+    expectBad("", "not valid JSON");
+    expectBad("{\"format\": ", "not valid JSON");
+    expectBad("[1,2]", "not a nephele model");
+    expectBad(R"({"format":"other","version":1})", "not a nephele model");
+    expectBad(R"({"format":"nephele.clouds","version":7})", "version 7");
+    expectBad(R"({"format":"nephele.clouds","version":1,"width":4})", "height");
+    expectBad(withBall(R"({"center":[1,2,3],"radius":-1,"density":0.1})"), "metaballs[0].radius");
+    expectBad(withBall(R"({"center":[1,2,3],"radius":1,"density":-0.1})"), "density");
+    expectBad(withBall(R"({"center":[1,2],"radius":1,"density":0.1})"), "center");
+    expectBad(withBall(R"({"center":[1,2,3],"radius":"big","density":0.1})"), "must be a number");
+    expectBad(withBall(R"({"center":[1,2,3],"radius":NaN,"density":0.1})"), "not valid JSON");
+    EXPECT_NO_THROW({
+        std::istringstream in(withBall(R"({"center":[1,2,3],"radius":1,"density":0.1})"));
+        readModel(in, "ok.json");
+    });
+}
+
+TEST(Model, MissingFileNamed) {
+    try {
+        readModel("/nonexistent/model.json");
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("/nonexistent/model.json"), std::string::npos);
+    }
+}
+
+}  // namespace
+}  // namespace nephele

@@ -1,0 +1,81 @@
+#include "nephele/fit/background.h"
+
+#include "nephele/util/error.h"
+#include "nephele/fit/overlay_mask.h"
+#include "test_util.h"
+#include "nephele/io/image_io.h"
+
+#include <gtest/gtest.h>
+
+namespace nephele {
+namespace {
+
+TEST(Background, IrmaCompositeIsDarkerWhereCloudsMoveAndEqualWhereNothingMoves) {
+    std::vector<std::string> names;
+    for (const char* t : {"1015", "1115", "1215", "1315", "1415"})
+        names.push_back(test::sample(std::string("irma_goes13_ir_20170907_") + t + "Z.png"));
+    const OverlayMaskOptions mo = noaaSectorOverlays();
+    Image mask = makeOverlayMask(names, mo);
+    std::vector<Image> frames;
+    for (const std::string& n : names) {
+        frames.push_back(loadImage(n));
+        applyMask(frames.back(), mask, "mask");
+    }
+    Image bg = compositeBackground(frames, names);
+    size_t still = 0, moving = 0, darker = 0;
+    for (size_t i = 0; i < bg.size(); ++i) {
+        if (!bg.valid[i]) continue;
+        float lo = 1, hi = 0;
+        for (const Image& f : frames) {
+            ASSERT_GE(f.pixels[i], bg.pixels[i]) << "pixel " << i;  // 10th percentile of 5 = the minimum
+            lo = std::min(lo, f.pixels[i]);
+            hi = std::max(hi, f.pixels[i]);
+        }
+        if (lo == hi) {
+            ++still;
+            EXPECT_EQ(bg.pixels[i], lo);
+        } else {
+            ++moving;
+            darker += bg.pixels[i] < hi;
+        }
+    }
+    EXPECT_GT(still, 1000u);
+    EXPECT_GT(moving, 100000u);
+    EXPECT_EQ(darker, moving);
+    // Over the storms, the composite's mean is below every frame's.
+    double bgMean = 0;
+    std::vector<double> means(frames.size(), 0);
+    size_t n = 0;
+    for (int y = 200; y < 380; ++y)
+        for (int x = 340; x < 520; ++x) {
+            size_t i = size_t(y) * 720 + x;
+            if (!bg.valid[i]) continue;
+            bgMean += bg.pixels[i];
+            for (size_t k = 0; k < frames.size(); ++k) means[k] += frames[k].pixels[i];
+            ++n;
+        }
+    for (double m : means) EXPECT_LT(bgMean / n, m / n);
+}
+
+TEST(Background, PercentileAndErrors) {
+    std::vector<Image> imgs;
+    for (float v : {0.5f, 0.1f, 0.9f, 0.3f, 0.7f}) imgs.push_back(makeImage(2, 1, v));
+    imgs[0].valid[1] = 0;
+    std::vector<std::string> names(5, "x.png");
+    BackgroundOptions o;
+    o.percentile = 50;
+    Image med = compositeBackground(imgs, names, o);
+    EXPECT_FLOAT_EQ(med.pixels[0], 0.5f);
+    EXPECT_FLOAT_EQ(med.pixels[1], 0.3f);  // the masked 0.5 is ignored: 0.1 0.3 0.7 0.9 -> rank 1
+    imgs.push_back(makeImage(3, 1));
+    names.push_back("odd.png");
+    try {
+        compositeBackground(imgs, names);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("odd.png"), std::string::npos);
+    }
+}
+
+}  // namespace
+}  // namespace nephele

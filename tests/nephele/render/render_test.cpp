@@ -1,0 +1,373 @@
+#include "nephele/render/render.h"
+
+#include "nephele/util/error.h"
+
+#include "nephele/fit/fit.h"
+#include "nephele/fit/overlay_mask.h"
+#include "nephele/core/synthesis.h"
+#include "test_util.h"
+#include "nephele/io/image_io.h"
+#include "nephele/render/ground.h"
+#include "nephele/render/shading.h"
+#include "nephele/render/tonemap.h"
+
+#include <cmath>
+#include <numbers>
+#include <filesystem>
+
+#include <ImfRgbaFile.h>
+#include <gtest/gtest.h>
+
+namespace nephele {
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+
+// The brute-force reference integrator: tiny fixed steps along the view ray, the density summed
+// over all metaballs at every step (Eq. 1), and the optical depth to the sun integrated by
+// marching toward the sun from every step (Eq. 5). Same shading model as the renderer.
+struct Reference {
+    const CloudModel& model;
+    const RenderOptions& o;
+    std::vector<WorldBall> balls = worldBalls(model);
+    Vec3 ground;  // constant reflectance
+    float extinction;
+    float viewStep = 0.02f, sunStep = 0.04f;
+
+    float density(Vec3 p) const { return p.z < 0 ? 0.0f : exactDensity(balls, p); }
+    float top() const {
+        float t = 0;
+        for (const WorldBall& b : balls) t = std::max(t, b.center.z + b.halfHeightKm);
+        return t;
+    }
+    float sunDepth(Vec3 p, Vec3 sun, float zTop) const {
+        float tau = 0;
+        for (float s = 0.5f * sunStep; p.z + sun.z * s <= zTop; s += sunStep) tau += density(p + sun * s) * sunStep;
+        return extinction * tau;
+    }
+    Vec3 shade(const Ray& ray) const {
+        Vec3 sun = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg);
+        float zTop = top();
+        float tGround = ray.dir.z < 0 ? -ray.origin.z / ray.dir.z : INFINITY;
+        // Start where the ray comes down to the top of the clouds.
+        float tStart = ray.dir.z < 0 && ray.origin.z > zTop ? (zTop - ray.origin.z) / ray.dir.z : 0.0f;
+        Vec3 L{0, 0, 0};
+        float T = 1;
+        float cosTheta = dot(sun, ray.dir);
+        for (float t = tStart + 0.5f * viewStep; t < tGround && T > 1e-5f; t += viewStep) {
+            Vec3 p = ray.origin + ray.dir * t;
+            if (p.z > zTop && ray.dir.z >= 0) break;
+            float rho = density(p);
+            if (rho <= 0) continue;
+            float tau = sunDepth(p, sun, zTop);
+            float J = 0, a = 1, g = o.g, b = 1;
+            for (int i = 0; i < o.octaves; ++i, a *= kOctaveA, g *= kOctaveC, b *= kOctaveB)
+                J += a * phaseHG(cosTheta, g) * std::exp(-b * tau);
+            J *= kSunIrradiance;
+            float dT = std::exp(-extinction * rho * viewStep);
+            float scattered = T * (1 - dT) * o.albedo;
+            float sky = o.ambient * skylightScale(o) * kSunIrradiance / kPi;
+            L = L + sunlightColour(o) * (J * scattered) + kSkyColour * (sky * scattered);
+            T *= dT;
+        }
+        if (std::isfinite(tGround)) {
+            Vec3 p = ray.origin + ray.dir * tGround;
+            float direct = kSunIrradiance * sun.z * std::exp(-sunDepth(p, sun, zTop));
+            Vec3 E = sunlightColour(o) * direct + kSkyColour * (o.ambient * skylightScale(o) * kSunIrradiance);
+            L = L + Vec3{ground.x * E.x, ground.y * E.y, ground.z * E.z} * (T / kPi);
+        }
+        return L;
+    }
+};
+
+RgbImage flatGround(Vec3 c) { return {2, 2, {c.x, c.y, c.z, c.x, c.y, c.z, c.x, c.y, c.z, c.x, c.y, c.z}}; }
+
+// Relative RMS difference of the fast render and the reference over the image.
+double relativeRmsOf(const CloudModel& model, const RenderOptions& o, Vec3 groundColour);
+double relativeRms(const CloudModel& model, const RenderOptions& o, Vec3 groundColour) {
+    double e = relativeRmsOf(model, o, groundColour);
+    std::printf("relative RMS against the reference: %.4f%%\n", 100 * e);
+    return e;
+}
+double relativeRmsOf(const CloudModel& model, const RenderOptions& o, Vec3 groundColour) {
+    RenderResult fast = renderModel(model, flatGround(groundColour), o);
+    Reference ref{model, o, worldBalls(model), groundColour, fast.stats.extinction};
+    double num = 0, den = 0;
+    const RgbImage& img = fast.radiance;
+    for (int y = 0; y < img.height; ++y)
+        for (int x = 0; x < img.width; ++x) {
+            Vec3 r = ref.shade(generateRay(fast.camera, float(x) + 0.5f, float(y) + 0.5f));
+            const float* f = &img.rgb[(size_t(y) * img.width + x) * 3];
+            for (int c = 0; c < 3; ++c) {
+                double d = f[c] - r[c];
+                num += d * d;
+                den += double(r[c]) * r[c];
+            }
+        }
+    return std::sqrt(num / den);
+}
+
+CloudModel smallModel(std::vector<Metaball> balls) { return test::squareModel(32, 0.5f, std::move(balls)); }
+
+RenderOptions testView(const CloudModel& m) {
+    RenderOptions o;
+    o.view = View::lookAt;
+    o.width = 48;
+    o.height = 32;
+    o.eye = {16, 60, 30};
+    o.target = {16, 16, 2};
+    o.fovDeg = 50;
+    o.sunAzimuthDeg = 120;
+    o.sunElevationDeg = 40;
+    o.volume.voxelKm = 0.25f;
+    o.volume.voxelZKm = 0.125f;
+    o.stepVoxels = 0.25f;
+    (void)m;
+    return o;
+}
+
+TEST(Render, OneMetaballMatchesTheBruteForceReference) {
+    CloudModel m = smallModel({{{16, 16, 4}, 8, 0.3f}});
+    RenderOptions o = testView(m);
+    o.extinction = 0.8f;
+    EXPECT_LT(relativeRms(m, o, {0.2f, 0.3f, 0.4f}), 0.01);
+    o.octaves = 1;  // single scattering only, Eq. 4
+    EXPECT_LT(relativeRms(m, o, {0.2f, 0.3f, 0.4f}), 0.01);
+}
+
+TEST(Render, OverlappingMetaballsMatchTheBruteForceReference) {
+    CloudModel m = smallModel({{{12, 14, 4}, 7, 0.25f}, {{19, 17, 5}, 6, 0.4f}, {{15, 20, 7}, 4, 0.5f}, {{16, 12, 3}, 9, 0.1f}});
+    RenderOptions o = testView(m);
+    o.extinction = 1.0f;
+    o.sunElevationDeg = 25;
+    EXPECT_LT(relativeRms(m, o, {0.3f, 0.3f, 0.3f}), 0.01);
+
+}
+
+TEST(Render, FittedRealPatchMatchesTheBruteForceReference) {
+    // A 64 x 64 patch of the Irma frame around the eye, fitted with 60 metaballs.
+    Image frame = loadImage(test::sample("irma_goes13_ir_20170907_1215Z.png"));
+    FitInputs in;
+    in.imageName = "patch";
+    in.target = makeImage(64, 64);
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x) in.target.pixels[size_t(y) * 64 + x] = frame.at(380 + x, 262 + y);
+    in.pixelSizeKm = 2.0;  // a 128 km patch keeps the fine test lattice small
+    FitOptions fo;
+    fo.maxMetaballs = 60;
+    FitResult fit = fitMetaballs(in, fo);
+    ASSERT_GT(fit.model.metaballs.size(), 20u);
+    RenderOptions o;
+    o.view = View::lookAt;
+    o.width = 32;
+    o.height = 24;
+    o.eye = {64, 225, 75};
+    o.target = {64, 64, 1};
+    o.fovDeg = 45;
+    o.sunElevationDeg = 30;
+    o.volume.voxelKm = 0.5f;
+    o.volume.voxelZKm = 0.025f;
+    o.volume.maxNodes = 60'000'000;
+    o.stepVoxels = 0.25f;
+    RenderResult fast = renderModel(fit.model, flatGround({0.1f, 0.1f, 0.1f}), o);
+    ASSERT_EQ(fast.stats.voxel.z, 0.025f) << "the lattice was coarsened: raise maxNodes";
+    EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);
+}
+
+TEST(Render, ZeroExtinctionShowsTheBareGround) {
+    CloudModel m = smallModel({{{16, 16, 4}, 8, 0.3f}});
+    RenderOptions o = testView(m);
+    o.extinction = 0.0f;
+    o.ambient = 0.0f;
+    Vec3 colour{0.2f, 0.5f, 0.1f};
+    RenderResult r = renderModel(m, flatGround(colour), o);
+    float sunZ = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg).z;
+    const Vec3 sunlight = sunlightColour(o);
+    for (int y = 0; y < r.radiance.height; ++y)
+        for (int x = 0; x < r.radiance.width; ++x) {
+            Ray ray = generateRay(r.camera, float(x) + 0.5f, float(y) + 0.5f);
+            if (ray.dir.z >= 0) continue;
+            const float* p = &r.radiance.rgb[(size_t(y) * r.radiance.width + x) * 3];
+            for (int c = 0; c < 3; ++c) EXPECT_NEAR(p[c], colour[c] * sunZ * sunlight[c], 1e-5) << x << "," << y;
+        }
+}
+
+TEST(Render, ShadowFallsWhereTheSunSays) {
+    // One metaball 6 km up; sun from the east (azimuth 90) at 45 degrees: the shadow's centre
+    // lies 6 km west of the point below the metaball.
+    CloudModel m = smallModel({{{16, 16, 6}, 3, 2.0f}});
+    m.verticalScale = 1.0f;
+    RenderOptions o;
+    o.view = View::satellite;
+    o.width = 64;
+    o.height = 64;
+    o.sunAzimuthDeg = 90;
+    o.sunElevationDeg = 45;
+    o.extinction = 5.0f;
+    o.ambient = 0.0f;
+    o.volume.voxelKm = 0.25f;
+    o.volume.voxelZKm = 0.1f;
+    RenderResult r = renderModel(m, flatGround({0.5f, 0.5f, 0.5f}), o);
+    // Darkest ground pixel on row y = 16 km, away from the metaball itself.
+    int row = 32, darkest = -1;
+    float least = 1e9f;
+    for (int x = 0; x < 64; ++x) {
+        float wx = (x + 0.5f) * 0.5f;
+        if (std::abs(wx - 16) < 3.5f) continue;  // under the cloud
+        float v = r.radiance.rgb[(size_t(row) * 64 + x) * 3];
+        if (v < least) least = v, darkest = x;
+    }
+    float shadowX = (darkest + 0.5f) * 0.5f;
+    EXPECT_NEAR(shadowX, 16.0f - 6.0f, 0.75f);
+    float lit = r.radiance.rgb[(size_t(row) * 64 + 60) * 3];
+    EXPECT_LT(least, 0.5f * lit);
+}
+
+TEST(Render, SatelliteViewWithOverheadSunResemblesTheSource) {
+    FitInputs in = test::maskedIrmaFrame();
+    FitOptions fo;
+    fo.maxMetaballs = 3000;
+    FitResult fit = fitMetaballs(in, fo);
+    RenderOptions o;
+    o.view = View::satellite;
+    o.width = o.height = 0;
+    o.sunElevationDeg = 90;
+    Image bg = makeImage(720, 480, *fit.backgroundValue);
+    RenderResult r = renderModel(fit.model, groundFromBackground(bg), o);
+    ASSERT_EQ(r.radiance.width, 720);
+    // Pearson correlation of the render's luminance with the source over the unmasked pixels.
+    double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, n = 0;
+    for (size_t i = 0; i < in.target.size(); ++i) {
+        if (!in.target.valid[i]) continue;
+        double a = in.target.pixels[i];
+        double b = 0.2126 * r.radiance.rgb[3 * i] + 0.7152 * r.radiance.rgb[3 * i + 1] + 0.0722 * r.radiance.rgb[3 * i + 2];
+        sa += a, sb += b, saa += a * a, sbb += b * b, sab += a * b, n += 1;
+    }
+    double corr = (sab - sa * sb / n) / std::sqrt((saa - sa * sa / n) * (sbb - sb * sb / n));
+    EXPECT_GE(corr, 0.7);
+    RecordProperty("correlation", std::to_string(corr));
+    std::printf("satellite-view correlation with the source: %.3f\n", corr);
+}
+
+TEST(Camera, SatelliteRaysLandOnTheirPixels) {
+    Camera c = makeSatelliteCamera(FieldExtent{80, 40}, 40, 20, 10);  // 40 x 20 pixels of 2 km
+    Ray r = generateRay(c, 3.5f, 7.5f);
+    EXPECT_NEAR(r.origin.x, 7.0f, 1e-4);
+    EXPECT_NEAR(r.origin.y, 15.0f, 1e-4);
+    EXPECT_EQ(r.dir.z, -1.0f);
+    Vec3 east = sunDirection(90, 0), north = sunDirection(0, 0), up = sunDirection(0, 90);
+    EXPECT_NEAR(east.x, 1, 1e-6);
+    EXPECT_NEAR(north.y, -1, 1e-6);
+    EXPECT_NEAR(up.z, 1, 1e-6);
+}
+
+TEST(Camera, ObliqueViewKeepsTheFieldInFrame) {
+    CloudModel m = smallModel({});
+    m.width = 720;
+    m.height = 480;
+    m.pixelSizeKm = 8;
+    Camera c = makeObliqueCamera(FieldExtent{float(m.width * m.pixelSizeKm), float(m.height * m.pixelSizeKm)}, 20, 30, 180, 40, 1280, 720);
+    for (Vec3 corner : {Vec3{0, 0, 0}, Vec3{5760, 0, 0}, Vec3{0, 3840, 20}, Vec3{5760, 3840, 20}}) {
+        Vec3 q = corner - c.eye;
+        float z = dot(q, c.forward);
+        ASSERT_GT(z, 0);
+        EXPECT_LE(std::abs(dot(q, c.up) / (z * c.tanHalfFovY)), 1.0f);
+    }
+    EXPECT_NEAR(std::asin(-c.forward.z) * 180 / kPi, 30, 1.0);  // looking down at 30 degrees
+    EXPECT_GT(c.eye.y, 3840 / 2);                                 // from the south
+}
+
+TEST(Render, WritesPngAndExr) {
+    test::TempDir dir;
+    RgbImage img{4, 2, std::vector<float>(24, 0.5f)};
+    writeRender(dir.file("a.png"), img, 0);
+    writeRender(dir.file("a.exr"), img, 0);
+    EXPECT_GT(std::filesystem::file_size(dir.file("a.png")), 0u);
+    EXPECT_GT(std::filesystem::file_size(dir.file("a.exr")), 0u);
+    Imf::RgbaInputFile in(dir.file("a.exr").c_str());
+    Imath::Box2i box = in.dataWindow();
+    EXPECT_EQ(box.max.x - box.min.x + 1, 4);
+    std::vector<Imf::Rgba> px(8);
+    in.setFrameBuffer(px.data(), 1, 4);
+    in.readPixels(box.min.y, box.max.y);
+    EXPECT_NEAR(float(px[5].g), 0.5f, 1e-3);  // linear radiance, not tone-mapped
+    EXPECT_THROW(writeRender(dir.file("a.bmp"), img, 0), Error);
+}
+
+}  // namespace
+}  // namespace nephele
+
+namespace nephele {
+namespace {
+
+TEST(Render, VerticalExaggerationScalesHeightsAndThicknesses) {
+    CloudModel m = test::squareModel(32, 0.25f, {{{16, 16, 3}, 8, 0.3f}, {{10, 12, 4}, 5, 0.3f}});
+    CloudModel tall = m;
+    tall.verticalScale *= 3;
+    for (Metaball& b : tall.metaballs) b.center[2] *= 3;
+    RenderOptions o;
+    o.view = View::lookAt;
+    o.width = 32;
+    o.height = 24;
+    o.eye = {16, 60, 20};
+    o.target = {16, 16, 2};
+    o.extinction = 1.0f;
+    RgbImage ground{2, 2, std::vector<float>(12, 0.3f)};
+    RenderResult a = renderModel(tall, ground, o);
+    o.verticalExaggeration = 3;
+    RenderResult b = renderModel(m, ground, o);
+    EXPECT_EQ(a.radiance.rgb, b.radiance.rgb);
+}
+
+TEST(Render, NoSpacingLosesTheClouds) {
+    // Regression: rays entering through the lattice's top face were dropped when the number of
+    // cell levels was a multiple of the macro block, so some spacings rendered no cloud at all.
+    CloudModel m = smallModel({{{16, 16, 4}, 8, 0.3f}, {{10, 12, 5}, 5, 0.3f}});
+    RenderOptions o;
+    o.width = 48;
+    o.height = 32;
+    o.extinction = 1.0f;
+    std::vector<double> means;
+    for (int levels = 60; levels < 72; ++levels) {
+        o.volume.voxelZKm = 8.0f / float(levels);
+        RenderResult r = renderModel(m, {2, 2, std::vector<float>(12, 0.3f)}, o);
+        double s = 0;
+        for (float v : r.radiance.rgb) s += v;
+        means.push_back(s / double(r.radiance.rgb.size()));
+    }
+    double lo = *std::min_element(means.begin(), means.end()), hi = *std::max_element(means.begin(), means.end());
+    EXPECT_LT((hi - lo) / hi, 0.02);
+}
+
+// The Henyey-Greenstein phase function is a probability density over the sphere: it integrates
+// to 1 for any asymmetry (midpoint rule in cos theta; the azimuth gives 2 pi), and its mean
+// cosine is g.
+TEST(Shading, HenyeyGreensteinIntegratesToOneWithMeanCosineG) {
+    for (float g : {-0.7f, 0.0f, 0.3f, 0.8f, 0.9f}) {
+        const int n = 200000;
+        double total = 0, meanCos = 0;
+        for (int i = 0; i < n; ++i) {
+            const double mu = -1.0 + (i + 0.5) * 2.0 / n;
+            const double p = phaseHG(float(mu), g) * 2 * std::numbers::pi * 2.0 / n;
+            total += p;
+            meanCos += mu * p;
+        }
+        EXPECT_NEAR(total, 1.0, 1e-4) << "g = " << g;
+        EXPECT_NEAR(meanCos, g, 1e-3) << "g = " << g;
+    }
+}
+
+// One octave loop serves both renderers: it is the sum of a^i p(cos; c^i g) exp(-b^i tau).
+TEST(Shading, OctavesSumTheirTermsAsWrenningeEtAlWriteThem) {
+    const float cosTheta = 0.4f, g = 0.8f, tau = 2.5f;
+    for (int n : {1, 3, 6, 16}) {
+        const Octaves octaves(cosTheta, g, n);
+        double expected = 0;
+        for (int i = 0; i < n; ++i)
+            expected += std::pow(kOctaveA, i) * phaseHG(cosTheta, g * std::pow(kOctaveC, float(i))) * std::exp(-std::pow(kOctaveB, i) * tau);
+        EXPECT_NEAR(octaves.inScattered(std::exp(-tau)), expected, 1e-5 * expected) << n << " octaves";
+    }
+}
+
+}  // namespace
+}  // namespace nephele
