@@ -1,5 +1,5 @@
 // Fit benchmarks on real images. Run: build-bench/bench/nephele_bench
-//   --benchmark_filter=Quality   the README table: 3 methods x 3 images at 6000 metaballs
+//   --benchmark_filter=Quality   the README table: 4 methods x 3 images at 6000 metaballs
 //   --benchmark_filter=Scale     refined fit of a full disk at 512^2 ... 5500^2, one metaball per 75 px
 // Images come from data/samples (Irma, the global map) and, for Teddy and the full disk, from
 // the shared data set beside the checkout (NEPHELE_SHARED_DATA, default ../shared/data/real);
@@ -79,12 +79,15 @@ void fitQuality(benchmark::State& state, FitMethod method, std::string image) {
     BENCHMARK_CAPTURE(fitQuality, method##_##image, FitMethod::method, std::string(#image))      \
         ->Arg(6000)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5)->UseRealTime()
 QUALITY(paper, irma);
+QUALITY(grid, irma);
 QUALITY(mp, irma);
 QUALITY(refined, irma);
 QUALITY(paper, teddy);
+QUALITY(grid, teddy);
 QUALITY(mp, teddy);
 QUALITY(refined, teddy);
 QUALITY(paper, global);
+QUALITY(grid, global);
 QUALITY(mp, global);
 QUALITY(refined, global);
 
@@ -113,6 +116,7 @@ void fitCurve(benchmark::State& state, FitMethod method) {
     curve().push_back({toString(method), int(r.model.metaballs.size()), r.error.psnrDb, r.seconds});
 }
 BENCHMARK_CAPTURE(fitCurve, paper, FitMethod::paper)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, grid, FitMethod::grid)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(fitCurve, mp, FitMethod::mp)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(fitCurve, refined, FitMethod::refined)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
@@ -153,7 +157,7 @@ void writeCurve() {
     std::fclose(f);
     std::printf("wrote psnr_curve.csv\n");
     std::vector<PlotSeries> series;
-    for (const char* m : {"paper", "mp", "refined"}) {
+    for (const char* m : {"paper", "grid", "mp", "refined"}) {
         PlotSeries s{m, {}, {}};
         for (const CurvePoint& p : curve())
             if (p.method == m) s.x.push_back(p.metaballs), s.y.push_back(p.psnr);

@@ -17,8 +17,9 @@ namespace nephele::cli {
 void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--method", f.method,
                    "Fitting method: refined (nephele's: exact densities, joint refit, Gauss-Newton), "
-                   "paper (the Sect. 3.3 search of Dobashi et al.), or mp (matching pursuit + NNLS baseline)")
-        ->check(CLI::IsMember({"refined", "paper", "mp"}))
+                   "paper (the Sect. 3.3 walk of Dobashi et al.), grid (the same greedy fit trying every density "
+                   "and radius of the walk), or mp (matching pursuit + NNLS baseline)")
+        ->check(CLI::IsMember({"refined", "paper", "grid", "mp"}))
         ->capture_default_str();
     auto* bg = app.add_option("--background", f.background,
                               "Cloud-free image of the same scene (resampled if its size differs) used as Ib");
@@ -38,7 +39,9 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
         ->check(CLI::Range(1.0f, 4096.0f))
         ->capture_default_str();
     app.add_option("--density-step", f.densityStep,
-                   "Density step w of the paper's search (default: each metaball's initial density / 256)")
+                   fmt::format("Density step w of the Sect. 3.3 search, paper and grid methods (default: each "
+                               "metaball's initial density / 256; at least 1 / ({} F(0, 1)), at most {} steps a metaball)",
+                               kMaxDensitySteps, kMaxDensitySteps))
         ->check(CLI::PositiveNumber);
     app.add_option("--base-height", f.baseHeight,
                    fmt::format("Height of the base plane of Sect. 3.2, in pixels above the ground (default: {} km)",
@@ -93,6 +96,11 @@ FitOptions toFitOptions(const FitFlags& f) {
     o.densityStep = f.densityStep;
     o.baseHeight = f.baseHeight;
     o.verticalScale = f.verticalScale;
+    try {
+        checkDensityStep(o);
+    } catch (const Error& e) {
+        throw UsageError(e.what());
+    }
     return o;
 }
 

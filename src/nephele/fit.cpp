@@ -24,6 +24,7 @@ namespace fs = std::filesystem;
 const char* toString(FitMethod method) {
     switch (method) {
         case FitMethod::paper: return "paper";
+        case FitMethod::grid: return "grid";
         case FitMethod::refined: return "refined";
         case FitMethod::mp: return "mp";
     }
@@ -31,9 +32,27 @@ const char* toString(FitMethod method) {
 }
 
 FitMethod parseFitMethod(const std::string& name) {
-    for (FitMethod m : {FitMethod::paper, FitMethod::refined, FitMethod::mp})
+    for (FitMethod m : {FitMethod::paper, FitMethod::grid, FitMethod::refined, FitMethod::mp})
         if (name == toString(m)) return m;
-    throw Error(fmt::format("unknown fit method '{}': expected paper, refined or mp", name));
+    throw Error(fmt::format("unknown fit method '{}': expected paper, grid, refined or mp", name));
+}
+
+double minDensityStep(const FitOptions& options) {
+    const double largestQ0 = 1.0 / (double(Synthesis{}.gain) * chordIntegral(0.0f, options.initialRadius));
+    return largestQ0 / kMaxDensitySteps;
+}
+
+void checkDensityStep(const FitOptions& options) {
+    if (!options.densityStep || (options.method != FitMethod::paper && options.method != FitMethod::grid)) return;
+    const double w = *options.densityStep;
+    if (!(std::isfinite(w) && w > 0)) throw Error(fmt::format("--density-step must be a positive number, got {}", w));
+    const double least = minDensityStep(options);
+    if (w < least)
+        throw Error(fmt::format("--density-step {:g} is too small: the search of Sect. 3.3 would take up to {:.3g} "
+                                "density steps a metaball (initial densities reach {:.4g}), over the limit of {}; "
+                                "give --density-step >= {:g}",
+                                w, least * kMaxDensitySteps / w, least * kMaxDensitySteps, kMaxDensitySteps,
+                                std::ceil(least * 1e7) / 1e7));
 }
 
 FitInputs loadFitInputs(const FitInputSpec& spec) {
@@ -142,6 +161,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
         r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         return r;
     }
+    checkDensityStep(requested);
     FitOptions options = requested;
     if (!options.baseHeight) options.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
     if (!options.verticalScale)
@@ -186,7 +206,8 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
                      inputs.imageName, result.threshold);
     GreedyOutcome fitted;
     switch (options.method) {
-        case FitMethod::paper: fitted = fitPaper(target, base, cloud, model.synthesis.gain, options); break;
+        case FitMethod::paper:
+        case FitMethod::grid: fitted = fitPaper(target, base, cloud, model.synthesis.gain, options); break;
         case FitMethod::refined: fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {}); break;
         case FitMethod::mp:
             fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {false, false, 1});

@@ -53,11 +53,13 @@ struct FitInputs {
 // Loads and checks the image, mask and background. Throws Error naming the file.
 FitInputs loadFitInputs(const FitInputSpec& spec);
 
-// paper: the search of Sect. 3.3; refined: nephele's fit (docs/fitting.md); mp: matching
-// pursuit with exact densities and a final NNLS refit, the baseline refined is measured against.
-enum class FitMethod { paper, refined, mp };
+// paper: the walk of Sect. 3.3 as the paper does it; grid: the same greedy fit with every
+// (density, radius) pair of the walk's lattice tried; refined: nephele's fit (docs/fitting.md);
+// mp: matching pursuit with exact densities and a final NNLS refit, the baseline refined is
+// measured against.
+enum class FitMethod { paper, grid, refined, mp };
 const char* toString(FitMethod method);
-// Parses "paper", "refined" or "mp"; throws Error otherwise.
+// Parses "paper", "grid", "refined" or "mp"; throws Error otherwise.
 FitMethod parseFitMethod(const std::string& name);
 
 struct FitProgress {
@@ -75,7 +77,7 @@ struct FitOptions {
     float maxRadius = 32;                  // R*, pixels
     float initialRadius = 1;               // delta, pixels (Sect. 3.3)
     float radiusStep = 1;                  // d, pixels
-    std::optional<float> densityStep;      // w (paper only); default: each metaball's initial density / 256
+    std::optional<float> densityStep;      // w (paper, grid); default: each metaball's initial density / 256
     // Base plane, pixels above the ground (Sect. 3.2); default kDefaultBaseKm / pixel size.
     std::optional<float> baseHeight;
     // Vertical semi-axis / radius, recorded in the model; default: a metaball of radius R* is
@@ -86,6 +88,15 @@ struct FitOptions {
     // colour last to first. The model must not change (docs/reliability.md, "Determinism").
     bool reverseTileOrder = false;
 };
+
+// The most densities one metaball's search of Sect. 3.3 may try (paper, grid). Intensities are
+// on [0, 1], so an initial density is at most 1 / (g F(0, delta)) and a step w gives at most
+// that / w densities; --density-step is refused below minDensityStep.
+inline constexpr int kMaxDensitySteps = 4096;
+double minDensityStep(const FitOptions& options);
+// Throws Error naming --density-step when it is not finite and positive, or smaller than
+// minDensityStep (with the paper or grid method).
+void checkDensityStep(const FitOptions& options);
 
 struct FitResult {
     CloudModel model;

@@ -13,6 +13,74 @@
 
 namespace nephele {
 
+namespace {
+
+double deltaError(std::span<const double> s1, std::span<const double> s2, double gain, size_t k, double q) {
+    return gain * gain * q * q * s2[k] - 2.0 * gain * q * s1[k];
+}
+
+}  // namespace
+
+RadiusDensity walkSect33(std::span<const double> s1, std::span<const double> s2, double gain, double q0, double w) {
+    // Fig. 3b: for a fixed density, the radius from delta up by d while the error decreases.
+    auto radiusWalk = [&](double q, size_t& k) {
+        k = 0;
+        double e = deltaError(s1, s2, gain, 0, q);
+        while (k + 1 < s1.size()) {
+            const double next = deltaError(s1, s2, gain, k + 1, q);
+            if (!(next < e)) break;
+            e = next;
+            ++k;
+        }
+        return e;
+    };
+    RadiusDensity out;
+    if (!(q0 > 0) || s1.empty()) return out;
+    size_t k = 0;
+    double e = radiusWalk(q0, k), q = q0;
+    // Fig. 3c-d: the density down by w (q0 - n w, not a running sum, so that no rounding
+    // accumulates) while the error at the walked radius decreases.
+    for (int n = 1;; ++n) {
+        const double qn = q0 - double(n) * w;
+        if (qn <= 0) {
+            // The density would reach 0, which adds nothing (error change 0): the walk goes
+            // there, and the metaball is deleted, unless q still lowers the error.
+            break;
+        }
+        out.densitySteps = n;
+        size_t kn = 0;
+        const double en = radiusWalk(qn, kn);
+        if (!(en < e)) break;
+        e = en, q = qn, k = kn;
+    }
+    if (!(e < 0)) return out;  // deleted: density 0
+    out.radiusIndex = k;
+    out.density = q;
+    out.deltaError = e;
+    return out;
+}
+
+RadiusDensity gridSearch(std::span<const double> s1, std::span<const double> s2, double gain, double q0, double w) {
+    RadiusDensity out;
+    double bestDelta = 0;
+    for (int n = 0;; ++n) {
+        const double q = q0 - double(n) * w;
+        if (q <= 0) break;
+        out.densitySteps = n;
+        for (size_t k = 0; k < s1.size(); ++k) {
+            const double d = deltaError(s1, s2, gain, k, q);
+            if (d < bestDelta) {
+                bestDelta = d;
+                out.density = q;
+                out.radiusIndex = k;
+            }
+        }
+    }
+    out.deltaError = bestDelta;
+    if (out.density <= 0) out = RadiusDensity{0, 0, 0, out.densitySteps};
+    return out;
+}
+
 GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud, float gain,
                        const FitOptions& options) {
     const int w = target.width, h = target.height;
@@ -70,33 +138,23 @@ GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::sp
             s1[k] = a;
             s2[k] = b;
         });
-        auto deltaError = [&](size_t k, double q) { return gain * gain * q * q * s2[k] - 2.0 * gain * q * s1[k]; };
-
-        // Initial density: the metaball of radius delta alone reproduces the pixel (Fig. 3a).
-        const double q0 = best.value / (gain * chordIntegral(0.0f, radii[0]));
+        // Initial density (Fig. 3a): the metaball of radius delta alone gives the pixel its
+        // intensity, (I_true - kappa1 Ib) / (g F(0, delta)) as the paper writes it; the grid
+        // starts from the residual r = I_true - I instead, which the pixel still lacks.
+        const float lacking = options.method == FitMethod::grid ? best.value : target.pixels[best.index] - base[best.index];
+        const double q0 = lacking / (gain * chordIntegral(0.0f, radii[0]));
         const double wStep = options.densityStep ? double(*options.densityStep) : q0 / 256.0;
-        // For each density q0, q0 - w, ... > 0, the radius of least error (Fig. 3b, c); keep the
-        // best pair (Fig. 3d). A search whose best density is 0 deletes the metaball.
-        double bestDelta = 0, bestQ = 0;
-        size_t bestK = 0;
-        for (int step = 0;; ++step) {
-            double q = q0 - step * wStep;
-            if (q <= 0) break;
-            for (size_t k = 0; k < nR; ++k) {
-                double d = deltaError(k, q);
-                if (d < bestDelta) {
-                    bestDelta = d;
-                    bestQ = q;
-                    bestK = k;
-                }
-            }
-        }
-        if (bestQ <= 0) {
+        const RadiusDensity found = options.method == FitMethod::grid ? gridSearch(s1, s2, gain, q0, wStep)
+                                                                      : walkSect33(s1, s2, gain, q0, wStep);
+        if (found.density <= 0) {
+            // Deleted: its pixel is not tried again.
             candidate[best.index] = 0;
             tracker.update(px, py, px, py);
             ++out.deleted;
             continue;
         }
+        const size_t bestK = found.radiusIndex;
+        const double bestQ = found.density;
         ball.radius = radii[bestK];
         ball.density = float(bestQ);
 

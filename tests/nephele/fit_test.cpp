@@ -147,7 +147,7 @@ TEST_P(FitThreads, SameModelForAnyThreadCount) {
     EXPECT_TRUE(fittedModelText(in, o, 1, dir.file("one.json")) == fittedModelText(in, o, 2, dir.file("two.json")))
         << "the model files differ";
 }
-INSTANTIATE_TEST_SUITE_P(Methods, FitThreads, ::testing::Values(FitMethod::paper, FitMethod::refined, FitMethod::mp),
+INSTANTIATE_TEST_SUITE_P(Methods, FitThreads, ::testing::Values(FitMethod::paper, FitMethod::grid, FitMethod::refined, FitMethod::mp),
                          [](const ::testing::TestParamInfo<FitMethod>& p) { return std::string(toString(p.param)); });
 
 // The parallel sweeps must not depend on the order in which the tiles of one colour run, which
