@@ -10,8 +10,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
     try {
-        std::vector<nephele::Bezier> curves = nephele::readFlowJson(in, "fuzz.json");
-        for (const nephele::Bezier& c : curves) (void)nephele::closestPoint(c, {10.0f, 10.0f});
+        std::vector<nephele::FlowCurve> curves = nephele::readFlowJson(in, "fuzz.json");
+        for (const nephele::FlowCurve& c : curves) (void)nephele::closestPoint(c, {10.0f, 10.0f});
     } catch (const nephele::Error&) {
     }
     return 0;

@@ -201,7 +201,7 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
     });
 }
 
-std::vector<Bezier> readFlowFile(const std::string& path, int width, int height) {
+std::vector<FlowCurve> readFlowFile(const std::string& path, int width, int height) {
     const bool svg = path.size() >= 4 && path.substr(path.size() - 4) == ".svg";
     return svg ? readFlowSvg(path, width, height) : readFlowJson(path);
 }
@@ -222,13 +222,14 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
 
     // Flow and matching, interval by interval.
     const int W = models.front().width, H = models.front().height;
-    std::vector<Bezier> curves;
+    std::vector<FlowCurve> curves;
     if (a.flow != "auto") {
         curves = readFlowFile(a.flow, W, H);
-        for (const Bezier& c : curves)
-            for (const Vec2& p : c.p)
-                if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)
-                    throw fileError(a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0], p[1], W, H));
+        for (const FlowCurve& c : curves)
+            for (const Bezier& b : c.segments())
+                for (const Vec2& p : b.p)
+                    if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)
+                        throw fileError(a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0], p[1], W, H));
     }
     std::vector<Interval> intervals;
     for (size_t i = 0; i + 1 < models.size(); ++i) {

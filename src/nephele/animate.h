@@ -92,7 +92,7 @@ struct AnimationReport {
 };
 
 // Flow curves from a .svg (paths drawn over a width x height image) or a nephele.flow JSON file.
-std::vector<Bezier> readFlowFile(const std::string& path, int width, int height);
+std::vector<FlowCurve> readFlowFile(const std::string& path, int width, int height);
 
 // names[i] labels models[i] (and gives its time stamp); modelPaths[i] locates its background.
 // Throws Error for bad flow files, models of different sizes, and failed writes.

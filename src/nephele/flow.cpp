@@ -10,7 +10,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <istream>
+#include <limits>
 #include <sstream>
+#include <utility>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -126,6 +128,45 @@ Vec2 Bezier::tangent(float t) const {
             d0 * (p[1][1] - p[0][1]) + d1 * (p[2][1] - p[1][1]) + d2 * (p[3][1] - p[2][1])};
 }
 
+float Bezier::length() const {
+    constexpr int kIntervals = 64;  // even, for Simpson's rule
+    auto speed = [&](int i) {
+        Vec2 d = tangent(float(i) / kIntervals);
+        return std::hypot(double(d[0]), double(d[1]));
+    };
+    double sum = speed(0) + speed(kIntervals);
+    for (int i = 1; i < kIntervals; ++i) sum += (i % 2 ? 4.0 : 2.0) * speed(i);
+    return float(sum / (3.0 * kIntervals));
+}
+
+FlowCurve::FlowCurve(const Bezier& segment) : FlowCurve(std::vector<Bezier>{segment}) {}
+
+FlowCurve::FlowCurve(std::vector<Bezier> segments) : segments_(std::move(segments)) {
+    double total = 0;
+    for (const Bezier& b : segments_) {
+        lengths_.push_back(b.length());
+        total += lengths_.back();
+    }
+    length_ = float(total);
+}
+
+Vec2 FlowCurve::velocity(size_t k, float t) const {
+    if (!(lengths_[k] > 0)) return {0, 0};
+    return scale(segments_[k].tangent(t), length_ / lengths_[k]);
+}
+
+ClosestPoint closestPoint(const FlowCurve& curve, Vec2 q) {
+    ClosestPoint best;
+    best.distance = std::numeric_limits<float>::infinity();
+    size_t bestK = 0;
+    for (size_t k = 0; k < curve.segments().size(); ++k) {
+        ClosestPoint cp = closestPoint(curve.segments()[k], q);
+        if (cp.distance < best.distance) best = cp, bestK = k;  // the first segment on a tie (a joint)
+    }
+    if (!curve.segments().empty()) best.tangent = curve.velocity(bestK, best.t);
+    return best;
+}
+
 ClosestPoint closestPoint(const Bezier& c, Vec2 q) {
     auto dist2 = [&](float t) {
         Vec2 b = c.at(t);
@@ -159,9 +200,9 @@ ClosestPoint closestPoint(const Bezier& c, Vec2 q) {
     return out;
 }
 
-Vec2 curveFlow(const std::vector<Bezier>& curves, float D, Vec2 q) {
+Vec2 curveFlow(const std::vector<FlowCurve>& curves, float D, Vec2 q) {
     double sumA = 0, vx = 0, vy = 0;
-    for (const Bezier& c : curves) {
+    for (const FlowCurve& c : curves) {
         ClosestPoint cp = closestPoint(c, q);
         if (cp.distance > D) continue;
         double a = 1.0 - double(cp.distance / D) * double(cp.distance / D);  // Eq. 9
@@ -173,7 +214,7 @@ Vec2 curveFlow(const std::vector<Bezier>& curves, float D, Vec2 q) {
     return {float(vx / sumA), float(vy / sumA)};  // Eq. 10: w_k = a_k / sum a_j
 }
 
-std::vector<Bezier> readFlowJson(std::istream& in, const std::string& name) {
+std::vector<FlowCurve> readFlowJson(std::istream& in, const std::string& name) {
     nlohmann::json j;
     try {
         j = nlohmann::json::parse(in);
@@ -188,7 +229,7 @@ std::vector<Bezier> readFlowJson(std::istream& in, const std::string& name) {
         throw fileError(name, "flow file version must be 1");
     if (!j.contains("curves") || !j["curves"].is_array() || j["curves"].empty())
         throw fileError(name, "'curves' must be a non-empty array of curves");
-    std::vector<Bezier> out;
+    std::vector<FlowCurve> out;
     for (size_t c = 0; c < j["curves"].size(); ++c) {
         const auto& pts = j["curves"][c];
         if (!pts.is_array() || pts.size() < 4 || (pts.size() - 1) % 3 != 0)
@@ -202,12 +243,14 @@ std::vector<Bezier> readFlowJson(std::istream& in, const std::string& name) {
             if (!std::isfinite(float(x)) || !std::isfinite(float(y))) throw fileError(name, fmt::format("curves[{}][{}] is not finite", c, k));
             p.push_back({float(x), float(y)});
         }
-        for (size_t s = 0; s + 3 < p.size(); s += 3) out.push_back({{p[s], p[s + 1], p[s + 2], p[s + 3]}});
+        std::vector<Bezier> segments;
+        for (size_t s = 0; s + 3 < p.size(); s += 3) segments.push_back({{p[s], p[s + 1], p[s + 2], p[s + 3]}});
+        out.emplace_back(std::move(segments));  // one curve of Eq. 9-10
     }
     return out;
 }
 
-std::vector<Bezier> readFlowJson(const std::string& path) {
+std::vector<FlowCurve> readFlowJson(const std::string& path) {
     std::string text = readFile(path);
     std::istringstream in(text);
     return readFlowJson(in, path);
@@ -303,7 +346,7 @@ std::vector<Bezier> parseSvgPath(const std::string& d) {
     return out;
 }
 
-std::vector<Bezier> readFlowSvgText(const std::string& text, const std::string& name, int W, int H) {
+std::vector<FlowCurve> readFlowSvgText(const std::string& text, const std::string& name, int W, int H) {
     tinyxml2::XMLDocument doc;
     if (doc.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS)
         throw fileError(name, std::string("not valid XML: ") + (doc.ErrorStr() ? doc.ErrorStr() : "parse error"));
@@ -322,7 +365,7 @@ std::vector<Bezier> readFlowSvgText(const std::string& text, const std::string& 
     std::vector<std::pair<std::string, Affine>> paths;
     collectPaths(svg->FirstChildElement(), toImage, name, paths);
     if (paths.empty()) throw fileError(name, "the SVG has no <path> element to read flow curves from");
-    std::vector<Bezier> out;
+    std::vector<FlowCurve> out;
     for (size_t k = 0; k < paths.size(); ++k) {
         std::vector<Bezier> segs;
         try {
@@ -332,13 +375,19 @@ std::vector<Bezier> readFlowSvgText(const std::string& text, const std::string& 
         }
         for (Bezier& b : segs)
             for (Vec2& p : b.p) p = paths[k].second.apply(p);
-        out.insert(out.end(), segs.begin(), segs.end());
+        // One curve for each connected piece of the path (a move M elsewhere starts another).
+        std::vector<Bezier> piece;
+        for (const Bezier& b : segs) {
+            if (!piece.empty() && piece.back().p[3] != b.p[0]) out.emplace_back(std::exchange(piece, {}));
+            piece.push_back(b);
+        }
+        if (!piece.empty()) out.emplace_back(std::move(piece));
     }
     if (out.empty()) throw fileError(name, "the SVG's paths hold no segment");
     return out;
 }
 
-std::vector<Bezier> readFlowSvg(const std::string& path, int W, int H) {
+std::vector<FlowCurve> readFlowSvg(const std::string& path, int W, int H) {
     return readFlowSvgText(readFile(path), path, W, H);
 }
 

@@ -16,7 +16,7 @@ Bezier straight(Vec2 a, Vec2 b) {
 }
 
 TEST(CurveFlow, StraightCurveGivesItsTangentInsideDAndZeroOutside) {
-    std::vector<Bezier> curves{straight({10, 50}, {90, 50})};  // 80 px per interval, eastward
+    std::vector<FlowCurve> curves{straight({10, 50}, {90, 50})};  // 80 px per interval, eastward
     Vec2 near = curveFlow(curves, 20, {40, 60});
     EXPECT_NEAR(near[0], 80, 1e-3);
     EXPECT_NEAR(near[1], 0, 1e-3);
@@ -26,7 +26,7 @@ TEST(CurveFlow, StraightCurveGivesItsTangentInsideDAndZeroOutside) {
 }
 
 TEST(CurveFlow, TwoCurvesBlendByEq9And10) {
-    std::vector<Bezier> curves{straight({0, 40}, {60, 40}), straight({30, 0}, {30, 90})};  // (60, 0) and (0, 90)
+    std::vector<FlowCurve> curves{straight({0, 40}, {60, 40}), straight({30, 0}, {30, 90})};  // (60, 0) and (0, 90)
     const float D = 30;
     Vec2 q{20, 50};  // 10 from the first, 10 from the second
     float d1 = 10, d2 = 10;
@@ -58,17 +58,93 @@ TEST(FlowFiles, SvgAndJsonOfTheSamePathGiveTheSameFlow) {
     // uses relative commands and a translated group.
     std::string svg = R"svg(<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 50">
       <g transform="translate(5,0)"><path d="m 5 10 c 10 0 20 10 30 10 l 20 5"/></g></svg>)svg";
-    std::vector<Bezier> fromSvg = readFlowSvgText(svg, "flow.svg", 200, 100);
+    std::vector<FlowCurve> fromSvg = readFlowSvgText(svg, "flow.svg", 200, 100);
     std::istringstream json(R"({"format": "nephele.flow", "version": 1, "curves": [
       [[20, 20], [40, 20], [60, 40], [80, 40], [93.3333, 43.3333], [106.6667, 46.6667], [120, 50]]]})");
-    std::vector<Bezier> fromJson = readFlowJson(json, "flow.json");
-    ASSERT_EQ(fromSvg.size(), 2u);
-    ASSERT_EQ(fromJson.size(), 2u);
+    std::vector<FlowCurve> fromJson = readFlowJson(json, "flow.json");
+    // One curve of two segments each (a path, and 3n + 1 points, are one curve of Eq. 9-10).
+    ASSERT_EQ(fromSvg.size(), 1u);
+    ASSERT_EQ(fromJson.size(), 1u);
+    ASSERT_EQ(fromSvg[0].segments().size(), 2u);
+    ASSERT_EQ(fromJson[0].segments().size(), 2u);
     for (Vec2 q : {Vec2{30, 25}, Vec2{70, 45}, Vec2{110, 40}, Vec2{150, 90}}) {
         Vec2 a = curveFlow(fromSvg, 25, q), b = curveFlow(fromJson, 25, q);
         EXPECT_NEAR(a[0], b[0], 1e-2);
         EXPECT_NEAR(a[1], b[1], 1e-2);
     }
+}
+
+TEST(CurveFlow, AStraightCurveOfTwoSegmentsMovesAMetaballByItsLengthPerInterval) {
+    // (0, 50) -> (30, 50) -> (120, 50): L = 120 px in segments of 30 and 90. Traced once per
+    // interval as one curve, it moves a metaball on it by L, whatever the split.
+    std::vector<FlowCurve> curves{FlowCurve({straight({0, 50}, {30, 50}), straight({30, 50}, {120, 50})})};
+    EXPECT_NEAR(curves[0].length(), 120, 1e-3);
+    for (Vec2 q : {Vec2{10, 50}, Vec2{30, 55}, Vec2{100, 45}}) {
+        Vec2 v = curveFlow(curves, 40, q);
+        EXPECT_NEAR(v[0], 120, 1e-2) << q[0];
+        EXPECT_NEAR(v[1], 0, 1e-3) << q[0];
+    }
+    Flow flow;
+    flow.curves = curves;
+    flow.influence = 40;
+    Vec2 moved = advect(flow, {10, 50}, 1.0f);
+    EXPECT_NEAR(moved[0] - 10, 120, 1e-2);
+    EXPECT_NEAR(moved[1], 50, 1e-3);
+    // The same curve read from a flow file: 7 points (JSON) and one SVG path.
+    std::istringstream json(R"({"format": "nephele.flow", "version": 1, "curves": [
+      [[0, 50], [10, 50], [20, 50], [30, 50], [60, 50], [90, 50], [120, 50]]]})");
+    flow.curves = readFlowJson(json, "flow.json");
+    EXPECT_NEAR(advect(flow, {10, 50}, 1.0f)[0] - 10, 120, 1e-2);
+    flow.curves = readFlowSvgText("<svg viewBox='0 0 200 100'><path d='M 0 50 H 30 L 120 50'/></svg>", "flow.svg", 200, 100);
+    ASSERT_EQ(flow.curves.size(), 1u);
+    EXPECT_NEAR(advect(flow, {10, 50}, 1.0f)[0] - 10, 120, 1e-2);
+}
+
+TEST(CurveFlow, Eq10WeighsEachCurveOnceHoweverManySegmentsItHas) {
+    // A: (0, 50) -> (30, 50) -> (60, 50), two segments (60 px per interval, east); B: one segment
+    // x = 40, (0, 120) per interval. At (30, 60), next to A's joint, both are 10 px away: equal
+    // weights, one for each curve (two for A if its segments counted as curves).
+    std::vector<FlowCurve> curves{FlowCurve({straight({0, 50}, {30, 50}), straight({30, 50}, {60, 50})}),
+                                  straight({40, 0}, {40, 120})};
+    Vec2 v = curveFlow(curves, 20, {30, 60});
+    EXPECT_NEAR(v[0], 30, 1e-2);
+    EXPECT_NEAR(v[1], 60, 1e-2);
+}
+
+TEST(CurveFlow, ASegmentsShareOfTheIntervalIsItsShareOfTheLength) {
+    // A curved first segment and a straight second one: the curve's velocity is B_k'(t) L / len_k,
+    // so the speed integrated over one pass of the curve is its length L.
+    Bezier bend{{Vec2{0, 0}, Vec2{20, 40}, Vec2{50, 40}, Vec2{60, 0}}};
+    FlowCurve c({bend, straight({60, 0}, {100, 0})});
+    // Arc length by dense sampling, independently of Bezier::length().
+    double len0 = 0;
+    for (int i = 0; i < 100000; ++i) {
+        Vec2 a = bend.at(float(i) / 100000), b = bend.at(float(i + 1) / 100000);
+        len0 += std::hypot(double(b[0] - a[0]), double(b[1] - a[1]));
+    }
+    EXPECT_NEAR(c.length(), len0 + 40, 1e-2);
+    // One pass: u in [0, 1] spends len_k / L on segment k, dB/du = B_k'(t) L / len_k.
+    double travelled = 0;
+    const int n = 20000;
+    for (size_t k = 0; k < 2; ++k) {
+        const double share = (k == 0 ? len0 : 40.0) / c.length();
+        for (int i = 0; i < n; ++i) {
+            Vec2 v = c.velocity(k, (float(i) + 0.5f) / n);
+            travelled += std::hypot(double(v[0]), double(v[1])) * share / n;
+        }
+    }
+    EXPECT_NEAR(travelled, c.length(), 1e-2);
+}
+
+TEST(FlowFiles, EachSvgPathIsOneCurveAndALiftedPenStartsAnother) {
+    std::vector<FlowCurve> c = readFlowSvgText(
+        "<svg viewBox='0 0 100 100'><path d='M 0 0 L 10 0 L 20 0 M 50 50 L 60 50'/><path d='M 0 90 C 10 90 20 90 30 90'/></svg>",
+        "f.svg", 100, 100);
+    ASSERT_EQ(c.size(), 3u);
+    EXPECT_EQ(c[0].segments().size(), 2u);
+    EXPECT_EQ(c[1].segments().size(), 1u);
+    EXPECT_EQ(c[2].segments().size(), 1u);
+    EXPECT_NEAR(c[0].length(), 20, 1e-3);
 }
 
 void expectFlowError(const std::string& what, auto&& fn) {
