@@ -109,6 +109,12 @@ CloudModel interpolateModel(const Interval& iv, float s) {
     const CloudModel& B = *iv.b;
     if (s <= 0.0f) return A;
     CloudModel out = s >= 1.0f ? B : A;
+    if (s < 1.0f) {
+        // The model-level shape fields go from A's to B's as the metaballs do, so that nothing
+        // jumps at s = 1 (the frame's size, pixel size and projection are the sequence's own).
+        out.verticalScale = A.verticalScale + s * (B.verticalScale - A.verticalScale);
+        out.baseHeight = A.baseHeight + s * (B.baseHeight - A.baseHeight);
+    }
     std::vector<Metaball> balls(A.metaballs.size());
     std::vector<uint8_t> keep(A.metaballs.size(), 1);
     // On a map that wraps, differences in x go the short way round and centres stay on the map.
@@ -218,6 +224,10 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
                                                   models[i].width, models[i].height, names[0], models[0].width, models[0].height));
         else if (models[i].projection != models[0].projection)
             throw fileError(names[i], fmt::format("has another map projection than {}: a sequence must share one frame", names[0]));
+        else if (models[i].pixelSizeKm != models[0].pixelSizeKm)
+            throw fileError(names[i], fmt::format("has {:g} km pixels but {} has {:g} km: a sequence must share one frame "
+                                                  "(fit every image with the same --pixel-size)",
+                                                  models[i].pixelSizeKm, names[0], models[0].pixelSizeKm));
     AnimationReport report;
 
     // Flow and matching, interval by interval.

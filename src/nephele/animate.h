@@ -44,6 +44,8 @@ Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float
 // The model at fraction s in [0, 1] of the interval: case 1 interpolates centre (along the
 // flow: advect(A, s) + s (B - advect(A, 1))), height, radius and density linearly; case 2 is
 // advected with density (1 - s) q; case 3 is B advected backwards by (1 - s) with density s q.
+// The model's vertical scale and base height go linearly from A's to B's; its other fields are
+// A's (a sequence shares size, pixel size and projection; renderAnimation checks them).
 // At s = 0 it is A exactly (A's metaballs, in A's order); at s = 1 it holds B's metaballs.
 // On a map that wraps a metaball crossing the date line goes the short way round.
 CloudModel interpolateModel(const Interval& interval, float s);
@@ -95,7 +97,8 @@ struct AnimationReport {
 std::vector<FlowCurve> readFlowFile(const std::string& path, int width, int height);
 
 // names[i] labels models[i] (and gives its time stamp); modelPaths[i] locates its background.
-// Throws Error for bad flow files, models of different sizes, and failed writes.
+// Throws Error for bad flow files, models of different sizes, pixel sizes or projections, and
+// failed writes.
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& options);

@@ -123,6 +123,8 @@ def main():
     # One 64x32 frame, planar and as a whole-Earth map: an animation may not mix them.
     write("model_planar_64x32.json", model([GOOD_BALL], height=32))
     write("model_map_projection.json", model([GOOD_BALL], height=32, projection={"type": "equirectangular", "lon_west": -180}))
+    # model_good.json with 2 km pixels instead of 4: another frame, which an animation may not mix.
+    write("model_pixel_size_2km.json", model([GOOD_BALL], pixel_size_km=2.0))
 
     # Flow fields.
     write("flow_malformed.json", '{"curves": [[[0, 0], [1, 1]')

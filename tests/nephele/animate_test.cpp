@@ -1,5 +1,7 @@
 #include "nephele/animate.h"
 
+#include "nephele/error.h"
+
 #include <algorithm>
 
 #include <gtest/gtest.h>
@@ -108,6 +110,41 @@ TEST(InterpolateModel, CrossesTheDateLineTheShortWayRound) {
     EXPECT_NEAR(quarter.metaballs[0].center[0], 359.0f, 1e-4);
     CloudModel late = interpolateModel(iv, 0.75f);
     EXPECT_NEAR(late.metaballs[0].center[0], 1.0f, 1e-4);
+}
+
+TEST(InterpolateModel, ModelLevelFieldsGoFromAToBWithoutAJump) {
+    CloudModel a = modelOf({{{20, 20, 1}, 5, 0.1f}});
+    CloudModel b = modelOf({{{20, 20, 1}, 5, 0.1f}});
+    a.verticalScale = 0.2f, b.verticalScale = 0.4f;
+    a.baseHeight = 1.0f, b.baseHeight = 3.0f;
+    Flow still;
+    Interval iv = planInterval(a, b, still, 3);
+    EXPECT_EQ(interpolateModel(iv, 0).verticalScale, 0.2f);
+    CloudModel mid = interpolateModel(iv, 0.5f);
+    EXPECT_NEAR(mid.verticalScale, 0.3f, 1e-6);
+    EXPECT_NEAR(mid.baseHeight, 2.0f, 1e-6);
+    // Just before the end it is almost B's, and at the end B's: no jump at s = 1.
+    CloudModel late = interpolateModel(iv, 0.99f);
+    CloudModel end = interpolateModel(iv, 1.0f);
+    EXPECT_NEAR(late.verticalScale, 0.398f, 1e-5);
+    EXPECT_NEAR(late.baseHeight, 2.98f, 1e-5);
+    EXPECT_EQ(end.verticalScale, 0.4f);
+    EXPECT_EQ(end.baseHeight, 3.0f);
+}
+
+TEST(RenderAnimation, RefusesASequenceWhosePixelSizesDiffer) {
+    CloudModel a = modelOf({{{20, 20, 1}, 5, 0.1f}});
+    CloudModel b = a;
+    a.pixelSizeKm = 4;
+    b.pixelSizeKm = 2;
+    AnimationOptions o;
+    o.outDir = "unused";
+    try {
+        renderAnimation({a, b}, {"a.json", "b.json"}, {"a.json", "b.json"}, RgbImage{}, o);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("b.json: has 2 km pixels but a.json has 4 km"), std::string::npos) << e.what();
+    }
 }
 
 TEST(FrameTime, CoversTheSequence) {
