@@ -168,7 +168,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
         ->check(CLI::NonNegativeNumber);
     app.add_option("--phase", f.phase, "Phase function of cloud droplets: hg:G (Henyey-Greenstein)")->capture_default_str();
     app.add_option("--albedo", o.albedo, "Single-scattering albedo of the cloud")->check(CLI::Range(0.0f, 1.0f))->capture_default_str();
-    app.add_option("--octaves", o.octaves, "Scattering octaves: 1 = single scattering (Eq. 4); more approximate multiple scattering")
+    app.add_option("--octaves", o.octaves, "Scattering octaves: 1 = single scattering of sunlight (sky light and the air's tint still apply: "
+                   "Eq. 3-5 alone is --octaves 1 --ambient 0 --no-atmosphere); more approximate multiple scattering")
         ->check(CLI::Range(1, 16))
         ->capture_default_str();
     app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")

@@ -7,6 +7,7 @@
 #include "nephele/synthesis.h"
 #include "test_util.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -126,8 +127,34 @@ TEST(Render, OneMetaballMatchesTheBruteForceReference) {
     RenderOptions o = testView(m);
     o.extinction = 0.8f;
     EXPECT_LT(relativeRms(m, o, {0.2f, 0.3f, 0.4f}), 0.01);
-    o.octaves = 1;  // single scattering only, Eq. 4
+    o.octaves = 1;  // single scattering of sunlight (sky light still on)
     EXPECT_LT(relativeRms(m, o, {0.2f, 0.3f, 0.4f}), 0.01);
+}
+
+TEST(Render, Eq3To5AloneIsOneOctaveWithoutSkyLightAndAir) {
+    // --octaves 1 --ambient 0 --no-atmosphere: single scattering of white sunlight and the
+    // attenuated ground only, so a grey ground gives a grey image. With --octaves 1 alone the
+    // bluish sky light and the low sun's reddening still tint it (README, docs/rendering.md).
+    CloudModel m = smallModel({{{16, 16, 4}, 8, 0.3f}});
+    RenderOptions o = testView(m);
+    o.extinction = 0.8f;
+    o.sunElevationDeg = 12;
+    o.octaves = 1;
+    auto tint = [&](const RenderOptions& ro) {
+        RenderResult r = renderModel(m, flatGround({0.3f, 0.3f, 0.3f}), ro);
+        float most = 0, brightest = 0;
+        for (size_t i = 0; i < r.radiance.rgb.size(); i += 3) {
+            const float* p = &r.radiance.rgb[i];
+            most = std::max({most, std::abs(p[0] - p[1]), std::abs(p[1] - p[2])});
+            brightest = std::max(brightest, p[1]);
+        }
+        return most / brightest;
+    };
+    EXPECT_GT(tint(o), 0.01f);
+    o.ambient = 0;
+    o.sunlightThroughAir = false;
+    EXPECT_LT(tint(o), 1e-6f);
+    EXPECT_LT(relativeRms(m, o, {0.3f, 0.3f, 0.3f}), 0.01);
 }
 
 TEST(Render, OverlappingMetaballsMatchTheBruteForceReference) {
