@@ -23,7 +23,7 @@ struct Synthesis {
 // Where the model came from; informative, not needed to rebuild Eq. 6.
 struct ModelSource {
     std::string image;     // the fitted file as given to nephele
-    std::string method;    // "paper" or "refined"
+    std::string method;    // "paper", "grid", "refined" or "mp"
     float threshold = 0;   // cloud/background split used
 };
 

@@ -218,5 +218,16 @@ for c in fit render animate export background mask demo; do
   "$nephele" "$c" --help >/dev/null && passed=$((passed + 1)) || { echo "FAIL: $c --help"; failed=$((failed + 1)); }
 done
 
+# The help says what the flags do: the four fit methods, the paper's Eq. 3-5 alone, the step limit.
+"$nephele" fit --help | grep -q "grid (the same greedy fit" && passed=$((passed + 1)) || { echo "FAIL: fit --help lacks grid"; failed=$((failed + 1)); }
+"$nephele" fit --help | tr -s ' \n' ' ' | grep -q "at most 4096 steps a metaball" && passed=$((passed + 1)) || { echo "FAIL: fit --help lacks the step limit"; failed=$((failed + 1)); }
+"$nephele" render --help | tr -s ' \n' ' ' | grep -q "Eq. 3-5 alone is --octaves 1 --ambient 0 --no-atmosphere" && passed=$((passed + 1)) ||
+  { echo "FAIL: render --help does not say what --octaves 1 leaves on"; failed=$((failed + 1)); }
+# --method grid and --method paper give different models of the same frame (the grid is not the walk).
+"$nephele" fit "$samples/irma_goes13_ir_20170907_1215Z.png" --method paper --max-metaballs 200 -o "$tmp/walk.json" --quiet
+"$nephele" fit "$samples/irma_goes13_ir_20170907_1215Z.png" --method grid --max-metaballs 200 -o "$tmp/grid.json" --quiet
+grep -q '"method": "grid"' "$tmp/grid.json" && ! cmp -s "$tmp/walk.json" "$tmp/grid.json" && passed=$((passed + 1)) ||
+  { echo "FAIL: --method grid"; failed=$((failed + 1)); }
+
 echo "cli: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -251,6 +251,20 @@ TEST(PaperFit, TheWalkStopsWhereTheErrorFirstStopsDecreasing) {
     EXPECT_EQ(grid.model.metaballs[0].radius, 2.0f);
     EXPECT_NEAR(grid.model.metaballs[0].density, q, q / 256 + 1e-6);
     EXPECT_LT(grid.error.mse, paper.error.mse);
+
+    // A wide smooth metaball (R = 12): here the walk goes far down in density and out in radius
+    // (Fig. 3c-d), though it stops short of the grid's R = 12.
+    FitInputs wide = syntheticInputs(64, 64, {{{32.5f, 32.5f, 0}, 12, 0.04f}}, 0.1f);
+    o.method = FitMethod::paper;
+    const Metaball walked = fitMetaballs(wide, o).model.metaballs.at(0);
+    const float q0 = (wide.target.pixels[size_t(32) * 64 + 32] - 0.1f) / chordIntegral(0, 1);
+    EXPECT_GE(walked.radius, 8.0f);
+    EXPECT_LE(walked.radius, 12.0f);
+    EXPECT_LT(walked.density, q0 / 4);
+    o.method = FitMethod::grid;
+    const Metaball best = fitMetaballs(wide, o).model.metaballs.at(0);
+    EXPECT_EQ(best.radius, 12.0f);
+    EXPECT_NEAR(best.density, 0.04f, 0.04f / 50);
 }
 
 TEST(PaperFit, InitialDensityIsTheImageOverTheBackgroundNotTheResidual) {
