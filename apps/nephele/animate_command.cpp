@@ -65,6 +65,7 @@ int runAnimate(AnimateArgs& a) {
     //    and the models fitted into DIR/NAME.model.json. No output may be an input, with
     //    --force or not, and no two outputs may be one file.
     const FitInputSpec spec = toFitInputSpec(a.fit, "");
+    const FitOptions& fitOptions = checkedFitOptions(a.fit);
     std::vector<FileRole> reads{{ao.flow == "auto" ? "" : ao.flow, "flow file"}, {a.render.ground, "ground (--ground)"}};
     std::vector<FileRole> writes = animationOutputFiles(ao, int(a.inputs.size()));
     for (size_t i = 0; i < a.inputs.size(); ++i) {
@@ -86,7 +87,7 @@ int runAnimate(AnimateArgs& a) {
     if (!ao.video.empty()) checkOutputPath(ao.video);
 
     // 2. Models: read, or fit each image with the fit flags.
-    SequenceModels seq = fitSequence(a.inputs, spec, a.fit.options, ao.outDir, [](const std::string& in, const FitResult& r) {
+    SequenceModels seq = fitSequence(a.inputs, spec, fitOptions, ao.outDir, [](const std::string& in, const FitResult& r) {
         spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(), r.error.psnrDb, r.seconds);
     });
 

@@ -33,7 +33,8 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     FitInputSpec& in = f.input;
     app.add_option("--method", o.method,
                    "Fitting method: refined (nephele's: exact densities, joint refit, Gauss-Newton), "
-                   "paper (the Sect. 3.3 search of Dobashi et al.), or mp (matching pursuit + NNLS baseline)")
+                   "paper (the Sect. 3.3 walk of Dobashi et al.), grid (the same greedy fit trying every density "
+                   "and radius of the walk), or mp (matching pursuit + NNLS baseline)")
         ->transform(CLI::CheckedTransformer(fitMethodNames()))
         ->default_str(toString(o.method));
     auto* bg = app.add_option("--background", in.background,
@@ -54,7 +55,9 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
         ->check(CLI::Range(1.0f, 4096.0f))
         ->capture_default_str();
     app.add_option("--density-step", o.densityStep,
-                   "Density step w of the paper's search (default: each metaball's initial density / 256)")
+                   fmt::format("Density step w of the Sect. 3.3 search, paper and grid methods (default: each "
+                               "metaball's initial density / 256; at least 1 / ({} F(0, 1)), at most {} steps a metaball)",
+                               kMaxDensitySteps, kMaxDensitySteps))
         ->check(CLI::PositiveNumber);
     app.add_option("--base-height", o.baseHeight,
                    fmt::format("Height of the base plane of Sect. 3.2, in pixels above the ground (default: {} km)",
@@ -99,6 +102,15 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                    "Equirectangular maps: longitude of the left edge, degrees (-180: centred on 0; 0: on 180)")
         ->check(CLI::Range(-360.0, 360.0))
         ->capture_default_str();
+}
+
+const FitOptions& checkedFitOptions(const FitFlags& f) {
+    try {
+        checkDensityStep(f.options);
+    } catch (const Error& e) {
+        throw UsageError(e.what());
+    }
+    return f.options;
 }
 
 FitInputSpec toFitInputSpec(const FitFlags& f, const std::string& image) {
@@ -156,7 +168,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
         ->check(CLI::NonNegativeNumber);
     app.add_option("--phase", f.phase, "Phase function of cloud droplets: hg:G (Henyey-Greenstein)")->capture_default_str();
     app.add_option("--albedo", o.albedo, "Single-scattering albedo of the cloud")->check(CLI::Range(0.0f, 1.0f))->capture_default_str();
-    app.add_option("--octaves", o.octaves, "Scattering octaves: 1 = single scattering (Eq. 4); more approximate multiple scattering")
+    app.add_option("--octaves", o.octaves, "Scattering octaves: 1 = single scattering of sunlight (sky light and the air's tint still apply: "
+                   "Eq. 3-5 alone is --octaves 1 --ambient 0 --no-atmosphere); more approximate multiple scattering")
         ->check(CLI::Range(1, 16))
         ->capture_default_str();
     app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")

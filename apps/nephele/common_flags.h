@@ -23,6 +23,9 @@ struct FitFlags {
 
 // Adds the fit flags of DESIGN.md to app, bound to flags.
 void addFitFlags(CLI::App& app, FitFlags& flags);
+// The fit options, checked: a --density-step that would make the Sect. 3.3 search too long is
+// a UsageError.
+const FitOptions& checkedFitOptions(const FitFlags& flags);
 // The input spec for image, checked for flags that do not go together (throws UsageError).
 FitInputSpec toFitInputSpec(const FitFlags& flags, const std::string& image);
 

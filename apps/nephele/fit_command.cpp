@@ -30,7 +30,7 @@ int runFit(const FitArgs& a) {
     checkFitOutputs(paths, spec, {{a.plot, "plot"}});  // fail now, not after a long fit
     if (!a.plot.empty()) checkOutputPath(a.plot);
     FitInputs inputs = loadFitInputs(spec);
-    FitOptions options = a.fit.options;
+    FitOptions options = checkedFitOptions(a.fit);
     auto line = makeFitProgress(a.run.quiet, options.maxMetaballs);
     // The plot: the first greedy pass point by point (about 1% apart in count), then each later
     // report (the refined method's rounds) as a point.

@@ -115,6 +115,12 @@ CloudModel interpolateModel(const Interval& iv, float s) {
     const CloudModel& B = *iv.b;
     if (s <= 0.0f) return A;
     CloudModel out = s >= 1.0f ? B : A;
+    if (s < 1.0f) {
+        // The model-level shape fields go from A's to B's as the metaballs do, so that nothing
+        // jumps at s = 1 (the frame's size, pixel size and projection are the sequence's own).
+        out.verticalScale = A.verticalScale + s * (B.verticalScale - A.verticalScale);
+        out.baseHeight = A.baseHeight + s * (B.baseHeight - A.baseHeight);
+    }
     std::vector<Metaball> balls(A.metaballs.size());
     std::vector<uint8_t> keep(A.metaballs.size(), 1);
     // On a map that wraps, differences in x go the short way round and centres stay on the map.
@@ -207,7 +213,7 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
     });
 }
 
-std::vector<Bezier> readFlowFile(const std::string& path, int width, int height) {
+std::vector<FlowCurve> readFlowFile(const std::string& path, int width, int height) {
     return hasExtension(path, ".svg") ? readFlowSvg(path, width, height) : readFlowJson(path);
 }
 
@@ -248,17 +254,22 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
                                                   models[i].width, models[i].height, names[0], models[0].width, models[0].height));
         else if (models[i].projection != models[0].projection)
             throw fileError(names[i], fmt::format("has another map projection than {}: a sequence must share one frame", names[0]));
+        else if (models[i].pixelSizeKm != models[0].pixelSizeKm)
+            throw fileError(names[i], fmt::format("has {:g} km pixels but {} has {:g} km: a sequence must share one frame "
+                                                  "(fit every image with the same --pixel-size)",
+                                                  models[i].pixelSizeKm, names[0], models[0].pixelSizeKm));
     AnimationReport report;
 
     // Flow and matching, interval by interval.
     const int W = models.front().width, H = models.front().height;
-    std::vector<Bezier> curves;
+    std::vector<FlowCurve> curves;
     if (a.flow != "auto") {
         curves = readFlowFile(a.flow, W, H);
-        for (const Bezier& c : curves)
-            for (const Vec2& p : c.p)
-                if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)
-                    throw fileError(a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0], p[1], W, H));
+        for (const FlowCurve& c : curves)
+            for (const Bezier& b : c.segments())
+                for (const Vec2& p : b.p)
+                    if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)
+                        throw fileError(a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0], p[1], W, H));
     }
     std::vector<Interval> intervals;
     for (size_t i = 0; i + 1 < models.size(); ++i) {
