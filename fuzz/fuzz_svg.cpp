@@ -1,5 +1,6 @@
 // Fuzz target: SVG flow curves: the path-data parser (parseSvgPath) on the raw input, and the
 // whole SVG reader (XML, transforms, viewBox) on it as a document.
+#include "nephele/io/flow_file.h"
 #include "nephele/util/error.h"
 #include "nephele/animate/flow.h"
 

@@ -3,6 +3,7 @@
 #include "commands.h"
 #include "common_flags.h"
 
+#include "nephele/io/flow_file.h"
 #include "nephele/animate/animate.h"
 #include "nephele/core/geo.h"
 #include "nephele/util/error.h"

@@ -18,6 +18,7 @@ add_library(nephele_lib STATIC
   core/image.h        core/image.cpp
   core/synthesis.h    core/synthesis.cpp
   core/volume.h       core/volume.cpp
+  core/curve.h        core/curve.cpp
   # io/: files in and out, one heavy dependency each (GDAL, libpng, OpenEXR, OpenVDB).
   io/image_io.h       io/image_io.cpp
   io/georef.h         io/georef.cpp
@@ -26,6 +27,7 @@ add_library(nephele_lib STATIC
   io/exr.h            io/exr.cpp
   io/background_file.h io/background_file.cpp
   io/vdb_export.h     io/vdb_export.cpp
+  io/flow_file.h      io/flow_file.cpp
   # fit/: from an image to metaballs (Sect. 2-3).
   fit/fit_options.h
   fit/classify.h      fit/classify.cpp
@@ -47,6 +49,7 @@ add_library(nephele_lib STATIC
   render/render.h     render/render.cpp
   # animate/: from a sequence of models to frames (Sect. 4).
   animate/flow.h      animate/flow.cpp
+  animate/optical_flow.h animate/optical_flow.cpp
   animate/animate.h   animate/animate.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)

@@ -1,5 +1,8 @@
 #include "nephele/animate/animate.h"
 
+#include "nephele/animate/optical_flow.h"
+#include "nephele/io/flow_file.h"
+
 #include "nephele/io/background_file.h"
 #include "nephele/io/image_io.h"
 #include "nephele/io/png.h"
@@ -213,10 +216,6 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
     });
 }
 
-std::vector<FlowCurve> readFlowFile(const std::string& path, int width, int height) {
-    return hasExtension(path, ".svg") ? readFlowSvg(path, width, height) : readFlowJson(path);
-}
-
 std::string framePath(const std::string& outDir, int frame) {
     return (std::filesystem::path(outDir) / fmt::format("frame_{:04d}.png", frame)).string();
 }
@@ -231,9 +230,12 @@ std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, int models
     return out;
 }
 
-AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
-                                const std::vector<std::string>& modelPaths, const RgbImage& ground,
-                                const AnimationOptions& a) {
+namespace {
+
+// The checks renderAnimation makes before any work: a sequence of one frame and one projection,
+// and no output that is one of its inputs.
+void checkSequence(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                   const std::vector<std::string>& modelPaths, const AnimationOptions& a) {
     if (models.empty() || (models.size() < 2 && !a.sunPath))
         throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
     {
@@ -258,9 +260,12 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
             throw fileError(names[i], fmt::format("has {:g} km pixels but {} has {:g} km: a sequence must share one frame "
                                                   "(fit every image with the same --pixel-size)",
                                                   models[i].pixelSizeKm, names[0], models[0].pixelSizeKm));
-    AnimationReport report;
+}
 
-    // Flow and matching, interval by interval.
+// Sect. 4.1-4.2, interval by interval: the flow (curves or optical flow) and the match.
+std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                    const std::vector<std::string>& modelPaths, const AnimationOptions& a,
+                                    AnimationReport& report) {
     const int W = models.front().width, H = models.front().height;
     std::vector<FlowCurve> curves;
     if (a.flow != "auto") {
@@ -289,8 +294,12 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
                                     intervals.back().match});
     }
 
-    // One camera (framing the highest clouds of the sequence), extinction and lattice spacing
-    // for every frame, so that frames do not flicker and any frame range renders the same.
+    return intervals;
+}
+
+// One camera (framing the highest clouds of the sequence), extinction and lattice spacing for
+// every frame, so that frames do not flicker and any frame range renders the same.
+RenderOptions sequenceRenderOptions(const std::vector<CloudModel>& models, const AnimationOptions& a) {
     RenderOptions ro = a.render;
     const CloudModel* tallest = &models.front();
     for (const CloudModel& m : models)
@@ -302,7 +311,13 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
     ro.volume.voxelKm = sp.horizontal;
     ro.volume.voxelZKm = sp.vertical;
 
-    // Frames.
+    return ro;
+}
+
+// Renders frames firstFrame..lastFrame (keeping complete ones unless force) and measures the
+// frame-to-frame change.
+void renderFrames(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals, const RgbImage& ground,
+                  RenderOptions ro, const AnimationOptions& a, AnimationReport& report) {
     const int total = frameCount(int(models.size()), a.framesPerInterval);
     const int first = a.firstFrame, last = a.lastFrame < 0 ? total - 1 : a.lastFrame;
     if (first < 0 || last < first || last >= total)
@@ -352,9 +367,13 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
         report.medianChange = sorted[sorted.size() / 2];
         report.maxChange = sorted.back();
     }
-    if (!a.video.empty()) writeVideo(a.outDir, first, a.fps, a.video);
+}
 
-    nlohmann::json j = {{"inputs", names}, {"flow", models.size() > 1 ? a.flow : "none"}, {"frames_per_interval", a.framesPerInterval},
+// DIR/animation.json: inputs, frames, timings, the frame-to-frame change and each interval's match.
+void writeAnimationJson(const std::vector<std::string>& names, size_t models, const AnimationOptions& a,
+                        const AnimationReport& report) {
+    const int first = report.firstFrame, last = report.lastFrame, total = report.totalFrames;
+    nlohmann::json j = {{"inputs", names}, {"flow", models > 1 ? a.flow : "none"}, {"frames_per_interval", a.framesPerInterval},
                         {"frames", {{"first", first}, {"last", last}, {"total", total}, {"kept", report.keptFrames}}},
                         {"seconds_per_frame", report.secondsPerFrame},
                         {"frame_change", {{"median", report.medianChange}, {"max", report.maxChange}}}};
@@ -366,6 +385,19 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
         j["sun_path"] = {{"from", {a.sunPath->first.latDeg, a.sunPath->first.lonDeg}},
                          {"to", {a.sunPath->second.latDeg, a.sunPath->second.lonDeg}}};
     writeFileAtomic((std::filesystem::path(a.outDir) / "animation.json").string(), j.dump(2) + "\n");
+}
+
+}  // namespace
+
+AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                const std::vector<std::string>& modelPaths, const RgbImage& ground,
+                                const AnimationOptions& a) {
+    checkSequence(models, names, modelPaths, a);
+    AnimationReport report;
+    const std::vector<Interval> intervals = planIntervals(models, names, modelPaths, a, report);
+    renderFrames(models, intervals, ground, sequenceRenderOptions(models, a), a, report);
+    if (!a.video.empty()) writeVideo(a.outDir, report.firstFrame, a.fps, a.video);
+    writeAnimationJson(names, models.size(), a, report);
     return report;
 }
 

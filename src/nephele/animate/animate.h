@@ -94,9 +94,6 @@ struct AnimationReport {
     double medianChange = 0, maxChange = 0;
 };
 
-// Flow curves from a .svg (paths drawn over a width x height image) or a nephele.flow JSON file.
-std::vector<FlowCurve> readFlowFile(const std::string& path, int width, int height);
-
 // The path of frame f in outDir: outDir/frame_NNNN.png.
 std::string framePath(const std::string& outDir, int frame);
 

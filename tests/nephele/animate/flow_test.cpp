@@ -1,3 +1,5 @@
+#include "nephele/animate/optical_flow.h"
+#include "nephele/io/flow_file.h"
 #include "nephele/animate/flow.h"
 
 #include "nephele/util/error.h"
