@@ -5,8 +5,8 @@
 // the shared data set beside the checkout (NEPHELE_SHARED_DATA, default ../shared/data/real);
 // missing ones are skipped.
 #include "nephele/fit/fit.h"
-#include "nephele/util/error.h"
 #include "nephele/fit/overlay_mask.h"
+#include "nephele/util/error.h"
 #include "nephele/util/plot.h"
 
 #include <cstdio>
@@ -49,7 +49,8 @@ const FitInputs& inputs(const std::string& which) {
         spec.image = sharedData("teddy_goes16_abi_visible_20200918_1950Z.png");  // 1400^2 at 1 km
         spec.load.resampleTo = std::pair{700, 700};
     } else {
-        spec.image = std::string(NEPHELE_SOURCE_DIR) + "/data/samples/global_clouds_xplanetclouds_2048x1024.png";  // bundled
+        spec.image =
+            std::string(NEPHELE_SOURCE_DIR) + "/data/samples/global_clouds_xplanetclouds_2048x1024.png";  // bundled
         spec.load.resampleTo = std::pair{1024, 512};
     }
     return cache[which] = loadFitInputs(spec);
@@ -58,7 +59,8 @@ const FitInputs& inputs(const std::string& which) {
 void fitQuality(benchmark::State& state, FitMethod method, std::string image) {
     if (image == "teddy" && !std::filesystem::exists(sharedData("teddy_goes16_abi_visible_20200918_1950Z.png"))) {
         state.SkipWithError("shared data not found");
-        for (auto _ : state) {}
+        for (auto _ : state) {
+        }
         return;
     }
     const FitInputs& in = inputs(image);
@@ -75,9 +77,13 @@ void fitQuality(benchmark::State& state, FitMethod method, std::string image) {
     state.counters["pixels"] = double(in.target.size());
 }
 
-#define QUALITY(method, image)                                                                   \
-    BENCHMARK_CAPTURE(fitQuality, method##_##image, FitMethod::method, std::string(#image))      \
-        ->Arg(6000)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5)->UseRealTime()
+#define QUALITY(method, image)                                                              \
+    BENCHMARK_CAPTURE(fitQuality, method##_##image, FitMethod::method, std::string(#image)) \
+        ->Arg(6000)                                                                         \
+        ->Unit(benchmark::kMillisecond)                                                     \
+        ->Iterations(1)                                                                     \
+        ->Repetitions(5)                                                                    \
+        ->UseRealTime()
 QUALITY(paper, irma);
 QUALITY(grid, irma);
 QUALITY(mp, irma);
@@ -115,10 +121,46 @@ void fitCurve(benchmark::State& state, FitMethod method) {
     state.counters["psnr_db"] = r.error.psnrDb;
     curve().push_back({toString(method), int(r.model.metaballs.size()), r.error.psnrDb, r.seconds});
 }
-BENCHMARK_CAPTURE(fitCurve, paper, FitMethod::paper)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK_CAPTURE(fitCurve, grid, FitMethod::grid)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK_CAPTURE(fitCurve, mp, FitMethod::mp)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK_CAPTURE(fitCurve, refined, FitMethod::refined)->Arg(250)->Arg(500)->Arg(1000)->Arg(2000)->Arg(4000)->Arg(8000)->Arg(16000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, paper, FitMethod::paper)
+    ->Arg(250)
+    ->Arg(500)
+    ->Arg(1000)
+    ->Arg(2000)
+    ->Arg(4000)
+    ->Arg(8000)
+    ->Arg(16000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, grid, FitMethod::grid)
+    ->Arg(250)
+    ->Arg(500)
+    ->Arg(1000)
+    ->Arg(2000)
+    ->Arg(4000)
+    ->Arg(8000)
+    ->Arg(16000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, mp, FitMethod::mp)
+    ->Arg(250)
+    ->Arg(500)
+    ->Arg(1000)
+    ->Arg(2000)
+    ->Arg(4000)
+    ->Arg(8000)
+    ->Arg(16000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+BENCHMARK_CAPTURE(fitCurve, refined, FitMethod::refined)
+    ->Arg(250)
+    ->Arg(500)
+    ->Arg(1000)
+    ->Arg(2000)
+    ->Arg(4000)
+    ->Arg(8000)
+    ->Arg(16000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 // Scale: a real full disk (GK-2A, 2000^2, alpha 0 off the disk) resampled to N x N, one
 // metaball per 75 pixels. Peak memory is the process's maximum resident size so far.
@@ -126,7 +168,8 @@ void fitScale(benchmark::State& state) {
     std::string disk = sharedData("gk2a_ami_ir_enhanced_disk_20231208_0300Z.png");
     if (!std::filesystem::exists(disk)) {
         state.SkipWithError("shared data not found");
-        for (auto _ : state) {}
+        for (auto _ : state) {
+        }
         return;
     }
     const int n = int(state.range(0));
@@ -146,14 +189,23 @@ void fitScale(benchmark::State& state) {
     state.counters["psnr_db"] = r.error.psnrDb;
     state.counters["peak_rss_mb"] = double(ru.ru_maxrss) / 1024.0;
 }
-BENCHMARK(fitScale)->Arg(512)->Arg(1024)->Arg(2048)->Arg(4096)->Arg(5500)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(fitScale)
+    ->Arg(512)
+    ->Arg(1024)
+    ->Arg(2048)
+    ->Arg(4096)
+    ->Arg(5500)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 
 void writeCurve() {
     if (curve().empty()) return;
     std::FILE* f = std::fopen("psnr_curve.csv", "w");
     if (!f) return;
     std::fprintf(f, "method,metaballs,psnr_db,seconds\n");
-    for (const CurvePoint& p : curve()) std::fprintf(f, "%s,%d,%.4f,%.4f\n", p.method.c_str(), p.metaballs, p.psnr, p.seconds);
+    for (const CurvePoint& p : curve())
+        std::fprintf(f, "%s,%d,%.4f,%.4f\n", p.method.c_str(), p.metaballs, p.psnr, p.seconds);
     std::fclose(f);
     std::printf("wrote psnr_curve.csv\n");
     std::vector<PlotSeries> series;

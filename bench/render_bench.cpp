@@ -4,8 +4,8 @@
 // Run: build-bench/bench/nephele_render_bench
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
-#include "nephele/render/render.h"
 #include "nephele/render/ground.h"
+#include "nephele/render/render.h"
 
 #include <map>
 
@@ -45,7 +45,14 @@ void renderOblique(benchmark::State& state) {
     state.counters["metaballs"] = double(model.metaballs.size());
     state.counters["lattice_mnodes"] = double(r.stats.nodes) / 1e6;
 }
-BENCHMARK(renderOblique)->Arg(1000)->Arg(6000)->Arg(30000)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(5)->UseRealTime();
+BENCHMARK(renderOblique)
+    ->Arg(1000)
+    ->Arg(6000)
+    ->Arg(30000)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(5)
+    ->UseRealTime();
 
 const CloudModel& globeModel() {
     static const CloudModel model = [] {
@@ -62,7 +69,8 @@ const CloudModel& globeModel() {
 // Arg 0: noon over the Atlantic; 1: the terminator (sun 80 degrees from the view's centre).
 void renderGlobeView(benchmark::State& state) {
     const CloudModel& model = globeModel();
-    static const RgbImage ground = loadGround(std::string(NEPHELE_SOURCE_DIR) + "/data/samples/background_nasa_bmng_august_2048x1024.png");
+    static const RgbImage ground =
+        loadGround(std::string(NEPHELE_SOURCE_DIR) + "/data/samples/background_nasa_bmng_august_2048x1024.png");
     RenderOptions o;
     o.view = View::globe;
     o.width = o.height = 1024;

@@ -1,7 +1,7 @@
 // Fuzz target: the flow curve JSON reader (readFlowJson), then the flow field it defines.
+#include "nephele/animate/flow.h"
 #include "nephele/io/flow_file.h"
 #include "nephele/util/error.h"
-#include "nephele/animate/flow.h"
 
 #include <cstddef>
 #include <cstdint>

@@ -1,8 +1,8 @@
 // Fuzz target: the image loader (GDAL through /vsimem/, then nephele's band, palette, mask and
 // scaling rules). A small pixel limit keeps each input fast; larger declared sizes are refused.
-#include "nephele/util/error.h"
 #include "nephele/core/image.h"
 #include "nephele/io/image_io.h"
+#include "nephele/util/error.h"
 
 #include <cstddef>
 #include <cstdint>

@@ -1,6 +1,6 @@
 // Fuzz target: the model file reader (readModel). Any input must give a model or an Error.
-#include "nephele/util/error.h"
 #include "nephele/core/model.h"
+#include "nephele/util/error.h"
 
 #include <cstddef>
 #include <cstdint>

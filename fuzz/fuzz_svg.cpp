@@ -1,8 +1,8 @@
 // Fuzz target: SVG flow curves: the path-data parser (parseSvgPath) on the raw input, and the
 // whole SVG reader (XML, transforms, viewBox) on it as a document.
+#include "nephele/animate/flow.h"
 #include "nephele/io/flow_file.h"
 #include "nephele/util/error.h"
-#include "nephele/animate/flow.h"
 
 #include <cstddef>
 #include <cstdint>

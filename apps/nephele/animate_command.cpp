@@ -3,15 +3,15 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/io/flow_file.h"
 #include "nephele/animate/animate.h"
 #include "nephele/core/geo.h"
+#include "nephele/core/synthesis.h"
+#include "nephele/io/background_file.h"
+#include "nephele/io/flow_file.h"
+#include "nephele/io/image_io.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 #include "nephele/util/progress.h"
-#include "nephele/core/synthesis.h"
-#include "nephele/io/background_file.h"
-#include "nephele/io/image_io.h"
 
 #include <algorithm>
 #include <chrono>
@@ -20,8 +20,8 @@
 #include <memory>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 namespace nephele::cli {
 
@@ -45,7 +45,8 @@ int runAnimate(AnimateArgs& a) {
         const size_t colon = a.sunPath.find(':');
         try {
             if (colon == std::string::npos) throw Error("");
-            ao.sunPath = std::pair{parseLatLon(a.sunPath.substr(0, colon), "--sun-path"), parseLatLon(a.sunPath.substr(colon + 1), "--sun-path")};
+            ao.sunPath = std::pair{parseLatLon(a.sunPath.substr(0, colon), "--sun-path"),
+                                   parseLatLon(a.sunPath.substr(colon + 1), "--sun-path")};
         } catch (const Error&) {
             throw UsageError(fmt::format("--sun-path must be LAT0,LON0:LAT1,LON1 in degrees, got '{}'", a.sunPath));
         }
@@ -67,7 +68,8 @@ int runAnimate(AnimateArgs& a) {
     //    --force or not, and no two outputs may be one file.
     const FitInputSpec spec = toFitInputSpec(a.fit, "");
     const FitOptions& fitOptions = checkedFitOptions(a.fit);
-    std::vector<FileRole> reads{{ao.flow == "auto" ? "" : ao.flow, "flow file"}, {a.render.ground, "ground (--ground)"}};
+    std::vector<FileRole> reads{{ao.flow == "auto" ? "" : ao.flow, "flow file"},
+                                {a.render.ground, "ground (--ground)"}};
     std::vector<FileRole> writes = animationOutputFiles(ao, int(a.inputs.size()));
     for (size_t i = 0; i < a.inputs.size(); ++i) {
         const std::string& in = a.inputs[i];
@@ -76,7 +78,8 @@ int runAnimate(AnimateArgs& a) {
             reads.push_back({backgroundImagePath(readModel(in), in), "model's background image"});
         } else {
             const FitInputSpec frame = toFitInputSpec(a.fit, in);
-            for (FileRole& r : fitInputFiles(frame)) reads.push_back({r.path, r.role + " of frame " + std::to_string(i)});
+            for (FileRole& r : fitInputFiles(frame))
+                reads.push_back({r.path, r.role + " of frame " + std::to_string(i)});
             for (FileRole& r : fitOutputFiles({sequenceModelPath(ao.outDir, in), "", "", ""}, frame))
                 writes.push_back({r.path, r.role + " of " + in});
         }
@@ -88,9 +91,11 @@ int runAnimate(AnimateArgs& a) {
     if (!ao.video.empty()) checkOutputPath(ao.video);
 
     // 2. Models: read, or fit each image with the fit flags.
-    SequenceModels seq = fitSequence(a.inputs, spec, fitOptions, ao.outDir, [](const std::string& in, const FitResult& r) {
-        spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(), r.error.psnrDb, r.seconds);
-    });
+    SequenceModels seq =
+        fitSequence(a.inputs, spec, fitOptions, ao.outDir, [](const std::string& in, const FitResult& r) {
+            spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(),
+                         r.error.psnrDb, r.seconds);
+        });
 
     // 3-5. Flow, matching, frames, video (the library does the work).
     ao.render = toRenderOptions(a.render, seq.models.front());
@@ -98,17 +103,19 @@ int runAnimate(AnimateArgs& a) {
     ao.progress = [progress](int done, int count) {
         if (progress->due()) progress->show(fmt::format("animate: frame {}/{}", done, count));
     };
-    AnimationReport rep = renderAnimation(seq.models, a.inputs, seq.paths, loadRenderGround(a.render, seq.models.front(), seq.paths.front()), ao);
+    AnimationReport rep = renderAnimation(seq.models, a.inputs, seq.paths,
+                                          loadRenderGround(a.render, seq.models.front(), seq.paths.front()), ao);
     progress->finish();
     for (size_t i = 0; i < rep.intervals.size(); ++i) {
         const IntervalReport& r = rep.intervals[i];
-        spdlog::info("interval {} ({} -> {}, {:.2f} h): {} moved (case 1), {} faded out (case 2), {} appeared (case 3)", i,
-                     fs::path(r.from).filename().string(), fs::path(r.to).filename().string(), r.hours, r.match.moved,
-                     r.match.faded, r.match.appeared);
+        spdlog::info("interval {} ({} -> {}, {:.2f} h): {} moved (case 1), {} faded out (case 2), {} appeared (case 3)",
+                     i, fs::path(r.from).filename().string(), fs::path(r.to).filename().string(), r.hours,
+                     r.match.moved, r.match.faded, r.match.appeared);
     }
     if (rep.medianChange > 0)
-        spdlog::info("frame-to-frame change (mean |difference| of 8-bit values): median {:.3f}, max {:.3f} ({:.2f}x the median)",
-                     rep.medianChange, rep.maxChange, rep.maxChange / rep.medianChange);
+        spdlog::info(
+            "frame-to-frame change (mean |difference| of 8-bit values): median {:.3f}, max {:.3f} ({:.2f}x the median)",
+            rep.medianChange, rep.maxChange, rep.maxChange / rep.medianChange);
     spdlog::info("wrote frames {}..{} of {} to {} ({:.2f} s per frame, {} kept from an earlier run){}", rep.firstFrame,
                  rep.lastFrame, rep.totalFrames, ao.outDir, rep.secondsPerFrame, rep.keptFrames,
                  ao.video.empty() ? "" : ", and " + ao.video);
@@ -119,31 +126,42 @@ int runAnimate(AnimateArgs& a) {
 
 Command makeAnimateCommand(CLI::App& root) {
     auto args = std::make_shared<AnimateArgs>();
-    CLI::App* app = root.add_subcommand("animate", "Animate clouds between satellite images taken hours apart (Sect. 4)");
+    CLI::App* app =
+        root.add_subcommand("animate", "Animate clouds between satellite images taken hours apart (Sect. 4)");
     app->add_option("INPUT", args->inputs,
                     "Two or more images (fitted with the fit flags) or model files, in time order; one with --sun-path")
         ->required();
-    app->add_option("-o,--output", args->animation.outDir, "Folder for frame_0000.png, ... and animation.json")->required();
-    app->add_option("--flow", args->animation.flow, "Flow: curves FILE.json or FILE.svg (Sect. 4.2), or auto (optical flow)")->capture_default_str();
-    app->add_option("--flow-influence", args->animation.influence, "D of Eq. 9: a curve moves metaballs within this many pixels")
+    app->add_option("-o,--output", args->animation.outDir, "Folder for frame_0000.png, ... and animation.json")
+        ->required();
+    app->add_option("--flow", args->animation.flow,
+                    "Flow: curves FILE.json or FILE.svg (Sect. 4.2), or auto (optical flow)")
+        ->capture_default_str();
+    app->add_option("--flow-influence", args->animation.influence,
+                    "D of Eq. 9: a curve moves metaballs within this many pixels")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    app->add_option("--match-distance", args->animation.matchDistance, "Largest distance (pixels) between an advected metaball and its match")
+    app->add_option("--match-distance", args->animation.matchDistance,
+                    "Largest distance (pixels) between an advected metaball and its match")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
     app->add_option("--frames-per-interval", args->animation.framesPerInterval, "Frames between two consecutive inputs")
         ->check(CLI::Range(1, 10000))
         ->capture_default_str();
-    app->add_option("--interval-hours", args->animation.intervalHours, "Hours between inputs (when their names carry no YYYYMMDD_HHMMZ stamp)")
+    app->add_option("--interval-hours", args->animation.intervalHours,
+                    "Hours between inputs (when their names carry no YYYYMMDD_HHMMZ stamp)")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
     app->add_option("--frames", args->frames, "Render only frames A to B (inclusive), e.g. for a render farm");
-    app->add_flag("--force", args->animation.force, "Re-render frames that already exist in the folder (default: keep them and resume)");
+    app->add_flag("--force", args->animation.force,
+                  "Re-render frames that already exist in the folder (default: keep them and resume)");
     app->add_option("--video", args->animation.video, "Also encode the frames as an H.264 MP4 with ffmpeg");
-    app->add_option("--fps", args->animation.fps, "Video frame rate")->check(CLI::PositiveNumber)->capture_default_str();
-    app->add_option("--sun-path", args->sunPath,
-                    "Globe view: the sub-solar point moves from LAT0,LON0 to LAT1,LON1 over the frames (e.g. 10,20:10,-160 "
-                    "turns day into night); one model is then enough, --frames-per-interval frames");
+    app->add_option("--fps", args->animation.fps, "Video frame rate")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+    app->add_option(
+        "--sun-path", args->sunPath,
+        "Globe view: the sub-solar point moves from LAT0,LON0 to LAT1,LON1 over the frames (e.g. 10,20:10,-160 "
+        "turns day into night); one model is then enough, --frames-per-interval frames");
     addFitFlags(*app, args->fit);
     addRenderFlags(*app, args->render);
     addRunFlags(*app, args->run);

@@ -3,9 +3,9 @@
 #include "common_flags.h"
 
 #include "nephele/fit/background.h"
-#include "nephele/util/file_io.h"
 #include "nephele/io/image_io.h"
 #include "nephele/io/png.h"
+#include "nephele/util/file_io.h"
 
 #include <memory>
 
@@ -47,14 +47,17 @@ int runBackground(const BackgroundArgs& a) {
 
 Command makeBackgroundCommand(CLI::App& root) {
     auto args = std::make_shared<BackgroundArgs>();
-    CLI::App* app = root.add_subcommand("background", "Build a cloud-free background from a sequence of images of one region");
+    CLI::App* app =
+        root.add_subcommand("background", "Build a cloud-free background from a sequence of images of one region");
     app->add_option("IMAGE", args->images, "Images of the same region (any format nephele fit reads)")->required();
-    app->add_option("-o,--output", args->output, "Background to write (16-bit grey PNG), for nephele fit --background")->required();
+    app->add_option("-o,--output", args->output, "Background to write (16-bit grey PNG), for nephele fit --background")
+        ->required();
     app->add_option("--percentile", args->options.percentile, "Per-pixel percentile over time (0 = minimum)")
         ->check(CLI::Range(0.0f, 100.0f))
         ->capture_default_str();
     app->add_option("--mask", args->mask, "Image whose non-zero pixels are ignored in every frame (overlays)");
-    app->add_option("--max-pixels", args->maxPixels, "Refuse images with more pixels than this")->check(CLI::PositiveNumber);
+    app->add_option("--max-pixels", args->maxPixels, "Refuse images with more pixels than this")
+        ->check(CLI::PositiveNumber);
     addRunFlags(*app, args->run);
     return {app, [args] { return runBackground(*args); }};
 }

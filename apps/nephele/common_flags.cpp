@@ -3,10 +3,10 @@
 #include "commands.h"
 
 #include "nephele/core/geo.h"
-#include "nephele/util/progress.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
 #include "nephele/render/ground.h"
+#include "nephele/util/progress.h"
 
 #include <cstdio>
 #include <map>
@@ -43,7 +43,8 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                    "Constant background intensity Ib in [0,1] (default: median of the non-cloud pixels)")
         ->check(CLI::Range(0.0f, 1.0f))
         ->excludes(bg);
-    app.add_option("--threshold", o.threshold, "Cloud if intensity > T, on [0,1] intensities (default: Otsu's threshold)")
+    app.add_option("--threshold", o.threshold,
+                   "Cloud if intensity > T, on [0,1] intensities (default: Otsu's threshold)")
         ->check(CLI::Range(0.0f, 1.0f));
     app.add_option("--tolerance", o.tolerance, "Stop when the MSE (Eq. 2) falls below this")
         ->check(CLI::PositiveNumber)
@@ -54,10 +55,11 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--max-radius", o.maxRadius, "Largest metaball radius R*, in pixels")
         ->check(CLI::Range(1.0f, 4096.0f))
         ->capture_default_str();
-    app.add_option("--density-step", o.densityStep,
-                   fmt::format("Density step w of the Sect. 3.3 search, paper and grid methods (default: each "
-                               "metaball's initial density / 256; at least 1 / ({} F(0, 1)), at most {} steps a metaball)",
-                               kMaxDensitySteps, kMaxDensitySteps))
+    app.add_option(
+           "--density-step", o.densityStep,
+           fmt::format("Density step w of the Sect. 3.3 search, paper and grid methods (default: each "
+                       "metaball's initial density / 256; at least 1 / ({} F(0, 1)), at most {} steps a metaball)",
+                       kMaxDensitySteps, kMaxDensitySteps))
         ->check(CLI::PositiveNumber);
     app.add_option("--base-height", o.baseHeight,
                    fmt::format("Height of the base plane of Sect. 3.2, in pixels above the ground (default: {} km)",
@@ -79,13 +81,17 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--heights", in.heights,
                    "Metaball heights: base (the base plane, Sect. 3.2) or ir (tops at the cloud-top height of an "
                    "infrared brightness temperature)")
-        ->transform(CLI::CheckedTransformer(std::map<std::string, HeightsMode>{{"base", HeightsMode::base}, {"ir", HeightsMode::ir}}))
+        ->transform(CLI::CheckedTransformer(
+            std::map<std::string, HeightsMode>{{"base", HeightsMode::base}, {"ir", HeightsMode::ir}}))
         ->default_str("base");
-    app.add_option("--ir", in.ir, "With --heights ir: brightness temperatures from this file; the image's own values are fitted");
-    app.add_option("--bt-units", in.infrared.units, "Units of the brightness temperature when the file does not say: C or K")
+    app.add_option("--ir", in.ir,
+                   "With --heights ir: brightness temperatures from this file; the image's own values are fitted");
+    app.add_option("--bt-units", in.infrared.units,
+                   "Units of the brightness temperature when the file does not say: C or K")
         ->transform(CLI::CheckedTransformer(
             std::map<std::string, TemperatureUnit>{{"C", TemperatureUnit::celsius}, {"K", TemperatureUnit::kelvin}}));
-    app.add_option("--surface-temperature", in.infrared.surfaceC, "T_surface in deg C (default: the warmest clear pixels)");
+    app.add_option("--surface-temperature", in.infrared.surfaceC,
+                   "T_surface in deg C (default: the warmest clear pixels)");
     app.add_option("--lapse-rate", in.infrared.lapseRateKPerKm, "Temperature lapse rate in K per km")
         ->check(CLI::Range(1.0, 20.0))
         ->capture_default_str();
@@ -143,12 +149,16 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                    "on the sphere, seen from --eye-latlon at --altitude)")
         ->check(CLI::IsMember({"satellite", "oblique", "globe"}))
         ->capture_default_str();
-    app.add_option("--eye-latlon", f.eyeLatLon, "Globe view: the point under the camera, LAT,LON in degrees (default 15,-60)");
-    app.add_option("--altitude", o.globe.altitudeKm, "Globe view: the camera's height above the ground, km (default: geostationary)")
+    app.add_option("--eye-latlon", f.eyeLatLon,
+                   "Globe view: the point under the camera, LAT,LON in degrees (default 15,-60)");
+    app.add_option("--altitude", o.globe.altitudeKm,
+                   "Globe view: the camera's height above the ground, km (default: geostationary)")
         ->check(CLI::Range(1.0, 1e6))
         ->capture_default_str();
-    app.add_option("--sun-latlon", f.sunLatLon, "Globe view: the sub-solar point (sun overhead), LAT,LON in degrees (default 5,-40)");
-    app.add_flag("--no-atmosphere", f.noAtmosphere, "No air: no scattering in the globe view, white sunlight in the flat views");
+    app.add_option("--sun-latlon", f.sunLatLon,
+                   "Globe view: the sub-solar point (sun overhead), LAT,LON in degrees (default 5,-40)");
+    app.add_flag("--no-atmosphere", f.noAtmosphere,
+                 "No air: no scattering in the globe view, white sunlight in the flat views");
     app.add_option("--eye", f.eye, "Camera position X,Y,Z in km (x east, y south, z up); overrides --view");
     app.add_option("--target", f.target, "Point the --eye camera looks at, X,Y,Z in km (default: the field's centre)");
     app.add_option("--fov", f.fov, "Vertical field of view in degrees (default 40; globe view: the whole disk)")
@@ -159,16 +169,23 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
         ->capture_default_str();
     app.add_option("--azimuth", o.obliqueAzimuthDeg, "Oblique view: compass direction the camera looks from, degrees")
         ->capture_default_str();
-    app.add_option("--sun-azimuth", o.sunAzimuthDeg, "Sun azimuth, degrees clockwise from north")->capture_default_str();
+    app.add_option("--sun-azimuth", o.sunAzimuthDeg, "Sun azimuth, degrees clockwise from north")
+        ->capture_default_str();
     app.add_option("--sun-elevation", o.sunElevationDeg, "Sun elevation above the horizon, degrees (<= 0: night)")
         ->check(CLI::Range(-90.0f, 90.0f))
         ->capture_default_str();
-    app.add_option("--ground", f.ground, "Ground image (sRGB reflectance) over the model's extent (default: its background)");
-    app.add_option("--extinction", o.extinction, "c of Eq. 5, per km per unit density (default: densest column at optical depth 8)")
+    app.add_option("--ground", f.ground,
+                   "Ground image (sRGB reflectance) over the model's extent (default: its background)");
+    app.add_option("--extinction", o.extinction,
+                   "c of Eq. 5, per km per unit density (default: densest column at optical depth 8)")
         ->check(CLI::NonNegativeNumber);
-    app.add_option("--phase", f.phase, "Phase function of cloud droplets: hg:G (Henyey-Greenstein)")->capture_default_str();
-    app.add_option("--albedo", o.albedo, "Single-scattering albedo of the cloud")->check(CLI::Range(0.0f, 1.0f))->capture_default_str();
-    app.add_option("--octaves", o.octaves, "Scattering octaves: 1 = single scattering of sunlight (sky light and the air's tint still apply: "
+    app.add_option("--phase", f.phase, "Phase function of cloud droplets: hg:G (Henyey-Greenstein)")
+        ->capture_default_str();
+    app.add_option("--albedo", o.albedo, "Single-scattering albedo of the cloud")
+        ->check(CLI::Range(0.0f, 1.0f))
+        ->capture_default_str();
+    app.add_option("--octaves", o.octaves,
+                   "Scattering octaves: 1 = single scattering of sunlight (sky light and the air's tint still apply: "
                    "Eq. 3-5 alone is --octaves 1 --ambient 0 --no-atmosphere); more approximate multiple scattering")
         ->check(CLI::Range(1, 16))
         ->capture_default_str();
@@ -180,7 +197,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                    "Multiply heights and thicknesses by this (clouds are a thin layer: 3-5 shows their relief)")
         ->check(CLI::Range(0.1f, 100.0f))
         ->capture_default_str();
-    app.add_option("--voxel-size", f.voxelKm, "Horizontal spacing of the density lattice in km (default: the pixel size)")
+    app.add_option("--voxel-size", f.voxelKm,
+                   "Horizontal spacing of the density lattice in km (default: the pixel size)")
         ->check(CLI::PositiveNumber);
 }
 
@@ -223,7 +241,8 @@ RenderOptions toRenderOptions(const RenderFlags& f, const CloudModel& model) {
     }
     if (o.view == View::globe && !model.projection.wraps())
         throw UsageError("--view globe needs a whole-Earth model (nephele fit MAP --projection equirectangular)");
-    if (o.view == View::globe && !f.eye.empty()) throw UsageError("--eye goes with the flat views; the globe view takes --eye-latlon");
+    if (o.view == View::globe && !f.eye.empty())
+        throw UsageError("--eye goes with the flat views; the globe view takes --eye-latlon");
     if (o.view == View::globe && f.size.empty()) o.width = o.height = 1024;
     if (!f.eye.empty() && o.view != View::globe) {
         o.view = View::lookAt;
@@ -246,7 +265,8 @@ void addRunFlags(CLI::App& app, RunFlags& f) {
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     auto* quiet = app.add_flag("--quiet,-q", f.quiet, "Print only warnings and errors; no progress line");
-    app.add_flag("--verbose,-v", f.verbose, "Also print details: memory estimates, lattice sizes, timings")->excludes(quiet);
+    app.add_flag("--verbose,-v", f.verbose, "Also print details: memory estimates, lattice sizes, timings")
+        ->excludes(quiet);
     app.add_option("--memory-budget", f.memoryBudgetGiB,
                    "Refuse work whose estimated memory need is over this many GiB")
         ->check(CLI::Range(0.001, 1e6))

@@ -2,9 +2,9 @@
 #pragma once
 
 #include "nephele/fit/fit.h"
-#include "nephele/util/limits.h"
-#include "nephele/render/render.h"
 #include "nephele/io/image_io.h"
+#include "nephele/render/render.h"
+#include "nephele/util/limits.h"
 
 #include <CLI/CLI.hpp>
 

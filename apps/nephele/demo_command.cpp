@@ -3,16 +3,16 @@
 #include "common_flags.h"
 
 #include "nephele/animate/animate.h"
-#include "nephele/util/error.h"
-#include "nephele/util/file_io.h"
+#include "nephele/core/synthesis.h"
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
-#include "nephele/render/render.h"
-#include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
 #include "nephele/io/png.h"
 #include "nephele/render/ground.h"
+#include "nephele/render/render.h"
 #include "nephele/render/tonemap.h"
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -45,7 +45,8 @@ fs::path findSamples(const std::string& given) {
                              "background_nasa_bmng_august_2048x1024.png"})
         if (!fs::exists(dir / name))
             throw fileError(dir.string(), fmt::format("has no {}: give the bundled samples' folder with --data DIR "
-                                                      "(or $NEPHELE_DATA)", name));
+                                                      "(or $NEPHELE_DATA)",
+                                                      name));
     return dir;
 }
 
@@ -79,27 +80,36 @@ std::string demoPage(const DemoResults& d) {
         "figcaption{max-width:660px;font-size:0.9em}</style></head><body>\n"
         "<h1>nephele: metaball clouds from a satellite image</h1>\n<p>Hurricane Irma, GOES-East infrared, "
         "2017-09-07 12:15Z (NOAA). Metaballs fitted after Dobashi et al. 1999, rendered and animated.</p>\n";
-    html += figure("irma_source.png", fmt::format("The fitted intensities (overlays masked: {} pixels counted).", d.refined.error.pixels));
-    html += figure("irma_synth.png", fmt::format("Synthesized image (Eq. 6) of {} metaballs, refined fit: PSNR {:.2f} dB, {:.2f} s.",
-                                                 d.refined.model.metaballs.size(), d.refined.error.psnrDb, d.refined.seconds));
-    html += figure("irma_residual.png", "Residual: red where the image is brighter than the fit, blue where darker, grey masked.");
-    html += figure("irma_paper_synth.png", fmt::format("The paper's search (Sect. 3.3), same count: PSNR {:.2f} dB, {:.2f} s.",
-                                                       d.paper.error.psnrDb, d.paper.seconds));
-    html += figure("irma_oblique.png", fmt::format("Oblique view, sun 20 degrees above the horizon, heights exaggerated 3x, over a "
-                                                   "Blue Marble ground (1280x720, {:.2f} s).", d.obliqueSeconds));
-    html += figure("irma_satellite.png", fmt::format("The satellite's view with the sun overhead ({:.2f} s).", d.satelliteSeconds));
+    html += figure("irma_source.png",
+                   fmt::format("The fitted intensities (overlays masked: {} pixels counted).", d.refined.error.pixels));
+    html += figure("irma_synth.png",
+                   fmt::format("Synthesized image (Eq. 6) of {} metaballs, refined fit: PSNR {:.2f} dB, {:.2f} s.",
+                               d.refined.model.metaballs.size(), d.refined.error.psnrDb, d.refined.seconds));
+    html += figure("irma_residual.png",
+                   "Residual: red where the image is brighter than the fit, blue where darker, grey masked.");
+    html += figure("irma_paper_synth.png",
+                   fmt::format("The paper's walk (Sect. 3.3), same count: PSNR {:.2f} dB, {:.2f} s.",
+                               d.paper.error.psnrDb, d.paper.seconds));
+    html += figure("irma_oblique.png",
+                   fmt::format("Oblique view, sun 20 degrees above the horizon, heights exaggerated 3x, over a "
+                               "Blue Marble ground (1280x720, {:.2f} s).",
+                               d.obliqueSeconds));
+    html += figure("irma_satellite.png",
+                   fmt::format("The satellite's view with the sun overhead ({:.2f} s).", d.satelliteSeconds));
     if (d.video)
-        html += fmt::format("<figure><video src=\"irma_animation.mp4\" controls loop autoplay muted></video><figcaption>"
-                            "Five frames 10:15Z-14:15Z, an hour apart, animated along the optical flow (Sect. 4): {} metaballs "
-                            "moved, {} faded out, {} appeared; {:.2f} s per frame.</figcaption></figure>\n",
-                            d.moved, d.faded, d.appeared, d.animation.secondsPerFrame);
+        html += fmt::format(
+            "<figure><video src=\"irma_animation.mp4\" controls loop autoplay muted></video><figcaption>"
+            "Five frames 10:15Z-14:15Z, an hour apart, animated along the optical flow (Sect. 4): {} metaballs "
+            "moved, {} faded out, {} appeared; {:.2f} s per frame.</figcaption></figure>\n",
+            d.moved, d.faded, d.appeared, d.animation.secondsPerFrame);
     html += "<h2>The Earth from space (after Fig. 8)</h2>\n";
-    html += figure("earth_synth.png", fmt::format("A global cloud map (xplanetclouds, 2048x1024) fitted on the sphere: {} metaballs, "
-                                                 "PSNR {:.2f} dB, {:.2f} s.", d.earth.model.metaballs.size(), d.earth.error.psnrDb,
-                                                 d.earth.seconds));
+    html += figure("earth_synth.png",
+                   fmt::format("A global cloud map (xplanetclouds, 2048x1024) fitted on the sphere: {} metaballs, "
+                               "PSNR {:.2f} dB, {:.2f} s.",
+                               d.earth.model.metaballs.size(), d.earth.error.psnrDb, d.earth.seconds));
     for (size_t i = 0; i < d.shots.size(); ++i)
-        html += figure(d.shots[i].file, fmt::format("{} (1024x1024, Rayleigh and Mie scattering, {:.2f} s).", d.shots[i].caption,
-                                                  d.globeSeconds[i]));
+        html += figure(d.shots[i].file, fmt::format("{} (1024x1024, Rayleigh and Mie scattering, {:.2f} s).",
+                                                    d.shots[i].caption, d.globeSeconds[i]));
     html += "</body></html>\n";
     return html;
 }
@@ -112,8 +122,8 @@ int runDemo(const DemoArgs& a) {
     // folder: never into the folder it reads the samples from.
     for (const fs::path& dir : {out, out / "animation"})
         if (sameFile(dir.string(), samples.string()))
-            throw UsageError(fmt::format("output folder {} is the samples folder {} it reads: choose another -o", dir.string(),
-                                         samples.string()));
+            throw UsageError(fmt::format("output folder {} is the samples folder {} it reads: choose another -o",
+                                         dir.string(), samples.string()));
     std::error_code ec;
     fs::create_directories(out, ec);
     if (ec) throw fileError(out.string(), "cannot create the output folder: " + ec.message());
@@ -191,7 +201,8 @@ int runDemo(const DemoArgs& a) {
     ao.render.height = 360;
     const bool haveFfmpeg = std::system("command -v ffmpeg >/dev/null 2>&1") == 0;
     if (haveFfmpeg) ao.video = (out / "irma_animation.mp4").string();
-    AnimationReport anim = renderAnimation(seq.models, frames, seq.paths, fs::exists(sea) ? loadGround(sea) : ground, ao);
+    AnimationReport anim =
+        renderAnimation(seq.models, frames, seq.paths, fs::exists(sea) ? loadGround(sea) : ground, ao);
 
     // 5. The Earth from space (Fig. 8): the global cloud map fitted on the sphere, seen at noon,
     //    at the terminator with a low, reddened sun, and from the night side.
@@ -203,13 +214,20 @@ int runDemo(const DemoArgs& a) {
     FitOptions globeFit;
     globeFit.maxMetaballs = 8000;
     FitResult earth = fitMetaballs(globeInputs, globeFit);
-    writeFitOutputs(earth, globeInputs, {(out / "earth_model.json").string(), "", (out / "earth_synth.png").string(), ""});
+    writeFitOutputs(earth, globeInputs,
+                    {(out / "earth_model.json").string(), "", (out / "earth_synth.png").string(), ""});
     const std::string bmng = (samples / "background_nasa_bmng_august_2048x1024.png").string();
     const RgbImage earthGround = loadGround(bmng);
     const GlobeShot shots[] = {
-        {"earth_noon.png", {10, -40, 35786, 10, -40, true}, "Noon over the Atlantic: the sun overhead, seen from geostationary orbit"},
-        {"earth_terminator.png", {20, -30, 20000, 15, 50, true}, "The terminator: clouds reddened by the low sun, the night side dark"},
-        {"earth_night.png", {0, 150, 35786, -5, -40, true}, "From over the night side: the sun behind the Earth lights the limb"},
+        {"earth_noon.png",
+         {10, -40, 35786, 10, -40, true},
+         "Noon over the Atlantic: the sun overhead, seen from geostationary orbit"},
+        {"earth_terminator.png",
+         {20, -30, 20000, 15, 50, true},
+         "The terminator: clouds reddened by the low sun, the night side dark"},
+        {"earth_night.png",
+         {0, 150, 35786, -5, -40, true},
+         "From over the night side: the sun behind the Earth lights the limb"},
     };
     std::vector<double> globeSeconds;
     for (const GlobeShot& shot : shots) {
@@ -225,9 +243,10 @@ int runDemo(const DemoArgs& a) {
 
     // 6. A page that shows the whole pipeline at a glance.
     int moved = 0, faded = 0, appeared = 0;
-    for (const IntervalReport& r : anim.intervals) moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
-    const std::string html = demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds, !ao.video.empty(), anim,
-                                       moved, faded, appeared, earth, shots, globeSeconds});
+    for (const IntervalReport& r : anim.intervals)
+        moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
+    const std::string html = demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds,
+                                       !ao.video.empty(), anim, moved, faded, appeared, earth, shots, globeSeconds});
     writeFileAtomic((out / "index.html").string(), html);
 
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
@@ -238,20 +257,25 @@ int runDemo(const DemoArgs& a) {
                    r.error.mse, r.error.psnrDb, r.seconds);
     fmt::print("  renders: oblique 1280x720, sun 20 deg, {:.2f} s; satellite view 720x480, sun overhead, {:.2f} s\n",
                obliqueRender.stats.seconds, satelliteRender.stats.seconds);
-    fmt::print("  animation: 5 frames 1015Z-1415Z, {} frames 640x360, {:.2f} s per frame; metaballs moved {}, faded {}, appeared {};\n"
-               "    largest frame-to-frame change {:.2f}x the median{}\n",
-               anim.lastFrame - anim.firstFrame + 1, anim.secondsPerFrame, moved, faded, appeared,
-               anim.medianChange > 0 ? anim.maxChange / anim.medianChange : 0.0,
-               haveFfmpeg ? "" : " (ffmpeg not installed: no MP4)");
-    fmt::print("  globe: {} metaballs on the sphere (PSNR {:.2f} dB, {:.2f} s); noon, terminator and night views 1024x1024 "
-               "in {:.2f}, {:.2f}, {:.2f} s\n", earth.model.metaballs.size(), earth.error.psnrDb, earth.seconds,
-               globeSeconds[0], globeSeconds[1], globeSeconds[2]);
+    fmt::print(
+        "  animation: 5 frames 1015Z-1415Z, {} frames 640x360, {:.2f} s per frame; metaballs moved {}, faded {}, "
+        "appeared {};\n"
+        "    largest frame-to-frame change {:.2f}x the median{}\n",
+        anim.lastFrame - anim.firstFrame + 1, anim.secondsPerFrame, moved, faded, appeared,
+        anim.medianChange > 0 ? anim.maxChange / anim.medianChange : 0.0,
+        haveFfmpeg ? "" : " (ffmpeg not installed: no MP4)");
+    fmt::print(
+        "  globe: {} metaballs on the sphere (PSNR {:.2f} dB, {:.2f} s); noon, terminator and night views 1024x1024 "
+        "in {:.2f}, {:.2f}, {:.2f} s\n",
+        earth.model.metaballs.size(), earth.error.psnrDb, earth.seconds, globeSeconds[0], globeSeconds[1],
+        globeSeconds[2]);
     fmt::print("  open {} for the whole pipeline at a glance\n", (out / "index.html").string());
-    fmt::print("  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
-               "    irma_oblique.png, irma_satellite.png, irma_animation.mp4, animation/frame_*.png,\n"
-               "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png,\n"
-               "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png\n",
-               out.string());
+    fmt::print(
+        "  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
+        "    irma_oblique.png, irma_satellite.png, irma_animation.mp4, animation/frame_*.png,\n"
+        "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png,\n"
+        "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png\n",
+        out.string());
     return 0;
 }
 
@@ -261,8 +285,11 @@ Command makeDemoCommand(CLI::App& root) {
     auto args = std::make_shared<DemoArgs>();
     CLI::App* app = root.add_subcommand("demo", "Run the whole pipeline on the bundled real Irma infrared frames");
     app->add_option("-o,--output", args->outDir, "Folder for the demo's outputs")->capture_default_str();
-    app->add_option("--data", args->dataDir, "Folder of the bundled samples (default: $NEPHELE_DATA, then data/samples)");
-    app->add_option("--metaballs", args->metaballs, "Metaballs to fit")->check(CLI::PositiveNumber)->capture_default_str();
+    app->add_option("--data", args->dataDir,
+                    "Folder of the bundled samples (default: $NEPHELE_DATA, then data/samples)");
+    app->add_option("--metaballs", args->metaballs, "Metaballs to fit")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
     addRunFlags(*app, args->run);
     return {app, [args] { return runDemo(*args); }};
 }

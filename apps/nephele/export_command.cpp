@@ -2,9 +2,9 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/util/file_io.h"
 #include "nephele/core/model.h"
 #include "nephele/io/vdb_export.h"
+#include "nephele/util/file_io.h"
 
 #include <memory>
 
@@ -26,11 +26,13 @@ int runExport(const ExportArgs& a) {
     refuseOverwrite({{a.model, "model"}}, {{a.output, "volume"}});
     CloudModel model = readModel(a.model);
     if (model.projection.wraps())
-        spdlog::warn("{} is a whole-Earth map: the grid is in map space (x = longitude, y = latitude, both as equatorial "
-                     "km; z = height), not bent onto the sphere", a.model);
+        spdlog::warn(
+            "{} is a whole-Earth map: the grid is in map space (x = longitude, y = latitude, both as equatorial "
+            "km; z = height), not bent onto the sphere",
+            a.model);
     VdbExportStats s = exportVdb(model, a.output, a.options);
-    spdlog::info("wrote {}: grid 'density', {} active voxels of {:.3g} x {:.3g} x {:.3g} km, max density {:.4g}", a.output,
-                 s.activeVoxels, s.voxelKm, s.voxelKm, s.voxelZKm, s.maxDensity);
+    spdlog::info("wrote {}: grid 'density', {} active voxels of {:.3g} x {:.3g} x {:.3g} km, max density {:.4g}",
+                 a.output, s.activeVoxels, s.voxelKm, s.voxelKm, s.voxelZKm, s.maxDensity);
     return 0;
 }
 
@@ -38,11 +40,13 @@ int runExport(const ExportArgs& a) {
 
 Command makeExportCommand(CLI::App& root) {
     auto args = std::make_shared<ExportArgs>();
-    CLI::App* app = root.add_subcommand("export", "Export the density field (Eq. 1) as an OpenVDB volume for Blender or Houdini");
+    CLI::App* app =
+        root.add_subcommand("export", "Export the density field (Eq. 1) as an OpenVDB volume for Blender or Houdini");
     app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
     app->add_option("-o,--output", args->output, "OpenVDB file to write (.vdb)")->required();
-    app->add_option("--voxel-size", args->options.voxelKm,
-                    "Horizontal voxel size in km (default: the pixel size; vertical from the thinnest common metaballs)")
+    app->add_option(
+           "--voxel-size", args->options.voxelKm,
+           "Horizontal voxel size in km (default: the pixel size; vertical from the thinnest common metaballs)")
         ->check(CLI::PositiveNumber);
     addRunFlags(*app, args->run);
     return {app, [args] { return runExport(*args); }};

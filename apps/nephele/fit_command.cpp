@@ -85,13 +85,16 @@ int runFit(const FitArgs& a) {
 Command makeFitCommand(CLI::App& root) {
     auto args = std::make_shared<FitArgs>();
     CLI::App* app = root.add_subcommand("fit", "Fit metaballs to one satellite image (Dobashi et al. 1999, Sect. 2-3)");
-    app->add_option("IMAGE", args->image, "Satellite image: PNG, JPEG, GIF, TIFF/GeoTIFF, or NETCDF:\"file.nc\":variable")
+    app->add_option("IMAGE", args->image,
+                    "Satellite image: PNG, JPEG, GIF, TIFF/GeoTIFF, or NETCDF:\"file.nc\":variable")
         ->required();
     app->add_option("-o,--output", args->out.model, "Model file to write (JSON)")->required();
     app->add_option("--report", args->out.report, "Also write a JSON report: size, metaballs, MSE, PSNR, seconds, ...");
     app->add_option("--synth", args->out.synth, "Also write the synthesized image of Eq. 6 (PNG)");
-    app->add_option("--plot", args->plot, "Also write a PNG plot of PSNR against metaball count during the fit (gnuplot)");
-    app->add_option("--residual", args->out.residual, "Also write the signed residual (PNG; red = under-fit, blue = over-fit)");
+    app->add_option("--plot", args->plot,
+                    "Also write a PNG plot of PSNR against metaball count during the fit (gnuplot)");
+    app->add_option("--residual", args->out.residual,
+                    "Also write the signed residual (PNG; red = under-fit, blue = over-fit)");
     addFitFlags(*app, args->fit);
     addRunFlags(*app, args->run);
     return {app, [args] { return runFit(*args); }};

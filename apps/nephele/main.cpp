@@ -18,13 +18,16 @@ int main(int argc, char** argv) {
     logger->set_pattern("%^%l%$: %v");
     spdlog::set_default_logger(logger);
 
-    CLI::App app{"nephele " NEPHELE_VERSION ": 3D metaball clouds from satellite images "
+    CLI::App app{"nephele " NEPHELE_VERSION
+                 ": 3D metaball clouds from satellite images "
                  "(Dobashi, Nishita, Yamashita and Okita 1999, and beyond)\n"
                  "Run 'nephele help COMMAND' or 'nephele COMMAND --help' for a command's flags.",
                  "nephele"};
     app.set_version_flag("--version", NEPHELE_VERSION);
     app.require_subcommand(1);
-    std::vector<Command> commands{makeFitCommand(app), makeRenderCommand(app), makeAnimateCommand(app), makeExportCommand(app), makeBackgroundCommand(app), makeMaskCommand(app), makeDemoCommand(app)};
+    std::vector<Command> commands{makeFitCommand(app),    makeRenderCommand(app),     makeAnimateCommand(app),
+                                  makeExportCommand(app), makeBackgroundCommand(app), makeMaskCommand(app),
+                                  makeDemoCommand(app)};
     std::string helpTopic;
     CLI::App* help = app.add_subcommand("help", "Print the usage of one command");
     help->add_option("COMMAND", helpTopic, "The command to describe");
@@ -67,7 +70,8 @@ int main(int argc, char** argv) {
         try {
             return c.run();
         } catch (const nephele::Interrupted&) {
-            std::fprintf(stderr, "%s: interrupted; outputs already written are complete, none is partial\n", name.c_str());
+            std::fprintf(stderr, "%s: interrupted; outputs already written are complete, none is partial\n",
+                         name.c_str());
             return 130;
         } catch (const UsageError& e) {
             std::fprintf(stderr, "%s: %s\nRun '%s --help' for usage.\n", name.c_str(), e.what(), name.c_str());

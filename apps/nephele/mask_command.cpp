@@ -2,11 +2,11 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/util/file_io.h"
 #include "nephele/core/image.h"
 #include "nephele/fit/overlay_mask.h"
 #include "nephele/io/image_io.h"
 #include "nephele/io/png.h"
+#include "nephele/util/file_io.h"
 
 #include <memory>
 
@@ -52,7 +52,8 @@ Command makeMaskCommand(CLI::App& root) {
     app->add_option("--palette-indices", args->indices, "Palette entries that are overlay colours, e.g. 0-9");
     app->add_option("--bottom-rows", args->options.bottomRows, "Also mask this many rows at the bottom (a label bar)")
         ->check(CLI::NonNegativeNumber);
-    app->add_option("--top-rows", args->options.topRows, "Also mask this many rows at the top")->check(CLI::NonNegativeNumber);
+    app->add_option("--top-rows", args->options.topRows, "Also mask this many rows at the top")
+        ->check(CLI::NonNegativeNumber);
     app->add_option("--grow", args->options.grow, "Widen the mask by this many pixels")->check(CLI::Range(0, 64));
     addRunFlags(*app, args->run);
     return {app, [args] { return runMask(*args); }};

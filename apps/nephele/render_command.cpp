@@ -2,11 +2,11 @@
 #include "commands.h"
 #include "common_flags.h"
 
-#include "nephele/util/file_io.h"
-#include "nephele/render/render.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
+#include "nephele/render/render.h"
 #include "nephele/render/tonemap.h"
+#include "nephele/util/file_io.h"
 
 #include <memory>
 
@@ -25,7 +25,8 @@ struct RenderArgs {
 
 void checkImageOutput(const std::string& path) {
     checkOutputPath(path);
-    if (!hasExtension(path, ".png") && !hasExtension(path, ".exr")) throw UsageError("-o must name a .png (tone-mapped) or .exr (linear) file");
+    if (!hasExtension(path, ".png") && !hasExtension(path, ".exr"))
+        throw UsageError("-o must name a .png (tone-mapped) or .exr (linear) file");
 }
 
 int runRender(RenderArgs& a) {
@@ -45,10 +46,11 @@ int runRender(RenderArgs& a) {
         throw fileError(a.model, e.what());
     }
     writeRender(a.output, r.radiance, o.exposureEv);
-    spdlog::info("rendered {} metaballs to {} ({}x{}) in {:.2f} s: extinction {:.4g}/km, lattice {:.1f} M nodes "
-                 "({:.3g} x {:.3g} x {:.3g} km)", model.metaballs.size(), a.output, r.radiance.width,
-                 r.radiance.height, r.stats.seconds, r.stats.extinction, r.stats.nodes / 1e6, r.stats.voxel.x,
-                 r.stats.voxel.y, r.stats.voxel.z);
+    spdlog::info(
+        "rendered {} metaballs to {} ({}x{}) in {:.2f} s: extinction {:.4g}/km, lattice {:.1f} M nodes "
+        "({:.3g} x {:.3g} x {:.3g} km)",
+        model.metaballs.size(), a.output, r.radiance.width, r.radiance.height, r.stats.seconds, r.stats.extinction,
+        r.stats.nodes / 1e6, r.stats.voxel.x, r.stats.voxel.y, r.stats.voxel.z);
     return 0;
 }
 
@@ -56,9 +58,11 @@ int runRender(RenderArgs& a) {
 
 Command makeRenderCommand(CLI::App& root) {
     auto args = std::make_shared<RenderArgs>();
-    CLI::App* app = root.add_subcommand("render", "Render a cloud model from any viewpoint with the sun anywhere (Eq. 3-5)");
+    CLI::App* app =
+        root.add_subcommand("render", "Render a cloud model from any viewpoint with the sun anywhere (Eq. 3-5)");
     app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
-    app->add_option("-o,--output", args->output, "Image to write: .png (tone-mapped sRGB) or .exr (linear radiance)")->required();
+    app->add_option("-o,--output", args->output, "Image to write: .png (tone-mapped sRGB) or .exr (linear radiance)")
+        ->required();
     addRenderFlags(*app, args->render);
     addRunFlags(*app, args->run);
     return {app, [args] { return runRender(*args); }};

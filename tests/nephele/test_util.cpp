@@ -61,8 +61,10 @@ void writeRaster(const std::string& path, int width, int height, int bands, cons
     GDALDataType t = type == "UInt16" ? GDT_UInt16 : GDT_Byte;
     GDALDataset* ds = makeMem(width, height, bands, t);
     for (int b = 0; b < bands; ++b) {
-        std::vector<double> band(data.begin() + size_t(b) * width * height, data.begin() + size_t(b + 1) * width * height);
-        if (ds->GetRasterBand(b + 1)->RasterIO(GF_Write, 0, 0, width, height, band.data(), width, height, GDT_Float64, 0, 0) != CE_None)
+        std::vector<double> band(data.begin() + size_t(b) * width * height,
+                                 data.begin() + size_t(b + 1) * width * height);
+        if (ds->GetRasterBand(b + 1)->RasterIO(GF_Write, 0, 0, width, height, band.data(), width, height, GDT_Float64,
+                                               0, 0) != CE_None)
             throw std::runtime_error("RasterIO failed");
     }
     if (bands == 4) ds->GetRasterBand(4)->SetColorInterpretation(GCI_AlphaBand);
@@ -81,7 +83,8 @@ void writeRaster(const std::string& path, int width, int height, int bands, cons
 void writeGeoTiff(const std::string& path, int width, int height, double lon0, double lat0, double degPerPixel) {
     GDALDataset* ds = makeMem(width, height, 1, GDT_Byte);
     std::vector<uint8_t> v(size_t(width) * height, 128);
-    if (ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, width, height, v.data(), width, height, GDT_Byte, 0, 0) != CE_None)
+    if (ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, width, height, v.data(), width, height, GDT_Byte, 0, 0) !=
+        CE_None)
         throw std::runtime_error("RasterIO failed");
     double gt[6] = {lon0, degPerPixel, 0, lat0, 0, -degPerPixel};
     ds->SetGeoTransform(gt);
@@ -105,9 +108,7 @@ FitInputs maskedIrmaFrame() {
 std::string testData(const std::string& name) { return std::string(NEPHELE_TEST_DATA) + "/" + name; }
 std::string sample(const std::string& name) { return std::string(NEPHELE_SAMPLES) + "/" + name; }
 
-void writeText(const std::string& path, const std::string& text) {
-    std::ofstream(path, std::ios::binary) << text;
-}
+void writeText(const std::string& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 
 CloudModel squareModel(int size, float verticalScale, std::vector<Metaball> balls) {
     CloudModel m;

@@ -43,8 +43,8 @@ FitInputs maskedIrmaFrame();
 // A size x size model of 1 km pixels over a constant background of 0.3, with these metaballs.
 CloudModel squareModel(int size, float verticalScale, std::vector<Metaball> balls);
 
-std::string testData(const std::string& name);   // tests/data/NAME
-std::string sample(const std::string& name);     // data/samples/NAME
+std::string testData(const std::string& name);  // tests/data/NAME
+std::string sample(const std::string& name);    // data/samples/NAME
 void writeText(const std::string& path, const std::string& text);
 
 }  // namespace nephele::test

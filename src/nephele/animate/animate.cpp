@@ -9,19 +9,19 @@
 #include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
 
-#include "nephele/util/error.h"
-#include "nephele/render/globe.h"
-#include "nephele/util/file_io.h"
 #include "nephele/core/image.h"
-#include "nephele/util/interrupt.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/core/volume.h"
+#include "nephele/render/globe.h"
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+#include "nephele/util/interrupt.h"
 
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
-#include <cctype>
 
 #include <chrono>
 
@@ -63,7 +63,8 @@ Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metab
     }
     std::vector<std::vector<int>> cells(size_t(nx) * size_t(ny));
     for (size_t j = 0; j < b.size(); ++j)
-        cells[size_t(int((b[j].center[1] - minY) / cell)) * size_t(nx) + size_t(column(b[j].center[0]))].push_back(int(j));
+        cells[size_t(int((b[j].center[1] - minY) / cell)) * size_t(nx) + size_t(column(b[j].center[0]))].push_back(
+            int(j));
     for (size_t i = 0; i < advectedA.size(); ++i) {
         const Vec2 q = advectedA[i];
         const int cx = column(q[0]), cy = int(std::floor((q[1] - minY) / cell));
@@ -183,7 +184,8 @@ std::optional<double> hoursBetweenNames(const std::string& a, const std::string&
             return true;
         };
         for (size_t i = base.size(); i-- > 0;) {
-            if (i + 14 > base.size() || !digits(i, 8) || base[i + 8] != '_' || !digits(i + 9, 4) || base[i + 13] != 'Z') continue;
+            if (i + 14 > base.size() || !digits(i, 8) || base[i + 8] != '_' || !digits(i + 9, 4) || base[i + 13] != 'Z')
+                continue;
             std::tm t{};
             t.tm_year = std::stoi(base.substr(i, 4)) - 1900;
             t.tm_mon = std::stoi(base.substr(i + 4, 2)) - 1;
@@ -209,9 +211,10 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
         return q + "'";
     };
     writeFileAtomicWith(output, ".mp4", [&](const std::string& tmp) {
-        std::string cmd = fmt::format("ffmpeg -y -loglevel error -framerate {} -start_number {} -i {} -c:v libx264 "
-                                      "-pix_fmt yuv420p -movflags +faststart {} </dev/null",
-                                      fps, firstFrame, quote(frameDir + "/frame_%04d.png"), quote(tmp));
+        std::string cmd = fmt::format(
+            "ffmpeg -y -loglevel error -framerate {} -start_number {} -i {} -c:v libx264 "
+            "-pix_fmt yuv420p -movflags +faststart {} </dev/null",
+            fps, firstFrame, quote(frameDir + "/frame_%04d.png"), quote(tmp));
         if (std::system(cmd.c_str()) != 0) throw fileError(output, "ffmpeg failed to encode the frames");
     });
 }
@@ -252,14 +255,17 @@ void checkSequence(const std::vector<CloudModel>& models, const std::vector<std:
     if (a.sunPath && a.render.view != View::globe) throw Error("a moving sun (--sun-path) goes with the globe view");
     for (size_t i = 1; i < models.size(); ++i)
         if (models[i].width != models[0].width || models[i].height != models[0].height)
-            throw fileError(names[i], fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame",
-                                                  models[i].width, models[i].height, names[0], models[0].width, models[0].height));
+            throw fileError(
+                names[i], fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame",
+                                      models[i].width, models[i].height, names[0], models[0].width, models[0].height));
         else if (models[i].projection != models[0].projection)
-            throw fileError(names[i], fmt::format("has another map projection than {}: a sequence must share one frame", names[0]));
+            throw fileError(
+                names[i], fmt::format("has another map projection than {}: a sequence must share one frame", names[0]));
         else if (models[i].pixelSizeKm != models[0].pixelSizeKm)
-            throw fileError(names[i], fmt::format("has {:g} km pixels but {} has {:g} km: a sequence must share one frame "
-                                                  "(fit every image with the same --pixel-size)",
-                                                  models[i].pixelSizeKm, names[0], models[0].pixelSizeKm));
+            throw fileError(names[i],
+                            fmt::format("has {:g} km pixels but {} has {:g} km: a sequence must share one frame "
+                                        "(fit every image with the same --pixel-size)",
+                                        models[i].pixelSizeKm, names[0], models[0].pixelSizeKm));
 }
 
 // Sect. 4.1-4.2, interval by interval: the flow (curves or optical flow) and the match.
@@ -274,7 +280,9 @@ std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const
             for (const Bezier& b : c.segments())
                 for (const Vec2& p : b.p)
                     if (p[0] < -W || p[0] > 2 * W || p[1] < -H || p[1] > 2 * H)
-                        throw fileError(a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0], p[1], W, H));
+                        throw fileError(
+                            a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0],
+                                                p[1], W, H));
     }
     std::vector<Interval> intervals;
     for (size_t i = 0; i + 1 < models.size(); ++i) {
@@ -290,7 +298,8 @@ std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const
             flow.influence = a.influence;
         }
         intervals.push_back(planInterval(models[i], models[i + 1], std::move(flow), a.matchDistance));
-        report.intervals.push_back({names[i], names[i + 1], hoursBetweenNames(names[i], names[i + 1]).value_or(a.intervalHours),
+        report.intervals.push_back({names[i], names[i + 1],
+                                    hoursBetweenNames(names[i], names[i + 1]).value_or(a.intervalHours),
                                     intervals.back().match});
     }
 
@@ -373,13 +382,19 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
 void writeAnimationJson(const std::vector<std::string>& names, size_t models, const AnimationOptions& a,
                         const AnimationReport& report) {
     const int first = report.firstFrame, last = report.lastFrame, total = report.totalFrames;
-    nlohmann::json j = {{"inputs", names}, {"flow", models > 1 ? a.flow : "none"}, {"frames_per_interval", a.framesPerInterval},
+    nlohmann::json j = {{"inputs", names},
+                        {"flow", models > 1 ? a.flow : "none"},
+                        {"frames_per_interval", a.framesPerInterval},
                         {"frames", {{"first", first}, {"last", last}, {"total", total}, {"kept", report.keptFrames}}},
                         {"seconds_per_frame", report.secondsPerFrame},
                         {"frame_change", {{"median", report.medianChange}, {"max", report.maxChange}}}};
     for (const IntervalReport& r : report.intervals)
-        j["intervals"].push_back({{"from", r.from}, {"to", r.to}, {"hours", r.hours}, {"case1_moved", r.match.moved},
-                                  {"case2_faded", r.match.faded}, {"case3_appeared", r.match.appeared}});
+        j["intervals"].push_back({{"from", r.from},
+                                  {"to", r.to},
+                                  {"hours", r.hours},
+                                  {"case1_moved", r.match.moved},
+                                  {"case2_faded", r.match.faded},
+                                  {"case3_appeared", r.match.appeared}});
     if (!a.video.empty()) j["video"] = a.video;
     if (a.sunPath)
         j["sun_path"] = {{"from", {a.sunPath->first.latDeg, a.sunPath->first.lonDeg}},

@@ -2,11 +2,11 @@
 // moved along the flow, matched to those of image B (case 1), faded out (case 2) or in (case 3).
 #pragma once
 
-#include "nephele/util/file_io.h"
 #include "nephele/animate/flow.h"
-#include "nephele/core/model.h"
 #include "nephele/core/geo.h"
+#include "nephele/core/model.h"
 #include "nephele/render/render.h"
+#include "nephele/util/file_io.h"
 
 #include <functional>
 
@@ -63,15 +63,15 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
 // all frames, frames DIR/frame_NNNN.png, an optional video, and DIR/animation.json.
 struct AnimationOptions {
     std::string outDir;
-    std::string flow = "auto";     // FILE.json, FILE.svg (curves for every interval) or auto
-    float influence = 50;          // D of Eq. 9, pixels
-    float matchDistance = 6;       // pixels
+    std::string flow = "auto";  // FILE.json, FILE.svg (curves for every interval) or auto
+    float influence = 50;       // D of Eq. 9, pixels
+    float matchDistance = 6;    // pixels
     int framesPerInterval = 4;
-    double intervalHours = 1.0;    // when the names carry no time stamp
+    double intervalHours = 1.0;          // when the names carry no time stamp
     int firstFrame = 0, lastFrame = -1;  // -1: the last frame
     RenderOptions render;
-    bool force = false;            // re-render frames that already exist in outDir (else kept: resume)
-    std::string video;             // MP4 to write, or empty
+    bool force = false;  // re-render frames that already exist in outDir (else kept: resume)
+    std::string video;   // MP4 to write, or empty
     double fps = 24;
     std::function<void(int done, int total)> progress;
     // The globe view's sub-solar point moving linearly from first to second over the frames

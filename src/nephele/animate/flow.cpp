@@ -27,7 +27,8 @@ Vec2 Flow::at(Vec2 q) const {
     const BilinearTaps t = bilinearTaps(width, height, q[0] - 0.5f, q[1] - 0.5f, wraps);
     auto v = [&](int x, int y) { return dense[size_t(y) * size_t(width) + size_t(x)]; };
     Vec2 out;
-    for (int c = 0; c < 2; ++c) out[c] = bilinear(t, v(t.x0, t.y0)[c], v(t.x1, t.y0)[c], v(t.x0, t.y1)[c], v(t.x1, t.y1)[c]);
+    for (int c = 0; c < 2; ++c)
+        out[c] = bilinear(t, v(t.x0, t.y0)[c], v(t.x1, t.y0)[c], v(t.x0, t.y1)[c], v(t.x1, t.y1)[c]);
     return out;
 }
 

@@ -17,10 +17,10 @@ Vec2 curveFlow(const std::vector<FlowCurve>& curves, float influence, Vec2 q);
 // A velocity field: curves (Eq. 9-10) or a dense grid (optical flow), in pixels per interval.
 struct Flow {
     std::vector<FlowCurve> curves;
-    float influence = 50;  // D of Eq. 9, pixels
-    int width = 0, height = 0;   // dense grid size (0: curves)
-    std::vector<Vec2> dense;     // velocity at pixel centres
-    bool wraps = false;          // a whole-Earth map: x wraps at the left and right edges
+    float influence = 50;       // D of Eq. 9, pixels
+    int width = 0, height = 0;  // dense grid size (0: curves)
+    std::vector<Vec2> dense;    // velocity at pixel centres
+    bool wraps = false;         // a whole-Earth map: x wraps at the left and right edges
 
     bool isDense() const { return width > 0; }
     Vec2 at(Vec2 q) const;

@@ -15,7 +15,8 @@ namespace nephele {
 
 Flow opticalFlow(const Image& a, const Image& b, bool wraps) {
     if (a.width != b.width || a.height != b.height)
-        throw Error(fmt::format("images of different sizes ({}x{} and {}x{}) have no common flow", a.width, a.height, b.width, b.height));
+        throw Error(fmt::format("images of different sizes ({}x{} and {}x{}) have no common flow", a.width, a.height,
+                                b.width, b.height));
     if (wraps) {
         // Widen both maps by an eighth of their width on each side (DIS's coarsest level sees
         // motion of tens of pixels), compute, and keep the middle.

@@ -16,7 +16,8 @@ Vec2 scale(Vec2 a, float s) { return {a[0] * s, a[1] * s}; }
 Vec2 Bezier::at(float t) const {
     float u = 1 - t;
     float b0 = u * u * u, b1 = 3 * u * u * t, b2 = 3 * u * t * t, b3 = t * t * t;
-    return {b0 * p[0][0] + b1 * p[1][0] + b2 * p[2][0] + b3 * p[3][0], b0 * p[0][1] + b1 * p[1][1] + b2 * p[2][1] + b3 * p[3][1]};
+    return {b0 * p[0][0] + b1 * p[1][0] + b2 * p[2][0] + b3 * p[3][0],
+            b0 * p[0][1] + b1 * p[1][1] + b2 * p[2][1] + b3 * p[3][1]};
 }
 
 Vec2 Bezier::tangent(float t) const {

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <cstdio>
+#include <numbers>
 
 #include <fmt/format.h>
 
@@ -14,11 +14,12 @@ namespace nephele {
 namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180.0;
-}
+}  // namespace
 
 Vec3 ecefFromLatLon(LatLon p, double r) {
     const double lat = p.latDeg * kDeg, lon = p.lonDeg * kDeg;
-    return {float(r * std::cos(lat) * std::cos(lon)), float(r * std::cos(lat) * std::sin(lon)), float(r * std::sin(lat))};
+    return {float(r * std::cos(lat) * std::cos(lon)), float(r * std::cos(lat) * std::sin(lon)),
+            float(r * std::sin(lat))};
 }
 
 LatLon latLonFromEcef(Vec3 p) {

@@ -19,9 +19,7 @@ std::string fileOfImageName(const std::string& name) {
     return name;
 }
 
-size_t Image::validCount() const {
-    return size_t(std::count(valid.begin(), valid.end(), uint8_t(1)));
-}
+size_t Image::validCount() const { return size_t(std::count(valid.begin(), valid.end(), uint8_t(1))); }
 
 Image wrapColumns(const Image& src, int pad) {
     Image out = makeImage(src.width + 2 * pad, src.height, 0.0f);
@@ -48,8 +46,8 @@ Image makeImage(int width, int height, float value) {
 
 void applyMask(Image& image, const Image& mask, const std::string& maskName) {
     if (mask.width != image.width || mask.height != image.height)
-        throw fileError(maskName, fmt::format("mask is {}x{} pixels but the image is {}x{}", mask.width,
-                                              mask.height, image.width, image.height));
+        throw fileError(maskName, fmt::format("mask is {}x{} pixels but the image is {}x{}", mask.width, mask.height,
+                                              image.width, image.height));
     for (size_t i = 0; i < image.size(); ++i)
         if (mask.pixels[i] > 0.0f) image.valid[i] = 0;
 }

@@ -60,9 +60,12 @@ struct RgbImage {
 
 // The image's colour between the four pixels of t (bilinear.h).
 inline Vec3 sampleRgb(const RgbImage& image, const BilinearTaps& t) {
-    auto px = [&](int a, int b, int c) { return image.rgb[(size_t(b) * size_t(image.width) + size_t(a)) * 3 + size_t(c)]; };
+    auto px = [&](int a, int b, int c) {
+        return image.rgb[(size_t(b) * size_t(image.width) + size_t(a)) * 3 + size_t(c)];
+    };
     float out[3];
-    for (int c = 0; c < 3; ++c) out[c] = bilinear(t, px(t.x0, t.y0, c), px(t.x1, t.y0, c), px(t.x0, t.y1, c), px(t.x1, t.y1, c));
+    for (int c = 0; c < 3; ++c)
+        out[c] = bilinear(t, px(t.x0, t.y0, c), px(t.x1, t.y0, c), px(t.x0, t.y1, c), px(t.x1, t.y1, c));
     return {out[0], out[1], out[2]};
 }
 

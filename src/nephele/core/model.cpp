@@ -22,10 +22,11 @@ namespace {
 
 json toJson(const CloudModel& m) {
     json background = m.synthesis.backgroundValue ? json{{"value", *m.synthesis.backgroundValue}}
-                                                   : json{{"image", m.synthesis.backgroundImage}};
+                                                  : json{{"image", m.synthesis.backgroundImage}};
     json balls = json::array();
     for (const Metaball& b : m.metaballs)
-        balls.push_back({{"center", {b.center[0], b.center[1], b.center[2]}}, {"radius", b.radius}, {"density", b.density}});
+        balls.push_back(
+            {{"center", {b.center[0], b.center[1], b.center[2]}}, {"radius", b.radius}, {"density", b.density}});
     json out{
         {"format", kModelFormat},
         {"version", kModelVersion},
@@ -48,12 +49,14 @@ struct Reader {
     const std::string& name;
 
     const json& get(const json& obj, const char* key, const std::string& where) const {
-        if (!obj.is_object() || !obj.contains(key)) throw fileError(name, fmt::format("missing key '{}{}'", where, key));
+        if (!obj.is_object() || !obj.contains(key))
+            throw fileError(name, fmt::format("missing key '{}{}'", where, key));
         return obj.at(key);
     }
     double number(const json& obj, const char* key, const std::string& where = "") const {
         const json& v = get(obj, key, where);
-        if (!v.is_number()) throw fileError(name, fmt::format("'{}{}' must be a number, found {}", where, key, v.type_name()));
+        if (!v.is_number())
+            throw fileError(name, fmt::format("'{}{}' must be a number, found {}", where, key, v.type_name()));
         double d = v.get<double>();
         if (!std::isfinite(d)) throw fileError(name, fmt::format("'{}{}' must be finite", where, key));
         return d;
@@ -73,17 +76,21 @@ CloudModel fromJson(const json& j, const std::string& name) {
     if (!j.is_object()) throw fileError(name, "not a nephele model: the top level is not a JSON object");
     const json& format = r.get(j, "format", "");
     if (!format.is_string() || format.get<std::string>() != kModelFormat)
-        throw fileError(name, fmt::format("not a nephele model: 'format' is {}, expected \"{}\"", format.dump(), kModelFormat));
+        throw fileError(
+            name, fmt::format("not a nephele model: 'format' is {}, expected \"{}\"", format.dump(), kModelFormat));
     int version = r.integer(j, "version");
     if (version != kModelVersion)
-        throw fileError(name, fmt::format("model version {} is not supported (this nephele reads version {})", version, kModelVersion));
+        throw fileError(name, fmt::format("model version {} is not supported (this nephele reads version {})", version,
+                                          kModelVersion));
 
     CloudModel m;
     m.width = r.integer(j, "width");
     m.height = r.integer(j, "height");
-    if (m.width <= 0 || m.height <= 0) throw fileError(name, fmt::format("image size {}x{} is not positive", m.width, m.height));
+    if (m.width <= 0 || m.height <= 0)
+        throw fileError(name, fmt::format("image size {}x{} is not positive", m.width, m.height));
     if (int64_t(m.width) * m.height > kMaxModelPixels)
-        throw fileError(name, fmt::format("image size {}x{} is over the limit of {} pixels", m.width, m.height, kMaxModelPixels));
+        throw fileError(
+            name, fmt::format("image size {}x{} is over the limit of {} pixels", m.width, m.height, kMaxModelPixels));
     m.pixelSizeKm = r.number(j, "pixel_size_km");
     // The Earth's circumference is 40,075 km: a pixel cannot be wider.
     if (!(m.pixelSizeKm > 0 && m.pixelSizeKm <= 40075))
@@ -91,7 +98,8 @@ CloudModel fromJson(const json& j, const std::string& name) {
     const float extent = float(std::max(m.width, m.height));
     m.baseHeight = float(r.number(j, "base_height"));
     if (std::abs(m.baseHeight) > extent)
-        throw fileError(name, fmt::format("'base_height' is {} pixels, beyond the image's size of {}", m.baseHeight, extent));
+        throw fileError(name,
+                        fmt::format("'base_height' is {} pixels, beyond the image's size of {}", m.baseHeight, extent));
     m.verticalScale = float(r.number(j, "vertical_scale"));
     if (!(m.verticalScale > 0 && m.verticalScale <= 100))
         throw fileError(name, fmt::format("'vertical_scale' is {}; it must be > 0 and at most 100", m.verticalScale));
@@ -104,7 +112,8 @@ CloudModel fromJson(const json& j, const std::string& name) {
     const json& bg = r.get(syn, "background", "synthesis.");
     if (bg.is_object() && bg.contains("value")) {
         m.synthesis.backgroundValue = float(r.number(bg, "value", "synthesis.background."));
-    } else if (bg.is_object() && bg.contains("image") && bg.at("image").is_string() && !bg.at("image").get<std::string>().empty()) {
+    } else if (bg.is_object() && bg.contains("image") && bg.at("image").is_string() &&
+               !bg.at("image").get<std::string>().empty()) {
         m.synthesis.backgroundImage = bg.at("image").get<std::string>();
     } else {
         throw fileError(name, "'synthesis.background' must be {\"value\": v} or {\"image\": \"path\"}");
@@ -114,7 +123,8 @@ CloudModel fromJson(const json& j, const std::string& name) {
         const json& s = j.at("source");
         if (s.contains("image") && s.at("image").is_string()) m.source.image = s.at("image").get<std::string>();
         if (s.contains("method") && s.at("method").is_string()) m.source.method = s.at("method").get<std::string>();
-        if (s.contains("threshold") && s.at("threshold").is_number()) m.source.threshold = s.at("threshold").get<float>();
+        if (s.contains("threshold") && s.at("threshold").is_number())
+            m.source.threshold = s.at("threshold").get<float>();
     }
 
     if (j.contains("projection")) {
@@ -129,7 +139,8 @@ CloudModel fromJson(const json& j, const std::string& name) {
                 throw fileError(name, fmt::format("an equirectangular model is a 2:1 whole-Earth map; {}x{} is not",
                                                   m.width, m.height));
         } else if (type != "planar") {
-            throw fileError(name, fmt::format("'projection.type' is {}; expected \"planar\" or \"equirectangular\"", type.dump()));
+            throw fileError(
+                name, fmt::format("'projection.type' is {}; expected \"planar\" or \"equirectangular\"", type.dump()));
         }
     }
 
@@ -175,15 +186,15 @@ std::vector<Metaball> wrappedMetaballs(const CloudModel& model) {
     if (!model.projection.wraps()) return out;
     const float w = float(model.width);
     for (const Metaball& m : model.metaballs) {
-        if (m.center[0] - m.radius < 0) out.push_back({{m.center[0] + w, m.center[1], m.center[2]}, m.radius, m.density});
-        if (m.center[0] + m.radius > w) out.push_back({{m.center[0] - w, m.center[1], m.center[2]}, m.radius, m.density});
+        if (m.center[0] - m.radius < 0)
+            out.push_back({{m.center[0] + w, m.center[1], m.center[2]}, m.radius, m.density});
+        if (m.center[0] + m.radius > w)
+            out.push_back({{m.center[0] - w, m.center[1], m.center[2]}, m.radius, m.density});
     }
     return out;
 }
 
-void writeModel(std::ostream& out, const CloudModel& model) {
-    out << toJson(model).dump(1) << '\n';
-}
+void writeModel(std::ostream& out, const CloudModel& model) { out << toJson(model).dump(1) << '\n'; }
 
 void writeModel(const std::string& path, const CloudModel& model) {
     std::ostringstream ss;

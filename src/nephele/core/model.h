@@ -23,17 +23,17 @@ struct Synthesis {
 
 // Where the model came from; informative, not needed to rebuild Eq. 6.
 struct ModelSource {
-    std::string image;     // the fitted file as given to nephele
-    std::string method;    // "paper", "grid", "refined" or "mp"
-    float threshold = 0;   // cloud/background split used
+    std::string image;    // the fitted file as given to nephele
+    std::string method;   // "paper", "grid", "refined" or "mp"
+    float threshold = 0;  // cloud/background split used
 };
 
 struct CloudModel {
-    int width = 0;                // source image size in pixels
+    int width = 0;  // source image size in pixels
     int height = 0;
-    double pixelSizeKm = 1.0;     // world kilometres per pixel
-    float baseHeight = 0.0f;      // base plane of Sect. 3.2, pixels above the ground
-    float verticalScale = 1.0f;   // a metaball is a spheroid with vertical semi-axis scale * R
+    double pixelSizeKm = 1.0;    // world kilometres per pixel
+    float baseHeight = 0.0f;     // base plane of Sect. 3.2, pixels above the ground
+    float verticalScale = 1.0f;  // a metaball is a spheroid with vertical semi-axis scale * R
     Synthesis synthesis;
     ModelSource source;
     MapProjection projection;

@@ -10,8 +10,8 @@
 
 namespace nephele {
 
-void addFootprint(std::span<float> image, int width, int height, const Metaball& ball, float scale,
-                  int rowBegin, int rowEnd) {
+void addFootprint(std::span<float> image, int width, int height, const Metaball& ball, float scale, int rowBegin,
+                  int rowEnd) {
     const float q = scale * ball.density;
     if (rowEnd < 0) rowEnd = height;
     forEachFootprintPixel(width, rowBegin, rowEnd, ball.center[0], ball.center[1], ball.radius,

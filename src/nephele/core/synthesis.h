@@ -57,8 +57,8 @@ inline void forEachFootprintPixel(int width, int height, float cx, float cy, flo
 
 // Eq. 8: adds scale * q * F(b, R) of one metaball to image (width x height), in the rows
 // [rowBegin, rowEnd) (all rows by default).
-void addFootprint(std::span<float> image, int width, int height, const Metaball& ball, float scale,
-                  int rowBegin = 0, int rowEnd = -1);
+void addFootprint(std::span<float> image, int width, int height, const Metaball& ball, float scale, int rowBegin = 0,
+                  int rowEnd = -1);
 
 // Eq. 6: kappa1 * Ib + gain * sum_k q_k F(b_k, R_k) at every pixel.
 std::vector<float> synthesize(const CloudModel& model, std::span<const float> background);

@@ -1,9 +1,9 @@
 #include "nephele/core/volume.h"
 
+#include "nephele/core/synthesis.h"
 #include "nephele/util/check.h"
 #include "nephele/util/error.h"
 #include "nephele/util/limits.h"
-#include "nephele/core/synthesis.h"
 
 #include <algorithm>
 #include <cmath>
@@ -43,15 +43,18 @@ std::vector<WorldBall> worldBalls(const CloudModel& model) {
     std::vector<WorldBall> out;
     out.reserve(model.metaballs.size());
     for (const Metaball& m : model.metaballs)
-        out.push_back({{m.center[0] * px, m.center[1] * px, m.center[2] * px}, m.radius * px,
-                       m.radius * px * model.verticalScale, m.density});
+        out.push_back({{m.center[0] * px, m.center[1] * px, m.center[2] * px},
+                       m.radius * px,
+                       m.radius * px * model.verticalScale,
+                       m.density});
     return out;
 }
 
 float exactDensity(const std::vector<WorldBall>& balls, Vec3 p) {
     float sum = 0;
     for (const WorldBall& b : balls) {
-        float dx = (p.x - b.center.x) / b.radiusKm, dy = (p.y - b.center.y) / b.radiusKm, dz = (p.z - b.center.z) / b.halfHeightKm;
+        float dx = (p.x - b.center.x) / b.radiusKm, dy = (p.y - b.center.y) / b.radiusKm,
+              dz = (p.z - b.center.z) / b.halfHeightKm;
         sum += b.density * fieldFunction(dx * dx + dy * dy + dz * dz);
     }
     return sum;
@@ -221,7 +224,8 @@ MacroGrid buildMacroGrid(const Lattice& d) {
                 float m = 0;
                 for (int k = bk * B; k <= std::min(d.nz - 1, bk * B + B); ++k)
                     for (int j = bj * B; j <= std::min(d.ny - 1, bj * B + B); ++j)
-                        for (int i = bi * B; i <= std::min(d.nx - 1, bi * B + B); ++i) m = std::max(m, d.values[d.index(i, j, k)]);
+                        for (int i = bi * B; i <= std::min(d.nx - 1, bi * B + B); ++i)
+                            m = std::max(m, d.values[d.index(i, j, k)]);
                 g.maxValue[(size_t(bk) * size_t(g.by) + size_t(bj)) * size_t(g.bx) + size_t(bi)] = m;
             }
     });

@@ -23,12 +23,14 @@ struct Lattice {
     float sample(Vec3 p) const;
     // Bilinear value at (x, y) on node level k; 0 outside.
     float sampleLevel(float x, float y, int k) const;
-    Vec3 upper() const { return origin + Vec3{voxel.x * float(nx - 1), voxel.y * float(ny - 1), voxel.z * float(nz - 1)}; }
+    Vec3 upper() const {
+        return origin + Vec3{voxel.x * float(nx - 1), voxel.y * float(ny - 1), voxel.z * float(nz - 1)};
+    }
 };
 
 struct VolumeOptions {
-    float voxelKm = 0;        // horizontal node spacing; 0: the model's pixel size
-    float voxelZKm = 0;       // vertical node spacing; 0: from the thinnest common metaballs
+    float voxelKm = 0;              // horizontal node spacing; 0: the model's pixel size
+    float voxelZKm = 0;             // vertical node spacing; 0: from the thinnest common metaballs
     int64_t maxNodes = 24'000'000;  // spacing grows until the lattice fits
 };
 
@@ -57,7 +59,7 @@ Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& option
 // rule, one bilinear density sample a level), so a lookup interpolates only once and shadows
 // keep their edges, unlike a level-by-level sweep that re-interpolates and blurs.
 struct SunDepth {
-    Lattice sheared;  // x, y of its nodes are the ground point (u, v) of each sun ray
+    Lattice sheared;               // x, y of its nodes are the ground point (u, v) of each sun ray
     float shearX = 0, shearY = 0;  // sunDir.xy / sunDir.z
 
     float at(Vec3 p) const { return sheared.sample({p.x - p.z * shearX, p.y - p.z * shearY, p.z}); }
@@ -70,7 +72,9 @@ struct MacroGrid {
     int bx = 0, by = 0, bz = 0;
     static constexpr int kBlock = 4;
     std::vector<float> maxValue;
-    float at(int i, int j, int k) const { return maxValue[(size_t(k) * size_t(by) + size_t(j)) * size_t(bx) + size_t(i)]; }
+    float at(int i, int j, int k) const {
+        return maxValue[(size_t(k) * size_t(by) + size_t(j)) * size_t(bx) + size_t(i)];
+    }
 };
 MacroGrid buildMacroGrid(const Lattice& density);
 

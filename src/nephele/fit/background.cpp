@@ -18,8 +18,9 @@ Image compositeBackground(const std::vector<Image>& images, const std::vector<st
     const Image& first = images.front();
     for (size_t k = 1; k < images.size(); ++k)
         if (images[k].width != first.width || images[k].height != first.height)
-            throw fileError(names[k], fmt::format("is {}x{} pixels but {} is {}x{}: a background needs one region",
-                                                  images[k].width, images[k].height, names[0], first.width, first.height));
+            throw fileError(
+                names[k], fmt::format("is {}x{} pixels but {} is {}x{}: a background needs one region", images[k].width,
+                                      images[k].height, names[0], first.width, first.height));
     Image out = makeImage(first.width, first.height, 0.0f);
     out.geo = first.geo;
     out.conversion = first.conversion;

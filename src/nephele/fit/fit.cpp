@@ -3,13 +3,13 @@
 #include "nephele/io/background_file.h"
 #include "nephele/io/png.h"
 
-#include "nephele/fit/classify.h"
-#include "nephele/util/error.h"
-#include "nephele/util/file_io.h"
 #include "nephele/core/geo.h"
-#include "nephele/util/limits.h"
+#include "nephele/fit/classify.h"
 #include "nephele/fit/paper_fit.h"
 #include "nephele/fit/refined_fit.h"
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+#include "nephele/util/limits.h"
 
 #include <algorithm>
 #include <chrono>
@@ -17,8 +17,8 @@
 #include <filesystem>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 namespace nephele {
 
@@ -26,10 +26,14 @@ namespace fs = std::filesystem;
 
 const char* toString(FitMethod method) {
     switch (method) {
-        case FitMethod::paper: return "paper";
-        case FitMethod::grid: return "grid";
-        case FitMethod::refined: return "refined";
-        case FitMethod::mp: return "mp";
+        case FitMethod::paper:
+            return "paper";
+        case FitMethod::grid:
+            return "grid";
+        case FitMethod::refined:
+            return "refined";
+        case FitMethod::mp:
+            return "mp";
     }
     return "?";
 }
@@ -51,11 +55,11 @@ void checkDensityStep(const FitOptions& options) {
     if (!(std::isfinite(w) && w > 0)) throw Error(fmt::format("--density-step must be a positive number, got {}", w));
     const double least = minDensityStep(options);
     if (w < least)
-        throw Error(fmt::format("--density-step {:g} is too small: the search of Sect. 3.3 would take up to {:.3g} "
-                                "density steps a metaball (initial densities reach {:.4g}), over the limit of {}; "
-                                "give --density-step >= {:g}",
-                                w, least * kMaxDensitySteps / w, least * kMaxDensitySteps, kMaxDensitySteps,
-                                std::ceil(least * 1e7) / 1e7));
+        throw Error(fmt::format(
+            "--density-step {:g} is too small: the search of Sect. 3.3 would take up to {:.3g} "
+            "density steps a metaball (initial densities reach {:.4g}), over the limit of {}; "
+            "give --density-step >= {:g}",
+            w, least * kMaxDensitySteps / w, least * kMaxDensitySteps, kMaxDensitySteps, std::ceil(least * 1e7) / 1e7));
 }
 
 FitInputs loadFitInputs(const FitInputSpec& spec) {
@@ -77,8 +81,8 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
     }
     if (temperatures) {
         if (temperatures->width != in.target.width || temperatures->height != in.target.height)
-            throw fileError(spec.ir, fmt::format("is {}x{} pixels but {} is {}x{}", temperatures->width, temperatures->height,
-                                                 spec.image, in.target.width, in.target.height));
+            throw fileError(spec.ir, fmt::format("is {}x{} pixels but {} is {}x{}", temperatures->width,
+                                                 temperatures->height, spec.image, in.target.width, in.target.height));
         in.surfaceTemperatureC = surfaceTemperatureC(*temperatures, spec.infrared);
         in.cloudTopsKm = cloudTopHeightsKm(*temperatures, in.surfaceTemperatureC, spec.infrared);
     }
@@ -104,14 +108,18 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
         in.pixelSizeSource = in.target.geo.source;
     } else {
         in.pixelSizeKm = kDefaultPixelSizeKm;
-        in.pixelSizeSource = fmt::format("default ({} km; the file has no georeferencing: give --pixel-size)", kDefaultPixelSizeKm);
+        in.pixelSizeSource =
+            fmt::format("default ({} km; the file has no georeferencing: give --pixel-size)", kDefaultPixelSizeKm);
     }
     in.projection = spec.projection;
     if (spec.projection.wraps()) {
         if (std::abs(in.target.width - 2 * in.target.height) > 1)
-            throw fileError(spec.image, fmt::format("is {}x{} pixels; an equirectangular whole-Earth map is 2:1 (360 x 180 degrees)",
-                                                    in.target.width, in.target.height));
-        if (spec.pixelSizeKm) throw Error("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
+            throw fileError(
+                spec.image,
+                fmt::format("is {}x{} pixels; an equirectangular whole-Earth map is 2:1 (360 x 180 degrees)",
+                            in.target.width, in.target.height));
+        if (spec.pixelSizeKm)
+            throw Error("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
         in.pixelSizeKm = mapPixelSizeKm(in.target.width);
         in.pixelSizeSource = "equirectangular whole-Earth map (2 pi x 6371 km / width)";
     }
@@ -146,7 +154,8 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     m.width = W;
     m.projection = inputs.projection;
     std::vector<float> background =
-        inputs.background ? inputs.background->pixels : std::vector<float>(inputs.target.size(), m.synthesis.backgroundValue.value_or(0.0f));
+        inputs.background ? inputs.background->pixels
+                          : std::vector<float>(inputs.target.size(), m.synthesis.backgroundValue.value_or(0.0f));
     r.synthesized = synthesize(m, background);
     r.error = measureError(inputs.target, r.synthesized);
     r.validPixels = inputs.target.validCount();
@@ -168,7 +177,8 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     FitOptions options = requested;
     if (!options.baseHeight) options.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
     if (!options.verticalScale)
-        options.verticalScale = float(std::min(1.0, kDefaultMaxHalfThicknessKm / (options.maxRadius * inputs.pixelSizeKm)));
+        options.verticalScale =
+            float(std::min(1.0, kDefaultMaxHalfThicknessKm / (options.maxRadius * inputs.pixelSizeKm)));
     const Image& target = inputs.target;
     // Measured peak: 29 bytes a pixel at 5500 x 5500 with 402,850 metaballs (README); with margin.
     requireMemory(fmt::format("fitting {} ({} x {} pixels, up to {} metaballs)", inputs.imageName, target.width,
@@ -196,7 +206,8 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
         background = inputs.background->pixels;
     } else {
         result.backgroundEstimated = !options.backgroundValue;
-        float value = options.backgroundValue ? *options.backgroundValue : estimateBackgroundValue(target, result.threshold);
+        float value =
+            options.backgroundValue ? *options.backgroundValue : estimateBackgroundValue(target, result.threshold);
         result.backgroundValue = value;
         model.synthesis.backgroundValue = value;
         background.assign(target.size(), value);
@@ -205,13 +216,17 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     for (size_t i = 0; i < base.size(); ++i) base[i] = model.synthesis.kappa1 * background[i];
 
     if (result.cloudPixels == 0)
-        spdlog::warn("{}: no pixel is brighter than the threshold {:.4f}; the model has no metaballs",
-                     inputs.imageName, result.threshold);
+        spdlog::warn("{}: no pixel is brighter than the threshold {:.4f}; the model has no metaballs", inputs.imageName,
+                     result.threshold);
     GreedyOutcome fitted;
     switch (options.method) {
         case FitMethod::paper:
-        case FitMethod::grid: fitted = fitPaper(target, base, cloud, model.synthesis.gain, options); break;
-        case FitMethod::refined: fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {}); break;
+        case FitMethod::grid:
+            fitted = fitPaper(target, base, cloud, model.synthesis.gain, options);
+            break;
+        case FitMethod::refined:
+            fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {});
+            break;
         case FitMethod::mp:
             fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {false, false, 1});
             break;
@@ -229,10 +244,8 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
 
 nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
     nlohmann::json background;
-    if (r.backgroundValue)
-        background = {{"value", *r.backgroundValue}, {"estimated", r.backgroundEstimated}};
-    else
-        background = {{"image", r.model.synthesis.backgroundImage}, {"source", in.backgroundName}};
+    if (r.backgroundValue) background = {{"value", *r.backgroundValue}, {"estimated", r.backgroundEstimated}};
+    else background = {{"image", r.model.synthesis.backgroundImage}, {"source", in.backgroundName}};
     return {
         {"image", in.imageName},
         {"mask", in.maskName},
@@ -253,8 +266,9 @@ nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
         {"pixel_size_km", r.model.pixelSizeKm},
         {"pixel_size_source", in.pixelSizeSource},
         {"conversion", in.target.conversion},
-        {"heights", in.cloudTopsKm ? nlohmann::json{{"mode", "ir"}, {"surface_temperature_c", in.surfaceTemperatureC},
-                                                     {"rule", in.cloudTopsKm->conversion}}
+        {"heights", in.cloudTopsKm ? nlohmann::json{{"mode", "ir"},
+                                                    {"surface_temperature_c", in.surfaceTemperatureC},
+                                                    {"rule", in.cloudTopsKm->conversion}}
                                    : nlohmann::json{{"mode", "base"}, {"base_height_px", r.model.baseHeight}}},
     };
 }
@@ -276,7 +290,6 @@ std::vector<uint8_t> residualRgb(const Image& target, std::span<const float> syn
     }
     return rgb;
 }
-
 
 std::string sequenceModelPath(const std::string& outDir, const std::string& image) {
     return (fs::path(outDir) / (fs::path(fileOfImageName(image)).stem().string() + ".model.json")).string();
@@ -346,7 +359,8 @@ void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutput
         writePng(paths.synth, synth);
     }
     if (!paths.residual.empty())
-        writePngRgb(paths.residual, inputs.target.width, inputs.target.height, residualRgb(inputs.target, result.synthesized));
+        writePngRgb(paths.residual, inputs.target.width, inputs.target.height,
+                    residualRgb(inputs.target, result.synthesized));
 }
 
 }  // namespace nephele

@@ -30,27 +30,27 @@ struct FitInputSpec {
     // fitted with the infrared rule (cold = bright). Otherwise the image is fitted as it is.
     std::string ir;
     InfraredOptions infrared;
-    std::string image;                     // the satellite image (any GDAL raster name)
-    std::string mask;                      // optional: non-zero pixels are ignored (--mask)
-    std::string background;                // optional: a cloud-free image, resampled to fit
-    std::optional<double> pixelSizeKm;     // --pixel-size; overrides the file's georeferencing
+    std::string image;                  // the satellite image (any GDAL raster name)
+    std::string mask;                   // optional: non-zero pixels are ignored (--mask)
+    std::string background;             // optional: a cloud-free image, resampled to fit
+    std::optional<double> pixelSizeKm;  // --pixel-size; overrides the file's georeferencing
     LoadOptions load;
-    MapProjection projection;              // equirectangular: a whole-Earth map (--projection)
+    MapProjection projection;  // equirectangular: a whole-Earth map (--projection)
 };
 
-inline constexpr double kDefaultPixelSizeKm = 1.0;  // when neither the file nor the user says
-inline constexpr double kDefaultBaseKm = 2.0;       // default base plane: a typical cloud base
+inline constexpr double kDefaultPixelSizeKm = 1.0;         // when neither the file nor the user says
+inline constexpr double kDefaultBaseKm = 2.0;              // default base plane: a typical cloud base
 inline constexpr double kDefaultMaxHalfThicknessKm = 6.0;  // default vertical semi-axis at R*
 
 struct FitInputs {
-    Image target;                          // intensities and valid mask (alpha, NoData, --mask)
-    std::optional<Image> background;       // Ib at the target's size, quantised to 16 bits
+    Image target;                     // intensities and valid mask (alpha, NoData, --mask)
+    std::optional<Image> background;  // Ib at the target's size, quantised to 16 bits
     std::string imageName, maskName, backgroundName;
     double pixelSizeKm = kDefaultPixelSizeKm;
-    std::string pixelSizeSource;           // "--pixel-size", the georeferencing, or "default"
-    std::optional<Image> cloudTopsKm;      // ir heights: cloud-top height per pixel
-    double surfaceTemperatureC = 0;        // ir heights: the T_surface used
-    MapProjection projection;              // equirectangular maps wrap across their edges
+    std::string pixelSizeSource;       // "--pixel-size", the georeferencing, or "default"
+    std::optional<Image> cloudTopsKm;  // ir heights: cloud-top height per pixel
+    double surfaceTemperatureC = 0;    // ir heights: the T_surface used
+    MapProjection projection;          // equirectangular maps wrap across their edges
 };
 
 // Loads and checks the image, mask and background. Throws Error naming the file.
@@ -58,15 +58,15 @@ FitInputs loadFitInputs(const FitInputSpec& spec);
 
 struct FitResult {
     CloudModel model;
-    std::vector<float> synthesized;        // Eq. 6 rebuilt from the final model
-    ErrorStats error;                      // Eq. 2 over the valid pixels
+    std::vector<float> synthesized;  // Eq. 6 rebuilt from the final model
+    ErrorStats error;                // Eq. 2 over the valid pixels
     float threshold = 0;
     bool thresholdEstimated = false;
     std::optional<float> backgroundValue;  // set when Ib is a constant
     bool backgroundEstimated = false;
     size_t cloudPixels = 0;
     size_t validPixels = 0;
-    int deletedMetaballs = 0;              // candidates whose search ended at density 0
+    int deletedMetaballs = 0;  // candidates whose search ended at density 0
     double seconds = 0;
 };
 

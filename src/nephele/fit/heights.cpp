@@ -20,9 +20,10 @@ Image brightnessTemperatureC(const PhysicalBand& band, const std::string& name, 
             unit = TemperatureUnit::celsius;
     }
     if (!unit)
-        throw fileError(name, band.units.empty()
-                                  ? "states no temperature units: give --bt-units C or --bt-units K"
-                                  : fmt::format("units '{}' are not a temperature: give --bt-units C or K", band.units));
+        throw fileError(name,
+                        band.units.empty()
+                            ? "states no temperature units: give --bt-units C or --bt-units K"
+                            : fmt::format("units '{}' are not a temperature: give --bt-units C or K", band.units));
     Image t = makeImage(band.width, band.height, 0.0f);
     size_t valid = 0;
     for (size_t i = 0; i < band.values.size(); ++i) {
@@ -33,7 +34,8 @@ Image brightnessTemperatureC(const PhysicalBand& band, const std::string& name, 
         else t.pixels[i] = float(c), ++valid;
     }
     if (valid == 0)
-        throw fileError(name, "has no valid brightness temperature (all NaN, NoData, or outside -150..100 C; check --bt-units)");
+        throw fileError(
+            name, "has no valid brightness temperature (all NaN, NoData, or outside -150..100 C; check --bt-units)");
     t.conversion = fmt::format("brightness temperature in {}", *unit == TemperatureUnit::kelvin ? "K" : "deg C");
     return t;
 }
@@ -43,7 +45,8 @@ Image intensityFromTemperature(const Image& celsius, const InfraredOptions& o) {
     const double span = o.warmC - o.coldC;
     for (size_t i = 0; i < out.size(); ++i)
         out.pixels[i] = out.valid[i] ? float(std::clamp((o.warmC - celsius.pixels[i]) / span, 0.0, 1.0)) : 0.0f;
-    out.conversion = fmt::format("infrared rule: I = ({:g} C - T) / ({:g} C - ({:g} C)), cold = bright", o.warmC, o.warmC, o.coldC);
+    out.conversion =
+        fmt::format("infrared rule: I = ({:g} C - T) / ({:g} C - ({:g} C)), cold = bright", o.warmC, o.warmC, o.coldC);
     return out;
 }
 
@@ -62,8 +65,11 @@ Image cloudTopHeightsKm(const Image& celsius, double surfaceC, const InfraredOpt
     if (!(o.lapseRateKPerKm > 0)) throw Error("--lapse-rate must be > 0");
     Image z = celsius;
     for (size_t i = 0; i < z.size(); ++i)
-        z.pixels[i] = z.valid[i] ? float(std::clamp((surfaceC - celsius.pixels[i]) / o.lapseRateKPerKm, 0.0, o.tropopauseKm)) : 0.0f;
-    z.conversion = fmt::format("cloud top = ({:.1f} C - T) / {:g} K/km, capped at {:g} km", surfaceC, o.lapseRateKPerKm, o.tropopauseKm);
+        z.pixels[i] = z.valid[i]
+                          ? float(std::clamp((surfaceC - celsius.pixels[i]) / o.lapseRateKPerKm, 0.0, o.tropopauseKm))
+                          : 0.0f;
+    z.conversion = fmt::format("cloud top = ({:.1f} C - T) / {:g} K/km, capped at {:g} km", surfaceC, o.lapseRateKPerKm,
+                               o.tropopauseKm);
     return z;
 }
 

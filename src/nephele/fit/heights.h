@@ -3,8 +3,8 @@
 #pragma once
 
 #include "nephele/core/image.h"
-#include "nephele/io/image_io.h"
 #include "nephele/core/model.h"
+#include "nephele/io/image_io.h"
 
 #include <optional>
 #include <string>

@@ -22,7 +22,8 @@ std::vector<int> parseIndexList(const std::string& text) {
     auto number = [&](size_t& p) {
         int v = 0;
         auto [ptr, ec] = std::from_chars(text.data() + p, text.data() + text.size(), v);
-        if (ec != std::errc() || v < 0 || v > 65535) throw Error(fmt::format("bad index list '{}': expected e.g. 0-9,12", text));
+        if (ec != std::errc() || v < 0 || v > 65535)
+            throw Error(fmt::format("bad index list '{}': expected e.g. 0-9,12", text));
         p = size_t(ptr - text.data());
         return v;
     };

@@ -1,9 +1,9 @@
 #include "nephele/fit/paper_fit.h"
 
+#include "nephele/core/synthesis.h"
+#include "nephele/fit/surface_grid.h"
 #include "nephele/util/interrupt.h"
 #include "nephele/util/max_tracker.h"
-#include "nephele/fit/surface_grid.h"
-#include "nephele/core/synthesis.h"
 
 #include <algorithm>
 #include <chrono>
@@ -141,7 +141,8 @@ GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::sp
         // Initial density (Fig. 3a): the metaball of radius delta alone gives the pixel its
         // intensity, (I_true - kappa1 Ib) / (g F(0, delta)) as the paper writes it; the grid
         // starts from the residual r = I_true - I instead, which the pixel still lacks.
-        const float lacking = options.method == FitMethod::grid ? best.value : target.pixels[best.index] - base[best.index];
+        const float lacking =
+            options.method == FitMethod::grid ? best.value : target.pixels[best.index] - base[best.index];
         const double q0 = lacking / (gain * chordIntegral(0.0f, radii[0]));
         const double wStep = options.densityStep ? double(*options.densityStep) : q0 / 256.0;
         const RadiusDensity found = options.method == FitMethod::grid ? gridSearch(s1, s2, gain, q0, wStep)

@@ -4,8 +4,8 @@
 #pragma once
 
 #include "nephele/core/image.h"
-#include "nephele/fit/fit_options.h"
 #include "nephele/core/metaball.h"
+#include "nephele/fit/fit_options.h"
 #include "nephele/fit/surface_grid.h"
 
 #include <cstdint>
@@ -23,17 +23,17 @@ struct GreedyOutcome {
 // the cloud pixel of largest residual, searching radius and density as Sect. 3.3 does: with
 // options.method == paper by walkSect33 from q0 = (I_true - kappa1 Ib) / (g F(0, delta)), with
 // grid by gridSearch from q0 = r / (g F(0, delta)).
-GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud,
-                       float gain, const FitOptions& options);
+GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud, float gain,
+                       const FitOptions& options);
 
 // One metaball's radius and density. The radii are delta + k d for k < s1.size(); s1[k] and
 // s2[k] are S1 = sum F r and S2 = sum F^2 over the footprint of radius k, so the change of Eq. 2
 // for (R_k, q) is g^2 q^2 S2_k - 2 g q S1_k.
 struct RadiusDensity {
     size_t radiusIndex = 0;
-    double density = 0;      // 0: the metaball is deleted
-    double deltaError = 0;   // the change of Eq. 2 that (R, q) gives; < 0 unless deleted
-    int densitySteps = 0;    // densities tried after q0
+    double density = 0;     // 0: the metaball is deleted
+    double deltaError = 0;  // the change of Eq. 2 that (R, q) gives; < 0 unless deleted
+    int densitySteps = 0;   // densities tried after q0
 };
 
 // The walk of Sect. 3.3 and Fig. 3. For the density q0 the radius grows from delta by d while

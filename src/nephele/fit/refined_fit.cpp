@@ -1,9 +1,9 @@
 #include "nephele/fit/refined_fit.h"
 
+#include "nephele/core/synthesis.h"
+#include "nephele/fit/surface_grid.h"
 #include "nephele/util/interrupt.h"
 #include "nephele/util/max_tracker.h"
-#include "nephele/fit/surface_grid.h"
-#include "nephele/core/synthesis.h"
 
 #include <algorithm>
 #include <array>
@@ -155,16 +155,17 @@ struct ResidualView {
         const float invR2 = 1.0f / (R * R), rk = R * (16.0f / 945.0f);
         const float cx = ball.center[0];
         double change = 0;
-        forEachRow(cx, ball.center[1], R, [&](float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
-            const float dy2 = dy * dy;
-            change += laneSums<1>(xb - xa + 1, [&](int i) {
-                const float dx = float(xa + i) + 0.5f - cx;
-                const float old = rr[i];
-                const float nr = old - c * chordRow(dx * dx + dy2, invR2, rk) * ww[i];
-                rr[i] = nr;
-                return std::array<float, 1>{nr * nr - old * old};
-            })[0];
-        });
+        forEachRow(cx, ball.center[1], R,
+                   [&](float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
+                       const float dy2 = dy * dy;
+                       change += laneSums<1>(xb - xa + 1, [&](int i) {
+                           const float dx = float(xa + i) + 0.5f - cx;
+                           const float old = rr[i];
+                           const float nr = old - c * chordRow(dx * dx + dy2, invR2, rk) * ww[i];
+                           rr[i] = nr;
+                           return std::array<float, 1>{nr * nr - old * old};
+                       })[0];
+                   });
         return change;
     }
 };
@@ -270,21 +271,24 @@ double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& l
         const float ncx = next.center[0], ncy = next.center[1], gq = g * q, gn = g * next.density;
         double change = 0;
         scratch.clear();
-        view.forEachRow(cx, cy, reach, [&](const float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
-            const float ody2 = dy * dy;
-            const float ndy = dy + cy - ncy, ndy2 = ndy * ndy;
-            size_t at = scratch.size();
-            scratch.resize(at + size_t(xb - xa + 1));
-            float* d = scratch.data() + at;
-            change += laneSums<1>(xb - xa + 1, [&](int i) {
-                const float px = float(xa + i) + 0.5f;
-                const float odx = px - cx, ndx = px - ncx;
-                const float delta = (gq * chordRow(odx * odx + ody2, oInv, oRk) - gn * chordRow(ndx * ndx + ndy2, nInv, nRk)) * ww[i];
-                const float nr = rr[i] + delta;
-                d[i] = delta;
-                return std::array<float, 1>{nr * nr - rr[i] * rr[i]};
-            })[0];
-        });
+        view.forEachRow(
+            cx, cy, reach, [&](const float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
+                const float ody2 = dy * dy;
+                const float ndy = dy + cy - ncy, ndy2 = ndy * ndy;
+                size_t at = scratch.size();
+                scratch.resize(at + size_t(xb - xa + 1));
+                float* d = scratch.data() + at;
+                change += laneSums<1>(xb - xa + 1, [&](int i) {
+                    const float px = float(xa + i) + 0.5f;
+                    const float odx = px - cx, ndx = px - ncx;
+                    const float delta =
+                        (gq * chordRow(odx * odx + ody2, oInv, oRk) - gn * chordRow(ndx * ndx + ndy2, nInv, nRk)) *
+                        ww[i];
+                    const float nr = rr[i] + delta;
+                    d[i] = delta;
+                    return std::array<float, 1>{nr * nr - rr[i] * rr[i]};
+                })[0];
+            });
         if (change < 0) {
             size_t at = 0;
             view.forEachRow(cx, cy, reach, [&](float* rr, const float*, const uint8_t*, int xa, int xb, int, float) {
@@ -308,8 +312,7 @@ double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& l
 // tiles last to first, which tests use to check exactly that). Within a tile, metaballs go in
 // index order.
 template <class Reach, class Fn>
-double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Reach&& reachOf, Fn&& fn,
-                    bool reverse) {
+double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Reach&& reachOf, Fn&& fn, bool reverse) {
     const int w = res.w, h = res.h;
     const int margin = int(std::ceil(reach)) + 1;
     const int tile = std::max(16, 2 * margin);
@@ -403,8 +406,7 @@ std::vector<Metaball> refitDensities(const Image& target, std::span<const float>
     res.recompute(base, balls);
     float reach = 0;
     for (const Metaball& b : balls) reach = std::max(reach, b.radius);
-    for (int s = 0; s < sweeps; ++s)
-        res.sumSq += refitSweep(res, balls, reach);
+    for (int s = 0; s < sweeps; ++s) res.sumSq += refitSweep(res, balls, reach);
     return balls;
 }
 
@@ -478,7 +480,9 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
     auto refine = [&] {
         res.sumSq += sweepByTiles(
             res, balls, reach, [&](const Metaball& b) { return b.radius + 2.0f * limits.maxMove; },
-            [&](const ResidualView& view, Metaball& b, std::vector<float>& scratch) { return refineOne(view, b, limits, scratch); },
+            [&](const ResidualView& view, Metaball& b, std::vector<float>& scratch) {
+                return refineOne(view, b, limits, scratch);
+            },
             options.reverseTileOrder);
     };
 

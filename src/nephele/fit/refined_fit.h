@@ -5,8 +5,8 @@
 #pragma once
 
 #include "nephele/core/image.h"
-#include "nephele/fit/fit_options.h"
 #include "nephele/core/metaball.h"
+#include "nephele/fit/fit_options.h"
 #include "nephele/fit/paper_fit.h"
 
 #include <cstdint>

@@ -14,8 +14,8 @@
 #include <utility>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <tinyxml2.h>
+#include <nlohmann/json.hpp>
 
 namespace nephele {
 
@@ -25,7 +25,8 @@ Vec2 add(Vec2 a, Vec2 b) { return {a[0] + b[0], a[1] + b[1]}; }
 Vec2 scale(Vec2 a, float s) { return {a[0] * s, a[1] * s}; }
 
 Bezier line(Vec2 a, Vec2 b) {
-    return {{a, add(a, scale({b[0] - a[0], b[1] - a[1]}, 1.0f / 3)), add(a, scale({b[0] - a[0], b[1] - a[1]}, 2.0f / 3)), b}};
+    return {{a, add(a, scale({b[0] - a[0], b[1] - a[1]}, 1.0f / 3)),
+             add(a, scale({b[0] - a[0], b[1] - a[1]}, 2.0f / 3)), b}};
 }
 
 // A 2-D affine map x' = a x + c y + e, y' = b x + d y + f (SVG's matrix order).
@@ -33,8 +34,8 @@ struct Affine {
     double a = 1, b = 0, c = 0, d = 1, e = 0, f = 0;
     Vec2 apply(Vec2 p) const { return {float(a * p[0] + c * p[1] + e), float(b * p[0] + d * p[1] + f)}; }
     Affine then(const Affine& o) const {  // o after this
-        return {o.a * a + o.c * b, o.b * a + o.d * b, o.a * c + o.c * d, o.b * c + o.d * d, o.a * e + o.c * f + o.e,
-                o.b * e + o.d * f + o.f};
+        return {o.a * a + o.c * b, o.b * a + o.d * b,       o.a * c + o.c * d,
+                o.b * c + o.d * d, o.a * e + o.c * f + o.e, o.b * e + o.d * f + o.f};
     }
 };
 
@@ -70,7 +71,8 @@ Affine parseTransform(const char* text, const std::string& name) {
         size_t close = s.find(')', open);
         if (close == std::string::npos) throw fileError(name, fmt::format("bad transform '{}'", s));
         std::string fn = s.substr(pos, open - pos);
-        fn.erase(std::remove_if(fn.begin(), fn.end(), [](unsigned char ch) { return std::isspace(ch) || ch == ','; }), fn.end());
+        fn.erase(std::remove_if(fn.begin(), fn.end(), [](unsigned char ch) { return std::isspace(ch) || ch == ','; }),
+                 fn.end());
         std::vector<double> v = numbersIn(s.substr(open + 1, close - open - 1));
         Affine t;
         if (fn == "translate" && !v.empty()) {
@@ -120,7 +122,8 @@ std::vector<FlowCurve> readFlowJson(std::istream& in, const std::string& name) {
         size_t pos = what.find("] ");
         throw fileError(name, "not valid JSON: " + (pos == std::string::npos ? what : what.substr(pos + 2)));
     }
-    if (!j.is_object() || !j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "nephele.flow")
+    if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||
+        j["format"].get<std::string>() != "nephele.flow")
         throw fileError(name, "not a nephele flow file: expected \"format\": \"nephele.flow\"");
     if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() != 1)
         throw fileError(name, "flow file version must be 1");
@@ -137,7 +140,8 @@ std::vector<FlowCurve> readFlowJson(std::istream& in, const std::string& name) {
             if (!xy.is_array() || xy.size() != 2 || !xy[0].is_number() || !xy[1].is_number())
                 throw fileError(name, fmt::format("curves[{}][{}] must be [x, y]", c, k));
             double x = xy[0].get<double>(), y = xy[1].get<double>();
-            if (!std::isfinite(float(x)) || !std::isfinite(float(y))) throw fileError(name, fmt::format("curves[{}][{}] is not finite", c, k));
+            if (!std::isfinite(float(x)) || !std::isfinite(float(y)))
+                throw fileError(name, fmt::format("curves[{}][{}] is not finite", c, k));
             p.push_back({float(x), float(y)});
         }
         std::vector<Bezier> segments;
@@ -170,7 +174,8 @@ std::vector<Bezier> parseSvgPath(const std::string& d) {
     };
     auto hasNumber = [&] {
         skip();
-        return i < d.size() && (std::isdigit(static_cast<unsigned char>(d[i])) || d[i] == '-' || d[i] == '+' || d[i] == '.');
+        return i < d.size() &&
+               (std::isdigit(static_cast<unsigned char>(d[i])) || d[i] == '-' || d[i] == '+' || d[i] == '.');
     };
     Vec2 cur{0, 0}, start{0, 0}, lastCtrl{0, 0};
     char cmd = 0, prev = 0;
@@ -233,7 +238,8 @@ std::vector<Bezier> parseSvgPath(const std::string& d) {
                 if (cur != start) out.push_back(line(cur, start));
                 cur = start;
                 break;
-            default: throw Error(fmt::format("SVG path command '{}' is not supported (use M, L, H, V, C, S, Z)", cmd));
+            default:
+                throw Error(fmt::format("SVG path command '{}' is not supported (use M, L, H, V, C, S, Z)", cmd));
         }
         prev = up == 'M' ? 'M' : cmd;
         if (up == 'Z') cmd = 0;
@@ -248,7 +254,8 @@ std::vector<FlowCurve> readFlowSvgText(const std::string& text, const std::strin
     if (doc.Parse(text.c_str(), text.size()) != tinyxml2::XML_SUCCESS)
         throw fileError(name, std::string("not valid XML: ") + (doc.ErrorStr() ? doc.ErrorStr() : "parse error"));
     const tinyxml2::XMLElement* svg = doc.RootElement();
-    if (!svg || std::string(svg->Name()).find("svg") == std::string::npos) throw fileError(name, "not an SVG file (no <svg> root)");
+    if (!svg || std::string(svg->Name()).find("svg") == std::string::npos)
+        throw fileError(name, "not an SVG file (no <svg> root)");
     // The drawing's coordinates to image pixels: the viewBox (or width/height) spans the image.
     Affine toImage;
     if (const char* vb = svg->Attribute("viewBox")) {

@@ -21,7 +21,8 @@ std::vector<FlowCurve> readFlowJson(std::istream& in, const std::string& name);
 // cubic segments. Each path is one curve; a path that lifts the pen (a later M away from where
 // it is) gives one curve for each connected piece. Throws Error naming the file.
 std::vector<FlowCurve> readFlowSvg(const std::string& path, int imageWidth, int imageHeight);
-std::vector<FlowCurve> readFlowSvgText(const std::string& text, const std::string& name, int imageWidth, int imageHeight);
+std::vector<FlowCurve> readFlowSvgText(const std::string& text, const std::string& name, int imageWidth,
+                                       int imageHeight);
 // The segments of one SVG path's d attribute, in its own coordinates. Throws Error (no file).
 std::vector<Bezier> parseSvgPath(const std::string& d);
 

@@ -19,9 +19,7 @@ inline void registerGdal() {
 // Collects GDAL's error text for the current thread instead of printing it.
 class ErrorCapture {
 public:
-    ErrorCapture() {
-        CPLPushErrorHandlerEx(&ErrorCapture::handler, this);
-    }
+    ErrorCapture() { CPLPushErrorHandlerEx(&ErrorCapture::handler, this); }
     ~ErrorCapture() { CPLPopErrorHandler(); }
     ErrorCapture(const ErrorCapture&) = delete;
     ErrorCapture& operator=(const ErrorCapture&) = delete;

@@ -30,15 +30,16 @@ GeoInfo geoFromTransform(GDALDataset& ds) {
     double sx = std::hypot(gt[1], gt[4]), sy = std::hypot(gt[2], gt[5]);
     const char* auth = srs->GetAuthorityName(nullptr);
     const char* code = srs->GetAuthorityCode(nullptr);
-    std::string crs = auth && code ? fmt::format("{}:{}", auth, code) : std::string(srs->GetName() ? srs->GetName() : "CRS");
+    std::string crs =
+        auth && code ? fmt::format("{}:{}", auth, code) : std::string(srs->GetName() ? srs->GetName() : "CRS");
     if (srs->IsGeographic()) {
         // Degrees to km on the sphere, at the image centre's latitude.
         double lat = gt[3] + gt[5] * ds.GetRasterYSize() / 2.0 + gt[4] * ds.GetRasterXSize() / 2.0;
         double kmPerDeg = kPi / 180.0 * kEarthRadiusKm;
         double dx = sx * kmPerDeg * std::cos(lat * kPi / 180.0), dy = sy * kmPerDeg;
         geo.pixelSizeKm = 0.5 * (dx + dy);
-        geo.source = fmt::format("{} geotransform: {:.6g} deg/px at latitude {:.2f} ({:.3f} x {:.3f} km)",
-                                 crs, sx, lat, dx, dy);
+        geo.source =
+            fmt::format("{} geotransform: {:.6g} deg/px at latitude {:.2f} ({:.3f} x {:.3f} km)", crs, sx, lat, dx, dy);
     } else if (srs->IsProjected()) {
         double metres = srs->GetLinearUnits();
         double dx = sx * metres / 1000.0, dy = sy * metres / 1000.0;
@@ -58,7 +59,8 @@ GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int heigh
         if (!ds || ds->GetRasterXSize() != width || ds->GetRasterYSize() != height || ds->GetRasterCount() < 1)
             return {};
         std::vector<double> v(size_t(width) * height);
-        if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, width, height, v.data(), width, height, GDT_Float64, 0, 0) != CE_None)
+        if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, width, height, v.data(), width, height, GDT_Float64, 0, 0) !=
+            CE_None)
             return {};
         return v;
     };

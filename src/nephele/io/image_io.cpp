@@ -39,10 +39,17 @@ BandSet pickBands(GDALDataset& ds, const std::string& name) {
     for (int b = 1; b <= count; ++b) {
         GDALRasterBand* band = ds.GetRasterBand(b);
         switch (band->GetColorInterpretation()) {
-            case GCI_RedBand: bands.red = band; break;
-            case GCI_GreenBand: bands.green = band; break;
-            case GCI_BlueBand: bands.blue = band; break;
-            default: break;
+            case GCI_RedBand:
+                bands.red = band;
+                break;
+            case GCI_GreenBand:
+                bands.green = band;
+                break;
+            case GCI_BlueBand:
+                bands.blue = band;
+                break;
+            default:
+                break;
         }
     }
     if (bands.red && bands.green && bands.blue) return bands;
@@ -59,7 +66,8 @@ BandSet pickBands(GDALDataset& ds, const std::string& name) {
     bands.grey = ds.GetRasterBand(1);
     if (count > 2 && ds.GetRasterBand(2)->GetColorInterpretation() != GCI_AlphaBand)
         throw fileError(name, fmt::format("has {} bands that are not RGB(A); nephele reads one grey band, "
-                                          "an RGB(A) image or one NetCDF variable (NETCDF:\"file.nc\":var)", count));
+                                          "an RGB(A) image or one NetCDF variable (NETCDF:\"file.nc\":var)",
+                                          count));
     return bands;
 }
 
@@ -81,7 +89,8 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
     int64_t srcPixels = int64_t(srcW) * srcH;
     if (srcPixels > options.maxPixels)
         throw fileError(name, fmt::format("image is {}x{} pixels ({:.1f} Mpx), over the limit of {:.1f} Mpx; "
-                                          "raise it with --max-pixels", srcW, srcH, srcPixels / 1e6, options.maxPixels / 1e6));
+                                          "raise it with --max-pixels",
+                                          srcW, srcH, srcPixels / 1e6, options.maxPixels / 1e6));
     // The decoded bands (up to 4 read as float) plus the intensities and the valid mask.
     requireMemory(fmt::format("reading {} ({} x {} pixels)", name, srcW, srcH), uint64_t(srcPixels) * 21);
     const int w = srcW, h = srcH;
@@ -180,8 +189,8 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
             if (!img.valid[i]) continue;
             img.pixels[i] = span != 0 ? float(std::clamp((v[i] - lo) / span, 0.0, 1.0)) : 0.5f;
         }
-        img.conversion = fmt::format("{} values mapped linearly: {:.6g} -> 0, {:.6g} -> 1",
-                                     GDALGetDataTypeName(type), lo, hi);
+        img.conversion =
+            fmt::format("{} values mapped linearly: {:.6g} -> 0, {:.6g} -> 1", GDALGetDataTypeName(type), lo, hi);
     }
     for (size_t i = 0; i < n; ++i)
         if (!std::isfinite(img.pixels[i])) img.valid[i] = 0, img.pixels[i] = 0;
@@ -210,7 +219,8 @@ Image resampleImage(const Image& src, int w, int h) {
     for (size_t i = 0; i < src.size(); ++i) weighted[i] = src.valid[i] ? src.pixels[i] : 0.0f;
     ErrorCapture errors;
     auto io = [&](int band, GDALRWFlag flag, float* data, int bw, int bh, GDALRasterIOExtraArg* extra) {
-        if (ds->GetRasterBand(band)->RasterIO(flag, 0, 0, src.width, src.height, data, bw, bh, GDT_Float32, 0, 0, extra) != CE_None)
+        if (ds->GetRasterBand(band)->RasterIO(flag, 0, 0, src.width, src.height, data, bw, bh, GDT_Float32, 0, 0,
+                                              extra) != CE_None)
             throw Error("resampling failed: " + errors.message());
     };
     io(1, GF_Write, weighted.data(), src.width, src.height, nullptr);
@@ -295,7 +305,8 @@ Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& nam
     static std::atomic<int> counter{0};
     std::string ext = std::filesystem::path(name).extension().string();
     std::string vsiName = fmt::format("/vsimem/nephele_{}{}", counter++, ext);
-    VSILFILE* f = VSIFileFromMemBuffer(vsiName.c_str(), const_cast<GByte*>(bytes.data()), vsi_l_offset(bytes.size()), FALSE);
+    VSILFILE* f =
+        VSIFileFromMemBuffer(vsiName.c_str(), const_cast<GByte*>(bytes.data()), vsi_l_offset(bytes.size()), FALSE);
     if (!f) throw fileError(name, "cannot map bytes into memory");
     VSIFCloseL(f);
     struct Unlink {
@@ -354,8 +365,8 @@ PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& option
     out.height = ds->GetRasterYSize();
     out.values.resize(size_t(out.width) * size_t(out.height));
     ErrorCapture errors;
-    if (band->RasterIO(GF_Read, 0, 0, out.width, out.height, out.values.data(), out.width, out.height, GDT_Float64, 0, 0,
-                       nullptr) != CE_None)
+    if (band->RasterIO(GF_Read, 0, 0, out.width, out.height, out.values.data(), out.width, out.height, GDT_Float64, 0,
+                       0, nullptr) != CE_None)
         throw fileError(path, "cannot read pixels: " + errors.message());
     int hasScale = 0, hasOffset = 0;
     double scale = band->GetScale(&hasScale), offset = band->GetOffset(&hasOffset);
@@ -375,7 +386,8 @@ PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& option
         for (int i = 0; md && md[i]; ++i) {
             std::string item = md[i];
             size_t eq = item.find('=');
-            if (eq != std::string::npos && item.substr(0, eq).size() >= 5 && item.substr(eq - 5, 5) == "units") out.units = item.substr(eq + 1);
+            if (eq != std::string::npos && item.substr(0, eq).size() >= 5 && item.substr(eq - 5, 5) == "units")
+                out.units = item.substr(eq + 1);
         }
     }
     return out;
@@ -390,7 +402,8 @@ PaletteImage loadPaletteIndices(const std::string& path, const LoadOptions& opti
     out.width = ds->GetRasterXSize();
     out.height = ds->GetRasterYSize();
     if (int64_t(out.width) * out.height > options.maxPixels)
-        throw fileError(path, fmt::format("image is {}x{} pixels, over the limit; raise it with --max-pixels", out.width, out.height));
+        throw fileError(path, fmt::format("image is {}x{} pixels, over the limit; raise it with --max-pixels",
+                                          out.width, out.height));
     out.indices.resize(size_t(out.width) * out.height);
     ErrorCapture errors;
     if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, out.width, out.height, out.indices.data(), out.width, out.height,

@@ -30,8 +30,7 @@ struct LoadOptions {
 // masked. Throws Error naming the file.
 Image loadImage(const std::string& path, const LoadOptions& options = {});
 // The same from bytes in memory; name is used in messages and for the format hint.
-Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& name,
-                          const LoadOptions& options = {});
+Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& name, const LoadOptions& options = {});
 
 // The red, green and blue channels of an image under the same rules (palette entries'
 // colours; grey replicated; 8-bit v/255, 16-bit v/65535; float data mapped as loadImage does).

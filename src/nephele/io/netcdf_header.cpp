@@ -27,7 +27,8 @@ public:
 
     void need(uint64_t n, const std::string& what) const {
         if (n > remaining())
-            throw HeaderProblem{fmt::format("corrupt NetCDF header: it is cut off in {} (byte {} of {})", what, pos_, size_)};
+            throw HeaderProblem{
+                fmt::format("corrupt NetCDF header: it is cut off in {} (byte {} of {})", what, pos_, size_)};
     }
 
     uint64_t number(int bytes, const std::string& what) {
@@ -67,11 +68,23 @@ private:
 // Bytes of one value of an nc_type (1 byte .. 6 double; CDF-5 adds 7 ubyte .. 11 uint64).
 int typeSize(uint64_t type) {
     switch (type) {
-        case 1: case 2: case 7: return 1;
-        case 3: case 8: return 2;
-        case 4: case 5: case 9: return 4;
-        case 6: case 10: case 11: return 8;
-        default: return 0;
+        case 1:
+        case 2:
+        case 7:
+            return 1;
+        case 3:
+        case 8:
+            return 2;
+        case 4:
+        case 5:
+        case 9:
+            return 4;
+        case 6:
+        case 10:
+        case 11:
+            return 8;
+        default:
+            return 0;
     }
 }
 
@@ -111,7 +124,8 @@ private:
         uint64_t n = in_.number(countBytes_, header);
         if (n == 0) return;
         if (t != tag)
-            throw HeaderProblem{fmt::format("corrupt NetCDF header: the list of {} has tag {} (expected {})", what, t, tag)};
+            throw HeaderProblem{
+                fmt::format("corrupt NetCDF header: the list of {} has tag {} (expected {})", what, t, tag)};
         bounded(n, minEntryBytes, what);
         for (uint64_t i = 0; i < n; ++i) entry();
     }
@@ -121,7 +135,8 @@ private:
             name("an attribute's name");
             uint64_t type = in_.number(4, "an attribute's type");
             int size = typeSize(type);
-            if (size == 0) throw HeaderProblem{fmt::format("corrupt NetCDF header: an attribute has unknown type {}", type)};
+            if (size == 0)
+                throw HeaderProblem{fmt::format("corrupt NetCDF header: an attribute has unknown type {}", type)};
             uint64_t n = in_.number(countBytes_, "an attribute's length");
             bounded(n, uint64_t(size), "values of an attribute");
             in_.skip(padded(n * uint64_t(size)), "an attribute's values");

@@ -37,11 +37,12 @@ std::string encodePng(int width, int height, int colorType, int bitDepth, const 
         png_destroy_write_struct(&png, &info);
         throw Error("PNG encoder: " + errorText);
     }
-    png_set_write_fn(png, &out,
-                     [](png_structp p, png_bytep bytes, png_size_t len) {
-                         static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<char*>(bytes), len);
-                     },
-                     nullptr);
+    png_set_write_fn(
+        png, &out,
+        [](png_structp p, png_bytep bytes, png_size_t len) {
+            static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<char*>(bytes), len);
+        },
+        nullptr);
     png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), bitDepth, colorType, PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_set_compression_level(png, 6);
@@ -68,9 +69,7 @@ std::string encodePng16(int width, int height, std::span<const uint16_t> grey) {
                      size_t(width) * 2);
 }
 
-float quantize16(float v) {
-    return float(std::lround(std::clamp(v, 0.0f, 1.0f) * 65535.0f)) / 65535.0f;
-}
+float quantize16(float v) { return float(std::lround(std::clamp(v, 0.0f, 1.0f) * 65535.0f)) / 65535.0f; }
 
 void writePng(const std::string& path, const Image& image) {
     std::vector<uint8_t> bytes(image.size());

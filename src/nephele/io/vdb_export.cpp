@@ -1,9 +1,9 @@
 #include "nephele/io/vdb_export.h"
 
+#include "nephele/core/volume.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 #include "nephele/util/limits.h"
-#include "nephele/core/volume.h"
 
 #include <algorithm>
 #include <cmath>
@@ -38,8 +38,8 @@ void makeUuidDeterministic(const std::string& file, const std::string& name) {
         for (uint64_t& v : h) v = (v ^ uint8_t(bytes[i])) * 0x100000001b3ull;
     }
     const std::string hex = fmt::format("{:016x}{:016x}", h[0], h[1]);
-    const std::string uuid = hex.substr(0, 8) + "-" + hex.substr(8, 4) + "-" + hex.substr(12, 4) + "-" + hex.substr(16, 4) +
-                             "-" + hex.substr(20, 12);
+    const std::string uuid = hex.substr(0, 8) + "-" + hex.substr(8, 4) + "-" + hex.substr(12, 4) + "-" +
+                             hex.substr(16, 4) + "-" + hex.substr(20, 12);
     std::FILE* f = std::fopen(file.c_str(), "r+b");
     bool ok = f && std::fseek(f, long(kAt), SEEK_SET) == 0 && std::fwrite(uuid.data(), 1, kLength, f) == kLength;
     if (f) ok = std::fclose(f) == 0 && ok;
@@ -77,17 +77,19 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     double boxVoxels = 0;
     for (const WorldBall& b : balls)
         boxVoxels += (2 * b.radiusKm / hx + 2) * (2 * b.radiusKm / hx + 2) * (2 * b.halfHeightKm / hz + 2);
-    requireMemory(fmt::format("the OpenVDB grid of {} metaballs at {:.3g} x {:.3g} x {:.3g} km voxels", balls.size(), hx,
-                              hx, hz),
-                  uint64_t(std::min(boxVoxels * 8.0, 1e19)));
+    requireMemory(
+        fmt::format("the OpenVDB grid of {} metaballs at {:.3g} x {:.3g} x {:.3g} km voxels", balls.size(), hx, hx, hz),
+        uint64_t(std::min(boxVoxels * 8.0, 1e19)));
 
     // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground).
     auto acc = grid->getAccessor();
     float maxDensity = 0;
     for (const WorldBall& b : balls) {
         const double cy = -b.center.y;
-        const double invR2 = 1.0 / (double(b.radiusKm) * b.radiusKm), invH2 = 1.0 / (double(b.halfHeightKm) * b.halfHeightKm);
-        const int i0 = int(std::floor((b.center.x - b.radiusKm) / hx)), i1 = int(std::ceil((b.center.x + b.radiusKm) / hx));
+        const double invR2 = 1.0 / (double(b.radiusKm) * b.radiusKm),
+                     invH2 = 1.0 / (double(b.halfHeightKm) * b.halfHeightKm);
+        const int i0 = int(std::floor((b.center.x - b.radiusKm) / hx)),
+                  i1 = int(std::ceil((b.center.x + b.radiusKm) / hx));
         const int j0 = int(std::floor((cy - b.radiusKm) / hx)), j1 = int(std::ceil((cy + b.radiusKm) / hx));
         const int k0 = std::max(0, int(std::floor((b.center.z - b.halfHeightKm) / hz))),
                   k1 = int(std::ceil((b.center.z + b.halfHeightKm) / hz));
@@ -134,7 +136,8 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
             back.close();
             if (!read || read->activeVoxelCount() != grid->activeVoxelCount()) throw std::runtime_error("grid differs");
         } catch (const std::exception& e) {
-            throw fileError(path, std::string("write failed (the file read back is incomplete; is the disk full?): ") + e.what());
+            throw fileError(
+                path, std::string("write failed (the file read back is incomplete; is the disk full?): ") + e.what());
         }
         makeUuidDeterministic(tmp, path);
     });

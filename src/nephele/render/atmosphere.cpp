@@ -52,7 +52,8 @@ Vec3 opticalDepthToTop(const Atmosphere& a, float h, float mu, int steps) {
     const double disc = double(r) * r * (double(mu) * mu - 1.0) + double(a.groundRadiusKm) * a.groundRadiusKm;
     if (mu < 0 && disc >= 0) return {INFINITY, INFINITY, INFINITY};
     const double top = a.groundRadiusKm + a.topKm;
-    const double length = -double(r) * mu + std::sqrt(std::max(0.0, double(r) * r * (double(mu) * mu - 1.0) + top * top));
+    const double length =
+        -double(r) * mu + std::sqrt(std::max(0.0, double(r) * r * (double(mu) * mu - 1.0) + top * top));
     const double dx = length / steps;
     Vec3 sum{0, 0, 0};
     for (int i = 0; i <= steps; ++i) {

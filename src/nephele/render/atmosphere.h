@@ -54,7 +54,9 @@ const TransmittanceTable& earthTransmittance();
 
 // Sunlight (a fraction per channel of the sunlight above the atmosphere) that reaches a point at
 // heightKm with the sun at cos(zenith) = muSun. 0 on the night side.
-inline Vec3 sunlightAt(const TransmittanceTable& table, float heightKm, float muSun) { return table.at(heightKm, muSun); }
+inline Vec3 sunlightAt(const TransmittanceTable& table, float heightKm, float muSun) {
+    return table.at(heightKm, muSun);
+}
 
 // Air light along the segment [t0, t1] of the ray origin + t dir (planet-centred km): the
 // sunlight scattered once toward the origin (radiance per unit solar irradiance) and the

@@ -61,8 +61,8 @@ Camera makeLookAtCamera(Vec3 eye, Vec3 target, float fovYDeg, int width, int hei
     return c;
 }
 
-Camera makeObliqueCamera(FieldExtent field, float topKm, float elevationDeg, float azimuthDeg, float fovYDeg,
-                         int width, int height) {
+Camera makeObliqueCamera(FieldExtent field, float topKm, float elevationDeg, float azimuthDeg, float fovYDeg, int width,
+                         int height) {
     float W = field.widthKm, H = field.heightKm;
     Vec3 target{W / 2, H / 2, topKm / 2};
     float el = elevationDeg * kDegToRad;
@@ -112,7 +112,9 @@ Camera makeGlobeCamera(LatLon eye, double altitudeKm, float fovDeg, int width, i
         // The whole disk and the limb's glow, with a margin, in the shorter image side.
         const double edge = std::asin(std::min(1.0, (kEarthRadiusKm + 80.0) / (kEarthRadiusKm + altitudeKm)));
         fov = float(2.0 * edge * 1.06 * 180.0 / double(kPiF));
-        if (width < height) fov = float(2.0 * std::atan(std::tan(0.5 * fov * double(kPiF) / 180.0) * height / width) * 180.0 / double(kPiF));
+        if (width < height)
+            fov = float(2.0 * std::atan(std::tan(0.5 * fov * double(kPiF) / 180.0) * height / width) * 180.0 /
+                        double(kPiF));
         fov = std::min(fov, 150.0f);
     }
     c.tanHalfFovY = std::tan(0.5f * fov * kPiF / 180.0f);

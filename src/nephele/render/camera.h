@@ -17,8 +17,8 @@ enum class Projection { orthographic, perspective };
 struct Camera {
     Projection projection = Projection::perspective;
     int width = 0, height = 0;
-    Vec3 eye, forward, right, up;  // orthonormal; up is the screen's up
-    float tanHalfFovY = 0.36f;     // perspective
+    Vec3 eye, forward, right, up;         // orthonormal; up is the screen's up
+    float tanHalfFovY = 0.36f;            // perspective
     float halfWidth = 1, halfHeight = 1;  // orthographic extent, km
 };
 
@@ -40,8 +40,8 @@ Camera makeLookAtCamera(Vec3 eye, Vec3 target, float fovYDeg, int width, int hei
 // Perspective looking at the centre of the field [0, W] x [0, H] x [0, topKm] from
 // elevationDeg above the horizon, from the compass direction azimuthDeg (180 = from the south),
 // as close as keeps the whole extent in frame.
-Camera makeObliqueCamera(FieldExtent field, float topKm, float elevationDeg, float azimuthDeg, float fovYDeg,
-                         int width, int height);
+Camera makeObliqueCamera(FieldExtent field, float topKm, float elevationDeg, float azimuthDeg, float fovYDeg, int width,
+                         int height);
 
 // The camera above eye at altitudeKm, looking at the Earth's centre, north up; fovDeg 0
 // frames the whole disk and the atmosphere's limb (the globe view).

@@ -1,12 +1,12 @@
 #include "nephele/render/globe.h"
 
+#include "nephele/core/volume.h"
 #include "nephele/render/atmosphere.h"
 #include "nephele/render/camera.h"
 #include "nephele/render/shading.h"
 #include "nephele/util/error.h"
 #include "nephele/util/interrupt.h"
 #include "nephele/util/limits.h"
-#include "nephele/core/volume.h"
 
 #include <algorithm>
 #include <array>
@@ -111,7 +111,8 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
         for (int i = 0; i < L.nx; ++i) {
             double sum = 0;
             for (int k = L.nz - 1; k >= 0; --k) {
-                if (k < L.nz - 1) sum += 0.5 * double(L.voxel.z) * (L.values[L.index(i, j, k)] + L.values[L.index(i, j, k + 1)]);
+                if (k < L.nz - 1)
+                    sum += 0.5 * double(L.voxel.z) * (L.values[L.index(i, j, k)] + L.values[L.index(i, j, k + 1)]);
                 v.above.values[v.above.index(i, j, k)] = float(sum);
             }
         }
@@ -186,8 +187,9 @@ struct MapTrack {
 // the sides of clouds that face away from it, not only their undersides.
 Vec3 towardSun(const GlobeScene& s, Vec3 p, float r, Vec3 m, float muSun) {
     const float sinTheta = std::sqrt(std::max(0.0f, 1.0f - muSun * muSun));
-    const float shift = std::min(150.0f, 0.5f * std::max(0.0f, s.volume.topKm - m.z) * sinTheta / std::max(muSun, 1e-4f));
-    const float horizontal = std::sqrt(p.x * p.x + p.y * p.y);  // r cos(lat)
+    const float shift =
+        std::min(150.0f, 0.5f * std::max(0.0f, s.volume.topKm - m.z) * sinTheta / std::max(muSun, 1e-4f));
+    const float horizontal = std::sqrt(p.x * p.x + p.y * p.y);                    // r cos(lat)
     if (shift < 0.1f * s.volume.rho.voxel.x || horizontal < 1e-3f * r) return m;  // a high sun: the column itself
     const Vec3 up = p * (1.0f / r), east{-p.y / horizontal, p.x / horizontal, 0.0f};
     const Vec3 north = cross(up, east);
@@ -223,7 +225,8 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
         // Step: a fraction of the vertical spacing along the vertical, at most half a horizontal one.
         const Vec3 entry = ray.origin + ray.dir * c0;
         const float muView = std::abs(dot(ray.dir, entry * (1.0f / length(entry))));
-        const float dt = std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
+        const float dt =
+            std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
         MapTrack track{s, ray, float(c0)};
         for (double t = c0; t < c1 && Tc > 1e-3f; t += dt) {
             const float h = float(std::min(double(dt), c1 - t));
@@ -237,8 +240,8 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
             Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, m.z, muSun) : (muSun > 0 ? Vec3{1, 1, 1} : Vec3{0, 0, 0});
             float J = 0;
             if (sunlight.x + sunlight.y + sunlight.z > 0)
-                J = octaves.inScattered(
-                    std::exp(-s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) / std::max(muSun, 0.02f)));
+                J = octaves.inScattered(std::exp(-s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) /
+                                                 std::max(muSun, 0.02f)));
             const float dT = std::exp(-sigma * h);
             const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
             Lc = Lc + sunlight * (J * scattered) + kSkyColour * (s.ambient / kPiF * daylight(muSun) * scattered);
@@ -295,9 +298,11 @@ VolumeOptions globeVolumeOptions(const CloudModel& model, const VolumeOptions& o
 RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, const RenderOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     if (!model.projection.wraps())
-        throw Error("the globe view needs a whole-Earth model: fit an equirectangular map with --projection equirectangular");
+        throw Error(
+            "the globe view needs a whole-Earth model: fit an equirectangular map with --projection equirectangular");
     const GlobeOptions& go = o.globe;
-    if (!(go.altitudeKm > 1)) throw Error(fmt::format("the globe camera's altitude must be > 1 km, got {}", go.altitudeKm));
+    if (!(go.altitudeKm > 1))
+        throw Error(fmt::format("the globe camera's altitude must be > 1 km, got {}", go.altitudeKm));
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
     RenderResult result;
     if (o.view != View::globe) throw Error("renderGlobe renders options with view = View::globe");
@@ -314,8 +319,16 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
 
     MapSampler ground{groundImage};
     if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
-    const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
-                           sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
+    const GlobeScene scene{volume,
+                           ground,
+                           earthTransmittance(),
+                           model.projection,
+                           sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}),
+                           c,
+                           o.albedo,
+                           o.g,
+                           o.ambient,
+                           o.octaves,
                            go.atmosphere};
     result.radiance = traceImage(result.camera, [&](const Ray& ray) { return shadeGlobe(scene, ray); });
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

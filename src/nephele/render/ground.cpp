@@ -23,7 +23,8 @@ RgbImage loadGround(const std::string& path, const LoadOptions& options) {
     out.height = channels[0].height;
     out.rgb.resize(channels[0].size() * 3);
     for (size_t i = 0; i < channels[0].size(); ++i)
-        for (int c = 0; c < 3; ++c) out.rgb[3 * i + size_t(c)] = srgbToLinear(std::clamp(channels[size_t(c)].pixels[i], 0.0f, 1.0f));
+        for (int c = 0; c < 3; ++c)
+            out.rgb[3 * i + size_t(c)] = srgbToLinear(std::clamp(channels[size_t(c)].pixels[i], 0.0f, 1.0f));
     return out;
 }
 

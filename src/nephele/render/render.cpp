@@ -83,7 +83,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         while (t < t1 && T > 1e-4f) {
             Vec3 p = ray.origin + ray.dir * float(t);
             // Skip blocks of the macro grid that hold no density.
-            float fi = (p.x - rho.origin.x) / cellX, fj = (p.y - rho.origin.y) / cellY, fk = (p.z - rho.origin.z) / cellZ;
+            float fi = (p.x - rho.origin.x) / cellX, fj = (p.y - rho.origin.y) / cellY,
+                  fk = (p.z - rho.origin.z) / cellZ;
             // On the box's faces (where rays enter) the index can round to the far side:
             // clamp it; only a point clearly outside ends the march.
             constexpr float kSlack = 1e-3f;
@@ -94,7 +95,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                 bk = std::clamp(int(fk), 0, s.macro.bz - 1);
             if (s.macro.at(bi, bj, bk) <= 0) {
                 float exit = INFINITY;
-                const float lo[3] = {rho.origin.x + cellX * float(bi), rho.origin.y + cellY * float(bj), rho.origin.z + cellZ * float(bk)};
+                const float lo[3] = {rho.origin.x + cellX * float(bi), rho.origin.y + cellY * float(bj),
+                                     rho.origin.z + cellZ * float(bk)};
                 const float size[3] = {cellX, cellY, cellZ};
                 for (int ax = 0; ax < 3; ++ax) {
                     float d = ray.dir[ax];
@@ -165,10 +167,21 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
 
     result.camera = cam;
 
-    GroundSampler ground{groundImage, float(model.width * model.pixelSizeKm), float(model.height * model.pixelSizeKm), {}};
+    GroundSampler ground{
+        groundImage, float(model.width * model.pixelSizeKm), float(model.height * model.pixelSizeKm), {}};
     ground.mean = meanColour(groundImage);
 
-    Scene scene{rho, tau ? &*tau : nullptr, macro, ground, sun, c, o.albedo, o.g, o.ambient * skylightScale(o), o.stepVoxels, o.octaves,
+    Scene scene{rho,
+                tau ? &*tau : nullptr,
+                macro,
+                ground,
+                sun,
+                c,
+                o.albedo,
+                o.g,
+                o.ambient * skylightScale(o),
+                o.stepVoxels,
+                o.octaves,
                 sunlightColour(o)};
     result.radiance = traceImage(cam, [&](const Ray& ray) { return shade(scene, ray); });
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

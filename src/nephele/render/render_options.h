@@ -15,7 +15,8 @@
 namespace nephele {
 
 // Constants of the shading model (docs/rendering.md), public so that references can match it.
-inline constexpr float kSunIrradiance = std::numbers::pi_v<float>;  // a white Lambertian under an overhead sun has radiance 1
+inline constexpr float kSunIrradiance =
+    std::numbers::pi_v<float>;  // a white Lambertian under an overhead sun has radiance 1
 // Multiple-scattering octaves (Wrenninge, Kulla and Lundqvist 2013): octave i scatters with
 // weight a^i, sees the sun through b^i of the optical depth, with phase asymmetry c^i g.
 inline constexpr float kOctaveA = 0.75f, kOctaveB = 0.5f, kOctaveC = 0.5f;
@@ -41,13 +42,13 @@ struct RenderOptions {
     float sunAzimuthDeg = 135, sunElevationDeg = 35;
     // c of Eq. 5, per km per unit density; default: the densest column has optical depth 8.
     std::optional<float> extinction;
-    float albedo = 1.0f;        // single-scattering albedo of cloud droplets
-    float g = 0.8f;             // Henyey-Greenstein asymmetry of the phase function
-    int octaves = 6;            // 1: single scattering only (Eq. 4); more: multiple-scattering octaves
-    float ambient = 0.15f;      // sky light, as a fraction of the sun's irradiance
-    float exposureEv = 0.0f;    // PNG only
+    float albedo = 1.0f;      // single-scattering albedo of cloud droplets
+    float g = 0.8f;           // Henyey-Greenstein asymmetry of the phase function
+    int octaves = 6;          // 1: single scattering only (Eq. 4); more: multiple-scattering octaves
+    float ambient = 0.15f;    // sky light, as a fraction of the sun's irradiance
+    float exposureEv = 0.0f;  // PNG only
     VolumeOptions volume;
-    float stepVoxels = 0.5f;    // view-ray step, in voxels along the ray's dominant axis
+    float stepVoxels = 0.5f;       // view-ray step, in voxels along the ray's dominant axis
     std::optional<Camera> camera;  // overrides view (animations keep one camera for all frames)
     // Heights and vertical semi-axes times this (1 = true scale). Weather clouds are a thin
     // layer over thousands of km: exaggerating it shows their relief from an oblique camera.

@@ -48,13 +48,16 @@ Camera renderCamera(const CloudModel& model, const RenderOptions& o) {
     const FieldExtent extent{float(model.width * model.pixelSizeKm), float(model.height * model.pixelSizeKm)};
     switch (o.view) {
         case View::satellite:
-            return makeSatelliteCamera(extent, o.width > 0 ? o.width : model.width, o.height > 0 ? o.height : model.height, topKm);
+            return makeSatelliteCamera(extent, o.width > 0 ? o.width : model.width,
+                                       o.height > 0 ? o.height : model.height, topKm);
         case View::oblique:
-            return makeObliqueCamera(extent, topKm, o.obliqueElevationDeg, o.obliqueAzimuthDeg, o.fovDeg, o.width, o.height);
+            return makeObliqueCamera(extent, topKm, o.obliqueElevationDeg, o.obliqueAzimuthDeg, o.fovDeg, o.width,
+                                     o.height);
         case View::globe:
             return makeGlobeCamera({o.globe.eyeLatDeg, o.globe.eyeLonDeg}, o.globe.altitudeKm, o.fovDeg,
                                    o.width > 0 ? o.width : 1024, o.height > 0 ? o.height : 1024);
-        case View::lookAt: break;
+        case View::lookAt:
+            break;
     }
     return makeLookAtCamera(o.eye, o.target, o.fovDeg, o.width, o.height);
 }
@@ -70,7 +73,8 @@ const CloudModel& verticallyExaggerated(const CloudModel& model, float factor, C
 
 void requireImageMemory(const Camera& camera) {
     // Linear radiance, then 8-bit or half-float pixels for the file.
-    requireMemory(fmt::format("a {} x {} image", camera.width, camera.height), uint64_t(camera.width) * uint64_t(camera.height) * 20);
+    requireMemory(fmt::format("a {} x {} image", camera.width, camera.height),
+                  uint64_t(camera.width) * uint64_t(camera.height) * 20);
 }
 
 Vec3 sunlightColour(const RenderOptions& o) {

@@ -12,13 +12,8 @@
 
 namespace nephele {
 
-float srgbToLinear(float v) {
-    return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
-}
-float linearToSrgb(float v) {
-    return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
-}
-
+float srgbToLinear(float v) { return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f); }
+float linearToSrgb(float v) { return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f; }
 
 std::vector<uint8_t> toneMap(const RgbImage& radiance, float exposureEv) {
     const float scale = std::exp2(exposureEv);
@@ -36,7 +31,8 @@ void writeRender(const std::string& path, const RgbImage& radiance, float exposu
         writePngRgb(path, radiance.width, radiance.height, toneMap(radiance, exposureEv));
         return;
     }
-    if (!hasExtension(path, ".exr")) throw fileError(path, "unknown image type; use .png (tone-mapped) or .exr (linear)");
+    if (!hasExtension(path, ".exr"))
+        throw fileError(path, "unknown image type; use .png (tone-mapped) or .exr (linear)");
     writeExr(path, radiance);
 }
 

@@ -6,11 +6,11 @@
 #include <cstdio>
 #include <cstdlib>
 
-#define NEPHELE_CHECK(condition)                                                                        \
-    do {                                                                                                \
-        if (!(condition)) {                                                                             \
-            std::fprintf(stderr, "%s:%d: internal check failed: %s (a bug in nephele; please report)\n", \
-                         __FILE__, __LINE__, #condition);                                               \
-            std::abort();                                                                               \
-        }                                                                                               \
+#define NEPHELE_CHECK(condition)                                                                                   \
+    do {                                                                                                           \
+        if (!(condition)) {                                                                                        \
+            std::fprintf(stderr, "%s:%d: internal check failed: %s (a bug in nephele; please report)\n", __FILE__, \
+                         __LINE__, #condition);                                                                    \
+            std::abort();                                                                                          \
+        }                                                                                                          \
     } while (false)

@@ -2,8 +2,6 @@
 
 namespace nephele {
 
-Error fileError(const std::string& path, const std::string& problem) {
-    return Error(path + ": " + problem);
-}
+Error fileError(const std::string& path, const std::string& problem) { return Error(path + ": " + problem); }
 
 }  // namespace nephele

@@ -85,7 +85,8 @@ void refuseOverwrite(const std::vector<FileRole>& inputs, const std::vector<File
             throw UsageError("output " + out.path + " is the input " + describe(*it->second, out.path) +
                              ": nephele never writes over a file it reads; choose another output name");
         if (auto [it, fresh] = written.emplace(key, &out); !fresh)
-            throw UsageError("output " + out.path + " (" + out.role + ") is also the " + describe(*it->second, out.path) +
+            throw UsageError("output " + out.path + " (" + out.role + ") is also the " +
+                             describe(*it->second, out.path) +
                              ": one would replace the other; give them different names");
     }
 }
@@ -94,10 +95,8 @@ void checkOutputPath(const std::string& path) {
     if (path.empty()) throw Error("output path is empty");
     fs::path folder = folderOf(path);
     std::error_code ec;
-    if (!fs::is_directory(folder, ec))
-        throw fileError(path, "output folder '" + folder.string() + "' does not exist");
-    if (fs::is_directory(path, ec))
-        throw fileError(path, "is a folder; expected a file name");
+    if (!fs::is_directory(folder, ec)) throw fileError(path, "output folder '" + folder.string() + "' does not exist");
+    if (fs::is_directory(path, ec)) throw fileError(path, "is a folder; expected a file name");
     if (::access(folder.c_str(), W_OK) != 0)
         throw fileError(path, "output folder '" + folder.string() + "' is not writable");
 }
@@ -169,9 +168,10 @@ void writeFileAtomicWith(const std::string& path, const std::string& suffix,
 
 bool hasExtension(const std::string& path, std::string_view extension) {
     if (path.size() < extension.size()) return false;
-    return std::equal(extension.begin(), extension.end(), path.end() - std::ptrdiff_t(extension.size()), [](char a, char b) {
-        return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b));
-    });
+    return std::equal(
+        extension.begin(), extension.end(), path.end() - std::ptrdiff_t(extension.size()), [](char a, char b) {
+            return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b));
+        });
 }
 
 std::string readFile(const std::string& path) {

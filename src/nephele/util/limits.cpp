@@ -24,9 +24,10 @@ void requireMemory(const std::string& what, uint64_t bytes) {
     const uint64_t budget = gBudget;
     spdlog::debug("memory: {} needs about {} (budget {})", what, formatBytes(bytes), formatBytes(budget));
     if (bytes > budget)
-        throw Error(fmt::format("{} needs about {} of memory, over the budget of {}; raise it with "
-                                     "--memory-budget GIB if the machine has the memory",
-                                     what, formatBytes(bytes), formatBytes(budget)));
+        throw Error(
+            fmt::format("{} needs about {} of memory, over the budget of {}; raise it with "
+                        "--memory-budget GIB if the machine has the memory",
+                        what, formatBytes(bytes), formatBytes(budget)));
 }
 
 }  // namespace nephele

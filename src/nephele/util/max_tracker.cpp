@@ -4,7 +4,8 @@
 
 namespace nephele {
 
-MaxTracker::MaxTracker(int width, int height, std::span<const float> values, std::span<const uint8_t> candidate, int tile)
+MaxTracker::MaxTracker(int width, int height, std::span<const float> values, std::span<const uint8_t> candidate,
+                       int tile)
     : width_(width), height_(height), tile_(tile), values_(values), candidate_(candidate) {
     tilesX_ = (width + tile - 1) / tile;
     tilesY_ = (height + tile - 1) / tile;

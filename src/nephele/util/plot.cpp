@@ -41,14 +41,16 @@ void writeLinePlot(const std::string& path, const std::vector<PlotSeries>& serie
             g << "set terminal pngcairo size " << o.width << "," << o.height << "\n"
               << "set termoption noenhanced\n"
               << "set output " << gq(png) << "\nset grid\nset key bottom right\n"
-              << "set title " << gq(o.title) << "\nset xlabel " << gq(o.xLabel) << "\nset ylabel " << gq(o.yLabel) << "\n";
+              << "set title " << gq(o.title) << "\nset xlabel " << gq(o.xLabel) << "\nset ylabel " << gq(o.yLabel)
+              << "\n";
             if (o.logX) g << "set logscale x\n";
             if (!o.y2Label.empty()) g << "set y2label " << gq(o.y2Label) << "\nset y2tics\nset ytics nomirror\n";
             if (o.logY2) g << "set logscale y2\n";
             g << "plot ";
             for (size_t k = 0; k < series.size(); ++k)
                 g << (k ? ", " : "") << gq(data) << " index " << k << (series[k].secondAxis ? " axes x1y2" : "")
-                  << (series[k].points ? " with points pt 7 ps 1.5" : " with lines lw 2") << " title " << gq(series[k].title);
+                  << (series[k].points ? " with points pt 7 ps 1.5" : " with lines lw 2") << " title "
+                  << gq(series[k].title);
             g << "\n";
         }
         int status = std::system(fmt::format("gnuplot {} 2>/dev/null", gq(script)).c_str());

@@ -13,9 +13,7 @@ ProgressLine::ProgressLine(bool enabled, std::chrono::milliseconds interval)
 
 ProgressLine::~ProgressLine() { finish(); }
 
-bool ProgressLine::due() const {
-    return enabled_ && std::chrono::steady_clock::now() - last_ >= interval_;
-}
+bool ProgressLine::due() const { return enabled_ && std::chrono::steady_clock::now() - last_ >= interval_; }
 
 void ProgressLine::show(const std::string& text) {
     if (!enabled_) return;

@@ -1,7 +1,7 @@
 #include "nephele/animate/animate.h"
 
-#include "nephele/util/error.h"
 #include "nephele/core/model.h"
+#include "nephele/util/error.h"
 #include "test_util.h"
 
 #include "nephele/util/error.h"
@@ -45,7 +45,8 @@ TEST(InterpolateModel, EndsAreTheInputsExactly) {
     CloudModel b = modelOf({{{26.5f, 21, 1.5f}, 6, 0.12f}, {{66, 61, 2}, 7, 0.04f}, {{10, 90, 1}, 4, 0.3f}});
     // Two straight curves, 6 px per interval eastward, near the first two metaballs only.
     Flow flow;
-    flow.curves = {{{Vec2{20, 20}, Vec2{22, 20}, Vec2{24, 20}, Vec2{26, 20}}}, {{Vec2{60, 60}, Vec2{62, 60}, Vec2{64, 60}, Vec2{66, 60}}}};
+    flow.curves = {{{Vec2{20, 20}, Vec2{22, 20}, Vec2{24, 20}, Vec2{26, 20}}},
+                   {{Vec2{60, 60}, Vec2{62, 60}, Vec2{64, 60}, Vec2{66, 60}}}};
     flow.influence = 10;
     Interval iv = planInterval(a, b, flow, 3);
     EXPECT_EQ(iv.match.moved, 2);
@@ -75,8 +76,8 @@ TEST(InterpolateModel, EndsAreTheInputsExactly) {
     EXPECT_NEAR(mid.metaballs[0].radius, 5.5f, 1e-5);
     EXPECT_NEAR(mid.metaballs[0].density, 0.11f, 1e-6);
     EXPECT_NEAR(mid.metaballs[0].center[0], 23.25f, 0.05f);  // 3 px along the flow + half the 0.5 px correction
-    EXPECT_NEAR(mid.metaballs[2].density, 0.1f, 1e-6);        // case 2: faded halfway
-    EXPECT_NEAR(mid.metaballs[3].density, 0.15f, 1e-6);       // case 3: faded in halfway
+    EXPECT_NEAR(mid.metaballs[2].density, 0.1f, 1e-6);       // case 2: faded halfway
+    EXPECT_NEAR(mid.metaballs[3].density, 0.15f, 1e-6);      // case 3: faded in halfway
 }
 
 TEST(MatchMetaballs, AcrossTheDateLineOfAMapThatWraps) {
@@ -148,7 +149,8 @@ TEST(RenderAnimation, RefusesASequenceWhosePixelSizesDiffer) {
         renderAnimation({a, b}, {"a.json", "b.json"}, {"a.json", "b.json"}, RgbImage{}, o);
         FAIL() << "no error";
     } catch (const Error& e) {
-        EXPECT_NE(std::string(e.what()).find("b.json: has 2 km pixels but a.json has 4 km"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("b.json: has 2 km pixels but a.json has 4 km"), std::string::npos)
+            << e.what();
     }
 }
 

@@ -1,6 +1,6 @@
+#include "nephele/animate/flow.h"
 #include "nephele/animate/optical_flow.h"
 #include "nephele/io/flow_file.h"
-#include "nephele/animate/flow.h"
 
 #include "nephele/util/error.h"
 #include "test_util.h"
@@ -14,7 +14,10 @@ namespace nephele {
 namespace {
 
 Bezier straight(Vec2 a, Vec2 b) {
-    return {{a, {a[0] + (b[0] - a[0]) / 3, a[1] + (b[1] - a[1]) / 3}, {a[0] + 2 * (b[0] - a[0]) / 3, a[1] + 2 * (b[1] - a[1]) / 3}, b}};
+    return {{a,
+             {a[0] + (b[0] - a[0]) / 3, a[1] + (b[1] - a[1]) / 3},
+             {a[0] + 2 * (b[0] - a[0]) / 3, a[1] + 2 * (b[1] - a[1]) / 3},
+             b}};
 }
 
 TEST(CurveFlow, StraightCurveGivesItsTangentInsideDAndZeroOutside) {
@@ -97,7 +100,8 @@ TEST(CurveFlow, AStraightCurveOfTwoSegmentsMovesAMetaballByItsLengthPerInterval)
       [[0, 50], [10, 50], [20, 50], [30, 50], [60, 50], [90, 50], [120, 50]]]})");
     flow.curves = readFlowJson(json, "flow.json");
     EXPECT_NEAR(advect(flow, {10, 50}, 1.0f)[0] - 10, 120, 1e-2);
-    flow.curves = readFlowSvgText("<svg viewBox='0 0 200 100'><path d='M 0 50 H 30 L 120 50'/></svg>", "flow.svg", 200, 100);
+    flow.curves =
+        readFlowSvgText("<svg viewBox='0 0 200 100'><path d='M 0 50 H 30 L 120 50'/></svg>", "flow.svg", 200, 100);
     ASSERT_EQ(flow.curves.size(), 1u);
     EXPECT_NEAR(advect(flow, {10, 50}, 1.0f)[0] - 10, 120, 1e-2);
 }
@@ -140,7 +144,8 @@ TEST(CurveFlow, ASegmentsShareOfTheIntervalIsItsShareOfTheLength) {
 
 TEST(FlowFiles, EachSvgPathIsOneCurveAndALiftedPenStartsAnother) {
     std::vector<FlowCurve> c = readFlowSvgText(
-        "<svg viewBox='0 0 100 100'><path d='M 0 0 L 10 0 L 20 0 M 50 50 L 60 50'/><path d='M 0 90 C 10 90 20 90 30 90'/></svg>",
+        "<svg viewBox='0 0 100 100'><path d='M 0 0 L 10 0 L 20 0 M 50 50 L 60 50'/><path d='M 0 90 C 10 90 20 90 30 "
+        "90'/></svg>",
         "f.svg", 100, 100);
     ASSERT_EQ(c.size(), 3u);
     EXPECT_EQ(c[0].segments().size(), 2u);
@@ -159,22 +164,31 @@ void expectFlowError(const std::string& what, auto&& fn) {
 }
 
 TEST(FlowFiles, BadFilesAreNamed) {
-    expectFlowError("f.json: not valid JSON", [] { std::istringstream s("{"); readFlowJson(s, "f.json"); });
-    expectFlowError("f.json: not a nephele flow", [] { std::istringstream s("[]"); readFlowJson(s, "f.json"); });
+    expectFlowError("f.json: not valid JSON", [] {
+        std::istringstream s("{");
+        readFlowJson(s, "f.json");
+    });
+    expectFlowError("f.json: not a nephele flow", [] {
+        std::istringstream s("[]");
+        readFlowJson(s, "f.json");
+    });
     expectFlowError("3n + 1", [] {
         std::istringstream s(R"({"format":"nephele.flow","version":1,"curves":[[[0,0],[1,1]]]})");
         readFlowJson(s, "f.json");
     });
-    expectFlowError("f.svg: the SVG has no <path>", [] { readFlowSvgText("<svg viewBox='0 0 10 10'><rect/></svg>", "f.svg", 10, 10); });
+    expectFlowError("f.svg: the SVG has no <path>",
+                    [] { readFlowSvgText("<svg viewBox='0 0 10 10'><rect/></svg>", "f.svg", 10, 10); });
     expectFlowError("f.svg: not valid XML", [] { readFlowSvgText("<svg", "f.svg", 10, 10); });
-    expectFlowError("f.svg: path 1", [] { readFlowSvgText("<svg><path d='M 0 0 A 1 1 0 0 0 5 5'/></svg>", "f.svg", 10, 10); });
+    expectFlowError("f.svg: path 1",
+                    [] { readFlowSvgText("<svg><path d='M 0 0 A 1 1 0 0 0 5 5'/></svg>", "f.svg", 10, 10); });
     expectFlowError("missing.json: file not found", [] { readFlowJson("missing.json"); });
 }
 
 TEST(OpticalFlow, RecoversAKnownShift) {
     // A smooth blob pattern moved 3 px right and 2 px down between the images.
     auto pattern = [](float x, float y) {
-        return 0.5f + 0.25f * std::sin(x * 0.15f) * std::cos(y * 0.11f) + 0.2f * std::exp(-((x - 60) * (x - 60) + (y - 40) * (y - 40)) / 200.0f);
+        return 0.5f + 0.25f * std::sin(x * 0.15f) * std::cos(y * 0.11f) +
+               0.2f * std::exp(-((x - 60) * (x - 60) + (y - 40) * (y - 40)) / 200.0f);
     };
     Image a = makeImage(128, 96), b = makeImage(128, 96);
     for (int y = 0; y < 96; ++y)

@@ -61,7 +61,7 @@ TEST(Geo, TheMapsLeftAndRightEdgesMeet) {
 
 TEST(Geo, FootprintsNarrowTowardThePoles) {
     double ew0 = 0, ns0 = 0, ew80 = 0, ns80 = 0;
-    footprintExtentKm(2048, 1024, 512, 10, ew0, ns0);                   // equator
+    footprintExtentKm(2048, 1024, 512, 10, ew0, ns0);                        // equator
     footprintExtentKm(2048, 1024, 512 - 80.0 / 180 * 1024, 10, ew80, ns80);  // 80 N
     EXPECT_NEAR(ns0, 20 * 2 * 3.14159265 * 6371 / 2048, 1e-6);
     EXPECT_NEAR(ew0, ns0, 1e-9);

@@ -74,7 +74,8 @@ void expectBad(const std::string& text, const std::string& what) {
 
 std::string withBall(const std::string& ball) {
     return R"({"format":"nephele.clouds","version":1,"width":4,"height":4,"pixel_size_km":1,"base_height":0,
-      "vertical_scale":1,"synthesis":{"kappa1":1,"gain":1,"background":{"value":0.1}},"metaballs":[)" + ball + "]}";
+      "vertical_scale":1,"synthesis":{"kappa1":1,"gain":1,"background":{"value":0.1}},"metaballs":[)" +
+           ball + "]}";
 }
 
 TEST(Model, RejectsMalformedFiles) {

@@ -59,8 +59,7 @@ TEST(Synthesis, FootprintIsTheOpenDisc) {
     // Pixel centres at half-integers around (10, 10) with distance < 3: count by brute force.
     int brute = 0;
     for (int y = 0; y < 20; ++y)
-        for (int x = 0; x < 20; ++x)
-            brute += (x + 0.5 - 10) * (x + 0.5 - 10) + (y + 0.5 - 10) * (y + 0.5 - 10) < 9;
+        for (int x = 0; x < 20; ++x) brute += (x + 0.5 - 10) * (x + 0.5 - 10) + (y + 0.5 - 10) * (y + 0.5 - 10) < 9;
     EXPECT_EQ(count, brute);
     // Clipped at the image border.
     int clipped = 0;

@@ -1,9 +1,9 @@
 #include "nephele/fit/background.h"
 
-#include "nephele/util/error.h"
 #include "nephele/fit/overlay_mask.h"
-#include "test_util.h"
 #include "nephele/io/image_io.h"
+#include "nephele/util/error.h"
+#include "test_util.h"
 
 #include <gtest/gtest.h>
 

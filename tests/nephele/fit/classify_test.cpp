@@ -11,7 +11,8 @@ TEST(Classify, OtsuSplitsTwoModes) {
     Image img = makeImage(100, 100);
     std::mt19937 rng(3);
     std::normal_distribution<float> dark(0.25f, 0.03f), bright(0.8f, 0.05f);
-    for (size_t i = 0; i < img.size(); ++i) img.pixels[i] = std::clamp(i % 3 == 0 ? bright(rng) : dark(rng), 0.0f, 1.0f);
+    for (size_t i = 0; i < img.size(); ++i)
+        img.pixels[i] = std::clamp(i % 3 == 0 ? bright(rng) : dark(rng), 0.0f, 1.0f);
     float t = estimateThreshold(img);
     EXPECT_GT(t, 0.38f);
     EXPECT_LT(t, 0.65f);

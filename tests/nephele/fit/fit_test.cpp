@@ -1,20 +1,20 @@
 #include "nephele/fit/fit.h"
 
-#include "nephele/util/error.h"
-#include "nephele/util/file_io.h"
 #include "nephele/core/geo.h"
 #include "nephele/fit/overlay_mask.h"
-#include "test_util.h"
 #include "nephele/io/background_file.h"
 #include "nephele/io/png.h"
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+#include "test_util.h"
 
 #include <cmath>
 #include <filesystem>
 #include <sstream>
 
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
+#include <nlohmann/json.hpp>
 
 namespace nephele {
 namespace {
@@ -79,7 +79,8 @@ TEST(Fit, ModelFileRebuildsTheReportedMse) {
     EXPECT_EQ(size_t(report["pixels_counted"]), n);
     EXPECT_NEAR(sum / double(n), double(report["mse"]), 1e-6 * double(report["mse"]));
     EXPECT_NEAR(double(report["psnr_db"]), 10 * std::log10(double(n) / sum), 1e-3);
-    for (const char* key : {"width", "height", "metaballs", "mse", "psnr_db", "seconds", "method", "threshold", "background"})
+    for (const char* key :
+         {"width", "height", "metaballs", "mse", "psnr_db", "seconds", "method", "threshold", "background"})
         EXPECT_TRUE(report.contains(key)) << key;
     EXPECT_TRUE(std::filesystem::exists(paths.synth));
     EXPECT_TRUE(std::filesystem::exists(paths.residual));
@@ -147,7 +148,8 @@ TEST_P(FitThreads, SameModelForAnyThreadCount) {
     EXPECT_TRUE(fittedModelText(in, o, 1, dir.file("one.json")) == fittedModelText(in, o, 2, dir.file("two.json")))
         << "the model files differ";
 }
-INSTANTIATE_TEST_SUITE_P(Methods, FitThreads, ::testing::Values(FitMethod::paper, FitMethod::grid, FitMethod::refined, FitMethod::mp),
+INSTANTIATE_TEST_SUITE_P(Methods, FitThreads,
+                         ::testing::Values(FitMethod::paper, FitMethod::grid, FitMethod::refined, FitMethod::mp),
                          [](const ::testing::TestParamInfo<FitMethod>& p) { return std::string(toString(p.param)); });
 
 // The parallel sweeps must not depend on the order in which the tiles of one colour run, which
@@ -199,15 +201,18 @@ TEST(Fit, OutputsThatAreInputsAreRefused) {
         }
         return std::string();
     };
-    EXPECT_NE(refused({dir.file("goes.nc"), "", "", ""}).find("is the input image " + dir.file("goes.nc")), std::string::npos);
+    EXPECT_NE(refused({dir.file("goes.nc"), "", "", ""}).find("is the input image " + dir.file("goes.nc")),
+              std::string::npos);
     EXPECT_EQ(refused({dir.file("m.json"), "", "", ""}), "");
     spec.background = dir.file("m.background.png");
-    EXPECT_NE(refused({dir.file("m.json"), "", "", ""}).find("output " + dir.file("m.background.png") + " is the input background"),
+    EXPECT_NE(refused({dir.file("m.json"), "", "", ""})
+                  .find("output " + dir.file("m.background.png") + " is the input background"),
               std::string::npos);
     EXPECT_EQ(refused({dir.file("n.json"), "", "", ""}), "");
     spec.mask = dir.file("mask.png");
     EXPECT_NE(refused({dir.file("n.json"), "", dir.file("mask.png"), ""}).find("is the input mask"), std::string::npos);
-    EXPECT_NE(refused({dir.file("n.json"), dir.file("n.json"), "", ""}).find("(report) is also the model"), std::string::npos);
+    EXPECT_NE(refused({dir.file("n.json"), dir.file("n.json"), "", ""}).find("(report) is also the model"),
+              std::string::npos);
 }
 
 TEST(Fit, OutputChecksNameTheBadPath) {
@@ -279,7 +284,8 @@ TEST(FitEquirectangular, ACloudAcrossTheDateLineIsFittedOnBothEdges) {
     for (int y = 22; y < 42; ++y)
         for (int x = 0; x < 10; ++x) {
             edgeLeft += std::pow(r.synthesized[size_t(y) * W + x] - in.target.pixels[size_t(y) * W + x], 2.0);
-            edgeRight += std::pow(r.synthesized[size_t(y) * W + (W - 1 - x)] - in.target.pixels[size_t(y) * W + (W - 1 - x)], 2.0);
+            edgeRight += std::pow(
+                r.synthesized[size_t(y) * W + (W - 1 - x)] - in.target.pixels[size_t(y) * W + (W - 1 - x)], 2.0);
         }
     EXPECT_GT(r.error.psnrDb, 25.0);
     EXPECT_LT(edgeLeft / 200, 0.01);

@@ -1,9 +1,9 @@
 #include "nephele/fit/heights.h"
 
-#include "nephele/util/error.h"
 #include "nephele/fit/fit.h"
-#include "test_util.h"
 #include "nephele/io/image_io.h"
+#include "nephele/util/error.h"
+#include "test_util.h"
 
 #include <algorithm>
 #include <numeric>
@@ -21,10 +21,10 @@ TEST(CloudTopHeights, ConstructedTemperatures) {
     EXPECT_NEAR(t.pixels[1], -17.5f, 1e-4);
     o.surfaceC = 15.0;
     Image z = cloudTopHeightsKm(t, *o.surfaceC, o);
-    EXPECT_NEAR(z.pixels[0], 0.0f, 1e-5);                 // the surface itself
-    EXPECT_NEAR(z.pixels[1], 32.5 / 6.5, 1e-4);           // 5 km
-    EXPECT_NEAR(z.pixels[2], 65.0 / 6.5, 1e-4);           // 10 km
-    EXPECT_NEAR(z.pixels[3], 16.0f, 1e-5);                // capped at the tropopause
+    EXPECT_NEAR(z.pixels[0], 0.0f, 1e-5);        // the surface itself
+    EXPECT_NEAR(z.pixels[1], 32.5 / 6.5, 1e-4);  // 5 km
+    EXPECT_NEAR(z.pixels[2], 65.0 / 6.5, 1e-4);  // 10 km
+    EXPECT_NEAR(z.pixels[3], 16.0f, 1e-5);       // capped at the tropopause
     o.lapseRateKPerKm = 5.0;
     EXPECT_NEAR(cloudTopHeightsKm(t, 15.0, o).pixels[1], 6.5f, 1e-4);
     // Cold = bright.

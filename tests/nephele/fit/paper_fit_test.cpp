@@ -1,7 +1,7 @@
 #include "nephele/fit/paper_fit.h"
 
-#include "nephele/fit/fit.h"
 #include "nephele/core/synthesis.h"
+#include "nephele/fit/fit.h"
 
 #include "nephele/util/error.h"
 
@@ -28,46 +28,47 @@ FitInputs syntheticInputs(int w, int h, const std::vector<Metaball>& balls, floa
 }
 
 TEST(PaperFit, RefitsKnownSeparatedMetaballs) {
-    FitInputs in = syntheticInputs(96, 64, {{{20.5f, 20.5f, 0}, 6, 0.08f}, {{60.5f, 30.5f, 0}, 9, 0.06f}, {{35.5f, 48.5f, 0}, 12, 0.04f}}, 0.1f);
+    FitInputs in = syntheticInputs(
+        96, 64, {{{20.5f, 20.5f, 0}, 6, 0.08f}, {{60.5f, 30.5f, 0}, 9, 0.06f}, {{35.5f, 48.5f, 0}, 12, 0.04f}}, 0.1f);
     for (FitMethod method : {FitMethod::paper, FitMethod::grid}) {
-    SCOPED_TRACE(toString(method));
-    FitOptions o;
-    o.method = method;
-    o.threshold = 0.11f;
-    o.backgroundValue = 0.1f;
-    o.tolerance = 1e-4;
-    o.maxMetaballs = 200;
-    FitResult r = fitMetaballs(in, o);
-    EXPECT_LT(r.error.mse, 1e-4);
-    EXPECT_GE(r.model.metaballs.size(), 3u);
-    // The first three metaballs sit on the true centres, the brightest first.
-    ASSERT_GE(r.model.metaballs.size(), 3u);
-    EXPECT_FLOAT_EQ(r.model.metaballs[0].center[0], 60.5f);
-    EXPECT_FLOAT_EQ(r.model.metaballs[0].center[1], 30.5f);
+        SCOPED_TRACE(toString(method));
+        FitOptions o;
+        o.method = method;
+        o.threshold = 0.11f;
+        o.backgroundValue = 0.1f;
+        o.tolerance = 1e-4;
+        o.maxMetaballs = 200;
+        FitResult r = fitMetaballs(in, o);
+        EXPECT_LT(r.error.mse, 1e-4);
+        EXPECT_GE(r.model.metaballs.size(), 3u);
+        // The first three metaballs sit on the true centres, the brightest first.
+        ASSERT_GE(r.model.metaballs.size(), 3u);
+        EXPECT_FLOAT_EQ(r.model.metaballs[0].center[0], 60.5f);
+        EXPECT_FLOAT_EQ(r.model.metaballs[0].center[1], 30.5f);
     }
 }
 
 TEST(PaperFit, ErrorNeverRisesAndEveryMetaballIsSane) {
     FitInputs in = syntheticInputs(64, 64, {{{30.5f, 30.5f, 0}, 14, 0.05f}, {{20.5f, 25.5f, 0}, 5, 0.1f}}, 0.2f);
     for (FitMethod method : {FitMethod::paper, FitMethod::grid}) {
-    SCOPED_TRACE(toString(method));
-    FitOptions o;
-    o.method = method;
-    o.threshold = 0.21f;
-    o.maxMetaballs = 60;
-    o.tolerance = 1e-9;
-    std::vector<double> mses;
-    o.progress = [&](const FitProgress& p) { mses.push_back(p.mse); };
-    FitResult r = fitMetaballs(in, o);
-    ASSERT_FALSE(mses.empty());
-    for (size_t i = 1; i < mses.size(); ++i) EXPECT_LE(mses[i], mses[i - 1] + 1e-12) << "after metaball " << i;
-    for (const Metaball& b : r.model.metaballs) {
-        EXPECT_GT(b.density, 0);
-        EXPECT_GE(b.radius, 1);
-        EXPECT_LE(b.radius, o.maxRadius);
-    }
-    // The fit's own error tracking agrees with Eq. 2 on the rebuilt image.
-    EXPECT_NEAR(mses.back(), r.error.mse, 1e-7);
+        SCOPED_TRACE(toString(method));
+        FitOptions o;
+        o.method = method;
+        o.threshold = 0.21f;
+        o.maxMetaballs = 60;
+        o.tolerance = 1e-9;
+        std::vector<double> mses;
+        o.progress = [&](const FitProgress& p) { mses.push_back(p.mse); };
+        FitResult r = fitMetaballs(in, o);
+        ASSERT_FALSE(mses.empty());
+        for (size_t i = 1; i < mses.size(); ++i) EXPECT_LE(mses[i], mses[i - 1] + 1e-12) << "after metaball " << i;
+        for (const Metaball& b : r.model.metaballs) {
+            EXPECT_GT(b.density, 0);
+            EXPECT_GE(b.radius, 1);
+            EXPECT_LE(b.radius, o.maxRadius);
+        }
+        // The fit's own error tracking agrees with Eq. 2 on the rebuilt image.
+        EXPECT_NEAR(mses.back(), r.error.mse, 1e-7);
     }
 }
 
@@ -82,29 +83,30 @@ TEST(PaperFit, SecondMetaballUnderAPixelSitsOnTheFirstsNearSurface) {
         std::vector<Metaball> truth;
         float threshold;
     };
-    for (const Case& c : {Case{FitMethod::grid, {{{32.5f, 32.5f, 0}, 20, 0.02f}, {{32.5f, 32.5f, 0}, 3, 0.15f}}, 0.12f},
-                          Case{FitMethod::paper, {{{30.5f, 30.5f, 0}, 12, 0.04f}, {{24.5f, 34.5f, 0}, 6, 0.05f}}, 0.11f}}) {
-    SCOPED_TRACE(toString(c.method));
-    FitInputs in = syntheticInputs(64, 64, c.truth, 0.1f);
-    FitOptions o;
-    o.method = c.method;
-    o.threshold = c.threshold;
-    o.maxMetaballs = 40;
-    o.tolerance = 1e-9;
-    o.baseHeight = 2.0f;
-    o.verticalScale = 0.5f;
-    FitResult r = fitMetaballs(in, o);
-    const auto& balls = r.model.metaballs;
-    ASSERT_GE(balls.size(), 2u);
-    EXPECT_EQ(balls[0].center[2], 2.0f);  // the first on the base plane
-    int stacked = 0;
-    for (size_t k = 1; k < balls.size(); ++k) {
-        std::span<const Metaball> before(balls.data(), k);
-        float expected = nearestSurfaceHeight(before, balls[k].center[0], balls[k].center[1], 2.0f, 0.5f);
-        EXPECT_FLOAT_EQ(balls[k].center[2], expected) << "metaball " << k;
-        stacked += balls[k].center[2] > 2.0f;
-    }
-    EXPECT_GT(stacked, 0);
+    for (const Case& c :
+         {Case{FitMethod::grid, {{{32.5f, 32.5f, 0}, 20, 0.02f}, {{32.5f, 32.5f, 0}, 3, 0.15f}}, 0.12f},
+          Case{FitMethod::paper, {{{30.5f, 30.5f, 0}, 12, 0.04f}, {{24.5f, 34.5f, 0}, 6, 0.05f}}, 0.11f}}) {
+        SCOPED_TRACE(toString(c.method));
+        FitInputs in = syntheticInputs(64, 64, c.truth, 0.1f);
+        FitOptions o;
+        o.method = c.method;
+        o.threshold = c.threshold;
+        o.maxMetaballs = 40;
+        o.tolerance = 1e-9;
+        o.baseHeight = 2.0f;
+        o.verticalScale = 0.5f;
+        FitResult r = fitMetaballs(in, o);
+        const auto& balls = r.model.metaballs;
+        ASSERT_GE(balls.size(), 2u);
+        EXPECT_EQ(balls[0].center[2], 2.0f);  // the first on the base plane
+        int stacked = 0;
+        for (size_t k = 1; k < balls.size(); ++k) {
+            std::span<const Metaball> before(balls.data(), k);
+            float expected = nearestSurfaceHeight(before, balls[k].center[0], balls[k].center[1], 2.0f, 0.5f);
+            EXPECT_FLOAT_EQ(balls[k].center[2], expected) << "metaball " << k;
+            stacked += balls[k].center[2] > 2.0f;
+        }
+        EXPECT_GT(stacked, 0);
     }
 }
 
@@ -288,7 +290,8 @@ TEST(PaperFit, InitialDensityIsTheImageOverTheBackgroundNotTheResidual) {
         EXPECT_FLOAT_EQ(b.density, float((in.target.pixels[i] - 0.1f) / chordIntegral(0, 1))) << "metaball " << k;
         bool inside = false;
         for (size_t j = 0; j < k; ++j) {
-            const float dx = b.center[0] - r.model.metaballs[j].center[0], dy = b.center[1] - r.model.metaballs[j].center[1];
+            const float dx = b.center[0] - r.model.metaballs[j].center[0],
+                        dy = b.center[1] - r.model.metaballs[j].center[1];
             inside |= dx * dx + dy * dy < r.model.metaballs[j].radius * r.model.metaballs[j].radius;
         }
         overlapping += inside;

@@ -1,10 +1,10 @@
 #include "nephele/fit/refined_fit.h"
 
+#include "nephele/core/synthesis.h"
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
-#include "nephele/core/synthesis.h"
-#include "test_util.h"
 #include "nephele/io/image_io.h"
+#include "test_util.h"
 
 #include <random>
 

@@ -1,10 +1,10 @@
 #include "nephele/core/image.h"
 
+#include "nephele/io/image_io.h"
+#include "nephele/io/png.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 #include "test_util.h"
-#include "nephele/io/image_io.h"
-#include "nephele/io/png.h"
 
 #include <cmath>
 #include <filesystem>

@@ -1,13 +1,13 @@
 #include "nephele/io/netcdf_header.h"
 
+#include "nephele/core/image.h"
+#include "nephele/io/image_io.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
-#include "nephele/core/image.h"
 #include "test_util.h"
-#include "nephele/io/image_io.h"
 
-#include <cstring>
 #include <fmt/format.h>
+#include <cstring>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -124,7 +124,8 @@ TEST(NetcdfHeader, EveryCutInTheHeaderIsFound) {
         for (size_t n = 4; n < f.headerSize; ++n) {
             // Cut off in a field, or a count that the bytes left cannot hold.
             std::string problem = classicNetcdfHeaderProblem(std::span(f.bytes.data(), n));
-            EXPECT_EQ(problem.rfind("corrupt NetCDF header: ", 0), 0u) << "version " << version << ", " << n << " bytes: " << problem;
+            EXPECT_EQ(problem.rfind("corrupt NetCDF header: ", 0), 0u)
+                << "version " << version << ", " << n << " bytes: " << problem;
         }
     }
 }
@@ -132,11 +133,13 @@ TEST(NetcdfHeader, EveryCutInTheHeaderIsFound) {
 TEST(NetcdfHeader, CountsTheFileCannotHoldAreRefused) {
     TempDir dir;
     // Each field, inflated, names what it declares; 2^31 - 1 is the largest count CDF-1 holds.
-    const std::map<std::string, std::string> fields = {
-        {"dims", "dimensions"},          {"gatts", "global attributes"},
-        {"vars", "variables"},           {"name", "characters in a name"},
-        {"ndims", "dimension ids"},      {"vatts", "attributes of a variable"},
-        {"gatt_values", "values of an attribute"}};
+    const std::map<std::string, std::string> fields = {{"dims", "dimensions"},
+                                                       {"gatts", "global attributes"},
+                                                       {"vars", "variables"},
+                                                       {"name", "characters in a name"},
+                                                       {"ndims", "dimension ids"},
+                                                       {"vatts", "attributes of a variable"},
+                                                       {"gatt_values", "values of an attribute"}};
     for (int version : {1, 5}) {
         for (const auto& [field, noun] : fields) {
             SCOPED_TRACE(field);
@@ -160,7 +163,8 @@ TEST(NetcdfHeader, CountsTheFileCannotHoldAreRefused) {
 TEST(NetcdfHeader, WrongTagsAndTypesAreRefused) {
     EXPECT_NE(classicNetcdfHeaderProblem(sampleCdf(1, {{"dim_tag", 0x0B}}).bytes).find("tag 11 (expected 10)"),
               std::string::npos);
-    EXPECT_NE(classicNetcdfHeaderProblem(sampleCdf(1, {{"type", 99}}).bytes).find("unknown type 99"), std::string::npos);
+    EXPECT_NE(classicNetcdfHeaderProblem(sampleCdf(1, {{"type", 99}}).bytes).find("unknown type 99"),
+              std::string::npos);
     // An empty list may carry any tag, as libnetcdf reads it (here a scalar variable).
     EXPECT_EQ(classicNetcdfHeaderProblem(sampleCdf(1, {{"dim_tag", 0x0B}, {"dims", 0}, {"ndims", 0}}).bytes), "");
 }

@@ -1,7 +1,7 @@
 #include "nephele/io/vdb_export.h"
 
-#include "nephele/util/error.h"
 #include "nephele/core/volume.h"
+#include "nephele/util/error.h"
 #include "test_util.h"
 
 #include <cmath>
@@ -14,7 +14,8 @@ namespace {
 
 TEST(VdbExport, ReadBackEqualsTheAnalyticDensity) {
     // (The background does not enter the exported density.)
-    CloudModel m = test::squareModel(40, 0.5f, {{{20, 20, 6}, 8, 0.3f}, {{14, 22, 8}, 5, 0.2f}, {{26, 16, 5}, 6, 0.25f}});
+    CloudModel m =
+        test::squareModel(40, 0.5f, {{{20, 20, 6}, 8, 0.3f}, {{14, 22, 8}, 5, 0.2f}, {{26, 16, 5}, 6, 0.25f}});
     test::TempDir dir;
     VdbExportOptions o;
     o.voxelKm = 0.25f;

@@ -32,7 +32,8 @@ TEST(Atmosphere, TransmittanceTableMatchesNumericalIntegration) {
         if (m < horizon + 0.02f) continue;  // the table blends across the Earth's shadow edge
         const Vec3 tau = opticalDepthToTop(earthAtmosphere(), h, m, 20000);
         const Vec3 t = table.at(h, m);
-        for (int c = 0; c < 3; ++c) EXPECT_NEAR(t[c], std::exp(-tau[c]), 0.01f * std::exp(-tau[c]) + 2e-4f) << h << " " << m;
+        for (int c = 0; c < 3; ++c)
+            EXPECT_NEAR(t[c], std::exp(-tau[c]), 0.01f * std::exp(-tau[c]) + 2e-4f) << h << " " << m;
         ++checked;
     }
     EXPECT_GT(checked, 200);
@@ -42,7 +43,7 @@ TEST(Atmosphere, LowSunIsRedderThanHighSun) {
     const TransmittanceTable& table = earthTransmittance();
     const Vec3 zenith = table.at(0, 1), low = table.at(0, std::sin(5.0f * 3.14159265f / 180));
     EXPECT_GT(low.x / low.z, 3 * zenith.x / zenith.z);  // R/B ratio
-    EXPECT_GT(zenith.z, 0.7f);  // the overhead sun is nearly white
+    EXPECT_GT(zenith.z, 0.7f);                          // the overhead sun is nearly white
 }
 
 TEST(Atmosphere, TheSkyOverheadIsBluerThanTheSunAtTheHorizon) {

@@ -1,7 +1,7 @@
 #include "nephele/render/globe.h"
 
-#include "nephele/util/error.h"
 #include "nephele/core/synthesis.h"
+#include "nephele/util/error.h"
 
 #include <cmath>
 

@@ -2,19 +2,19 @@
 
 #include "nephele/util/error.h"
 
+#include "nephele/core/synthesis.h"
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
-#include "nephele/core/synthesis.h"
-#include "test_util.h"
 #include "nephele/io/image_io.h"
 #include "nephele/render/ground.h"
 #include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
+#include "test_util.h"
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <filesystem>
+#include <numbers>
 
 #include <ImfRgbaFile.h>
 #include <gtest/gtest.h>
@@ -163,12 +163,12 @@ TEST(Render, Eq3To5AloneIsOneOctaveWithoutSkyLightAndAir) {
 }
 
 TEST(Render, OverlappingMetaballsMatchTheBruteForceReference) {
-    CloudModel m = smallModel({{{12, 14, 4}, 7, 0.25f}, {{19, 17, 5}, 6, 0.4f}, {{15, 20, 7}, 4, 0.5f}, {{16, 12, 3}, 9, 0.1f}});
+    CloudModel m =
+        smallModel({{{12, 14, 4}, 7, 0.25f}, {{19, 17, 5}, 6, 0.4f}, {{15, 20, 7}, 4, 0.5f}, {{16, 12, 3}, 9, 0.1f}});
     RenderOptions o = testView(m);
     o.extinction = 1.0f;
     o.sunElevationDeg = 25;
     EXPECT_LT(relativeRms(m, o, {0.3f, 0.3f, 0.3f}), 0.01);
-
 }
 
 TEST(Render, FittedRealPatchMatchesTheBruteForceReference) {
@@ -267,7 +267,8 @@ TEST(Render, SatelliteViewWithOverheadSunResemblesTheSource) {
     for (size_t i = 0; i < in.target.size(); ++i) {
         if (!in.target.valid[i]) continue;
         double a = in.target.pixels[i];
-        double b = 0.2126 * r.radiance.rgb[3 * i] + 0.7152 * r.radiance.rgb[3 * i + 1] + 0.0722 * r.radiance.rgb[3 * i + 2];
+        double b =
+            0.2126 * r.radiance.rgb[3 * i] + 0.7152 * r.radiance.rgb[3 * i + 1] + 0.0722 * r.radiance.rgb[3 * i + 2];
         sa += a, sb += b, saa += a * a, sbb += b * b, sab += a * b, n += 1;
     }
     double corr = (sab - sa * sb / n) / std::sqrt((saa - sa * sa / n) * (sbb - sb * sb / n));
@@ -293,7 +294,8 @@ TEST(Camera, ObliqueViewKeepsTheFieldInFrame) {
     m.width = 720;
     m.height = 480;
     m.pixelSizeKm = 8;
-    Camera c = makeObliqueCamera(FieldExtent{float(m.width * m.pixelSizeKm), float(m.height * m.pixelSizeKm)}, 20, 30, 180, 40, 1280, 720);
+    Camera c = makeObliqueCamera(FieldExtent{float(m.width * m.pixelSizeKm), float(m.height * m.pixelSizeKm)}, 20, 30,
+                                 180, 40, 1280, 720);
     for (Vec3 corner : {Vec3{0, 0, 0}, Vec3{5760, 0, 0}, Vec3{0, 3840, 20}, Vec3{5760, 3840, 20}}) {
         Vec3 q = corner - c.eye;
         float z = dot(q, c.forward);
@@ -301,7 +303,7 @@ TEST(Camera, ObliqueViewKeepsTheFieldInFrame) {
         EXPECT_LE(std::abs(dot(q, c.up) / (z * c.tanHalfFovY)), 1.0f);
     }
     EXPECT_NEAR(std::asin(-c.forward.z) * 180 / kPi, 30, 1.0);  // looking down at 30 degrees
-    EXPECT_GT(c.eye.y, 3840 / 2);                                 // from the south
+    EXPECT_GT(c.eye.y, 3840 / 2);                               // from the south
 }
 
 TEST(Render, WritesPngAndExr) {
@@ -391,7 +393,8 @@ TEST(Shading, OctavesSumTheirTermsAsWrenningeEtAlWriteThem) {
         const Octaves octaves(cosTheta, g, n);
         double expected = 0;
         for (int i = 0; i < n; ++i)
-            expected += std::pow(kOctaveA, i) * phaseHG(cosTheta, g * std::pow(kOctaveC, float(i))) * std::exp(-std::pow(kOctaveB, i) * tau);
+            expected += std::pow(kOctaveA, i) * phaseHG(cosTheta, g * std::pow(kOctaveC, float(i))) *
+                        std::exp(-std::pow(kOctaveB, i) * tau);
         EXPECT_NEAR(octaves.inScattered(std::exp(-tau)), expected, 1e-5 * expected) << n << " octaves";
     }
 }

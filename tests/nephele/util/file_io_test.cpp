@@ -116,13 +116,15 @@ TEST(RefuseOverwrite, NamesBothFilesAndPassesDistinctOnes) {
     };
     const std::string a = dir.file("a.png"), link = dir.file("link.png");
     EXPECT_EQ(message({{a, "image"}}, {{a, "model"}}).rfind("output " + a + " is the input image " + a + ":", 0), 0u);
-    EXPECT_NE(message({{a, "image"}}, {{link, "model"}}).find("output " + link + " is the input image " + a +
-                                                               " (the same file, through a link"),
+    EXPECT_NE(message({{a, "image"}}, {{link, "model"}})
+                  .find("output " + link + " is the input image " + a + " (the same file, through a link"),
               std::string::npos);
     EXPECT_NE(message({}, {{dir.file("m.json"), "model"}, {dir.file("m.json"), "report"}})
                   .find("(report) is also the model " + dir.file("m.json")),
               std::string::npos);
-    EXPECT_EQ(message({{a, "image"}, {"", "mask"}}, {{dir.file("m.json"), "model"}, {"", "report"}, {dir.file("s.png"), "synth"}}), "");
+    EXPECT_EQ(message({{a, "image"}, {"", "mask"}},
+                      {{dir.file("m.json"), "model"}, {"", "report"}, {dir.file("s.png"), "synth"}}),
+              "");
 }
 
 }  // namespace

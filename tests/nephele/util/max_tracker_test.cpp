@@ -19,7 +19,8 @@ TEST(MaxTracker, AgreesWithBruteForceUnderUpdates) {
     }
     MaxTracker t(w, h, v, cand, 8);
     for (int step = 0; step < 300; ++step) {
-        int x0 = int(rng() % w), y0 = int(rng() % h), x1 = std::min(w - 1, x0 + int(rng() % 9)), y1 = std::min(h - 1, y0 + int(rng() % 9));
+        int x0 = int(rng() % w), y0 = int(rng() % h), x1 = std::min(w - 1, x0 + int(rng() % 9)),
+            y1 = std::min(h - 1, y0 + int(rng() % 9));
         for (int y = y0; y <= y1; ++y)
             for (int x = x0; x <= x1; ++x) {
                 v[size_t(y) * w + x] = std::round(u(rng) * 8) / 8;
