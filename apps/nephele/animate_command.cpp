@@ -50,7 +50,7 @@ int runAnimate(AnimateArgs& a) {
         } catch (const Error&) {
             throw UsageError(fmt::format("--sun-path must be LAT0,LON0:LAT1,LON1 in degrees, got '{}'", a.sunPath));
         }
-        if (a.render.view != "globe") throw UsageError("--sun-path goes with --view globe");
+        if (a.render.options.view != View::globe) throw UsageError("--sun-path goes with --view globe");
     }
     if (a.inputs.size() < 2 && !ao.sunPath)
         throw UsageError("give at least two images or models, in time order (or one with --sun-path)");

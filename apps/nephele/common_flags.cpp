@@ -19,10 +19,28 @@ namespace nephele::cli {
 
 namespace {
 
-// name -> enumerator for CLI11's CheckedTransformer (the flag then takes exactly these names).
-std::map<std::string, FitMethod> fitMethodNames() {
-    std::map<std::string, FitMethod> names;
-    for (FitMethod m : kFitMethods) names[toString(m)] = m;
+// A CLI11 transformer from the names of an enum's values to the values: the flag takes exactly
+// these names (not the numbers behind them), and --help and the error list them.
+template <class E>
+CLI::Validator choices(const std::vector<std::pair<std::string, E>>& names) {
+    std::string list;
+    for (const auto& [name, value] : names) list += (list.empty() ? "" : "|") + name;
+    CLI::Validator v(
+        [names, list](std::string& input) -> std::string {
+            for (const auto& [name, value] : names)
+                if (input == name) {
+                    input = std::to_string(static_cast<int>(value));
+                    return {};
+                }
+            return "'" + input + "' is not one of " + list;
+        },
+        list);
+    return v;
+}
+
+std::vector<std::pair<std::string, FitMethod>> fitMethodNames() {
+    std::vector<std::pair<std::string, FitMethod>> names;
+    for (FitMethod m : kFitMethods) names.emplace_back(toString(m), m);
     return names;
 }
 
@@ -35,7 +53,7 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                    "Fitting method: refined (nephele's: exact densities, joint refit, Gauss-Newton), "
                    "paper (the Sect. 3.3 walk of Dobashi et al.), grid (the same greedy fit trying every density "
                    "and radius of the walk), or mp (matching pursuit + NNLS baseline)")
-        ->transform(CLI::CheckedTransformer(fitMethodNames()))
+        ->transform(choices(fitMethodNames()))
         ->default_str(toString(o.method));
     auto* bg = app.add_option("--background", in.background,
                               "Cloud-free image of the same scene (resampled if its size differs) used as Ib");
@@ -81,15 +99,13 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--heights", in.heights,
                    "Metaball heights: base (the base plane, Sect. 3.2) or ir (tops at the cloud-top height of an "
                    "infrared brightness temperature)")
-        ->transform(CLI::CheckedTransformer(
-            std::map<std::string, HeightsMode>{{"base", HeightsMode::base}, {"ir", HeightsMode::ir}}))
+        ->transform(choices<HeightsMode>({{"base", HeightsMode::base}, {"ir", HeightsMode::ir}}))
         ->default_str("base");
     app.add_option("--ir", in.ir,
                    "With --heights ir: brightness temperatures from this file; the image's own values are fitted");
     app.add_option("--bt-units", in.infrared.units,
                    "Units of the brightness temperature when the file does not say: C or K")
-        ->transform(CLI::CheckedTransformer(
-            std::map<std::string, TemperatureUnit>{{"C", TemperatureUnit::celsius}, {"K", TemperatureUnit::kelvin}}));
+        ->transform(choices<TemperatureUnit>({{"C", TemperatureUnit::celsius}, {"K", TemperatureUnit::kelvin}}));
     app.add_option("--surface-temperature", in.infrared.surfaceC,
                    "T_surface in deg C (default: the warmest clear pixels)");
     app.add_option("--lapse-rate", in.infrared.lapseRateKPerKm, "Temperature lapse rate in K per km")
@@ -101,8 +117,8 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--projection", in.projection.kind,
                    "planar (a regional image) or equirectangular (a 2:1 whole-Earth map: longitude left to right "
                    "from --lon-west, latitude 90 to -90 top to bottom; wraps across its edges)")
-        ->transform(CLI::CheckedTransformer(std::map<std::string, MapProjection::Kind>{
-            {"planar", MapProjection::Kind::planar}, {"equirectangular", MapProjection::Kind::equirectangular}}))
+        ->transform(choices<MapProjection::Kind>(
+            {{"planar", MapProjection::Kind::planar}, {"equirectangular", MapProjection::Kind::equirectangular}}))
         ->default_str("planar");
     app.add_option("--lon-west", in.projection.lonWestDeg,
                    "Equirectangular maps: longitude of the left edge, degrees (-180: centred on 0; 0: on 180)")
@@ -144,11 +160,11 @@ Vec3 parseVec3(const std::string& text, const char* flag) {
 
 void addRenderFlags(CLI::App& app, RenderFlags& f) {
     RenderOptions& o = f.options;
-    app.add_option("--view", f.view,
+    app.add_option("--view", o.view,
                    "satellite (straight down, the source image's frame), oblique, or globe (a whole-Earth model "
                    "on the sphere, seen from --eye-latlon at --altitude)")
-        ->check(CLI::IsMember({"satellite", "oblique", "globe"}))
-        ->capture_default_str();
+        ->transform(choices<View>({{"satellite", View::satellite}, {"oblique", View::oblique}, {"globe", View::globe}}))
+        ->default_str("oblique");
     app.add_option("--eye-latlon", f.eyeLatLon,
                    "Globe view: the point under the camera, LAT,LON in degrees (default 15,-60)");
     app.add_option("--altitude", o.globe.altitudeKm,
@@ -211,7 +227,7 @@ RenderOptions toRenderOptions(const RenderFlags& f, const CloudModel& model) {
             throw UsageError(fmt::format("--size must be WxH with 1..16384 each, got '{}'", f.size));
         o.width = w;
         o.height = h;
-    } else if (f.view == "satellite") {
+    } else if (o.view == View::satellite) {
         o.width = o.height = 0;  // the model's own size
     }
     float g = 0;
@@ -219,7 +235,6 @@ RenderOptions toRenderOptions(const RenderFlags& f, const CloudModel& model) {
     if (std::sscanf(f.phase.c_str(), "hg:%f%c", &g, &tail) != 1 || !(g > -1 && g < 1))
         throw UsageError(fmt::format("--phase must be hg:G with -1 < G < 1, got '{}'", f.phase));
     o.g = g;
-    o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
     o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;
     o.globe.atmosphere = o.sunlightThroughAir = !f.noAtmosphere;
     if (!f.eyeLatLon.empty() || !f.sunLatLon.empty()) {

@@ -31,7 +31,7 @@ FitInputSpec toFitInputSpec(const FitFlags& flags, const std::string& image);
 
 // The render flags of DESIGN.md, shared by render and animate.
 struct RenderFlags {
-    std::string view = "oblique", eye, target, size, phase = "hg:0.8", ground;
+    std::string eye, target, size, phase = "hg:0.8", ground;
     std::string eyeLatLon, sunLatLon;
     std::optional<float> voxelKm, fov;
     bool noAtmosphere = false;
