@@ -10,6 +10,9 @@ option(NEPHELE_BUILD_BENCHMARKS "Build the Google Benchmark programs in bench/" 
 option(NEPHELE_BUILD_FUZZERS "Build the fuzz targets with libFuzzer (clang)" OFF)
 # Warnings as errors (the `werror` preset; scripts/run-tests.sh and so CI build with it).
 option(NEPHELE_WERROR "Treat compiler warnings as errors" OFF)
+# The Python module `nephele` (python/, pybind11 from Debian): import it with
+# PYTHONPATH=build/python, or install it with cmake --install. scripts/run-tests.sh turns it on.
+option(NEPHELE_BUILD_PYTHON "Build the Python module nephele (pybind11)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -38,8 +41,15 @@ find_package(OpenEXR CONFIG REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc video photo)
 find_package(tinyxml2 REQUIRED)
 
+if(NEPHELE_BUILD_PYTHON)
+  # The static library goes into a shared Python extension.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 add_subdirectory(src/nephele)
 add_subdirectory(apps/nephele)
+if(NEPHELE_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(NEPHELE_BUILD_TESTS)
   enable_testing()

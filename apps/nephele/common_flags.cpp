@@ -111,36 +111,16 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
 }
 
 const FitOptions& checkedFitOptions(const FitFlags& f) {
-    try {
-        checkDensityStep(f.options);
-    } catch (const Error& e) {
-        throw UsageError(e.what());
-    }
+    checkFitOptions(f.options);
     return f.options;
 }
 
 FitInputSpec toFitInputSpec(const FitFlags& f, const std::string& image) {
     FitInputSpec s = f.input;
     s.image = image;
-    if (!s.ir.empty() && s.heights != HeightsMode::ir) throw UsageError("--ir goes with --heights ir");
-    if (!s.projection.wraps() && s.projection.lonWestDeg != MapProjection{}.lonWestDeg)
-        throw UsageError("--lon-west goes with --projection equirectangular");
-    if (s.projection.wraps() && s.pixelSizeKm)
-        throw UsageError("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
+    checkFitInputSpec(s);
     return s;
 }
-
-namespace {
-
-Vec3 parseVec3(const std::string& text, const char* flag) {
-    float v[3];
-    char tail = 0;
-    if (std::sscanf(text.c_str(), "%f,%f,%f%c", &v[0], &v[1], &v[2], &tail) != 3)
-        throw UsageError(fmt::format("{} must be X,Y,Z in km, got '{}'", flag, text));
-    return {v[0], v[1], v[2]};
-}
-
-}  // namespace
 
 void addRenderFlags(CLI::App& app, RenderFlags& f) {
     RenderOptions& o = f.options;
@@ -200,60 +180,6 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
     app.add_option("--voxel-size", f.voxelKm,
                    "Horizontal spacing of the density lattice in km (default: the pixel size)")
         ->check(CLI::PositiveNumber);
-}
-
-RenderOptions toRenderOptions(const RenderFlags& f, const CloudModel& model) {
-    RenderOptions o = f.options;
-    if (!f.size.empty()) {
-        int w = 0, h = 0;
-        char tail = 0;
-        if (std::sscanf(f.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
-            throw UsageError(fmt::format("--size must be WxH with 1..16384 each, got '{}'", f.size));
-        o.width = w;
-        o.height = h;
-    } else if (f.view == "satellite") {
-        o.width = o.height = 0;  // the model's own size
-    }
-    float g = 0;
-    char tail = 0;
-    if (std::sscanf(f.phase.c_str(), "hg:%f%c", &g, &tail) != 1 || !(g > -1 && g < 1))
-        throw UsageError(fmt::format("--phase must be hg:G with -1 < G < 1, got '{}'", f.phase));
-    o.g = g;
-    o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
-    o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;
-    o.globe.atmosphere = o.sunlightThroughAir = !f.noAtmosphere;
-    if (!f.eyeLatLon.empty() || !f.sunLatLon.empty()) {
-        if (o.view != View::globe) throw UsageError("--eye-latlon and --sun-latlon go with --view globe");
-        try {
-            if (!f.eyeLatLon.empty()) {
-                LatLon e = parseLatLon(f.eyeLatLon, "--eye-latlon");
-                o.globe.eyeLatDeg = e.latDeg;
-                o.globe.eyeLonDeg = e.lonDeg;
-            }
-            if (!f.sunLatLon.empty()) {
-                LatLon s = parseLatLon(f.sunLatLon, "--sun-latlon");
-                o.globe.sunLatDeg = s.latDeg;
-                o.globe.sunLonDeg = s.lonDeg;
-            }
-        } catch (const Error& e) {
-            throw UsageError(e.what());
-        }
-    }
-    if (o.view == View::globe && !model.projection.wraps())
-        throw UsageError("--view globe needs a whole-Earth model (nephele fit MAP --projection equirectangular)");
-    if (o.view == View::globe && !f.eye.empty())
-        throw UsageError("--eye goes with the flat views; the globe view takes --eye-latlon");
-    if (o.view == View::globe && f.size.empty()) o.width = o.height = 1024;
-    if (!f.eye.empty() && o.view != View::globe) {
-        o.view = View::lookAt;
-        o.eye = parseVec3(f.eye, "--eye");
-        o.target = f.target.empty() ? Vec3{float(model.width * model.pixelSizeKm / 2),
-                                           float(model.height * model.pixelSizeKm / 2), 0.0f}
-                                    : parseVec3(f.target, "--target");
-        if (length(o.target - o.eye) <= 0) throw UsageError("--eye and --target must differ");
-    }
-    if (f.voxelKm) o.volume.voxelKm = *f.voxelKm;
-    return o;
 }
 
 RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {

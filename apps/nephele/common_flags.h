@@ -30,16 +30,11 @@ const FitOptions& checkedFitOptions(const FitFlags& flags);
 FitInputSpec toFitInputSpec(const FitFlags& flags, const std::string& image);
 
 // The render flags of DESIGN.md, shared by render and animate.
-struct RenderFlags {
-    std::string view = "oblique", eye, target, size, phase = "hg:0.8", ground;
-    std::string eyeLatLon, sunLatLon;
-    std::optional<float> voxelKm, fov;
-    bool noAtmosphere = false;
-    RenderOptions options;
+// The request in words (render_options.h, checked there by toRenderOptions) and the ground.
+struct RenderFlags : RenderRequest {
+    std::string ground;
 };
 void addRenderFlags(CLI::App& app, RenderFlags& flags);
-// Validated options (throws UsageError); the look-at target defaults to the model's centre.
-RenderOptions toRenderOptions(const RenderFlags& flags, const CloudModel& model);
 // The ground: --ground FILE, else the model's background (read relative to modelPath).
 RgbImage loadRenderGround(const RenderFlags& flags, const CloudModel& model, const std::string& modelPath);
 

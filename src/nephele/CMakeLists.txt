@@ -39,7 +39,7 @@ add_library(nephele_lib STATIC
   fit/refined_fit.h   fit/refined_fit.cpp
   fit/fit.h           fit/fit.cpp
   # render/: from metaballs to pictures (Eq. 3-5; the globe with its atmosphere).
-  render/render_options.h
+  render/render_options.h render/render_options.cpp
   render/camera.h     render/camera.cpp
   render/shading.h    render/shading.cpp
   render/tonemap.h    render/tonemap.cpp

@@ -237,11 +237,12 @@ namespace {
 
 // The checks renderAnimation makes before any work: a sequence of one frame and one projection,
 // and no output that is one of its inputs.
+// writes: the frames go to files (renderAnimation), whose names are checked against the inputs.
 void checkSequence(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
-                   const std::vector<std::string>& modelPaths, const AnimationOptions& a) {
+                   const std::vector<std::string>& modelPaths, const AnimationOptions& a, bool writes) {
     if (models.empty() || (models.size() < 2 && !a.sunPath))
         throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
-    {
+    if (writes) {
         std::vector<FileRole> reads{{a.flow == "auto" ? "" : a.flow, "flow file"}};
         for (size_t i = 0; i < models.size(); ++i) {
             if (i < names.size()) reads.push_back({fileOfImageName(names[i]), "input"});
@@ -269,8 +270,9 @@ void checkSequence(const std::vector<CloudModel>& models, const std::vector<std:
 }
 
 // Sect. 4.1-4.2, interval by interval: the flow (curves or optical flow) and the match.
+// background(i): Ib of models[i] (for the optical flow between the synthesized images).
 std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
-                                    const std::vector<std::string>& modelPaths, const AnimationOptions& a,
+                                    const std::function<Image(size_t)>& background, const AnimationOptions& a,
                                     AnimationReport& report) {
     const int W = models.front().width, H = models.front().height;
     std::vector<FlowCurve> curves;
@@ -290,8 +292,8 @@ std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const
         if (a.flow == "auto") {
             // Optical flow between the synthesized images (Eq. 6): no overlays, same for images and models.
             Image sa = makeImage(W, H), sb = makeImage(W, H);
-            sa.pixels = synthesize(models[i], loadBackground(models[i], modelPaths[i]).pixels);
-            sb.pixels = synthesize(models[i + 1], loadBackground(models[i + 1], modelPaths[i + 1]).pixels);
+            sa.pixels = synthesize(models[i], background(i).pixels);
+            sb.pixels = synthesize(models[i + 1], background(i + 1).pixels);
             flow = opticalFlow(sa, sb, models[i].projection.wraps());
         } else {
             flow.curves = curves;
@@ -323,6 +325,24 @@ RenderOptions sequenceRenderOptions(const std::vector<CloudModel>& models, const
     return ro;
 }
 
+// Frame f of the sequence: its model (interpolated along its interval) and, with a moving sun,
+// its sun; rendered with ro, the sequence's options.
+RenderResult renderFrame(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
+                         const RgbImage& ground, RenderOptions ro, const AnimationOptions& a, int f) {
+    const int total = frameCount(int(models.size()), a.framesPerInterval);
+    CloudModel frameModel = models.front();
+    if (models.size() > 1) {
+        FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+        frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
+    }
+    if (a.sunPath) {
+        const double s = total > 1 ? double(f) / double(total - 1) : 0.0;
+        ro.globe.sunLatDeg = a.sunPath->first.latDeg + s * (a.sunPath->second.latDeg - a.sunPath->first.latDeg);
+        ro.globe.sunLonDeg = a.sunPath->first.lonDeg + s * (a.sunPath->second.lonDeg - a.sunPath->first.lonDeg);
+    }
+    return renderModel(frameModel, ground, ro);
+}
+
 // Renders frames firstFrame..lastFrame (keeping complete ones unless force) and measures the
 // frame-to-frame change.
 void renderFrames(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals, const RgbImage& ground,
@@ -344,17 +364,7 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
             if (a.progress) a.progress(f - first + 1, last - first + 1);
             continue;
         }
-        CloudModel frameModel = models.front();
-        if (models.size() > 1) {
-            FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
-            frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
-        }
-        if (a.sunPath) {
-            const double s = total > 1 ? double(f) / double(total - 1) : 0.0;
-            ro.globe.sunLatDeg = a.sunPath->first.latDeg + s * (a.sunPath->second.latDeg - a.sunPath->first.latDeg);
-            ro.globe.sunLonDeg = a.sunPath->first.lonDeg + s * (a.sunPath->second.lonDeg - a.sunPath->first.lonDeg);
-        }
-        RenderResult r = renderModel(frameModel, ground, ro);
+        RenderResult r = renderFrame(models, intervals, ground, ro, a, f);
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
         writePngRgb(frameFile, r.radiance.width, r.radiance.height, rgb);
         if (!previous.empty()) {
@@ -407,13 +417,39 @@ void writeAnimationJson(const std::vector<std::string>& names, size_t models, co
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& a) {
-    checkSequence(models, names, modelPaths, a);
+    checkSequence(models, names, modelPaths, a, true);
     AnimationReport report;
-    const std::vector<Interval> intervals = planIntervals(models, names, modelPaths, a, report);
+    const std::vector<Interval> intervals = planIntervals(
+        models, names, [&](size_t i) { return loadBackground(models[i], modelPaths[i]); }, a, report);
     renderFrames(models, intervals, ground, sequenceRenderOptions(models, a), a, report);
     if (!a.video.empty()) writeVideo(a.outDir, report.firstFrame, a.fps, a.video);
     writeAnimationJson(names, models.size(), a, report);
     return report;
+}
+
+AnimationFrames::AnimationFrames(std::vector<CloudModel> models, std::vector<std::string> names,
+                                 std::vector<Image> backgrounds, RgbImage ground, const AnimationOptions& options)
+    : models_(std::move(models)), ground_(std::move(ground)), options_(options) {
+    if (names.size() != models_.size() || backgrounds.size() != models_.size())
+        throw Error("an animation needs one name and one background for each model");
+    checkSequence(models_, names, {}, options_, false);
+    intervals_ = planIntervals(
+        models_, names, [&](size_t i) { return backgrounds[i]; }, options_, report_);
+    render_ = sequenceRenderOptions(models_, options_);
+    const int total = frameCount(int(models_.size()), options_.framesPerInterval);
+    first_ = options_.firstFrame;
+    last_ = options_.lastFrame < 0 ? total - 1 : options_.lastFrame;
+    if (first_ < 0 || last_ < first_ || last_ >= total)
+        throw Error(fmt::format("frame range {}:{} is outside 0:{}", first_, last_, total - 1));
+    report_.firstFrame = first_;
+    report_.lastFrame = last_;
+    report_.totalFrames = total;
+}
+
+RenderResult AnimationFrames::render(int frame) const {
+    if (frame < first_ || frame > last_)
+        throw Error(fmt::format("frame {} is outside the range {}:{}", frame, first_, last_));
+    return renderFrame(models_, intervals_, ground_, render_, options_, frame);
 }
 
 int frameCount(int models, int framesPerInterval) {

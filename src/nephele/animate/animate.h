@@ -109,6 +109,32 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& options);
 
+// An animation's frames one at a time, in memory (the Python module's nephele.animate): the
+// checks, flow, matching, one camera, extinction and lattice of renderAnimation, and the same
+// frames, without files. names[i] labels models[i] in messages and gives its time stamp;
+// backgrounds[i] is its Ib (for the optical flow, options.flow "auto"). options.outDir, force,
+// video and progress are not used. Throws Error as renderAnimation does.
+class AnimationFrames {
+public:
+    AnimationFrames(std::vector<CloudModel> models, std::vector<std::string> names, std::vector<Image> backgrounds,
+                    RgbImage ground, const AnimationOptions& options);
+    int firstFrame() const { return first_; }
+    int lastFrame() const { return last_; }
+    // The interval reports and frame range (no timings or frame changes).
+    const AnimationReport& report() const { return report_; }
+    // Frame `frame` (firstFrame..lastFrame), linear radiance.
+    RenderResult render(int frame) const;
+
+private:
+    std::vector<CloudModel> models_;  // intervals_ point into it: never resized
+    RgbImage ground_;
+    AnimationOptions options_;
+    std::vector<Interval> intervals_;
+    RenderOptions render_;
+    AnimationReport report_;
+    int first_ = 0, last_ = 0;
+};
+
 // Frames of a sequence of n models with framesPerInterval frames each: (n - 1) * N + 1; one
 // model (a moving sun only): N.
 int frameCount(int models, int framesPerInterval);

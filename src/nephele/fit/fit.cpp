@@ -62,22 +62,76 @@ void checkDensityStep(const FitOptions& options) {
             w, least * kMaxDensitySteps / w, least * kMaxDensitySteps, kMaxDensitySteps, std::ceil(least * 1e7) / 1e7));
 }
 
+namespace {
+
+void checkRange(double v, double lo, double hi, const char* flag) {
+    if (!(v >= lo && v <= hi)) throw UsageError(fmt::format("{} must be in [{:g}, {:g}], got {:g}", flag, lo, hi, v));
+}
+void checkPositive(double v, const char* flag) {
+    if (!(v > 0) || !std::isfinite(v)) throw UsageError(fmt::format("{} must be a positive number, got {:g}", flag, v));
+}
+void checkNonNegative(double v, const char* flag) {
+    if (!(v >= 0) || !std::isfinite(v)) throw UsageError(fmt::format("{} must be >= 0, got {:g}", flag, v));
+}
+
+}  // namespace
+
+void checkFitOptions(const FitOptions& o) {
+    if (o.backgroundValue) checkRange(*o.backgroundValue, 0, 1, "--background-value");
+    if (o.threshold) checkRange(*o.threshold, 0, 1, "--threshold");
+    checkPositive(o.tolerance, "--tolerance");
+    checkNonNegative(o.maxMetaballs, "--max-metaballs");
+    checkRange(o.maxRadius, 1, 4096, "--max-radius");
+    if (o.densityStep) checkPositive(*o.densityStep, "--density-step");
+    if (o.baseHeight) checkNonNegative(*o.baseHeight, "--base-height");
+    if (o.verticalScale) checkPositive(*o.verticalScale, "--vertical-scale");
+    try {
+        checkDensityStep(o);
+    } catch (const Error& e) {
+        throw UsageError(e.what());
+    }
+}
+
+void checkFitInputSpec(const FitInputSpec& s) {
+    if (!s.ir.empty() && s.heights != HeightsMode::ir) throw UsageError("--ir goes with --heights ir");
+    if (!s.projection.wraps() && s.projection.lonWestDeg != MapProjection{}.lonWestDeg)
+        throw UsageError("--lon-west goes with --projection equirectangular");
+    if (s.projection.wraps() && s.pixelSizeKm)
+        throw UsageError("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
+    if (s.pixelSizeKm) checkPositive(*s.pixelSizeKm, "--pixel-size");
+    checkPositive(double(s.load.maxPixels), "--max-pixels");
+    checkRange(s.infrared.lapseRateKPerKm, 1, 20, "--lapse-rate");
+    checkRange(s.infrared.tropopauseKm, 1, 30, "--tropopause-km");
+    checkRange(s.projection.lonWestDeg, -360, 360, "--lon-west");
+}
+
 FitInputs loadFitInputs(const FitInputSpec& spec) {
+    std::optional<PhysicalBand> band;
+    if (spec.heights == HeightsMode::ir) band = loadPhysicalBand(spec.ir.empty() ? spec.image : spec.ir, spec.load);
+    Image target;
+    if (!(spec.heights == HeightsMode::ir && spec.ir.empty())) target = loadImage(spec.image, spec.load);
+    std::optional<Image> mask;
+    if (!spec.mask.empty()) mask = loadImage(spec.mask, spec.load);
+    return fitInputsFromImages(std::move(target), std::move(band), std::move(mask), spec);
+}
+
+FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperatureBand, std::optional<Image> mask,
+                              const FitInputSpec& spec) {
     FitInputs in;
     in.imageName = spec.image;
     std::optional<Image> temperatures;
     GeoInfo irGeo;
+    const std::string& irName = spec.ir.empty() ? spec.image : spec.ir;
     if (spec.heights == HeightsMode::ir) {
-        const std::string& irPath = spec.ir.empty() ? spec.image : spec.ir;
-        PhysicalBand band = loadPhysicalBand(irPath, spec.load);
-        irGeo = band.geo;
-        temperatures = brightnessTemperatureC(band, irPath, spec.infrared);
+        if (!temperatureBand) throw Error(fmt::format("{}: no brightness temperatures given", irName));
+        irGeo = temperatureBand->geo;
+        temperatures = brightnessTemperatureC(*temperatureBand, irName, spec.infrared);
     }
     if (spec.heights == HeightsMode::ir && spec.ir.empty()) {
         in.target = intensityFromTemperature(*temperatures, spec.infrared);
         in.target.geo = irGeo;  // the image is the IR band itself
     } else {
-        in.target = loadImage(spec.image, spec.load);
+        in.target = std::move(target);
     }
     if (temperatures) {
         if (temperatures->width != in.target.width || temperatures->height != in.target.height)
@@ -86,9 +140,9 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
         in.surfaceTemperatureC = surfaceTemperatureC(*temperatures, spec.infrared);
         in.cloudTopsKm = cloudTopHeightsKm(*temperatures, in.surfaceTemperatureC, spec.infrared);
     }
-    if (!spec.mask.empty()) {
+    if (mask) {
         in.maskName = spec.mask;
-        applyMask(in.target, loadImage(spec.mask, spec.load), spec.mask);
+        applyMask(in.target, *mask, spec.mask);
     }
     if (!spec.background.empty()) {
         in.backgroundName = spec.background;
@@ -346,12 +400,7 @@ void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std:
 }
 
 void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutputPaths& paths) {
-    if (inputs.background) {
-        std::string bgPath = backgroundFileFor(paths.model);
-        writePng16(bgPath, *inputs.background);
-        result.model.synthesis.backgroundImage = fs::path(bgPath).filename().string();
-    }
-    writeModel(paths.model, result.model);
+    writeModelFiles(paths.model, result.model, inputs.background);
     if (!paths.report.empty()) writeFileAtomic(paths.report, fitReport(result, inputs).dump(2) + "\n");
     if (!paths.synth.empty()) {
         Image synth = makeImage(inputs.target.width, inputs.target.height);

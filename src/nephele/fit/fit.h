@@ -53,8 +53,20 @@ struct FitInputs {
     MapProjection projection;          // equirectangular maps wrap across their edges
 };
 
+// Throws UsageError for flags that do not go together (--ir without --heights ir, --lon-west
+// without --projection equirectangular, --pixel-size with it) or a value out of its range.
+void checkFitInputSpec(const FitInputSpec& spec);
+
 // Loads and checks the image, mask and background. Throws Error naming the file.
 FitInputs loadFitInputs(const FitInputSpec& spec);
+// What loadFitInputs does once the files are read, for images already in memory (the Python
+// module's arrays): target is the image (ignored with ir heights and no spec.ir: the intensities
+// then come from temperatureBand by the infrared rule), temperatureBand the brightness
+// temperatures (needed with ir heights), mask the --mask image (non-zero = ignored; named
+// spec.mask in messages). spec's background file, pixel size and projection apply as in
+// loadFitInputs; spec.image and spec.ir name the images in messages and the model.
+FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperatureBand, std::optional<Image> mask,
+                              const FitInputSpec& spec);
 
 struct FitResult {
     CloudModel model;

@@ -53,5 +53,9 @@ double minDensityStep(const FitOptions& options);
 // Throws Error naming --density-step when it is not finite and positive, or smaller than
 // minDensityStep (with the paper or grid method).
 void checkDensityStep(const FitOptions& options);
+// The checks of every fit option (the ranges `nephele fit --help` states, then checkDensityStep),
+// for callers that do not parse the command line (the Python module). Throws UsageError
+// naming the flag: "--threshold must be in [0, 1], got 2".
+void checkFitOptions(const FitOptions& options);
 
 }  // namespace nephele

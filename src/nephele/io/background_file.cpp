@@ -1,5 +1,7 @@
 #include "nephele/io/background_file.h"
 
+#include "nephele/io/png.h"
+
 #include "nephele/io/image_io.h"
 #include "nephele/util/error.h"
 
@@ -29,6 +31,15 @@ Image loadBackground(const CloudModel& model, const std::string& modelPath) {
 std::string backgroundFileFor(const std::string& modelPath) {
     std::filesystem::path p(modelPath);
     return (p.parent_path() / (p.stem().string() + ".background.png")).string();
+}
+
+void writeModelFiles(const std::string& modelPath, CloudModel& model, const std::optional<Image>& background) {
+    if (background) {
+        const std::string bgPath = backgroundFileFor(modelPath);
+        writePng16(bgPath, *background);
+        model.synthesis.backgroundImage = std::filesystem::path(bgPath).filename().string();
+    }
+    writeModel(modelPath, model);
 }
 
 }  // namespace nephele

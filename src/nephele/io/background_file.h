@@ -5,6 +5,7 @@
 #include "nephele/core/image.h"
 #include "nephele/core/model.h"
 
+#include <optional>
 #include <string>
 
 namespace nephele {
@@ -18,5 +19,10 @@ std::string backgroundImagePath(const CloudModel& model, const std::string& mode
 // Where a fit writes the background image of a model written to modelPath: beside it, as
 // NAME.background.png for NAME.json.
 std::string backgroundFileFor(const std::string& modelPath);
+
+// Writes the model file and, when background is given, that image beside it (backgroundFileFor,
+// a 16-bit PNG), naming it in the model's synthesis.backgroundImage; each file atomically.
+// Throws Error naming the file.
+void writeModelFiles(const std::string& modelPath, CloudModel& model, const std::optional<Image>& background);
 
 }  // namespace nephele

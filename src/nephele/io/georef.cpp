@@ -20,6 +20,49 @@ constexpr double kPi = std::numbers::pi;
 
 }  // namespace
 
+GeoInfo geoFromDegreeSpacing(double sxDeg, double syDeg, double centreLatDeg, const std::string& what) {
+    GeoInfo geo;
+    double kmPerDeg = kPi / 180.0 * kEarthRadiusKm;
+    double dx = sxDeg * kmPerDeg * std::cos(centreLatDeg * kPi / 180.0), dy = syDeg * kmPerDeg;
+    geo.pixelSizeKm = 0.5 * (dx + dy);
+    geo.source =
+        fmt::format("{}: {:.6g} deg/px at latitude {:.2f} ({:.3f} x {:.3f} km)", what, sxDeg, centreLatDeg, dx, dy);
+    return geo;
+}
+
+GeoInfo geoFromLinearSpacing(double sx, double sy, double metresPerUnit, const std::string& what) {
+    GeoInfo geo;
+    double dx = sx * metresPerUnit / 1000.0, dy = sy * metresPerUnit / 1000.0;
+    geo.pixelSizeKm = 0.5 * (dx + dy);
+    geo.source = fmt::format("{}: {:.3f} x {:.3f} km", what, dx, dy);
+    return geo;
+}
+
+GeoInfo geoFromLatLonGrids(std::span<const double> lat, std::span<const double> lon, int width, int height,
+                           const std::string& what) {
+    GeoInfo geo;
+    if (width <= 0 || height <= 0 || lat.size() != size_t(width) * size_t(height) || lon.size() != lat.size())
+        return geo;
+    // Median spacing between neighbouring pixels with finite coordinates.
+    std::vector<double> dx, dy;
+    auto ok = [&](size_t i) { return std::isfinite(lat[i]) && std::isfinite(lon[i]) && std::abs(lat[i]) <= 90; };
+    for (int y = 0; y + 1 < height; y += std::max(1, height / 64))
+        for (int x = 0; x + 1 < width; x += std::max(1, width / 64)) {
+            size_t i = size_t(y) * width + x, r = i + 1, d = i + width;
+            if (ok(i) && ok(r)) dx.push_back(greatCircleKm({lat[i], lon[i]}, {lat[r], lon[r]}));
+            if (ok(i) && ok(d)) dy.push_back(greatCircleKm({lat[i], lon[i]}, {lat[d], lon[d]}));
+        }
+    if (dx.empty() || dy.empty()) return geo;
+    auto median = [](std::vector<double>& v) {
+        std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+        return v[v.size() / 2];
+    };
+    double mx = median(dx), my = median(dy);
+    geo.pixelSizeKm = 0.5 * (mx + my);
+    geo.source = fmt::format("{}: median spacing {:.3f} x {:.3f} km", what, mx, my);
+    return geo;
+}
+
 GeoInfo geoFromTransform(GDALDataset& ds) {
     GeoInfo geo;
     double gt[6];
@@ -35,23 +78,14 @@ GeoInfo geoFromTransform(GDALDataset& ds) {
     if (srs->IsGeographic()) {
         // Degrees to km on the sphere, at the image centre's latitude.
         double lat = gt[3] + gt[5] * ds.GetRasterYSize() / 2.0 + gt[4] * ds.GetRasterXSize() / 2.0;
-        double kmPerDeg = kPi / 180.0 * kEarthRadiusKm;
-        double dx = sx * kmPerDeg * std::cos(lat * kPi / 180.0), dy = sy * kmPerDeg;
-        geo.pixelSizeKm = 0.5 * (dx + dy);
-        geo.source =
-            fmt::format("{} geotransform: {:.6g} deg/px at latitude {:.2f} ({:.3f} x {:.3f} km)", crs, sx, lat, dx, dy);
-    } else if (srs->IsProjected()) {
-        double metres = srs->GetLinearUnits();
-        double dx = sx * metres / 1000.0, dy = sy * metres / 1000.0;
-        geo.pixelSizeKm = 0.5 * (dx + dy);
-        geo.source = fmt::format("{} geotransform: {:.3f} x {:.3f} km", crs, dx, dy);
+        return geoFromDegreeSpacing(sx, sy, lat, crs + " geotransform");
     }
+    if (srs->IsProjected()) return geoFromLinearSpacing(sx, sy, srs->GetLinearUnits(), crs + " geotransform");
     return geo;
 }
 
 GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int height) {
-    GeoInfo geo;
-    if (gdalName.rfind("NETCDF:", 0) != 0) return geo;
+    if (gdalName.rfind("NETCDF:", 0) != 0) return {};
     std::string file = fileOfImageName(gdalName);
     auto readVar = [&](const char* var) -> std::vector<double> {
         std::string name = fmt::format("NETCDF:\"{}\":{}", file, var);
@@ -68,26 +102,11 @@ GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int heigh
     for (auto [latName, lonName] : {std::pair{"latitude", "longitude"}, std::pair{"lat", "lon"}}) {
         std::vector<double> lat = readVar(latName), lon = readVar(lonName);
         if (lat.empty() || lon.empty()) continue;
-        // Median spacing between neighbouring pixels with finite coordinates.
-        std::vector<double> dx, dy;
-        auto ok = [&](size_t i) { return std::isfinite(lat[i]) && std::isfinite(lon[i]) && std::abs(lat[i]) <= 90; };
-        for (int y = 0; y + 1 < height; y += std::max(1, height / 64))
-            for (int x = 0; x + 1 < width; x += std::max(1, width / 64)) {
-                size_t i = size_t(y) * width + x, r = i + 1, d = i + width;
-                if (ok(i) && ok(r)) dx.push_back(greatCircleKm({lat[i], lon[i]}, {lat[r], lon[r]}));
-                if (ok(i) && ok(d)) dy.push_back(greatCircleKm({lat[i], lon[i]}, {lat[d], lon[d]}));
-            }
-        if (dx.empty() || dy.empty()) continue;
-        auto median = [](std::vector<double>& v) {
-            std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-            return v[v.size() / 2];
-        };
-        double mx = median(dx), my = median(dy);
-        geo.pixelSizeKm = 0.5 * (mx + my);
-        geo.source = fmt::format("NetCDF variables {}/{}: median spacing {:.3f} x {:.3f} km", latName, lonName, mx, my);
-        return geo;
+        GeoInfo geo =
+            geoFromLatLonGrids(lat, lon, width, height, fmt::format("NetCDF variables {}/{}", latName, lonName));
+        if (geo.pixelSizeKm) return geo;
     }
-    return geo;
+    return {};
 }
 
 }  // namespace nephele

@@ -73,7 +73,8 @@ BandSet pickBands(GDALDataset& ds, const std::string& name) {
 
 Image resampleImage(const Image& src, int w, int h);
 
-Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& options) {
+// georef: look for the file's georeferencing (none for rasters made in memory).
+Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& options, bool georef = true) {
     const int srcW = ds.GetRasterXSize(), srcH = ds.GetRasterYSize();
     if (ds.GetRasterCount() == 0) {
         char** sub = ds.GetMetadata("SUBDATASETS");
@@ -195,8 +196,10 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
     for (size_t i = 0; i < n; ++i)
         if (!std::isfinite(img.pixels[i])) img.valid[i] = 0, img.pixels[i] = 0;
 
-    img.geo = geoFromTransform(ds);
-    if (!img.geo.pixelSizeKm) img.geo = geoFromLatLonVariables(name, srcW, srcH);
+    if (georef) {
+        img.geo = geoFromTransform(ds);
+        if (!img.geo.pixelSizeKm) img.geo = geoFromLatLonVariables(name, srcW, srcH);
+    }
     if (options.resampleTo) {
         auto [rw, rh] = *options.resampleTo;
         if (rw <= 0 || rh <= 0 || int64_t(rw) * rh > options.maxPixels)
@@ -315,6 +318,50 @@ Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& nam
     } unlink{vsiName};
     DatasetPtr ds = openDataset(vsiName, name);
     return loadDataset(*ds, name, options);
+}
+
+Image loadImageFromRaster(const RasterView& raster, const std::string& name, const LoadOptions& options) {
+    if (raster.width <= 0 || raster.height <= 0)
+        throw fileError(name, fmt::format("image is {}x{} pixels", raster.width, raster.height));
+    if (int64_t(raster.width) * raster.height > options.maxPixels)
+        throw fileError(name, fmt::format("image is {}x{} pixels ({:.1f} Mpx), over the limit of {:.1f} Mpx; "
+                                          "raise it with --max-pixels",
+                                          raster.width, raster.height, double(raster.width) * raster.height / 1e6,
+                                          options.maxPixels / 1e6));
+    registerGdal();
+    GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
+    if (!mem) throw Error("GDAL has no MEM driver");
+    GDALDataType type = GDT_Float64;
+    switch (raster.type) {
+        case SampleType::u8:
+            type = GDT_Byte;
+            break;
+        case SampleType::u16:
+            type = GDT_UInt16;
+            break;
+        case SampleType::i16:
+            type = GDT_Int16;
+            break;
+        case SampleType::u32:
+            type = GDT_UInt32;
+            break;
+        case SampleType::i32:
+            type = GDT_Int32;
+            break;
+        case SampleType::f32:
+            type = GDT_Float32;
+            break;
+        case SampleType::f64:
+            type = GDT_Float64;
+            break;
+    }
+    ErrorCapture errors;
+    DatasetPtr ds(mem->Create("", raster.width, raster.height, 1, type, nullptr));
+    if (!ds) throw Error("cannot create a GDAL in-memory dataset: " + errors.message());
+    if (ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, raster.width, raster.height, const_cast<void*>(raster.data),
+                                       raster.width, raster.height, type, 0, 0, nullptr) != CE_None)
+        throw fileError(name, "cannot read pixels: " + errors.message());
+    return loadDataset(*ds, name, options, false);
 }
 
 std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options) {

@@ -32,6 +32,18 @@ Image loadImage(const std::string& path, const LoadOptions& options = {});
 // The same from bytes in memory; name is used in messages and for the format hint.
 Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& name, const LoadOptions& options = {});
 
+// A one-band raster in memory, row-major and packed (the Python module's arrays).
+enum class SampleType { u8, u16, i16, u32, i32, f32, f64 };
+struct RasterView {
+    int width = 0, height = 0;
+    SampleType type = SampleType::f64;
+    const void* data = nullptr;  // width * height samples of type
+};
+// Reads raster by the rules loadImage applies to a file of the same sample type (8- and 16-bit
+// integers v / 255, v / 65535, (v + 32768) / 65535; other types mapped linearly from their
+// valid range; NaN and Inf masked), through the same code. No georeferencing. name is used in
+// messages. Throws Error naming it.
+Image loadImageFromRaster(const RasterView& raster, const std::string& name, const LoadOptions& options = {});
 // The red, green and blue channels of an image under the same rules (palette entries'
 // colours; grey replicated; 8-bit v/255, 16-bit v/65535; float data mapped as loadImage does).
 // Used for colour ground textures. Throws Error naming the file.

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "nephele/core/image.h"
+#include "nephele/core/model.h"
 #include "nephele/core/volume.h"
 #include "nephele/render/camera.h"
 #include "nephele/util/vec3.h"
@@ -11,6 +12,7 @@
 #include <cstdint>
 #include <numbers>
 #include <optional>
+#include <string>
 
 namespace nephele {
 
@@ -71,5 +73,19 @@ struct RenderResult {
     Camera camera;
     RenderStats stats;
 };
+
+// A render as `nephele render` and the Python module ask for it, partly in words: the view
+// ("satellite", "oblique" or "globe"), --eye and --target "X,Y,Z" in km, --size "WxH",
+// --phase "hg:G", --eye-latlon and --sun-latlon "LAT,LON"; the rest in options.
+struct RenderRequest {
+    std::string view = "oblique", eye, target, size, phase = "hg:0.8";
+    std::string eyeLatLon, sunLatLon;
+    std::optional<float> voxelKm, fov;
+    bool noAtmosphere = false;
+    RenderOptions options;
+};
+// The checked options (throws UsageError naming the flag for a value out of its range, a bad
+// word, or flags that do not go together); the look-at target defaults to the model's centre.
+RenderOptions toRenderOptions(const RenderRequest& request, const CloudModel& model);
 
 }  // namespace nephele

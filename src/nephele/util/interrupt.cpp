@@ -23,6 +23,10 @@ void installInterruptHandler() {
 
 bool interrupted() { return gInterrupted != 0; }
 
+void requestInterrupt() { gInterrupted = 1; }
+
+void clearInterrupt() { gInterrupted = 0; }
+
 void checkInterrupt() {
     if (gInterrupted) throw Interrupted{};
 }
