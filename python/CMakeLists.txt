@@ -1,0 +1,23 @@
+# The Python module `nephele`: the library bound with pybind11 (Debian's pybind11-dev 2.10).
+# Debian's Python: configure with -DPython_EXECUTABLE=/usr/bin/python3 where another python3
+# comes first on PATH (pyenv); pybind11 2.10 then finds that interpreter's headers.
+set(PYBIND11_FINDPYTHON ON)
+find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
+find_package(pybind11 CONFIG REQUIRED)
+pybind11_add_module(nephele_python MODULE nephele_module.cpp)
+set_target_properties(nephele_python PROPERTIES OUTPUT_NAME nephele
+                      LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+target_link_libraries(nephele_python PRIVATE nephele_lib nephele_warnings)
+target_compile_definitions(nephele_python PRIVATE NEPHELE_VERSION="${PROJECT_VERSION}")
+# cmake --install puts it in the interpreter's site-packages (or NEPHELE_PYTHON_INSTALL_DIR).
+set(NEPHELE_PYTHON_INSTALL_DIR "${Python_SITEARCH}" CACHE PATH "Where cmake --install puts the Python module")
+install(TARGETS nephele_python LIBRARY DESTINATION ${NEPHELE_PYTHON_INSTALL_DIR})
+
+if(NEPHELE_BUILD_TESTS)
+  # pytest over the module (tests/python); its exit status 5 (no test collected) fails too.
+  add_test(NAME python COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                               ${PROJECT_SOURCE_DIR}/tests/python)
+  set_tests_properties(python PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;NEPHELE_CLI=$<TARGET_FILE:nephele>;NEPHELE_ROOT=${PROJECT_SOURCE_DIR}"
+    TIMEOUT 300)
+endif()

@@ -1,0 +1,365 @@
+"""Tests of the Python module (python/, docs/python.md): run by ctest as `python`, with
+PYTHONPATH=build/python, NEPHELE_CLI (the nephele program) and NEPHELE_ROOT (the source tree)."""
+import json
+import os
+import re
+import shutil
+import signal
+import struct
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import nephele
+
+ROOT = Path(os.environ.get("NEPHELE_ROOT", Path(__file__).resolve().parents[2]))
+CLI = os.environ.get("NEPHELE_CLI", str(ROOT / "build/apps/nephele/nephele"))
+NC = ROOT / "tests/data/real/goes16_abi_ir_bt_latlon_20200918_1950Z.nc"
+TIF = ROOT / "tests/data/real/harold_himawari8_ahi_wv_20200405_0000Z.tif"
+BAD = ROOT / "tests/data/bad"
+
+
+def write_png(path, grey):
+    """An 8-bit grey PNG of a uint8 array (the CLI's input for the byte-for-byte comparisons)."""
+    h, w = grey.shape
+    raw = b"".join(b"\0" + grey[y].tobytes() for y in range(h))
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0))
+    png += chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
+    Path(path).write_bytes(png)
+
+
+def clouds(w=64, h=48, seed=3):
+    """A uint8 field of soft blobs over a dark background, holding 0 and 255."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:h, 0:w] + 0.5
+    f = np.zeros((h, w))
+    for _ in range(6):
+        cx, cy, r = rng.uniform(0, w), rng.uniform(0, h), rng.uniform(3, 10)
+        f += np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2 * r * r))
+    v = np.clip(40 + 215 * f / f.max(), 0, 255).astype(np.uint8)
+    v[0, 0] = 0
+    return v
+
+
+def cli(*args, check=True):
+    r = subprocess.run([CLI, *map(str, args)], capture_output=True, text=True)
+    if check and r.returncode != 0:
+        raise AssertionError(f"nephele {' '.join(map(str, args))}: {r.returncode}\n{r.stderr}")
+    return r
+
+
+FIT = dict(pixel_size_km=4, max_metaballs=120)
+FIT_FLAGS = ["--pixel-size", "4", "--max-metaballs", "120", "-q"]
+
+
+# --- results equal the CLI's byte for byte ---------------------------------------------------
+
+
+def test_fit_and_render_equal_the_cli_byte_for_byte(tmp_path):
+    img = clouds()
+    png = tmp_path / "a.png"
+    write_png(png, img)
+    cli("fit", png, "-o", tmp_path / "cli.json", *FIT_FLAGS)
+    m = nephele.fit(img, name=str(png), **FIT)
+    m.to_json(str(tmp_path / "py.json"))
+    assert (tmp_path / "py.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
+    # The render, as linear EXR, of the model in memory and of the CLI's model file.
+    cli("render", tmp_path / "cli.json", "-o", tmp_path / "cli.exr", "--size", "80x45", "--sun-azimuth", "200", "-q")
+    rad = m.render(size=(80, 45), sun_azimuth=200, output=str(tmp_path / "py.exr"))
+    assert rad.shape == (45, 80, 3) and rad.dtype == np.float32 and np.isfinite(rad).all()
+    assert (tmp_path / "py.exr").read_bytes() == (tmp_path / "cli.exr").read_bytes()
+    # The same from the file the CLI wrote, through nephele.load.
+    rad2 = nephele.load(str(tmp_path / "cli.json")).render(size="80x45", sun_azimuth=200)
+    assert np.array_equal(rad, rad2)
+
+
+def test_dataarray_from_the_bundled_netcdf_equals_the_cli(tmp_path):
+    xr = pytest.importorskip("xarray")
+    pytest.importorskip("netCDF4")
+    name = f'NETCDF:"{NC}":Infrared'
+    cli("fit", name, "-o", tmp_path / "cli.json", "--max-metaballs", "150", "--report", tmp_path / "r.json", "-q")
+    ds = xr.open_dataset(NC)
+    da = ds.Infrared.assign_coords(latitude=ds.latitude, longitude=ds.longitude)
+    # GDAL's netCDF driver reads this file bottom-up (its rows of a variable without 1-D
+    # coordinates last to first: GDAL_NETCDF_BOTTOMUP): the same pixels in the same order here.
+    da = da.isel(dim_0=slice(None, None, -1))
+    m = nephele.fit(da, max_metaballs=150, name=name)
+    m.to_json(str(tmp_path / "py.json"))
+    assert (tmp_path / "py.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert m.pixel_size_km == report["pixel_size_km"]
+    assert m.report["mse"] == report["mse"] and m.report["metaballs"] == 150
+
+
+# --- arrays in any dtype, stride and order ---------------------------------------------------
+
+
+def test_any_dtype_stride_and_order_give_the_same_model():
+    v = clouds()
+    ref = nephele.fit(v, **FIT).metaballs.tobytes()
+    big = np.zeros((2 * v.shape[0], 2 * v.shape[1]), np.float64)
+    big[::2, ::2] = v
+    variants = {
+        "uint16 v*257": v.astype(np.uint16) * 257,
+        "int16": (v.astype(np.int32) * 257 - 32768).astype(np.int16),
+        "float32": v.astype(np.float32),
+        "float64": v.astype(np.float64),
+        "int32": v.astype(np.int32),
+        "int64": v.astype(np.int64),
+        "big-endian float64": v.astype(">f8"),
+        "Fortran order": np.asfortranarray(v.astype(np.float32)),
+        "strided view": big[::2, ::2],
+        "reversed twice": v[::-1, ::-1][::-1, ::-1],
+        "list of lists": v.tolist(),
+    }
+    for label, a in variants.items():
+        assert nephele.fit(a, **FIT).metaballs.tobytes() == ref, label
+
+
+def test_nan_masking_equals_the_mask_flag(tmp_path):
+    v = clouds()
+    masked = np.zeros(v.shape, bool)
+    masked[20:30, 5:25] = True
+    masked[0, 0] = False  # keep the 0 (and so the float data's range) valid
+    png, mask_png = tmp_path / "a.png", tmp_path / "m.png"
+    write_png(png, v)
+    write_png(mask_png, masked.astype(np.uint8) * 255)
+    cli("fit", png, "-o", tmp_path / "cli.json", "--mask", mask_png, *FIT_FLAGS)
+    f = v.astype(np.float64)
+    f[masked] = np.nan
+    nephele.fit(f, name=str(png), **FIT).to_json(str(tmp_path / "nan.json"))
+    nephele.fit(v, mask=masked, name=str(png), **FIT).to_json(str(tmp_path / "mask.json"))
+    cli_bytes = (tmp_path / "cli.json").read_bytes()
+    assert (tmp_path / "nan.json").read_bytes() == cli_bytes
+    assert (tmp_path / "mask.json").read_bytes() == cli_bytes
+
+
+# --- DataArray coordinates -------------------------------------------------------------------
+
+
+def test_dataarray_latlon_coordinates_give_the_geotiff_pixel_size(tmp_path):
+    xr = pytest.importorskip("xarray")
+    if not shutil.which("gdalinfo"):
+        pytest.skip("gdalinfo (gdal-bin) not installed")
+    info = json.loads(subprocess.run(["gdalinfo", "-json", str(TIF)], capture_output=True, text=True).stdout)
+    x0, sx, _, y0, _, sy = info["geoTransform"]
+    w, h = info["size"]
+    cli("fit", TIF, "-o", tmp_path / "t.json", "--max-metaballs", "0", "--report", tmp_path / "r.json", "-q")
+    expected = json.loads((tmp_path / "r.json").read_text())["pixel_size_km"]
+    lon = x0 + (np.arange(w) + 0.5) * sx
+    lat = y0 + (np.arange(h) + 0.5) * sy
+    da = xr.DataArray(np.zeros((h, w), np.float32), dims=("lat", "lon"), coords={"lat": lat, "lon": lon})
+    m = nephele.fit(da, max_metaballs=0)
+    assert m.pixel_size_km == pytest.approx(expected, rel=1e-9)
+    assert m.report["pixel_size_source"].startswith("DataArray coordinates lat/lon")
+    # The same array as (lon, lat) is transposed to rows of latitude.
+    assert nephele.fit(da.transpose("lon", "lat"), max_metaballs=0).width == w
+    # Projected x/y in metres and in km.
+    da2 = xr.DataArray(np.zeros((10, 20)), dims=("y", "x"), coords={"y": np.arange(10) * -2000.0, "x": np.arange(20) * 2000.0})
+    assert nephele.fit(da2, max_metaballs=0).pixel_size_km == pytest.approx(2.0)
+    da2.x.attrs["units"] = "km"
+    da2 = da2.assign_coords(x=np.arange(20) * 3.0, y=np.arange(10) * 3.0)
+    da2.x.attrs["units"] = "km"
+    assert nephele.fit(da2, max_metaballs=0).pixel_size_km == pytest.approx(3.0)
+
+
+def test_a_global_latlon_grid_is_an_equirectangular_map():
+    xr = pytest.importorskip("xarray")
+    h, w = 45, 90
+    lat = 90 - (np.arange(h) + 0.5) * 4
+    lon = -180 + (np.arange(w) + 0.5) * 4
+    da = xr.DataArray(clouds(w, h).astype(np.float32), dims=("lat", "lon"), coords={"lat": lat, "lon": lon})
+    m = nephele.fit(da, max_metaballs=20)
+    assert m.projection == "equirectangular"
+    assert m.pixel_size_km == pytest.approx(2 * np.pi * 6371 / w)
+    with pytest.raises(ValueError, match="must run from 90 N at the top"):
+        nephele.fit(da.isel(lat=slice(None, None, -1)), max_metaballs=20)
+
+
+# --- errors carry the catalogue's messages ---------------------------------------------------
+
+
+def catalogue(name):
+    for line in (ROOT / "tests/bad/catalogue.txt").read_text().splitlines():
+        fields = [f.strip() for f in line.split(" | ")]
+        if fields[0] == name:
+            return fields[2]
+    raise KeyError(name)
+
+
+def test_errors_carry_the_catalogue_messages(tmp_path):
+    def expect(exc, case, call):
+        with pytest.raises(exc) as e:
+            call()
+        assert re.search(catalogue(case), str(e.value)), (case, str(e.value))
+
+    expect(OSError, "image_missing", lambda: nephele.fit(str(BAD / "missing.png")))
+    expect(ValueError, "image_text", lambda: nephele.fit(str(BAD / "text_named.png")))
+    expect(ValueError, "image_all_nan", lambda: nephele.fit(str(BAD / "all_nan.tif")))
+    expect(ValueError, "model_wrong_version", lambda: nephele.load(str(BAD / "model_wrong_version.json")))
+    expect(ValueError, "model_negative_radius", lambda: nephele.load(str(BAD / "model_negative_radius.json")))
+    expect(OSError, "model_missing", lambda: nephele.load(str(BAD / "nothing.json")))
+    v = clouds(720, 480)
+    expect(ValueError, "image_equirect_not_2to1",
+           lambda: nephele.fit(v, projection="equirectangular", name="irma_goes13_ir_20170907_1215Z.png"))
+    expect(ValueError, "fit_density_step_tiny", lambda: nephele.fit(v, method="paper", density_step=1e-8))
+    expect(OSError, "output_no_folder", lambda: nephele.fit(clouds(), **FIT).to_json("/nonexistent/m.json"))
+    # The overwrite guard (issue 21): an output that is the input image is refused.
+    png = tmp_path / "a.png"
+    write_png(png, clouds())
+    m = nephele.fit(str(png), **FIT)
+    expect(ValueError, "overwrite_fit_model", lambda: m.to_json(str(png)))
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    loaded_path = tmp_path / "m.json"
+    m.to_json(str(loaded_path))
+    (tmp_path / "m_link.vdb").symlink_to("m.json")
+    expect(ValueError, "overwrite_export_symlink", lambda: nephele.load(str(loaded_path)).export_vdb(str(tmp_path / "m_link.vdb")))
+    # Option checks name the flag, as the CLI does.
+    with pytest.raises(ValueError, match="--threshold must be in"):
+        nephele.fit(clouds(), threshold=1.5)
+    with pytest.raises(ValueError, match="unknown fit method 'nope'"):
+        nephele.fit(clouds(), method="nope")
+    with pytest.raises(ValueError, match="--phase must be hg:G"):
+        m.render(phase="hg:2")
+    with pytest.raises(ValueError, match="2-D array"):
+        nephele.fit(np.zeros((2, 2, 2)))
+
+
+# --- the model -------------------------------------------------------------------------------
+
+
+def test_model_metaballs_synthesis_files_and_export(tmp_path):
+    m = nephele.fit(clouds(), **FIT)
+    balls = m.metaballs
+    assert balls.dtype.names == ("center", "radius", "density") and len(balls) == len(m) == 120
+    assert m.report["metaballs"] == 120 and m.report["method"] == "refined"
+    s = m.synthesize()
+    assert s.shape == (48, 64) and s.dtype == np.float32
+    # Eq. 6 by hand at one pixel: kappa1 Ib + gain sum q F(b, R).
+    bg = m.report["background"]["value"]
+    i, j = 20, 30
+    b2 = (balls["center"][:, 0] - (j + 0.5)) ** 2 + (balls["center"][:, 1] - (i + 0.5)) ** 2
+    e2 = np.clip(1 - b2 / balls["radius"] ** 2, 0, None)
+    F = balls["radius"] * (16 / 945) * e2**2.5 * (35 + 24 * e2)
+    assert s[i, j] == pytest.approx(bg + np.sum(balls["density"] * F), abs=1e-5)
+    # A view: writing the densities changes the model.
+    balls["density"][:] = 0
+    assert np.allclose(m.synthesize(), bg)
+    m2 = nephele.fit(clouds(), **FIT)
+    m2.to_json(str(tmp_path / "m.json"))
+    back = nephele.load(str(tmp_path / "m.json"))
+    assert back.metaballs.tobytes() == m2.metaballs.tobytes() and back.report is None
+    stats = back.export_vdb(str(tmp_path / "m.vdb"))
+    assert stats["active_voxels"] > 0 and (tmp_path / "m.vdb").stat().st_size > 0
+
+
+def test_progress_callback_and_its_exceptions():
+    seen = []
+    img = np.tile(clouds(), (4, 4))
+    nephele.fit(img, pixel_size_km=4, max_metaballs=3000, method="paper", progress=seen.append)
+    assert seen and {"metaballs", "mse", "seconds"} <= set(seen[-1])
+
+    def stop(p):
+        raise RuntimeError("stop here")
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        nephele.fit(img, pixel_size_km=4, max_metaballs=3000, method="paper", progress=stop)
+    assert len(nephele.fit(clouds(), **FIT)) == 120  # and the next call runs
+
+
+def test_animate_yields_frames():
+    a, b = clouds(seed=3), np.roll(clouds(seed=3), 3, axis=1)
+    frames = nephele.animate([a, b], frames_per_interval=3, size=(48, 27), **FIT)
+    assert len(frames) == 4
+    out = list(frames)
+    assert len(out) == 4 and all(f.shape == (27, 48, 3) and f.dtype == np.float32 for f in out)
+    assert not np.array_equal(out[0], out[-1])
+    # The first frame is model A rendered with the sequence's camera: fitted models are accepted too.
+    ma, mb = nephele.fit(a, **FIT), nephele.fit(b, **FIT)
+    again = list(nephele.animate([ma, mb], frames_per_interval=3, size=(48, 27), frames=(0, 0)))
+    assert len(again) == 1 and np.array_equal(again[0], out[0])
+
+
+# --- the GIL, Ctrl-C, reference counting -----------------------------------------------------
+
+
+def test_the_gil_is_released_during_a_fit():
+    img = np.tile(clouds(), (6, 6))
+    count = [0]
+    running = threading.Event()
+    done = threading.Event()
+
+    def spin():
+        running.set()
+        while not done.is_set():
+            count[0] += 1
+
+    t = threading.Thread(target=spin)
+    t.start()
+    running.wait()
+    start = count[0]
+    t0 = time.perf_counter()
+    nephele.fit(img, pixel_size_km=4, max_metaballs=4000, method="paper", threads=1)
+    seconds = time.perf_counter() - t0
+    during = count[0] - start
+    done.set()
+    t.join()
+    # The spinning thread ran all along (hundreds of thousands of steps a second when it has the GIL).
+    assert seconds > 0.05 and during > 10000, (seconds, during)
+
+
+def test_ctrl_c_stops_a_long_fit():
+    script = textwrap.dedent(
+        """
+        import sys, time, numpy as np, nephele
+        img = np.random.default_rng(0).uniform(0, 1, (700, 700))
+        print("started", flush=True)
+        t = time.perf_counter()
+        try:
+            nephele.fit(img, method="paper", max_metaballs=200000, pixel_size_km=2)
+            print("finished", flush=True)
+        except KeyboardInterrupt:
+            print("interrupted after %.2f s" % (time.perf_counter() - t), flush=True)
+        print("next fit:", len(nephele.fit(np.eye(8), max_metaballs=3)), flush=True)
+        """
+    )
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=os.environ.copy())
+    assert p.stdout.readline().strip() == "started"
+    time.sleep(1.0)
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=30)
+    assert "interrupted after" in out and "finished" not in out, out
+    assert "next fit: 3" in out
+    assert time.perf_counter() - sent < 10
+
+
+def rss_mib():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def test_no_leak_over_1000_fit_and_render_calls():
+    img = clouds(16, 12)
+    for _ in range(50):
+        nephele.fit(img, max_metaballs=4).render(size=(16, 9), octaves=1).sum()
+    before = rss_mib()
+    for _ in range(1000):
+        m = nephele.fit(img, max_metaballs=4)
+        m.render(size=(16, 9), octaves=1)
+        m.metaballs
+        m.report
+    after = rss_mib()
+    print(f"RSS {before:.1f} MiB -> {after:.1f} MiB over 1000 fit/render calls")
+    assert after - before < 8, (before, after)
