@@ -23,6 +23,8 @@ packages=(
   clang libclang-rt-14-dev          # fuzzing (libFuzzer) of the readers, scripts/fuzz.sh
   clang-format                      # the formatting check (scripts/check-format.sh, .clang-format)
   libbenchmark-dev                  # benchmarks
+  pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
+  python3-xarray python3-netcdf4    # its DataArray tests and docs/python.md's example (NetCDF through xarray)
 )
 
 missing=()

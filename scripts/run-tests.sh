@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what nephele needs, checks the library's layering (scripts/check-layers.py) and the
-# formatting (scripts/check-format.sh), builds it with its tests and warnings as errors, and
-# runs the whole suite with ctest;
+# formatting (scripts/check-format.sh), builds it with its tests, the Python module and warnings
+# as errors, and runs the whole suite with ctest (the pytest suite of tests/python included);
 # then the same suite built with AddressSanitizer and UndefinedBehaviorSanitizer (the
 # `sanitize` preset); then a short fuzzing run of every reader (scripts/fuzz.sh,
 # NEPHELE_FUZZ_SECONDS each, default 60, seed NEPHELE_FUZZ_SEED, default 1). NEPHELE_SKIP_SANITIZE=1 and NEPHELE_SKIP_FUZZ=1 skip them.
@@ -10,7 +10,10 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 python3 scripts/check-layers.py
 bash scripts/check-format.sh
-bash scripts/build.sh -DNEPHELE_BUILD_TESTS=ON -DNEPHELE_WERROR=ON
+# With the Python module (Debian's python3, not another one first on PATH) and its pytest suite;
+# the sanitize and fuzz presets below leave it off (an extension under ASan needs LD_PRELOAD).
+bash scripts/build.sh -DNEPHELE_BUILD_TESTS=ON -DNEPHELE_WERROR=ON -DNEPHELE_BUILD_PYTHON=ON \
+  -DPython_EXECUTABLE=/usr/bin/python3
 ctest --test-dir build --output-on-failure -j "$(nproc)"
 if [ "${NEPHELE_SKIP_SANITIZE:-0}" != 1 ]; then
   cmake --preset sanitize
