@@ -35,9 +35,9 @@
 #include <vector>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 #include <tbb/global_control.h>
+#include <nlohmann/json.hpp>
 
 namespace py = pybind11;
 using namespace nephele;
@@ -51,9 +51,9 @@ namespace {
 // values and requests are ValueError. The library's messages say which: these are the words
 // its file errors use (util/file_io.cpp, io/image_io.cpp).
 bool isFileProblem(const std::string& m) {
-    for (const char* words : {"file not found", "is a folder", "does not exist", "write failed", "cannot write",
-                              "cannot open", "Permission denied", "not writable", "cannot read pixels",
-                              "file is empty"})
+    for (const char* words :
+         {"file not found", "is a folder", "does not exist", "write failed", "cannot write", "cannot open",
+          "Permission denied", "not writable", "cannot read pixels", "file is empty"})
         if (m.find(words) != std::string::npos) return true;
     return false;
 }
@@ -161,8 +161,8 @@ PackedArray packArray(py::handle obj, const char* what) {
     else if (kind == 'i' && size == 4) type = SampleType::i32, cast = "int32";
     else if (kind == 'f' && size == 4) type = SampleType::f32, cast = "float32";
     else if (kind != 'f' && kind != 'i' && kind != 'u')
-        throw UsageError(
-            fmt::format("{} must hold numbers (integers or floats), got dtype {}", what, py::str(a.dtype()).cast<std::string>()));
+        throw UsageError(fmt::format("{} must hold numbers (integers or floats), got dtype {}", what,
+                                     py::str(a.dtype()).cast<std::string>()));
     PackedArray p;
     p.array = np.attr("ascontiguousarray")(a, np.attr("dtype")(cast));
     p.view = {int(a.shape(1)), int(a.shape(0)), type, p.array.data()};
@@ -198,14 +198,12 @@ std::string attrString(py::handle obj, const char* key) {
 // Metres a unit of x/y coordinates is (CF units; none: metres, as satpy and CF's projection
 // coordinates have them).
 double metresPerUnit(const std::string& units, const std::string& name) {
-    if (units.empty() || units == "m" || units == "metre" || units == "meter" || units == "metres" ||
-        units == "meters")
+    if (units.empty() || units == "m" || units == "metre" || units == "meter" || units == "metres" || units == "meters")
         return 1.0;
-    if (units == "km" || units == "kilometre" || units == "kilometer" || units == "kilometres" ||
-        units == "kilometers")
+    if (units == "km" || units == "kilometre" || units == "kilometer" || units == "kilometres" || units == "kilometers")
         return 1000.0;
-    throw UsageError(fmt::format("{}: coordinate units '{}' are not metres or kilometres: give pixel_size_km", name,
-                                 units));
+    throw UsageError(
+        fmt::format("{}: coordinate units '{}' are not metres or kilometres: give pixel_size_km", name, units));
 }
 
 ArrayInput fromDataArray(py::object da) {
@@ -240,9 +238,9 @@ ArrayInput fromDataArray(py::object da) {
     // x/y: projected coordinates (a linear unit), as a projected GeoTIFF's geotransform.
     if (auto x = along("x", dims[1]), y = along("y", dims[0]); x && y && W > 1 && H > 1) {
         std::string units = attrString(coords["x"], "units");
-        in.geo = geoFromLinearSpacing(spacing(*x), spacing(*y), metresPerUnit(units, in.name),
-                                      units.empty() ? "DataArray coordinates x/y (metres: no units attribute)"
-                                                    : "DataArray coordinates x/y");
+        in.geo = geoFromLinearSpacing(
+            spacing(*x), spacing(*y), metresPerUnit(units, in.name),
+            units.empty() ? "DataArray coordinates x/y (metres: no units attribute)" : "DataArray coordinates x/y");
         return in;
     }
     for (auto [latName, lonName] : {std::pair{"lat", "lon"}, std::pair{"latitude", "longitude"}}) {
@@ -254,14 +252,14 @@ ArrayInput fromDataArray(py::object da) {
             in.geo = geoFromDegreeSpacing(sx, sy, 0.5 * (lat->front() + lat->back()),
                                           fmt::format("DataArray coordinates {}/{}", latName, lonName));
             // A whole-Earth grid: 2:1, 360 degrees of longitude and 180 of latitude.
-            const bool global = std::abs(W - 2 * H) <= 1 && std::abs(sx * W - 360) < 0.5 * sx &&
-                                std::abs(sy * H - 180) < 0.5 * sy;
+            const bool global =
+                std::abs(W - 2 * H) <= 1 && std::abs(sx * W - 360) < 0.5 * sx && std::abs(sy * H - 180) < 0.5 * sy;
             if (global) {
                 if (lat->front() < lat->back())
-                    throw UsageError(fmt::format(
-                        "{}: a whole-Earth latitude/longitude grid must run from 90 N at the top; flip it "
-                        "(da.isel({}=slice(None, None, -1)))",
-                        in.name, latName));
+                    throw UsageError(
+                        fmt::format("{}: a whole-Earth latitude/longitude grid must run from 90 N at the top; flip it "
+                                    "(da.isel({}=slice(None, None, -1)))",
+                                    in.name, latName));
                 MapProjection p;
                 p.kind = MapProjection::Kind::equirectangular;
                 p.lonWestDeg = std::min(lon->front(), lon->back()) - 0.5 * sx;
@@ -368,7 +366,8 @@ RenderRequest renderRequest(const py::kwargs& kw) {
                 auto wh = value.cast<std::vector<long long>>();
                 r.size = wh.size() == 2 ? fmt::format("{}x{}", wh[0], wh[1]) : joined(value, "x");
             }
-        } else if (k == "phase") r.phase = py::isinstance<py::str>(value) ? str(value) : fmt::format("hg:{:.17g}", value.cast<double>());
+        } else if (k == "phase")
+            r.phase = py::isinstance<py::str>(value) ? str(value) : fmt::format("hg:{:.17g}", value.cast<double>());
         else if (k == "eye_latlon") r.eyeLatLon = joined(value, ",");
         else if (k == "sun_latlon") r.sunLatLon = joined(value, ",");
         else if (k == "voxel_size") r.voxelKm = value.cast<float>();
@@ -426,7 +425,8 @@ std::unique_ptr<Model> runFit(FitCall& c) {
         else throw UsageError(fmt::format("--bt-units must be C or K, got '{}'", *c.btUnits));
     }
     // The image: a file name (as `nephele fit IMAGE`), a DataArray or an array.
-    const bool imageIsPath = py::isinstance<py::str>(c.image) || py::isinstance(c.image, py::module_::import("pathlib").attr("PurePath"));
+    const bool imageIsPath =
+        py::isinstance<py::str>(c.image) || py::isinstance(c.image, py::module_::import("pathlib").attr("PurePath"));
     ArrayInput in;
     if (imageIsPath) {
         in.name = py::str(c.image).cast<std::string>();
@@ -483,8 +483,10 @@ std::unique_ptr<Model> runFit(FitCall& c) {
             for (size_t i = 0; i < mi.size(); ++i) mi.pixels[i] = v.data()[i] != 0 ? 1.0f : 0.0f;
             mask = std::move(mi);
         }
-        inputsRead = runLong([&] { return fitInputsFromImages(std::move(target), std::move(band), std::move(mask), c.spec); });
-        inputs = {{maskIsPath ? c.spec.mask : "", "mask"}, {irIsPath ? c.spec.ir : "", "infrared image (ir)"},
+        inputsRead =
+            runLong([&] { return fitInputsFromImages(std::move(target), std::move(band), std::move(mask), c.spec); });
+        inputs = {{maskIsPath ? c.spec.mask : "", "mask"},
+                  {irIsPath ? c.spec.ir : "", "infrared image (ir)"},
                   {c.spec.background, "background"}};
     }
     c.options.progress = throttled<FitProgress>(c.progress, [](const FitProgress& p) {
@@ -552,8 +554,8 @@ PYBIND11_MODULE(nephele, m) {
             [](py::object self) {
                 Model& s = self.cast<Model&>();
                 // A view of the model's own metaballs (no copy), kept alive by the model.
-                return py::array(metaballDtype(), {py::ssize_t(s.model.metaballs.size())}, {py::ssize_t(sizeof(Metaball))},
-                                 s.model.metaballs.data(), self);
+                return py::array(metaballDtype(), {py::ssize_t(s.model.metaballs.size())},
+                                 {py::ssize_t(sizeof(Metaball))}, s.model.metaballs.data(), self);
             },
             "The metaballs as a structured array (center[3], radius, density; float32), a view of the model's "
             "own: writing to it changes the model.")
@@ -563,8 +565,8 @@ PYBIND11_MODULE(nephele, m) {
         .def("__len__", [](const Model& s) { return s.model.metaballs.size(); })
         .def("__repr__",
              [](const Model& s) {
-                 return fmt::format("<nephele.Model {}x{} px, {} metaballs, {:g} km/px>", s.model.width,
-                                    s.model.height, s.model.metaballs.size(), s.model.pixelSizeKm);
+                 return fmt::format("<nephele.Model {}x{} px, {} metaballs, {:g} km/px>", s.model.width, s.model.height,
+                                    s.model.metaballs.size(), s.model.pixelSizeKm);
              })
         .def(
             "synthesize",
@@ -632,7 +634,8 @@ PYBIND11_MODULE(nephele, m) {
                 refuseOverwrite(s.reads(), {{path, "volume"}});
                 VdbExportOptions o;
                 if (voxelSize) {
-                    if (!(*voxelSize > 0)) throw UsageError(fmt::format("--voxel-size must be a positive number, got {:g}", *voxelSize));
+                    if (!(*voxelSize > 0))
+                        throw UsageError(fmt::format("--voxel-size must be a positive number, got {:g}", *voxelSize));
                     o.voxelKm = *voxelSize;
                 }
                 VdbExportStats st = runLong([&] { return exportVdb(s.model, path, o); });
@@ -678,8 +681,7 @@ PYBIND11_MODULE(nephele, m) {
             c.spec.pixelSizeKm = pixelSizeKm;
             c.options.method = parseFitMethod(method);
             if (background) c.spec.background = *background;
-            if (background && backgroundValue)
-                throw UsageError("--background-value excludes --background");
+            if (background && backgroundValue) throw UsageError("--background-value excludes --background");
             c.options.backgroundValue = backgroundValue;
             c.options.threshold = threshold;
             c.options.tolerance = tolerance;
@@ -690,7 +692,8 @@ PYBIND11_MODULE(nephele, m) {
             c.options.verticalScale = verticalScale;
             c.spec.load.maxPixels = maxPixels;
             if (heights == "ir") c.spec.heights = HeightsMode::ir;
-            else if (heights != "base") throw UsageError(fmt::format("--heights must be base or ir, got '{}'", heights));
+            else if (heights != "base")
+                throw UsageError(fmt::format("--heights must be base or ir, got '{}'", heights));
             c.btUnits = btUnits;
             c.spec.infrared.surfaceC = surfaceTemperature;
             c.spec.infrared.lapseRateKPerKm = lapseRate;
@@ -729,15 +732,31 @@ is called at most ten times a second with metaballs, mse and seconds.)");
 
     m.def(
         "animate",
-        [](py::sequence items, const std::string& flow, float flowInfluence, float matchDistance,
-           int framesPerInterval, py::object frames, std::string ground, int threads, double memoryBudget,
-           py::object progress, const py::kwargs& kw) {
+        [](py::sequence items, const std::string& flow, float flowInfluence, float matchDistance, int framesPerInterval,
+           py::object frames, std::string ground, int threads, double memoryBudget, py::object progress,
+           const py::kwargs& kw) {
             // Fit keywords go to fit (for arrays); the rest are render flags.
             py::kwargs fitKw, renderKw;
-            static const std::vector<std::string> fitKeys{
-                "mask", "pixel_size_km", "method", "background", "background_value", "threshold", "tolerance",
-                "max_metaballs", "max_radius", "density_step", "base_height", "vertical_scale", "max_pixels",
-                "heights", "bt_units", "surface_temperature", "lapse_rate", "tropopause_km", "projection", "lon_west"};
+            static const std::vector<std::string> fitKeys{"mask",
+                                                          "pixel_size_km",
+                                                          "method",
+                                                          "background",
+                                                          "background_value",
+                                                          "threshold",
+                                                          "tolerance",
+                                                          "max_metaballs",
+                                                          "max_radius",
+                                                          "density_step",
+                                                          "base_height",
+                                                          "vertical_scale",
+                                                          "max_pixels",
+                                                          "heights",
+                                                          "bt_units",
+                                                          "surface_temperature",
+                                                          "lapse_rate",
+                                                          "tropopause_km",
+                                                          "projection",
+                                                          "lon_west"};
             for (auto [k, v] : kw) {
                 std::string key = py::str(k).cast<std::string>();
                 if (std::find(fitKeys.begin(), fitKeys.end(), key) != fitKeys.end()) fitKw[k] = v;
@@ -758,18 +777,21 @@ is called at most ten times a second with metaballs, mse and seconds.)");
                 }
                 const Model& s = obj.cast<const Model&>();
                 models.push_back(s.model);
-                names.push_back(!s.path.empty() ? s.path : py::isinstance<py::str>(item) ? item.cast<std::string>()
-                                                                                         : fmt::format("input {}", i));
+                names.push_back(!s.path.empty()                 ? s.path
+                                : py::isinstance<py::str>(item) ? item.cast<std::string>()
+                                                                : fmt::format("input {}", i));
                 backgrounds.push_back(s.backgroundImage());
                 ++i;
             }
-            if (models.empty()) throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
+            if (models.empty())
+                throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
             RenderRequest request = renderRequest(renderKw);
             AnimationOptions ao;
             ao.flow = flow;
             ao.influence = flowInfluence;
             ao.matchDistance = matchDistance;
-            if (framesPerInterval < 1) throw UsageError(fmt::format("--frames-per-interval must be >= 1, got {}", framesPerInterval));
+            if (framesPerInterval < 1)
+                throw UsageError(fmt::format("--frames-per-interval must be >= 1, got {}", framesPerInterval));
             ao.framesPerInterval = framesPerInterval;
             if (!frames.is_none()) {
                 auto ab = frames.cast<std::pair<int, int>>();
