@@ -9,8 +9,11 @@ set_target_properties(nephele_python PROPERTIES OUTPUT_NAME nephele
                       LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
 target_link_libraries(nephele_python PRIVATE nephele_lib nephele_warnings)
 target_compile_definitions(nephele_python PRIVATE NEPHELE_VERSION="${PROJECT_VERSION}")
-# cmake --install puts it in the interpreter's site-packages (or NEPHELE_PYTHON_INSTALL_DIR).
-set(NEPHELE_PYTHON_INSTALL_DIR "${Python_SITEARCH}" CACHE PATH "Where cmake --install puts the Python module")
+# cmake --install puts it under the prefix where that interpreter looks (Debian's
+# /usr/local/lib/python3.11/dist-packages for the default prefix), or NEPHELE_PYTHON_INSTALL_DIR.
+set(NEPHELE_PYTHON_INSTALL_DIR
+    "lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages"
+    CACHE PATH "Where cmake --install puts the Python module (relative: under CMAKE_INSTALL_PREFIX)")
 install(TARGETS nephele_python LIBRARY DESTINATION ${NEPHELE_PYTHON_INSTALL_DIR})
 
 if(NEPHELE_BUILD_TESTS)

@@ -453,13 +453,13 @@ std::unique_ptr<Model> runFit(FitCall& c) {
 
     std::vector<FileRole> inputs;
     FitInputs inputsRead;
-    if (imageIsPath && c.ir.is_none() && c.mask.is_none()) {
+    if (imageIsPath && (c.ir.is_none() || irIsPath) && (c.mask.is_none() || maskIsPath)) {
         c.spec.image = in.name;
         if (c.name) throw UsageError("name goes with an array image; a file is named by its path");
         inputsRead = runLong([&] { return loadFitInputs(c.spec); });
         inputs = fitInputFiles(c.spec);
     } else {
-        if (imageIsPath) throw UsageError("a file image goes with mask and ir files; give arrays with arrays");
+        if (imageIsPath) throw UsageError("a file image goes with mask and ir files, not arrays");
         // Arrays: the same reader rules through memory, then what loadFitInputs does after reading.
         std::optional<PhysicalBand> band;
         Image target;
@@ -733,7 +733,7 @@ is called at most ten times a second with metaballs, mse and seconds.)");
     m.def(
         "animate",
         [](py::sequence items, const std::string& flow, float flowInfluence, float matchDistance, int framesPerInterval,
-           py::object frames, std::string ground, int threads, double memoryBudget, py::object progress,
+           py::object frames, std::string ground, int threads, double memoryBudget,
            const py::kwargs& kw) {
             // Fit keywords go to fit (for arrays); the rest are render flags.
             py::kwargs fitKw, renderKw;
@@ -808,7 +808,6 @@ is called at most ten times a second with metaballs, mse and seconds.)");
                                                          std::move(g), ao);
             });
             FrameIterator it{af, af->firstFrame(), threads, memoryBudget};
-            (void)progress;
             return it;
         },
         py::arg("models_or_arrays"), py::kw_only(), py::arg("flow") = "auto",
@@ -816,7 +815,7 @@ is called at most ten times a second with metaballs, mse and seconds.)");
         py::arg("match_distance") = AnimationOptions{}.matchDistance,
         py::arg("frames_per_interval") = AnimationOptions{}.framesPerInterval, py::arg("frames") = py::none(),
         py::arg("ground") = "", py::arg("threads") = 0,
-        py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB), py::arg("progress") = py::none(),
+        py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB),
         R"(The frames of an animation (nephele animate, Sect. 4) through a sequence of Models, model
 files or arrays (fitted with the fit keywords given), one float32 (height, width, 3) linear
 radiance array at a time. flow: FILE.json, FILE.svg or "auto" (optical flow); frames=(A, B)

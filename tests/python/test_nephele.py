@@ -140,9 +140,11 @@ def test_nan_masking_equals_the_mask_flag(tmp_path):
     f[masked] = np.nan
     nephele.fit(f, name=str(png), **FIT).to_json(str(tmp_path / "nan.json"))
     nephele.fit(v, mask=masked, name=str(png), **FIT).to_json(str(tmp_path / "mask.json"))
+    nephele.fit(str(png), mask=str(mask_png), **FIT).to_json(str(tmp_path / "files.json"))
     cli_bytes = (tmp_path / "cli.json").read_bytes()
     assert (tmp_path / "nan.json").read_bytes() == cli_bytes
     assert (tmp_path / "mask.json").read_bytes() == cli_bytes
+    assert (tmp_path / "files.json").read_bytes() == cli_bytes
 
 
 # --- DataArray coordinates -------------------------------------------------------------------
