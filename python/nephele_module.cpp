@@ -733,8 +733,7 @@ is called at most ten times a second with metaballs, mse and seconds.)");
     m.def(
         "animate",
         [](py::sequence items, const std::string& flow, float flowInfluence, float matchDistance, int framesPerInterval,
-           py::object frames, std::string ground, int threads, double memoryBudget,
-           const py::kwargs& kw) {
+           py::object frames, std::string ground, int threads, double memoryBudget, const py::kwargs& kw) {
             // Fit keywords go to fit (for arrays); the rest are render flags.
             py::kwargs fitKw, renderKw;
             static const std::vector<std::string> fitKeys{"mask",
