@@ -18,7 +18,67 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
+// One NetCDF variable beside gdalName's, as GDAL's classic raster API reads it; empty when the
+// file has none of that size.
+std::vector<double> readNetcdfVariable(const std::string& gdalName, const char* var, int width, int height) {
+    if (gdalName.rfind("NETCDF:", 0) != 0) return {};
+    std::string name = fmt::format("NETCDF:\"{}\":{}", fileOfImageName(gdalName), var);
+    gdal::ErrorCapture quiet;
+    gdal::DatasetPtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+    if (!ds || ds->GetRasterXSize() != width || ds->GetRasterYSize() != height || ds->GetRasterCount() < 1) return {};
+    std::vector<double> v(size_t(width) * size_t(height));
+    if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, width, height, v.data(), width, height, GDT_Float64, 0, 0) !=
+        CE_None)
+        return {};
+    return v;
+}
+
+// The median finite latitude of each row of a NetCDF latitude variable (GDAL's row order);
+// empty when there is none or a row has no finite latitude.
+std::vector<double> netcdfRowLatitudes(const std::string& gdalName, int width, int height) {
+    std::vector<double> lat;
+    for (const char* var : {"latitude", "lat"})
+        if (lat = readNetcdfVariable(gdalName, var, width, height); !lat.empty()) break;
+    if (lat.empty()) return {};
+    std::vector<double> rows(size_t(height), 0.0), row;
+    for (int y = 0; y < height; ++y) {
+        row.clear();
+        for (int x = 0; x < width; ++x) {
+            double v = lat[size_t(y) * size_t(width) + size_t(x)];
+            if (std::isfinite(v) && std::abs(v) <= 90) row.push_back(v);
+        }
+        if (row.empty()) return {};
+        std::nth_element(row.begin(), row.begin() + ptrdiff_t(row.size() / 2), row.end());
+        rows[size_t(y)] = row[row.size() / 2];
+    }
+    return rows;
+}
+
 }  // namespace
+
+bool netcdfRowsSouthUp(const std::string& gdalName, int width, int height) {
+    std::vector<double> rows = netcdfRowLatitudes(gdalName, width, height);
+    return rows.size() > 1 && rows.front() < rows.back();
+}
+
+std::vector<double> imageRowLatitudes(const std::string& gdalName) {
+    gdal::registerGdal();
+    gdal::ErrorCapture quiet;
+    gdal::DatasetPtr ds(GDALDataset::Open(gdalName.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+    if (!ds) return {};
+    const int width = ds->GetRasterXSize(), height = ds->GetRasterYSize();
+    double gt[6];
+    const OGRSpatialReference* srs = ds->GetSpatialRef();
+    if (ds->GetGeoTransform(gt) == CE_None && srs && srs->IsGeographic() && !(gt[1] == 1 && gt[5] == 1)) {
+        std::vector<double> rows(size_t(height), 0.0);
+        for (int y = 0; y < height; ++y)
+            rows[size_t(y)] = std::clamp(gt[3] + gt[5] * (y + 0.5) + gt[4] * width / 2.0, -90.0, 90.0);
+        return rows;
+    }
+    std::vector<double> rows = netcdfRowLatitudes(gdalName, width, height);
+    if (rows.size() > 1 && rows.front() < rows.back()) std::reverse(rows.begin(), rows.end());  // as read
+    return rows;
+}
 
 GeoInfo geoFromTransform(GDALDataset& ds) {
     GeoInfo geo;

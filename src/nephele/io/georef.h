@@ -5,6 +5,7 @@
 #include "nephele/core/image.h"
 
 #include <string>
+#include <vector>
 
 class GDALDataset;
 
@@ -17,5 +18,16 @@ GeoInfo geoFromTransform(GDALDataset& dataset);
 // Pixel size from latitude/longitude variables beside a NetCDF variable (CF 2-D coordinates):
 // the median great-circle spacing of neighbouring pixels. Empty for other files.
 GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int height);
+
+// True for a NetCDF variable whose 2-D latitude variable, as GDAL reads it, runs from south
+// (row 0) to north. GDAL's netCDF driver flips files that have no 1-D coordinate variable to
+// "bottom-up", so a file stored north first reads south-up; nephele's readers flip such rows back,
+// so that row 0 is the north as in every other image (y points south).
+bool netcdfRowsSouthUp(const std::string& gdalName, int width, int height);
+
+// Latitude (degrees) at the centre of each row of the image as nephele reads it (row 0 first):
+// from a geographic geotransform, or the median of each row of a NetCDF latitude variable.
+// Empty for files with neither (PNG, projected GeoTIFF).
+std::vector<double> imageRowLatitudes(const std::string& gdalName);
 
 }  // namespace nephele

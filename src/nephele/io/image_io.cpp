@@ -73,6 +73,18 @@ BandSet pickBands(GDALDataset& ds, const std::string& name) {
 
 Image resampleImage(const Image& src, int w, int h);
 
+// Reverses the order of the rows of a row-major raster of width w (and of its mask).
+template <typename T>
+void flipRows(std::vector<T>& values, std::vector<uint8_t>& valid, int w) {
+    const size_t width = size_t(w), rows = values.size() / width;
+    for (size_t y = 0; y < rows / 2; ++y) {
+        std::swap_ranges(values.begin() + ptrdiff_t(y * width), values.begin() + ptrdiff_t((y + 1) * width),
+                         values.begin() + ptrdiff_t((rows - 1 - y) * width));
+        std::swap_ranges(valid.begin() + ptrdiff_t(y * width), valid.begin() + ptrdiff_t((y + 1) * width),
+                         valid.begin() + ptrdiff_t((rows - 1 - y) * width));
+    }
+}
+
 Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& options) {
     const int srcW = ds.GetRasterXSize(), srcH = ds.GetRasterYSize();
     if (ds.GetRasterCount() == 0) {
@@ -195,6 +207,7 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
     for (size_t i = 0; i < n; ++i)
         if (!std::isfinite(img.pixels[i])) img.valid[i] = 0, img.pixels[i] = 0;
 
+    if (netcdfRowsSouthUp(name, srcW, srcH)) flipRows(img.pixels, img.valid, w);  // north at row 0
     img.geo = geoFromTransform(ds);
     if (!img.geo.pixelSizeKm) img.geo = geoFromLatLonVariables(name, srcW, srcH);
     if (options.resampleTo) {
@@ -371,6 +384,10 @@ PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& option
     int hasScale = 0, hasOffset = 0;
     double scale = band->GetScale(&hasScale), offset = band->GetOffset(&hasOffset);
     for (double& v : out.values) v = v * (hasScale ? scale : 1.0) + (hasOffset ? offset : 0.0);
+    if (netcdfRowsSouthUp(path, out.width, out.height)) {  // as loadImage does: north at row 0
+        std::vector<uint8_t> unused(out.values.size());
+        flipRows(out.values, unused, out.width);
+    }
     out.valid = mask.valid;
     out.geo = mask.geo;
     if (mask.width != out.width) out.valid.assign(out.values.size(), 1);
