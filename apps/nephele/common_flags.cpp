@@ -95,9 +95,15 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--lapse-rate", in.infrared.lapseRateKPerKm, "Temperature lapse rate in K per km")
         ->check(CLI::Range(1.0, 20.0))
         ->capture_default_str();
-    app.add_option("--tropopause-km", in.infrared.tropopauseKm, "Cap on cloud-top heights, km")
-        ->check(CLI::Range(1.0, 30.0))
-        ->capture_default_str();
+    auto* trop = app.add_option("--tropopause-km", in.tropopause.km,
+                                fmt::format("Cap on metaball tops (Sect. 3.2 stacking and --heights ir), km "
+                                            "(default: the zonal-mean tropopause at the image's latitude, else {} km)",
+                                            kDefaultTropopauseKm))
+                     ->check(CLI::Range(1.0, 30.0));
+    app.add_flag_callback(
+           "--no-tropopause-cap", [&in] { in.tropopause.cap = false; },
+           "No cap on metaball tops: the paper's unbounded stacking (Sect. 3.2), IR tops above the tropopause")
+        ->excludes(trop);
     app.add_option("--projection", in.projection.kind,
                    "planar (a regional image) or equirectangular (a 2:1 whole-Earth map: longitude left to right "
                    "from --lon-west, latitude 90 to -90 top to bottom; wraps across its edges)")

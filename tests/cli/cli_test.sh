@@ -127,6 +127,12 @@ no_file "$tmp/goes.json"
 if "$nephele" fit "NETCDF:\"$nc\":Infrared" -o "$tmp/goes.json" --heights ir --bt-units C --max-metaballs 300 --report "$tmp/goes_report.json" --quiet \
    && grep -q '"mode": "ir"' "$tmp/goes_report.json"; then passed=$((passed + 1)); else echo "FAIL: fit with ir heights"; failed=$((failed + 1)); fi
 expect 2 "--ir goes with --heights ir" -- "$nephele" fit "$f1" -o "$tmp/x.json" --ir "$f1"
+# The tropopause cap: latitude from the NetCDF, the tops' percentiles in the report; the flag and its opposite exclude each other.
+grep -q '"tropopause": "zonal mean at latitudes 28.4 to 1.6' "$tmp/goes_report.json" && grep -q '"p99"' "$tmp/goes_report.json" \
+  && passed=$((passed + 1)) || { echo "FAIL: report's tropopause and top percentiles"; failed=$((failed + 1)); }
+expect 2 "excludes" -- "$nephele" fit "$f1" -o "$tmp/x.json" --tropopause-km 12 --no-tropopause-cap
+if "$nephele" fit "$f1" -o "$tmp/trop.json" --max-metaballs 300 --tropopause-km 3 --report "$tmp/trop_report.json" --quiet \
+   && grep -q '"tropopause": "--tropopause-km 3"' "$tmp/trop_report.json"; then passed=$((passed + 1)); else echo "FAIL: --tropopause-km"; failed=$((failed + 1)); fi
 
 # Export: an OpenVDB file that OpenVDB's own vdb_print reads.
 expect 2 ".vdb" -- "$nephele" export "$tmp/irma.json" -o "$tmp/irma.txt"

@@ -7,6 +7,8 @@
 #include "nephele/fit/classify.h"
 #include "nephele/fit/paper_fit.h"
 #include "nephele/fit/refined_fit.h"
+#include "nephele/fit/surface_grid.h"
+#include "nephele/io/georef.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 #include "nephele/util/limits.h"
@@ -79,12 +81,23 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
     } else {
         in.target = loadImage(spec.image, spec.load);
     }
+    // The tropopause by row: a whole-Earth map's latitudes, else the file's (the image's, else
+    // the IR file's), else a constant.
+    std::vector<double> rowLat;
+    const int H = in.target.height;
+    if (spec.projection.wraps()) {
+        for (int y = 0; y < H; ++y) rowLat.push_back(90.0 - 180.0 * (y + 0.5) / H);
+    } else {
+        for (const std::string* name : {&spec.image, &spec.ir})
+            if (rowLat.size() != size_t(H) && !name->empty()) rowLat = imageRowLatitudes(*name);
+    }
+    in.tropopauseKm = tropopauseByRow(spec.tropopause, rowLat, H, in.tropopauseSource);
     if (temperatures) {
         if (temperatures->width != in.target.width || temperatures->height != in.target.height)
             throw fileError(spec.ir, fmt::format("is {}x{} pixels but {} is {}x{}", temperatures->width,
                                                  temperatures->height, spec.image, in.target.width, in.target.height));
         in.surfaceTemperatureC = surfaceTemperatureC(*temperatures, spec.infrared);
-        in.cloudTopsKm = cloudTopHeightsKm(*temperatures, in.surfaceTemperatureC, spec.infrared);
+        in.cloudTopsKm = cloudTopHeightsKm(*temperatures, in.surfaceTemperatureC, spec.infrared, in.tropopauseKm);
     }
     if (!spec.mask.empty()) {
         in.maskName = spec.mask;
@@ -138,6 +151,7 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     if (inputs.cloudTopsKm) padded.cloudTopsKm = wrapColumns(*inputs.cloudTopsKm, pad);
     padded.imageName = inputs.imageName;
     padded.pixelSizeKm = inputs.pixelSizeKm;
+    padded.tropopauseKm = inputs.tropopauseKm;  // rows are not padded
     FitOptions o = options;
     o.maxMetaballs = int(std::lround(double(options.maxMetaballs) * double(W + 2 * pad) / double(W)));
     FitResult r = fitMetaballs(padded, o);  // the same pixel size and R*: the same default heights
@@ -218,21 +232,30 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     if (result.cloudPixels == 0)
         spdlog::warn("{}: no pixel is brighter than the threshold {:.4f}; the model has no metaballs", inputs.imageName,
                      result.threshold);
+    // Sect. 3.2 stacking, bounded: tops at most at the tropopause of their row.
+    std::vector<float> capPx(inputs.tropopauseKm.size());
+    if (!capPx.empty() && capPx.size() != size_t(target.height))
+        throw Error(fmt::format("{} tropopause heights for {} rows", capPx.size(), target.height));
+    for (size_t y = 0; y < capPx.size(); ++y) capPx[y] = float(inputs.tropopauseKm[y] / inputs.pixelSizeKm);
     GreedyOutcome fitted;
     switch (options.method) {
         case FitMethod::paper:
         case FitMethod::grid:
-            fitted = fitPaper(target, base, cloud, model.synthesis.gain, options);
+            fitted = fitPaper(target, base, cloud, model.synthesis.gain, options, capPx);
             break;
         case FitMethod::refined:
-            fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {});
+            fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {}, capPx);
             break;
         case FitMethod::mp:
-            fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {false, false, 1});
+            fitted = fitRefined(target, base, cloud, model.synthesis.gain, options, {false, false, 1}, capPx);
             break;
     }
     model.metaballs = std::move(fitted.metaballs);
     result.deletedMetaballs = fitted.deleted;
+    // Gauss-Newton moved centres and grew radii after placement: bound the final tops again.
+    for (Metaball& m : model.metaballs)
+        m.center[2] = cappedCentreHeight(m.center[2], m.center[0], m.center[1], m.radius, model.verticalScale, capPx);
+    // IR: every final metaball (moved, refilled) at the cloud top of the pixel under its centre.
     if (inputs.cloudTopsKm) placeAtCloudTops(model, *inputs.cloudTopsKm);
 
     // Measure on Eq. 6 rebuilt from the model, as any reader of the model file would.
@@ -242,10 +265,41 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     return result;
 }
 
+std::vector<double> topHeightPercentilesKm(const CloudModel& model, std::span<const double> ps) {
+    std::vector<double> tops;
+    for (const Metaball& m : model.metaballs)
+        tops.push_back((double(m.center[2]) + double(model.verticalScale) * m.radius) * model.pixelSizeKm);
+    std::sort(tops.begin(), tops.end());
+    std::vector<double> out;
+    for (double p : ps) {
+        if (tops.empty()) {
+            out.push_back(0);
+            continue;
+        }
+        // Nearest rank: the smallest top with at least p% of the tops at or below it.
+        size_t rank = size_t(std::ceil(std::clamp(p, 0.0, 100.0) / 100.0 * double(tops.size())));
+        out.push_back(tops[std::clamp(rank, size_t(1), tops.size()) - 1]);
+    }
+    return out;
+}
+
 nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
     nlohmann::json background;
     if (r.backgroundValue) background = {{"value", *r.backgroundValue}, {"estimated", r.backgroundEstimated}};
     else background = {{"image", r.model.synthesis.backgroundImage}, {"source", in.backgroundName}};
+    nlohmann::json heights = in.cloudTopsKm ? nlohmann::json{{"mode", "ir"},
+                                                             {"surface_temperature_c", in.surfaceTemperatureC},
+                                                             {"rule", in.cloudTopsKm->conversion}}
+                                            : nlohmann::json{{"mode", "base"}, {"base_height_px", r.model.baseHeight}};
+    heights["tropopause"] = in.tropopauseSource;
+    if (!in.tropopauseKm.empty())
+        heights["tropopause_km"] = {
+            {"min", *std::min_element(in.tropopauseKm.begin(), in.tropopauseKm.end())},
+            {"max", *std::max_element(in.tropopauseKm.begin(), in.tropopauseKm.end())},
+        };
+    static constexpr double ps[] = {50, 90, 99, 100};
+    const std::vector<double> tops = topHeightPercentilesKm(r.model, ps);
+    heights["tops_km"] = {{"p50", tops[0]}, {"p90", tops[1]}, {"p99", tops[2]}, {"max", tops[3]}};
     return {
         {"image", in.imageName},
         {"mask", in.maskName},
@@ -266,10 +320,7 @@ nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
         {"pixel_size_km", r.model.pixelSizeKm},
         {"pixel_size_source", in.pixelSizeSource},
         {"conversion", in.target.conversion},
-        {"heights", in.cloudTopsKm ? nlohmann::json{{"mode", "ir"},
-                                                    {"surface_temperature_c", in.surfaceTemperatureC},
-                                                    {"rule", in.cloudTopsKm->conversion}}
-                                   : nlohmann::json{{"mode", "base"}, {"base_height_px", r.model.baseHeight}}},
+        {"heights", heights},
     };
 }
 

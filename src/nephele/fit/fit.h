@@ -30,6 +30,7 @@ struct FitInputSpec {
     // fitted with the infrared rule (cold = bright). Otherwise the image is fitted as it is.
     std::string ir;
     InfraredOptions infrared;
+    TropopauseOptions tropopause;       // the cap on cloud tops, in either heights mode
     std::string image;                  // the satellite image (any GDAL raster name)
     std::string mask;                   // optional: non-zero pixels are ignored (--mask)
     std::string background;             // optional: a cloud-free image, resampled to fit
@@ -51,6 +52,8 @@ struct FitInputs {
     std::optional<Image> cloudTopsKm;  // ir heights: cloud-top height per pixel
     double surfaceTemperatureC = 0;    // ir heights: the T_surface used
     MapProjection projection;          // equirectangular maps wrap across their edges
+    std::vector<float> tropopauseKm;   // the cap on metaball tops, km, one a row; empty: none
+    std::string tropopauseSource;      // how it was chosen (tropopauseByRow)
 };
 
 // Loads and checks the image, mask and background. Throws Error naming the file.
@@ -77,8 +80,12 @@ struct FitResult {
 FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& options);
 
 // The --report contents: width, height, metaballs, mse, psnr_db, seconds, method, threshold,
-// background, and more.
+// background, heights (mode, tropopause, top-height percentiles), and more.
 nlohmann::json fitReport(const FitResult& result, const FitInputs& inputs);
+
+// Metaball tops (centre + vertical_scale R) in km: the p-th percentiles (nearest rank) for each
+// p of ps (0..100); zeros for a model without metaballs.
+std::vector<double> topHeightPercentilesKm(const CloudModel& model, std::span<const double> ps);
 
 struct FitOutputPaths {
     std::string model;     // the model file; its background image goes beside it

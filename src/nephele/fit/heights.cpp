@@ -61,16 +61,65 @@ double surfaceTemperatureC(const Image& celsius, const InfraredOptions& o) {
     return *at;
 }
 
-Image cloudTopHeightsKm(const Image& celsius, double surfaceC, const InfraredOptions& o) {
+Image cloudTopHeightsKm(const Image& celsius, double surfaceC, const InfraredOptions& o,
+                        std::span<const float> tropopauseKmByRow) {
     if (!(o.lapseRateKPerKm > 0)) throw Error("--lapse-rate must be > 0");
+    const bool capped = !tropopauseKmByRow.empty();
+    if (capped && tropopauseKmByRow.size() != size_t(celsius.height))
+        throw Error(fmt::format("{} tropopause heights for {} rows", tropopauseKmByRow.size(), celsius.height));
     Image z = celsius;
-    for (size_t i = 0; i < z.size(); ++i)
-        z.pixels[i] = z.valid[i]
-                          ? float(std::clamp((surfaceC - celsius.pixels[i]) / o.lapseRateKPerKm, 0.0, o.tropopauseKm))
-                          : 0.0f;
-    z.conversion = fmt::format("cloud top = ({:.1f} C - T) / {:g} K/km, capped at {:g} km", surfaceC, o.lapseRateKPerKm,
-                               o.tropopauseKm);
+    float lo = INFINITY, hi = -INFINITY;
+    for (size_t i = 0; i < z.size(); ++i) {
+        double top = std::max(0.0, (surfaceC - celsius.pixels[i]) / o.lapseRateKPerKm);
+        if (capped) {
+            const float cap = tropopauseKmByRow[i / size_t(z.width)];
+            top = std::min(top, double(cap));
+            lo = std::min(lo, cap), hi = std::max(hi, cap);
+        }
+        z.pixels[i] = z.valid[i] ? float(top) : 0.0f;
+    }
+    std::string cap = !capped    ? "not capped"
+                      : lo == hi ? fmt::format("capped at {:.1f} km", lo)
+                                 : fmt::format("capped at the tropopause ({:.1f}-{:.1f} km)", lo, hi);
+    z.conversion = fmt::format("cloud top = ({:.1f} C - T) / {:g} K/km, {}", surfaceC, o.lapseRateKPerKm, cap);
     return z;
+}
+
+double zonalTropopauseKm(double latDeg) {
+    // |latitude| (degrees) -> km, read from Seidel and Randel (2006), Fig. 1, rounded to 0.5 km.
+    static constexpr std::pair<double, double> table[] = {{0, 16.5},  {20, 16.5}, {25, 16.0}, {30, 14.5}, {35, 13.0},
+                                                          {40, 12.0}, {50, 11.0}, {60, 10.0}, {70, 9.5},  {90, 9.0}};
+    const double a = std::min(90.0, std::abs(latDeg));
+    for (size_t k = 1; k < std::size(table); ++k)
+        if (a <= table[k].first) {
+            auto [x0, y0] = table[k - 1];
+            auto [x1, y1] = table[k];
+            return y0 + (y1 - y0) * (a - x0) / (x1 - x0);
+        }
+    return table[std::size(table) - 1].second;
+}
+
+std::vector<float> tropopauseByRow(const TropopauseOptions& o, std::span<const double> rowLatDeg, int height,
+                                   std::string& source) {
+    if (!o.cap) {
+        source = "none (--no-tropopause-cap: Sect. 3.2 stacking unbounded)";
+        return {};
+    }
+    if (o.km) {
+        if (!(std::isfinite(*o.km) && *o.km > 0))
+            throw Error(fmt::format("--tropopause-km must be a positive number, got {}", *o.km));
+        source = fmt::format("--tropopause-km {:g}", *o.km);
+        return std::vector<float>(size_t(std::max(0, height)), float(*o.km));
+    }
+    if (rowLatDeg.size() == size_t(height) && height > 0) {
+        std::vector<float> rows(rowLatDeg.size());
+        for (size_t y = 0; y < rows.size(); ++y) rows[y] = float(zonalTropopauseKm(rowLatDeg[y]));
+        source = fmt::format("zonal mean at latitudes {:.1f} to {:.1f} (Seidel and Randel 2006)", rowLatDeg.front(),
+                             rowLatDeg.back());
+        return rows;
+    }
+    source = fmt::format("default {:g} km (no latitude in the image: give --tropopause-km)", kDefaultTropopauseKm);
+    return std::vector<float>(size_t(std::max(0, height)), float(kDefaultTropopauseKm));
 }
 
 void placeAtCloudTops(CloudModel& model, const Image& topsKm) {

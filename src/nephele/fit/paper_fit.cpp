@@ -82,7 +82,7 @@ RadiusDensity gridSearch(std::span<const double> s1, std::span<const double> s2,
 }
 
 GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud, float gain,
-                       const FitOptions& options) {
+                       const FitOptions& options, std::span<const float> topCapPx) {
     const int w = target.width, h = target.height;
     const size_t n = target.size();
     const auto start = std::chrono::steady_clock::now();
@@ -158,6 +158,8 @@ GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::sp
         const double bestQ = found.density;
         ball.radius = radii[bestK];
         ball.density = float(bestQ);
+        ball.center[2] = cappedCentreHeight(ball.center[2], ball.center[0], ball.center[1], ball.radius,
+                                            *options.verticalScale, topCapPx);
 
         // Step 4, Eq. 8: update the synthesized image, the residual and the error on the footprint.
         double change = 0;

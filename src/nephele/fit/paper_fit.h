@@ -23,8 +23,9 @@ struct GreedyOutcome {
 // the cloud pixel of largest residual, searching radius and density as Sect. 3.3 does: with
 // options.method == paper by walkSect33 from q0 = (I_true - kappa1 Ib) / (g F(0, delta)), with
 // grid by gridSearch from q0 = r / (g F(0, delta)).
+// topCapPx: the tropopause of each row, pixels (cappedCentreHeight); empty: the paper's unbounded stacking.
 GreedyOutcome fitPaper(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud, float gain,
-                       const FitOptions& options);
+                       const FitOptions& options, std::span<const float> topCapPx = {});
 
 // One metaball's radius and density. The radii are delta + k d for k < s1.size(); s1[k] and
 // s2[k] are S1 = sum F r and S2 = sum F^2 over the footprint of radius k, so the change of Eq. 2

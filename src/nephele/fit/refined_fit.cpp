@@ -411,7 +411,7 @@ std::vector<Metaball> refitDensities(const Image& target, std::span<const float>
 }
 
 GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud, float gain,
-                         const FitOptions& options, const RefinedStages& stages) {
+                         const FitOptions& options, const RefinedStages& stages, std::span<const float> topCapPx) {
     const int w = target.width, h = target.height;
     const auto start = std::chrono::steady_clock::now();
     const size_t validPixels = target.validCount();
@@ -466,6 +466,7 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
             ball.center = {cx, cy, grid.surfaceHeight(balls, cx, cy, *options.baseHeight, *options.verticalScale)};
             ball.radius = bestR;
             ball.density = float(bestQ);
+            ball.center[2] = cappedCentreHeight(ball.center[2], cx, cy, bestR, *options.verticalScale, topCapPx);
             res.sumSq += whole.add(ball, 1.0f);
             grid.insert(ball, uint32_t(balls.size()));
             balls.push_back(ball);

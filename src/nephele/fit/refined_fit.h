@@ -24,7 +24,8 @@ struct RefinedStages {
 };
 
 GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::span<const uint8_t> cloud, float gain,
-                         const FitOptions& options, const RefinedStages& stages);
+                         const FitOptions& options, const RefinedStages& stages,
+                         std::span<const float> topCapPx = {});  // as fitPaper's
 
 // The density that minimises sum (r - gain q F)^2 over q >= 0 given S1 = sum F r and
 // S2 = sum F^2: q = max(0, S1 / (gain S2)).

@@ -23,6 +23,13 @@ float nearestSurfaceHeight(std::span<const Metaball> balls, float x, float y, fl
     return std::isfinite(top) ? top : baseHeight;
 }
 
+float cappedCentreHeight(float z, float, float y, float radius, float verticalScale,
+                         std::span<const float> capPxByRow) {
+    if (capPxByRow.empty()) return z;
+    const int row = std::clamp(int(std::floor(y)), 0, int(capPxByRow.size()) - 1);
+    return std::max(0.0f, std::min(z, capPxByRow[size_t(row)] - verticalScale * radius));
+}
+
 SurfaceGrid::SurfaceGrid(int width, int height, float maxRadius)
     : cell_(std::max(1.0f, std::ceil(maxRadius))),
       nx_(int(std::ceil(float(width) / cell_)) + 1),

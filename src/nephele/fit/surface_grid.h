@@ -16,6 +16,12 @@ float nearestSurfaceHeight(std::span<const Metaball> balls, float x, float y, fl
 
 // The same query in O(1) per metaball nearby: metaballs bucketed by the cell of their centre,
 // cells at least maxRadius wide, so covering metaballs lie in the 3 x 3 neighbouring cells.
+// Sect. 3.2 bounded (beyond the paper): the centre height z lowered so that the top,
+// z + verticalScale R, is at most the cap of the row under the centre (capPxByRow, pixels, one a
+// row; empty: no cap), and never below the ground.
+float cappedCentreHeight(float z, float x, float y, float radius, float verticalScale,
+                         std::span<const float> capPxByRow);
+
 class SurfaceGrid {
 public:
     SurfaceGrid(int width, int height, float maxRadius);
