@@ -176,6 +176,7 @@ struct ArrayInput {
     std::string units;  // the DataArray's units attribute (brightness temperatures)
     GeoInfo geo;
     std::optional<MapProjection> projection;  // a global 2:1 latitude/longitude grid
+    std::vector<double> rowLatDeg;            // each row's latitude, when the coordinates say (the tropopause)
 };
 
 bool isDataArray(py::handle obj) {
@@ -251,6 +252,7 @@ ArrayInput fromDataArray(py::object da) {
             const double sx = spacing(*lon), sy = spacing(*lat);
             in.geo = geoFromDegreeSpacing(sx, sy, 0.5 * (lat->front() + lat->back()),
                                           fmt::format("DataArray coordinates {}/{}", latName, lonName));
+            in.rowLatDeg = *lat;
             // A whole-Earth grid: 2:1, 360 degrees of longitude and 180 of latitude.
             const bool global =
                 std::abs(W - 2 * H) <= 1 && std::abs(sx * W - 360) < 0.5 * sx && std::abs(sy * H - 180) < 0.5 * sy;
@@ -271,8 +273,10 @@ ArrayInput fromDataArray(py::object da) {
         py::object la = coords[latName], lo = coords[lonName];
         if (la.attr("dims").cast<std::vector<std::string>>() == dims &&
             lo.attr("dims").cast<std::vector<std::string>>() == dims) {
-            in.geo = geoFromLatLonGrids(doubles(la.attr("values")), doubles(lo.attr("values")), W, H,
+            const std::vector<double> latGrid = doubles(la.attr("values"));
+            in.geo = geoFromLatLonGrids(latGrid, doubles(lo.attr("values")), W, H,
                                         fmt::format("DataArray coordinates {}/{}", latName, lonName));
+            in.rowLatDeg = rowLatitudesFromGrid(latGrid, W, H);
             return in;
         }
     }
@@ -483,8 +487,9 @@ std::unique_ptr<Model> runFit(FitCall& c) {
             for (size_t i = 0; i < mi.size(); ++i) mi.pixels[i] = v.data()[i] != 0 ? 1.0f : 0.0f;
             mask = std::move(mi);
         }
-        inputsRead =
-            runLong([&] { return fitInputsFromImages(std::move(target), std::move(band), std::move(mask), c.spec); });
+        inputsRead = runLong([&] {
+            return fitInputsFromImages(std::move(target), std::move(band), std::move(mask), c.spec, in.rowLatDeg);
+        });
         inputs = {{maskIsPath ? c.spec.mask : "", "mask"},
                   {irIsPath ? c.spec.ir : "", "infrared image (ir)"},
                   {c.spec.background, "background"}};
@@ -670,9 +675,9 @@ PYBIND11_MODULE(nephele, m) {
            double tolerance, int maxMetaballs, float maxRadius, std::optional<float> densityStep,
            std::optional<float> baseHeight, std::optional<float> verticalScale, int64_t maxPixels,
            const std::string& heights, py::object ir, std::optional<std::string> btUnits,
-           std::optional<double> surfaceTemperature, double lapseRate, double tropopauseKm,
-           std::optional<std::string> projection, std::optional<double> lonWest, int threads, double memoryBudget,
-           std::optional<std::string> name, py::object progress) {
+           std::optional<double> surfaceTemperature, double lapseRate, std::optional<double> tropopauseKm,
+           bool noTropopauseCap, std::optional<std::string> projection, std::optional<double> lonWest, int threads,
+           double memoryBudget, std::optional<std::string> name, py::object progress) {
             FitCall c;
             c.image = image;
             c.mask = mask;
@@ -697,7 +702,8 @@ PYBIND11_MODULE(nephele, m) {
             c.btUnits = btUnits;
             c.spec.infrared.surfaceC = surfaceTemperature;
             c.spec.infrared.lapseRateKPerKm = lapseRate;
-            c.spec.infrared.tropopauseKm = tropopauseKm;
+            c.spec.tropopause.km = tropopauseKm;
+            c.spec.tropopause.cap = !noTropopauseCap;
             c.projection = projection;
             c.lonWest = lonWest;
             c.threads = threads;
@@ -713,11 +719,10 @@ PYBIND11_MODULE(nephele, m) {
         py::arg("base_height") = py::none(), py::arg("vertical_scale") = py::none(),
         py::arg("max_pixels") = LoadOptions{}.maxPixels, py::arg("heights") = "base", py::arg("ir") = py::none(),
         py::arg("bt_units") = py::none(), py::arg("surface_temperature") = py::none(),
-        py::arg("lapse_rate") = InfraredOptions{}.lapseRateKPerKm,
-        py::arg("tropopause_km") = InfraredOptions{}.tropopauseKm, py::arg("projection") = py::none(),
-        py::arg("lon_west") = py::none(), py::arg("threads") = 0,
-        py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB), py::arg("name") = py::none(),
-        py::arg("progress") = py::none(),
+        py::arg("lapse_rate") = InfraredOptions{}.lapseRateKPerKm, py::arg("tropopause_km") = py::none(),
+        py::arg("no_tropopause_cap") = false, py::arg("projection") = py::none(), py::arg("lon_west") = py::none(),
+        py::arg("threads") = 0, py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB),
+        py::arg("name") = py::none(), py::arg("progress") = py::none(),
         R"(Fits metaballs to one image (nephele fit; Sect. 2-3 of Dobashi et al. 1999) and returns a Model.
 
 image: a 2-D array (any dtype, strides or order; NaN and Inf masked), an xarray DataArray
@@ -754,6 +759,7 @@ is called at most ten times a second with metaballs, mse and seconds.)");
                                                           "surface_temperature",
                                                           "lapse_rate",
                                                           "tropopause_km",
+                                                          "no_tropopause_cap",
                                                           "projection",
                                                           "lon_west"};
             for (auto [k, v] : kw) {

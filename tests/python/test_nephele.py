@@ -91,9 +91,8 @@ def test_dataarray_from_the_bundled_netcdf_equals_the_cli(tmp_path):
     cli("fit", name, "-o", tmp_path / "cli.json", "--max-metaballs", "150", "--report", tmp_path / "r.json", "-q")
     ds = xr.open_dataset(NC)
     da = ds.Infrared.assign_coords(latitude=ds.latitude, longitude=ds.longitude)
-    # GDAL's netCDF driver reads this file bottom-up (its rows of a variable without 1-D
-    # coordinates last to first: GDAL_NETCDF_BOTTOMUP): the same pixels in the same order here.
-    da = da.isel(dim_0=slice(None, None, -1))
+    # nephele's reader turns GDAL's bottom-up read of this file back north first, the order
+    # xarray gives: the same pixels in the same order, and the same row latitudes (tropopause).
     m = nephele.fit(da, max_metaballs=150, name=name)
     m.to_json(str(tmp_path / "py.json"))
     assert (tmp_path / "py.json").read_bytes() == (tmp_path / "cli.json").read_bytes()

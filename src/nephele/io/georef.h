@@ -6,6 +6,7 @@
 
 #include <span>
 #include <string>
+#include <vector>
 
 class GDALDataset;
 
@@ -28,5 +29,19 @@ GeoInfo geoFromDegreeSpacing(double sxDeg, double syDeg, double centreLatDeg, co
 GeoInfo geoFromLinearSpacing(double sx, double sy, double metresPerUnit, const std::string& what);
 GeoInfo geoFromLatLonGrids(std::span<const double> lat, std::span<const double> lon, int width, int height,
                            const std::string& what);
+
+// True for a NetCDF variable whose 2-D latitude variable, as GDAL reads it, runs from south
+// (row 0) to north. GDAL's netCDF driver flips files that have no 1-D coordinate variable to
+// "bottom-up", so a file stored north first reads south-up; nephele's readers flip such rows back,
+// so that row 0 is the north as in every other image (y points south).
+bool netcdfRowsSouthUp(const std::string& gdalName, int width, int height);
+
+// Latitude (degrees) at the centre of each row of the image as nephele reads it (row 0 first):
+// from a geographic geotransform, or the median of each row of a NetCDF latitude variable.
+// Empty for files with neither (PNG, projected GeoTIFF).
+std::vector<double> imageRowLatitudes(const std::string& gdalName);
+// The latitude of each row of a width x height latitude grid (row-major): the median of the
+// row's finite values; empty when a row has none.
+std::vector<double> rowLatitudesFromGrid(std::span<const double> lat, int width, int height);
 
 }  // namespace nephele
