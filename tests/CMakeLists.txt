@@ -5,6 +5,7 @@ include(GoogleTest)
 add_executable(nephele_tests
   nephele/test_util.h nephele/test_util.cpp
   nephele/util/file_io_test.cpp
+  nephele/util/flag_check_test.cpp
   nephele/util/max_tracker_test.cpp
   nephele/core/geo_test.cpp
   nephele/core/metaball_test.cpp

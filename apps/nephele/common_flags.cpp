@@ -59,42 +59,29 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                               "Cloud-free image of the same scene (resampled if its size differs) used as Ib");
     app.add_option("--background-value", o.backgroundValue,
                    "Constant background intensity Ib in [0,1] (default: median of the non-cloud pixels)")
-        ->check(CLI::Range(0.0f, 1.0f))
         ->excludes(bg);
     app.add_option("--threshold", o.threshold,
-                   "Cloud if intensity > T, on [0,1] intensities (default: Otsu's threshold)")
-        ->check(CLI::Range(0.0f, 1.0f));
-    app.add_option("--tolerance", o.tolerance, "Stop when the MSE (Eq. 2) falls below this")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
-    app.add_option("--max-metaballs", o.maxMetaballs, "Stop at this many metaballs")
-        ->check(CLI::NonNegativeNumber)
-        ->capture_default_str();
-    app.add_option("--max-radius", o.maxRadius, "Largest metaball radius R*, in pixels")
-        ->check(CLI::Range(1.0f, 4096.0f))
-        ->capture_default_str();
+                   "Cloud if intensity > T, on [0,1] intensities (default: Otsu's threshold)");
+    app.add_option("--tolerance", o.tolerance, "Stop when the MSE (Eq. 2) falls below this")->capture_default_str();
+    app.add_option("--max-metaballs", o.maxMetaballs, "Stop at this many metaballs")->capture_default_str();
+    app.add_option("--max-radius", o.maxRadius, "Largest metaball radius R*, in pixels")->capture_default_str();
     app.add_option(
-           "--density-step", o.densityStep,
-           fmt::format("Density step w of the Sect. 3.3 search, paper and grid methods (default: each "
-                       "metaball's initial density / 256; at least 1 / ({} F(0, 1)), at most {} steps a metaball)",
-                       kMaxDensitySteps, kMaxDensitySteps))
-        ->check(CLI::PositiveNumber);
+        "--density-step", o.densityStep,
+        fmt::format("Density step w of the Sect. 3.3 search, paper and grid methods (default: each "
+                    "metaball's initial density / 256; at least 1 / ({} F(0, 1)), at most {} steps a metaball)",
+                    kMaxDensitySteps, kMaxDensitySteps));
     app.add_option("--base-height", o.baseHeight,
                    fmt::format("Height of the base plane of Sect. 3.2, in pixels above the ground (default: {} km)",
-                               kDefaultBaseKm))
-        ->check(CLI::NonNegativeNumber);
+                               kDefaultBaseKm));
     app.add_option("--vertical-scale", o.verticalScale,
                    fmt::format("Vertical semi-axis of each metaball as a fraction of its radius (default: {} km "
                                "at radius R*, at most 1: clouds are far wider than tall)",
-                               kDefaultMaxHalfThicknessKm))
-        ->check(CLI::PositiveNumber);
+                               kDefaultMaxHalfThicknessKm));
     app.add_option("--pixel-size", in.pixelSizeKm,
                    fmt::format("Ground size of a pixel in km (default: from the file's georeferencing, else {} km)",
-                               kDefaultPixelSizeKm))
-        ->check(CLI::PositiveNumber);
+                               kDefaultPixelSizeKm));
     app.add_option("--mask", in.mask, "Image whose non-zero pixels are ignored (overlays such as coastlines)");
     app.add_option("--max-pixels", in.load.maxPixels, "Refuse images with more pixels than this")
-        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     app.add_option("--heights", in.heights,
                    "Metaball heights: base (the base plane, Sect. 3.2) or ir (tops at the cloud-top height of an "
@@ -109,13 +96,11 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--surface-temperature", in.infrared.surfaceC,
                    "T_surface in deg C (default: the warmest clear pixels)");
     app.add_option("--lapse-rate", in.infrared.lapseRateKPerKm, "Temperature lapse rate in K per km")
-        ->check(CLI::Range(1.0, 20.0))
         ->capture_default_str();
     auto* trop = app.add_option("--tropopause-km", in.tropopause.km,
                                 fmt::format("Cap on metaball tops (Sect. 3.2 stacking and --heights ir), km "
                                             "(default: the zonal-mean tropopause at the image's latitude, else {} km)",
-                                            kDefaultTropopauseKm))
-                     ->check(CLI::Range(1.0, 30.0));
+                                            kDefaultTropopauseKm));
     app.add_flag_callback(
            "--no-tropopause-cap", [&in] { in.tropopause.cap = false; },
            "No cap on metaball tops: the paper's unbounded stacking (Sect. 3.2), IR tops above the tropopause")
@@ -128,7 +113,6 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
         ->default_str("planar");
     app.add_option("--lon-west", in.projection.lonWestDeg,
                    "Equirectangular maps: longitude of the left edge, degrees (-180: centred on 0; 0: on 180)")
-        ->check(CLI::Range(-360.0, 360.0))
         ->capture_default_str();
 }
 
@@ -150,13 +134,11 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
     app.add_option("--view", f.view,
                    "satellite (straight down, the source image's frame), oblique, or globe (a whole-Earth model "
                    "on the sphere, seen from --eye-latlon at --altitude)")
-        ->check(CLI::IsMember({"satellite", "oblique", "globe"}))
         ->capture_default_str();
     app.add_option("--eye-latlon", f.eyeLatLon,
                    "Globe view: the point under the camera, LAT,LON in degrees (default 15,-60)");
     app.add_option("--altitude", o.globe.altitudeKm,
                    "Globe view: the camera's height above the ground, km (default: geostationary)")
-        ->check(CLI::Range(1.0, 1e6))
         ->capture_default_str();
     app.add_option("--sun-latlon", f.sunLatLon,
                    "Globe view: the sub-solar point (sun overhead), LAT,LON in degrees (default 5,-40)");
@@ -164,45 +146,34 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                  "No air: no scattering in the globe view, white sunlight in the flat views");
     app.add_option("--eye", f.eye, "Camera position X,Y,Z in km (x east, y south, z up); overrides --view");
     app.add_option("--target", f.target, "Point the --eye camera looks at, X,Y,Z in km (default: the field's centre)");
-    app.add_option("--fov", f.fov, "Vertical field of view in degrees (default 40; globe view: the whole disk)")
-        ->check(CLI::Range(1.0f, 170.0f));
+    app.add_option("--fov", f.fov, "Vertical field of view in degrees (default 40; globe view: the whole disk)");
     app.add_option("--size", f.size, "Image size WxH (default 1280x720; satellite view: the model's size)");
     app.add_option("--elevation", o.obliqueElevationDeg, "Oblique view: camera elevation above the horizon, degrees")
-        ->check(CLI::Range(1.0f, 90.0f))
         ->capture_default_str();
     app.add_option("--azimuth", o.obliqueAzimuthDeg, "Oblique view: compass direction the camera looks from, degrees")
         ->capture_default_str();
     app.add_option("--sun-azimuth", o.sunAzimuthDeg, "Sun azimuth, degrees clockwise from north")
         ->capture_default_str();
     app.add_option("--sun-elevation", o.sunElevationDeg, "Sun elevation above the horizon, degrees (<= 0: night)")
-        ->check(CLI::Range(-90.0f, 90.0f))
         ->capture_default_str();
     app.add_option("--ground", f.ground,
                    "Ground image (sRGB reflectance) over the model's extent (default: its background)");
     app.add_option("--extinction", o.extinction,
-                   "c of Eq. 5, per km per unit density (default: densest column at optical depth 8)")
-        ->check(CLI::NonNegativeNumber);
+                   "c of Eq. 5, per km per unit density (default: densest column at optical depth 8)");
     app.add_option("--phase", f.phase, "Phase function of cloud droplets: hg:G (Henyey-Greenstein)")
         ->capture_default_str();
-    app.add_option("--albedo", o.albedo, "Single-scattering albedo of the cloud")
-        ->check(CLI::Range(0.0f, 1.0f))
-        ->capture_default_str();
+    app.add_option("--albedo", o.albedo, "Single-scattering albedo of the cloud")->capture_default_str();
     app.add_option("--octaves", o.octaves,
                    "Scattering octaves: 1 = single scattering of sunlight (sky light and the air's tint still apply: "
                    "Eq. 3-5 alone is --octaves 1 --ambient 0 --no-atmosphere); more approximate multiple scattering")
-        ->check(CLI::Range(1, 16))
         ->capture_default_str();
-    app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")
-        ->check(CLI::Range(0.0f, 10.0f))
-        ->capture_default_str();
+    app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")->capture_default_str();
     app.add_option("--exposure", o.exposureEv, "Exposure in stops for PNG output")->capture_default_str();
     app.add_option("--vertical-exaggeration", o.verticalExaggeration,
                    "Multiply heights and thicknesses by this (clouds are a thin layer: 3-5 shows their relief)")
-        ->check(CLI::Range(0.1f, 100.0f))
         ->capture_default_str();
     app.add_option("--voxel-size", f.voxelKm,
-                   "Horizontal spacing of the density lattice in km (default: the pixel size)")
-        ->check(CLI::PositiveNumber);
+                   "Horizontal spacing of the density lattice in km (default: the pixel size)");
 }
 
 RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {
@@ -211,18 +182,17 @@ RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const s
 
 void addRunFlags(CLI::App& app, RunFlags& f) {
     app.add_option("--threads", f.threads, "Worker threads (0 = all cores); outputs are byte-identical for any N")
-        ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     auto* quiet = app.add_flag("--quiet,-q", f.quiet, "Print only warnings and errors; no progress line");
     app.add_flag("--verbose,-v", f.verbose, "Also print details: memory estimates, lattice sizes, timings")
         ->excludes(quiet);
     app.add_option("--memory-budget", f.memoryBudgetGiB,
                    "Refuse work whose estimated memory need is over this many GiB")
-        ->check(CLI::Range(0.001, 1e6))
         ->capture_default_str();
 }
 
 std::shared_ptr<void> applyRunFlags(const RunFlags& f) {
+    checkRunOptions(f.threads, f.memoryBudgetGiB);
     spdlog::set_level(f.quiet ? spdlog::level::warn : f.verbose ? spdlog::level::debug : spdlog::level::info);
     setMemoryBudget(uint64_t(f.memoryBudgetGiB * double(kGiB)));
     if (f.threads > 0)

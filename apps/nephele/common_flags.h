@@ -46,7 +46,8 @@ struct RunFlags {
 };
 void addRunFlags(CLI::App& app, RunFlags& flags);
 
-// Applies --threads (0 = all cores) for as long as the returned object lives, --quiet,
+// Checks --threads and --memory-budget (the library's checkRunOptions: UsageError, exit 2)
+// and applies --threads (0 = all cores) for as long as the returned object lives, --quiet,
 // --verbose and --memory-budget.
 std::shared_ptr<void> applyRunFlags(const RunFlags& flags);
 

@@ -22,6 +22,7 @@ struct ExportArgs {
 
 int runExport(const ExportArgs& a) {
     auto scope = applyRunFlags(a.run);
+    checkVdbExportOptions(a.options);
     if (!hasExtension(a.output, ".vdb")) throw UsageError("-o must name a .vdb file");
     refuseOverwrite({{a.model, "model"}}, {{a.output, "volume"}});
     CloudModel model = readModel(a.model);
@@ -45,9 +46,8 @@ Command makeExportCommand(CLI::App& root) {
     app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
     app->add_option("-o,--output", args->output, "OpenVDB file to write (.vdb)")->required();
     app->add_option(
-           "--voxel-size", args->options.voxelKm,
-           "Horizontal voxel size in km (default: the pixel size; vertical from the thinnest common metaballs)")
-        ->check(CLI::PositiveNumber);
+        "--voxel-size", args->options.voxelKm,
+        "Horizontal voxel size in km (default: the pixel size; vertical from the thinnest common metaballs)");
     addRunFlags(*app, args->run);
     return {app, [args] { return runExport(*args); }};
 }

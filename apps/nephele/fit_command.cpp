@@ -27,10 +27,10 @@ int runFit(const FitArgs& a) {
     auto scope = applyRunFlags(a.run);
     const FitOutputPaths paths = a.out;
     const FitInputSpec spec = toFitInputSpec(a.fit, a.image);
+    FitOptions options = checkedFitOptions(a.fit);     // before reading: a bad value is a usage error
     checkFitOutputs(paths, spec, {{a.plot, "plot"}});  // fail now, not after a long fit
     if (!a.plot.empty()) checkOutputPath(a.plot);
     FitInputs inputs = loadFitInputs(spec);
-    FitOptions options = checkedFitOptions(a.fit);
     auto line = makeFitProgress(a.run.quiet, options.maxMetaballs);
     // The plot: the first greedy pass point by point (about 1% apart in count), then each later
     // report (the refined method's rounds) as a point.

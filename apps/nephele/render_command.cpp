@@ -31,6 +31,7 @@ void checkImageOutput(const std::string& path) {
 
 int runRender(RenderArgs& a) {
     auto scope = applyRunFlags(a.run);
+    checkRenderRequest(a.render);
     checkImageOutput(a.output);
     CloudModel model = readModel(a.model);
     refuseOverwrite({{a.model, "model"},

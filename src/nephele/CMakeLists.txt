@@ -2,6 +2,7 @@
 add_library(nephele_lib STATIC
   # util/: the leaf layer; its headers include nothing outside util/ (scripts/check-layers.py).
   util/error.h        util/error.cpp
+  util/flag_check.h   util/flag_check.cpp
   util/check.h
   util/file_io.h      util/file_io.cpp
   util/limits.h       util/limits.cpp

@@ -11,6 +11,7 @@
 #include "nephele/io/georef.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
+#include "nephele/util/flag_check.h"
 #include "nephele/util/limits.h"
 
 #include <algorithm>
@@ -64,29 +65,15 @@ void checkDensityStep(const FitOptions& options) {
             w, least * kMaxDensitySteps / w, least * kMaxDensitySteps, kMaxDensitySteps, std::ceil(least * 1e7) / 1e7));
 }
 
-namespace {
-
-void checkRange(double v, double lo, double hi, const char* flag) {
-    if (!(v >= lo && v <= hi)) throw UsageError(fmt::format("{} must be in [{:g}, {:g}], got {:g}", flag, lo, hi, v));
-}
-void checkPositive(double v, const char* flag) {
-    if (!(v > 0) || !std::isfinite(v)) throw UsageError(fmt::format("{} must be a positive number, got {:g}", flag, v));
-}
-void checkNonNegative(double v, const char* flag) {
-    if (!(v >= 0) || !std::isfinite(v)) throw UsageError(fmt::format("{} must be >= 0, got {:g}", flag, v));
-}
-
-}  // namespace
-
 void checkFitOptions(const FitOptions& o) {
-    if (o.backgroundValue) checkRange(*o.backgroundValue, 0, 1, "--background-value");
-    if (o.threshold) checkRange(*o.threshold, 0, 1, "--threshold");
-    checkPositive(o.tolerance, "--tolerance");
-    checkNonNegative(o.maxMetaballs, "--max-metaballs");
-    checkRange(o.maxRadius, 1, 4096, "--max-radius");
-    if (o.densityStep) checkPositive(*o.densityStep, "--density-step");
-    if (o.baseHeight) checkNonNegative(*o.baseHeight, "--base-height");
-    if (o.verticalScale) checkPositive(*o.verticalScale, "--vertical-scale");
+    if (o.backgroundValue) checkFlagRange(*o.backgroundValue, 0, 1, "--background-value");
+    if (o.threshold) checkFlagRange(*o.threshold, 0, 1, "--threshold");
+    checkFlagPositive(o.tolerance, "--tolerance");
+    checkFlagNonNegative(o.maxMetaballs, "--max-metaballs");
+    checkFlagRange(o.maxRadius, 1, 4096, "--max-radius");
+    if (o.densityStep) checkFlagPositive(*o.densityStep, "--density-step");
+    if (o.baseHeight) checkFlagNonNegative(*o.baseHeight, "--base-height");
+    if (o.verticalScale) checkFlagPositive(*o.verticalScale, "--vertical-scale");
     try {
         checkDensityStep(o);
     } catch (const Error& e) {
@@ -100,13 +87,13 @@ void checkFitInputSpec(const FitInputSpec& s) {
         throw UsageError("--lon-west goes with --projection equirectangular");
     if (s.projection.wraps() && s.pixelSizeKm)
         throw UsageError("--pixel-size does not go with --projection equirectangular (the scale is 2 pi R / width)");
-    if (s.pixelSizeKm) checkPositive(*s.pixelSizeKm, "--pixel-size");
-    checkPositive(double(s.load.maxPixels), "--max-pixels");
-    checkRange(s.infrared.lapseRateKPerKm, 1, 20, "--lapse-rate");
-    if (s.tropopause.km) checkRange(*s.tropopause.km, 1, 30, "--tropopause-km");
+    if (s.pixelSizeKm) checkFlagPositive(*s.pixelSizeKm, "--pixel-size");
+    checkFlagPositive(double(s.load.maxPixels), "--max-pixels");
+    checkFlagRange(s.infrared.lapseRateKPerKm, 1, 20, "--lapse-rate");
+    if (s.tropopause.km) checkFlagRange(*s.tropopause.km, 1, 30, "--tropopause-km");
     if (s.tropopause.km && !s.tropopause.cap)
         throw UsageError("--tropopause-km and --no-tropopause-cap exclude each other");
-    checkRange(s.projection.lonWestDeg, -360, 360, "--lon-west");
+    checkFlagRange(s.projection.lonWestDeg, -360, 360, "--lon-west");
 }
 
 FitInputs loadFitInputs(const FitInputSpec& spec) {

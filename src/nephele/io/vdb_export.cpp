@@ -3,6 +3,7 @@
 #include "nephele/core/volume.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
+#include "nephele/util/flag_check.h"
 #include "nephele/util/limits.h"
 
 #include <algorithm>
@@ -48,15 +49,20 @@ void makeUuidDeterministic(const std::string& file, const std::string& name) {
 
 }  // namespace
 
+void checkVdbExportOptions(const VdbExportOptions& options) {
+    if (options.voxelKm) checkFlagPositive(*options.voxelKm, "--voxel-size");
+}
+
 VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options) {
+    checkVdbExportOptions(options);
     initOpenVdb();
     checkOutputPath(path);  // before the work
     VolumeOptions vo;
-    if (options.voxelKm > 0) {
+    if (options.voxelKm) {
         // Keep the default's vertical-to-horizontal ratio.
         Spacing d = latticeSpacing(model, vo);
-        vo.voxelKm = options.voxelKm;
-        vo.voxelZKm = d.vertical * options.voxelKm / d.horizontal;
+        vo.voxelKm = *options.voxelKm;
+        vo.voxelZKm = d.vertical * *options.voxelKm / d.horizontal;
         vo.maxNodes = int64_t(1) << 40;  // the user asked for this size
     }
     const Spacing sp = latticeSpacing(model, vo);

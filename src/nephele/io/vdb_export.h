@@ -5,13 +5,18 @@
 #include "nephele/core/model.h"
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 namespace nephele {
 
 struct VdbExportOptions {
-    float voxelKm = 0;  // horizontal voxel size; 0: the renderer's lattice spacing (the pixel size)
+    std::optional<float> voxelKm;  // horizontal voxel size (--voxel-size); default: the renderer's (the pixel size)
 };
+
+// Throws UsageError naming --voxel-size when it is set and not a positive number; exportVdb
+// runs it too.
+void checkVdbExportOptions(const VdbExportOptions& options);
 
 struct VdbExportStats {
     int64_t activeVoxels = 0;

@@ -2,9 +2,13 @@
 
 #include "nephele/core/geo.h"
 #include "nephele/util/error.h"
+#include "nephele/util/flag_check.h"
 
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <tuple>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -20,46 +24,56 @@ Vec3 parseVec3(const std::string& text, const char* flag) {
     return {v[0], v[1], v[2]};
 }
 
-void checkRange(double v, double lo, double hi, const char* flag) {
-    if (!(v >= lo && v <= hi)) throw UsageError(fmt::format("{} must be in [{:g}, {:g}], got {:g}", flag, lo, hi, v));
+// --size WxH.
+std::pair<int, int> parseSize(const std::string& size) {
+    int w = 0, h = 0;
+    char tail = 0;
+    if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
+        throw UsageError(fmt::format("--size must be WxH with 1..16384 each, got '{}'", size));
+    return {w, h};
+}
+
+// --phase hg:G: Henyey-Greenstein's g.
+float parsePhase(const std::string& phase) {
+    float g = 0;
+    char tail = 0;
+    if (std::sscanf(phase.c_str(), "hg:%f%c", &g, &tail) != 1 || !(g > -1 && g < 1))
+        throw UsageError(fmt::format("--phase must be hg:G with -1 < G < 1, got '{}'", phase));
+    return g;
 }
 
 }  // namespace
 
-RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
-    RenderOptions o = f.options;
-    checkRange(o.globe.altitudeKm, 1, 1e6, "--altitude");
-    if (f.fov) checkRange(*f.fov, 1, 170, "--fov");
-    checkRange(o.obliqueElevationDeg, 1, 90, "--elevation");
-    if (!std::isfinite(o.obliqueAzimuthDeg)) throw UsageError("--azimuth must be a number");
-    if (!std::isfinite(o.sunAzimuthDeg)) throw UsageError("--sun-azimuth must be a number");
-    checkRange(o.sunElevationDeg, -90, 90, "--sun-elevation");
-    if (o.extinction && !(*o.extinction >= 0 && std::isfinite(*o.extinction)))
-        throw UsageError(fmt::format("--extinction must be >= 0, got {:g}", *o.extinction));
-    checkRange(o.albedo, 0, 1, "--albedo");
-    checkRange(o.octaves, 1, 16, "--octaves");
-    checkRange(o.ambient, 0, 10, "--ambient");
-    if (!std::isfinite(o.exposureEv)) throw UsageError("--exposure must be a number");
-    checkRange(o.verticalExaggeration, 0.1, 100, "--vertical-exaggeration");
-    if (f.voxelKm && !(*f.voxelKm > 0 && std::isfinite(*f.voxelKm)))
-        throw UsageError(fmt::format("--voxel-size must be a positive number, got {:g}", *f.voxelKm));
+void checkRenderRequest(const RenderRequest& f) {
+    const RenderOptions& o = f.options;
+    checkFlagRange(o.globe.altitudeKm, 1, 1e6, "--altitude");
+    if (f.fov) checkFlagRange(*f.fov, 1, 170, "--fov");
+    checkFlagRange(o.obliqueElevationDeg, 1, 90, "--elevation");
+    checkFlagFinite(o.obliqueAzimuthDeg, "--azimuth");
+    checkFlagFinite(o.sunAzimuthDeg, "--sun-azimuth");
+    checkFlagRange(o.sunElevationDeg, -90, 90, "--sun-elevation");
+    if (o.extinction) checkFlagNonNegative(*o.extinction, "--extinction");
+    checkFlagRange(o.albedo, 0, 1, "--albedo");
+    checkFlagRange(o.octaves, 1, 16, "--octaves");
+    checkFlagRange(o.ambient, 0, 10, "--ambient");
+    checkFlagFinite(o.exposureEv, "--exposure");
+    checkFlagRange(o.verticalExaggeration, 0.1, 100, "--vertical-exaggeration");
+    if (f.voxelKm) checkFlagPositive(*f.voxelKm, "--voxel-size");
     if (f.view != "satellite" && f.view != "oblique" && f.view != "globe")
         throw UsageError(fmt::format("--view must be satellite, oblique or globe, got '{}'", f.view));
+    if (!f.size.empty()) parseSize(f.size);
+    parsePhase(f.phase);
+}
+
+RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
+    checkRenderRequest(f);
+    RenderOptions o = f.options;
     if (!f.size.empty()) {
-        int w = 0, h = 0;
-        char tail = 0;
-        if (std::sscanf(f.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
-            throw UsageError(fmt::format("--size must be WxH with 1..16384 each, got '{}'", f.size));
-        o.width = w;
-        o.height = h;
+        std::tie(o.width, o.height) = parseSize(f.size);
     } else if (f.view == "satellite") {
         o.width = o.height = 0;  // the model's own size
     }
-    float g = 0;
-    char tail = 0;
-    if (std::sscanf(f.phase.c_str(), "hg:%f%c", &g, &tail) != 1 || !(g > -1 && g < 1))
-        throw UsageError(fmt::format("--phase must be hg:G with -1 < G < 1, got '{}'", f.phase));
-    o.g = g;
+    o.g = parsePhase(f.phase);
     o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
     o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;
     o.globe.atmosphere = o.sunlightThroughAir = !f.noAtmosphere;

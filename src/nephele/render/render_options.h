@@ -84,6 +84,10 @@ struct RenderRequest {
     bool noAtmosphere = false;
     RenderOptions options;
 };
+// The checks that need no model, for a caller to run right after parsing (the CLI): each value
+// in its range and each word known; throws UsageError naming the flag ("--albedo must be in
+// [0, 1], got 2"). toRenderOptions runs them too.
+void checkRenderRequest(const RenderRequest& request);
 // The checked options (throws UsageError naming the flag for a value out of its range, a bad
 // word, or flags that do not go together); the look-at target defaults to the model's centre.
 RenderOptions toRenderOptions(const RenderRequest& request, const CloudModel& model);

@@ -1,5 +1,7 @@
 #include "nephele/util/limits.h"
 
+#include "nephele/util/flag_check.h"
+
 #include <atomic>
 
 #include <fmt/format.h>
@@ -13,6 +15,11 @@ std::atomic<uint64_t> gBudget{kDefaultMemoryBudget};
 
 void setMemoryBudget(uint64_t bytes) { gBudget = bytes; }
 uint64_t memoryBudget() { return gBudget; }
+
+void checkRunOptions(int threads, double memoryBudgetGiB) {
+    checkFlagNonNegative(threads, "--threads");
+    checkFlagRange(memoryBudgetGiB, 0.001, 1e6, "--memory-budget");
+}
 
 std::string formatBytes(uint64_t bytes) {
     if (bytes >= kGiB) return fmt::format("{:.1f} GiB", double(bytes) / double(kGiB));

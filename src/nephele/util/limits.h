@@ -16,6 +16,9 @@ inline constexpr uint64_t kDefaultMemoryBudget = 8 * kGiB;
 // The process-wide budget (the CLI sets it from --memory-budget once, before any work).
 void setMemoryBudget(uint64_t bytes);
 uint64_t memoryBudget();
+// The checks of --threads N (>= 0; 0 = all cores) and --memory-budget GIB ([0.001, 1e6]), for
+// the CLI and the Python module alike: throws UsageError naming the flag.
+void checkRunOptions(int threads, double memoryBudgetGiB);
 
 // Logs the estimate at debug level (--verbose) and throws Error when it is over the budget.
 // what describes the work, for example "the density lattice (400 x 300 x 64 nodes)".
