@@ -41,6 +41,8 @@ struct AnimateArgs {
 int runAnimate(AnimateArgs& a) {
     auto scope = applyRunFlags(a.run);
     AnimationOptions& ao = a.animation;
+    checkAnimationOptions(ao);
+    checkRenderRequest(a.render);
     if (!a.sunPath.empty()) {
         const size_t colon = a.sunPath.find(':');
         try {
@@ -85,9 +87,7 @@ int runAnimate(AnimateArgs& a) {
         }
     }
     refuseOverwrite(reads, writes);
-    std::error_code ec;
-    fs::create_directories(ao.outDir, ec);
-    if (ec || !fs::is_directory(ao.outDir)) throw fileError(ao.outDir, "cannot create the output folder");
+    createOutputFolder(ao.outDir);
     if (!ao.video.empty()) checkOutputPath(ao.video);
 
     // 2. Models: read, or fit each image with the fit flags.
@@ -100,8 +100,8 @@ int runAnimate(AnimateArgs& a) {
     // 3-5. Flow, matching, frames, video (the library does the work).
     ao.render = toRenderOptions(a.render, seq.models.front());
     auto progress = std::make_shared<ProgressLine>(!a.run.quiet);
-    ao.progress = [progress](int done, int count) {
-        if (progress->due()) progress->show(fmt::format("animate: frame {}/{}", done, count));
+    ao.progress = [progress](const AnimationProgress& p) {
+        if (progress->due()) progress->show(fmt::format("animate: frame {}/{}", p.done, p.total));
     };
     AnimationReport rep = renderAnimation(seq.models, a.inputs, seq.paths,
                                           loadRenderGround(a.render, seq.models.front(), seq.paths.front()), ao);
@@ -138,26 +138,20 @@ Command makeAnimateCommand(CLI::App& root) {
         ->capture_default_str();
     app->add_option("--flow-influence", args->animation.influence,
                     "D of Eq. 9: a curve moves metaballs within this many pixels")
-        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     app->add_option("--match-distance", args->animation.matchDistance,
                     "Largest distance (pixels) between an advected metaball and its match")
-        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     app->add_option("--frames-per-interval", args->animation.framesPerInterval, "Frames between two consecutive inputs")
-        ->check(CLI::Range(1, 10000))
         ->capture_default_str();
     app->add_option("--interval-hours", args->animation.intervalHours,
                     "Hours between inputs (when their names carry no YYYYMMDD_HHMMZ stamp)")
-        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     app->add_option("--frames", args->frames, "Render only frames A to B (inclusive), e.g. for a render farm");
     app->add_flag("--force", args->animation.force,
                   "Re-render frames that already exist in the folder (default: keep them and resume)");
     app->add_option("--video", args->animation.video, "Also encode the frames as an H.264 MP4 with ffmpeg");
-    app->add_option("--fps", args->animation.fps, "Video frame rate")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
+    app->add_option("--fps", args->animation.fps, "Video frame rate")->capture_default_str();
     app->add_option(
         "--sun-path", args->sunPath,
         "Globe view: the sub-solar point moves from LAT0,LON0 to LAT1,LON1 over the frames (e.g. 10,20:10,-160 "

@@ -124,9 +124,7 @@ int runDemo(const DemoArgs& a) {
         if (sameFile(dir.string(), samples.string()))
             throw UsageError(fmt::format("output folder {} is the samples folder {} it reads: choose another -o",
                                          dir.string(), samples.string()));
-    std::error_code ec;
-    fs::create_directories(out, ec);
-    if (ec) throw fileError(out.string(), "cannot create the output folder: " + ec.message());
+    createOutputFolder(out.string());
 
     // 1. Mask the burnt-in overlays of the NOAA sector: palette entries 0-9 (coastlines, grid,
     //    logo) and the label bar in the bottom 13 rows.
@@ -185,8 +183,7 @@ int runDemo(const DemoArgs& a) {
     for (const char* t : {"1015", "1115", "1215", "1315", "1415"})
         frames.push_back((samples / fmt::format("irma_goes13_ir_20170907_{}Z.png", t)).string());
     fs::path animDir = out / "animation";
-    fs::create_directories(animDir, ec);
-    if (ec) throw fileError(animDir.string(), "cannot create the folder: " + ec.message());
+    createOutputFolder(animDir.string());
     const std::string seqMask = (animDir / "overlay_mask.png").string();
     writePng(seqMask, makeOverlayMask(frames, maskOptions));
     FitInputSpec seqSpec = spec;

@@ -32,8 +32,20 @@ no_file() {
 expect 1 "nodir/m.json: output folder .* does not exist" -- "$nephele" fit "$frame" -o "$tmp/nodir/m.json"
 expect 1 "nodir/r.json" -- "$nephele" fit "$frame" -o "$tmp/m.json" --report "$tmp/nodir/r.json"
 no_file "$tmp/m.json"
-expect 2 "--threshold" -- "$nephele" fit "$frame" -o "$tmp/m.json" --threshold 1.5
-expect 2 "--max-radius" -- "$nephele" fit "$frame" -o "$tmp/m.json" --max-radius 0
+# Range checks are the library's (the Python module gives the same messages), made before any
+# file is read: a bad value is a usage error even when the input is missing.
+expect 2 "nephele fit: --threshold must be in \[0, 1\], got 1.5" -- "$nephele" fit "$frame" -o "$tmp/m.json" --threshold 1.5
+expect 2 "nephele fit: --max-radius must be in \[1, 4096\], got 0" -- "$nephele" fit "$frame" -o "$tmp/m.json" --max-radius 0
+expect 2 "--tolerance must be a positive number, got 0" -- "$nephele" fit "$tmp/missing.png" -o "$tmp/m.json" --tolerance 0
+expect 2 "--lapse-rate must be in \[1, 20\], got 30" -- "$nephele" fit "$frame" -o "$tmp/m.json" --lapse-rate 30
+expect 2 "--threads must be >= 0, got -1" -- "$nephele" fit "$frame" -o "$tmp/m.json" --threads -1
+expect 2 "--memory-budget must be in \[0.001, 1e\+06\], got 0" -- "$nephele" fit "$frame" -o "$tmp/m.json" --memory-budget 0
+expect 2 "--albedo must be in \[0, 1\], got 2" -- "$nephele" render "$tmp/missing.json" -o "$tmp/r.png" --albedo 2
+expect 2 "--view must be satellite, oblique or globe, got 'side'" -- "$nephele" render "$tmp/missing.json" -o "$tmp/r.png" --view side
+expect 2 "--voxel-size must be a positive number, got 0" -- "$nephele" export "$tmp/missing.json" -o "$tmp/v.vdb" --voxel-size 0
+expect 2 "--frames-per-interval must be in \[1, 10000\], got 0" -- "$nephele" animate "$frame" "$frame" -o "$tmp/a0" --frames-per-interval 0
+expect 2 "--fps must be a positive number, got -3" -- "$nephele" animate "$frame" "$frame" -o "$tmp/a0" --fps -3
+no_file "$tmp/a0"
 expect 2 "excludes|--background" -- "$nephele" fit "$frame" -o "$tmp/m.json" --background "$frame" --background-value 0.2
 expect 2 "required" -- "$nephele" fit "$frame"
 expect 2 "" -- "$nephele" nosuchcommand

@@ -15,6 +15,7 @@
 #include "nephele/render/globe.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
+#include "nephele/util/flag_check.h"
 #include "nephele/util/interrupt.h"
 
 #include <cctype>
@@ -235,23 +236,31 @@ std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, int models
 
 namespace {
 
-// The checks renderAnimation makes before any work: a sequence of one frame and one projection,
-// and no output that is one of its inputs.
-// writes: the frames go to files (renderAnimation), whose names are checked against the inputs.
+// The files an animation of model files reads: the flow file, the inputs named (images or
+// model files) and the models' background images.
+std::vector<FileRole> sequenceReads(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                    const std::vector<std::string>& modelPaths) {
+    std::vector<FileRole> reads;
+    for (size_t i = 0; i < models.size(); ++i) {
+        if (i < names.size()) reads.push_back({fileOfImageName(names[i]), "input"});
+        if (i < modelPaths.size()) {
+            reads.push_back({modelPaths[i], "model"});
+            reads.push_back({backgroundImagePath(models[i], modelPaths[i]), "model's background image"});
+        }
+    }
+    return reads;
+}
+
+// The checks before any work: the options' ranges, a sequence of one frame and one projection,
+// and (reads given: the frames go to files) no output that is one of the files read.
 void checkSequence(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
-                   const std::vector<std::string>& modelPaths, const AnimationOptions& a, bool writes) {
+                   const AnimationOptions& a, std::optional<std::vector<FileRole>> reads) {
+    checkAnimationOptions(a);
     if (models.empty() || (models.size() < 2 && !a.sunPath))
         throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
-    if (writes) {
-        std::vector<FileRole> reads{{a.flow == "auto" ? "" : a.flow, "flow file"}};
-        for (size_t i = 0; i < models.size(); ++i) {
-            if (i < names.size()) reads.push_back({fileOfImageName(names[i]), "input"});
-            if (i < modelPaths.size()) {
-                reads.push_back({modelPaths[i], "model"});
-                reads.push_back({backgroundImagePath(models[i], modelPaths[i]), "model's background image"});
-            }
-        }
-        refuseOverwrite(reads, animationOutputFiles(a, int(models.size())));
+    if (reads) {
+        reads->push_back({a.flow == "auto" ? "" : a.flow, "flow file"});
+        refuseOverwrite(*reads, animationOutputFiles(a, int(models.size())));
     }
     if (a.sunPath && a.render.view != View::globe) throw Error("a moving sun (--sun-path) goes with the globe view");
     for (size_t i = 1; i < models.size(); ++i)
@@ -361,9 +370,10 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         if (!a.force && std::filesystem::exists(frameFile)) {
             ++report.keptFrames;
             previous.clear();
-            if (a.progress) a.progress(f - first + 1, last - first + 1);
+            if (a.progress) a.progress({f, f - first + 1, last - first + 1, 0.0});
             continue;
         }
+        const auto frameStart = std::chrono::steady_clock::now();
         RenderResult r = renderFrame(models, intervals, ground, ro, a, f);
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
         writePngRgb(frameFile, r.radiance.width, r.radiance.height, rgb);
@@ -373,7 +383,9 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
             changes.push_back(sum / double(rgb.size()));
         }
         previous = std::move(rgb);
-        if (a.progress) a.progress(f - first + 1, last - first + 1);
+        if (a.progress)
+            a.progress({f, f - first + 1, last - first + 1,
+                        std::chrono::duration<double>(std::chrono::steady_clock::now() - frameStart).count()});
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     report.firstFrame = first;
@@ -412,19 +424,46 @@ void writeAnimationJson(const std::vector<std::string>& names, size_t models, co
     writeFileAtomic((std::filesystem::path(a.outDir) / "animation.json").string(), j.dump(2) + "\n");
 }
 
-}  // namespace
-
-AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
-                                const std::vector<std::string>& modelPaths, const RgbImage& ground,
-                                const AnimationOptions& a) {
-    checkSequence(models, names, modelPaths, a, true);
+// renderAnimation for either kind of input: background(i) gives models[i]'s Ib.
+AnimationReport renderAnimationWith(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                    const std::function<Image(size_t)>& background, std::vector<FileRole> reads,
+                                    const RgbImage& ground, const AnimationOptions& a) {
+    checkSequence(models, names, a, std::move(reads));
     AnimationReport report;
-    const std::vector<Interval> intervals = planIntervals(
-        models, names, [&](size_t i) { return loadBackground(models[i], modelPaths[i]); }, a, report);
+    const std::vector<Interval> intervals = planIntervals(models, names, background, a, report);
     renderFrames(models, intervals, ground, sequenceRenderOptions(models, a), a, report);
     if (!a.video.empty()) writeVideo(a.outDir, report.firstFrame, a.fps, a.video);
     writeAnimationJson(names, models.size(), a, report);
     return report;
+}
+
+}  // namespace
+
+void checkAnimationOptions(const AnimationOptions& a) {
+    checkFlagPositive(a.influence, "--flow-influence");
+    checkFlagPositive(a.matchDistance, "--match-distance");
+    checkFlagRange(a.framesPerInterval, 1, 10000, "--frames-per-interval");
+    checkFlagPositive(a.intervalHours, "--interval-hours");
+    checkFlagPositive(a.fps, "--fps");
+}
+
+AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                const std::vector<std::string>& modelPaths, const RgbImage& ground,
+                                const AnimationOptions& a) {
+    return renderAnimationWith(
+        models, names, [&](size_t i) { return loadBackground(models[i], modelPaths[i]); },
+        sequenceReads(models, names, modelPaths), ground, a);
+}
+
+AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                const std::vector<Image>& backgrounds, const std::vector<FileRole>& reads,
+                                const RgbImage& ground, const AnimationOptions& a) {
+    if (names.size() != models.size() || backgrounds.size() != models.size())
+        throw Error("an animation needs one name and one background for each model");
+    std::vector<FileRole> all = sequenceReads(models, names, {});
+    all.insert(all.end(), reads.begin(), reads.end());
+    return renderAnimationWith(
+        models, names, [&](size_t i) { return backgrounds[i]; }, std::move(all), ground, a);
 }
 
 AnimationFrames::AnimationFrames(std::vector<CloudModel> models, std::vector<std::string> names,
@@ -432,7 +471,7 @@ AnimationFrames::AnimationFrames(std::vector<CloudModel> models, std::vector<std
     : models_(std::move(models)), ground_(std::move(ground)), options_(options) {
     if (names.size() != models_.size() || backgrounds.size() != models_.size())
         throw Error("an animation needs one name and one background for each model");
-    checkSequence(models_, names, {}, options_, false);
+    checkSequence(models_, names, options_, std::nullopt);
     intervals_ = planIntervals(
         models_, names, [&](size_t i) { return backgrounds[i]; }, options_, report_);
     render_ = sequenceRenderOptions(models_, options_);
@@ -449,7 +488,12 @@ AnimationFrames::AnimationFrames(std::vector<CloudModel> models, std::vector<std
 RenderResult AnimationFrames::render(int frame) const {
     if (frame < first_ || frame > last_)
         throw Error(fmt::format("frame {} is outside the range {}:{}", frame, first_, last_));
-    return renderFrame(models_, intervals_, ground_, render_, options_, frame);
+    const auto start = std::chrono::steady_clock::now();
+    RenderResult r = renderFrame(models_, intervals_, ground_, render_, options_, frame);
+    if (options_.progress)
+        options_.progress({frame, frame - first_ + 1, last_ - first_ + 1,
+                           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
+    return r;
 }
 
 int frameCount(int models, int framesPerInterval) {

@@ -59,6 +59,15 @@ std::optional<double> hoursBetweenNames(const std::string& a, const std::string&
 // Throws Error when ffmpeg is missing or fails.
 void writeVideo(const std::string& frameDir, int firstFrame, double fps, const std::string& output);
 
+// Where an animation is, reported after each frame of its range (rendered, or found complete in
+// the output folder and kept): frame - firstFrame + 1 of the range's total frames are done.
+struct AnimationProgress {
+    int frame = 0;       // the frame just done
+    int done = 0;        // frames of the range done, this one included
+    int total = 0;       // frames in the range
+    double seconds = 0;  // the time this frame took to render (0 when kept)
+};
+
 // A whole animation: flow and matching per interval, one camera/extinction/lattice spacing for
 // all frames, frames DIR/frame_NNNN.png, an optional video, and DIR/animation.json.
 struct AnimationOptions {
@@ -73,7 +82,7 @@ struct AnimationOptions {
     bool force = false;  // re-render frames that already exist in outDir (else kept: resume)
     std::string video;   // MP4 to write, or empty
     double fps = 24;
-    std::function<void(int done, int total)> progress;
+    std::function<void(const AnimationProgress&)> progress;  // called after each frame
     // The globe view's sub-solar point moving linearly from first to second over the frames
     // (a day-to-night sequence); with it one model is enough.
     std::optional<std::pair<LatLon, LatLon>> sunPath;
@@ -94,6 +103,11 @@ struct AnimationReport {
     double medianChange = 0, maxChange = 0;
 };
 
+// The checks of the options' ranges (--flow-influence, --match-distance, --frames-per-interval
+// 1..10000, --interval-hours, --fps), for the CLI and the Python module alike: throws
+// UsageError naming the flag. renderAnimation and AnimationFrames run them too.
+void checkAnimationOptions(const AnimationOptions& options);
+
 // The path of frame f in outDir: outDir/frame_NNNN.png.
 std::string framePath(const std::string& outDir, int frame);
 
@@ -108,12 +122,19 @@ std::vector<FileRole> animationOutputFiles(const AnimationOptions& options, int 
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                 const std::vector<std::string>& modelPaths, const RgbImage& ground,
                                 const AnimationOptions& options);
+// The same for models in memory (the Python module's nephele.animate with out_dir):
+// backgrounds[i] is models[i]'s Ib, and reads names the files the models came from (their
+// images, masks, model files), refused as outputs as the flow file is.
+AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
+                                const std::vector<Image>& backgrounds, const std::vector<FileRole>& reads,
+                                const RgbImage& ground, const AnimationOptions& options);
 
 // An animation's frames one at a time, in memory (the Python module's nephele.animate): the
 // checks, flow, matching, one camera, extinction and lattice of renderAnimation, and the same
 // frames, without files. names[i] labels models[i] in messages and gives its time stamp;
-// backgrounds[i] is its Ib (for the optical flow, options.flow "auto"). options.outDir, force,
-// video and progress are not used. Throws Error as renderAnimation does.
+// backgrounds[i] is its Ib (for the optical flow, options.flow "auto"). options.progress is
+// called after each render; options.outDir, force and video are not used. Throws Error as
+// renderAnimation does.
 class AnimationFrames {
 public:
     AnimationFrames(std::vector<CloudModel> models, std::vector<std::string> names, std::vector<Image> backgrounds,
@@ -122,7 +143,7 @@ public:
     int lastFrame() const { return last_; }
     // The interval reports and frame range (no timings or frame changes).
     const AnimationReport& report() const { return report_; }
-    // Frame `frame` (firstFrame..lastFrame), linear radiance.
+    // Frame `frame` (firstFrame..lastFrame), linear radiance; then options.progress.
     RenderResult render(int frame) const;
 
 private:

@@ -166,6 +166,13 @@ void writeFileAtomicWith(const std::string& path, const std::string& suffix,
     }
 }
 
+void createOutputFolder(const std::string& dir) {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw fileError(dir, "cannot create the output folder: " + ec.message());
+    if (!std::filesystem::is_directory(dir)) throw fileError(dir, "cannot create the output folder: not a folder");
+}
+
 bool hasExtension(const std::string& path, std::string_view extension) {
     if (path.size() < extension.size()) return false;
     return std::equal(

@@ -41,6 +41,10 @@ void writeFileAtomicWith(const std::string& path, const std::string& suffix,
 // Throws Error naming path unless its folder exists and is writable. Call before long work.
 void checkOutputPath(const std::string& path);
 
+// Creates the folder dir (and its parents) for outputs, if it is not there; throws Error
+// "DIR: cannot create the output folder: WHY" when it cannot, or when DIR is not a folder.
+void createOutputFolder(const std::string& dir);
+
 // True when path's file name ends with extension (".json"), letters in any case.
 bool hasExtension(const std::string& path, std::string_view extension);
 
