@@ -16,6 +16,7 @@
 #include "nephele/render/tonemap.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
+#include "nephele/util/flag_check.h"
 #include "nephele/util/interrupt.h"
 #include "nephele/util/limits.h"
 
@@ -107,9 +108,7 @@ auto runLong(F&& work) -> decltype(work()) {
 struct RunScope {
     std::unique_ptr<tbb::global_control> threads;
     RunScope(int threadCount, double memoryBudgetGiB) {
-        if (threadCount < 0) throw UsageError(fmt::format("--threads must be >= 0, got {}", threadCount));
-        if (!(memoryBudgetGiB >= 0.001 && memoryBudgetGiB <= 1e6))
-            throw UsageError(fmt::format("--memory-budget must be in [0.001, 1e+06], got {:g}", memoryBudgetGiB));
+        checkRunOptions(threadCount, memoryBudgetGiB);
         setMemoryBudget(uint64_t(memoryBudgetGiB * double(kGiB)));
         if (threadCount > 0)
             threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
@@ -117,18 +116,26 @@ struct RunScope {
     }
 };
 
-// A progress callback called at most ten times a second (and not at all when None), with the
-// GIL held; if it raises, the work stops and the exception propagates.
+// The library's progress hook (FitOptions::progress, AnimationOptions::progress) as a Python
+// callback (none when it is None), called at most once every minInterval, with the GIL held;
+// if it raises, the work stops and the exception propagates.
 template <class Report>
-std::function<void(const Report&)> throttled(py::object callback, std::function<py::dict(const Report&)> toDict) {
+std::function<void(const Report&)> progressCallback(py::object callback, std::function<py::dict(const Report&)> toDict,
+                                                    std::chrono::milliseconds minInterval) {
     if (callback.is_none()) return {};
-    auto last = std::make_shared<std::chrono::steady_clock::time_point>();
-    return [callback, toDict, last](const Report& r) {
+    // Held through a shared_ptr, so that the library may copy the hook without the GIL (copying
+    // a py::object changes its reference count); the last owner lets go of it with the GIL.
+    std::shared_ptr<py::object> held(new py::object(std::move(callback)), [](py::object* o) {
+        py::gil_scoped_acquire gil;
+        delete o;
+    });
+    auto last = std::make_shared<std::optional<std::chrono::steady_clock::time_point>>();
+    return [held, toDict, last, minInterval](const Report& r) {
         auto now = std::chrono::steady_clock::now();
-        if (now - *last < std::chrono::milliseconds(100)) return;
+        if (*last && now - **last < minInterval) return;
         *last = now;
         py::gil_scoped_acquire gil;
-        callback(toDict(r));
+        (*held)(toDict(r));
     };
 }
 
@@ -494,13 +501,16 @@ std::unique_ptr<Model> runFit(FitCall& c) {
                   {irIsPath ? c.spec.ir : "", "infrared image (ir)"},
                   {c.spec.background, "background"}};
     }
-    c.options.progress = throttled<FitProgress>(c.progress, [](const FitProgress& p) {
-        py::dict d;
-        d["metaballs"] = p.metaballs;
-        d["mse"] = p.mse;
-        d["seconds"] = p.seconds;
-        return d;
-    });
+    c.options.progress = progressCallback<FitProgress>(
+        c.progress,
+        [](const FitProgress& p) {
+            py::dict d;
+            d["metaballs"] = p.metaballs;
+            d["mse"] = p.mse;
+            d["seconds"] = p.seconds;
+            return d;
+        },
+        std::chrono::milliseconds(100));  // ten times a second: a fit reports after each metaball
     FitResult result = runLong([&] { return fitMetaballs(inputsRead, c.options); });
     auto m = std::make_unique<Model>();
     m->report = fitReport(result, inputsRead);
@@ -638,11 +648,8 @@ PYBIND11_MODULE(nephele, m) {
                 if (!hasExtension(path, ".vdb")) throw UsageError("-o must name a .vdb file");
                 refuseOverwrite(s.reads(), {{path, "volume"}});
                 VdbExportOptions o;
-                if (voxelSize) {
-                    if (!(*voxelSize > 0))
-                        throw UsageError(fmt::format("--voxel-size must be a positive number, got {:g}", *voxelSize));
-                    o.voxelKm = *voxelSize;
-                }
+                o.voxelKm = voxelSize;
+                checkVdbExportOptions(o);
                 VdbExportStats st = runLong([&] { return exportVdb(s.model, path, o); });
                 py::dict d;
                 d["active_voxels"] = st.activeVoxels;
@@ -738,8 +745,10 @@ is called at most ten times a second with metaballs, mse and seconds.)");
     m.def(
         "animate",
         [](py::sequence items, const std::string& flow, float flowInfluence, float matchDistance, int framesPerInterval,
-           py::object frames, std::string ground, int threads, double memoryBudget, const py::kwargs& kw) {
-            // Fit keywords go to fit (for arrays); the rest are render flags.
+           py::object frames, double intervalHours, std::string ground, std::optional<std::string> outDir, bool force,
+           std::optional<std::string> video, double fps, py::object progress, int threads, double memoryBudget,
+           const py::kwargs& kw) -> py::object {
+            // Fit keywords go to fit (for arrays and image files); the rest are render flags.
             py::kwargs fitKw, renderKw;
             static const std::vector<std::string> fitKeys{"mask",
                                                           "pixel_size_km",
@@ -768,63 +777,119 @@ is called at most ten times a second with metaballs, mse and seconds.)");
                 else renderKw[k] = v;
             }
             RunScope scope(threads, memoryBudget);
-            py::object fit = py::module_::import("nephele").attr("fit");
-            std::vector<CloudModel> models;
-            std::vector<std::string> names;
-            std::vector<Image> backgrounds;
-            int i = 0;
-            for (py::handle item : items) {
-                py::object obj = py::reinterpret_borrow<py::object>(item);
-                if (!py::isinstance<Model>(obj)) {
-                    if (py::isinstance<py::str>(obj) && isModelFile(obj.cast<std::string>()))
-                        obj = py::module_::import("nephele").attr("load")(obj);
-                    else obj = fit(obj, **fitKw);
-                }
-                const Model& s = obj.cast<const Model&>();
-                models.push_back(s.model);
-                names.push_back(!s.path.empty()                 ? s.path
-                                : py::isinstance<py::str>(item) ? item.cast<std::string>()
-                                                                : fmt::format("input {}", i));
-                backgrounds.push_back(s.backgroundImage());
-                ++i;
-            }
-            if (models.empty())
-                throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
-            RenderRequest request = renderRequest(renderKw);
             AnimationOptions ao;
             ao.flow = flow;
             ao.influence = flowInfluence;
             ao.matchDistance = matchDistance;
-            if (framesPerInterval < 1)
-                throw UsageError(fmt::format("--frames-per-interval must be >= 1, got {}", framesPerInterval));
             ao.framesPerInterval = framesPerInterval;
+            ao.intervalHours = intervalHours;
+            ao.fps = fps;
+            ao.force = force;
             if (!frames.is_none()) {
                 auto ab = frames.cast<std::pair<int, int>>();
                 ao.firstFrame = ab.first;
                 ao.lastFrame = ab.second;
             }
+            if (!outDir && (force || video))
+                throw UsageError("force and video go with out_dir (the frames written as nephele animate -o DIR)");
+            if (outDir) ao.outDir = *outDir;
+            if (video) ao.video = *video;
+            checkAnimationOptions(ao);
+            RenderRequest request = renderRequest(renderKw);
+            checkRenderRequest(request);
+            if (outDir) createOutputFolder(ao.outDir);
+
+            // The models: given, read from model files, or fitted (arrays and image files).
+            py::object fit = py::module_::import("nephele").attr("fit");
+            std::vector<CloudModel> models;
+            std::vector<std::string> names;
+            std::vector<Image> backgrounds;
+            std::vector<FileRole> reads;
+            std::vector<FileRole> modelWrites;  // out_dir: image files fitted, as nephele animate writes them
+            std::vector<py::object> fitted;
+            int i = 0;
+            for (py::handle item : items) {
+                py::object obj = py::reinterpret_borrow<py::object>(item);
+                const bool isPath = py::isinstance<py::str>(obj);
+                if (!py::isinstance<Model>(obj)) {
+                    if (isPath && isModelFile(obj.cast<std::string>()))
+                        obj = py::module_::import("nephele").attr("load")(obj);
+                    else obj = fit(obj, **fitKw);
+                }
+                const Model& s = obj.cast<const Model&>();
+                models.push_back(s.model);
+                names.push_back(!s.path.empty() ? s.path
+                                : isPath        ? item.cast<std::string>()
+                                                : fmt::format("input {}", i));
+                backgrounds.push_back(s.backgroundImage());
+                for (const FileRole& r : s.reads()) reads.push_back({r.path, r.role + " of " + names.back()});
+                if (outDir && isPath && s.path.empty())
+                    modelWrites.push_back({sequenceModelPath(ao.outDir, names.back()), "model of " + names.back()});
+                fitted.push_back(obj);
+                ++i;
+            }
+            if (models.empty())
+                throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
             ao.render = toRenderOptions(request, models.front());
             Model first;
             first.model = models.front();
             first.background = backgrounds.front();
             RgbImage g = renderGround(first, ground);
+            ao.progress = progressCallback<AnimationProgress>(
+                progress,
+                [](const AnimationProgress& p) {
+                    py::dict d;
+                    d["frame"] = p.frame;
+                    d["done"] = p.done;
+                    d["total"] = p.total;
+                    d["seconds"] = p.seconds;
+                    return d;
+                },
+                std::chrono::milliseconds(0));
+
+            if (outDir) {
+                // The files nephele animate -o DIR writes, by the library's renderAnimation: the fitted
+                // image files' models DIR/NAME.model.json, the frames, animation.json and the video.
+                reads.push_back({ground, "ground"});
+                std::vector<FileRole> writes = animationOutputFiles(ao, int(models.size()));
+                writes.insert(writes.end(), modelWrites.begin(), modelWrites.end());
+                refuseOverwrite(reads, writes);
+                for (size_t k = 0, w = 0; k < fitted.size(); ++k) {
+                    Model& s = fitted[k].cast<Model&>();
+                    if (!(py::isinstance<py::str>(items[k]) && s.path.empty())) continue;
+                    runLong([&] {
+                        writeModelFiles(modelWrites[w++].path, s.model, s.background);
+                        return 0;
+                    });
+                }
+                runLong([&] { return renderAnimation(models, names, backgrounds, reads, g, ao); });
+                return toPython(
+                    nlohmann::json::parse(readFile((std::filesystem::path(ao.outDir) / "animation.json").string())));
+            }
             auto af = runLong([&] {
                 return std::make_shared<AnimationFrames>(std::move(models), std::move(names), std::move(backgrounds),
                                                          std::move(g), ao);
             });
-            FrameIterator it{af, af->firstFrame(), threads, memoryBudget};
-            return it;
+            return py::cast(FrameIterator{af, af->firstFrame(), threads, memoryBudget});
         },
         py::arg("models_or_arrays"), py::kw_only(), py::arg("flow") = "auto",
         py::arg("flow_influence") = AnimationOptions{}.influence,
         py::arg("match_distance") = AnimationOptions{}.matchDistance,
         py::arg("frames_per_interval") = AnimationOptions{}.framesPerInterval, py::arg("frames") = py::none(),
-        py::arg("ground") = "", py::arg("threads") = 0,
+        py::arg("interval_hours") = AnimationOptions{}.intervalHours, py::arg("ground") = "",
+        py::arg("out_dir") = py::none(), py::arg("force") = false, py::arg("video") = py::none(),
+        py::arg("fps") = AnimationOptions{}.fps, py::arg("progress") = py::none(), py::arg("threads") = 0,
         py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB),
-        R"(The frames of an animation (nephele animate, Sect. 4) through a sequence of Models, model
-files or arrays (fitted with the fit keywords given), one float32 (height, width, 3) linear
-radiance array at a time. flow: FILE.json, FILE.svg or "auto" (optical flow); frames=(A, B)
-as --frames A:B; the other keywords are the render flags of Model.render.)");
+        R"(An animation (nephele animate, Sect. 4) through a sequence of Models, model files, image
+files or arrays (fitted with the fit keywords given). flow: FILE.json, FILE.svg or "auto"
+(optical flow); frames=(A, B) as --frames A:B; the other keywords are nephele animate's flags
+in snake_case and the render flags of Model.render.
+Without out_dir: an iterator of frames, one float32 (height, width, 3) linear radiance array
+a step. With out_dir=DIR: writes what nephele animate -o DIR writes (DIR/NAME.model.json for
+each image file fitted, DIR/frame_NNNN.png, DIR/animation.json; video=FILE.mp4; frames
+already there are kept unless force) and returns animation.json as a dict.
+progress(dict) is called after each frame with frame, done, total (the frames of the range)
+and seconds (that frame's render); an exception it raises stops the animation.)");
 
     py::class_<FrameIterator>(m, "Frames", "An iterator over an animation's frames (nephele.animate).")
         .def("__iter__", [](FrameIterator& it) -> FrameIterator& { return it; })

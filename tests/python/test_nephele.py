@@ -292,6 +292,68 @@ def test_animate_yields_frames():
     assert len(again) == 1 and np.array_equal(again[0], out[0])
 
 
+def test_animate_writes_the_cli_frames_byte_for_byte(tmp_path):
+    # Time stamps in the names give the interval's hours, as the CLI reads them.
+    a, b = tmp_path / "a_20170907_1015Z.png", tmp_path / "b_20170907_1115Z.png"
+    write_png(a, clouds(seed=3))
+    write_png(b, np.roll(clouds(seed=3), 3, axis=1))
+    flags = ["--frames-per-interval", "3", "--size", "48x27", "--sun-elevation", "25"]
+    cli("animate", a, b, "-o", tmp_path / "cli", *flags, *FIT_FLAGS)
+    seen = []
+    report = nephele.animate([str(a), str(b)], out_dir=str(tmp_path / "py"), frames_per_interval=3, size=(48, 27),
+                             sun_elevation=25, progress=seen.append, **FIT)
+    # The same files: the fitted models, the frames (PNG, tone-mapped by the library) and the report.
+    cli_files = sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert sorted(p.name for p in (tmp_path / "py").iterdir()) == cli_files
+    assert [n for n in cli_files if n.startswith("frame_")] == [f"frame_{f:04d}.png" for f in range(4)]
+    for name in cli_files:
+        if name != "animation.json":  # holds the timings
+            assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+    cli_report = json.loads((tmp_path / "cli/animation.json").read_text())
+    for r in (report, cli_report):
+        r.pop("seconds_per_frame")
+    assert report == cli_report and report["intervals"][0]["hours"] == 1
+    # progress: once a frame, in order, done rising to the total.
+    assert [p["frame"] for p in seen] == [0, 1, 2, 3]
+    assert [p["done"] for p in seen] == [1, 2, 3, 4] and all(p["total"] == 4 for p in seen)
+    assert all(p["seconds"] > 0 for p in seen)
+    # A second run keeps the frames (resume), as the CLI does; the iterator gives the same pictures.
+    again = []
+    nephele.animate([str(a), str(b)], out_dir=str(tmp_path / "py"), frames_per_interval=3, size=(48, 27),
+                    sun_elevation=25, progress=again.append, **FIT)
+    assert [p["done"] for p in again] == [1, 2, 3, 4] and all(p["seconds"] == 0 for p in again)
+    # Models in memory write the frames too (no model files: they have no image file's name).
+    ma, mb = nephele.fit(str(a), **FIT), nephele.fit(str(b), **FIT)
+    nephele.animate([ma, mb], out_dir=str(tmp_path / "mem"), frames_per_interval=3, size=(48, 27), sun_elevation=25)
+    for f in range(4):
+        name = f"frame_{f:04d}.png"
+        assert (tmp_path / "mem" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+
+
+def test_animate_progress_and_its_exceptions(tmp_path):
+    a, b = clouds(seed=3), np.roll(clouds(seed=3), 3, axis=1)
+    seen = []
+    frames = list(nephele.animate([a, b], frames_per_interval=3, size=(48, 27), progress=seen.append, **FIT))
+    assert len(frames) == 4 and [p["done"] for p in seen] == [1, 2, 3, 4]
+
+    def stop(p):
+        if p["done"] == 2:
+            raise RuntimeError("stop at frame 1")
+
+    with pytest.raises(RuntimeError, match="stop at frame 1"):
+        nephele.animate([a, b], out_dir=str(tmp_path / "out"), frames_per_interval=3, size=(48, 27), progress=stop,
+                        **FIT)
+    # Frames are written atomically: the two done are complete, none after them, no report.
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["frame_0000.png", "frame_0001.png"]
+    with pytest.raises(RuntimeError, match="stop at frame 1"):
+        list(nephele.animate([a, b], frames_per_interval=3, size=(48, 27), progress=stop, **FIT))
+    # Option checks are the library's, with the CLI's messages.
+    with pytest.raises(ValueError, match=r"--frames-per-interval must be in \[1, 10000\], got 0"):
+        nephele.animate([a, b], frames_per_interval=0, **FIT)
+    with pytest.raises(ValueError, match="force and video go with out_dir"):
+        nephele.animate([a, b], force=True, **FIT)
+
+
 # --- the GIL, Ctrl-C, reference counting -----------------------------------------------------
 
 
@@ -344,6 +406,38 @@ def test_ctrl_c_stops_a_long_fit():
     assert "interrupted after" in out and "finished" not in out, out
     assert "next fit: 3" in out
     assert time.perf_counter() - sent < 10
+
+
+def test_ctrl_c_stops_an_animation_and_leaves_only_complete_frames(tmp_path):
+    out = tmp_path / "frames"
+    script = textwrap.dedent(
+        f"""
+        import numpy as np, nephele
+        rng = np.random.default_rng(0)
+        a = rng.uniform(0, 1, (96, 128))
+        b = np.roll(a, 4, axis=1)
+        print("started", flush=True)
+        try:
+            nephele.animate([a, b], out_dir={str(out)!r}, frames_per_interval=200, size=(640, 360),
+                            pixel_size_km=4, max_metaballs=300,
+                            progress=lambda p: print("frame", p["frame"], flush=True))
+            print("finished", flush=True)
+        except KeyboardInterrupt:
+            print("interrupted", flush=True)
+        """
+    )
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=os.environ.copy())
+    assert p.stdout.readline().strip() == "started"
+    assert p.stdout.readline().startswith("frame")  # frames are being written
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    rest, _ = p.communicate(timeout=60)
+    assert "interrupted" in rest and "finished" not in rest, rest
+    assert time.perf_counter() - sent < 10
+    # Every file there is a whole frame (no temporary, no partial PNG) and there is no report.
+    names = sorted(f.name for f in out.iterdir())
+    assert names and all(re.fullmatch(r"frame_\d{4}\.png", n) for n in names), names
+    assert all((out / n).read_bytes().endswith(b"IEND\xaeB`\x82") for n in names)
 
 
 def rss_mib():
