@@ -101,6 +101,45 @@ def test_dataarray_from_the_bundled_netcdf_equals_the_cli(tmp_path):
     assert m.report["mse"] == report["mse"] and m.report["metaballs"] == 150
 
 
+def doc_example(heading):
+    """The first Python code block under a heading of docs/python.md, as the page shows it."""
+    text = (ROOT / "docs/python.md").read_text()
+    section = text[text.index(heading):]
+    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def run_doc_example(heading, tmp_path, monkeypatch):
+    """Runs a docs/python.md example as a script in a folder where tests/ is the source tree's
+    (its paths are relative to the checkout), headless; returns its variables."""
+    work = tmp_path / "run"
+    work.mkdir(exist_ok=True)
+    if not (work / "tests").exists():
+        (work / "tests").symlink_to(ROOT / "tests")
+    monkeypatch.chdir(work)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    variables = {"__name__": "__main__"}
+    exec(compile(doc_example(heading), f"docs/python.md ({heading})", "exec"), variables)
+    return variables
+
+
+def test_the_satpy_example_gives_the_xarray_examples_model(tmp_path, monkeypatch):
+    pytest.importorskip("xarray")
+    pytest.importorskip("netCDF4")
+    pytest.importorskip("satpy")
+    xarray_run = run_doc_example("## Example: the bundled GOES-16 NetCDF with xarray", tmp_path, monkeypatch)
+    satpy_run = run_doc_example("## Example: a satpy Scene", tmp_path, monkeypatch)
+    from_xarray, from_satpy = xarray_run["model"], satpy_run["model"]
+    assert len(from_satpy) == 800 and from_satpy.metaballs.tobytes() == from_xarray.metaballs.tobytes()
+    assert from_satpy.report["pixel_size_source"] == from_xarray.report["pixel_size_source"]
+    from_xarray.to_json(str(tmp_path / "xarray.json"))
+    from_satpy.to_json(str(tmp_path / "satpy.json"))
+    assert (tmp_path / "satpy.json").read_bytes() == (tmp_path / "xarray.json").read_bytes()
+    # The xarray example wrote its model and render as it says.
+    assert nephele.load(str(tmp_path / "run/goes.json")).metaballs.tobytes() == from_xarray.metaballs.tobytes()
+    assert (tmp_path / "run/goes.exr").stat().st_size > 0
+    assert xarray_run["rgb"].shape == (360, 640, 3)
+
+
 # --- arrays in any dtype, stride and order ---------------------------------------------------
 
 
