@@ -26,8 +26,10 @@ TEST(FlagCheck, MessagesNameTheFlagAndTheValue) {
     EXPECT_EQ(usageMessage([] { checkFlagRange(2, 0, 1, "--threshold"); }), "--threshold must be in [0, 1], got 2");
     EXPECT_EQ(usageMessage([] { checkFlagRange(1e7, 0.001, 1e6, "--memory-budget"); }),
               "--memory-budget must be in [0.001, 1e+06], got 1e+07");
-    EXPECT_EQ(usageMessage([] { checkFlagPositive(0, "--tolerance"); }), "--tolerance must be a positive number, got 0");
-    EXPECT_EQ(usageMessage([] { checkFlagNonNegative(-1, "--max-metaballs"); }), "--max-metaballs must be >= 0, got -1");
+    EXPECT_EQ(usageMessage([] { checkFlagPositive(0, "--tolerance"); }),
+              "--tolerance must be a positive number, got 0");
+    EXPECT_EQ(usageMessage([] { checkFlagNonNegative(-1, "--max-metaballs"); }),
+              "--max-metaballs must be >= 0, got -1");
     EXPECT_EQ(usageMessage([] { checkFlagFinite(std::nan(""), "--azimuth"); }), "--azimuth must be a number");
     EXPECT_EQ(usageMessage([] { checkRunOptions(-2, 8); }), "--threads must be >= 0, got -2");
 }
