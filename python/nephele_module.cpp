@@ -585,12 +585,23 @@ PYBIND11_MODULE(nephele, m) {
              })
         .def(
             "synthesize",
-            [](const Model& s) {
+            [](const Model& s, bool detail) {
                 Image bg = s.backgroundImage();
-                std::vector<float> out = runLong([&] { return synthesize(s.model, bg.pixels); });
+                std::vector<float> out = runLong(
+                    [&] { return detail ? synthesizeWithDetail(s.model, bg.pixels) : synthesize(s.model, bg.pixels); });
                 return floatImage(s.model.width, s.model.height, out);
             },
-            "The synthesized image of Eq. 6, float32 (height, width).")
+            py::kw_only(), py::arg("detail") = true,
+            "The synthesized image of Eq. 6, float32 (height, width): of the whole model, its detail field "
+            "included (model version 2), or with detail=False of the metaballs alone.")
+        .def_property_readonly(
+            "detail",
+            [](const Model& s) -> py::object {
+                if (s.model.detail.empty()) return py::none();
+                return floatImage(s.model.width, s.model.height, s.model.detail.factor);
+            },
+            "The detail field D (float32, height x width; model version 2): the factor on the metaball density "
+            "of each pixel's column; None for a model of pure metaballs.")
         .def(
             "render",
             [](const Model& s, const std::string& ground, const std::string& output, int threads, double memoryBudget,
@@ -684,7 +695,7 @@ PYBIND11_MODULE(nephele, m) {
            const std::string& heights, py::object ir, std::optional<std::string> btUnits,
            std::optional<double> surfaceTemperature, double lapseRate, std::optional<double> tropopauseKm,
            bool noTropopauseCap, std::optional<std::string> projection, std::optional<double> lonWest, int threads,
-           double memoryBudget, std::optional<std::string> name, py::object progress) {
+           double memoryBudget, std::optional<std::string> name, const std::string& detail, py::object progress) {
             FitCall c;
             c.image = image;
             c.mask = mask;
@@ -696,6 +707,7 @@ PYBIND11_MODULE(nephele, m) {
             if (background && backgroundValue) throw UsageError("--background-value excludes --background");
             c.options.backgroundValue = backgroundValue;
             c.options.threshold = threshold;
+            c.options.detail = parseDetailMode(detail);
             c.options.tolerance = tolerance;
             c.options.maxMetaballs = maxMetaballs;
             c.options.maxRadius = maxRadius;
@@ -729,7 +741,8 @@ PYBIND11_MODULE(nephele, m) {
         py::arg("lapse_rate") = InfraredOptions{}.lapseRateKPerKm, py::arg("tropopause_km") = py::none(),
         py::arg("no_tropopause_cap") = false, py::arg("projection") = py::none(), py::arg("lon_west") = py::none(),
         py::arg("threads") = 0, py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB),
-        py::arg("name") = py::none(), py::arg("progress") = py::none(),
+        py::arg("name") = py::none(), py::arg("detail") = toString(FitOptions{}.detail),
+        py::arg("progress") = py::none(),
         R"(Fits metaballs to one image (nephele fit; Sect. 2-3 of Dobashi et al. 1999) and returns a Model.
 
 image: a 2-D array (any dtype, strides or order; NaN and Inf masked), an xarray DataArray
@@ -750,26 +763,13 @@ is called at most ten times a second with metaballs, mse and seconds.)");
            const py::kwargs& kw) -> py::object {
             // Fit keywords go to fit (for arrays and image files); the rest are render flags.
             py::kwargs fitKw, renderKw;
-            static const std::vector<std::string> fitKeys{"mask",
-                                                          "pixel_size_km",
-                                                          "method",
-                                                          "background",
-                                                          "background_value",
-                                                          "threshold",
-                                                          "tolerance",
-                                                          "max_metaballs",
-                                                          "max_radius",
-                                                          "density_step",
-                                                          "base_height",
-                                                          "vertical_scale",
-                                                          "max_pixels",
-                                                          "heights",
-                                                          "bt_units",
-                                                          "surface_temperature",
-                                                          "lapse_rate",
-                                                          "tropopause_km",
-                                                          "no_tropopause_cap",
-                                                          "projection",
+            static const std::vector<std::string> fitKeys{"mask",           "pixel_size_km",       "method",
+                                                          "background",     "background_value",    "threshold",
+                                                          "detail",         "tolerance",           "max_metaballs",
+                                                          "max_radius",     "density_step",        "base_height",
+                                                          "vertical_scale", "max_pixels",          "heights",
+                                                          "bt_units",       "surface_temperature", "lapse_rate",
+                                                          "tropopause_km",  "no_tropopause_cap",   "projection",
                                                           "lon_west"};
             for (auto [k, v] : kw) {
                 std::string key = py::str(k).cast<std::string>();

@@ -16,6 +16,7 @@ add_executable(nephele_tests
   nephele/io/vdb_export_test.cpp
   nephele/fit/background_test.cpp
   nephele/fit/classify_test.cpp
+  nephele/fit/detail_test.cpp
   nephele/fit/fit_test.cpp
   nephele/fit/heights_test.cpp
   nephele/fit/overlay_mask_test.cpp

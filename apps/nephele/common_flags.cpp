@@ -55,13 +55,22 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                    "and radius of the walk), or mp (matching pursuit + NNLS baseline)")
         ->transform(choices(fitMethodNames()))
         ->default_str(toString(o.method));
+    app.add_option("--detail", o.detail,
+                   "Detail field (model version 2, beyond the paper): residual (what the metaballs cannot hold, "
+                   "a factor on the metaball density of each pixel's column, so Eq. 6 of the whole model "
+                   "reproduces the image) or none (the paper's pure metaballs, version 1)")
+        ->transform(choices<DetailMode>({{"residual", DetailMode::residual}, {"none", DetailMode::none}}))
+        ->default_str(toString(o.detail));
     auto* bg = app.add_option("--background", in.background,
-                              "Cloud-free image of the same scene (resampled if its size differs) used as Ib");
+                              "Cloud-free image of the same scene (resampled if its size differs) used as Ib; auto "
+                              "(animate): the 10th percentile of the sequence's own images");
     app.add_option("--background-value", o.backgroundValue,
-                   "Constant background intensity Ib in [0,1] (default: median of the non-cloud pixels)")
+                   "Constant background intensity Ib in [0,1] (default: the image's floor, its 1st percentile: the "
+                   "cloud-free ground)")
         ->excludes(bg);
     app.add_option("--threshold", o.threshold,
-                   "Cloud if intensity > T, on [0,1] intensities (default: Otsu's threshold)");
+                   "Cloud if intensity > T, on [0,1] intensities (default: the upper edge of the clear-sky peak, "
+                   "docs/fitting.md)");
     app.add_option("--tolerance", o.tolerance, "Stop when the MSE (Eq. 2) falls below this")->capture_default_str();
     app.add_option("--max-metaballs", o.maxMetaballs, "Stop at this many metaballs")->capture_default_str();
     app.add_option("--max-radius", o.maxRadius, "Largest metaball radius R*, in pixels")->capture_default_str();

@@ -12,6 +12,7 @@ add_library(nephele_lib STATIC
   util/max_tracker.h  util/max_tracker.cpp
   util/vec3.h
   util/bilinear.h
+  util/base64.h       util/base64.cpp
   # core/: the model and the math every stage shares (Eq. 1, 6-8; the sphere; images; lattices).
   core/metaball.h     core/metaball.cpp
   core/model.h        core/model.cpp
@@ -36,6 +37,7 @@ add_library(nephele_lib STATIC
   fit/heights.h       fit/heights.cpp
   fit/background.h    fit/background.cpp
   fit/overlay_mask.h  fit/overlay_mask.cpp
+  fit/detail.h        fit/detail.cpp
   fit/paper_fit.h     fit/paper_fit.cpp
   fit/refined_fit.h   fit/refined_fit.cpp
   fit/fit.h           fit/fit.cpp

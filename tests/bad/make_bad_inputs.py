@@ -108,6 +108,14 @@ def main():
     write("model_not_object.json", "[1, 2, 3]\n")
     write("model_wrong_format.json", model([GOOD_BALL], format="something.else"))
     write("model_wrong_version.json", model([GOOD_BALL], version=99))
+    # Model version 2's detail field (64 x 48 uint16 codes, base64).
+    import base64
+    codes = base64.b64encode(struct.pack("<%dH" % (64 * 48), *([8192] * (64 * 48)))).decode()
+    detail = {"type": "column_factor", "encoding": "uint16le-base64", "step": 8 / 65535, "data": codes}
+    write("model_detail_in_v1.json", model([GOOD_BALL], detail=detail))
+    write("model_detail_short.json", model([GOOD_BALL], version=2, detail=dict(detail, data=codes[:-8])))
+    write("model_detail_not_base64.json", model([GOOD_BALL], version=2, detail=dict(detail, data="*" * len(codes))))
+    write("model_detail_bad_step.json", model([GOOD_BALL], version=2, detail=dict(detail, step=0)))
     write("model_negative_radius.json", model([{"center": [32, 24, 2], "radius": -3, "density": 0.3}]))
     write("model_negative_density.json", model([{"center": [32, 24, 2], "radius": 3, "density": -0.3}]))
     write("model_string_radius.json", model([{"center": [32, 24, 2], "radius": "NaN", "density": 0.3}]))

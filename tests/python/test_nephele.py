@@ -59,8 +59,9 @@ def cli(*args, check=True):
     return r
 
 
-FIT = dict(pixel_size_km=4, max_metaballs=120)
-FIT_FLAGS = ["--pixel-size", "4", "--max-metaballs", "120", "-q"]
+# A tolerance below reach: every fit uses its whole budget of metaballs.
+FIT = dict(pixel_size_km=4, max_metaballs=120, tolerance=1e-9)
+FIT_FLAGS = ["--pixel-size", "4", "--max-metaballs", "120", "--tolerance", "1e-9", "-q"]
 
 
 # --- results equal the CLI's byte for byte ---------------------------------------------------
@@ -284,15 +285,17 @@ def test_model_metaballs_synthesis_files_and_export(tmp_path):
     balls = m.metaballs
     assert balls.dtype.names == ("center", "radius", "density") and len(balls) == len(m) == 120
     assert m.report["metaballs"] == 120 and m.report["method"] == "refined"
-    s = m.synthesize()
+    s = m.synthesize(detail=False)
     assert s.shape == (48, 64) and s.dtype == np.float32
-    # Eq. 6 by hand at one pixel: kappa1 Ib + gain sum q F(b, R).
+    # Eq. 6 by hand at one pixel: kappa1 Ib + gain sum q F(b, R); with the detail field (model
+    # version 2) the sum is times D at the pixel.
     bg = m.report["background"]["value"]
     i, j = 20, 30
     b2 = (balls["center"][:, 0] - (j + 0.5)) ** 2 + (balls["center"][:, 1] - (i + 0.5)) ** 2
     e2 = np.clip(1 - b2 / balls["radius"] ** 2, 0, None)
     F = balls["radius"] * (16 / 945) * e2**2.5 * (35 + 24 * e2)
     assert s[i, j] == pytest.approx(bg + np.sum(balls["density"] * F), abs=1e-5)
+    assert m.synthesize()[i, j] == pytest.approx(bg + m.detail[i, j] * np.sum(balls["density"] * F), abs=1e-5)
     # A view: writing the densities changes the model.
     balls["density"][:] = 0
     assert np.allclose(m.synthesize(), bg)
@@ -497,3 +500,31 @@ def test_no_leak_over_1000_fit_and_render_calls():
     after = rss_mib()
     print(f"RSS {before:.1f} MiB -> {after:.1f} MiB over 1000 fit/render calls")
     assert after - before < 8, (before, after)
+
+
+# --- the detail field (model version 2) --------------------------------------------------------
+
+
+def test_detail_field_reaches_python_and_equals_the_cli(tmp_path):
+    img = clouds()
+    png = tmp_path / "a.png"
+    write_png(png, img)
+    m = nephele.fit(img, name=str(png), **FIT)
+    d = m.detail
+    assert d is not None and d.shape == img.shape and d.dtype == np.float32 and (d >= 0).all()
+    target = img / 255.0
+    err_whole = np.mean((m.synthesize() - target) ** 2)
+    err_alone = np.mean((m.synthesize(detail=False) - target) ** 2)
+    assert err_whole < 0.5 * err_alone
+    assert m.report["detail"]["mse"] == pytest.approx(err_whole, rel=1e-4)
+    m.to_json(str(tmp_path / "m.json"))
+    assert json.loads((tmp_path / "m.json").read_text())["version"] == 2
+    assert np.array_equal(nephele.load(str(tmp_path / "m.json")).detail, d)
+    # detail="none" is the CLI's --detail none: the paper's pure metaballs, version 1.
+    cli("fit", png, "-o", tmp_path / "cli.json", "--detail", "none", *FIT_FLAGS)
+    p = nephele.fit(img, name=str(png), detail="none", **FIT)
+    assert p.detail is None
+    p.to_json(str(tmp_path / "py.json"))
+    assert (tmp_path / "py.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
+    with pytest.raises(ValueError, match="--detail must be none or residual"):
+        nephele.fit(img, detail="lots", **FIT)

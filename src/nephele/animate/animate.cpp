@@ -115,6 +115,54 @@ Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float
     return iv;
 }
 
+namespace {
+
+// The detail fields (model version 2) carried along the flow and cross-faded as the metaballs
+// fade: D_s(x) = (1 - s) D_A(x moved back by s) + s D_B(x moved on by 1 - s); a model without
+// detail counts as D = 1. The moved positions are traced on every kStep-th pixel centre and
+// interpolated between (the flow is smooth on that scale; tracing all pixels costs 16 times more).
+DetailField interpolateDetail(const Interval& iv, float s) {
+    const CloudModel& A = *iv.a;
+    const CloudModel& B = *iv.b;
+    const int w = A.width, h = A.height;
+    constexpr int kStep = 4;
+    const int gw = (w - 1) / kStep + 2, gh = (h - 1) / kStep + 2;
+    std::vector<Vec2> back(size_t(gw) * size_t(gh)), on(back.size());
+    tbb::parallel_for(0, gh, [&](int gj) {
+        for (int gi = 0; gi < gw; ++gi) {
+            const Vec2 q{float(gi * kStep) + 0.5f, float(gj * kStep) + 0.5f};
+            back[size_t(gj) * size_t(gw) + size_t(gi)] = advect(iv.flow, q, -s);
+            on[size_t(gj) * size_t(gw) + size_t(gi)] = advect(iv.flow, q, 1.0f - s);
+        }
+    });
+    DetailField out;
+    out.factor.resize(size_t(w) * size_t(h));
+    tbb::parallel_for(0, h, [&](int j) {
+        const int gj = j / kStep;
+        const float ty = float(j - gj * kStep) / float(kStep);
+        for (int i = 0; i < w; ++i) {
+            const int gi = i / kStep;
+            const float tx = float(i - gi * kStep) / float(kStep);
+            auto lerp = [&](const std::vector<Vec2>& g) {
+                const size_t k = size_t(gj) * size_t(gw) + size_t(gi), k2 = k + size_t(gw);
+                Vec2 p;
+                for (size_t c = 0; c < 2; ++c) {
+                    const float a = g[k][c] + tx * (g[k + 1][c] - g[k][c]);
+                    const float b = g[k2][c] + tx * (g[k2 + 1][c] - g[k2][c]);
+                    p[c] = a + ty * (b - a);
+                }
+                return p;
+            };
+            const Vec2 pa = lerp(back), pb = lerp(on);
+            out.factor[size_t(j) * size_t(w) + size_t(i)] =
+                (1.0f - s) * detailAt(A, pa[0], pa[1]) + s * detailAt(B, pb[0], pb[1]);
+        }
+    });
+    return out;
+}
+
+}  // namespace
+
 CloudModel interpolateModel(const Interval& iv, float s) {
     const CloudModel& A = *iv.a;
     const CloudModel& B = *iv.b;
@@ -172,6 +220,7 @@ CloudModel interpolateModel(const Interval& iv, float s) {
         }
         out.metaballs.push_back(m);
     }
+    if (s < 1.0f && (!A.detail.empty() || !B.detail.empty())) out.detail = interpolateDetail(iv, s);
     return out;
 }
 

@@ -1,5 +1,6 @@
 #include "nephele/core/model.h"
 
+#include "nephele/util/base64.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 #include "nephele/util/limits.h"
@@ -20,6 +21,20 @@ using nlohmann::json;
 
 namespace {
 
+constexpr const char* kDetailType = "column_factor";
+constexpr const char* kDetailEncoding = "uint16le-base64";
+
+json detailJson(const DetailField& d) {
+    std::vector<uint8_t> bytes(d.factor.size() * 2);
+    for (size_t i = 0; i < d.factor.size(); ++i) {
+        const float code = std::clamp(std::round(d.factor[i] / kDetailStep), 0.0f, 65535.0f);
+        const auto v = uint16_t(code);
+        bytes[2 * i] = uint8_t(v & 0xff);
+        bytes[2 * i + 1] = uint8_t(v >> 8);
+    }
+    return {{"type", kDetailType}, {"encoding", kDetailEncoding}, {"step", kDetailStep}, {"data", base64Encode(bytes)}};
+}
+
 json toJson(const CloudModel& m) {
     json background = m.synthesis.backgroundValue ? json{{"value", *m.synthesis.backgroundValue}}
                                                   : json{{"image", m.synthesis.backgroundImage}};
@@ -29,7 +44,7 @@ json toJson(const CloudModel& m) {
             {{"center", {b.center[0], b.center[1], b.center[2]}}, {"radius", b.radius}, {"density", b.density}});
     json out{
         {"format", kModelFormat},
-        {"version", kModelVersion},
+        {"version", modelVersion(m)},
         {"width", m.width},
         {"height", m.height},
         {"pixel_size_km", m.pixelSizeKm},
@@ -41,6 +56,7 @@ json toJson(const CloudModel& m) {
     };
     if (m.projection.kind == MapProjection::Kind::equirectangular)
         out["projection"] = {{"type", "equirectangular"}, {"lon_west", m.projection.lonWestDeg}};
+    if (!m.detail.empty()) out["detail"] = detailJson(m.detail);
     return out;
 }
 
@@ -71,6 +87,38 @@ struct Reader {
     }
 };
 
+DetailField readDetail(const Reader& r, const json& d, const CloudModel& m) {
+    const std::string& name = r.name;
+    const json& type = r.get(d, "type", "detail.");
+    if (type != kDetailType)
+        throw fileError(name, fmt::format("'detail.type' is {}; expected \"{}\"", type.dump(), kDetailType));
+    const json& encoding = r.get(d, "encoding", "detail.");
+    if (encoding != kDetailEncoding)
+        throw fileError(name,
+                        fmt::format("'detail.encoding' is {}; expected \"{}\"", encoding.dump(), kDetailEncoding));
+    const double step = r.number(d, "step", "detail.");
+    if (!(step > 0 && step * 65535.0 <= 1024.0))
+        throw fileError(name, fmt::format("'detail.step' is {}; it must be > 0 and at most 1024 / 65535", step));
+    const json& data = r.get(d, "data", "detail.");
+    if (!data.is_string()) throw fileError(name, "'detail.data' must be a base64 string");
+    const std::string& text = data.get_ref<const std::string&>();
+    const size_t pixels = size_t(m.width) * size_t(m.height);
+    // Checked before decoding: a short or long field is a corrupt file, whatever it decodes to.
+    if (text.size() != (pixels * 2 + 2) / 3 * 4)
+        throw fileError(name, fmt::format("'detail.data' holds {} base64 characters; a {}x{} model needs {}",
+                                          text.size(), m.width, m.height, (pixels * 2 + 2) / 3 * 4));
+    std::optional<std::vector<uint8_t>> bytes = base64Decode(text);
+    if (!bytes) throw fileError(name, "'detail.data' is not valid base64");
+    DetailField out;
+    out.factor.resize(pixels);
+    // As quantiseDetail computes it (code times the single-precision step), so a model read back
+    // holds the very factors the fit measured.
+    const float stepF = float(step);
+    for (size_t i = 0; i < pixels; ++i)
+        out.factor[i] = float(uint16_t((*bytes)[2 * i] | (*bytes)[2 * i + 1] << 8)) * stepF;
+    return out;
+}
+
 CloudModel fromJson(const json& j, const std::string& name) {
     Reader r{name};
     if (!j.is_object()) throw fileError(name, "not a nephele model: the top level is not a JSON object");
@@ -79,9 +127,9 @@ CloudModel fromJson(const json& j, const std::string& name) {
         throw fileError(
             name, fmt::format("not a nephele model: 'format' is {}, expected \"{}\"", format.dump(), kModelFormat));
     int version = r.integer(j, "version");
-    if (version != kModelVersion)
-        throw fileError(name, fmt::format("model version {} is not supported (this nephele reads version {})", version,
-                                          kModelVersion));
+    if (version < 1 || version > kModelVersion)
+        throw fileError(name, fmt::format("model version {} is not supported (this nephele reads versions 1 to {})",
+                                          version, kModelVersion));
 
     CloudModel m;
     m.width = r.integer(j, "width");
@@ -176,6 +224,11 @@ CloudModel fromJson(const json& j, const std::string& name) {
             throw fileError(name, fmt::format("'{}density' is {}; it must be finite and >= 0", where, ball.density));
         m.metaballs.push_back(ball);
     }
+
+    if (j.contains("detail")) {
+        if (version < 2) throw fileError(name, "'detail' needs model version 2; this file says version 1");
+        m.detail = readDetail(r, j.at("detail"), m);
+    }
     return m;
 }
 
@@ -192,6 +245,40 @@ std::vector<Metaball> wrappedMetaballs(const CloudModel& model) {
             out.push_back({{m.center[0] - w, m.center[1], m.center[2]}, m.radius, m.density});
     }
     return out;
+}
+
+float quantiseDetail(float d) {
+    if (std::isnan(d)) return 1.0f;
+    return std::round(std::clamp(d, 0.0f, kDetailMaxFactor) / kDetailStep) * kDetailStep;
+}
+
+int modelVersion(const CloudModel& model) { return model.detail.empty() ? 1 : 2; }
+
+float detailAt(const CloudModel& model, float x, float y) {
+    if (model.detail.empty()) return 1.0f;
+    const int w = model.width, h = model.height;
+    const float fx = x - 0.5f, fy = std::clamp(y - 0.5f, 0.0f, float(h - 1));
+    const int j0 = std::min(int(fy), h - 1), j1 = std::min(j0 + 1, h - 1);
+    const float ty = fy - float(j0);
+    int i0, i1;
+    float tx;
+    if (model.projection.wraps()) {
+        const float fl = std::floor(fx);
+        tx = fx - fl;
+        i0 = int(fl) % w;
+        if (i0 < 0) i0 += w;
+        i1 = (i0 + 1) % w;
+    } else {
+        const float cx = std::clamp(fx, 0.0f, float(w - 1));
+        i0 = std::min(int(cx), w - 1);
+        i1 = std::min(i0 + 1, w - 1);
+        tx = cx - float(i0);
+    }
+    const float* d = model.detail.factor.data();
+    const size_t r0 = size_t(j0) * size_t(w), r1 = size_t(j1) * size_t(w);
+    const float a = d[r0 + size_t(i0)] + tx * (d[r0 + size_t(i1)] - d[r0 + size_t(i0)]);
+    const float b = d[r1 + size_t(i0)] + tx * (d[r1 + size_t(i1)] - d[r1 + size_t(i0)]);
+    return a + ty * (b - a);
 }
 
 void writeModel(std::ostream& out, const CloudModel& model) { out << toJson(model).dump(1) << '\n'; }

@@ -28,6 +28,21 @@ struct ModelSource {
     float threshold = 0;  // cloud/background split used
 };
 
+// Beyond the paper (model version 2, docs/model-format.md): what the metaball budget cannot
+// hold, one factor a pixel. factor[j * width + i] = D(i, j) >= 0 multiplies the metaball density
+// of Eq. 1 along the whole vertical column over pixel (i, j), so Eq. 6 of the whole model is
+// kappa1 Ib + D gain sum_k q_k F(b_k, R_k): non-negative, and the 3D shape stays the metaballs'.
+// The file stores D as uint16 codes of kDetailStep, so D is in [0, kDetailMaxFactor].
+struct DetailField {
+    std::vector<float> factor;  // width * height of the model; empty: no detail (D = 1)
+    bool empty() const { return factor.empty(); }
+};
+// A step of 2^-13 holds D = 1 (no modulation) exactly, and every code is an exact float.
+inline constexpr float kDetailStep = 1.0f / 8192.0f;
+inline constexpr float kDetailMaxFactor = 65535.0f * kDetailStep;  // 7.99988
+// d clamped to [0, kDetailMaxFactor] and rounded to the file's steps (NaN gives 1).
+float quantiseDetail(float d);
+
 struct CloudModel {
     int width = 0;  // source image size in pixels
     int height = 0;
@@ -38,6 +53,7 @@ struct CloudModel {
     ModelSource source;
     MapProjection projection;
     std::vector<Metaball> metaballs;
+    DetailField detail;  // version 2; empty for the paper's pure metaballs
 
     // The period of x in pixels on a map that wraps, 0 otherwise (as wrapX and wrapDx take it).
     int wrapWidth() const { return projection.wraps() ? width : 0; }
@@ -48,8 +64,15 @@ struct CloudModel {
 // the periodic field does.
 std::vector<Metaball> wrappedMetaballs(const CloudModel& model);
 
+// D at image-plane point (x, y), in pixels: bilinear between pixel centres, clamped at the
+// image's edges (x periodic on a map that wraps); 1 for a model without detail.
+float detailAt(const CloudModel& model, float x, float y);
+
 inline constexpr const char* kModelFormat = "nephele.clouds";
-inline constexpr int kModelVersion = 1;
+// The version a model is written with: 1 (the paper's pure metaballs, DESIGN.md's contract)
+// unless it carries a detail field, then 2. Both are read.
+inline constexpr int kModelVersion = 2;
+int modelVersion(const CloudModel& model);
 // Models of larger images are refused as corrupt (a 21,696 x 21,696 full disk has 4.7e8 pixels).
 inline constexpr int64_t kMaxModelPixels = int64_t(1) << 31;
 

@@ -45,6 +45,17 @@ std::vector<float> synthesize(const CloudModel& model, std::span<const float> ba
     return out;
 }
 
+std::vector<float> synthesizeWithDetail(const CloudModel& model, std::span<const float> background) {
+    std::vector<float> out = synthesize(model, background);
+    if (model.detail.empty()) return out;
+    NEPHELE_CHECK(model.detail.factor.size() == out.size());
+    for (size_t i = 0; i < out.size(); ++i) {
+        const float base = model.synthesis.kappa1 * background[i];
+        out[i] = base + model.detail.factor[i] * (out[i] - base);
+    }
+    return out;
+}
+
 double psnrFromMse(double mse) {
     return mse > 0 ? 10.0 * std::log10(1.0 / mse) : std::numeric_limits<double>::infinity();
 }

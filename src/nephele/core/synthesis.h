@@ -62,6 +62,9 @@ void addFootprint(std::span<float> image, int width, int height, const Metaball&
 
 // Eq. 6: kappa1 * Ib + gain * sum_k q_k F(b_k, R_k) at every pixel.
 std::vector<float> synthesize(const CloudModel& model, std::span<const float> background);
+// Eq. 6 of the whole model: with a detail field (model version 2) the metaball part of each
+// pixel times its D, kappa1 Ib + D(i, j) gain sum_k q_k F; without one, synthesize().
+std::vector<float> synthesizeWithDetail(const CloudModel& model, std::span<const float> background);
 
 // Eq. 2 over the valid pixels of target, and PSNR = 10 log10(1 / MSE) for intensities in [0, 1].
 struct ErrorStats {

@@ -50,6 +50,11 @@ std::vector<WorldBall> worldBalls(const CloudModel& model) {
     return out;
 }
 
+float exactDensity(const CloudModel& model, const std::vector<WorldBall>& balls, Vec3 p) {
+    const float toPixel = float(1.0 / model.pixelSizeKm);
+    return detailAt(model, p.x * toPixel, p.y * toPixel) * exactDensity(balls, p);
+}
+
 float exactDensity(const std::vector<WorldBall>& balls, Vec3 p) {
     float sum = 0;
     for (const WorldBall& b : balls) {
@@ -116,6 +121,19 @@ Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options) {
     return {hx, hz};
 }
 
+void applyDetail(Lattice& L, const CloudModel& model) {
+    if (model.detail.empty()) return;
+    const float toPixel = float(1.0 / model.pixelSizeKm);
+    tbb::parallel_for(0, L.ny, [&](int j) {
+        const float y = (L.origin.y + float(j) * L.voxel.y) * toPixel;
+        for (int i = 0; i < L.nx; ++i) {
+            const float d = detailAt(model, (L.origin.x + float(i) * L.voxel.x) * toPixel, y);
+            if (d == 1.0f) continue;
+            for (int k = 0; k < L.nz; ++k) L.values[L.index(i, j, k)] *= d;
+        }
+    });
+}
+
 Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options) {
     const std::vector<WorldBall> balls = worldBalls(model);
     const Extent e = modelExtent(balls, model);
@@ -169,6 +187,7 @@ Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& option
             }
         }
     });
+    applyDetail(L, model);
     return L;
 }
 

@@ -40,8 +40,10 @@ struct WorldBall {
     float radiusKm, halfHeightKm, density;
 };
 std::vector<WorldBall> worldBalls(const CloudModel& model);
-// Eq. 1 with spheroids, summed over every metaball (the exact density, for references).
+// Eq. 1 with spheroids, summed over every metaball (the exact density, for references); with
+// the model, times its detail factor D at (x, y) (model version 2).
 float exactDensity(const std::vector<WorldBall>& balls, Vec3 p);
+float exactDensity(const CloudModel& model, const std::vector<WorldBall>& balls, Vec3 p);
 
 // The node spacing (horizontal, vertical) buildDensityLattice uses for model; fix it in
 // options to keep one spacing across the frames of an animation.
@@ -50,8 +52,12 @@ struct Spacing {
 };
 Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options);
 
-// The lattice of density over [0, W] x [0, H] x [0, top] (and beyond where metaballs reach).
+// The lattice of density over [0, W] x [0, H] x [0, top] (and beyond where metaballs reach),
+// each column times the model's detail factor D (model version 2).
 Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options);
+// Multiplies each column of nodes by the model's detail factor D at its (x, y) (periodic in x on
+// a map that wraps); nothing for a model without detail. buildDensityLattice calls it.
+void applyDetail(Lattice& lattice, const CloudModel& model);
 
 // Optical depth c * integral of density from a point toward the sun (Eq. 5's tau(s)), stored
 // on a lattice sheared along the sun: node (i, j, k) lies on the sun ray through ground point

@@ -8,12 +8,32 @@
 
 namespace nephele {
 
+// The defaults of a fit (docs/fitting.md, "Threshold and background"): every pixel that
+// differs from the cloud-free ground is cloud, thin cloud included. Clouds only add light to
+// what lies under them (visible) or are colder than it (infrared, cold = bright), so the
+// cloud-free ground is the image's floor:
+// - mode: the clear-sky peak, the fullest bin (256 bins, 3-bin smoothing) between the 1st
+//   percentile and the median (a cloudy image's clear pixels still lie below its median), and
+//   w, the peak's half width at half maximum on its lower side (clouds widen only the upper);
+// - floor, the constant background Ib: the 1st percentile of the valid pixels (the warm surface
+//   in infrared, the dark sea or land in visible images), or the peak's lower edge mode - 3 w
+//   where the 1st percentile lies below it (dark outliers, an image with inverted clouds; for a
+//   Gaussian peak mode - 3 w is 3.5 sigma, beyond the 1st percentile's 2.3);
+// - threshold: the peak's upper edge, mode + 2 w (about 2.4 sigma of a Gaussian peak), at least
+//   floor + 2/255 and below 1: brighter than that is cloud.
+struct ClearSky {
+    float floor = 0, mode = 0, threshold = 0.5f;
+};
+// For an image without valid pixels: floor 0, threshold 0.5.
+ClearSky estimateClearSky(const Image& image);
+
 // Otsu's threshold on the valid pixels (256 bins over [0, 1]): the split that maximises the
 // between-class variance. Returns 0.5 when there is no valid pixel.
-float estimateThreshold(const Image& image);
+float estimateThreshold(const Image& image);  // the default before issue 15
 
 // The median intensity of the valid pixels at or below threshold: the typical cloud-free
-// value, used as a constant background Ib. Returns 0 when there is none.
+// value (the default background before issue 15; kept for comparison). Returns 0 when there
+// is none.
 float estimateBackgroundValue(const Image& image, float threshold);
 
 // 1 where a valid pixel is brighter than threshold (the cloud regions), else 0.

@@ -4,6 +4,7 @@
 #include "nephele/io/png.h"
 
 #include "nephele/core/geo.h"
+#include "nephele/fit/background.h"
 #include "nephele/fit/classify.h"
 #include "nephele/fit/paper_fit.h"
 #include "nephele/fit/refined_fit.h"
@@ -96,7 +97,19 @@ void checkFitInputSpec(const FitInputSpec& s) {
     checkFlagRange(s.projection.lonWestDeg, -360, 360, "--lon-west");
 }
 
+namespace {
+
+void refuseAutoBackground(const FitInputSpec& spec) {
+    if (spec.background == kBackgroundAuto)
+        throw UsageError(
+            "--background auto composites the images of a sequence (nephele animate IMAGE... --background auto); "
+            "one image needs --background FILE, --background-value V or the default");
+}
+
+}  // namespace
+
 FitInputs loadFitInputs(const FitInputSpec& spec) {
+    refuseAutoBackground(spec);
     std::optional<PhysicalBand> band;
     if (spec.heights == HeightsMode::ir) band = loadPhysicalBand(spec.ir.empty() ? spec.image : spec.ir, spec.load);
     Image target;
@@ -113,6 +126,7 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
 
 FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperatureBand, std::optional<Image> mask,
                               const FitInputSpec& spec, std::span<const double> rowLatDeg) {
+    refuseAutoBackground(spec);
     FitInputs in;
     in.imageName = spec.image;
     std::optional<Image> temperatures;
@@ -188,6 +202,21 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
 
 namespace {
 
+// The detail field of the final model (options.detail), and the error of the whole model.
+void addDetail(FitResult& r, const Image& target, std::span<const float> background, DetailMode mode) {
+    r.model.detail = {};
+    r.detailStats = {};
+    r.detailError = r.error;
+    if (mode == DetailMode::none) return;
+    std::vector<float> base(background.size());
+    for (size_t i = 0; i < base.size(); ++i) base[i] = r.model.synthesis.kappa1 * background[i];
+    DetailField d = fitDetail(target, base, r.synthesized, &r.detailStats);
+    // A field of ones changes nothing: the model stays version 1.
+    if (std::all_of(d.factor.begin(), d.factor.end(), [](float v) { return v == 1.0f; })) return;
+    r.model.detail = std::move(d);
+    r.detailError = measureError(target, synthesizeWithDetail(r.model, background));
+}
+
 FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     const int W = inputs.target.width;
     // Wide enough for the largest footprint and a Gauss-Newton move of the centre.
@@ -201,6 +230,7 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     padded.tropopauseKm = inputs.tropopauseKm;  // rows are not padded
     FitOptions o = options;
     o.maxMetaballs = int(std::lround(double(options.maxMetaballs) * double(W + 2 * pad) / double(W)));
+    o.detail = DetailMode::none;            // fitted below, on the map itself
     FitResult r = fitMetaballs(padded, o);  // the same pixel size and R*: the same default heights
 
     // Back to the map: the metaballs centred on it, in their order.
@@ -219,6 +249,7 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
                           : std::vector<float>(inputs.target.size(), m.synthesis.backgroundValue.value_or(0.0f));
     r.synthesized = synthesize(m, background);
     r.error = measureError(inputs.target, r.synthesized);
+    addDetail(r, inputs.target, background, options.detail);
     r.validPixels = inputs.target.validCount();
     const std::vector<uint8_t> cloud = classifyClouds(inputs.target, r.threshold);
     r.cloudPixels = size_t(std::count(cloud.begin(), cloud.end(), uint8_t(1)));
@@ -250,11 +281,12 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
 
     // Step 1: classify cloud and background.
     result.thresholdEstimated = !options.threshold;
-    result.threshold = options.threshold ? *options.threshold : estimateThreshold(target);
+    const ClearSky clear = estimateClearSky(target);
+    result.threshold = options.threshold ? *options.threshold : clear.threshold;
     std::vector<uint8_t> cloud = classifyClouds(target, result.threshold);
     result.cloudPixels = size_t(std::count(cloud.begin(), cloud.end(), uint8_t(1)));
 
-    // The background Ib: the given image, the given constant, or the median of clear pixels.
+    // The background Ib: the given image, the given constant, or the image's floor (ClearSky).
     CloudModel& model = result.model;
     model.width = target.width;
     model.height = target.height;
@@ -267,8 +299,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
         background = inputs.background->pixels;
     } else {
         result.backgroundEstimated = !options.backgroundValue;
-        float value =
-            options.backgroundValue ? *options.backgroundValue : estimateBackgroundValue(target, result.threshold);
+        float value = options.backgroundValue ? *options.backgroundValue : clear.floor;
         result.backgroundValue = value;
         model.synthesis.backgroundValue = value;
         background.assign(target.size(), value);
@@ -308,6 +339,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     // Measure on Eq. 6 rebuilt from the model, as any reader of the model file would.
     result.synthesized = synthesize(model, background);
     result.error = measureError(target, result.synthesized);
+    addDetail(result, target, background, options.detail);
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;
 }
@@ -368,6 +400,17 @@ nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
         {"pixel_size_source", in.pixelSizeSource},
         {"conversion", in.target.conversion},
         {"heights", heights},
+        {"detail",
+         {
+             {"mode", r.model.detail.empty() ? "none" : "residual"},
+             {"mse", r.detailError.mse},
+             {"psnr_db", r.detailError.psnrDb},
+             {"covered_pixels", r.detailStats.covered},
+             {"clamped_pixels", r.detailStats.clamped},
+             {"uncovered_pixels", r.detailStats.uncovered},
+             {"max_factor", kDetailMaxFactor},
+         }},
+        {"model_version", modelVersion(r.model)},
     };
 }
 
@@ -399,15 +442,54 @@ SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInpu
                            const std::string& outDir,
                            const std::function<void(const std::string& input, const FitResult& result)>& fitted) {
     SequenceModels out;
+    const bool autoBackground = spec.background == kBackgroundAuto;
+    FitInputSpec each = spec;
+    std::optional<Image> composite;
+    if (autoBackground) {
+        each.background.clear();
+        std::vector<Image> images;
+        std::vector<std::string> names;
+        for (const std::string& input : inputs) {
+            if (isModelFile(input)) continue;
+            FitInputSpec s = each;
+            s.image = input;
+            images.push_back(loadFitInputs(s).target);
+            names.push_back(input);
+        }
+        if (images.size() < 2)
+            throw UsageError(
+                fmt::format("--background auto composites the sequence's images; it needs at least two "
+                            "images to fit, got {}",
+                            images.size()));
+        composite = compositeBackground(images, names);
+        const float threshold = estimateClearSky(images[0]).threshold;
+        size_t cloudy = 0, valid = 0;
+        for (size_t i = 0; i < composite->size(); ++i) {
+            if (!composite->valid[i]) composite->pixels[i] = 0;  // masked in every frame: never counted
+            composite->pixels[i] = quantize16(composite->pixels[i]);
+            if (!composite->valid[i]) continue;
+            ++valid;
+            cloudy += composite->pixels[i] > threshold;
+        }
+        if (valid && cloudy * 10 > valid)
+            spdlog::warn(
+                "--background auto: {:.0f}% of the composite of {} images is cloud (cloudy in every frame); "
+                "its clouds are not fitted there: give more frames or --background FILE",
+                100.0 * double(cloudy) / double(valid), images.size());
+    }
     for (const std::string& input : inputs) {
         if (isModelFile(input)) {
             out.models.push_back(readModel(input));
             out.paths.push_back(input);
             continue;
         }
-        FitInputSpec s = spec;
+        FitInputSpec s = each;
         s.image = input;
         FitInputs in = loadFitInputs(s);
+        if (composite) {
+            in.background = composite;
+            in.backgroundName = fmt::format("auto (the 10th percentile of {} images)", inputs.size());
+        }
         FitResult r = fitMetaballs(in, options);
         if (fitted) fitted(input, r);
         const std::string path = sequenceModelPath(outDir, input);
@@ -422,7 +504,7 @@ std::vector<FileRole> fitInputFiles(const FitInputSpec& spec) {
     return {{fileOfImageName(spec.image), "image"},
             {fileOfImageName(spec.ir), "infrared image (--ir)"},
             {fileOfImageName(spec.mask), "mask"},
-            {fileOfImageName(spec.background), "background"}};
+            {spec.background == kBackgroundAuto ? "" : fileOfImageName(spec.background), "background"}};
 }
 
 std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInputSpec& spec) {

@@ -5,6 +5,7 @@
 #include "nephele/core/image.h"
 #include "nephele/core/model.h"
 #include "nephele/core/synthesis.h"
+#include "nephele/fit/detail.h"
 #include "nephele/fit/fit_options.h"
 #include "nephele/fit/heights.h"
 #include "nephele/io/image_io.h"
@@ -75,8 +76,10 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
 
 struct FitResult {
     CloudModel model;
-    std::vector<float> synthesized;  // Eq. 6 rebuilt from the final model
-    ErrorStats error;                // Eq. 2 over the valid pixels
+    std::vector<float> synthesized;  // Eq. 6 rebuilt from the final model's metaballs alone
+    ErrorStats error;                // Eq. 2 over the valid pixels, metaballs alone
+    ErrorStats detailError;          // Eq. 2 of the whole model, detail field included
+    DetailStats detailStats;
     float threshold = 0;
     bool thresholdEstimated = false;
     std::optional<float> backgroundValue;  // set when Ib is a constant
@@ -120,9 +123,16 @@ void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std:
 // Writes every output named in paths, each atomically. Sets the model's background image name.
 void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutputPaths& paths);
 
+// spec.background for a sequence: the per-pixel low percentile over its own images
+// (compositeBackground, as `nephele background` makes it), for fitSequence; a single fit
+// refuses it.
+inline constexpr const char* kBackgroundAuto = "auto";
+
 // A sequence for an animation: each image fitted with the same spec (its image replaced) and
 // options into outDir/NAME.model.json (sequenceModelPath), with its background image beside it;
-// inputs ending in .json are model files and are read instead. fitted(input, result) is called
+// inputs ending in .json are model files and are read instead. With spec.background "auto" the
+// images' own composite is every fit's Ib (UsageError with fewer than two images; a warning
+// where the composite is cloud, the pixels cloudy in every frame). fitted(input, result) is called
 // after each fit. Throws Error naming the file.
 struct SequenceModels {
     std::vector<CloudModel> models;

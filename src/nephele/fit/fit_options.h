@@ -18,6 +18,14 @@ const char* toString(FitMethod method);
 // Parses "paper", "grid", "refined" or "mp"; throws Error otherwise.
 FitMethod parseFitMethod(const std::string& name);
 
+// How a fit fills the model's detail field: none keeps the paper's pure metaballs; residual sets
+// D(i, j) = (I(i, j) - kappa1 Ib) / (gain sum_k q_k F) wherever metaballs cover the pixel, in
+// [0, kDetailMaxFactor] on the file's steps (1 where they do not, or the pixel is masked).
+enum class DetailMode { none, residual };
+const char* toString(DetailMode mode);
+// Parses "none" or "residual"; throws UsageError otherwise.
+DetailMode parseDetailMode(const std::string& name);
+
 struct FitProgress {
     int metaballs = 0;
     double mse = 0;
@@ -39,6 +47,7 @@ struct FitOptions {
     // Vertical semi-axis / radius, recorded in the model; default: a metaball of radius R* is
     // kDefaultMaxHalfThicknessKm thick above and below its centre (at most 1).
     std::optional<float> verticalScale;
+    DetailMode detail = DetailMode::residual;          // the model's detail field (version 2), or none
     std::function<void(const FitProgress&)> progress;  // called after each metaball
     // For tests of determinism: the parallel sweeps of `refined` and `mp` run the tiles of each
     // colour last to first. The model must not change (docs/reliability.md, "Determinism").

@@ -119,6 +119,18 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
         }
     }
 
+    // Model version 2: each column times the detail factor D at its (x, y) (y flipped back).
+    if (!model.detail.empty()) {
+        const float toPixel = float(1.0 / model.pixelSizeKm);
+        maxDensity = 0;
+        for (auto it = grid->beginValueOn(); it; ++it) {
+            const openvdb::Coord c = it.getCoord();
+            const float v = it.getValue() * detailAt(model, float(c.x() * hx) * toPixel, float(-c.y() * hx) * toPixel);
+            it.setValue(v);
+            maxDensity = std::max(maxDensity, v);
+        }
+    }
+
     VdbExportStats stats;
     stats.activeVoxels = int64_t(grid->activeVoxelCount());
     stats.voxelKm = float(hx);

@@ -100,8 +100,10 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
     CloudModel flat = model;
     flat.projection = {};
     flat.metaballs = wrappedMetaballs(model);  // footprints across the map's edges on both sides
+    flat.detail = {};
     GlobeVolume v;
     v.rho = buildDensityLattice(flat, globeVolumeOptions(flat, options));
+    applyDetail(v.rho, model);  // the detail field with x periodic, as the map is
     v.widthKm = float(model.width * model.pixelSizeKm);
     v.heightKm = float(model.height * model.pixelSizeKm);
     v.topKm = v.rho.upper().z;

@@ -40,6 +40,33 @@ CloudModel modelOf(std::vector<Metaball> balls) {
     return m;
 }
 
+// Model version 2: the detail fields move with the flow and cross-fade as the metaballs fade.
+TEST(InterpolateModel, DetailIsAdvectedAndCrossFaded) {
+    CloudModel a = modelOf({{{50, 50, 1}, 5, 0.1f}});
+    CloudModel b = modelOf({{{58, 50, 1}, 5, 0.1f}});
+    // A's detail: 2 on the columns x in [40, 60), else 1; B has none (D = 1).
+    a.detail.factor.assign(100 * 100, 1.0f);
+    for (int y = 0; y < 100; ++y)
+        for (int x = 40; x < 60; ++x) a.detail.factor[size_t(y) * 100 + size_t(x)] = 2.0f;
+    // A uniform dense flow of 8 px per interval eastward.
+    Flow flow;
+    flow.width = flow.height = 100;
+    flow.dense.assign(100 * 100, Vec2{8, 0});
+    Interval iv = planInterval(a, b, flow, 3);
+    EXPECT_EQ(interpolateModel(iv, 0).detail.factor, a.detail.factor);
+    EXPECT_TRUE(interpolateModel(iv, 1).detail.empty());  // B exactly
+    CloudModel half = interpolateModel(iv, 0.5f);
+    ASSERT_EQ(half.detail.factor.size(), a.detail.factor.size());
+    // At s = 0.5 A's columns have moved 4 px east: D = 0.5 * D_A(x - 4) + 0.5 * 1.
+    for (int x = 30; x < 70; ++x) {
+        const float want = 0.5f * detailAt(a, float(x) + 0.5f - 4.0f, 50.5f) + 0.5f;
+        EXPECT_NEAR(half.detail.factor[50 * 100 + size_t(x)], want, 1e-3f) << "x " << x;
+    }
+    EXPECT_NEAR(half.detail.factor[50 * 100 + 50], 1.5f, 1e-4f);
+    EXPECT_NEAR(half.detail.factor[50 * 100 + 62], 1.5f, 1e-4f);  // 58 + 4: moved in
+    EXPECT_NEAR(half.detail.factor[50 * 100 + 42], 1.0f, 1e-4f);  // 38 + 4: still outside
+}
+
 TEST(InterpolateModel, EndsAreTheInputsExactly) {
     CloudModel a = modelOf({{{20, 20, 1}, 5, 0.1f}, {{60, 60, 2}, 8, 0.05f}, {{80, 10, 1}, 3, 0.2f}});
     CloudModel b = modelOf({{{26.5f, 21, 1.5f}, 6, 0.12f}, {{66, 61, 2}, 7, 0.04f}, {{10, 90, 1}, 4, 0.3f}});

@@ -1,5 +1,6 @@
 #include "nephele/core/model.h"
 
+#include "nephele/util/base64.h"
 #include "nephele/util/error.h"
 #include "test_util.h"
 
@@ -94,6 +95,76 @@ TEST(Model, RejectsMalformedFiles) {
         std::istringstream in(withBall(R"({"center":[1,2,3],"radius":1,"density":0.1})"));
         readModel(in, "ok.json");
     });
+}
+
+TEST(Base64, Rfc4648VectorsAndRejects) {
+    auto enc = [](std::string_view s) {
+        return base64Encode(std::span(reinterpret_cast<const uint8_t*>(s.data()), s.size()));
+    };
+    EXPECT_EQ(enc(""), "");
+    EXPECT_EQ(enc("f"), "Zg==");
+    EXPECT_EQ(enc("fo"), "Zm8=");
+    EXPECT_EQ(enc("foo"), "Zm9v");
+    EXPECT_EQ(enc("foob"), "Zm9vYg==");
+    EXPECT_EQ(enc("fooba"), "Zm9vYmE=");
+    EXPECT_EQ(enc("foobar"), "Zm9vYmFy");
+    for (std::string_view s : {"", "f", "fo", "foo", "foob", "fooba", "foobar"}) {
+        auto back = base64Decode(enc(s));
+        ASSERT_TRUE(back);
+        EXPECT_EQ(std::string(back->begin(), back->end()), s);
+    }
+    EXPECT_FALSE(base64Decode("Zm9"));   // length
+    EXPECT_FALSE(base64Decode("Zm=v"));  // padding inside
+    EXPECT_FALSE(base64Decode("Zm9v!A=="));
+    EXPECT_FALSE(base64Decode("Z==="));
+}
+
+// Version 2: the detail field round-trips exactly (on the file's steps); version 1 still reads.
+TEST(Model, DetailFieldRoundTripsInVersion2) {
+    CloudModel m;
+    m.width = 5;
+    m.height = 3;
+    m.synthesis.backgroundValue = 0.2f;
+    m.metaballs = {{{2, 1, 1}, 2, 0.1f}};
+    EXPECT_EQ(modelVersion(m), 1);
+    for (int i = 0; i < 15; ++i) m.detail.factor.push_back(quantiseDetail(0.37f * float(i)));
+    EXPECT_EQ(modelVersion(m), 2);
+    std::stringstream ss;
+    writeModel(ss, m);
+    CloudModel back = readModel(ss, "m.json");
+    EXPECT_EQ(back.detail.factor, m.detail.factor);
+    // Bilinear between pixel centres, clamped at the edges.
+    EXPECT_FLOAT_EQ(detailAt(back, 0.5f, 0.5f), m.detail.factor[0]);
+    EXPECT_FLOAT_EQ(detailAt(back, 1.0f, 0.5f), 0.5f * (m.detail.factor[0] + m.detail.factor[1]));
+    EXPECT_FLOAT_EQ(detailAt(back, -3.0f, 9.0f), m.detail.factor[10]);
+    back.detail = {};
+    EXPECT_EQ(detailAt(back, 1.0f, 1.0f), 1.0f);
+}
+
+TEST(Model, RejectsBadDetailFields) {
+    auto v2 = [](const std::string& detail, int version = 2) {
+        return R"({"format":"nephele.clouds","version":)" + std::to_string(version) +
+               R"(,"width":2,"height":1,"pixel_size_km":1,"base_height":0,"vertical_scale":1,
+                  "synthesis":{"kappa1":1,"gain":1,"background":{"value":0.1}},"metaballs":[],"detail":)" +
+               detail + "}";
+    };
+    const std::string ok = R"({"type":"column_factor","encoding":"uint16le-base64","step":0.001,"data":"AQACAA=="})";
+    EXPECT_NO_THROW({
+        std::istringstream in(v2(ok));
+        CloudModel m = readModel(in, "ok.json");
+        EXPECT_FLOAT_EQ(m.detail.factor[1], 0.002f);
+    });
+    expectBad(v2(ok, 1), "needs model version 2");
+    expectBad(v2(ok, 3), "version 3");
+    expectBad(v2(R"({"type":"noise","encoding":"uint16le-base64","step":0.001,"data":"AQACAA=="})"), "detail.type");
+    expectBad(v2(R"({"type":"column_factor","encoding":"f32","step":0.001,"data":"AQACAA=="})"), "detail.encoding");
+    expectBad(v2(R"({"type":"column_factor","encoding":"uint16le-base64","step":-1,"data":"AQACAA=="})"),
+              "detail.step");
+    expectBad(v2(R"({"type":"column_factor","encoding":"uint16le-base64","step":0.001,"data":"AQAC"})"), "needs 8");
+    expectBad(v2(R"({"type":"column_factor","encoding":"uint16le-base64","step":0.001,"data":"AQ!CAA=="})"),
+              "not valid base64");
+    expectBad(v2(R"({"type":"column_factor","encoding":"uint16le-base64","step":0.001,"data":7})"), "base64 string");
+    expectBad(v2(R"({"type":"column_factor","encoding":"uint16le-base64","step":0.001})"), "detail.data");
 }
 
 TEST(Model, MissingFileNamed) {

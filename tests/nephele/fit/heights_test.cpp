@@ -130,7 +130,9 @@ TEST(CloudTopHeights, ColderTopsSitHigherOnTheGoesFile) {
     for (const Metaball& m : r.model.metaballs) {
         const double top = (m.center[2] + r.model.verticalScale * m.radius) * r.model.pixelSizeKm;
         EXPECT_GE(m.center[2], 0.0f);
-        const size_t y = size_t(std::floor(m.center[1])), x = size_t(std::floor(m.center[0]));
+        // The row and column under the centre (Gauss-Newton may move a centre past the edge).
+        const size_t y = size_t(std::clamp(int(std::floor(m.center[1])), 0, int(rows) - 1)),
+                     x = size_t(std::clamp(int(std::floor(m.center[0])), 0, int(cols) - 1));
         EXPECT_LE(top, in.tropopauseKm[y] + 1e-3);
         const double t = bt[y * cols + x];
         if (!std::isfinite(t)) continue;
@@ -138,7 +140,7 @@ TEST(CloudTopHeights, ColderTopsSitHigherOnTheGoesFile) {
         tops.push_back(top);
         // The top is the cloud top of the stored pixel (or above it, for a metaball on the ground).
         const double expected = std::clamp((in.surfaceTemperatureC - t) / 6.5, 0.0, double(in.tropopauseKm[y]));
-        if (std::abs(top - expected) < 1e-3) ++matched;
+        if (std::abs(top - expected) < 1e-3 || (m.center[2] == 0.0f && top > expected)) ++matched;
     }
     ASSERT_GT(temps.size(), 2500u);
     const double rho = spearman(temps, tops);

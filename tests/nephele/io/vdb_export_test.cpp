@@ -43,6 +43,26 @@ TEST(VdbExport, ReadBackEqualsTheAnalyticDensity) {
     EXPECT_EQ(sampleVdb(dir.file("c.vdb"), 100, -100, 5), 0.0f);
 }
 
+TEST(VdbExport, DetailFieldMultipliesEachColumn) {
+    CloudModel m = test::squareModel(40, 0.5f, {{{20, 20, 6}, 8, 0.3f}, {{14, 22, 8}, 5, 0.2f}});
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<float> u(0.0f, 4.0f);
+    m.detail.factor.resize(40 * 40);
+    for (float& f : m.detail.factor) f = quantiseDetail(u(rng));
+    test::TempDir dir;
+    VdbExportOptions o;
+    o.voxelKm = 0.5f;
+    VdbExportStats s = exportVdb(m, dir.file("d.vdb"), o);
+    const std::vector<WorldBall> balls = worldBalls(m);
+    // At voxel centres: Eq. 1 times D at the column's (x, y), D bilinear between pixel centres.
+    for (int t = 0; t < 200; ++t) {
+        std::uniform_int_distribution<int> ui(16, 64), uk(2, 30);
+        const Vec3 p{float(ui(rng)) * s.voxelKm, float(ui(rng)) * s.voxelKm, float(uk(rng)) * s.voxelZKm};
+        const float want = exactDensity(m, balls, p);
+        EXPECT_NEAR(sampleVdb(dir.file("d.vdb"), p.x, -p.y, p.z), want, 1e-5f + 1e-5f * want);
+    }
+}
+
 TEST(VdbExport, BadPathsAreNamed) {
     CloudModel m;
     m.width = m.height = 4;

@@ -3,6 +3,7 @@
 #include "nephele/util/error.h"
 
 #include "nephele/core/synthesis.h"
+#include "nephele/fit/classify.h"
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
 #include "nephele/io/image_io.h"
@@ -35,7 +36,8 @@ struct Reference {
     float extinction;
     float viewStep = 0.02f, sunStep = 0.04f;
 
-    float density(Vec3 p) const { return p.z < 0 ? 0.0f : exactDensity(balls, p); }
+    // Eq. 1 times the model's detail factor (model version 2) at (x, y).
+    float density(Vec3 p) const { return p.z < 0 ? 0.0f : exactDensity(model, balls, p); }
     float top() const {
         float t = 0;
         for (const WorldBall& b : balls) t = std::max(t, b.center.z + b.halfHeightKm);
@@ -180,9 +182,16 @@ TEST(Render, FittedRealPatchMatchesTheBruteForceReference) {
     for (int y = 0; y < 64; ++y)
         for (int x = 0; x < 64; ++x) in.target.pixels[size_t(y) * 64 + x] = frame.at(380 + x, 262 + y);
     in.pixelSizeKm = 2.0;  // a 128 km patch keeps the fine test lattice small
+    // The clouds of the eye wall alone (Otsu's split and the median clear value, the defaults
+    // before issue 15): the default floor would spread metaballs over the whole patch and grow
+    // the fine lattice past its budget. The detail field is on (the default), so the reference
+    // checks the renderer's detail path too.
     FitOptions fo;
     fo.maxMetaballs = 60;
+    fo.threshold = estimateThreshold(in.target);
+    fo.backgroundValue = estimateBackgroundValue(in.target, *fo.threshold);
     FitResult fit = fitMetaballs(in, fo);
+    ASSERT_FALSE(fit.model.detail.empty());
     ASSERT_GT(fit.model.metaballs.size(), 20u);
     RenderOptions o;
     o.view = View::lookAt;
