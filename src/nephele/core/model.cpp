@@ -257,6 +257,8 @@ int modelVersion(const CloudModel& model) { return model.detail.empty() ? 1 : 2;
 float detailAt(const CloudModel& model, float x, float y) {
     if (model.detail.empty()) return 1.0f;
     const int w = model.width, h = model.height;
+    // Beyond the image nothing was observed: the metaballs' tails there stay as they are.
+    if (!(y >= 0.0f && y <= float(h)) || (!model.projection.wraps() && !(x >= 0.0f && x <= float(w)))) return 1.0f;
     const float fx = x - 0.5f, fy = std::clamp(y - 0.5f, 0.0f, float(h - 1));
     const int j0 = std::min(int(fy), h - 1), j1 = std::min(j0 + 1, h - 1);
     const float ty = fy - float(j0);

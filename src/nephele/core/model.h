@@ -64,8 +64,9 @@ struct CloudModel {
 // the periodic field does.
 std::vector<Metaball> wrappedMetaballs(const CloudModel& model);
 
-// D at image-plane point (x, y), in pixels: bilinear between pixel centres, clamped at the
-// image's edges (x periodic on a map that wraps); 1 for a model without detail.
+// D at image-plane point (x, y), in pixels: bilinear between pixel centres, clamped within the
+// image's edge pixels (x periodic on a map that wraps), 1 beyond the image (nothing was observed
+// there) and for a model without detail.
 float detailAt(const CloudModel& model, float x, float y);
 
 inline constexpr const char* kModelFormat = "nephele.clouds";

@@ -286,7 +286,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     std::vector<uint8_t> cloud = classifyClouds(target, result.threshold);
     result.cloudPixels = size_t(std::count(cloud.begin(), cloud.end(), uint8_t(1)));
 
-    // The background Ib: the given image, the given constant, or the image's floor (ClearSky).
+    // The background Ib: the given image, the given constant, or the clear-sky peak (ClearSky).
     CloudModel& model = result.model;
     model.width = target.width;
     model.height = target.height;
@@ -299,7 +299,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
         background = inputs.background->pixels;
     } else {
         result.backgroundEstimated = !options.backgroundValue;
-        float value = options.backgroundValue ? *options.backgroundValue : clear.floor;
+        float value = options.backgroundValue ? *options.backgroundValue : clear.mode;
         result.backgroundValue = value;
         model.synthesis.backgroundValue = value;
         background.assign(target.size(), value);

@@ -136,7 +136,9 @@ TEST(Model, DetailFieldRoundTripsInVersion2) {
     // Bilinear between pixel centres, clamped at the edges.
     EXPECT_FLOAT_EQ(detailAt(back, 0.5f, 0.5f), m.detail.factor[0]);
     EXPECT_FLOAT_EQ(detailAt(back, 1.0f, 0.5f), 0.5f * (m.detail.factor[0] + m.detail.factor[1]));
-    EXPECT_FLOAT_EQ(detailAt(back, -3.0f, 9.0f), m.detail.factor[10]);
+    EXPECT_FLOAT_EQ(detailAt(back, 0.2f, 2.9f), m.detail.factor[10]);  // clamped in the edge pixels
+    EXPECT_EQ(detailAt(back, -3.0f, 1.0f), 1.0f);                      // beyond the image
+    EXPECT_EQ(detailAt(back, 1.0f, 3.5f), 1.0f);
     back.detail = {};
     EXPECT_EQ(detailAt(back, 1.0f, 1.0f), 1.0f);
 }
