@@ -634,7 +634,8 @@ PYBIND11_MODULE(nephele, m) {
             "Writes the model file (JSON, and NAME.background.png beside it when Ib is an image), atomically.")
         .def(
             "export_vdb",
-            [](const Model& s, const std::string& path, std::optional<float> voxelSize) {
+            [](const Model& s, const std::string& path, std::optional<float> voxelSize,
+               std::optional<float> extinction) {
                 if (!hasExtension(path, ".vdb")) throw UsageError("-o must name a .vdb file");
                 refuseOverwrite(s.reads(), {{path, "volume"}});
                 VdbExportOptions o;
@@ -643,16 +644,25 @@ PYBIND11_MODULE(nephele, m) {
                         throw UsageError(fmt::format("--voxel-size must be a positive number, got {:g}", *voxelSize));
                     o.voxelKm = *voxelSize;
                 }
+                if (extinction) {
+                    if (!(*extinction > 0 && std::isfinite(*extinction)))
+                        throw UsageError(fmt::format("--extinction must be a positive number, got {:g}", *extinction));
+                    o.extinction = *extinction;
+                }
                 VdbExportStats st = runLong([&] { return exportVdb(s.model, path, o); });
                 py::dict d;
                 d["active_voxels"] = st.activeVoxels;
                 d["voxel_km"] = st.voxelKm;
                 d["voxel_z_km"] = st.voxelZKm;
                 d["max_density"] = st.maxDensity;
+                d["extinction"] = st.extinction;
+                d["max_extinction"] = st.maxExtinction;
                 return d;
             },
-            py::arg("path"), py::kw_only(), py::arg("voxel_size") = py::none(),
-            "Writes the density field as an OpenVDB volume (nephele export); returns its statistics.");
+            py::arg("path"), py::kw_only(), py::arg("voxel_size") = py::none(), py::arg("extinction") = py::none(),
+            "Writes the extinction field (Eq. 1's density times extinction, 1/km; default: the renderer's default "
+            "extinction) as an OpenVDB volume (nephele export); voxel_size gives cubic voxels; returns its "
+            "statistics.");
 
     m.def(
         "load",

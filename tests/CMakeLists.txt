@@ -5,6 +5,7 @@ include(GoogleTest)
 add_executable(nephele_tests
   nephele/test_util.h nephele/test_util.cpp
   nephele/util/file_io_test.cpp
+  nephele/util/flag_check_test.cpp
   nephele/util/max_tracker_test.cpp
   nephele/core/geo_test.cpp
   nephele/core/metaball_test.cpp
@@ -43,6 +44,11 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TAR
 add_test(NAME blender COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/blender_test.sh $<TARGET_FILE:nephele>
          ${PROJECT_SOURCE_DIR}/data/samples ${PROJECT_SOURCE_DIR}/scripts/blender_render_vdb.py)
 set_tests_properties(blender PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# OpenVDB's own renderer reads the export's cubic voxels (skipped without libopenvdb-tools).
+add_test(NAME vdb_render COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vdb_render/vdb_render_test.sh $<TARGET_FILE:nephele>
+         ${PROJECT_SOURCE_DIR}/data/samples)
+set_tests_properties(vdb_render PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # The catalogue of bad inputs (tests/bad/catalogue.txt): one ctest per line, bad/NAME.
 file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/bad/catalogue.txt bad_cases REGEX "^[a-z_0-9]+ \\| ")

@@ -31,8 +31,10 @@ int runExport(const ExportArgs& a) {
             "km; z = height), not bent onto the sphere",
             a.model);
     VdbExportStats s = exportVdb(model, a.output, a.options);
-    spdlog::info("wrote {}: grid 'density', {} active voxels of {:.3g} x {:.3g} x {:.3g} km, max density {:.4g}",
-                 a.output, s.activeVoxels, s.voxelKm, s.voxelKm, s.voxelZKm, s.maxDensity);
+    spdlog::info(
+        "wrote {}: grid 'density' = extinction in 1/km ({:.4g}/km per unit density), {} active voxels of {:.3g} x "
+        "{:.3g} x {:.3g} km, max {:.4g}/km",
+        a.output, s.extinction, s.activeVoxels, s.voxelKm, s.voxelKm, s.voxelZKm, s.maxExtinction);
     return 0;
 }
 
@@ -44,9 +46,13 @@ Command makeExportCommand(CLI::App& root) {
         root.add_subcommand("export", "Export the density field (Eq. 1) as an OpenVDB volume for Blender or Houdini");
     app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
     app->add_option("-o,--output", args->output, "OpenVDB file to write (.vdb)")->required();
-    app->add_option(
-           "--voxel-size", args->options.voxelKm,
-           "Horizontal voxel size in km (default: the pixel size; vertical from the thinnest common metaballs)")
+    app->add_option("--voxel-size", args->options.voxelKm,
+                    "Cubic voxels of this size in km, as OpenVDB's vdb_render needs (default: the renderer's lattice: "
+                    "the pixel size horizontally, vertically from the thinnest common metaballs)")
+        ->check(CLI::PositiveNumber);
+    app->add_option("--extinction", args->options.extinction,
+                    "The grid holds Eq. 1's density times C, the extinction in 1/km (default: the renderer's "
+                    "default extinction for the model, nephele render's --extinction; 1: the bare density)")
         ->check(CLI::PositiveNumber);
     addRunFlags(*app, args->run);
     return {app, [args] { return runExport(*args); }};

@@ -243,4 +243,9 @@ double maxColumnIntegral(const CloudModel& model) {
     return best * model.pixelSizeKm * model.verticalScale;
 }
 
+float defaultExtinction(const CloudModel& model) {
+    double column = maxColumnIntegral(model);
+    return column > 0 ? float(8.0 / column) : 1.0f;
+}
+
 }  // namespace nephele

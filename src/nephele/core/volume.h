@@ -81,5 +81,8 @@ MacroGrid buildMacroGrid(const Lattice& density);
 // The largest vertical integral of density (km x density units) over the model's pixels:
 // the optical depth of the densest column is extinction times this.
 double maxColumnIntegral(const CloudModel& model);
+// The default extinction c (per km per unit density) of the renderer and the export: the densest
+// column has optical depth 8.
+float defaultExtinction(const CloudModel& model);
 
 }  // namespace nephele

@@ -51,12 +51,14 @@ void makeUuidDeterministic(const std::string& file, const std::string& name) {
 VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options) {
     initOpenVdb();
     checkOutputPath(path);  // before the work
+    if (!(options.voxelKm >= 0 && std::isfinite(options.voxelKm)))
+        throw Error(fmt::format("the voxel size must be >= 0 km, got {:g}", options.voxelKm));
+    const float c = options.extinction ? *options.extinction : defaultExtinction(model);
+    if (!(c > 0 && std::isfinite(c))) throw Error(fmt::format("the extinction must be > 0, got {:g}", c));
     VolumeOptions vo;
     if (options.voxelKm > 0) {
-        // Keep the default's vertical-to-horizontal ratio.
-        Spacing d = latticeSpacing(model, vo);
-        vo.voxelKm = options.voxelKm;
-        vo.voxelZKm = d.vertical * options.voxelKm / d.horizontal;
+        // Cubic voxels (OpenVDB's own ray intersector, vdb_render, takes only uniform voxels).
+        vo.voxelKm = vo.voxelZKm = options.voxelKm;
         vo.maxNodes = int64_t(1) << 40;  // the user asked for this size
     }
     const Spacing sp = latticeSpacing(model, vo);
@@ -69,6 +71,9 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     xform.preScale(openvdb::math::Vec3d(hx, hx, hz));
     grid->setTransform(openvdb::math::Transform::createLinearTransform(xform));
     grid->insertMeta("units", openvdb::StringMetadata("km"));
+    grid->insertMeta("values", openvdb::StringMetadata("extinction"));
+    grid->insertMeta("value_units", openvdb::StringMetadata("1/km"));
+    grid->insertMeta("extinction_per_density", openvdb::FloatMetadata(c));
     grid->insertMeta("source", openvdb::StringMetadata("nephele (Eq. 1 of Dobashi et al. 1999)"));
 
     // Memory: at most every voxel of every metaball's box active (leaf nodes hold 4 bytes a
@@ -83,7 +88,7 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
 
     // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground).
     auto acc = grid->getAccessor();
-    float maxDensity = 0;
+    float maxValue = 0;
     for (const WorldBall& b : balls) {
         const double cy = -b.center.y;
         const double invR2 = 1.0 / (double(b.radiusKm) * b.radiusKm),
@@ -102,12 +107,12 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
                 for (int i = i0; i <= i1; ++i) {
                     double dx = i * hx - b.center.x, s = syz + dx * dx * invR2;
                     if (s >= 1) continue;
-                    float v = b.density * fieldFunction(float(s));
+                    float v = c * b.density * fieldFunction(float(s));
                     if (v <= 0) continue;
                     openvdb::Coord ijk(i, j, k);
                     float total = acc.getValue(ijk) + v;
                     acc.setValue(ijk, total);
-                    maxDensity = std::max(maxDensity, total);
+                    maxValue = std::max(maxValue, total);
                 }
             }
         }
@@ -117,7 +122,9 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     stats.activeVoxels = int64_t(grid->activeVoxelCount());
     stats.voxelKm = float(hx);
     stats.voxelZKm = float(hz);
-    stats.maxDensity = maxDensity;
+    stats.extinction = c;
+    stats.maxExtinction = maxValue;
+    stats.maxDensity = maxValue / c;
 
     writeFileAtomicWith(path, ".vdb", [&](const std::string& tmp) {
         try {

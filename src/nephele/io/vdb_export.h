@@ -5,27 +5,38 @@
 #include "nephele/core/model.h"
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 namespace nephele {
 
 struct VdbExportOptions {
-    float voxelKm = 0;  // horizontal voxel size; 0: the renderer's lattice spacing (the pixel size)
+    // Cubic voxels of this size (km); 0: the renderer's lattice spacing (horizontally the pixel
+    // size, vertically from the thin metaballs: flat voxels).
+    float voxelKm = 0;
+    // The grid's values are Eq. 1's density times this (per km per unit density), i.e. the
+    // extinction coefficient in 1/km; default: the renderer's default extinction for the model
+    // (defaultExtinction, core/volume.h). 1 writes the bare density.
+    std::optional<float> extinction;
 };
 
 struct VdbExportStats {
     int64_t activeVoxels = 0;
     float voxelKm = 0, voxelZKm = 0;  // the grid's voxel size (vertical: from the thin metaballs)
-    float maxDensity = 0;
+    float extinction = 0;             // the factor applied (per km per unit density)
+    float maxDensity = 0;             // Eq. 1's largest value at a voxel
+    float maxExtinction = 0;          // the grid's largest value, 1/km
 };
 
-// Writes a FloatGrid named "density" (a fog volume, only voxels with density > 0 active) in
-// world kilometres, right-handed and z up: x east, y north (the image's rows run south), z the
-// height above the ground, vertical_scale applied. Voxel (i, j, k) is centred at
-// (i hx, j hx, k hz). Atomic. Throws Error naming path.
+// Writes a FloatGrid named "density" (a fog volume, only voxels with a value > 0 active) holding
+// the extinction coefficient in 1/km (Eq. 1's density times options.extinction), in world
+// kilometres, right-handed and z up: x east, y north (the image's rows run south), z the height
+// above the ground, vertical_scale applied. Voxel (i, j, k) is centred at (i hx, j hx, k hz).
+// Metadata: units = km (lengths), values = "extinction", value_units = "1/km",
+// extinction_per_density = the factor. Atomic. Throws Error naming path.
 VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options = {});
 
-// Density at world point (x east, y north, z up; km) read back from a file written by
+// The grid's value (1/km) at world point (x east, y north, z up; km) read back from a file written by
 // exportVdb, by trilinear interpolation (for tests and checks). Throws Error naming path.
 float sampleVdb(const std::string& path, double x, double y, double z);
 

@@ -38,11 +38,6 @@ float cloudTopKm(const CloudModel& model) {
     return float(top * model.pixelSizeKm);
 }
 
-float defaultExtinction(const CloudModel& model) {
-    double column = maxColumnIntegral(model);
-    return column > 0 ? float(8.0 / column) : 1.0f;
-}
-
 Camera renderCamera(const CloudModel& model, const RenderOptions& o) {
     const float topKm = std::max(cloudTopKm(model), 0.1f);
     const FieldExtent extent{float(model.width * model.pixelSizeKm), float(model.height * model.pixelSizeKm)};

@@ -1,6 +1,7 @@
 // shading.h: what the flat and the globe renderers share: the phase function and the
-// multiple-scattering octaves (one loop for both), the camera and the default extinction of a
-// model, vertical exaggeration, the sunlight's colour, and the parallel pixel loop.
+// multiple-scattering octaves (one loop for both), the camera of a model, vertical
+// exaggeration, the sunlight's colour, and the parallel pixel loop. (The default extinction is
+// in core/volume.h, shared with the export.)
 #pragma once
 
 #include "nephele/core/image.h"
@@ -61,8 +62,6 @@ void requireImageMemory(const Camera& camera);
 Camera renderCamera(const CloudModel& model, const RenderOptions& options);
 // Height of the highest metaball top, km.
 float cloudTopKm(const CloudModel& model);
-// The default extinction c: the densest column has optical depth 8.
-float defaultExtinction(const CloudModel& model);
 
 // The radiance shadeRay gives each pixel's ray, rows in parallel. Ctrl-C ends it early with
 // Interrupted (interrupt.h).

@@ -5,6 +5,7 @@
 #include "test_util.h"
 
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -19,8 +20,10 @@ TEST(VdbExport, ReadBackEqualsTheAnalyticDensity) {
     test::TempDir dir;
     VdbExportOptions o;
     o.voxelKm = 0.25f;
+    o.extinction = 1.0f;  // the bare density
     VdbExportStats s = exportVdb(m, dir.file("c.vdb"), o);
     EXPECT_GT(s.activeVoxels, 1000);
+    EXPECT_EQ(s.voxelZKm, s.voxelKm);  // --voxel-size: cubic
     std::vector<WorldBall> balls = worldBalls(m);
     std::mt19937 rng(2);
     std::uniform_real_distribution<float> ux(8, 32), uz(1, 11);
@@ -41,6 +44,54 @@ TEST(VdbExport, ReadBackEqualsTheAnalyticDensity) {
     // Nothing below the ground, nothing far away.
     EXPECT_EQ(sampleVdb(dir.file("c.vdb"), 20, -20, -1), 0.0f);
     EXPECT_EQ(sampleVdb(dir.file("c.vdb"), 100, -100, 5), 0.0f);
+}
+
+TEST(VdbExport, TheGridIsExtinctionInPerKm) {
+    // Eq. 1 times C at voxel centres, with C the renderer's default extinction unless given; the
+    // default (flat) voxels of the renderer's lattice and cubic ones.
+    CloudModel m = test::squareModel(40, 0.4f, {{{20, 20, 6}, 8, 0.3f}, {{14, 22, 8}, 5, 0.2f}});
+    const std::vector<WorldBall> balls = worldBalls(m);
+    const float cDefault = defaultExtinction(m);
+    ASSERT_GT(cDefault, 0);
+    test::TempDir dir;
+    struct Case {
+        std::optional<float> extinction;
+        float voxelKm;
+    };
+    for (const Case& k : {Case{std::nullopt, 0.0f}, Case{40.0f, 0.0f}, Case{std::nullopt, 0.2f}}) {
+        VdbExportOptions o;
+        o.extinction = k.extinction;
+        o.voxelKm = k.voxelKm;
+        const std::string file = dir.file("e.vdb");
+        VdbExportStats s = exportVdb(m, file, o);
+        const float c = k.extinction ? *k.extinction : cDefault;
+        EXPECT_FLOAT_EQ(s.extinction, c);
+        if (k.voxelKm > 0) {
+            EXPECT_FLOAT_EQ(s.voxelKm, k.voxelKm);
+            EXPECT_FLOAT_EQ(s.voxelZKm, k.voxelKm);
+        } else {
+            const Spacing sp = latticeSpacing(m, {});  // the renderer's lattice
+            EXPECT_FLOAT_EQ(s.voxelKm, sp.horizontal);
+            EXPECT_FLOAT_EQ(s.voxelZKm, sp.vertical);
+            EXPECT_LT(s.voxelZKm, s.voxelKm);
+        }
+        double worst = 0, peak = 0;
+        // Voxel centres through the two metaballs (x 6-28 km, y 12-30 km, z 1-11 km).
+        for (int k3 = 0; k3 < 8; ++k3)
+            for (int j = 0; j < 7; ++j)
+                for (int i = 0; i < 9; ++i) {
+                    Vec3 p{std::round((6.0f + 2.7f * float(i)) / s.voxelKm) * s.voxelKm,
+                           std::round((12.0f + 3.0f * float(j)) / s.voxelKm) * s.voxelKm,
+                           std::round((1.0f + 1.4f * float(k3)) / s.voxelZKm) * s.voxelZKm};
+                    const double want = double(c) * exactDensity(balls, p);
+                    worst = std::max(worst, double(std::abs(sampleVdb(file, p.x, -p.y, p.z) - want)));
+                    peak = std::max(peak, want);
+                }
+        EXPECT_GT(peak, 0.1 * s.maxExtinction);
+        EXPECT_LT(worst, 1e-5 * peak) << "extinction " << c << ", voxel " << k.voxelKm;
+        EXPECT_NEAR(s.maxExtinction, c * s.maxDensity, 1e-4 * s.maxExtinction);
+    }
+    EXPECT_THROW(exportVdb(m, dir.file("bad.vdb"), VdbExportOptions{0.0f, -1.0f}), Error);
 }
 
 TEST(VdbExport, BadPathsAreNamed) {
