@@ -69,7 +69,7 @@ int runAnimate(AnimateArgs& a) {
     const FitInputSpec spec = toFitInputSpec(a.fit, "");
     const FitOptions& fitOptions = checkedFitOptions(a.fit);
     std::vector<FileRole> reads{{ao.flow == "auto" ? "" : ao.flow, "flow file"},
-                                {a.render.ground, "ground (--ground)"}};
+                                {a.render.ground == "none" ? std::string() : a.render.ground, "ground (--ground)"}};
     std::vector<FileRole> writes = animationOutputFiles(ao, int(a.inputs.size()));
     for (size_t i = 0; i < a.inputs.size(); ++i) {
         const std::string& in = a.inputs[i];

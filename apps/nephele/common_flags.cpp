@@ -178,7 +178,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
         ->check(CLI::Range(-90.0f, 90.0f))
         ->capture_default_str();
     app.add_option("--ground", f.ground,
-                   "Ground image (sRGB reflectance) over the model's extent (default: its background)");
+                   "Ground image (sRGB reflectance) over the model's extent (default: its background); none: a black "
+                   "ground (the clouds alone, as in the path-traced light check)");
     app.add_option("--extinction", o.extinction,
                    "c of Eq. 5, per km per unit density (default: densest column at optical depth 8)")
         ->check(CLI::NonNegativeNumber);
@@ -206,6 +207,7 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
 }
 
 RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {
+    if (f.ground == "none") return {};  // black everywhere (GroundSampler's mean of nothing)
     return f.ground.empty() ? groundFromBackground(loadBackground(model, modelPath)) : loadGround(f.ground);
 }
 

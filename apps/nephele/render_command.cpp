@@ -5,6 +5,7 @@
 #include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
 #include "nephele/render/render.h"
+#include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
 #include "nephele/util/file_io.h"
 
@@ -12,13 +13,14 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 namespace nephele::cli {
 
 namespace {
 
 struct RenderArgs {
-    std::string model, output;
+    std::string model, output, scene;
     RenderFlags render;
     RunFlags run;
 };
@@ -29,14 +31,54 @@ void checkImageOutput(const std::string& path) {
         throw UsageError("-o must name a .png (tone-mapped) or .exr (linear) file");
 }
 
+nlohmann::json vec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
+
+// The camera, sun and optics of a render, in nephele's world frame (km; x east, y south, z up),
+// for scripts/blender_render_vdb.py to reproduce it in Cycles.
+std::string sceneJson(const RenderOptions& o, const RenderResult& r) {
+    const Camera& c = r.camera;
+    const Vec3 sun = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg);
+    nlohmann::json j;
+    j["format"] = "nephele.scene";
+    j["version"] = 1;
+    j["frame"] = "nephele world: km, x east, y south, z up";
+    j["camera"] = {{"projection", c.projection == Projection::orthographic ? "orthographic" : "perspective"},
+                   {"width", c.width},
+                   {"height", c.height},
+                   {"eye", vec(c.eye)},
+                   {"forward", vec(c.forward)},
+                   {"right", vec(c.right)},
+                   {"up", vec(c.up)},
+                   {"tan_half_fov_y", c.tanHalfFovY},
+                   {"half_width_km", c.halfWidth},
+                   {"half_height_km", c.halfHeight}};
+    j["sun"] = {{"direction", vec(sun)},
+                {"irradiance", sun.z > 1e-3f ? kSunIrradiance : 0.0f},
+                {"colour", vec(sunlightColour(o))}};
+    j["extinction_per_density"] = r.stats.extinction;
+    j["albedo"] = o.albedo;
+    j["phase_g"] = o.g;
+    j["octaves"] = o.octaves;
+    j["ambient"] = o.ambient;
+    j["vertical_exaggeration"] = o.verticalExaggeration;
+    j["lattice_voxel_km"] = vec(r.stats.voxel);  // the density lattice's spacing (heights exaggerated)
+    return j.dump(2) + "\n";
+}
+
 int runRender(RenderArgs& a) {
     auto scope = applyRunFlags(a.run);
     checkImageOutput(a.output);
     CloudModel model = readModel(a.model);
     refuseOverwrite({{a.model, "model"},
-                     {a.render.ground.empty() ? backgroundImagePath(model, a.model) : a.render.ground,
+                     {a.render.ground.empty()     ? backgroundImagePath(model, a.model)
+                      : a.render.ground == "none" ? std::string()
+                                                  : a.render.ground,
                       a.render.ground.empty() ? "model's background image" : "ground (--ground)"}},
-                    {{a.output, "image"}});
+                    {{a.output, "image"}, {a.scene, "scene (--scene)"}});  // an empty path is skipped
+    if (!a.scene.empty()) {
+        if (!hasExtension(a.scene, ".json")) throw UsageError("--scene must name a .json file");
+        checkOutputPath(a.scene);
+    }
     RenderOptions o = toRenderOptions(a.render, model);
     RgbImage ground = loadRenderGround(a.render, model, a.model);
     RenderResult r;
@@ -46,6 +88,7 @@ int runRender(RenderArgs& a) {
         throw fileError(a.model, e.what());
     }
     writeRender(a.output, r.radiance, o.exposureEv);
+    if (!a.scene.empty()) writeFileAtomic(a.scene, sceneJson(o, r));
     spdlog::info(
         "rendered {} metaballs to {} ({}x{}) in {:.2f} s: extinction {:.4g}/km, lattice {:.1f} M nodes "
         "({:.3g} x {:.3g} x {:.3g} km)",
@@ -63,6 +106,9 @@ Command makeRenderCommand(CLI::App& root) {
     app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
     app->add_option("-o,--output", args->output, "Image to write: .png (tone-mapped sRGB) or .exr (linear radiance)")
         ->required();
+    app->add_option("--scene", args->scene,
+                    "Also write the camera, sun and optics as JSON, for scripts/blender_render_vdb.py to reproduce the "
+                    "render in Blender Cycles (docs/light-check.md)");
     addRenderFlags(*app, args->render);
     addRunFlags(*app, args->run);
     return {app, [args] { return runRender(*args); }};
