@@ -385,6 +385,7 @@ RenderRequest renderRequest(const py::kwargs& kw) {
         else if (k == "extinction") o.extinction = value.cast<float>();
         else if (k == "albedo") o.albedo = value.cast<float>();
         else if (k == "octaves") o.octaves = value.cast<int>();
+        else if (k == "multiple_scattering") r.multipleScattering = str(value);
         else if (k == "ambient") o.ambient = value.cast<float>();
         else if (k == "exposure") o.exposureEv = value.cast<float>();
         else if (k == "vertical_exaggeration") o.verticalExaggeration = value.cast<float>();
@@ -395,7 +396,8 @@ RenderRequest renderRequest(const py::kwargs& kw) {
 
 const char* kRenderKeywords =
     "view, eye, target, fov, size, elevation, azimuth, sun_azimuth, sun_elevation, ground, extinction, phase, "
-    "albedo, octaves, ambient, exposure, vertical_exaggeration, voxel_size, eye_latlon, sun_latlon, altitude, "
+    "albedo, octaves, multiple_scattering, ambient, exposure, vertical_exaggeration, voxel_size, eye_latlon, "
+    "sun_latlon, altitude, "
     "no_atmosphere";
 
 RgbImage renderGround(const Model& m, const std::string& ground) {

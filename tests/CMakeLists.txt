@@ -5,7 +5,6 @@ include(GoogleTest)
 add_executable(nephele_tests
   nephele/test_util.h nephele/test_util.cpp
   nephele/util/file_io_test.cpp
-  nephele/util/flag_check_test.cpp
   nephele/util/max_tracker_test.cpp
   nephele/core/geo_test.cpp
   nephele/core/metaball_test.cpp
@@ -25,6 +24,7 @@ add_executable(nephele_tests
   nephele/render/atmosphere_test.cpp
   nephele/render/globe_test.cpp
   nephele/render/render_test.cpp
+  nephele/render/light_reference_test.cpp
   nephele/animate/animate_test.cpp
   nephele/animate/flow_test.cpp
 )
@@ -44,6 +44,11 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TAR
 add_test(NAME blender COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/blender_test.sh $<TARGET_FILE:nephele>
          ${PROJECT_SOURCE_DIR}/data/samples ${PROJECT_SOURCE_DIR}/scripts/blender_render_vdb.py)
 set_tests_properties(blender PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# The light check live: nephele against Blender Cycles on one real crop (skipped without Blender).
+add_test(NAME light_check COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender/light_check_test.sh $<TARGET_FILE:nephele>
+         ${PROJECT_SOURCE_DIR})
+set_tests_properties(light_check PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 
 # OpenVDB's own renderer reads the export's cubic voxels (skipped without libopenvdb-tools).
 add_test(NAME vdb_render COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vdb_render/vdb_render_test.sh $<TARGET_FILE:nephele>

@@ -189,9 +189,15 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
         ->check(CLI::Range(0.0f, 1.0f))
         ->capture_default_str();
     app.add_option("--octaves", o.octaves,
-                   "Scattering octaves: 1 = single scattering of sunlight (sky light and the air's tint still apply: "
-                   "Eq. 3-5 alone is --octaves 1 --ambient 0 --no-atmosphere); more approximate multiple scattering")
+                   "1 = single scattering of sunlight only (sky light and the air's tint still apply: Eq. 3-5 alone is "
+                   "--octaves 1 --ambient 0 --no-atmosphere); more: multiple scattering (the number of octaves with "
+                   "--multiple-scattering octaves)")
         ->check(CLI::Range(1, 16))
+        ->capture_default_str();
+    app.add_option("--multiple-scattering", f.multipleScattering,
+                   "How light scattered more than once is approximated: column (independent columns, delta-Eddington; "
+                   "checked against path tracing, docs/light-check.md) or octaves (Wrenninge et al. 2013, with "
+                   "--octaves N of them; the globe view always uses octaves)")
         ->capture_default_str();
     app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")
         ->check(CLI::Range(0.0f, 10.0f))

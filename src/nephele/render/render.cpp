@@ -32,7 +32,9 @@ struct GroundSampler {
 
 struct Scene {
     const Lattice& rho;
-    const SunDepth* tau;  // null: the sun is below the horizon
+    const SunDepth* tau;     // null: the sun is below the horizon
+    const SunDepth* column;  // vertical optical depth to the top (multiple scattering by columns); or null
+    const ColumnScattering* ms;
     const MacroGrid& macro;
     const GroundSampler& ground;
     Vec3 sun;
@@ -62,6 +64,7 @@ bool clipToBox(const Ray& r, Vec3 lo, Vec3 hi, float& t0, float& t1) {
 Vec3 shade(const Scene& s, const Ray& ray) {
     Vec3 L{0, 0, 0};
     float T = 1.0f;
+    float Ts = 1.0f;  // transmittance toward the eye at delta-scaled optical depth (multiple scattering by columns)
     const Lattice& rho = s.rho;
     // Where the ray meets the ground (z = 0).
     float tGround = ray.dir.z < 0 && ray.origin.z >= 0 ? -ray.origin.z / ray.dir.z : INFINITY;
@@ -71,7 +74,11 @@ Vec3 shade(const Scene& s, const Ray& ray) {
     float t0, t1;
     if (clipToBox(ray, rho.origin, rho.upper(), t0, t1)) {
         t1 = std::min(t1, tGround);
-        const Octaves octaves(dot(s.sun, ray.dir), s.g, s.octaves);
+        const float cosTheta = dot(s.sun, ray.dir);
+        const Octaves octaves(cosTheta, s.g, s.column ? 1 : s.octaves);
+        // Multiple scattering by columns: the smooth part's phase for the light that has been
+        // scattered only into the forward peak, and the view direction's cosine (upward).
+        const float pSmooth = s.ms ? phaseHG(cosTheta, s.ms->g) : 0.0f, mu = -ray.dir.z;
         const float skyIn = s.ambient * kSunIrradiance / kPi;  // isotropic sky radiance
         const float dt = s.stepVoxels / std::max({std::abs(ray.dir.x) / rho.voxel.x, std::abs(ray.dir.y) / rho.voxel.y,
                                                   std::abs(ray.dir.z) / rho.voxel.z});
@@ -80,7 +87,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         // The camera can be thousands of km away: keep the ray parameter in double so that
         // small steps still advance it.
         double t = t0;
-        while (t < t1 && T > 1e-4f) {
+        while (t < t1 && (T > 1e-4f || Ts > 1e-4f)) {
             Vec3 p = ray.origin + ray.dir * float(t);
             // Skip blocks of the macro grid that hold no density.
             float fi = (p.x - rho.origin.x) / cellX, fj = (p.y - rho.origin.y) / cellY,
@@ -114,12 +121,31 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             float sigma = s.extinction * density;
             // In-scattered light J: sunlight through the optical depth toward the sun (Eq. 5),
             // one term per octave, plus sky light.
-            float J = 0;
-            if (s.tau) J = octaves.inScattered(std::exp(-s.tau->at(mid))) * kSunIrradiance;
             float dT = std::exp(-sigma * h);
             float scattered = T * (1.0f - dT) * s.albedo;
+            if (s.column && s.tau) {
+                // Single scattering exactly, then the light of the forward peak scattered
+                // once by the smooth part, and the diffuse field of the column (ColumnScattering),
+                // all seen through the delta-scaled optical depth toward the eye.
+                const float tauSun = s.tau->at(mid), sunT = std::exp(-tauSun);
+                const float k = s.ms->scale;
+                const float dTs = std::exp(-k * sigma * h);
+                const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
+                const float Jpeak = kSunIrradiance * s.ms->albedo * pSmooth * (std::exp(-k * tauSun) - sunT);
+                const float Jdiffuse =
+                    s.ms->diffuseSource(k * s.column->at(mid), k * s.column->atGround(mid.x, mid.y), mu) *
+                    (kSunIrradiance / kPi);
+                L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
+                    kSkyColour * (skyIn * scattered);
+                T *= dT;
+                Ts *= dTs;
+                continue;
+            }
+            float J = 0;
+            if (s.tau) J = octaves.inScattered(std::exp(-s.tau->at(mid))) * kSunIrradiance;
             L = L + s.sunColour * (J * scattered) + kSkyColour * (skyIn * scattered);
             T *= dT;
+            Ts = T;
         }
     }
 
@@ -128,9 +154,23 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         Vec3 p = ray.origin + ray.dir * tGround;
         Vec3 refl = s.ground.at(p.x, p.y);
         float direct = 0;
-        if (s.tau && s.sun.z > 0) direct = kSunIrradiance * s.sun.z * std::exp(-s.tau->atGround(p.x, p.y));
+        float seen = T;  // transmittance from the ground to the eye
+        if (s.tau && s.sun.z > 0) {
+            const float tauGround = s.tau->atGround(p.x, p.y);
+            if (s.column) {
+                // Multiple scattering by columns: the forward peak counts as direct light, and
+                // the column's diffuse light comes down too, E (I0 - 2/3 I1) at its bottom.
+                const float k = s.ms->scale, tc = k * s.column->atGround(p.x, p.y);
+                float I0, I1;
+                s.ms->moments(tc, tc, I0, I1);
+                direct = kSunIrradiance * (s.sun.z * std::exp(-k * tauGround) + std::max(0.0f, I0 - 2.0f / 3.0f * I1));
+                seen = Ts;
+            } else {
+                direct = kSunIrradiance * s.sun.z * std::exp(-tauGround);
+            }
+        }
         Vec3 E = s.sunColour * direct + kSkyColour * (s.ambient * kSunIrradiance);
-        L = L + Vec3{refl.x * E.x, refl.y * E.y, refl.z * E.z} * (T / kPi);
+        L = L + Vec3{refl.x * E.x, refl.y * E.y, refl.z * E.z} * (seen / kPi);
     } else {
         // Sky above the horizon: brighter toward the horizon.
         float up = std::max(0.0f, ray.dir.z);
@@ -163,6 +203,13 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     Vec3 sun = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg);
     std::optional<SunDepth> tau;
     if (sun.z > 1e-3f) tau = buildSunDepth(rho, sun, c);
+    // Multiple scattering by columns: the vertical optical depth to the top (a sun overhead).
+    std::optional<SunDepth> column;
+    std::optional<ColumnScattering> ms;
+    if (tau && o.octaves > 1 && o.multipleScattering == MultipleScattering::column) {
+        column = buildSunDepth(rho, {0, 0, 1}, c);
+        ms.emplace(o.g, o.albedo, sun.z);
+    }
     MacroGrid macro = buildMacroGrid(rho);
 
     result.camera = cam;
@@ -173,6 +220,8 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
 
     Scene scene{rho,
                 tau ? &*tau : nullptr,
+                column ? &*column : nullptr,
+                ms ? &*ms : nullptr,
                 macro,
                 ground,
                 sun,

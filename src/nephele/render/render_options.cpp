@@ -60,6 +60,10 @@ RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
     if (std::sscanf(f.phase.c_str(), "hg:%f%c", &g, &tail) != 1 || !(g > -1 && g < 1))
         throw UsageError(fmt::format("--phase must be hg:G with -1 < G < 1, got '{}'", f.phase));
     o.g = g;
+    if (f.multipleScattering != "column" && f.multipleScattering != "octaves")
+        throw UsageError(
+            fmt::format("--multiple-scattering must be column or octaves, got '{}'", f.multipleScattering));
+    o.multipleScattering = f.multipleScattering == "octaves" ? MultipleScattering::octaves : MultipleScattering::column;
     o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
     o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;
     o.globe.atmosphere = o.sunlightThroughAir = !f.noAtmosphere;

@@ -24,6 +24,11 @@ inline constexpr float kSunIrradiance =
 inline constexpr float kOctaveA = 0.75f, kOctaveB = 0.5f, kOctaveC = 0.5f;
 inline constexpr Vec3 kSkyColour{0.55f, 0.70f, 1.0f};
 
+// How light scattered more than once is approximated (docs/light-check.md): by independent
+// columns in the delta-Eddington approximation (ColumnScattering, shading.h; checked against
+// Cycles' path tracing), or by the octaves of Wrenninge et al. (the globe view uses these).
+enum class MultipleScattering { column, octaves };
+
 // satellite, oblique and lookAt see a flat field; globe the whole Earth (globe.h).
 enum class View { satellite, oblique, lookAt, globe };
 
@@ -44,9 +49,10 @@ struct RenderOptions {
     float sunAzimuthDeg = 135, sunElevationDeg = 35;
     // c of Eq. 5, per km per unit density; default: the densest column has optical depth 8.
     std::optional<float> extinction;
-    float albedo = 1.0f;      // single-scattering albedo of cloud droplets
-    float g = 0.8f;           // Henyey-Greenstein asymmetry of the phase function
-    int octaves = 6;          // 1: single scattering only (Eq. 4); more: multiple-scattering octaves
+    float albedo = 1.0f;  // single-scattering albedo of cloud droplets
+    float g = 0.8f;       // Henyey-Greenstein asymmetry of the phase function
+    int octaves = 6;      // 1: single scattering only (Eq. 4); more: multiple scattering
+    MultipleScattering multipleScattering = MultipleScattering::column;  // octaves: with `octaves` octaves
     float ambient = 0.15f;    // sky light, as a fraction of the sun's irradiance
     float exposureEv = 0.0f;  // PNG only
     VolumeOptions volume;
@@ -78,7 +84,7 @@ struct RenderResult {
 // ("satellite", "oblique" or "globe"), --eye and --target "X,Y,Z" in km, --size "WxH",
 // --phase "hg:G", --eye-latlon and --sun-latlon "LAT,LON"; the rest in options.
 struct RenderRequest {
-    std::string view = "oblique", eye, target, size, phase = "hg:0.8";
+    std::string view = "oblique", eye, target, size, phase = "hg:0.8", multipleScattering = "column";
     std::string eyeLatLon, sunLatLon;
     std::optional<float> voxelKm, fov;
     bool noAtmosphere = false;

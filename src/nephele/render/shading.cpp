@@ -25,6 +25,46 @@ float phaseHG(float cosTheta, float g) {
     return (1.0f - g * g) / (4.0f * kPiF * denom * std::sqrt(denom));
 }
 
+ColumnScattering::ColumnScattering(float hgG, float singleAlbedo, float sunMu0) {
+    const float f = hgG * hgG;
+    scale = 1.0f - singleAlbedo * f;
+    albedo = scale > 0 ? (1.0f - f) * singleAlbedo / scale : 0.0f;
+    g = hgG / (1.0f + hgG);
+    mu0 = std::clamp(sunMu0, 1e-3f, 1.0f);
+}
+
+void ColumnScattering::moments(float t, float tc, float& I0, float& I1) const {
+    // I1' = 3 (1 - w) I0 - 3/4 w e, I0' = (1 - w g) I1 + 3/4 w g mu0 e, e = exp(-t / mu0),
+    // with I0 - 2/3 I1 = 0 at the top (t = 0) and I0 + 2/3 I1 = 0 at the bottom (t = tc).
+    if (albedo > 0.9999f) {
+        // Conservative: I1 = b e + A, I0 = -b mu0 e + (1 - g) A t + B (float: once a march step).
+        const float T = std::max(0.0f, tc), x = std::clamp(t, 0.0f, T), m = mu0;
+        const float e = std::exp(-x / m), eBottom = std::exp(-T / m);
+        const float b = 0.75f * albedo * m;
+        const float A = -b * (m + 2.0f / 3.0f + (2.0f / 3.0f - m) * eBottom) / ((1 - g) * T + 4.0f / 3.0f);
+        const float B = b * (m + 2.0f / 3.0f) + 2.0f / 3.0f * A;
+        I1 = b * e + A;
+        I0 = -b * m * e + (1 - g) * A * x + B;
+        return;
+    }
+    const double w = albedo, gg = g, m = mu0, T = std::max(0.0f, tc), x = std::clamp(t, 0.0f, tc);
+    const double e = std::exp(-x / m), eBottom = std::exp(-T / m);
+    double k = std::sqrt(3 * (1 - w) * (1 - w * gg));
+    if (std::abs(k * m - 1) < 1e-4) k *= 1 + 2e-4;  // the particular solution's resonance
+    const double P = k / (1 - w * gg);
+    const double beta = 0.75 * w * m * (1 + 3 * (1 - w) * gg * m * m) / (1 - k * k * m * m);
+    const double alpha = -m * (1 - w * gg) * beta - 0.75 * w * gg * m * m;
+    // Homogeneous part D exp(-k (T - t)) + C exp(-k t): every exponential at most 1.
+    const double E = std::exp(-k * T), lo = 1 - 2 * P / 3, hi = 1 + 2 * P / 3;
+    const double r1 = 2.0 / 3.0 * beta - alpha, r2 = -(alpha + 2.0 / 3.0 * beta) * eBottom;
+    // D E lo + C hi = r1; D hi + C E lo = r2.
+    const double det = E * lo * E * lo - hi * hi;
+    const double D = (r1 * E * lo - r2 * hi) / det, C = (E * lo * r2 - hi * r1) / det;
+    const double up = std::exp(-k * (T - x)), down = std::exp(-k * x);
+    I0 = float(D * up + C * down + alpha * e);
+    I1 = float(P * (D * up - C * down) + beta * e);
+}
+
 Vec3 meanColour(const RgbImage& image) {
     double sum[3] = {0, 0, 0};
     for (size_t i = 0; i < image.rgb.size(); ++i) sum[i % 3] += image.rgb[i];

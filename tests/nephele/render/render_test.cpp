@@ -53,29 +53,57 @@ struct Reference {
         // Start where the ray comes down to the top of the clouds.
         float tStart = ray.dir.z < 0 && ray.origin.z > zTop ? (zTop - ray.origin.z) / ray.dir.z : 0.0f;
         Vec3 L{0, 0, 0};
-        float T = 1;
+        float T = 1, Ts = 1;
         float cosTheta = dot(sun, ray.dir);
-        for (float t = tStart + 0.5f * viewStep; t < tGround && T > 1e-5f; t += viewStep) {
+        // Multiple scattering by columns (ColumnScattering): the vertical optical depths by
+        // marching straight up from the point and from the ground under it.
+        const bool columns = o.multipleScattering == MultipleScattering::column && o.octaves > 1 && sun.z > 1e-3f;
+        const ColumnScattering ms(o.g, o.albedo, sun.z);
+        const Vec3 up{0, 0, 1};
+        for (float t = tStart + 0.5f * viewStep; t < tGround && (T > 1e-5f || Ts > 1e-5f); t += viewStep) {
             Vec3 p = ray.origin + ray.dir * t;
             if (p.z > zTop && ray.dir.z >= 0) break;
             float rho = density(p);
             if (rho <= 0) continue;
             float tau = sunDepth(p, sun, zTop);
+            float dT = std::exp(-extinction * rho * viewStep);
+            float scattered = T * (1 - dT) * o.albedo;
+            float sky = o.ambient * skylightScale(o) * kSunIrradiance / kPi;
+            if (columns) {
+                const float k = ms.scale, dTs = std::exp(-k * extinction * rho * viewStep);
+                const float Jss = kSunIrradiance * phaseHG(cosTheta, o.g) * std::exp(-tau) * o.albedo;
+                const float Jpeak =
+                    kSunIrradiance * ms.albedo * phaseHG(cosTheta, ms.g) * (std::exp(-k * tau) - std::exp(-tau));
+                const float Jd =
+                    ms.diffuseSource(k * sunDepth(p, up, zTop), k * sunDepth({p.x, p.y, 0}, up, zTop), -ray.dir.z) *
+                    (kSunIrradiance / kPi);
+                L = L + sunlightColour(o) * (Ts * ((1 - dT) * Jss + (1 - dTs) * (Jpeak + Jd))) +
+                    kSkyColour * (sky * scattered);
+                T *= dT;
+                Ts *= dTs;
+                continue;
+            }
             float J = 0, a = 1, g = o.g, b = 1;
             for (int i = 0; i < o.octaves; ++i, a *= kOctaveA, g *= kOctaveC, b *= kOctaveB)
                 J += a * phaseHG(cosTheta, g) * std::exp(-b * tau);
             J *= kSunIrradiance;
-            float dT = std::exp(-extinction * rho * viewStep);
-            float scattered = T * (1 - dT) * o.albedo;
-            float sky = o.ambient * skylightScale(o) * kSunIrradiance / kPi;
             L = L + sunlightColour(o) * (J * scattered) + kSkyColour * (sky * scattered);
             T *= dT;
+            Ts = T;
         }
         if (std::isfinite(tGround)) {
             Vec3 p = ray.origin + ray.dir * tGround;
-            float direct = kSunIrradiance * sun.z * std::exp(-sunDepth(p, sun, zTop));
+            float direct = kSunIrradiance * sun.z * std::exp(-sunDepth(p, sun, zTop)), seen = T;
+            if (columns) {  // the forward peak as direct light, and the column's diffuse light
+                const float k = ms.scale, tc = k * sunDepth(p, up, zTop);
+                float I0, I1;
+                ms.moments(tc, tc, I0, I1);
+                direct = kSunIrradiance *
+                         (sun.z * std::exp(-k * sunDepth(p, sun, zTop)) + std::max(0.0f, I0 - 2.0f / 3.0f * I1));
+                seen = Ts;
+            }
             Vec3 E = sunlightColour(o) * direct + kSkyColour * (o.ambient * skylightScale(o) * kSunIrradiance);
-            L = L + Vec3{ground.x * E.x, ground.y * E.y, ground.z * E.z} * (T / kPi);
+            L = L + Vec3{ground.x * E.x, ground.y * E.y, ground.z * E.z} * (seen / kPi);
         }
         return L;
     }
@@ -131,6 +159,8 @@ TEST(Render, OneMetaballMatchesTheBruteForceReference) {
     CloudModel m = smallModel({{{16, 16, 4}, 8, 0.3f}});
     RenderOptions o = testView(m);
     o.extinction = 0.8f;
+    EXPECT_LT(relativeRms(m, o, {0.2f, 0.3f, 0.4f}), 0.01);  // multiple scattering by columns
+    o.multipleScattering = MultipleScattering::octaves;
     EXPECT_LT(relativeRms(m, o, {0.2f, 0.3f, 0.4f}), 0.01);
     o.octaves = 1;  // single scattering of sunlight (sky light still on)
     EXPECT_LT(relativeRms(m, o, {0.2f, 0.3f, 0.4f}), 0.01);
@@ -198,6 +228,8 @@ TEST(Render, FittedRealPatchMatchesTheBruteForceReference) {
     o.stepVoxels = 0.25f;
     RenderResult fast = renderModel(fit.model, flatGround({0.1f, 0.1f, 0.1f}), o);
     ASSERT_EQ(fast.stats.voxel.z, 0.025f) << "the lattice was coarsened: raise maxNodes";
+    EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);  // multiple scattering by columns
+    o.multipleScattering = MultipleScattering::octaves;
     EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);
 }
 
@@ -384,6 +416,43 @@ TEST(Shading, HenyeyGreensteinIntegratesToOneWithMeanCosineG) {
         EXPECT_NEAR(total, 1.0, 1e-4) << "g = " << g;
         EXPECT_NEAR(meanCos, g, 1e-3) << "g = " << g;
     }
+}
+
+// The column's two-stream solution: with albedo 1 the flux reflected at the top, the diffuse
+// flux out of the bottom and the direct beam through the column add up to the incident flux
+// (pi mu0 for F0 = 1); with albedo < 1 they add up to less; the reflection grows with the
+// column's optical depth, and the general solution (albedo 0.9995) approaches the conservative
+// one in columns up to optical depth 8.
+TEST(Shading, ColumnScatteringConservesEnergy) {
+    for (float mu0 : {0.17f, 0.5f, 1.0f})
+        for (float tc : {0.1f, 1.0f, 8.0f, 40.0f}) {
+            auto balance = [&](float albedo, float& reflected) {
+                const ColumnScattering ms(0.8f, albedo, mu0);
+                const float t = ms.scale * tc;
+                float I0, I1, J0, J1;
+                ms.moments(0, t, I0, I1);
+                ms.moments(t, t, J0, J1);
+                reflected = 2 * kPi * (I0 / 2 + I1 / 3);
+                const float down = 2 * kPi * (J0 / 2 - J1 / 3);
+                return reflected + down + kPi * mu0 * std::exp(-t / ms.mu0);
+            };
+            float r1, r09, r0999;
+            EXPECT_NEAR(balance(1.0f, r1), kPi * mu0, 1e-4 * kPi) << "mu0 " << mu0 << ", tau " << tc;
+            EXPECT_LT(balance(0.9f, r09), kPi * mu0) << "mu0 " << mu0 << ", tau " << tc;
+            balance(0.9995f, r0999);  // (in thicker columns the many scatterings absorb more)
+            if (tc <= 8) {
+                EXPECT_NEAR(r0999, r1, 0.02 * r1 + 1e-4) << "mu0 " << mu0 << ", tau " << tc;
+            }
+            EXPECT_LT(r09, r1);
+            if (tc > 1) {
+                float thinner;
+                balance(1.0f, thinner);
+                const ColumnScattering ms(0.8f, 1.0f, mu0);
+                float I0, I1;
+                ms.moments(0, ms.scale * tc / 2, I0, I1);
+                EXPECT_GT(r1, 2 * kPi * (I0 / 2 + I1 / 3));
+            }
+        }
 }
 
 // One octave loop serves both renderers: it is the sum of a^i p(cos; c^i g) exp(-b^i tau).
