@@ -392,6 +392,7 @@ RenderRequest renderRequest(const py::kwargs& kw) {
         else if (k == "extinction") o.extinction = value.cast<float>();
         else if (k == "albedo") o.albedo = value.cast<float>();
         else if (k == "octaves") o.octaves = value.cast<int>();
+        else if (k == "multiple_scattering") r.multipleScattering = str(value);
         else if (k == "ambient") o.ambient = value.cast<float>();
         else if (k == "exposure") o.exposureEv = value.cast<float>();
         else if (k == "vertical_exaggeration") o.verticalExaggeration = value.cast<float>();
@@ -402,7 +403,8 @@ RenderRequest renderRequest(const py::kwargs& kw) {
 
 const char* kRenderKeywords =
     "view, eye, target, fov, size, elevation, azimuth, sun_azimuth, sun_elevation, ground, extinction, phase, "
-    "albedo, octaves, ambient, exposure, vertical_exaggeration, voxel_size, eye_latlon, sun_latlon, altitude, "
+    "albedo, octaves, multiple_scattering, ambient, exposure, vertical_exaggeration, voxel_size, eye_latlon, "
+    "sun_latlon, altitude, "
     "no_atmosphere";
 
 RgbImage renderGround(const Model& m, const std::string& ground) {
@@ -655,11 +657,13 @@ PYBIND11_MODULE(nephele, m) {
             "Writes the model file (JSON, and NAME.background.png beside it when Ib is an image), atomically.")
         .def(
             "export_vdb",
-            [](const Model& s, const std::string& path, std::optional<float> voxelSize) {
+            [](const Model& s, const std::string& path, std::optional<float> voxelSize,
+               std::optional<float> extinction) {
                 if (!hasExtension(path, ".vdb")) throw UsageError("-o must name a .vdb file");
                 refuseOverwrite(s.reads(), {{path, "volume"}});
                 VdbExportOptions o;
                 o.voxelKm = voxelSize;
+                o.extinction = extinction;
                 checkVdbExportOptions(o);
                 VdbExportStats st = runLong([&] { return exportVdb(s.model, path, o); });
                 py::dict d;
@@ -667,10 +671,14 @@ PYBIND11_MODULE(nephele, m) {
                 d["voxel_km"] = st.voxelKm;
                 d["voxel_z_km"] = st.voxelZKm;
                 d["max_density"] = st.maxDensity;
+                d["extinction"] = st.extinction;
+                d["max_extinction"] = st.maxExtinction;
                 return d;
             },
-            py::arg("path"), py::kw_only(), py::arg("voxel_size") = py::none(),
-            "Writes the density field as an OpenVDB volume (nephele export); returns its statistics.");
+            py::arg("path"), py::kw_only(), py::arg("voxel_size") = py::none(), py::arg("extinction") = py::none(),
+            "Writes the extinction field (Eq. 1's density times extinction, 1/km; default: the renderer's default "
+            "extinction) as an OpenVDB volume (nephele export); voxel_size gives cubic voxels; returns its "
+            "statistics.");
 
     m.def(
         "load",

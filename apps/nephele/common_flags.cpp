@@ -166,15 +166,22 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
     app.add_option("--sun-elevation", o.sunElevationDeg, "Sun elevation above the horizon, degrees (<= 0: night)")
         ->capture_default_str();
     app.add_option("--ground", f.ground,
-                   "Ground image (sRGB reflectance) over the model's extent (default: its background)");
+                   "Ground image (sRGB reflectance) over the model's extent (default: its background); none: a black "
+                   "ground (the clouds alone, as in the path-traced light check)");
     app.add_option("--extinction", o.extinction,
                    "c of Eq. 5, per km per unit density (default: densest column at optical depth 8)");
     app.add_option("--phase", f.phase, "Phase function of cloud droplets: hg:G (Henyey-Greenstein)")
         ->capture_default_str();
     app.add_option("--albedo", o.albedo, "Single-scattering albedo of the cloud")->capture_default_str();
     app.add_option("--octaves", o.octaves,
-                   "Scattering octaves: 1 = single scattering of sunlight (sky light and the air's tint still apply: "
-                   "Eq. 3-5 alone is --octaves 1 --ambient 0 --no-atmosphere); more approximate multiple scattering")
+                   "1 = single scattering of sunlight only (sky light and the air's tint still apply: Eq. 3-5 alone is "
+                   "--octaves 1 --ambient 0 --no-atmosphere); more: multiple scattering (the number of octaves with "
+                   "--multiple-scattering octaves)")
+        ->capture_default_str();
+    app.add_option("--multiple-scattering", f.multipleScattering,
+                   "How light scattered more than once is approximated: column (independent columns, delta-Eddington; "
+                   "checked against path tracing, docs/light-check.md) or octaves (Wrenninge et al. 2013, with "
+                   "--octaves N of them; the globe view always uses octaves)")
         ->capture_default_str();
     app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")->capture_default_str();
     app.add_option("--exposure", o.exposureEv, "Exposure in stops for PNG output")->capture_default_str();
@@ -186,6 +193,7 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
 }
 
 RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {
+    if (f.ground == "none") return {};  // black everywhere (GroundSampler's mean of nothing)
     return f.ground.empty() ? groundFromBackground(loadBackground(model, modelPath)) : loadGround(f.ground);
 }
 

@@ -73,7 +73,14 @@ ClearSky estimateClearSky(const Image& image) {
     int half = best;
     while (half > 0 && smoothed(half - 1) >= 0.5 * bestCount) --half;
     const float width = float(std::max(1, best - half + 1)) / kBins;
-    c.mode = (float(best) + 0.5f) / kBins;
+    // The peak's value: the mean of the pixels in its 3 bins (exact for a flat image).
+    double sum = 0, count = 0;
+    for (float v : values)
+        if (std::abs(std::clamp(int(v * kBins), 0, kBins - 1) - best) <= 1) {
+            sum += v;
+            count += 1;
+        }
+    c.mode = float(sum / count);
     c.floor = std::max(c.floor, c.mode - 3.0f * width);
     c.threshold = std::clamp(c.mode + 2.0f * width, c.floor + 2.0f / 255.0f, 1.0f - 1.0f / kBins);
     return c;

@@ -8,19 +8,18 @@
 
 namespace nephele {
 
-// The defaults of a fit (docs/fitting.md, "Threshold and background"): every pixel that
-// differs from the cloud-free ground is cloud, thin cloud included. Clouds only add light to
-// what lies under them (visible) or are colder than it (infrared, cold = bright), so the
-// cloud-free ground is the image's floor:
-// - mode: the clear-sky peak, the fullest bin (256 bins, 3-bin smoothing) between the 1st
-//   percentile and the median (a cloudy image's clear pixels still lie below its median), and
-//   w, the peak's half width at half maximum on its lower side (clouds widen only the upper);
-// - floor, the constant background Ib: the 1st percentile of the valid pixels (the warm surface
-//   in infrared, the dark sea or land in visible images), or the peak's lower edge mode - 3 w
-//   where the 1st percentile lies below it (dark outliers, an image with inverted clouds; for a
-//   Gaussian peak mode - 3 w is 3.5 sigma, beyond the 1st percentile's 2.3);
+// The defaults of a fit (docs/fitting.md, "Threshold and background"): thin cloud is cloud.
+// Clouds only add light to what lies under them (visible) or are colder than it (infrared,
+// cold = bright), so the clear sky is the histogram's peak at its dark end:
+// - mode, the constant background Ib: the clear-sky peak, the fullest bin (256 bins, 3-bin
+//   smoothing) between the floor and the median (a cloudy image's clear pixels still lie below
+//   its median); its value is the mean of the pixels in those 3 bins (exact for a flat image);
+// - w: the peak's half width at half maximum on its lower side (clouds widen only the upper);
 // - threshold: the peak's upper edge, mode + 2 w (about 2.4 sigma of a Gaussian peak), at least
-//   floor + 2/255 and below 1: brighter than that is cloud.
+//   floor + 2/255 and below 1: brighter than that is cloud;
+// - floor: the 1st percentile of the valid pixels, bounded below by mode - 3 w (3.5 sigma of a
+//   Gaussian peak: only dark outliers or an image with dark clouds reach past it); informative,
+//   and the bound of the mode's search.
 struct ClearSky {
     float floor = 0, mode = 0, threshold = 0.5f;
 };

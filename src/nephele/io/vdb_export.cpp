@@ -51,18 +51,19 @@ void makeUuidDeterministic(const std::string& file, const std::string& name) {
 
 void checkVdbExportOptions(const VdbExportOptions& options) {
     if (options.voxelKm) checkFlagPositive(*options.voxelKm, "--voxel-size");
+    if (options.extinction) checkFlagPositive(*options.extinction, "--extinction");
 }
 
 VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options) {
     checkVdbExportOptions(options);
     initOpenVdb();
     checkOutputPath(path);  // before the work
+    const float c = options.extinction ? *options.extinction : defaultExtinction(model);
+    if (!(c > 0 && std::isfinite(c))) throw Error(fmt::format("the extinction must be > 0, got {:g}", c));
     VolumeOptions vo;
     if (options.voxelKm) {
-        // Keep the default's vertical-to-horizontal ratio.
-        Spacing d = latticeSpacing(model, vo);
-        vo.voxelKm = *options.voxelKm;
-        vo.voxelZKm = d.vertical * *options.voxelKm / d.horizontal;
+        // Cubic voxels (OpenVDB's own ray intersector, vdb_render, takes only uniform voxels).
+        vo.voxelKm = vo.voxelZKm = *options.voxelKm;
         vo.maxNodes = int64_t(1) << 40;  // the user asked for this size
     }
     const Spacing sp = latticeSpacing(model, vo);
@@ -75,6 +76,9 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     xform.preScale(openvdb::math::Vec3d(hx, hx, hz));
     grid->setTransform(openvdb::math::Transform::createLinearTransform(xform));
     grid->insertMeta("units", openvdb::StringMetadata("km"));
+    grid->insertMeta("values", openvdb::StringMetadata("extinction"));
+    grid->insertMeta("value_units", openvdb::StringMetadata("1/km"));
+    grid->insertMeta("extinction_per_density", openvdb::FloatMetadata(c));
     grid->insertMeta("source", openvdb::StringMetadata("nephele (Eq. 1 of Dobashi et al. 1999)"));
 
     // Memory: at most every voxel of every metaball's box active (leaf nodes hold 4 bytes a
@@ -89,7 +93,7 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
 
     // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground).
     auto acc = grid->getAccessor();
-    float maxDensity = 0;
+    float maxValue = 0;
     for (const WorldBall& b : balls) {
         const double cy = -b.center.y;
         const double invR2 = 1.0 / (double(b.radiusKm) * b.radiusKm),
@@ -108,12 +112,12 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
                 for (int i = i0; i <= i1; ++i) {
                     double dx = i * hx - b.center.x, s = syz + dx * dx * invR2;
                     if (s >= 1) continue;
-                    float v = b.density * fieldFunction(float(s));
+                    float v = c * b.density * fieldFunction(float(s));
                     if (v <= 0) continue;
                     openvdb::Coord ijk(i, j, k);
                     float total = acc.getValue(ijk) + v;
                     acc.setValue(ijk, total);
-                    maxDensity = std::max(maxDensity, total);
+                    maxValue = std::max(maxValue, total);
                 }
             }
         }
@@ -122,12 +126,13 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     // Model version 2: each column times the detail factor D at its (x, y) (y flipped back).
     if (!model.detail.empty()) {
         const float toPixel = float(1.0 / model.pixelSizeKm);
-        maxDensity = 0;
+        maxValue = 0;
         for (auto it = grid->beginValueOn(); it; ++it) {
-            const openvdb::Coord c = it.getCoord();
-            const float v = it.getValue() * detailAt(model, float(c.x() * hx) * toPixel, float(-c.y() * hx) * toPixel);
+            const openvdb::Coord ijk = it.getCoord();
+            const float v =
+                it.getValue() * detailAt(model, float(ijk.x() * hx) * toPixel, float(-ijk.y() * hx) * toPixel);
             it.setValue(v);
-            maxDensity = std::max(maxDensity, v);
+            maxValue = std::max(maxValue, v);
         }
     }
 
@@ -135,7 +140,9 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     stats.activeVoxels = int64_t(grid->activeVoxelCount());
     stats.voxelKm = float(hx);
     stats.voxelZKm = float(hz);
-    stats.maxDensity = maxDensity;
+    stats.extinction = c;
+    stats.maxExtinction = maxValue;
+    stats.maxDensity = maxValue / c;
 
     writeFileAtomicWith(path, ".vdb", [&](const std::string& tmp) {
         try {

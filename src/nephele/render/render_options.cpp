@@ -74,6 +74,10 @@ RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
         o.width = o.height = 0;  // the model's own size
     }
     o.g = parsePhase(f.phase);
+    if (f.multipleScattering != "column" && f.multipleScattering != "octaves")
+        throw UsageError(
+            fmt::format("--multiple-scattering must be column or octaves, got '{}'", f.multipleScattering));
+    o.multipleScattering = f.multipleScattering == "octaves" ? MultipleScattering::octaves : MultipleScattering::column;
     o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
     o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;
     o.globe.atmosphere = o.sunlightThroughAir = !f.noAtmosphere;
