@@ -335,6 +335,12 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
         m.center[2] = cappedCentreHeight(m.center[2], m.center[0], m.center[1], m.radius, model.verticalScale, capPx);
     // IR: every final metaball (moved, refilled) at the cloud top of the pixel under its centre.
     if (inputs.cloudTopsKm) placeAtCloudTops(model, *inputs.cloudTopsKm);
+    // No metaball alone brighter than intensity 1 at its centre: one hanging over masked pixels
+    // (a label bar, the image's edge) is constrained only by the rim of its footprint, and the
+    // refit can give it any density there (the demo had one 22 times too bright, a glowing blob in
+    // every render). Eq. 6 below is measured with the bounded densities.
+    for (Metaball& m : model.metaballs)
+        m.density = std::min(m.density, 1.0f / (model.synthesis.gain * chordIntegral(0.0f, m.radius)));
 
     // Measure on Eq. 6 rebuilt from the model, as any reader of the model file would.
     result.synthesized = synthesize(model, background);
