@@ -34,7 +34,7 @@ struct FitProgress {
 
 struct FitOptions {
     FitMethod method = FitMethod::refined;
-    std::optional<float> threshold;        // cloud if intensity > threshold; default: Otsu
+    std::optional<float> threshold;        // cloud if intensity > threshold; default: estimateClearSky
     std::optional<float> backgroundValue;  // constant Ib when there is no background image; default: estimated
     double tolerance = 1e-4;               // stop when MSE < tolerance (Eq. 2)
     int maxMetaballs = 10000;              // stop at this many metaballs
