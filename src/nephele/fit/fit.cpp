@@ -448,19 +448,21 @@ SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInpu
                            const std::string& outDir,
                            const std::function<void(const std::string& input, const FitResult& result)>& fitted) {
     SequenceModels out;
-    const bool autoBackground = spec.background == kBackgroundAuto;
     FitInputSpec each = spec;
+    // --background auto: the images are read once, composited, then fitted against the composite.
+    std::vector<std::optional<FitInputs>> loaded(inputs.size());
     std::optional<Image> composite;
-    if (autoBackground) {
+    if (spec.background == kBackgroundAuto) {
         each.background.clear();
         std::vector<Image> images;
         std::vector<std::string> names;
-        for (const std::string& input : inputs) {
-            if (isModelFile(input)) continue;
+        for (size_t k = 0; k < inputs.size(); ++k) {
+            if (isModelFile(inputs[k])) continue;
             FitInputSpec s = each;
-            s.image = input;
-            images.push_back(loadFitInputs(s).target);
-            names.push_back(input);
+            s.image = inputs[k];
+            loaded[k] = loadFitInputs(s);
+            images.push_back(loaded[k]->target);
+            names.push_back(inputs[k]);
         }
         if (images.size() < 2)
             throw UsageError(
@@ -482,19 +484,26 @@ SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInpu
                 "--background auto: {:.0f}% of the composite of {} images is cloud (cloudy in every frame); "
                 "its clouds are not fitted there: give more frames or --background FILE",
                 100.0 * double(cloudy) / double(valid), images.size());
+        for (std::optional<FitInputs>& in : loaded)
+            if (in) {
+                in->background = composite;
+                in->backgroundName = fmt::format("auto (the 10th percentile of {} images)", images.size());
+            }
     }
-    for (const std::string& input : inputs) {
+    for (size_t k = 0; k < inputs.size(); ++k) {
+        const std::string& input = inputs[k];
         if (isModelFile(input)) {
             out.models.push_back(readModel(input));
             out.paths.push_back(input);
             continue;
         }
-        FitInputSpec s = each;
-        s.image = input;
-        FitInputs in = loadFitInputs(s);
-        if (composite) {
-            in.background = composite;
-            in.backgroundName = fmt::format("auto (the 10th percentile of {} images)", inputs.size());
+        FitInputs in;
+        if (loaded[k]) {
+            in = std::move(*loaded[k]);
+        } else {
+            FitInputSpec s = each;
+            s.image = input;
+            in = loadFitInputs(s);
         }
         FitResult r = fitMetaballs(in, options);
         if (fitted) fitted(input, r);

@@ -63,6 +63,9 @@ void checkRenderRequest(const RenderRequest& f) {
         throw UsageError(fmt::format("--view must be satellite, oblique or globe, got '{}'", f.view));
     if (!f.size.empty()) parseSize(f.size);
     parsePhase(f.phase);
+    if (f.multipleScattering != "column" && f.multipleScattering != "octaves")
+        throw UsageError(
+            fmt::format("--multiple-scattering must be column or octaves, got '{}'", f.multipleScattering));
 }
 
 RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
@@ -74,9 +77,6 @@ RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
         o.width = o.height = 0;  // the model's own size
     }
     o.g = parsePhase(f.phase);
-    if (f.multipleScattering != "column" && f.multipleScattering != "octaves")
-        throw UsageError(
-            fmt::format("--multiple-scattering must be column or octaves, got '{}'", f.multipleScattering));
     o.multipleScattering = f.multipleScattering == "octaves" ? MultipleScattering::octaves : MultipleScattering::column;
     o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
     o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;

@@ -31,6 +31,13 @@ ColumnScattering::ColumnScattering(float hgG, float singleAlbedo, float sunMu0) 
     albedo = scale > 0 ? (1.0f - f) * singleAlbedo / scale : 0.0f;
     g = hgG / (1.0f + hgG);
     mu0 = std::clamp(sunMu0, 1e-3f, 1.0f);
+    // The constants of the non-conservative solution, once per render rather than once a step.
+    const double w = albedo, gg = g, m = mu0;
+    k_ = std::sqrt(3 * (1 - w) * (1 - w * gg));
+    if (std::abs(k_ * m - 1) < 1e-4) k_ *= 1 + 2e-4;  // the particular solution's resonance
+    p_ = k_ / (1 - w * gg);
+    beta_ = 0.75 * w * m * (1 + 3 * (1 - w) * gg * m * m) / (1 - k_ * k_ * m * m);
+    alpha_ = -m * (1 - w * gg) * beta_ - 0.75 * w * gg * m * m;
 }
 
 void ColumnScattering::moments(float t, float tc, float& I0, float& I1) const {
@@ -47,13 +54,9 @@ void ColumnScattering::moments(float t, float tc, float& I0, float& I1) const {
         I0 = -b * m * e + (1 - g) * A * x + B;
         return;
     }
-    const double w = albedo, gg = g, m = mu0, T = std::max(0.0f, tc), x = std::clamp(t, 0.0f, tc);
+    const double m = mu0, T = std::max(0.0f, tc), x = std::clamp(t, 0.0f, tc);
     const double e = std::exp(-x / m), eBottom = std::exp(-T / m);
-    double k = std::sqrt(3 * (1 - w) * (1 - w * gg));
-    if (std::abs(k * m - 1) < 1e-4) k *= 1 + 2e-4;  // the particular solution's resonance
-    const double P = k / (1 - w * gg);
-    const double beta = 0.75 * w * m * (1 + 3 * (1 - w) * gg * m * m) / (1 - k * k * m * m);
-    const double alpha = -m * (1 - w * gg) * beta - 0.75 * w * gg * m * m;
+    const double k = k_, P = p_, beta = beta_, alpha = alpha_;
     // Homogeneous part D exp(-k (T - t)) + C exp(-k t): every exponential at most 1.
     const double E = std::exp(-k * T), lo = 1 - 2 * P / 3, hi = 1 + 2 * P / 3;
     const double r1 = 2.0 / 3.0 * beta - alpha, r2 = -(alpha + 2.0 / 3.0 * beta) * eBottom;

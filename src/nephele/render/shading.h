@@ -65,6 +65,9 @@ struct ColumnScattering {
         moments(t, tc, I0, I1);
         return std::max(0.0f, albedo * (I0 + g * mu * I1));
     }
+
+private:
+    double k_ = 0, p_ = 0, beta_ = 0, alpha_ = 0;  // the two-stream solution's constants (moments)
 };
 
 // The mean colour of an image (black when it is empty).
