@@ -396,6 +396,9 @@ RenderRequest renderRequest(const py::kwargs& kw) {
         else if (k == "ambient") o.ambient = value.cast<float>();
         else if (k == "exposure") o.exposureEv = value.cast<float>();
         else if (k == "vertical_exaggeration") o.verticalExaggeration = value.cast<float>();
+        else if (k == "detail_noise") o.noise.amount = value.cast<float>();
+        else if (k == "detail_noise_scale") o.noise.scaleKm = value.cast<float>();
+        else if (k == "detail_noise_seed") o.noise.seed = value.cast<uint32_t>();
         else throw py::type_error(fmt::format("unexpected keyword argument '{}'", k));
     }
     return r;
@@ -404,7 +407,7 @@ RenderRequest renderRequest(const py::kwargs& kw) {
 const char* kRenderKeywords =
     "view, eye, target, fov, size, elevation, azimuth, sun_azimuth, sun_elevation, ground, extinction, phase, "
     "albedo, octaves, multiple_scattering, ambient, exposure, vertical_exaggeration, voxel_size, eye_latlon, "
-    "sun_latlon, altitude, "
+    "sun_latlon, altitude, detail_noise, detail_noise_scale, detail_noise_seed, "
     "no_atmosphere";
 
 RgbImage renderGround(const Model& m, const std::string& ground) {

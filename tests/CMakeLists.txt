@@ -10,6 +10,7 @@ add_executable(nephele_tests
   nephele/core/geo_test.cpp
   nephele/core/metaball_test.cpp
   nephele/core/model_test.cpp
+  nephele/core/noise_test.cpp
   nephele/core/synthesis_test.cpp
   nephele/io/image_io_test.cpp
   nephele/io/netcdf_header_test.cpp

@@ -61,6 +61,14 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                    "reproduces the image) or none (the paper's pure metaballs, version 1)")
         ->transform(choices<DetailMode>({{"residual", DetailMode::residual}, {"none", DetailMode::none}}))
         ->default_str(toString(o.detail));
+    app.add_option("--detail-noise", o.noise.amount,
+                   "Noise erosion below the pixel recorded in the model for close views, 0-1 (0: off; model "
+                   "version 2; the renderer's --detail-noise overrides it)")
+        ->capture_default_str();
+    app.add_option("--detail-noise-scale", o.noise.scaleKm,
+                   "Size of the noise's largest features, km (0: half the pixel size)")
+        ->capture_default_str();
+    app.add_option("--detail-noise-seed", o.noise.seed, "Seed of the noise")->capture_default_str();
     auto* bg = app.add_option("--background", in.background,
                               "Cloud-free image of the same scene (resampled if its size differs) used as Ib; auto "
                               "(animate): the 10th percentile of the sequence's own images");

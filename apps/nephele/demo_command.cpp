@@ -59,7 +59,7 @@ struct GlobeShot {
 struct DemoResults {
     const FitResult& refined;
     const FitResult& paper;
-    double obliqueSeconds, satelliteSeconds;
+    double obliqueSeconds, satelliteSeconds, closeSeconds;
     bool video;
     const AnimationReport& animation;
     int moved, faded, appeared;
@@ -94,6 +94,11 @@ std::string demoPage(const DemoResults& d) {
                    fmt::format("Oblique view, sun 20 degrees above the horizon, heights exaggerated 3x, over a "
                                "Blue Marble ground (1280x720, {:.2f} s).",
                                d.obliqueSeconds));
+    html += figure("irma_close.png",
+                   fmt::format("Close over the eyewall, sun 10 degrees above the horizon, with the noise erosion "
+                               "below the pixel (--detail-noise 1 --detail-noise-scale 8; 800x450, {:.2f} s).",
+                               d.closeSeconds));
+    html += figure("irma_close_plain.png", "The same view without the noise: the metaballs and the detail field.");
     html += figure("irma_satellite.png",
                    fmt::format("The satellite's view with the sun overhead ({:.2f} s).", d.satelliteSeconds));
     if (d.video)
@@ -171,6 +176,23 @@ int runDemo(const DemoArgs& a) {
     std::string sea = (samples / "irma_sector_bmng_august.png").string();
     RenderResult obliqueRender = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, oblique);
     writeRender((out / "irma_oblique.png").string(), obliqueRender.radiance, oblique.exposureEv);
+    // A close view of the eyewall's cloud deck at a low sun, with the noise erosion below the
+    // pixel (issue 15 item 3) at the scale of a pixel, and the same view without it.
+    RenderOptions close = oblique;
+    close.view = View::lookAt;
+    close.eye = {3100, 2950, 250};
+    close.target = {3500, 2350, 0};
+    close.width = 800;
+    close.height = 450;
+    close.sunAzimuthDeg = 100;
+    close.sunElevationDeg = 10;
+    close.noise.amount = 1.0f;
+    close.noise.scaleKm = float(result.model.pixelSizeKm);
+    RenderResult closeRender = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, close);
+    writeRender((out / "irma_close.png").string(), closeRender.radiance, close.exposureEv);
+    close.noise.amount = 0.0f;
+    RenderResult closePlain = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, close);
+    writeRender((out / "irma_close_plain.png").string(), closePlain.radiance, close.exposureEv);
     RenderOptions satellite;
     satellite.view = View::satellite;
     satellite.width = satellite.height = 0;
@@ -242,8 +264,9 @@ int runDemo(const DemoArgs& a) {
     int moved = 0, faded = 0, appeared = 0;
     for (const IntervalReport& r : anim.intervals)
         moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
-    const std::string html = demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds,
-                                       !ao.video.empty(), anim, moved, faded, appeared, earth, shots, globeSeconds});
+    const std::string html =
+        demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds, closeRender.stats.seconds,
+                  !ao.video.empty(), anim, moved, faded, appeared, earth, shots, globeSeconds});
     writeFileAtomic((out / "index.html").string(), html);
 
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
@@ -252,8 +275,10 @@ int runDemo(const DemoArgs& a) {
     for (const auto& [name, r] : {std::pair<const char*, const FitResult&>{"refined", result}, {"paper", paper}})
         fmt::print("  {:8} {} metaballs  MSE {:.4e}  PSNR {:.2f} dB  {:.2f} s\n", name, r.model.metaballs.size(),
                    r.error.mse, r.error.psnrDb, r.seconds);
-    fmt::print("  renders: oblique 1280x720, sun 20 deg, {:.2f} s; satellite view 720x480, sun overhead, {:.2f} s\n",
-               obliqueRender.stats.seconds, satelliteRender.stats.seconds);
+    fmt::print(
+        "  renders: oblique 1280x720, sun 20 deg, {:.2f} s; satellite view 720x480, sun overhead, {:.2f} s;\n"
+        "    close view 800x450, sun 10 deg, noise erosion, {:.2f} s\n",
+        obliqueRender.stats.seconds, satelliteRender.stats.seconds, closeRender.stats.seconds);
     fmt::print(
         "  animation: 5 frames 1015Z-1415Z, {} frames 640x360, {:.2f} s per frame; metaballs moved {}, faded {}, "
         "appeared {};\n"
@@ -269,7 +294,8 @@ int runDemo(const DemoArgs& a) {
     fmt::print("  open {} for the whole pipeline at a glance\n", (out / "index.html").string());
     fmt::print(
         "  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
-        "    irma_oblique.png, irma_satellite.png, irma_animation.mp4, animation/frame_*.png,\n"
+        "    irma_oblique.png, irma_close.png, irma_close_plain.png, irma_satellite.png, irma_animation.mp4,\n"
+        "    animation/frame_*.png,\n"
         "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png,\n"
         "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png\n",
         out.string());

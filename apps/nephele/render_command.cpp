@@ -111,6 +111,14 @@ Command makeRenderCommand(CLI::App& root) {
                     "Also write the camera, sun and optics as JSON, for scripts/blender_render_vdb.py to reproduce the "
                     "render in Blender Cycles (docs/light-check.md)");
     addRenderFlags(*app, args->render);
+    // The model's noise erosion overridden (animate records it in the models it fits instead).
+    NoiseOverride& noise = args->render.options.noise;
+    app->add_option("--detail-noise", noise.amount,
+                    "Noise erosion below the pixel for close views, 0-1 (default: the model's; 0: off); seen where "
+                    "the render's pixels are smaller than the noise (docs/rendering.md)");
+    app->add_option("--detail-noise-scale", noise.scaleKm,
+                    "Size of the noise's largest features, km (default: the model's, else half its pixel size)");
+    app->add_option("--detail-noise-seed", noise.seed, "Seed of the noise (default: the model's, else 1)");
     addRunFlags(*app, args->run);
     return {app, [args] { return runRender(*args); }};
 }

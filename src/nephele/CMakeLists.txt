@@ -20,6 +20,7 @@ add_library(nephele_lib STATIC
   core/image.h        core/image.cpp
   core/synthesis.h    core/synthesis.cpp
   core/volume.h       core/volume.cpp
+  core/noise.h        core/noise.cpp
   core/curve.h        core/curve.cpp
   # io/: files in and out, one heavy dependency each (GDAL, libpng, OpenEXR, OpenVDB).
   io/image_io.h       io/image_io.cpp

@@ -116,6 +116,10 @@ def main():
     write("model_detail_short.json", model([GOOD_BALL], version=2, detail=dict(detail, data=codes[:-8])))
     write("model_detail_not_base64.json", model([GOOD_BALL], version=2, detail=dict(detail, data="*" * len(codes))))
     write("model_detail_bad_step.json", model([GOOD_BALL], version=2, detail=dict(detail, step=0)))
+    noise = {"amount": 0.5, "scale_km": 2, "seed": 1}
+    write("model_noise_in_v1.json", model([GOOD_BALL], detail_noise=noise))
+    write("model_noise_amount.json", model([GOOD_BALL], version=2, detail_noise=dict(noise, amount=3)))
+    write("model_noise_seed.json", model([GOOD_BALL], version=2, detail_noise=dict(noise, seed=-1)))
     write("model_negative_radius.json", model([{"center": [32, 24, 2], "radius": -3, "density": 0.3}]))
     write("model_negative_density.json", model([{"center": [32, 24, 2], "radius": 3, "density": -0.3}]))
     write("model_string_radius.json", model([{"center": [32, 24, 2], "radius": "NaN", "density": 0.3}]))

@@ -85,6 +85,25 @@ def test_fit_and_render_equal_the_cli_byte_for_byte(tmp_path):
     assert np.array_equal(rad, rad2)
 
 
+def test_detail_noise_render_equals_the_cli(tmp_path):
+    # The noise erosion's keywords are the render flags: the same EXR as the CLI's, and a close
+    # view that differs from the one without noise.
+    img = clouds()
+    png = tmp_path / "a.png"
+    write_png(png, img)
+    cli("fit", png, "-o", tmp_path / "m.json", *FIT_FLAGS)
+    view = ["--eye", "60,250,20", "--target", "128,96,2", "--size", "64x36"]
+    cli("render", tmp_path / "m.json", "-o", tmp_path / "cli.exr", *view, "--detail-noise", "1",
+        "--detail-noise-scale", "4", "--detail-noise-seed", "3", "-q")
+    m = nephele.load(str(tmp_path / "m.json"))
+    kw = dict(eye=(60, 250, 20), target=(128, 96, 2), size=(64, 36))
+    rad = m.render(**kw, detail_noise=1, detail_noise_scale=4, detail_noise_seed=3, output=str(tmp_path / "py.exr"))
+    assert (tmp_path / "py.exr").read_bytes() == (tmp_path / "cli.exr").read_bytes()
+    assert not np.array_equal(rad, m.render(**kw))
+    with pytest.raises(ValueError, match="--detail-noise must be in"):
+        m.render(**kw, detail_noise=2)
+
+
 def test_dataarray_from_the_bundled_netcdf_equals_the_cli(tmp_path):
     xr = pytest.importorskip("xarray")
     pytest.importorskip("netCDF4")

@@ -57,6 +57,8 @@ json toJson(const CloudModel& m) {
     if (m.projection.kind == MapProjection::Kind::equirectangular)
         out["projection"] = {{"type", "equirectangular"}, {"lon_west", m.projection.lonWestDeg}};
     if (!m.detail.empty()) out["detail"] = detailJson(m.detail);
+    if (m.noise.active())
+        out["detail_noise"] = {{"amount", m.noise.amount}, {"scale_km", m.noise.scaleKm}, {"seed", m.noise.seed}};
     return out;
 }
 
@@ -116,6 +118,24 @@ DetailField readDetail(const Reader& r, const json& d, const CloudModel& m) {
     const float stepF = float(step);
     for (size_t i = 0; i < pixels; ++i)
         out.factor[i] = float(uint16_t((*bytes)[2 * i] | (*bytes)[2 * i + 1] << 8)) * stepF;
+    return out;
+}
+
+DetailNoise readDetailNoise(const Reader& r, const json& d) {
+    const std::string& name = r.name;
+    DetailNoise out;
+    out.amount = float(r.number(d, "amount", "detail_noise."));
+    if (!(out.amount >= 0 && out.amount <= 1))
+        throw fileError(name, fmt::format("'detail_noise.amount' is {}; it must be in [0, 1]", out.amount));
+    out.scaleKm = float(r.number(d, "scale_km", "detail_noise."));
+    if (!(out.scaleKm >= 0 && out.scaleKm <= 1000))
+        throw fileError(
+            name, fmt::format("'detail_noise.scale_km' is {}; it must be in [0, 1000] (0: half a pixel)", out.scaleKm));
+    const json& seed = r.get(d, "seed", "detail_noise.");
+    if (!seed.is_number_unsigned() || seed.get<uint64_t>() > UINT32_MAX)
+        throw fileError(
+            name, fmt::format("'detail_noise.seed' is {}; it must be an integer in [0, 4294967295]", seed.dump()));
+    out.seed = uint32_t(seed.get<uint64_t>());
     return out;
 }
 
@@ -229,6 +249,10 @@ CloudModel fromJson(const json& j, const std::string& name) {
         if (version < 2) throw fileError(name, "'detail' needs model version 2; this file says version 1");
         m.detail = readDetail(r, j.at("detail"), m);
     }
+    if (j.contains("detail_noise")) {
+        if (version < 2) throw fileError(name, "'detail_noise' needs model version 2; this file says version 1");
+        m.noise = readDetailNoise(r, j.at("detail_noise"));
+    }
     return m;
 }
 
@@ -252,7 +276,11 @@ float quantiseDetail(float d) {
     return std::round(std::clamp(d, 0.0f, kDetailMaxFactor) / kDetailStep) * kDetailStep;
 }
 
-int modelVersion(const CloudModel& model) { return model.detail.empty() ? 1 : 2; }
+int modelVersion(const CloudModel& model) { return model.detail.empty() && !model.noise.active() ? 1 : 2; }
+
+float noiseScaleKm(const DetailNoise& noise, double pixelSizeKm) {
+    return noise.scaleKm > 0 ? noise.scaleKm : float(0.5 * pixelSizeKm);
+}
 
 float detailAt(const CloudModel& model, float x, float y) {
     if (model.detail.empty()) return 1.0f;

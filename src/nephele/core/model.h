@@ -43,6 +43,17 @@ inline constexpr float kDetailMaxFactor = 65535.0f * kDetailStep;  // 7.99988
 // d clamped to [0, kDetailMaxFactor] and rounded to the file's steps (NaN gives 1).
 float quantiseDetail(float d);
 
+// Noise erosion below the pixel (model version 2; core/noise.h): the render's detail for close
+// views. amount 0 is off (the pure metaballs and D).
+struct DetailNoise {
+    float amount = 0;   // in [0, 1]
+    float scaleKm = 0;  // the size of the noise's largest features; 0: half the model's pixel size
+    uint32_t seed = 1;
+    bool active() const { return amount > 0; }
+};
+// The noise's scale in km for model: its scaleKm, or half its pixel size.
+float noiseScaleKm(const DetailNoise& noise, double pixelSizeKm);
+
 struct CloudModel {
     int width = 0;  // source image size in pixels
     int height = 0;
@@ -54,6 +65,7 @@ struct CloudModel {
     MapProjection projection;
     std::vector<Metaball> metaballs;
     DetailField detail;  // version 2; empty for the paper's pure metaballs
+    DetailNoise noise;   // version 2 when active
 
     // The period of x in pixels on a map that wraps, 0 otherwise (as wrapX and wrapDx take it).
     int wrapWidth() const { return projection.wraps() ? width : 0; }

@@ -75,6 +75,8 @@ void checkFitOptions(const FitOptions& o) {
     if (o.densityStep) checkFlagPositive(*o.densityStep, "--density-step");
     if (o.baseHeight) checkFlagNonNegative(*o.baseHeight, "--base-height");
     if (o.verticalScale) checkFlagPositive(*o.verticalScale, "--vertical-scale");
+    checkFlagRange(o.noise.amount, 0, 1, "--detail-noise");
+    checkFlagRange(o.noise.scaleKm, 0, 1000, "--detail-noise-scale");
     try {
         checkDensityStep(o);
     } catch (const Error& e) {
@@ -250,6 +252,7 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     r.synthesized = synthesize(m, background);
     r.error = measureError(inputs.target, r.synthesized);
     addDetail(r, inputs.target, background, options.detail);
+    r.model.noise = options.noise;
     r.validPixels = inputs.target.validCount();
     const std::vector<uint8_t> cloud = classifyClouds(inputs.target, r.threshold);
     r.cloudPixels = size_t(std::count(cloud.begin(), cloud.end(), uint8_t(1)));
@@ -346,6 +349,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     result.synthesized = synthesize(model, background);
     result.error = measureError(target, result.synthesized);
     addDetail(result, target, background, options.detail);
+    result.model.noise = options.noise;
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;
 }

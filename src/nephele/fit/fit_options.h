@@ -2,6 +2,8 @@
 // and the progress it reports; below fit.h and the methods (paper_fit, refined_fit) alike.
 #pragma once
 
+#include "nephele/core/model.h"
+
 #include <functional>
 #include <optional>
 #include <string>
@@ -48,6 +50,7 @@ struct FitOptions {
     // kDefaultMaxHalfThicknessKm thick above and below its centre (at most 1).
     std::optional<float> verticalScale;
     DetailMode detail = DetailMode::residual;          // the model's detail field (version 2), or none
+    DetailNoise noise;                                 // noise erosion settings recorded in the model
     std::function<void(const FitProgress&)> progress;  // called after each metaball
     // For tests of determinism: the parallel sweeps of `refined` and `mp` run the tiles of each
     // colour last to first. The model must not change (docs/reliability.md, "Determinism").

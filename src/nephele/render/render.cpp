@@ -1,5 +1,7 @@
 #include "nephele/render/render.h"
 
+#include "nephele/core/noise.h"
+
 #include "nephele/render/globe.h"
 #include "nephele/render/shading.h"
 #include "nephele/util/error.h"
@@ -8,6 +10,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <numbers>
 
 #include <fmt/format.h>
@@ -41,7 +45,40 @@ struct Scene {
     float extinction, albedo, g, ambient, stepVoxels;
     int octaves;
     Vec3 sunColour;  // sunlight through the air (sunlightColour)
+    // Noise erosion below the pixel, or null; a render pixel's footprint at ray parameter t is
+    // footprint0 + footprintPerKm * t (km).
+    const NoiseErosion* noise;
+    float footprint0, footprintPerKm;
 };
+
+// A number in [0, 1) from the bits of the ray's direction.
+float rayJitter(const Ray& r) {
+    uint32_t h = 2166136261U;
+    for (float v : {r.dir.x, r.dir.y, r.dir.z}) {
+        uint32_t bits;
+        std::memcpy(&bits, &v, sizeof bits);
+        h = (h ^ bits) * 16777619U;
+        h ^= h >> 15;
+    }
+    h *= 0x2c1b3c6dU;
+    h ^= h >> 12;
+    return float(h >> 8) / 16777216.0f;
+}
+
+// Each block of the macro grid takes the largest maximum of the `blocks` blocks above and below
+// it: the noise's vertical warp moves density up and down by up to that much.
+void dilateVertically(MacroGrid& g, int blocks) {
+    if (blocks <= 0) return;
+    const MacroGrid in = g;
+    for (int k = 0; k < g.bz; ++k)
+        for (int j = 0; j < g.by; ++j)
+            for (int i = 0; i < g.bx; ++i) {
+                float m = 0;
+                for (int d = std::max(0, k - blocks); d <= std::min(g.bz - 1, k + blocks); ++d)
+                    m = std::max(m, in.at(i, j, d));
+                g.maxValue[(size_t(k) * size_t(g.by) + size_t(j)) * size_t(g.bx) + size_t(i)] = m;
+            }
+}
 
 // Parametric interval of the ray inside the box [lo, hi]; false if it misses.
 bool clipToBox(const Ray& r, Vec3 lo, Vec3 hi, float& t0, float& t1) {
@@ -87,6 +124,9 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         // The camera can be thousands of km away: keep the ray parameter in double so that
         // small steps still advance it.
         double t = t0;
+        // With the noise, the first step is cut short by a fraction that varies from ray to ray
+        // (a hash of its direction: deterministic), so its steps do not band across the image.
+        if (s.noise) t += double(rayJitter(ray)) * double(std::min(dt, s.noise->stepKm()));
         while (t < t1 && (T > 1e-4f || Ts > 1e-4f)) {
             Vec3 p = ray.origin + ray.dir * float(t);
             // Skip blocks of the macro grid that hold no density.
@@ -113,11 +153,17 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                 t += double(std::max(exit, 0.0f)) + 1e-3 * dt;  // exit >= 0: p lies in this block
                 continue;
             }
-            float h = float(std::min(double(dt), t1 - t));
+            // Noise erosion where the render's pixels are finer than the noise (core/noise.h),
+            // with steps that resolve it.
+            const float erosion = s.noise ? s.noise->amountAt(s.footprint0 + s.footprintPerKm * float(t)) : 0.0f;
+            const float step = erosion > 0 ? std::min(dt, s.noise->stepKm()) : dt;
+            float h = float(std::min(double(step), t1 - t));
             Vec3 mid = ray.origin + ray.dir * float(t + 0.5 * h);
             t += h;
-            float density = rho.sample(mid);
+            float density = erosion > 0 ? s.noise->density(rho, mid, erosion) : rho.sample(mid);
             if (density <= 0) continue;
+            // The noise's own shadow toward the sun.
+            const float tauNoise = erosion > 0 && s.tau ? s.noise->sunDepthOffset(rho, mid, s.sun, erosion) : 0.0f;
             float sigma = s.extinction * density;
             // In-scattered light J: sunlight through the optical depth toward the sun (Eq. 5),
             // one term per octave, plus sky light.
@@ -127,7 +173,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                 // Single scattering exactly, then the light of the forward peak scattered
                 // once by the smooth part, and the diffuse field of the column (ColumnScattering),
                 // all seen through the delta-scaled optical depth toward the eye.
-                const float tauSun = s.tau->at(mid), sunT = std::exp(-tauSun);
+                const float tauSun = std::max(0.0f, s.tau->at(mid) + tauNoise), sunT = std::exp(-tauSun);
                 const float k = s.ms->scale;
                 const float dTs = std::exp(-k * sigma * h);
                 const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
@@ -142,7 +188,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                 continue;
             }
             float J = 0;
-            if (s.tau) J = octaves.inScattered(std::exp(-s.tau->at(mid))) * kSunIrradiance;
+            if (s.tau) J = octaves.inScattered(std::exp(-std::max(0.0f, s.tau->at(mid) + tauNoise))) * kSunIrradiance;
             L = L + s.sunColour * (J * scattered) + kSkyColour * (skyIn * scattered);
             T *= dT;
             Ts = T;
@@ -211,8 +257,17 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
         ms.emplace(o.g, o.albedo, sun.z);
     }
     MacroGrid macro = buildMacroGrid(rho);
+    const DetailNoise noiseSettings = resolveNoise(model.noise, o.noise);
+    const NoiseErosion noise(noiseSettings, noiseScaleKm(noiseSettings, model.pixelSizeKm), c);
 
     result.camera = cam;
+    // A render pixel's footprint (km): constant for the satellite's orthographic view, growing
+    // with the distance for a perspective one.
+    const float footprint0 =
+        cam.projection == Projection::orthographic ? 2.0f * cam.halfHeight / float(cam.height) : 0.0f;
+    // The noise where some pixel sees it (none at all in a satellite view whose pixels are larger).
+    const bool useNoise = noise.active() && noise.amountAt(footprint0) > 0;
+    if (useNoise) dilateVertically(macro, int(std::ceil(noise.maxWarpKm() / (rho.voxel.z * float(MacroGrid::kBlock)))));
 
     GroundSampler ground{
         groundImage, float(model.width * model.pixelSizeKm), float(model.height * model.pixelSizeKm), {}};
@@ -231,7 +286,10 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
                 o.ambient * skylightScale(o),
                 o.stepVoxels,
                 o.octaves,
-                sunlightColour(o)};
+                sunlightColour(o),
+                useNoise ? &noise : nullptr,
+                footprint0,
+                cam.projection == Projection::perspective ? 2.0f * cam.tanHalfFovY / float(cam.height) : 0.0f};
     result.radiance = traceImage(cam, [&](const Ray& ray) { return shade(scene, ray); });
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;

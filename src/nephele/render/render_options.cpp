@@ -44,6 +44,14 @@ float parsePhase(const std::string& phase) {
 
 }  // namespace
 
+DetailNoise resolveNoise(const DetailNoise& model, const NoiseOverride& override) {
+    DetailNoise out = model;
+    if (override.amount) out.amount = *override.amount;
+    if (override.scaleKm) out.scaleKm = *override.scaleKm;
+    if (override.seed) out.seed = *override.seed;
+    return out;
+}
+
 void checkRenderRequest(const RenderRequest& f) {
     const RenderOptions& o = f.options;
     checkFlagRange(o.globe.altitudeKm, 1, 1e6, "--altitude");
@@ -59,6 +67,8 @@ void checkRenderRequest(const RenderRequest& f) {
     checkFlagFinite(o.exposureEv, "--exposure");
     checkFlagRange(o.verticalExaggeration, 0.1, 100, "--vertical-exaggeration");
     if (f.voxelKm) checkFlagPositive(*f.voxelKm, "--voxel-size");
+    if (o.noise.amount) checkFlagRange(*o.noise.amount, 0, 1, "--detail-noise");
+    if (o.noise.scaleKm) checkFlagRange(*o.noise.scaleKm, 0.01, 1000, "--detail-noise-scale");
     if (f.view != "satellite" && f.view != "oblique" && f.view != "globe")
         throw UsageError(fmt::format("--view must be satellite, oblique or globe, got '{}'", f.view));
     if (!f.size.empty()) parseSize(f.size);

@@ -40,6 +40,15 @@ struct GlobeOptions {
     bool atmosphere = true;                  // Rayleigh and Mie scattering (atmosphere.h)
 };
 
+// Overrides of the model's noise erosion (DetailNoise, core/noise.h): --detail-noise AMOUNT,
+// --detail-noise-scale KM, --detail-noise-seed N; unset keeps the model's.
+struct NoiseOverride {
+    std::optional<float> amount, scaleKm;
+    std::optional<uint32_t> seed;
+};
+// The model's noise settings with the overrides applied.
+DetailNoise resolveNoise(const DetailNoise& model, const NoiseOverride& override);
+
 struct RenderOptions {
     View view = View::oblique;
     int width = 1280, height = 720;  // satellite view: 0 x 0 means the model's size
@@ -57,6 +66,7 @@ struct RenderOptions {
     float exposureEv = 0.0f;  // PNG only
     VolumeOptions volume;
     float stepVoxels = 0.5f;       // view-ray step, in voxels along the ray's dominant axis
+    NoiseOverride noise;           // noise erosion below the pixel (flat views)
     std::optional<Camera> camera;  // overrides view (animations keep one camera for all frames)
     // Heights and vertical semi-axes times this (1 = true scale). Weather clouds are a thin
     // layer over thousands of km: exaggerating it shows their relief from an oblique camera.

@@ -169,6 +169,40 @@ TEST(Model, RejectsBadDetailFields) {
     expectBad(v2(R"({"type":"column_factor","encoding":"uint16le-base64","step":0.001})"), "detail.data");
 }
 
+TEST(Model, DetailNoiseRoundTripsInVersion2) {
+    CloudModel m;
+    m.width = 5;
+    m.height = 3;
+    m.pixelSizeKm = 4;
+    m.synthesis.backgroundValue = 0.2f;
+    EXPECT_EQ(modelVersion(m), 1);
+    m.noise = {0.7f, 1.5f, 4000000000U};
+    EXPECT_EQ(modelVersion(m), 2);  // the noise alone makes a version 2 file
+    std::stringstream ss;
+    writeModel(ss, m);
+    CloudModel back = readModel(ss, "m.json");
+    EXPECT_EQ(back.noise.amount, 0.7f);
+    EXPECT_EQ(back.noise.scaleKm, 1.5f);
+    EXPECT_EQ(back.noise.seed, 4000000000U);
+    EXPECT_TRUE(back.detail.empty());
+    EXPECT_FLOAT_EQ(noiseScaleKm(back.noise, back.pixelSizeKm), 1.5f);
+    EXPECT_FLOAT_EQ(noiseScaleKm(DetailNoise{0.5f, 0, 1}, 4.0), 2.0f);  // 0: half a pixel
+
+    auto with = [](const std::string& noise, int version = 2) {
+        return R"({"format":"nephele.clouds","version":)" + std::to_string(version) +
+               R"(,"width":2,"height":1,"pixel_size_km":1,"base_height":0,"vertical_scale":1,
+                  "synthesis":{"kappa1":1,"gain":1,"background":{"value":0.1}},"metaballs":[],"detail_noise":)" +
+               noise + "}";
+    };
+    expectBad(with(R"({"amount":0.5,"scale_km":1,"seed":1})", 1), "'detail_noise' needs model version 2");
+    expectBad(with(R"({"amount":1.5,"scale_km":1,"seed":1})"), "'detail_noise.amount' is 1.5");
+    expectBad(with(R"({"amount":0.5,"scale_km":-1,"seed":1})"), "'detail_noise.scale_km'");
+    expectBad(with(R"({"amount":0.5,"scale_km":1,"seed":-3})"), "'detail_noise.seed' is -3");
+    expectBad(with(R"({"amount":0.5,"scale_km":1,"seed":1.5})"), "'detail_noise.seed'");
+    expectBad(with(R"({"amount":0.5,"scale_km":1})"), "detail_noise.seed");
+    expectBad(with(R"({"amount":"a","scale_km":1,"seed":1})"), "'detail_noise.amount' must be a number");
+}
+
 TEST(Model, MissingFileNamed) {
     try {
         readModel("/nonexistent/model.json");

@@ -318,6 +318,45 @@ TEST(Render, SatelliteViewWithOverheadSunResemblesTheSource) {
     std::printf("satellite-view correlation with the source: %.3f\n", corr);
 }
 
+TEST(Render, DetailNoiseIsSeenUpCloseNotFromTheSatellite) {
+    // Noise erosion below the pixel (core/noise.h): a satellite view at the model's resolution,
+    // whose pixels are larger than the noise, is unchanged; finer pixels see it, with the same
+    // mean; a close view changes; the same seed gives the same picture.
+    CloudModel m = test::squareModel(32, 0.5f, {{{16, 16, 4}, 8, 0.3f}, {{10, 12, 4}, 5, 0.3f}});
+    RenderOptions o;
+    o.view = View::satellite;
+    o.width = o.height = 0;
+    o.sunElevationDeg = 60;
+    RenderResult plain = renderModel(m, {}, o);
+    o.noise.amount = 1.0f;
+    RenderResult native = renderModel(m, {}, o);
+    EXPECT_EQ(native.radiance.rgb, plain.radiance.rgb);
+
+    // 4x finer pixels: a footprint of 0.25 km, half the noise's scale (half of a 1 km pixel).
+    o.width = o.height = 128;
+    RenderResult fine = renderModel(m, {}, o);
+    o.noise.amount = 0.0f;
+    RenderResult fineFlat = renderModel(m, {}, o);
+    double sumNoise = 0, sumFlat = 0, diff = 0;
+    for (size_t i = 0; i < fine.radiance.rgb.size(); ++i) {
+        sumNoise += fine.radiance.rgb[i];
+        sumFlat += fineFlat.radiance.rgb[i];
+        diff += std::abs(fine.radiance.rgb[i] - fineFlat.radiance.rgb[i]);
+    }
+    EXPECT_GT(diff / sumFlat, 0.02);  // the noise is there
+    // The density's mean is kept exactly, the light's nearly: light is not linear in density
+    // (a cloud with holes lets more through and scatters less; measured 0.967 here).
+    EXPECT_NEAR(sumNoise / sumFlat, 1.0, 0.05);
+    std::printf("detail noise at 4x: mean ratio %.4f, mean |change| %.3f\n", sumNoise / sumFlat, diff / sumFlat);
+
+    o.noise.amount = 1.0f;
+    o.noise.seed = 2;
+    RenderResult otherSeed = renderModel(m, {}, o);
+    EXPECT_NE(otherSeed.radiance.rgb, fine.radiance.rgb);
+    o.noise.seed = 1;
+    EXPECT_EQ(renderModel(m, {}, o).radiance.rgb, fine.radiance.rgb);
+}
+
 TEST(Camera, SatelliteRaysLandOnTheirPixels) {
     Camera c = makeSatelliteCamera(FieldExtent{80, 40}, 40, 20, 10);  // 40 x 20 pixels of 2 km
     Ray r = generateRay(c, 3.5f, 7.5f);

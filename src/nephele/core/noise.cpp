@@ -1,0 +1,272 @@
+#include "nephele/core/noise.h"
+
+#include "nephele/util/check.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <numeric>
+
+#include <tbb/parallel_for.h>
+
+namespace nephele {
+
+namespace {
+
+constexpr int kTile = 64;   // nodes a side of the periodic tile
+constexpr int kCells = 4;   // the lowest octave's cells a side of the tile: the period is 4 s
+constexpr int kOctaves = 3; // 4, 8 and 16 cells a side
+// The vertical warp: v read at 4 times the scale, tops moved by up to +-A/2 with A = 0.5 a s;
+// its slope dw/dz stays above 0.1 (it is above 0.4 for this tile: the change of variables holds).
+constexpr float kWarpScale = 4.0f, kWarpAmplitude = 0.5f, kMinWarpSlope = 0.1f;
+constexpr float kUnrepeat = 8.0f;
+constexpr float kSecondScale = 1.618034f;  // the second reading's coordinates times this  // the erosion's lookup moved by up to +-4 s
+
+// A 32-bit integer hash (the "lowbias32" mixer of C. Wellons), of a lattice point and the seed.
+uint32_t mix(uint32_t x) {
+    x ^= x >> 16;
+    x *= 0x7feb352dU;
+    x ^= x >> 15;
+    x *= 0x846ca68bU;
+    x ^= x >> 16;
+    return x;
+}
+uint32_t hash(int i, int j, int k, uint32_t seed, uint32_t salt) {
+    return mix(uint32_t(i) * 0x8da6b343U ^ mix(uint32_t(j) * 0xd8163841U ^ mix(uint32_t(k) * 0xcb1ab31fU ^ seed)) ^
+               salt);
+}
+int wrap(int i, int period) { return ((i % period) + period) % period; }
+
+float fade(float t) { return t * t * t * (t * (t * 6 - 15) + 10); }
+
+// Perlin's improved gradient noise (2002), periodic with `period` cells, in about [-1, 1].
+float perlin(float x, float y, float z, int period, uint32_t seed) {
+    static constexpr int8_t kGrad[12][3] = {{1, 1, 0}, {-1, 1, 0}, {1, -1, 0}, {-1, -1, 0}, {1, 0, 1}, {-1, 0, 1},
+                                            {1, 0, -1}, {-1, 0, -1}, {0, 1, 1}, {0, -1, 1}, {0, 1, -1}, {0, -1, -1}};
+    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
+    const float fx = x - float(i), fy = y - float(j), fz = z - float(k);
+    float corner[8];
+    for (int c = 0; c < 8; ++c) {
+        const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
+        const int8_t* g =
+            kGrad[hash(wrap(i + di, period), wrap(j + dj, period), wrap(k + dk, period), seed, 0x51ed27U) % 12];
+        corner[c] = float(g[0]) * (fx - float(di)) + float(g[1]) * (fy - float(dj)) + float(g[2]) * (fz - float(dk));
+    }
+    const float u = fade(fx), v = fade(fy), w = fade(fz);
+    auto lerp = [](float a, float b, float t) { return a + t * (b - a); };
+    return lerp(lerp(lerp(corner[0], corner[1], u), lerp(corner[2], corner[3], u), v),
+                lerp(lerp(corner[4], corner[5], u), lerp(corner[6], corner[7], u), v), w);
+}
+
+// Worley's cellular noise (1996): the distance to the nearest of one feature point a cell,
+// periodic with `period` cells, in cell units, clamped to [0, 1].
+float worley(float x, float y, float z, int period, uint32_t seed) {
+    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
+    float best = 1.0f;
+    for (int dk = -1; dk <= 1; ++dk)
+        for (int dj = -1; dj <= 1; ++dj)
+            for (int di = -1; di <= 1; ++di) {
+                const uint32_t h = hash(wrap(i + di, period), wrap(j + dj, period), wrap(k + dk, period), seed, 0x3c6ef372U);
+                const float px = float(i + di) + float(h & 1023U) / 1024.0f,
+                            py = float(j + dj) + float((h >> 10) & 1023U) / 1024.0f,
+                            pz = float(k + dk) + float((h >> 20) & 1023U) / 1024.0f;
+                const float d2 = (x - px) * (x - px) + (y - py) * (y - py) + (z - pz) * (z - pz);
+                best = std::min(best, d2);
+            }
+    return std::min(1.0f, std::sqrt(best));
+}
+
+}  // namespace
+
+struct NoiseErosion::Tile {
+    std::vector<float> u;  // kTile^3, uniform in (0, 1)
+};
+
+const std::vector<float>& noiseTile(uint32_t seed, int& n) {
+    static std::mutex mutex;
+    static std::map<uint32_t, std::vector<float>> tiles;
+    n = kTile;
+    std::lock_guard lock(mutex);
+    auto found = tiles.find(seed);
+    if (found != tiles.end()) return found->second;
+
+    // Perlin-Worley fBm (Schneider 2015): the Perlin fBm remapped from [-(1 - W), 1] to [0, 1],
+    // where W is the fBm of inverted Worley noise; billowy cells with Perlin's wisps between.
+    const size_t count = size_t(kTile) * kTile * kTile;
+    std::vector<float> value(count);
+    tbb::parallel_for(0, kTile, [&](int k) {
+        for (int j = 0; j < kTile; ++j)
+            for (int i = 0; i < kTile; ++i) {
+                float p = 0, w = 0, weight = 1, total = 0;
+                for (int o = 0; o < kOctaves; ++o) {
+                    const int cells = kCells << o;
+                    const float s = float(cells) / float(kTile);
+                    const float x = float(i) * s, y = float(j) * s, z = float(k) * s;
+                    p += weight * perlin(x, y, z, cells, seed + uint32_t(o));
+                    w += weight * (1.0f - worley(x, y, z, cells, seed + uint32_t(o)));
+                    total += weight;
+                    weight *= 0.5f;
+                }
+                const float perlin01 = std::clamp(0.5f + 0.5f * p / total, 0.0f, 1.0f), W = w / total;
+                value[(size_t(k) * kTile + size_t(j)) * kTile + size_t(i)] =
+                    std::clamp((perlin01 + (1.0f - W)) / (2.0f - W), 0.0f, 1.0f);
+            }
+    });
+    // Rank transform: u uniform in (0, 1), so that the erosion's expectation has a closed form.
+    // Ties (none in practice) are broken by index, so the tile depends on the seed alone.
+    std::vector<uint32_t> order(count);
+    std::iota(order.begin(), order.end(), 0U);
+    std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
+        return value[a] < value[b] || (value[a] == value[b] && a < b);
+    });
+    std::vector<float> u(count);
+    for (size_t r = 0; r < count; ++r) u[order[r]] = (float(r) + 0.5f) / float(count);
+    return tiles.emplace(seed, std::move(u)).first->second;
+}
+
+NoiseErosion::NoiseErosion(const DetailNoise& settings, float scaleKm, float extinction)
+    : amount_(std::clamp(settings.amount, 0.0f, 1.0f)), scale_(scaleKm), extinctionScale_(extinction * scaleKm) {
+    NEPHELE_CHECK(!(amount_ > 0) || (scaleKm > 0 && std::isfinite(scaleKm)));
+    if (amount_ > 0) {
+        auto tile = std::make_shared<Tile>();
+        int n = 0;
+        tile->u = noiseTile(settings.seed, n);
+        tile_ = std::move(tile);
+    }
+}
+
+float NoiseErosion::amountAt(float footprintKm) const {
+    return amount_ * std::clamp((1.5f * scale_ - footprintKm) / scale_, 0.0f, 1.0f);
+}
+
+float NoiseErosion::maxWarpKm() const { return 0.5f * kWarpAmplitude * amount_ * scale_; }
+
+float NoiseErosion::factor(float x, float u, float a) {
+    const float k = 2.0f * a * (1.0f - x);
+    if (!(k > 0)) return 1.0f;
+    const float mean = k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / k;
+    return std::max(0.0f, 1.0f - k * u) / mean;
+}
+
+namespace {
+
+// Tile coordinates of p: a rotation (so the period's lattice is not aligned with the view or the
+// ground) and a scale of kTile nodes to 4 s.
+struct TilePoint {
+    int i, j, k;
+    float tx, ty, tz;
+};
+// Rotation by 0.7 rad about the unit axis (2, 3, 6) / 7.
+constexpr float R[3][3] = {{0.7840387f, -0.5233918f, 0.3336830f},
+                           {0.5809814f, 0.8080344f, -0.0976777f},
+                           {-0.2185036f, 0.2704467f, 0.9376112f}};
+
+TilePoint tilePoint(Vec3 p, float scaleKm) {
+    const float toTile = float(kTile) / (float(kCells) * scaleKm);
+    const float x = (R[0][0] * p.x + R[0][1] * p.y + R[0][2] * p.z) * toTile;
+    const float y = (R[1][0] * p.x + R[1][1] * p.y + R[1][2] * p.z) * toTile;
+    const float z = (R[2][0] * p.x + R[2][1] * p.y + R[2][2] * p.z) * toTile;
+    const float fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
+    return {int(int64_t(fx) & (kTile - 1)), int(int64_t(fy) & (kTile - 1)), int(int64_t(fz) & (kTile - 1)),
+            x - fx, y - fy, z - fz};
+}
+
+}  // namespace
+
+float NoiseErosion::u(Vec3 p) const {
+    if (!tile_) return 0.5f;
+    const TilePoint t = tilePoint(p, scale_);
+    float sum = 0;
+    for (int c = 0; c < 8; ++c) {
+        const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
+        const float w = (di ? t.tx : 1 - t.tx) * (dj ? t.ty : 1 - t.ty) * (dk ? t.tz : 1 - t.tz);
+        sum += w * tile_->u[(size_t((t.k + dk) & (kTile - 1)) * kTile + size_t((t.j + dj) & (kTile - 1))) * kTile +
+                            size_t((t.i + di) & (kTile - 1))];
+    }
+    return sum;
+}
+
+float NoiseErosion::lookupFactor(Vec3 q, float k) const {
+    // The factor at the tile's 8 nodes around q, interpolated: each node's u is uniform, so the
+    // interpolated factor has the expectation of f exactly (interpolating u first would not).
+    const TilePoint t = tilePoint(q, scale_);
+    const float* u = tile_->u.data();
+    const size_t i0 = size_t(t.i), i1 = size_t((t.i + 1) & (kTile - 1));
+    const size_t j0 = size_t(t.j) * kTile, j1 = size_t((t.j + 1) & (kTile - 1)) * kTile;
+    const size_t k0 = size_t(t.k) * kTile * kTile, k1 = size_t((t.k + 1) & (kTile - 1)) * kTile * kTile;
+    auto f = [&](size_t index) { return std::max(0.0f, 1.0f - k * u[index]); };
+    const float c00 = f(k0 + j0 + i0) + t.tx * (f(k0 + j0 + i1) - f(k0 + j0 + i0));
+    const float c10 = f(k0 + j1 + i0) + t.tx * (f(k0 + j1 + i1) - f(k0 + j1 + i0));
+    const float c01 = f(k1 + j0 + i0) + t.tx * (f(k1 + j0 + i1) - f(k1 + j0 + i0));
+    const float c11 = f(k1 + j1 + i0) + t.tx * (f(k1 + j1 + i1) - f(k1 + j1 + i0));
+    const float c0 = c00 + t.ty * (c10 - c00), c1 = c01 + t.ty * (c11 - c01);
+    return c0 + t.tz * (c1 - c0);
+}
+
+float NoiseErosion::erode(float rho, Vec3 p, float a) const {
+    if (!(a > 0) || !(rho > 0) || !tile_) return rho;
+    const float x = 1.0f - std::exp(-extinctionScale_ * rho);
+    const float k = 2.0f * a * (1.0f - x);
+    if (!(k > 1e-6f)) return rho;
+    // Two readings of the tile, the second at 0.618 times the scale along other axes: their
+    // product has no period (a single tile repeats every 4 s), and as the two are independent
+    // its expectation is E[f]^2.
+    const float mean = k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / k;
+    const float fa = lookupFactor(p, k);
+    const float fb = lookupFactor(Vec3{p.y, p.z, p.x} * kSecondScale + Vec3{17.3f, 5.1f, 11.7f} * scale_, k);
+    return rho * fa * fb / (mean * mean);
+}
+
+float NoiseErosion::warp(Vec3 p, float a, float& slope) const {
+    float v = 0.5f;
+    return warp(p, a, slope, v);
+}
+
+float NoiseErosion::warp(Vec3 p, float a, float& slope, float& value) const {
+    slope = 1.0f;
+    value = 0.5f;
+    if (!(a > 0) || !tile_) return p.z;
+    // v at 4 times the scale, from a point shifted by half a period (another part of the tile).
+    const float big = kWarpScale * scale_, shift = 0.5f * float(kCells) * big;
+    const TilePoint t = tilePoint({p.x + shift, p.y + shift, p.z}, big);
+    const float* u = tile_->u.data();
+    float v = 0, gx = 0, gy = 0, gz = 0;  // the value and its gradient in tile units
+    for (int c = 0; c < 8; ++c) {
+        const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
+        const float wx = di ? t.tx : 1 - t.tx, wy = dj ? t.ty : 1 - t.ty, wz = dk ? t.tz : 1 - t.tz;
+        const float node = u[(size_t((t.k + dk) & (kTile - 1)) * kTile + size_t((t.j + dj) & (kTile - 1))) * kTile +
+                             size_t((t.i + di) & (kTile - 1))];
+        v += wx * wy * wz * node;
+        gx += (di ? 1.0f : -1.0f) * wy * wz * node;
+        gy += (dj ? 1.0f : -1.0f) * wx * wz * node;
+        gz += (dk ? 1.0f : -1.0f) * wx * wy * node;
+    }
+    const float toTile = float(kTile) / (float(kCells) * big);
+    const float dvdz = toTile * (R[0][2] * gx + R[1][2] * gy + R[2][2] * gz);
+    const float A = kWarpAmplitude * a * scale_;
+    slope = std::max(kMinWarpSlope, 1.0f + A * dvdz);
+    value = v;
+    return p.z + A * (v - 0.5f);
+}
+
+float NoiseErosion::density(const Lattice& rho, Vec3 p, float a) const {
+    if (!(a > 0) || !tile_) return rho.sample(p);
+    float slope = 1, v = 0.5f;
+    const float z = warp(p, a, slope, v);
+    const float base = rho.sample({p.x, p.y, z}) * slope;
+    // The erosion read at a point moved by the warp's own value: the tile's period (4 s) does not
+    // show as a regular pattern in the distance. Each point's u stays uniform.
+    const float shift = kUnrepeat * scale_ * (v - 0.5f);
+    return erode(base, {p.x + shift, p.y - shift, p.z}, a);
+}
+
+float NoiseErosion::sunDepthOffset(const Lattice& rho, Vec3 p, Vec3 sun, float a) const {
+    if (!(a > 0) || !tile_) return 0.0f;
+    const Vec3 q = p + sun * (0.5f * scale_);
+    return extinctionScale_ * (density(rho, q, a) - rho.sample(q));
+}
+
+
+}  // namespace nephele
