@@ -15,14 +15,15 @@ namespace nephele {
 
 namespace {
 
-constexpr int kTile = 64;   // nodes a side of the periodic tile
-constexpr int kCells = 4;   // the lowest octave's cells a side of the tile: the period is 4 s
-constexpr int kOctaves = 3; // 4, 8 and 16 cells a side
+constexpr int kTile = 64;    // nodes a side of the periodic tile
+constexpr int kCells = 4;    // the lowest octave's cells a side of the tile: the period is 4 s
+constexpr int kOctaves = 3;  // 4, 8 and 16 cells a side
 // The vertical warp: v read at 4 times the scale, tops moved by up to +-A/2 with A = 0.5 a s;
 // its slope dw/dz stays above 0.1 (it is above 0.4 for this tile: the change of variables holds).
 constexpr float kWarpScale = 4.0f, kWarpAmplitude = 0.5f, kMinWarpSlope = 0.1f;
 constexpr float kUnrepeat = 8.0f;
-constexpr float kSecondScale = 1.618034f;  // the second reading's coordinates times this  // the erosion's lookup moved by up to +-4 s
+constexpr float kSecondScale =
+    1.618034f;  // the second reading's coordinates times this  // the erosion's lookup moved by up to +-4 s
 
 // A 32-bit integer hash (the "lowbias32" mixer of C. Wellons), of a lattice point and the seed.
 uint32_t mix(uint32_t x) {
@@ -43,8 +44,8 @@ float fade(float t) { return t * t * t * (t * (t * 6 - 15) + 10); }
 
 // Perlin's improved gradient noise (2002), periodic with `period` cells, in about [-1, 1].
 float perlin(float x, float y, float z, int period, uint32_t seed) {
-    static constexpr int8_t kGrad[12][3] = {{1, 1, 0}, {-1, 1, 0}, {1, -1, 0}, {-1, -1, 0}, {1, 0, 1}, {-1, 0, 1},
-                                            {1, 0, -1}, {-1, 0, -1}, {0, 1, 1}, {0, -1, 1}, {0, 1, -1}, {0, -1, -1}};
+    static constexpr int8_t kGrad[12][3] = {{1, 1, 0},  {-1, 1, 0},  {1, -1, 0}, {-1, -1, 0}, {1, 0, 1},  {-1, 0, 1},
+                                            {1, 0, -1}, {-1, 0, -1}, {0, 1, 1},  {0, -1, 1},  {0, 1, -1}, {0, -1, -1}};
     const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
     const float fx = x - float(i), fy = y - float(j), fz = z - float(k);
     float corner[8];
@@ -68,7 +69,8 @@ float worley(float x, float y, float z, int period, uint32_t seed) {
     for (int dk = -1; dk <= 1; ++dk)
         for (int dj = -1; dj <= 1; ++dj)
             for (int di = -1; di <= 1; ++di) {
-                const uint32_t h = hash(wrap(i + di, period), wrap(j + dj, period), wrap(k + dk, period), seed, 0x3c6ef372U);
+                const uint32_t h =
+                    hash(wrap(i + di, period), wrap(j + dj, period), wrap(k + dk, period), seed, 0x3c6ef372U);
                 const float px = float(i + di) + float(h & 1023U) / 1024.0f,
                             py = float(j + dj) + float((h >> 10) & 1023U) / 1024.0f,
                             pz = float(k + dk) + float((h >> 20) & 1023U) / 1024.0f;
@@ -118,9 +120,8 @@ const std::vector<float>& noiseTile(uint32_t seed, int& n) {
     // Ties (none in practice) are broken by index, so the tile depends on the seed alone.
     std::vector<uint32_t> order(count);
     std::iota(order.begin(), order.end(), 0U);
-    std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
-        return value[a] < value[b] || (value[a] == value[b] && a < b);
-    });
+    std::sort(order.begin(), order.end(),
+              [&](uint32_t a, uint32_t b) { return value[a] < value[b] || (value[a] == value[b] && a < b); });
     std::vector<float> u(count);
     for (size_t r = 0; r < count; ++r) u[order[r]] = (float(r) + 0.5f) / float(count);
     return tiles.emplace(seed, std::move(u)).first->second;
@@ -169,8 +170,12 @@ TilePoint tilePoint(Vec3 p, float scaleKm) {
     const float y = (R[1][0] * p.x + R[1][1] * p.y + R[1][2] * p.z) * toTile;
     const float z = (R[2][0] * p.x + R[2][1] * p.y + R[2][2] * p.z) * toTile;
     const float fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
-    return {int(int64_t(fx) & (kTile - 1)), int(int64_t(fy) & (kTile - 1)), int(int64_t(fz) & (kTile - 1)),
-            x - fx, y - fy, z - fz};
+    return {int(int64_t(fx) & (kTile - 1)),
+            int(int64_t(fy) & (kTile - 1)),
+            int(int64_t(fz) & (kTile - 1)),
+            x - fx,
+            y - fy,
+            z - fz};
 }
 
 }  // namespace
@@ -267,6 +272,5 @@ float NoiseErosion::sunDepthOffset(const Lattice& rho, Vec3 p, Vec3 sun, float a
     const Vec3 q = p + sun * (0.5f * scale_);
     return extinctionScale_ * (density(rho, q, a) - rho.sample(q));
 }
-
 
 }  // namespace nephele

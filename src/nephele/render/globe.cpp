@@ -204,7 +204,6 @@ Vec3 towardSun(const GlobeScene& s, Vec3 p, float r, Vec3 m, float muSun) {
 }
 
 // Sky light on the day side, fading out through twilight.
-float daylight(float muSun) { return std::clamp((muSun + 0.1f) / 0.2f, 0.0f, 1.0f); }
 
 Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
     const float R = float(kEarthRadiusKm), Rtop = R + s.air.atmosphere().topKm;
@@ -246,7 +245,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                                                  std::max(muSun, 0.02f)));
             const float dT = std::exp(-sigma * h);
             const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
-            Lc = Lc + sunlight * (J * scattered) + kSkyColour * (s.ambient / kPiF * daylight(muSun) * scattered);
+            Lc = Lc + sunlight * (J * scattered) + skyLight(muSun, s.atmosphere) * (s.ambient / kPiF * scattered);
             Tc *= dT;
             if (tFirst < 0 && Tc < 0.7f) tFirst = float(t);
         }
@@ -275,7 +274,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
             const Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, 0, muSun) : Vec3{1, 1, 1};
             E = sunlight * (kSunIrradiance * muSun * std::exp(-s.extinction * column));
         }
-        E = E + kSkyColour * (s.ambient * kSunIrradiance * daylight(muSun));
+        E = E + skyLight(muSun, s.atmosphere) * (s.ambient * kSunIrradiance);
         Lg = mul(refl, E) * (1.0f / kPiF);
     }
     if (!s.atmosphere) return Lc + Lg * Tc;

@@ -45,6 +45,7 @@ struct Scene {
     float extinction, albedo, g, ambient, stepVoxels;
     int octaves;
     Vec3 sunColour;  // sunlight through the air (sunlightColour)
+    Vec3 skyColour;  // the sky light's colour and share (skylightColour)
     // Noise erosion below the pixel, or null; a render pixel's footprint at ray parameter t is
     // footprint0 + footprintPerKm * t (km).
     const NoiseErosion* noise;
@@ -182,14 +183,14 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     s.ms->diffuseSource(k * s.column->at(mid), k * s.column->atGround(mid.x, mid.y), mu) *
                     (kSunIrradiance / kPi);
                 L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
-                    kSkyColour * (skyIn * scattered);
+                    s.skyColour * (skyIn * scattered);
                 T *= dT;
                 Ts *= dTs;
                 continue;
             }
             float J = 0;
             if (s.tau) J = octaves.inScattered(std::exp(-std::max(0.0f, s.tau->at(mid) + tauNoise))) * kSunIrradiance;
-            L = L + s.sunColour * (J * scattered) + kSkyColour * (skyIn * scattered);
+            L = L + s.sunColour * (J * scattered) + s.skyColour * (skyIn * scattered);
             T *= dT;
             Ts = T;
         }
@@ -215,12 +216,12 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                 direct = kSunIrradiance * s.sun.z * std::exp(-tauGround);
             }
         }
-        Vec3 E = s.sunColour * direct + kSkyColour * (s.ambient * kSunIrradiance);
+        Vec3 E = s.sunColour * direct + s.skyColour * (s.ambient * kSunIrradiance);
         L = L + Vec3{refl.x * E.x, refl.y * E.y, refl.z * E.z} * (seen / kPi);
     } else {
         // Sky above the horizon: brighter toward the horizon.
         float up = std::max(0.0f, ray.dir.z);
-        L = L + kSkyColour * (T * s.ambient * (1.5f - up));
+        L = L + s.skyColour * (T * s.ambient * (1.5f - up));
     }
     return L;
 }
@@ -283,10 +284,11 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
                 c,
                 o.albedo,
                 o.g,
-                o.ambient * skylightScale(o),
+                o.ambient,
                 o.stepVoxels,
                 o.octaves,
                 sunlightColour(o),
+                skylightColour(o),
                 useNoise ? &noise : nullptr,
                 footprint0,
                 cam.projection == Projection::perspective ? 2.0f * cam.tanHalfFovY / float(cam.height) : 0.0f};

@@ -122,8 +122,21 @@ Vec3 sunlightColour(const RenderOptions& o) {
     return {here.x / overhead.x, here.y / overhead.y, here.z / overhead.z};
 }
 
-float skylightScale(const RenderOptions& o) {
-    return o.sunlightThroughAir ? std::clamp((o.sunElevationDeg + 6.0f) / 26.0f, 0.0f, 1.0f) : 1.0f;
+Vec3 skyLight(float muSun, bool throughAir) {
+    constexpr float kMuLow = 0.035f, kMuDark = -0.105f;  // 2 degrees above, 6 below the horizon
+    const float twilight = std::clamp((muSun - kMuDark) / (kMuLow - kMuDark), 0.0f, 1.0f);
+    if (!throughAir) return kSkyColour * twilight;
+    const TransmittanceTable& air = earthTransmittance();
+    const float mu = std::max(muSun, kMuLow);
+    const Vec3 T = air.at(1.0f, mu), T1 = air.at(1.0f, 1.0f);
+    return Vec3{kSkyColour.x * (1 - T.x) / (1 - T1.x), kSkyColour.y * (1 - T.y) / (1 - T1.y),
+                kSkyColour.z * (1 - T.z) / (1 - T1.z)} *
+           (mu * twilight);
+}
+
+Vec3 skylightColour(const RenderOptions& o) {
+    if (!o.sunlightThroughAir) return kSkyColour;  // no air: a constant sky light, whatever the sun
+    return skyLight(std::sin(o.sunElevationDeg * kPiF / 180.0f), o.sunlightThroughAir);
 }
 
 RgbImage traceImage(const Camera& cam, const std::function<Vec3(const Ray&)>& shadeRay) {

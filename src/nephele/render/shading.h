@@ -76,9 +76,16 @@ Vec3 meanColour(const RgbImage& image);
 // The sunlight colour of the flat views for options' sun elevation: transmittance through the
 // atmosphere to 1 km height relative to the overhead sun's; white when sunlightThroughAir is off.
 Vec3 sunlightColour(const RenderOptions& options);
-// The sky light's share at options' sun elevation: 1 from 20 degrees up, falling linearly to 0
-// at 6 degrees below the horizon (civil twilight); 1 when sunlightThroughAir is off.
-float skylightScale(const RenderOptions& options);
+// The sky light's colour (kSkyColour with an overhead sun) where the sun is at cos(zenith) =
+// muSun: the sunlight the air scatters out of the sun's beam on its way down, muSun (1 - T(muSun))
+// per channel for the transmittance T to 1 km (Rayleigh and Mie single scattering, about half of
+// it downward), relative to an overhead sun's. A low sun's sky is dimmer and less blue: what it
+// scatters is the light the sunbeam loses, and the beam has lost its blue higher up. Below a 2
+// degree sun it fades to 0 at 6 degrees below the horizon (civil twilight), also when throughAir
+// is off, where it is otherwise kSkyColour.
+Vec3 skyLight(float muSun, bool throughAir);
+// skyLight for options' sun elevation (the flat views); kSkyColour when sunlightThroughAir is off.
+Vec3 skylightColour(const RenderOptions& options);
 
 // model with heights and vertical semi-axes times factor (> 0; Error otherwise): model itself
 // when factor is 1, else scaled, which it fills.

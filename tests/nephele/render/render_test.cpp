@@ -70,7 +70,7 @@ struct Reference {
             float tau = sunDepth(p, sun, zTop);
             float dT = std::exp(-extinction * rho * viewStep);
             float scattered = T * (1 - dT) * o.albedo;
-            float sky = o.ambient * skylightScale(o) * kSunIrradiance / kPi;
+            float sky = o.ambient * kSunIrradiance / kPi;
             if (columns) {
                 const float k = ms.scale, dTs = std::exp(-k * extinction * rho * viewStep);
                 const float Jss = kSunIrradiance * phaseHG(cosTheta, o.g) * std::exp(-tau) * o.albedo;
@@ -80,7 +80,7 @@ struct Reference {
                     ms.diffuseSource(k * sunDepth(p, up, zTop), k * sunDepth({p.x, p.y, 0}, up, zTop), -ray.dir.z) *
                     (kSunIrradiance / kPi);
                 L = L + sunlightColour(o) * (Ts * ((1 - dT) * Jss + (1 - dTs) * (Jpeak + Jd))) +
-                    kSkyColour * (sky * scattered);
+                    skylightColour(o) * (sky * scattered);
                 T *= dT;
                 Ts *= dTs;
                 continue;
@@ -89,7 +89,7 @@ struct Reference {
             for (int i = 0; i < o.octaves; ++i, a *= kOctaveA, g *= kOctaveC, b *= kOctaveB)
                 J += a * phaseHG(cosTheta, g) * std::exp(-b * tau);
             J *= kSunIrradiance;
-            L = L + sunlightColour(o) * (J * scattered) + kSkyColour * (sky * scattered);
+            L = L + sunlightColour(o) * (J * scattered) + skylightColour(o) * (sky * scattered);
             T *= dT;
             Ts = T;
         }
@@ -104,7 +104,7 @@ struct Reference {
                          (sun.z * std::exp(-k * sunDepth(p, sun, zTop)) + std::max(0.0f, I0 - 2.0f / 3.0f * I1));
                 seen = Ts;
             }
-            Vec3 E = sunlightColour(o) * direct + kSkyColour * (o.ambient * skylightScale(o) * kSunIrradiance);
+            Vec3 E = sunlightColour(o) * direct + skylightColour(o) * (o.ambient * kSunIrradiance);
             L = L + Vec3{ground.x * E.x, ground.y * E.y, ground.z * E.z} * (seen / kPi);
         }
         return L;
@@ -471,6 +471,27 @@ TEST(Shading, HenyeyGreensteinIntegratesToOneWithMeanCosineG) {
 // (pi mu0 for F0 = 1); with albedo < 1 they add up to less; the reflection grows with the
 // column's optical depth, and the general solution (albedo 0.9995) approaches the conservative
 // one in columns up to optical depth 8.
+TEST(Shading, SkyLightIsDimmerAndLessBlueAtALowSun) {
+    // Noon is kSkyColour exactly (the renders of an overhead sun do not change); a lower sun's
+    // sky is dimmer in every channel and less blue; none at 6 degrees below the horizon.
+    const Vec3 noon = skyLight(1.0f, true);
+    EXPECT_FLOAT_EQ(noon.x, kSkyColour.x);
+    EXPECT_FLOAT_EQ(noon.z, kSkyColour.z);
+    Vec3 previous = noon;
+    for (float deg : {60.0f, 35.0f, 20.0f, 10.0f, 5.0f, 2.0f}) {
+        const Vec3 sky = skyLight(std::sin(deg * kPi / 180), true);
+        EXPECT_LT(sky.z, previous.z) << deg;
+        EXPECT_GT(sky.x / sky.z, previous.x / previous.z) << deg;
+        if (deg == 10.0f)
+            std::printf("sky light at 10 degrees / noon: %.3f %.3f %.3f\n", sky.x / noon.x, sky.y / noon.y,
+                        sky.z / noon.z);
+        previous = sky;
+    }
+    const Vec3 night = skyLight(std::sin(-6.5f * kPi / 180), true);
+    EXPECT_EQ(night.x + night.y + night.z, 0.0f);
+    EXPECT_EQ(skyLight(0.5f, false).z, kSkyColour.z);  // no air: the constant sky
+}
+
 TEST(Shading, ColumnScatteringConservesEnergy) {
     for (float mu0 : {0.17f, 0.5f, 1.0f})
         for (float tc : {0.1f, 1.0f, 8.0f, 40.0f}) {
