@@ -32,6 +32,7 @@ endif()
 
 find_package(GDAL CONFIG REQUIRED)
 find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
@@ -47,6 +48,7 @@ if(NEPHELE_BUILD_PYTHON)
 endif()
 add_subdirectory(src/nephele)
 add_subdirectory(apps/nephele)
+add_subdirectory(web)  # the browser viewer's page (nephele view), when node and npm are there
 
 if(NEPHELE_BUILD_TESTS)
   enable_testing()

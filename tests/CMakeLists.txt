@@ -65,3 +65,12 @@ foreach(line IN LISTS bad_cases)
            ${PROJECT_SOURCE_DIR} ${case})
 endforeach()
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bad/catalogue.txt)
+
+# The browser viewer in headless Chromium through playwright-core (tests/viewer): skipped without
+# Chromium, node or the npm modules, and in the sanitized build (the page is the same; the
+# C++ path it exercises is covered by the cli and bad-input tests there).
+if(NEPHELE_VIEWER_NODE_MODULES AND NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
+  add_test(NAME viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh $<TARGET_FILE:nephele>
+           ${PROJECT_SOURCE_DIR}/data/samples ${NEPHELE_VIEWER_NODE_MODULES})
+  set_tests_properties(viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL ON)
+endif()

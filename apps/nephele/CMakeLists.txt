@@ -10,8 +10,10 @@ add_executable(nephele
   export_command.cpp
   mask_command.cpp
   demo_command.cpp
+  view_command.cpp
 )
 target_link_libraries(nephele PRIVATE nephele_lib CLI11::CLI11 nephele_warnings)
 target_compile_definitions(nephele PRIVATE
   NEPHELE_VERSION="${PROJECT_VERSION}"
-  NEPHELE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  NEPHELE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  NEPHELE_VIEWER_PAGE_DIR="${PROJECT_BINARY_DIR}/web/page")

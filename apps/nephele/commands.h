@@ -23,6 +23,7 @@ Command makeAnimateCommand(CLI::App& root);
 Command makeBackgroundCommand(CLI::App& root);
 Command makeExportCommand(CLI::App& root);
 Command makeDemoCommand(CLI::App& root);
+Command makeViewCommand(CLI::App& root);
 
 // A usage error found after parsing (exit status 2), e.g. flags that contradict each other.
 using nephele::UsageError;

@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     std::vector<Command> commands{makeFitCommand(app),    makeRenderCommand(app),     makeAnimateCommand(app),
                                   makeExportCommand(app), makeBackgroundCommand(app), makeMaskCommand(app),
-                                  makeDemoCommand(app)};
+                                  makeDemoCommand(app),   makeViewCommand(app)};
     std::string helpTopic;
     CLI::App* help = app.add_subcommand("help", "Print the usage of one command");
     help->add_option("COMMAND", helpTopic, "The command to describe");

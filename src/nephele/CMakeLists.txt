@@ -50,6 +50,7 @@ add_library(nephele_lib STATIC
   render/atmosphere.h render/atmosphere.cpp
   render/globe.h      render/globe.cpp
   render/render.h     render/render.cpp
+  render/viewer_export.h render/viewer_export.cpp
   # animate/: from a sequence of models to frames (Sect. 4).
   animate/flow.h      animate/flow.cpp
   animate/optical_flow.h animate/optical_flow.cpp
@@ -62,7 +63,7 @@ list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED COMPONENTS openvdb)
 target_link_libraries(nephele_lib
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog TBB::tbb
-  PRIVATE GDAL::GDAL PNG::PNG OpenEXR::OpenEXR tinyxml2::tinyxml2 ${OpenCV_LIBS} OpenVDB::openvdb nephele_warnings)
+  PRIVATE GDAL::GDAL PNG::PNG ZLIB::ZLIB OpenEXR::OpenEXR tinyxml2::tinyxml2 ${OpenCV_LIBS} OpenVDB::openvdb nephele_warnings)
 
 # Floating point keeps IEEE order and rounding everywhere: no -ffast-math or -fassociative-math,
 # and no contraction into FMA (which -march=native builds would otherwise do). The same source

@@ -1,0 +1,163 @@
+#include "nephele/render/viewer_export.h"
+
+#include "nephele/render/render_options.h"
+#include "nephele/render/shading.h"
+#include "nephele/render/tonemap.h"
+#include "nephele/util/base64.h"
+#include "nephele/util/error.h"
+#include "nephele/util/file_io.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <zlib.h>
+
+namespace nephele {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// The sunlight table's range and step over the sun's elevation, degrees.
+constexpr float kSunTableFromDeg = -90.0f, kSunTableStepDeg = 0.25f;
+constexpr int kSunTableEntries = 721;
+
+std::vector<uint8_t> deflate(std::span<const uint8_t> bytes) {
+    uLongf size = compressBound(uLong(bytes.size()));
+    std::vector<uint8_t> out(size);
+    if (compress2(out.data(), &size, bytes.data(), uLong(bytes.size()), 6) != Z_OK)
+        throw Error("the viewer's data: zlib compression failed");
+    out.resize(size);
+    return out;
+}
+
+nlohmann::json vec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
+
+const char* viewName(View v) {
+    switch (v) {
+        case View::satellite: return "satellite";
+        case View::globe: return "globe";
+        case View::lookAt: return "lookat";
+        case View::oblique: break;
+    }
+    return "oblique";
+}
+
+}  // namespace
+
+std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, const ViewerExportOptions& options,
+                              ViewerExportStats* stats) {
+    if (model.projection.wraps())
+        throw Error("a whole-Earth (equirectangular) model: the viewer shows flat fields only (the globe is not in it "
+                    "yet); use nephele render --view globe");
+    if (model.metaballs.empty()) throw Error("the model has no metaballs: nothing for the viewer to show");
+
+    // The renderer's lattice (Eq. 1 with the detail field), to 8 bits of its maximum.
+    const Lattice rho = buildDensityLattice(model, options.volume);
+    float maxDensity = 0;
+    for (float v : rho.values) maxDensity = std::max(maxDensity, v);
+    std::vector<uint8_t> density(rho.values.size());
+    const float toByte = maxDensity > 0 ? 255.0f / maxDensity : 0.0f;
+    for (size_t i = 0; i < density.size(); ++i)
+        density[i] = uint8_t(std::clamp(std::lround(rho.values[i] * toByte), 0L, 255L));
+
+    // The ground as sRGB bytes, RGBA (WebGL's sRGB textures have four channels).
+    std::vector<uint8_t> rgba(size_t(ground.width) * size_t(ground.height) * 4);
+    for (size_t i = 0; i < size_t(ground.width) * size_t(ground.height); ++i) {
+        for (size_t c = 0; c < 3; ++c)
+            rgba[4 * i + c] =
+                uint8_t(std::lround(linearToSrgb(std::clamp(ground.rgb[3 * i + c], 0.0f, 1.0f)) * 255.0f));
+        rgba[4 * i + 3] = 255;
+    }
+
+    const RenderOptions defaults;
+    nlohmann::json sunlight = nlohmann::json::array();
+    for (int i = 0; i < kSunTableEntries; ++i) {
+        RenderOptions o;
+        o.sunElevationDeg = kSunTableFromDeg + kSunTableStepDeg * float(i);
+        const Vec3 c = sunlightColour(o);
+        sunlight.push_back(c.x);
+        sunlight.push_back(c.y);
+        sunlight.push_back(c.z);
+    }
+
+    nlohmann::json meta;
+    meta["format"] = "nephele.viewer";
+    meta["version"] = 1;
+    meta["title"] = options.title;
+    meta["model"] = {{"width", model.width},
+                     {"height", model.height},
+                     {"pixel_size_km", model.pixelSizeKm},
+                     {"field_km", {model.width * model.pixelSizeKm, model.height * model.pixelSizeKm}},
+                     {"top_km", cloudTopKm(model)},
+                     {"extinction", defaultExtinction(model)},
+                     {"metaballs", model.metaballs.size()},
+                     {"detail", !model.detail.empty()}};
+    meta["lattice"] = {{"nx", rho.nx},
+                       {"ny", rho.ny},
+                       {"nz", rho.nz},
+                       {"origin", vec(rho.origin)},
+                       {"voxel", vec(rho.voxel)},
+                       {"max_density", maxDensity}};
+    meta["ground"] = {{"width", ground.width}, {"height", ground.height}, {"mean", vec(meanColour(ground))}};
+    meta["sunlight"] = {{"from_deg", kSunTableFromDeg}, {"step_deg", kSunTableStepDeg}, {"rgb", sunlight}};
+    meta["constants"] = {{"sun_irradiance", kSunIrradiance},
+                         {"sky_colour", vec(kSkyColour)},
+                         {"octave_a", kOctaveA},
+                         {"octave_b", kOctaveB},
+                         {"octave_c", kOctaveC},
+                         {"macro_block", MacroGrid::kBlock}};
+    meta["defaults"] = {{"view", viewName(defaults.view)},
+                        {"width", defaults.width},
+                        {"height", defaults.height},
+                        {"fov", defaults.fovDeg},
+                        {"elevation", defaults.obliqueElevationDeg},
+                        {"azimuth", defaults.obliqueAzimuthDeg},
+                        {"sun_azimuth", defaults.sunAzimuthDeg},
+                        {"sun_elevation", defaults.sunElevationDeg},
+                        {"albedo", defaults.albedo},
+                        {"g", defaults.g},
+                        {"octaves", defaults.octaves},
+                        {"multiple_scattering", "column"},
+                        {"ambient", defaults.ambient},
+                        {"exposure", defaults.exposureEv},
+                        {"step_voxels", defaults.stepVoxels},
+                        {"vertical_exaggeration", defaults.verticalExaggeration}};
+
+    std::string script = "// nephele view: the scene the page draws (docs/viewer.md). Written by nephele; do not edit.\n";
+    script += "window.nepheleScene = {\"meta\": " + meta.dump() + ",\n\"density\": \"" +
+              base64Encode(deflate(density)) + "\",\n\"ground\": \"" + base64Encode(deflate(rgba)) + "\"};\n";
+    if (stats) {
+        stats->nx = rho.nx;
+        stats->ny = rho.ny;
+        stats->nz = rho.nz;
+        stats->voxelKm = rho.voxel;
+    }
+    return script;
+}
+
+ViewerExportStats exportViewer(const CloudModel& model, const RgbImage& ground, const std::string& outDir,
+                               const ViewerExportOptions& options) {
+    const fs::path page(options.pageDir);
+    for (const char* name : {"index.html", "viewer.js"})
+        if (!fs::is_regular_file(page / name))
+            throw fileError(options.pageDir, fmt::format("has no {}: the viewer's page was not built (web/, needs "
+                                                         "node and npm at build time; docs/viewer.md)",
+                                                         name));
+    ViewerExportStats stats;
+    const std::string script = viewerSceneScript(model, ground, options, &stats);
+    createOutputFolder(outDir);
+    const fs::path out(outDir);
+    std::string html = readFile((page / "index.html").string());
+    writeFileAtomic((out / "index.html").string(), html);
+    const std::string bundle = readFile((page / "viewer.js").string());
+    writeFileAtomic((out / "viewer.js").string(), bundle);
+    writeFileAtomic((out / "scene.js").string(), script);
+    stats.bytes = html.size() + bundle.size() + script.size();
+    return stats;
+}
+
+}  // namespace nephele

@@ -1,0 +1,145 @@
+// The viewer in a real browser (Debian's Chromium, headless, software WebGL2 through SwiftShader,
+// driven by playwright-core): the page opened from disk draws what `nephele render` draws for the
+// same flags (correlation >= 0.95, mean absolute difference <= 0.05 on 0-1 sRGB), with no console
+// error, within the load-time goal, and a broken scene gives a visible message.
+// Usage: node viewer_test.cjs WORK_DIR   (tests/viewer/viewer_test.sh prepares WORK_DIR)
+"use strict";
+const fs = require("fs");
+const os = require("os");
+const path = require("path");
+const zlib = require("zlib");
+const { chromium } = require("playwright-core");
+
+const work = process.argv[2];
+const cases = JSON.parse(fs.readFileSync(path.join(work, "cases.json"), "utf8"));
+const LOAD_GOAL_MS = 3000;
+
+// 8-bit RGB or RGBA, non-interlaced PNG -> {width, height, rgb: Float32Array 0-1}.
+function readPng(file) {
+  const buf = fs.readFileSync(file);
+  let pos = 8, width = 0, height = 0, type = 0;
+  const idat = [];
+  while (pos < buf.length) {
+    const len = buf.readUInt32BE(pos), name = buf.toString("latin1", pos + 4, pos + 8);
+    const data = buf.subarray(pos + 8, pos + 8 + len);
+    if (name === "IHDR") {
+      width = data.readUInt32BE(0);
+      height = data.readUInt32BE(4);
+      if (data[8] !== 8 || data[12] !== 0) throw new Error(`${file}: only 8-bit non-interlaced PNG`);
+      type = data[9];
+    } else if (name === "IDAT") idat.push(data);
+    pos += 12 + len;
+  }
+  const channels = type === 6 ? 4 : type === 2 ? 3 : 0;
+  if (!channels) throw new Error(`${file}: PNG colour type ${type}`);
+  const raw = zlib.inflateSync(Buffer.concat(idat)), stride = width * channels;
+  const px = Buffer.alloc(height * stride);
+  for (let y = 0; y < height; ++y) {
+    const f = raw[y * (stride + 1)], src = y * (stride + 1) + 1, dst = y * stride;
+    for (let x = 0; x < stride; ++x) {
+      const a = x >= channels ? px[dst + x - channels] : 0, b = y > 0 ? px[dst - stride + x] : 0;
+      const c = x >= channels && y > 0 ? px[dst - stride + x - channels] : 0;
+      let v = raw[src + x];
+      if (f === 1) v += a;
+      else if (f === 2) v += b;
+      else if (f === 3) v += (a + b) >> 1;
+      else if (f === 4) {
+        const p = a + b - c, pa = Math.abs(p - a), pb = Math.abs(p - b), pc = Math.abs(p - c);
+        v += pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
+      }
+      px[dst + x] = v & 255;
+    }
+  }
+  const rgb = new Float32Array(width * height * 3);
+  for (let i = 0; i < width * height; ++i)
+    for (let c = 0; c < 3; ++c) rgb[3 * i + c] = px[i * channels + c] / 255;
+  return { width, height, rgb };
+}
+
+function compare(a, b) {
+  if (a.width !== b.width || a.height !== b.height)
+    throw new Error(`sizes differ: ${a.width}x${a.height} vs ${b.width}x${b.height}`);
+  const n = a.rgb.length;
+  let sa = 0, sb = 0, mad = 0;
+  for (let i = 0; i < n; ++i) {
+    sa += a.rgb[i];
+    sb += b.rgb[i];
+    mad += Math.abs(a.rgb[i] - b.rgb[i]);
+  }
+  const ma = sa / n, mb = sb / n;
+  let cov = 0, va = 0, vb = 0;
+  for (let i = 0; i < n; ++i) {
+    const da = a.rgb[i] - ma, db = b.rgb[i] - mb;
+    cov += da * db;
+    va += da * da;
+    vb += db * db;
+  }
+  return { correlation: cov / Math.sqrt(va * vb), mad: mad / n };
+}
+
+async function main() {
+  const userDataDir = fs.mkdtempSync(path.join(os.tmpdir(), "nephele-chromium-"));
+  const context = await chromium.launchPersistentContext(userDataDir, {
+    executablePath: "/usr/bin/chromium",
+    headless: true,
+    viewport: { width: 1800, height: 1000 },
+    args: ["--headless=new", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+      "--disable-gpu-sandbox", "--disable-background-networking", "--disable-component-update", "--disable-sync",
+      "--no-first-run"],
+  });
+  let failures = 0;
+  const check = (ok, what) => {
+    console.log(`${ok ? "ok  " : "FAIL"} ${what}`);
+    if (!ok) failures += 1;
+  };
+  try {
+    const page = await context.newPage();
+    const errors = [];
+    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    page.on("pageerror", (e) => errors.push(String(e)));
+    const url = "file://" + path.resolve(work, "viewer", "index.html");
+    const t0 = Date.now();
+    await page.goto(url);
+    const ready = await page.evaluate(() => window.nephele.ready);
+    const loadMs = Date.now() - t0;
+    check(ready === true, `the page loads (${await page.locator("#message").textContent()})`);
+    const info = await page.evaluate(() => window.nephele.info());
+    console.log(`renderer: ${info.renderer}; lattice ${info.lattice.join(" x ")}; float linear ${info.floatLinear}`);
+    check(loadMs <= LOAD_GOAL_MS, `load to the first frame (default view 1280x720): ${loadMs} ms (goal <= ${LOAD_GOAL_MS})`);
+    for (const c of cases.views) {
+      const result = await page.evaluate((f) => window.nephele.setView(f), c.flags);
+      const shot = path.join(work, `viewer_${c.name}.png`);
+      await page.locator("#view").screenshot({ path: shot });
+      const frameMs = await page.evaluate(() => window.nephele.timeFrames(2));
+      const m = compare(readPng(shot), readPng(path.join(work, `render_${c.name}.png`)));
+      console.log(`${c.name}: ${result.size.join("x")}, flags ${result.flags.command}; frame ${frameMs.toFixed(0)} ms`);
+      check(m.correlation >= 0.95 && m.mad <= 0.05,
+        `${c.name}: correlation ${m.correlation.toFixed(4)} (>= 0.95), mean abs difference ${m.mad.toFixed(4)} (<= 0.05)`);
+    }
+    const flags = await page.evaluate(() => window.nephele.flags().command);
+    check(/--sun-elevation/.test(flags), `the render flags line: ${flags}`);
+    check(errors.length === 0, `no console error${errors.length ? ": " + errors.join(" | ") : ""}`);
+
+    // A scene that is not nephele's, and a folder without one: a visible message.
+    for (const [dir, expect] of cases.broken) {
+      const p = await context.newPage();
+      await p.goto("file://" + path.resolve(work, dir, "index.html"));
+      const ok = await p.evaluate(() => window.nephele.ready);
+      const message = p.locator("#message");
+      const text = (await message.isVisible()) ? await message.textContent() : "";
+      check(ok === false && text.includes(expect), `${dir}: a visible message: '${text}'`);
+      await p.close();
+    }
+  } finally {
+    await context.close();
+    fs.rmSync(userDataDir, { recursive: true, force: true });
+  }
+  if (failures) {
+    console.log(`${failures} check(s) failed`);
+    process.exit(1);
+  }
+}
+main().catch((e) => {
+  console.error(e);
+  process.exit(1);
+});

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# nephele view in a real browser (docs/viewer.md): fits the Irma frame as the demo does, writes
+# the viewer and two `nephele render` references, then tests/viewer/viewer_test.cjs opens the
+# page from disk in headless Chromium (SwiftShader's WebGL2) through playwright-core and compares.
+# Usage: viewer_test.sh NEPHELE SAMPLES_DIR NODE_MODULES_DIR. Exit 77 (skipped) without Chromium,
+# node or playwright-core. NEPHELE_VIEWER_TEST_KEEP=DIR keeps the screenshots and renders there.
+set -euo pipefail
+nephele=$1 samples=$2 modules=$3
+here=$(cd "$(dirname "$0")" && pwd)
+command -v node >/dev/null || { echo "viewer_test: no node: skipped"; exit 77; }
+[ -x /usr/bin/chromium ] || { echo "viewer_test: no /usr/bin/chromium (scripts/install-deps.sh): skipped"; exit 77; }
+[ -d "$modules/playwright-core" ] || { echo "viewer_test: no playwright-core in $modules (npm ci): skipped"; exit 77; }
+
+work=${NEPHELE_VIEWER_TEST_KEEP:-}
+if [ -z "$work" ]; then
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+fi
+mkdir -p "$work"
+frame=$samples/irma_goes13_ir_20170907_1215Z.png
+"$nephele" mask "$frame" -o "$work/mask.png" --palette-indices 0-9 --bottom-rows 13 --quiet
+"$nephele" fit "$frame" -o "$work/irma.json" --mask "$work/mask.png" --pixel-size 8 --max-metaballs 6000 \
+  --max-radius 32 --tolerance 1e-6 --quiet
+rm -rf "$work/viewer"
+"$nephele" view "$work/irma.json" -o "$work/viewer"
+
+# The views compared: each as the page's flags and as `nephele render`'s.
+satellite="--view satellite --size 480x320 --sun-azimuth 135 --sun-elevation 60"
+oblique="--view oblique --size 640x360 --sun-azimuth 110 --sun-elevation 10 --vertical-exaggeration 3 --exposure 1"
+"$nephele" render "$work/irma.json" -o "$work/render_satellite.png" $satellite --quiet
+"$nephele" render "$work/irma.json" -o "$work/render_oblique_low_sun.png" $oblique --quiet
+to_json() {  # "--a 1 --b 2" -> {"a": "1", "b": "2"}
+  local out="" key=""
+  for w in $1; do
+    if [ -z "$key" ]; then key=${w#--}; else out+="${out:+, }\"$key\": \"$w\""; key=""; fi
+  done
+  echo "{$out}"
+}
+
+# A scene that is not nephele's, and a folder without one.
+rm -rf "$work/not_a_scene" "$work/no_scene"
+mkdir -p "$work/not_a_scene" "$work/no_scene"
+for d in not_a_scene no_scene; do cp "$work/viewer/index.html" "$work/viewer/viewer.js" "$work/$d/"; done
+echo 'window.nepheleScene = {"meta": {"format": "something.else", "version": 3}};' > "$work/not_a_scene/scene.js"
+
+cat > "$work/cases.json" <<JSON
+{"views": [{"name": "satellite", "flags": $(to_json "$satellite")},
+           {"name": "oblique_low_sun", "flags": $(to_json "$oblique")}],
+ "broken": [["not_a_scene", "is not a nephele viewer scene"], ["no_scene", "scene.js is missing"]]}
+JSON
+NODE_PATH=$modules node "$here/viewer_test.cjs" "$work"

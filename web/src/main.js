@@ -1,0 +1,402 @@
+// main.js: the page of `nephele view` (docs/viewer.md): reads scene.js (written by the library),
+// ray-marches the clouds with three.js's WebGL2 renderer, and offers orbit/zoom/pan, the sun,
+// exposure, vertical exaggeration, view presets, the camera as `nephele render` flags, the URL
+// fragment, and a page API for tests: window.nephele.setView(flags) -> Promise (frame drawn).
+import * as THREE from "three";
+import { vertexShader, fragmentShader } from "./shader.js";
+import * as cam from "./camera.js";
+import { buildSunDepth, buildMacroGrid, columnScattering, sunlightColour, skylightScale } from "./physics.js";
+import { parseFlags, toFlags } from "./flags.js";
+
+const $ = (id) => document.getElementById(id);
+
+function showMessage(text) {
+  const m = $("message");
+  m.textContent = text;
+  m.hidden = false;
+}
+function showError(text) {
+  showMessage(text);
+  $("message").className = "error";
+}
+
+async function inflate(base64) {
+  const binary = atob(base64);
+  const bytes = new Uint8Array(binary.length);
+  for (let i = 0; i < binary.length; ++i) bytes[i] = binary.charCodeAt(i);
+  const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
+  return new Uint8Array(await new Response(stream).arrayBuffer());
+}
+
+function texture3d(data, nx, ny, nz, type, filter) {
+  const t = new THREE.Data3DTexture(data, nx, ny, nz);
+  t.format = THREE.RedFormat;
+  t.type = type;
+  t.minFilter = t.magFilter = filter;
+  t.wrapS = t.wrapT = t.wrapR = THREE.ClampToEdgeWrapping;
+  t.unpackAlignment = 1;
+  t.generateMipmaps = false;
+  t.needsUpdate = true;
+  return t;
+}
+
+class Viewer {
+  constructor(scene, density, groundBytes) {
+    this.meta = scene.meta;
+    const meta = this.meta, L = meta.lattice;
+    this.canvas = $("view");
+    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: false, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(1);
+    this.gl = this.renderer.getContext();
+    this.floatLinear = this.renderer.extensions.has("OES_texture_float_linear");
+    this.bytes = density;
+    const toDensity = L.max_density / 255;
+    this.density = new Float32Array(density.length);
+    for (let i = 0; i < density.length; ++i) this.density[i] = density[i] * toDensity;
+    const macro = buildMacroGrid(L, density, meta.constants.macro_block);
+    this.macroSize = [macro.bx, macro.by, macro.bz];
+    const u = {};
+    const uniform = (name, value) => (u[name] = { value });
+    uniform("density", texture3d(density, L.nx, L.ny, L.nz, THREE.UnsignedByteType, THREE.LinearFilter));
+    uniform("macroGrid", texture3d(macro.values, macro.bx, macro.by, macro.bz, THREE.UnsignedByteType, THREE.NearestFilter));
+    uniform("maxDensity", L.max_density);
+    uniform("macroSize", new THREE.Vector3(...this.macroSize));
+    uniform("rhoOrigin", new THREE.Vector3(...L.origin));
+    uniform("rhoVoxel", new THREE.Vector3(...L.voxel));
+    uniform("rhoSize", new THREE.Vector3(L.nx, L.ny, L.nz));
+    for (const n of ["sunOrigin", "sunSize", "colOrigin", "colSize", "eye", "forward", "right", "up", "sunDir", "sunColour"])
+      uniform(n, new THREE.Vector3());
+    uniform("sunDepth", null);
+    uniform("columnDepth", null);
+    uniform("shear", new THREE.Vector2());
+    const G = meta.ground;
+    let groundTexture = null;
+    if (G.width > 0) {
+      groundTexture = new THREE.DataTexture(groundBytes, G.width, G.height, THREE.RGBAFormat, THREE.UnsignedByteType);
+      groundTexture.colorSpace = THREE.SRGBColorSpace;
+      groundTexture.minFilter = groundTexture.magFilter = THREE.LinearFilter;
+      groundTexture.generateMipmaps = false;
+      groundTexture.flipY = false;
+      groundTexture.needsUpdate = true;
+    }
+    uniform("ground", groundTexture);
+    uniform("hasGround", G.width > 0);
+    uniform("fieldKm", new THREE.Vector2(...meta.model.field_km));
+    uniform("groundMean", new THREE.Vector3(...G.mean));
+    uniform("skyColour", new THREE.Vector3(...meta.constants.sky_colour));
+    uniform("sunIrradiance", meta.constants.sun_irradiance);
+    uniform("octaveA", meta.constants.octave_a);
+    uniform("octaveC", meta.constants.octave_c);
+    for (const n of ["tanHalfFovY", "halfWidth", "halfHeight", "extinction", "albedo", "g", "ambient", "stepVoxels",
+      "msScale", "msAlbedo", "msG", "msMu0", "msK", "msP", "msBeta", "msAlpha", "exposureScale"])
+      uniform(n, 0);
+    uniform("pixelScale", 1);
+    uniform("imageSize", new THREE.Vector2());
+    uniform("orthographic", false);
+    uniform("hasSun", false);
+    uniform("useColumn", false);
+    uniform("octaves", 1);
+    this.uniforms = u;
+    const material = new THREE.RawShaderMaterial({
+      glslVersion: THREE.GLSL3, vertexShader, fragmentShader, uniforms: u, depthTest: false, depthWrite: false,
+    });
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute("position", new THREE.Float32BufferAttribute([-1, -1, 0, 3, -1, 0, -1, 3, 0], 3));
+    const mesh = new THREE.Mesh(geometry, material);
+    mesh.frustumCulled = false;
+    this.scene = new THREE.Scene();
+    this.scene.add(mesh);
+    this.camera3 = new THREE.OrthographicCamera(-1, 1, 1, -1, 0, 1);
+    this.sunKey = this.columnKey = null;
+    this.lastFrameMs = 0;
+    this.frames = 0;
+  }
+
+  // The options: a flags object or fragment string, over render's defaults.
+  setOptions(o) {
+    this.options = o;
+    const m = this.meta.model;
+    const size = o.size || (o.view === "satellite" ? [m.width, m.height] : [this.meta.defaults.width, this.meta.defaults.height]);
+    this.size = size;
+    const ve = o.verticalExaggeration, top = Math.max(m.top_km * ve, 0.1);
+    const [W, H] = m.field_km;
+    if (o.view === "satellite") this.camera = cam.makeSatelliteCamera(W, H, size[0], size[1], top);
+    else if (o.view === "oblique")
+      this.camera = cam.makeObliqueCamera(W, H, top, o.elevation, o.azimuth, o.fov, size[0], size[1]);
+    else this.camera = cam.makeLookAtCamera(o.eye, o.target, o.fov, size[0], size[1]);
+    this.updateControls();
+  }
+
+  // The physics for the current options: per-sun lattices (recomputed only when they change).
+  prepare() {
+    const o = this.options, L = this.meta.lattice, u = this.uniforms;
+    const ve = o.verticalExaggeration;
+    const lattice = { ...L, voxel: [L.voxel[0], L.voxel[1], L.voxel[2] * ve] };
+    const c = o.extinction !== null ? o.extinction : this.meta.model.extinction / ve;
+    const sun = cam.sunDirection(o.sunAzimuth, o.sunElevation);
+    const hasSun = sun[2] > 1e-3;
+    const useColumn = hasSun && o.octaves > 1 && o.multipleScattering === "column";
+    u.rhoVoxel.value.set(...lattice.voxel);
+    const floatType = THREE.FloatType;
+    const upload = (depth) => {
+      const S = depth.lattice;
+      let data = depth.values, type = floatType;
+      if (!this.floatLinear) {
+        data = new Uint16Array(depth.values.length);
+        for (let i = 0; i < data.length; ++i) data[i] = THREE.DataUtils.toHalfFloat(depth.values[i]);
+        type = THREE.HalfFloatType;
+      }
+      return texture3d(data, S.nx, S.ny, S.nz, type, THREE.LinearFilter);
+    };
+    const sunKey = hasSun ? [sun.join(), ve, c].join("|") : "none";
+    if (hasSun && sunKey !== this.sunKey) {
+      const d = buildSunDepth(lattice, this.density, sun, c);
+      if (u.sunDepth.value) u.sunDepth.value.dispose();
+      u.sunDepth.value = upload(d);
+      u.sunOrigin.value.set(...d.lattice.origin);
+      u.sunSize.value.set(d.lattice.nx, d.lattice.ny, d.lattice.nz);
+      u.shear.value.set(d.shearX, d.shearY);
+    }
+    this.sunKey = sunKey;
+    const columnKey = [ve, c].join("|");
+    if (useColumn && columnKey !== this.columnKey) {
+      const d = buildSunDepth(lattice, this.density, [0, 0, 1], c);
+      if (u.columnDepth.value) u.columnDepth.value.dispose();
+      u.columnDepth.value = upload(d);
+      u.colOrigin.value.set(...d.lattice.origin);
+      u.colSize.value.set(d.lattice.nx, d.lattice.ny, d.lattice.nz);
+      this.columnKey = columnKey;
+    }
+    if (!u.sunDepth.value) u.sunDepth.value = texture3d(new Float32Array(8), 2, 2, 2, floatType, THREE.NearestFilter);
+    if (!u.columnDepth.value) u.columnDepth.value = u.sunDepth.value;
+    const throughAir = !o.noAtmosphere;
+    u.sunDir.value.set(...sun);
+    u.sunColour.value.set(...sunlightColour(this.meta, o.sunElevation, throughAir));
+    u.hasSun.value = hasSun;
+    u.useColumn.value = useColumn;
+    u.extinction.value = c;
+    u.albedo.value = o.albedo;
+    u.g.value = o.g;
+    u.octaves.value = o.octaves;
+    u.ambient.value = o.ambient * skylightScale(o.sunElevation, throughAir);
+    u.stepVoxels.value = this.meta.defaults.step_voxels;
+    const ms = columnScattering(o.g, o.albedo, sun[2]);
+    u.msScale.value = ms.scale; u.msAlbedo.value = ms.albedo; u.msG.value = ms.g; u.msMu0.value = ms.mu0;
+    u.msK.value = ms.k; u.msP.value = ms.p; u.msBeta.value = ms.beta; u.msAlpha.value = ms.alpha;
+    u.exposureScale.value = Math.pow(2, o.exposure);
+    const k = this.camera;
+    u.orthographic.value = k.projection === "orthographic";
+    u.eye.value.set(...k.eye); u.forward.value.set(...k.forward); u.right.value.set(...k.right); u.up.value.set(...k.up);
+    u.tanHalfFovY.value = k.tanHalfFovY; u.halfWidth.value = k.halfWidth; u.halfHeight.value = k.halfHeight;
+    u.imageSize.value.set(k.width, k.height);
+  }
+
+  // Draws one frame (scale > 1: a coarse preview) and waits for the GPU; returns milliseconds.
+  draw(scale = 1) {
+    const start = performance.now();
+    this.prepare();
+    const [w, h] = this.size;
+    this.canvas.style.width = `${w}px`;
+    this.canvas.style.height = `${h}px`;
+    this.renderer.setSize(Math.max(1, Math.round(w / scale)), Math.max(1, Math.round(h / scale)), false);
+    this.uniforms.pixelScale.value = w / Math.max(1, Math.round(w / scale));
+    this.renderer.render(this.scene, this.camera3);
+    this.gl.readPixels(0, 0, 1, 1, this.gl.RGBA, this.gl.UNSIGNED_BYTE, new Uint8Array(4));  // wait for it
+    const ms = performance.now() - start;
+    if (scale === 1) {
+      this.lastFrameMs = ms;
+      this.frames += 1;
+    }
+    $("status").textContent = `${w}x${h}${scale === 1 ? "" : " (preview)"}: ${ms.toFixed(0)} ms`;
+    return ms;
+  }
+
+  flags() { return toFlags(this.meta, this.options, this.size); }
+
+  updateControls() {
+    const o = this.options;
+    $("sunAzimuth").value = o.sunAzimuth;
+    $("sunElevation").value = o.sunElevation;
+    $("exposure").value = o.exposure;
+    $("exaggeration").value = o.verticalExaggeration;
+    for (const id of ["sunAzimuth", "sunElevation", "exposure", "exaggeration"]) $(id + "Value").textContent = $(id).value;
+    const f = this.flags();
+    $("flags").value = `nephele render ${this.meta.title || "MODEL.json"} -o view.png ${f.command}`;
+  }
+}
+
+// Orbit (drag), pan (shift-drag or right-drag), zoom (wheel) around the look-at target.
+function attachControls(viewer, redraw) {
+  const canvas = viewer.canvas;
+  let drag = null;
+  const toLookAt = () => {
+    const o = viewer.options;
+    if (o.view !== "lookat") {
+      let c = viewer.camera;
+      if (o.view === "satellite") {
+        const m = viewer.meta.model;
+        c = cam.makeObliqueCamera(m.field_km[0], m.field_km[1], Math.max(m.top_km * o.verticalExaggeration, 0.1), 89,
+          0, o.fov, viewer.size[0], viewer.size[1]);
+      }
+      o.target = c.target ? [...c.target] : cam.add(c.eye, cam.mul(c.forward, 1000));
+      o.eye = [...c.eye];
+      o.view = "lookat";
+      o.size = viewer.size;
+    }
+  };
+  canvas.addEventListener("contextmenu", (e) => e.preventDefault());
+  canvas.addEventListener("pointerdown", (e) => {
+    drag = { x: e.clientX, y: e.clientY, pan: e.shiftKey || e.button === 2 };
+    canvas.setPointerCapture(e.pointerId);
+  });
+  canvas.addEventListener("pointerup", () => {
+    drag = null;
+    redraw(1);
+  });
+  canvas.addEventListener("pointermove", (e) => {
+    if (!drag) return;
+    const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
+    drag.x = e.clientX;
+    drag.y = e.clientY;
+    toLookAt();
+    const o = viewer.options;
+    const d = cam.sub(o.eye, o.target), r = cam.length(d);
+    if (drag.pan) {
+      const c = viewer.camera, kmPerPixel = (2 * r * c.tanHalfFovY) / viewer.size[1];
+      const flat = (v) => cam.normalize([v[0], v[1], 0]);
+      const shift = cam.add(cam.mul(c.right, -dx * kmPerPixel), cam.mul(flat(Math.abs(c.up[2]) > 0.99 ? c.up : cam.cross(c.right, [0, 0, -1])), dy * kmPerPixel));
+      o.eye = cam.add(o.eye, shift);
+      o.target = cam.add(o.target, shift);
+    } else {
+      let el = Math.asin(Math.max(-1, Math.min(1, d[2] / r))) / (Math.PI / 180);
+      let az = Math.atan2(d[0], -d[1]) / (Math.PI / 180);
+      az -= dx * 0.3;
+      el = Math.max(1, Math.min(89.5, el + dy * 0.3));
+      o.eye = cam.add(o.target, cam.mul(cam.sunDirection(az, el), r));
+    }
+    viewer.setOptions(o);
+    redraw(4);
+  });
+  canvas.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    toLookAt();
+    const o = viewer.options;
+    const d = cam.sub(o.eye, o.target);
+    o.eye = cam.add(o.target, cam.mul(d, Math.exp(e.deltaY * 0.001)));
+    viewer.setOptions(o);
+    redraw(4);
+  }, { passive: false });
+}
+
+async function main() {
+  const scene = window.nepheleScene;
+  if (!scene || typeof scene !== "object" || !scene.meta)
+    throw new Error("scene.js is missing or is not a nephele viewer scene: write this folder with `nephele view MODEL.json -o DIR`");
+  const meta = scene.meta;
+  if (meta.format !== "nephele.viewer" || meta.version !== 1)
+    throw new Error(`scene.js is not a nephele viewer scene of version 1 (format '${meta.format}', version ${meta.version})`);
+  const L = meta.lattice;
+  const density = await inflate(scene.density);
+  if (density.length !== L.nx * L.ny * L.nz)
+    throw new Error(`scene.js: the density volume has ${density.length} values, not ${L.nx} x ${L.ny} x ${L.nz}`);
+  const ground = meta.ground.width > 0 ? await inflate(scene.ground) : null;
+  if (ground && ground.length !== meta.ground.width * meta.ground.height * 4)
+    throw new Error("scene.js: the ground image has the wrong size");
+  if (!document.createElement("canvas").getContext("webgl2"))
+    throw new Error("this browser has no WebGL2: the viewer needs it");
+  const viewer = new Viewer(scene, density, ground);
+  document.title = `nephele view: ${meta.title}`;
+  $("title").textContent = meta.title;
+
+  let pending = null;
+  const redraw = (scale) => {
+    if (pending) cancelAnimationFrame(pending);
+    pending = requestAnimationFrame(() => {
+      pending = null;
+      viewer.draw(scale);
+      if (scale === 1) history.replaceState(null, "", `#${viewer.flags().fragment}`);
+    });
+  };
+  const apply = (flags) => {
+    viewer.setOptions(parseFlags(meta, flags));
+    $("message").hidden = true;
+  };
+  try {
+    apply(location.hash);
+  } catch (e) {
+    showError(`${e.message}; showing the default view`);
+    viewer.setOptions(parseFlags(meta, ""));
+  }
+  attachControls(viewer, redraw);
+  const slider = (id, key) =>
+    $(id).addEventListener("input", () => {
+      viewer.options[key] = Number($(id).value);
+      viewer.setOptions(viewer.options);
+      redraw(4);
+    });
+  slider("sunAzimuth", "sunAzimuth");
+  slider("sunElevation", "sunElevation");
+  slider("exposure", "exposure");
+  slider("exaggeration", "verticalExaggeration");
+  for (const id of ["sunAzimuth", "sunElevation", "exposure", "exaggeration"]) $(id).addEventListener("change", () => redraw(1));
+  for (const b of document.querySelectorAll("[data-view]"))
+    b.addEventListener("click", () => {
+      const o = viewer.options;
+      o.view = b.dataset.view;
+      o.size = null;
+      viewer.setOptions(o);
+      redraw(1);
+    });
+  window.addEventListener("hashchange", () => {
+    if (location.hash.slice(1) === viewer.flags().fragment) return;
+    try {
+      apply(location.hash);
+      redraw(1);
+    } catch (e) {
+      showError(e.message);
+    }
+  });
+
+  // The page API (tests, scripts): setView takes render's flags by name over the defaults.
+  window.nephele.setView = (flags) =>
+    new Promise((resolve, reject) => {
+      try {
+        apply(flags);
+      } catch (e) {
+        showError(e.message);
+        reject(e);
+        return;
+      }
+      requestAnimationFrame(() => {
+        try {
+          const ms = viewer.draw(1);
+          requestAnimationFrame(() => resolve({ ms, flags: viewer.flags(), size: viewer.size }));
+        } catch (e) {
+          reject(e);
+        }
+      });
+    });
+  window.nephele.flags = () => viewer.flags();
+  // Mean milliseconds of n full frames of the current view (the sun's lattices already built).
+  window.nephele.timeFrames = (n) => {
+    viewer.draw(1);
+    const start = performance.now();
+    for (let i = 0; i < n; ++i) viewer.draw(1);
+    return (performance.now() - start) / n;
+  };
+  window.nephele.info = () => ({
+    lattice: [L.nx, L.ny, L.nz], floatLinear: viewer.floatLinear, lastFrameMs: viewer.lastFrameMs,
+    renderer: viewer.gl.getParameter(viewer.gl.RENDERER),
+  });
+  viewer.draw(1);
+  window.nephele.loadMs = performance.now();
+}
+
+window.nephele = {};
+window.nephele.ready = main().then(
+  () => true,
+  (e) => {
+    showError(`nephele view: ${e.message}`);
+    console.warn(e);
+    return false;
+  });

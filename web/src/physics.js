@@ -1,0 +1,102 @@
+// physics.js: the per-sun quantities of src/nephele/render (the optical depth toward the sun on a
+// lattice sheared along it, core/volume.cpp buildSunDepth; the column scattering's constants,
+// shading.cpp ColumnScattering; the macro grid of block maxima), computed here when the sun moves.
+
+// Bilinear value of lattice `values` (nx, ny, nz, origin, voxel) at (x, y) on node level k; 0 outside
+// (Lattice::sampleLevel).
+function sampleLevel(L, values, x, y, k) {
+  const fx = (x - L.origin[0]) / L.voxel[0], fy = (y - L.origin[1]) / L.voxel[1];
+  if (!(fx >= 0 && fy >= 0) || k < 0 || k >= L.nz) return 0;
+  const i = Math.floor(fx), j = Math.floor(fy);
+  if (i >= L.nx - 1 || j >= L.ny - 1) return 0;
+  const tx = fx - i, ty = fy - j;
+  const b = (k * L.ny + j) * L.nx + i;
+  const c0 = values[b] + tx * (values[b + 1] - values[b]);
+  const c1 = values[b + L.nx] + tx * (values[b + L.nx + 1] - values[b + L.nx]);
+  return c0 + ty * (c1 - c0);
+}
+
+// Optical depth extinction * integral of density toward the sun from each node of a lattice
+// sheared along the sun (buildSunDepth): node (i, j, k) lies on the sun ray through ground point
+// (u0 + i h, v0 + j h) at height k hz; each ray summed from the top down by the trapezoid rule.
+export function buildSunDepth(L, density, sun, extinction) {
+  const shearX = sun[0] / sun[2], shearY = sun[1] / sun[2];
+  const top = L.voxel[2] * (L.nz - 1);
+  const shiftX = -top * shearX, shiftY = -top * shearY;
+  const S = {
+    voxel: [...L.voxel], nz: L.nz,
+    origin: [L.origin[0] + Math.min(0, shiftX), L.origin[1] + Math.min(0, shiftY), 0],
+    nx: L.nx + Math.ceil(Math.abs(shiftX) / L.voxel[0]) + 1,
+    ny: L.ny + Math.ceil(Math.abs(shiftY) / L.voxel[1]) + 1,
+  };
+  const values = new Float32Array(S.nx * S.ny * S.nz);
+  const hz = L.voxel[2], step = hz / sun[2], scale = 0.5 * extinction * step;
+  const plane = S.nx * S.ny;
+  for (let j = 0; j < S.ny; ++j) {
+    const v = S.origin[1] + j * S.voxel[1];
+    for (let i = 0; i < S.nx; ++i) {
+      const u = S.origin[0] + i * S.voxel[0];
+      let tau = 0, above = 0;
+      for (let k = S.nz - 1; k >= 0; --k) {
+        const z = k * hz;
+        const rho = sampleLevel(L, density, u + z * shearX, v + z * shearY, k);
+        if (k < S.nz - 1) tau += scale * (rho + above);
+        above = rho;
+        values[k * plane + j * S.nx + i] = tau;
+      }
+    }
+  }
+  return { lattice: S, values, shearX, shearY };
+}
+
+// Maxima of blocks of 4 x 4 x 4 cells, nodes shared with neighbours included (buildMacroGrid).
+export function buildMacroGrid(L, bytes, B) {
+  const bx = Math.ceil((L.nx - 1) / B), by = Math.ceil((L.ny - 1) / B), bz = Math.ceil((L.nz - 1) / B);
+  const out = new Uint8Array(bx * by * bz);
+  for (let bk = 0; bk < bz; ++bk)
+    for (let bj = 0; bj < by; ++bj)
+      for (let bi = 0; bi < bx; ++bi) {
+        let m = 0;
+        const k1 = Math.min(L.nz - 1, bk * B + B), j1 = Math.min(L.ny - 1, bj * B + B);
+        const i1 = Math.min(L.nx - 1, bi * B + B);
+        for (let k = bk * B; k <= k1 && m === 0; ++k)
+          for (let j = bj * B; j <= j1; ++j) {
+            const row = (k * L.ny + j) * L.nx;
+            for (let i = bi * B; i <= i1; ++i) if (bytes[row + i] > m) m = bytes[row + i];
+          }
+        out[(bk * by + bj) * bx + bi] = m;
+      }
+  return { bx, by, bz, values: out };
+}
+
+// The constants of ColumnScattering (shading.cpp) for asymmetry g, albedo and the sun's mu0.
+export function columnScattering(hgG, singleAlbedo, sunMu0) {
+  const f32 = Math.fround;
+  const f = f32(hgG * hgG);
+  const scale = f32(1 - singleAlbedo * f);
+  const albedo = scale > 0 ? f32((f32(1 - f) * singleAlbedo) / scale) : 0;
+  const g = f32(hgG / (1 + hgG));
+  const mu0 = Math.min(1, Math.max(1e-3, sunMu0));
+  const w = albedo, gg = g, m = mu0;
+  let k = Math.sqrt(3 * (1 - w) * (1 - w * gg));
+  if (Math.abs(k * m - 1) < 1e-4) k *= 1 + 2e-4;
+  const p = k / (1 - w * gg);
+  const beta = (0.75 * w * m * (1 + 3 * (1 - w) * gg * m * m)) / (1 - k * k * m * m);
+  const alpha = -m * (1 - w * gg) * beta - 0.75 * w * gg * m * m;
+  return { scale, albedo, g, mu0, k, p, beta, alpha };
+}
+
+// The sunlight's colour at the sun's elevation (shading.cpp sunlightColour), from the table the
+// library wrote; white without the atmosphere.
+export function sunlightColour(meta, elevationDeg, throughAir) {
+  if (!throughAir) return [1, 1, 1];
+  const t = meta.sunlight, n = t.rgb.length / 3;
+  const x = Math.min(n - 1, Math.max(0, (elevationDeg - t.from_deg) / t.step_deg));
+  const i = Math.min(n - 2, Math.floor(x)), f = x - i;
+  return [0, 1, 2].map((c) => t.rgb[3 * i + c] * (1 - f) + t.rgb[3 * (i + 1) + c] * f);
+}
+
+// The sky light's share at the sun's elevation (shading.cpp skylightScale).
+export function skylightScale(elevationDeg, throughAir) {
+  return throughAir ? Math.min(1, Math.max(0, (elevationDeg + 6) / 26)) : 1;
+}

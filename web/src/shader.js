@@ -1,0 +1,239 @@
+// shader.js: the ray march of src/nephele/render/render.cpp (shade) in GLSL ES 3.0, one ray a
+// pixel: extinction, single scattering with the optical depth toward the sun, the column
+// scattering (delta-Eddington) or the octaves, sky light, the ground lit through the clouds'
+// shadows, then the tone mapping of tonemap.cpp (exposure, ACES, sRGB).
+export const vertexShader = `
+in vec3 position;
+void main() { gl_Position = vec4(position.xy, 0.0, 1.0); }
+`;
+
+export const fragmentShader = `
+precision highp float;
+precision highp int;
+precision highp sampler3D;
+precision highp sampler2D;
+
+uniform sampler3D density;   // 8 bits: times maxDensity
+uniform vec3 rhoOrigin, rhoVoxel, rhoSize;
+uniform float maxDensity;
+uniform sampler3D macroGrid; // block maxima, nearest
+uniform vec3 macroSize;
+uniform sampler3D sunDepth;  // optical depth toward the sun, sheared lattice
+uniform vec3 sunOrigin, sunSize;
+uniform vec2 shear;
+uniform sampler3D columnDepth;  // vertical optical depth to the top
+uniform vec3 colOrigin, colSize;
+uniform sampler2D ground;    // sRGB reflectance
+uniform bool hasGround;
+uniform vec2 fieldKm;
+uniform vec3 groundMean;
+
+uniform bool orthographic;
+uniform vec3 eye, forward, right, up;
+uniform float tanHalfFovY, halfWidth, halfHeight;
+uniform vec2 imageSize;      // the camera's pixels
+uniform float pixelScale;    // image pixels per drawing-buffer pixel (a coarse preview while dragging)
+
+uniform vec3 sunDir, sunColour, skyColour;
+uniform bool hasSun, useColumn;
+uniform float extinction, albedo, g, ambient, stepVoxels, sunIrradiance;
+uniform int octaves;
+uniform float octaveA, octaveC;
+uniform float msScale, msAlbedo, msG, msMu0, msK, msP, msBeta, msAlpha;
+uniform float exposureScale;
+
+out vec4 fragColour;
+
+const float PI = 3.14159265358979;
+
+float phaseHG(float cosTheta, float gg) {
+  float denom = 1.0 + gg * gg - 2.0 * gg * cosTheta;
+  return (1.0 - gg * gg) / (4.0 * PI * denom * sqrt(denom));
+}
+
+// Trilinear value on the nodes of a lattice (Lattice::sample): 0 outside.
+float sampleLattice(sampler3D tex, vec3 origin, vec3 voxel, vec3 size, vec3 p) {
+  vec3 f = (p - origin) / voxel;
+  if (!(f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0)) return 0.0;
+  if (f.x >= size.x - 1.0 || f.y >= size.y - 1.0 || f.z >= size.z - 1.0) return 0.0;
+  return texture(tex, (f + 0.5) / size).r;
+}
+// Bilinear value on node level 0 (Lattice::sampleLevel(x, y, 0)).
+float sampleGround(sampler3D tex, vec3 origin, vec3 voxel, vec3 size, vec2 p) {
+  vec2 f = (p - origin.xy) / voxel.xy;
+  if (!(f.x >= 0.0 && f.y >= 0.0)) return 0.0;
+  if (f.x >= size.x - 1.0 || f.y >= size.y - 1.0) return 0.0;
+  return texture(tex, vec3((f + 0.5) / size.xy, 0.5 / size.z)).r;
+}
+float rhoAt(vec3 p) { return maxDensity * sampleLattice(density, rhoOrigin, rhoVoxel, rhoSize, p); }
+float tauAt(vec3 p) { return sampleLattice(sunDepth, sunOrigin, rhoVoxel, sunSize, vec3(p.xy - p.z * shear, p.z)); }
+float tauGround(vec2 p) { return sampleGround(sunDepth, sunOrigin, rhoVoxel, sunSize, p); }
+float columnAt(vec3 p) { return sampleLattice(columnDepth, colOrigin, rhoVoxel, colSize, p); }
+float columnGround(vec2 p) { return sampleGround(columnDepth, colOrigin, rhoVoxel, colSize, p); }
+
+// ColumnScattering::moments: the Eddington moments (I0, I1) at scaled depth t of a column tc thick.
+vec2 moments(float t, float tc) {
+  if (msAlbedo > 0.9999) {
+    float T = max(0.0, tc), x = clamp(t, 0.0, T), m = msMu0;
+    float e = exp(-x / m), eBottom = exp(-T / m);
+    float b = 0.75 * msAlbedo * m;
+    float A = -b * (m + 2.0 / 3.0 + (2.0 / 3.0 - m) * eBottom) / ((1.0 - msG) * T + 4.0 / 3.0);
+    float B = b * (m + 2.0 / 3.0) + 2.0 / 3.0 * A;
+    return vec2(-b * m * e + (1.0 - msG) * A * x + B, b * e + A);
+  }
+  float m = msMu0, T = max(0.0, tc), x = clamp(t, 0.0, tc);
+  float e = exp(-x / m), eBottom = exp(-T / m);
+  float E = exp(-msK * T), lo = 1.0 - 2.0 * msP / 3.0, hi = 1.0 + 2.0 * msP / 3.0;
+  float r1 = 2.0 / 3.0 * msBeta - msAlpha, r2 = -(msAlpha + 2.0 / 3.0 * msBeta) * eBottom;
+  float det = E * lo * E * lo - hi * hi;
+  float D = (r1 * E * lo - r2 * hi) / det, C = (E * lo * r2 - hi * r1) / det;
+  float upw = exp(-msK * (T - x)), down = exp(-msK * x);
+  return vec2(D * upw + C * down + msAlpha * e, msP * (D * upw - C * down) + msBeta * e);
+}
+float diffuseSource(float t, float tc, float mu) {
+  vec2 I = moments(t, tc);
+  return max(0.0, msAlbedo * (I.x + msG * mu * I.y));
+}
+
+vec3 groundAt(vec2 p) {
+  if (!hasGround || p.x < 0.0 || p.y < 0.0 || p.x >= fieldKm.x || p.y >= fieldKm.y) return groundMean;
+  return texture(ground, p / fieldKm).rgb;
+}
+
+bool clipToBox(vec3 o, vec3 d, vec3 lo, vec3 hi, out float t0, out float t1) {
+  t0 = 0.0;
+  t1 = 1e30;
+  for (int a = 0; a < 3; ++a) {
+    if (abs(d[a]) < 1e-12) {
+      if (o[a] < lo[a] || o[a] > hi[a]) return false;
+      continue;
+    }
+    float ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
+    if (ta > tb) { float s = ta; ta = tb; tb = s; }
+    t0 = max(t0, ta);
+    t1 = min(t1, tb);
+  }
+  return t0 < t1;
+}
+
+vec3 shade(vec3 origin, vec3 dir) {
+  vec3 L = vec3(0.0);
+  float T = 1.0, Ts = 1.0;
+  float tGround = dir.z < 0.0 && origin.z >= 0.0 ? -origin.z / dir.z : 1e30;
+  bool hitsGround = tGround < 1e29;
+  float t0, t1;
+  vec3 upper = rhoOrigin + rhoVoxel * (rhoSize - 1.0);
+  if (clipToBox(origin, dir, rhoOrigin, upper, t0, t1)) {
+    t1 = min(t1, tGround);
+    float cosTheta = dot(sunDir, dir);
+    int nOct = useColumn ? 1 : octaves;
+    float pSmooth = useColumn ? phaseHG(cosTheta, msG) : 0.0, mu = -dir.z;
+    float skyIn = ambient * sunIrradiance / PI;
+    float dt = stepVoxels / max(max(abs(dir.x) / rhoVoxel.x, abs(dir.y) / rhoVoxel.y), abs(dir.z) / rhoVoxel.z);
+    vec3 cell = rhoVoxel * 4.0;
+    float w0 = phaseHG(cosTheta, g);
+    float t = t0;
+    for (int iter = 0; iter < 100000; ++iter) {
+      if (!(t < t1 && (T > 1e-4 || Ts > 1e-4))) break;
+      vec3 p = origin + dir * t;
+      vec3 fb = (p - rhoOrigin) / cell;
+      const float kSlack = 1e-3;
+      if (!(fb.x > -kSlack && fb.y > -kSlack && fb.z > -kSlack) || fb.x > macroSize.x + kSlack ||
+          fb.y > macroSize.y + kSlack || fb.z > macroSize.z + kSlack) break;
+      vec3 b = clamp(floor(max(fb, 0.0)), vec3(0.0), macroSize - 1.0);
+      if (texelFetch(macroGrid, ivec3(b), 0).r <= 0.0) {
+        float exitT = 1e30;
+        vec3 lo = rhoOrigin + cell * b;
+        for (int ax = 0; ax < 3; ++ax) {
+          float d = dir[ax];
+          if (d > 1e-12) exitT = min(exitT, (lo[ax] + cell[ax] - p[ax]) / d);
+          else if (d < -1e-12) exitT = min(exitT, (lo[ax] - p[ax]) / d);
+        }
+        t += max(exitT, 0.0) + 1e-3 * dt;
+        continue;
+      }
+      float h = min(dt, t1 - t);
+      vec3 mid = origin + dir * (t + 0.5 * h);
+      t += h;
+      float rho = rhoAt(mid);
+      if (rho <= 0.0) continue;
+      float sigma = extinction * rho;
+      float dT = exp(-sigma * h);
+      float scattered = T * (1.0 - dT) * albedo;
+      if (useColumn) {
+        float tauSun = tauAt(mid), sunT = exp(-tauSun);
+        float k = msScale;
+        float dTs = exp(-k * sigma * h);
+        float Jss = sunIrradiance * w0 * sunT * albedo;
+        float Jpeak = sunIrradiance * msAlbedo * pSmooth * (exp(-k * tauSun) - sunT);
+        float Jdiffuse = diffuseSource(k * columnAt(mid), k * columnGround(mid.xy), mu) * (sunIrradiance / PI);
+        L += sunColour * (Ts * ((1.0 - dT) * Jss + (1.0 - dTs) * (Jpeak + Jdiffuse))) + skyColour * (skyIn * scattered);
+        T *= dT;
+        Ts *= dTs;
+        continue;
+      }
+      float J = 0.0;
+      if (hasSun) {
+        float trans = exp(-tauAt(mid)), a = 1.0, gi = g;
+        for (int i = 0; i < 16; ++i) {
+          if (i >= nOct) break;
+          J += a * phaseHG(cosTheta, gi) * trans;
+          trans = sqrt(trans);
+          a *= octaveA;
+          gi *= octaveC;
+        }
+        J *= sunIrradiance;
+      }
+      L += sunColour * (J * scattered) + skyColour * (skyIn * scattered);
+      T *= dT;
+      Ts = T;
+    }
+  }
+  if (hitsGround) {
+    vec3 p = origin + dir * tGround;
+    vec3 refl = groundAt(p.xy);
+    float direct = 0.0, seen = T;
+    if (hasSun && sunDir.z > 0.0) {
+      float tg = tauGround(p.xy);
+      if (useColumn) {
+        float k = msScale, tc = k * columnGround(p.xy);
+        vec2 I = moments(tc, tc);
+        direct = sunIrradiance * (sunDir.z * exp(-k * tg) + max(0.0, I.x - 2.0 / 3.0 * I.y));
+        seen = Ts;
+      } else {
+        direct = sunIrradiance * sunDir.z * exp(-tg);
+      }
+    }
+    vec3 E = sunColour * direct + skyColour * (ambient * sunIrradiance);
+    L += refl * E * (seen / PI);
+  } else {
+    float upv = max(0.0, dir.z);
+    L += skyColour * (T * ambient * (1.5 - upv));
+  }
+  return L;
+}
+
+float linearToSrgb(float v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055; }
+
+void main() {
+  vec2 px = vec2(gl_FragCoord.x, imageSize.y / pixelScale - gl_FragCoord.y) * pixelScale;
+  float u = 2.0 * px.x / imageSize.x - 1.0, v = 1.0 - 2.0 * px.y / imageSize.y;
+  vec3 origin, dir;
+  if (orthographic) {
+    origin = eye + right * (u * halfWidth) + up * (v * halfHeight);
+    dir = forward;
+  } else {
+    float aspect = imageSize.x / imageSize.y;
+    origin = eye;
+    dir = normalize(forward + right * (u * tanHalfFovY * aspect) + up * (v * tanHalfFovY));
+  }
+  vec3 Lr = shade(origin, dir);
+  vec3 outc;
+  for (int c = 0; c < 3; ++c) {
+    float x = max(0.0, Lr[c] * exposureScale);
+    float mapped = clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
+    outc[c] = linearToSrgb(mapped);
+  }
+  fragColour = vec4(outc, 1.0);
+}
+`;
