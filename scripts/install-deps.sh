@@ -25,7 +25,11 @@ packages=(
   libbenchmark-dev                  # benchmarks
   pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
   python3-xarray python3-netcdf4    # its DataArray tests and docs/python.md's example (NetCDF through xarray)
+  chromium                          # the browser viewer's tests (tests/viewer: headless, SwiftShader's WebGL2)
 )
+# The viewer's page is built with node and npm (web/: npm ci, esbuild): Debian's, unless a node is
+# already on the PATH (a newer one installed by other means is used as it is).
+command -v node >/dev/null 2>&1 || packages+=(nodejs npm)
 
 missing=()
 for p in "${packages[@]}"; do

@@ -27,6 +27,7 @@ add_executable(nephele_tests
   nephele/render/globe_test.cpp
   nephele/render/render_test.cpp
   nephele/render/light_reference_test.cpp
+  nephele/render/viewer_export_test.cpp
   nephele/animate/animate_test.cpp
   nephele/animate/flow_test.cpp
 )

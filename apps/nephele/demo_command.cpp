@@ -11,6 +11,7 @@
 #include "nephele/render/ground.h"
 #include "nephele/render/render.h"
 #include "nephele/render/tonemap.h"
+#include "nephele/render/viewer_export.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 
@@ -66,6 +67,7 @@ struct DemoResults {
     const FitResult& earth;
     std::span<const GlobeShot> shots;
     std::span<const double> globeSeconds;
+    std::string viewerNote;  // empty: viewer/ was written
 };
 
 // index.html: the whole pipeline at a glance.
@@ -102,6 +104,12 @@ std::string demoPage(const DemoResults& d) {
             "Five frames 10:15Z-14:15Z, an hour apart, animated along the optical flow (Sect. 4): {} metaballs "
             "moved, {} faded out, {} appeared; {:.2f} s per frame.</figcaption></figure>\n",
             d.moved, d.faded, d.appeared, d.animation.secondsPerFrame);
+    if (d.viewerNote.empty())
+        html +=
+            "<p><a href=\"viewer/index.html#view=oblique&amp;sun-azimuth=110&amp;sun-elevation=20&amp;exposure=1&amp;"
+            "vertical-exaggeration=3\">Turn the clouds by hand</a> in the browser viewer (nephele view: drag to "
+            "orbit, move the sun; opened from disk, no server).</p>\n";
+    else html += fmt::format("<p>No browser viewer: {}.</p>\n", d.viewerNote);
     html += "<h2>The Earth from space (after Fig. 8)</h2>\n";
     html += figure("earth_synth.png",
                    fmt::format("A global cloud map (xplanetclouds, 2048x1024) fitted on the sphere: {} metaballs, "
@@ -178,6 +186,21 @@ int runDemo(const DemoArgs& a) {
     RenderResult satelliteRender = renderModel(result.model, ground, satellite);
     writeRender((out / "irma_satellite.png").string(), satelliteRender.radiance, satellite.exposureEv);
 
+    // The browser viewer of the same model over its background (nephele view), when the page was
+    // built (node and npm at build time).
+    std::string viewerNote;
+    {
+        ViewerExportOptions vo;
+        vo.title = "irma_model.json";
+        const char* page = std::getenv("NEPHELE_VIEWER_PAGE");
+        vo.pageDir = page && *page ? page : NEPHELE_VIEWER_PAGE_DIR;
+        if (fs::is_regular_file(fs::path(vo.pageDir) / "viewer.js"))
+            exportViewer(result.model, ground, (out / "viewer").string(), vo);
+        else
+            viewerNote =
+                fmt::format("the page was not built ({} has no viewer.js: node and npm at build time)", vo.pageDir);
+    }
+
     // 4. Animate the five bundled frames, an hour apart (Sect. 4), with optical flow.
     std::vector<std::string> frames;
     for (const char* t : {"1015", "1115", "1215", "1315", "1415"})
@@ -242,8 +265,9 @@ int runDemo(const DemoArgs& a) {
     int moved = 0, faded = 0, appeared = 0;
     for (const IntervalReport& r : anim.intervals)
         moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
-    const std::string html = demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds,
-                                       !ao.video.empty(), anim, moved, faded, appeared, earth, shots, globeSeconds});
+    const std::string html =
+        demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds, !ao.video.empty(), anim,
+                  moved, faded, appeared, earth, shots, globeSeconds, viewerNote});
     writeFileAtomic((out / "index.html").string(), html);
 
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
@@ -266,12 +290,16 @@ int runDemo(const DemoArgs& a) {
         "in {:.2f}, {:.2f}, {:.2f} s\n",
         earth.model.metaballs.size(), earth.error.psnrDb, earth.seconds, globeSeconds[0], globeSeconds[1],
         globeSeconds[2]);
+    if (viewerNote.empty())
+        fmt::print("  viewer: {} (nephele view of irma_model.json)\n", (out / "viewer" / "index.html").string());
+    else fmt::print("  viewer: none, {}\n", viewerNote);
     fmt::print("  open {} for the whole pipeline at a glance\n", (out / "index.html").string());
     fmt::print(
         "  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
         "    irma_oblique.png, irma_satellite.png, irma_animation.mp4, animation/frame_*.png,\n"
         "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png,\n"
-        "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png\n",
+        "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png,\n"
+        "    viewer/ (index.html, viewer.js, scene.js)\n",
         out.string());
     return 0;
 }

@@ -36,11 +36,12 @@ int runView(const ViewArgs& a) {
     const std::string groundPath = a.ground.empty()     ? backgroundImagePath(model, a.model)
                                    : a.ground == "none" ? std::string()
                                                         : a.ground;
-    refuseOverwrite({{a.model, "model"}, {groundPath, a.ground.empty() ? "model's background image" : "ground (--ground)"}},
-                    {{(out / "index.html").string(), "page"},
-                     {(out / "viewer.js").string(), "script"},
-                     {(out / "scene.js").string(), "scene"}});
-    RgbImage ground = a.ground == "none"  ? RgbImage{}
+    refuseOverwrite(
+        {{a.model, "model"}, {groundPath, a.ground.empty() ? "model's background image" : "ground (--ground)"}},
+        {{(out / "index.html").string(), "page"},
+         {(out / "viewer.js").string(), "script"},
+         {(out / "scene.js").string(), "scene"}});
+    RgbImage ground = a.ground == "none" ? RgbImage{}
                       : a.ground.empty() ? groundFromBackground(loadBackground(model, a.model))
                                          : loadGround(a.ground);
     ViewerExportOptions o;
@@ -53,13 +54,17 @@ int runView(const ViewArgs& a) {
     try {
         s = exportViewer(model, ground, a.output, o);
     } catch (const Error& e) {
-        if (std::string(e.what()).find(a.model) != std::string::npos) throw;
-        throw fileError(a.model, e.what());
+        // The model's problems (a whole-Earth map, no metaballs, the memory budget) name it; a
+        // missing page or an unwritable folder already names its path.
+        const std::string what = e.what();
+        if (what.starts_with(o.pageDir) || what.starts_with(a.output)) throw;
+        throw fileError(a.model, what);
     }
-    spdlog::info("wrote {}: index.html, viewer.js, scene.js ({:.1f} MB; density {} x {} x {} nodes of {:.3g} x {:.3g} x "
-                 "{:.3g} km, 8 bits); open {} in a browser",
-                 a.output, double(s.bytes) / 1e6, s.nx, s.ny, s.nz, s.voxelKm.x, s.voxelKm.y, s.voxelKm.z,
-                 (out / "index.html").string());
+    spdlog::info(
+        "wrote {}: index.html, viewer.js, scene.js ({:.1f} MB; density {} x {} x {} nodes of {:.3g} x {:.3g} x "
+        "{:.3g} km, 8 bits); open {} in a browser",
+        a.output, double(s.bytes) / 1e6, s.nx, s.ny, s.nz, s.voxelKm.x, s.voxelKm.y, s.voxelKm.z,
+        (out / "index.html").string());
     return 0;
 }
 
@@ -70,8 +75,7 @@ Command makeViewCommand(CLI::App& root) {
     CLI::App* app = root.add_subcommand(
         "view", "Write a browser viewer (a folder opened from disk, no server): orbit the clouds, move the sun");
     app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
-    app->add_option("-o,--output", args->output, "Folder to write index.html, viewer.js and scene.js into")
-        ->required();
+    app->add_option("-o,--output", args->output, "Folder to write index.html, viewer.js and scene.js into")->required();
     app->add_option("--ground", args->ground,
                     "Ground image (sRGB reflectance) over the model's extent (default: its background); none: black");
     app->add_option("--voxel-size", args->voxelKm,

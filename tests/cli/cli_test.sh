@@ -231,7 +231,7 @@ for m in refined mp; do
 done
 
 # Help for every command.
-for c in fit render animate export background mask demo; do
+for c in fit render animate export background mask demo view; do
   "$nephele" help "$c" | grep -q "$c" && passed=$((passed + 1)) || { echo "FAIL: help $c"; failed=$((failed + 1)); }
   "$nephele" "$c" --help >/dev/null && passed=$((passed + 1)) || { echo "FAIL: $c --help"; failed=$((failed + 1)); }
 done

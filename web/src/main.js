@@ -21,9 +21,14 @@ function showError(text) {
 }
 
 async function inflate(base64) {
-  const binary = atob(base64);
-  const bytes = new Uint8Array(binary.length);
-  for (let i = 0; i < binary.length; ++i) bytes[i] = binary.charCodeAt(i);
+  let bytes;
+  if (Uint8Array.fromBase64) {
+    bytes = Uint8Array.fromBase64(base64);
+  } else {
+    const binary = atob(base64);
+    bytes = new Uint8Array(binary.length);
+    for (let i = 0; i < binary.length; ++i) bytes[i] = binary.charCodeAt(i);
+  }
   const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("deflate"));
   return new Uint8Array(await new Response(stream).arrayBuffer());
 }
@@ -41,18 +46,15 @@ function texture3d(data, nx, ny, nz, type, filter) {
 }
 
 class Viewer {
-  constructor(scene, density, groundBytes) {
+  constructor(renderer, scene, density, groundBytes) {
     this.meta = scene.meta;
     const meta = this.meta, L = meta.lattice;
     this.canvas = $("view");
-    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: false, preserveDrawingBuffer: true });
+    this.renderer = renderer;
     this.renderer.setPixelRatio(1);
     this.gl = this.renderer.getContext();
     this.floatLinear = this.renderer.extensions.has("OES_texture_float_linear");
-    this.bytes = density;
-    const toDensity = L.max_density / 255;
-    this.density = new Float32Array(density.length);
-    for (let i = 0; i < density.length; ++i) this.density[i] = density[i] * toDensity;
+    this.density = density;  // bytes: times max_density / 255
     const macro = buildMacroGrid(L, density, meta.constants.macro_block);
     this.macroSize = [macro.bx, macro.by, macro.bz];
     const u = {};
@@ -150,7 +152,7 @@ class Viewer {
     };
     const sunKey = hasSun ? [sun.join(), ve, c].join("|") : "none";
     if (hasSun && sunKey !== this.sunKey) {
-      const d = buildSunDepth(lattice, this.density, sun, c);
+      const d = buildSunDepth(lattice, this.density, L.max_density / 255, sun, c);
       if (u.sunDepth.value) u.sunDepth.value.dispose();
       u.sunDepth.value = upload(d);
       u.sunOrigin.value.set(...d.lattice.origin);
@@ -160,7 +162,7 @@ class Viewer {
     this.sunKey = sunKey;
     const columnKey = [ve, c].join("|");
     if (useColumn && columnKey !== this.columnKey) {
-      const d = buildSunDepth(lattice, this.density, [0, 0, 1], c);
+      const d = buildSunDepth(lattice, this.density, L.max_density / 255, [0, 0, 1], c);
       if (u.columnDepth.value) u.columnDepth.value.dispose();
       u.columnDepth.value = upload(d);
       u.colOrigin.value.set(...d.lattice.origin);
@@ -209,6 +211,16 @@ class Viewer {
     }
     $("status").textContent = `${w}x${h}${scale === 1 ? "" : " (preview)"}: ${ms.toFixed(0)} ms`;
     return ms;
+  }
+
+  drawStandIn() {
+    const u = this.uniforms;
+    const standIn = texture3d(new Float32Array(8), 2, 2, 2, THREE.FloatType, THREE.LinearFilter);
+    u.sunDepth.value = u.columnDepth.value = standIn;
+    this.renderer.setSize(1, 1, false);
+    this.renderer.render(this.scene, this.camera3);
+    u.sunDepth.value = u.columnDepth.value = null;
+    standIn.dispose();
   }
 
   flags() { return toFlags(this.meta, this.options, this.size); }
@@ -296,15 +308,24 @@ async function main() {
   if (meta.format !== "nephele.viewer" || meta.version !== 1)
     throw new Error(`scene.js is not a nephele viewer scene of version 1 (format '${meta.format}', version ${meta.version})`);
   const L = meta.lattice;
+  const timings = (window.nephele.timings = { scriptsMs: performance.now() });
+  // The WebGL context first: the GPU process starts while the volume is decoded.
+  let renderer;
+  try {
+    renderer = new THREE.WebGLRenderer({ canvas: $("view"), antialias: false, preserveDrawingBuffer: true });
+  } catch (e) {
+    throw new Error(`no WebGL2 here (${e.message}): the viewer needs it`);
+  }
   const density = await inflate(scene.density);
+  timings.inflatedMs = performance.now();
   if (density.length !== L.nx * L.ny * L.nz)
     throw new Error(`scene.js: the density volume has ${density.length} values, not ${L.nx} x ${L.ny} x ${L.nz}`);
   const ground = meta.ground.width > 0 ? await inflate(scene.ground) : null;
   if (ground && ground.length !== meta.ground.width * meta.ground.height * 4)
     throw new Error("scene.js: the ground image has the wrong size");
-  if (!document.createElement("canvas").getContext("webgl2"))
-    throw new Error("this browser has no WebGL2: the viewer needs it");
-  const viewer = new Viewer(scene, density, ground);
+  timings.decodedMs = performance.now();
+  const viewer = new Viewer(renderer, scene, density, ground);
+  timings.setupMs = performance.now();
   document.title = `nephele view: ${meta.title}`;
   $("title").textContent = meta.title;
 
@@ -386,10 +407,24 @@ async function main() {
   };
   window.nephele.info = () => ({
     lattice: [L.nx, L.ny, L.nz], floatLinear: viewer.floatLinear, lastFrameMs: viewer.lastFrameMs,
-    renderer: viewer.gl.getParameter(viewer.gl.RENDERER),
+    renderer: (() => {
+      const ext = viewer.gl.getExtension("WEBGL_debug_renderer_info");
+      return viewer.gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : viewer.gl.RENDERER);
+    })(),
   });
-  viewer.draw(1);
-  window.nephele.loadMs = performance.now();
+  // The GPU process compiles the shader and takes the textures while the sun's lattices are
+  // computed here: one 1 x 1 draw with stand-ins, not waited for.
+  viewer.drawStandIn();
+  viewer.prepare();
+  timings.sunMs = performance.now();
+  viewer.draw(8);  // a quick picture first (ready), then the full frame (window.nephele.full)
+  timings.previewMs = performance.now();
+  window.nephele.full = new Promise((resolve) =>
+    requestAnimationFrame(() => {
+      viewer.draw(1);
+      timings.frameMs = performance.now();
+      resolve(true);
+    }));
 }
 
 window.nephele = {};

@@ -19,7 +19,9 @@ function sampleLevel(L, values, x, y, k) {
 // Optical depth extinction * integral of density toward the sun from each node of a lattice
 // sheared along the sun (buildSunDepth): node (i, j, k) lies on the sun ray through ground point
 // (u0 + i h, v0 + j h) at height k hz; each ray summed from the top down by the trapezoid rule.
-export function buildSunDepth(L, density, sun, extinction) {
+// density: the lattice's values times toDensity (its bytes).
+export function buildSunDepth(L, density, toDensity, sun, extinction) {
+  if (sun[0] === 0 && sun[1] === 0) return buildColumnDepth(L, density, toDensity * extinction, sun);
   const shearX = sun[0] / sun[2], shearY = sun[1] / sun[2];
   const top = L.voxel[2] * (L.nz - 1);
   const shiftX = -top * shearX, shiftY = -top * shearY;
@@ -30,7 +32,7 @@ export function buildSunDepth(L, density, sun, extinction) {
     ny: L.ny + Math.ceil(Math.abs(shiftY) / L.voxel[1]) + 1,
   };
   const values = new Float32Array(S.nx * S.ny * S.nz);
-  const hz = L.voxel[2], step = hz / sun[2], scale = 0.5 * extinction * step;
+  const hz = L.voxel[2], step = hz / sun[2], scale = 0.5 * extinction * toDensity * step;
   const plane = S.nx * S.ny;
   for (let j = 0; j < S.ny; ++j) {
     const v = S.origin[1] + j * S.voxel[1];
@@ -47,6 +49,26 @@ export function buildSunDepth(L, density, sun, extinction) {
     }
   }
   return { lattice: S, values, shearX, shearY };
+}
+
+// buildSunDepth for a sun overhead (the column scattering's vertical optical depth): each ray runs
+// through nodes, so sampleLevel reads them directly (0 on the last row and column, as it does).
+function buildColumnDepth(L, density, extinction, sun) {
+  const S = { voxel: [...L.voxel], nz: L.nz, origin: [...L.origin], nx: L.nx + 1, ny: L.ny + 1 };
+  const values = new Float32Array(S.nx * S.ny * S.nz);
+  const scale = 0.5 * extinction * (L.voxel[2] / sun[2]);
+  const plane = S.nx * S.ny, lplane = L.nx * L.ny;
+  for (let j = 0; j < L.ny - 1; ++j)
+    for (let i = 0; i < L.nx - 1; ++i) {
+      let tau = 0, above = 0;
+      for (let k = S.nz - 1; k >= 0; --k) {
+        const rho = density[k * lplane + j * L.nx + i];
+        if (k < S.nz - 1) tau += scale * (rho + above);
+        above = rho;
+        values[k * plane + j * S.nx + i] = tau;
+      }
+    }
+  return { lattice: S, values, shearX: 0, shearY: 0 };
 }
 
 // Maxima of blocks of 4 x 4 x 4 cells, nodes shared with neighbours included (buildMacroGrid).

@@ -12,8 +12,8 @@
 #include <filesystem>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <zlib.h>
+#include <nlohmann/json.hpp>
 
 namespace nephele {
 
@@ -38,10 +38,14 @@ nlohmann::json vec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
 
 const char* viewName(View v) {
     switch (v) {
-        case View::satellite: return "satellite";
-        case View::globe: return "globe";
-        case View::lookAt: return "lookat";
-        case View::oblique: break;
+        case View::satellite:
+            return "satellite";
+        case View::globe:
+            return "globe";
+        case View::lookAt:
+            return "lookat";
+        case View::oblique:
+            break;
     }
     return "oblique";
 }
@@ -51,8 +55,9 @@ const char* viewName(View v) {
 std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, const ViewerExportOptions& options,
                               ViewerExportStats* stats) {
     if (model.projection.wraps())
-        throw Error("a whole-Earth (equirectangular) model: the viewer shows flat fields only (the globe is not in it "
-                    "yet); use nephele render --view globe");
+        throw Error(
+            "a whole-Earth (equirectangular) model: the viewer shows flat fields only (the globe is not in it "
+            "yet); use nephele render --view globe");
     if (model.metaballs.empty()) throw Error("the model has no metaballs: nothing for the viewer to show");
 
     // The renderer's lattice (Eq. 1 with the detail field), to 8 bits of its maximum.
@@ -127,7 +132,8 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
                         {"step_voxels", defaults.stepVoxels},
                         {"vertical_exaggeration", defaults.verticalExaggeration}};
 
-    std::string script = "// nephele view: the scene the page draws (docs/viewer.md). Written by nephele; do not edit.\n";
+    std::string script =
+        "// nephele view: the scene the page draws (docs/viewer.md). Written by nephele; do not edit.\n";
     script += "window.nepheleScene = {\"meta\": " + meta.dump() + ",\n\"density\": \"" +
               base64Encode(deflate(density)) + "\",\n\"ground\": \"" + base64Encode(deflate(rgba)) + "\"};\n";
     if (stats) {
