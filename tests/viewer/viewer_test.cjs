@@ -106,7 +106,8 @@ async function main() {
     const t = await page.evaluate(() => window.nephele.timings);
     const info = await page.evaluate(() => window.nephele.info());
     console.log(`renderer: ${info.renderer}; lattice ${info.lattice.join(" x ")}; float linear ${info.floatLinear}`);
-    console.log(`load (ms from navigation): scripts ${t.scriptsMs.toFixed(0)}, volume decoded ${t.decodedMs.toFixed(0)}, ` +
+    console.log(`load (ms from navigation): scripts ${t.scriptsMs.toFixed(0)}, WebGL context ${t.contextMs.toFixed(0)}, ` +
+      `volume decoded ${t.decodedMs.toFixed(0)}, ` +
       `textures ${t.setupMs.toFixed(0)}, sun lattices ${t.sunMs.toFixed(0)}, first picture ${t.previewMs.toFixed(0)}, ` +
       `full 1280x720 frame ${t.frameMs.toFixed(0)}`);
     check(t.previewMs <= LOAD_GOAL_MS,

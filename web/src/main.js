@@ -316,6 +316,7 @@ async function main() {
   } catch (e) {
     throw new Error(`no WebGL2 here (${e.message}): the viewer needs it`);
   }
+  timings.contextMs = performance.now();
   const density = await inflate(scene.density);
   timings.inflatedMs = performance.now();
   if (density.length !== L.nx * L.ny * L.nz)
