@@ -74,4 +74,8 @@ if(NEPHELE_VIEWER_NODE_MODULES AND NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
   add_test(NAME viewer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh $<TARGET_FILE:nephele>
            ${PROJECT_SOURCE_DIR}/data/samples ${NEPHELE_VIEWER_NODE_MODULES})
   set_tests_properties(viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL ON)
+  # The load-time goal of issue 17 (the demo's Irma viewer shows its first picture within 3 s).
+  add_test(NAME viewer_load COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.sh $<TARGET_FILE:nephele>
+           ${PROJECT_SOURCE_DIR}/data/samples ${NEPHELE_VIEWER_NODE_MODULES} load)
+  set_tests_properties(viewer_load PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL ON)
 endif()

@@ -1,8 +1,9 @@
 // The viewer in a real browser (Debian's Chromium, headless, software WebGL2 through SwiftShader,
 // driven by playwright-core): the page opened from disk draws what `nephele render` draws for the
 // same flags (correlation >= 0.95, mean absolute difference <= 0.05 on 0-1 sRGB), with no console
-// error, within the load-time goal, and a broken scene gives a visible message.
-// Usage: node viewer_test.cjs WORK_DIR   (tests/viewer/viewer_test.sh prepares WORK_DIR)
+// error, and a broken scene or flag gives a visible message; or (mode load) it shows its first
+// picture within the load-time goal.
+// Usage: node viewer_test.cjs WORK_DIR [views|load]   (tests/viewer/viewer_test.sh prepares WORK_DIR)
 "use strict";
 const fs = require("fs");
 const os = require("os");
@@ -11,6 +12,9 @@ const zlib = require("zlib");
 const { chromium } = require("playwright-core");
 
 const work = process.argv[2];
+// "views": the pictures, the messages and the console; "load": the load-time goal alone (its own
+// ctest, viewer_load, so that a slow machine shows as that and nothing else).
+const mode = process.argv[3] || "views";
 const cases = JSON.parse(fs.readFileSync(path.join(work, "cases.json"), "utf8"));
 const LOAD_GOAL_MS = 3000;
 
@@ -110,8 +114,23 @@ async function main() {
       `volume decoded ${t.decodedMs.toFixed(0)}, ` +
       `textures ${t.setupMs.toFixed(0)}, sun lattices ${t.sunMs.toFixed(0)}, first picture ${t.previewMs.toFixed(0)}, ` +
       `full 1280x720 frame ${t.frameMs.toFixed(0)}`);
-    check(t.previewMs <= LOAD_GOAL_MS,
-      `load to the first picture (default view, 1/8 resolution): ${t.previewMs.toFixed(0)} ms (goal <= ${LOAD_GOAL_MS})`);
+    if (mode === "load")
+      check(t.previewMs <= LOAD_GOAL_MS,
+        `load to the first picture (default view, 1/8 resolution): ${t.previewMs.toFixed(0)} ms (goal <= ${LOAD_GOAL_MS})`);
+    else await checkViews(context, page, check, errors, url);
+  } finally {
+    await context.close();
+    fs.rmSync(userDataDir, { recursive: true, force: true });
+  }
+  if (failures) {
+    console.log(`${failures} check(s) failed`);
+    process.exit(1);
+  }
+}
+
+// The pictures against `nephele render`, the flags line, the console, and the messages.
+async function checkViews(context, page, check, errors, url) {
+  {
     for (const c of cases.views) {
       const result = await page.evaluate((f) => window.nephele.setView(f), c.flags);
       const shot = path.join(work, `viewer_${c.name}.png`);
@@ -126,6 +145,18 @@ async function main() {
     check(/--sun-elevation/.test(flags), `the render flags line: ${flags}`);
     check(errors.length === 0, `no console error${errors.length ? ": " + errors.join(" | ") : ""}`);
 
+    // A bad flag in the fragment: a visible message naming it, and the default view.
+    {
+      const p = await context.newPage();
+      await p.goto(url + "#sun-elevation=high");
+      const ok = await p.evaluate(() => window.nephele.ready);
+      const message = p.locator("#message");
+      const text = (await message.isVisible()) ? await message.textContent() : "";
+      check(ok === true && text.includes("--sun-elevation must be a number"), `a bad fragment: '${text}'`);
+      await p.evaluate(() => window.nephele.full);
+      await p.close();
+    }
+
     // A scene that is not nephele's, and a folder without one: a visible message.
     for (const [dir, expect] of cases.broken) {
       const p = await context.newPage();
@@ -136,15 +167,9 @@ async function main() {
       check(ok === false && text.includes(expect), `${dir}: a visible message: '${text}'`);
       await p.close();
     }
-  } finally {
-    await context.close();
-    fs.rmSync(userDataDir, { recursive: true, force: true });
-  }
-  if (failures) {
-    console.log(`${failures} check(s) failed`);
-    process.exit(1);
   }
 }
+
 main().catch((e) => {
   console.error(e);
   process.exit(1);

@@ -2,10 +2,11 @@
 # nephele view in a real browser (docs/viewer.md): fits the Irma frame as the demo does, writes
 # the viewer and two `nephele render` references, then tests/viewer/viewer_test.cjs opens the
 # page from disk in headless Chromium (SwiftShader's WebGL2) through playwright-core and compares.
-# Usage: viewer_test.sh NEPHELE SAMPLES_DIR NODE_MODULES_DIR. Exit 77 (skipped) without Chromium,
-# node or playwright-core. NEPHELE_VIEWER_TEST_KEEP=DIR keeps the screenshots and renders there.
+# Usage: viewer_test.sh NEPHELE SAMPLES_DIR NODE_MODULES_DIR [views|load] (load: only the page's
+# load time against the goal). Exit 77 (skipped) without Chromium, node or playwright-core.
+# NEPHELE_VIEWER_TEST_KEEP=DIR keeps the screenshots and renders there.
 set -euo pipefail
-nephele=$1 samples=$2 modules=$3
+nephele=$1 samples=$2 modules=$3 mode=${4:-views}
 here=$(cd "$(dirname "$0")" && pwd)
 command -v node >/dev/null || { echo "viewer_test: no node: skipped"; exit 77; }
 [ -x /usr/bin/chromium ] || { echo "viewer_test: no /usr/bin/chromium (scripts/install-deps.sh): skipped"; exit 77; }
@@ -23,6 +24,10 @@ frame=$samples/irma_goes13_ir_20170907_1215Z.png
   --max-radius 32 --tolerance 1e-6 --quiet
 rm -rf "$work/viewer"
 "$nephele" view "$work/irma.json" -o "$work/viewer"
+if [ "$mode" = load ]; then
+  echo '{"views": [], "broken": []}' > "$work/cases.json"
+  NODE_PATH=$modules exec node "$here/viewer_test.cjs" "$work" load
+fi
 
 # The views compared: each as the page's flags and as `nephele render`'s.
 satellite="--view satellite --size 480x320 --sun-azimuth 135 --sun-elevation 60"
@@ -48,4 +53,4 @@ cat > "$work/cases.json" <<JSON
            {"name": "oblique_low_sun", "flags": $(to_json "$oblique")}],
  "broken": [["not_a_scene", "is not a nephele viewer scene"], ["no_scene", "scene.js is missing"]]}
 JSON
-NODE_PATH=$modules node "$here/viewer_test.cjs" "$work"
+NODE_PATH=$modules node "$here/viewer_test.cjs" "$work" views
