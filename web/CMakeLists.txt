@@ -14,27 +14,14 @@ set(page_dir ${CMAKE_CURRENT_BINARY_DIR}/page)
 set(NEPHELE_VIEWER_NODE_MODULES ${npm_dir}/node_modules PARENT_SCOPE)
 set(NEPHELE_VIEWER_NODE ${NEPHELE_NODE} PARENT_SCOPE)
 
-add_custom_command(
-  OUTPUT ${npm_dir}/node_modules/.package-lock.json
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${npm_dir}
-  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
-          ${npm_dir}
-  COMMAND ${NEPHELE_NPM} ci --prefix ${npm_dir} --no-audit --no-fund --loglevel=error
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
-  COMMENT "npm ci: three, esbuild, playwright-core (web/package-lock.json)"
-  VERBATIM)
-
-set(sources src/main.js src/shader.js src/camera.js src/physics.js src/flags.js)
+set(sources src/main.js src/shader.js src/camera.js src/physics.js src/flags.js index.html package.json package-lock.json
+    build-page.sh)
 list(TRANSFORM sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 add_custom_command(
   OUTPUT ${page_dir}/viewer.js ${page_dir}/index.html
-  COMMAND ${CMAKE_COMMAND} -E make_directory ${page_dir}
-  COMMAND ${CMAKE_COMMAND} -E env NODE_PATH=${npm_dir}/node_modules ${npm_dir}/node_modules/.bin/esbuild
-          ${CMAKE_CURRENT_SOURCE_DIR}/src/main.js --bundle --minify --format=iife --target=es2020
-          --outfile=${page_dir}/viewer.js --log-level=warning
-  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/index.html ${page_dir}/index.html
-  DEPENDS ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/index.html ${npm_dir}/node_modules/.package-lock.json
-  COMMENT "esbuild: the viewer's bundle (web/src -> viewer.js)"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/build-page.sh ${CMAKE_CURRENT_SOURCE_DIR} ${npm_dir} ${page_dir}
+  DEPENDS ${sources}
+  COMMENT "The viewer's page: npm ci (web/package-lock.json: three, esbuild, playwright-core), esbuild web/src"
   VERBATIM)
 add_custom_target(nephele_viewer_page ALL DEPENDS ${page_dir}/viewer.js ${page_dir}/index.html)
 add_dependencies(nephele nephele_viewer_page)  # `nephele view` copies the page

@@ -32,8 +32,11 @@ fi
 # The views compared: each as the page's flags and as `nephele render`'s.
 satellite="--view satellite --size 480x320 --sun-azimuth 135 --sun-elevation 60"
 oblique="--view oblique --size 640x360 --sun-azimuth 110 --sun-elevation 10 --vertical-exaggeration 3 --exposure 1"
+# A camera found by dragging in the page, as its render-flags line gave it.
+lookat="--eye 5217.601,6000.632,1694.631 --target 3430.736,1987.268,8.25 --size 640x360 --sun-azimuth 135 --sun-elevation 15"
 "$nephele" render "$work/irma.json" -o "$work/render_satellite.png" $satellite --quiet
 "$nephele" render "$work/irma.json" -o "$work/render_oblique_low_sun.png" $oblique --quiet
+"$nephele" render "$work/irma.json" -o "$work/render_lookat.png" $lookat --quiet
 to_json() {  # "--a 1 --b 2" -> {"a": "1", "b": "2"}
   local out="" key=""
   for w in $1; do
@@ -50,7 +53,8 @@ echo 'window.nepheleScene = {"meta": {"format": "something.else", "version": 3}}
 
 cat > "$work/cases.json" <<JSON
 {"views": [{"name": "satellite", "flags": $(to_json "$satellite")},
-           {"name": "oblique_low_sun", "flags": $(to_json "$oblique")}],
+           {"name": "oblique_low_sun", "flags": $(to_json "$oblique")},
+           {"name": "lookat", "flags": $(to_json "$lookat")}],
  "broken": [["not_a_scene", "is not a nephele viewer scene"], ["no_scene", "scene.js is missing"]]}
 JSON
 NODE_PATH=$modules node "$here/viewer_test.cjs" "$work" views

@@ -11,8 +11,8 @@
 #include <string>
 
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <zlib.h>
+#include <nlohmann/json.hpp>
 
 namespace nephele {
 namespace {
@@ -56,7 +56,8 @@ TEST(ViewerExport, SceneHoldsTheRenderersLatticeTo8Bits) {
     const float maxDensity = meta["lattice"]["max_density"];
     EXPECT_FLOAT_EQ(maxDensity, *std::max_element(rho.values.begin(), rho.values.end()));
     const std::vector<uint8_t> bytes = inflateBase64(scene["density"], rho.values.size());
-    for (size_t i = 0; i < bytes.size(); ++i) ASSERT_NEAR(bytes[i] * maxDensity / 255.0f, rho.values[i], maxDensity / 510.0f + 1e-6f);
+    for (size_t i = 0; i < bytes.size(); ++i)
+        ASSERT_NEAR(bytes[i] * maxDensity / 255.0f, rho.values[i], maxDensity / 510.0f + 1e-6f);
     EXPECT_FLOAT_EQ(float(meta["model"]["extinction"]), defaultExtinction(m));
 
     // The ground in sRGB bytes, RGBA.
