@@ -132,10 +132,21 @@ async function main() {
 async function checkViews(context, page, check, errors, url) {
   {
     for (const c of cases.views) {
-      const result = await page.evaluate((f) => window.nephele.setView(f), c.flags);
+      // A case with its own folder (another `nephele view`) gets its own page.
+      let p = page;
+      if (c.dir) {
+        p = await context.newPage();
+        p.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+        p.on("pageerror", (e) => errors.push(String(e)));
+        await p.goto("file://" + path.resolve(work, c.dir, "index.html"));
+        check(await p.evaluate(() => window.nephele.ready), `${c.dir} loads`);
+        await p.evaluate(() => window.nephele.full);
+      }
+      const result = await p.evaluate((f) => window.nephele.setView(f), c.flags);
       const shot = path.join(work, `viewer_${c.name}.png`);
-      await page.locator("#view").screenshot({ path: shot });
-      const frameMs = await page.evaluate(() => window.nephele.timeFrames(2));
+      await p.locator("#view").screenshot({ path: shot });
+      const frameMs = await p.evaluate(() => window.nephele.timeFrames(1));
+      if (c.dir) await p.close();
       const m = compare(readPng(shot), readPng(path.join(work, `render_${c.name}.png`)));
       console.log(`${c.name}: ${result.size.join("x")}, flags ${result.flags.command}; frame ${frameMs.toFixed(0)} ms`);
       check(m.correlation >= 0.95 && m.mad <= 0.05,

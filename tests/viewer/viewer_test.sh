@@ -34,6 +34,16 @@ satellite="--view satellite --size 480x320 --sun-azimuth 135 --sun-elevation 60"
 oblique="--view oblique --size 640x360 --sun-azimuth 110 --sun-elevation 10 --vertical-exaggeration 3 --exposure 1"
 # A camera found by dragging in the page, as its render-flags line gave it.
 lookat="--eye 5217.601,6000.632,1694.631 --target 3430.736,1987.268,8.25 --size 640x360 --sun-azimuth 135 --sun-elevation 15"
+# The other paths of the shading: the octaves, the sun below the horizon, and (a folder without a
+# ground) an albedo below 1 (the column moments' non-conservative branch) with another phase.
+octaves="--view oblique --size 480x270 --multiple-scattering octaves --sun-elevation 25"
+night="--view oblique --size 480x270 --sun-elevation -3 --exposure 3"
+no_ground="--view satellite --size 360x240 --sun-elevation 45 --albedo 0.9 --phase hg:0.6"
+rm -rf "$work/viewer_no_ground"
+"$nephele" view "$work/irma.json" -o "$work/viewer_no_ground" --ground none --quiet
+"$nephele" render "$work/irma.json" -o "$work/render_octaves.png" $octaves --quiet
+"$nephele" render "$work/irma.json" -o "$work/render_night.png" $night --quiet
+"$nephele" render "$work/irma.json" -o "$work/render_no_ground.png" $no_ground --ground none --quiet
 "$nephele" render "$work/irma.json" -o "$work/render_satellite.png" $satellite --quiet
 "$nephele" render "$work/irma.json" -o "$work/render_oblique_low_sun.png" $oblique --quiet
 "$nephele" render "$work/irma.json" -o "$work/render_lookat.png" $lookat --quiet
@@ -54,7 +64,10 @@ echo 'window.nepheleScene = {"meta": {"format": "something.else", "version": 3}}
 cat > "$work/cases.json" <<JSON
 {"views": [{"name": "satellite", "flags": $(to_json "$satellite")},
            {"name": "oblique_low_sun", "flags": $(to_json "$oblique")},
-           {"name": "lookat", "flags": $(to_json "$lookat")}],
+           {"name": "lookat", "flags": $(to_json "$lookat")},
+           {"name": "octaves", "flags": $(to_json "$octaves")},
+           {"name": "night", "flags": $(to_json "$night")},
+           {"name": "no_ground", "dir": "viewer_no_ground", "flags": $(to_json "$no_ground")}],
  "broken": [["not_a_scene", "is not a nephele viewer scene"], ["no_scene", "scene.js is missing"]]}
 JSON
 NODE_PATH=$modules node "$here/viewer_test.cjs" "$work" views
