@@ -5,7 +5,7 @@
 import * as THREE from "three";
 import { vertexShader, fragmentShader } from "./shader.js";
 import * as cam from "./camera.js";
-import { buildSunDepth, buildMacroGrid, columnScattering, sunlightColour, skylightScale } from "./physics.js";
+import { buildSunDepth, buildMacroGrid, columnScattering, sunlightColour, skylightColour } from "./physics.js";
 import { parseFlags, toFlags } from "./flags.js";
 
 const $ = (id) => document.getElementById(id);
@@ -180,7 +180,8 @@ class Viewer {
     u.albedo.value = o.albedo;
     u.g.value = o.g;
     u.octaves.value = o.octaves;
-    u.ambient.value = o.ambient * skylightScale(o.sunElevation, throughAir);
+    u.skyColour.value.set(...skylightColour(this.meta, o.sunElevation, throughAir));
+    u.ambient.value = o.ambient;
     u.stepVoxels.value = this.meta.defaults.step_voxels;
     const ms = columnScattering(o.g, o.albedo, sun[2]);
     u.msScale.value = ms.scale; u.msAlbedo.value = ms.albedo; u.msG.value = ms.g; u.msMu0.value = ms.mu0;

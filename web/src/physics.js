@@ -108,17 +108,22 @@ export function columnScattering(hgG, singleAlbedo, sunMu0) {
   return { scale, albedo, g, mu0, k, p, beta, alpha };
 }
 
-// The sunlight's colour at the sun's elevation (shading.cpp sunlightColour), from the table the
-// library wrote; white without the atmosphere.
-export function sunlightColour(meta, elevationDeg, throughAir) {
-  if (!throughAir) return [1, 1, 1];
-  const t = meta.sunlight, n = t.rgb.length / 3;
+// A colour by the sun's elevation from one of the tables the library wrote.
+function fromTable(t, elevationDeg) {
+  const n = t.rgb.length / 3;
   const x = Math.min(n - 1, Math.max(0, (elevationDeg - t.from_deg) / t.step_deg));
   const i = Math.min(n - 2, Math.floor(x)), f = x - i;
   return [0, 1, 2].map((c) => t.rgb[3 * i + c] * (1 - f) + t.rgb[3 * (i + 1) + c] * f);
 }
 
-// The sky light's share at the sun's elevation (shading.cpp skylightScale).
-export function skylightScale(elevationDeg, throughAir) {
-  return throughAir ? Math.min(1, Math.max(0, (elevationDeg + 6) / 26)) : 1;
+// The sunlight's colour at the sun's elevation (shading.cpp sunlightColour); white without the
+// atmosphere.
+export function sunlightColour(meta, elevationDeg, throughAir) {
+  return throughAir ? fromTable(meta.sunlight, elevationDeg) : [1, 1, 1];
+}
+
+// The sky light's colour and share at the sun's elevation (shading.cpp skylightColour); the
+// constant sky colour without the atmosphere.
+export function skylightColour(meta, elevationDeg, throughAir) {
+  return throughAir ? fromTable(meta.skylight, elevationDeg) : meta.constants.sky_colour;
 }

@@ -79,14 +79,15 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
     }
 
     const RenderOptions defaults;
-    nlohmann::json sunlight = nlohmann::json::array();
+    // The sunlight's and the sky light's colours by the sun's elevation, from the library itself
+    // (sunlightColour, skylightColour), so the page does not restate their physics.
+    nlohmann::json sunlight = nlohmann::json::array(), sky = nlohmann::json::array();
     for (int i = 0; i < kSunTableEntries; ++i) {
         RenderOptions o;
         o.sunElevationDeg = kSunTableFromDeg + kSunTableStepDeg * float(i);
-        const Vec3 c = sunlightColour(o);
-        sunlight.push_back(c.x);
-        sunlight.push_back(c.y);
-        sunlight.push_back(c.z);
+        const Vec3 c = sunlightColour(o), k = skylightColour(o);
+        for (float v : {c.x, c.y, c.z}) sunlight.push_back(v);
+        for (float v : {k.x, k.y, k.z}) sky.push_back(v);
     }
 
     nlohmann::json meta;
@@ -109,6 +110,7 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
                        {"max_density", maxDensity}};
     meta["ground"] = {{"width", ground.width}, {"height", ground.height}, {"mean", vec(meanColour(ground))}};
     meta["sunlight"] = {{"from_deg", kSunTableFromDeg}, {"step_deg", kSunTableStepDeg}, {"rgb", sunlight}};
+    meta["skylight"] = {{"from_deg", kSunTableFromDeg}, {"step_deg", kSunTableStepDeg}, {"rgb", sky}};
     meta["constants"] = {{"sun_irradiance", kSunIrradiance},
                          {"sky_colour", vec(kSkyColour)},
                          {"octave_a", kOctaveA},

@@ -1,5 +1,6 @@
 #include "nephele/render/viewer_export.h"
 
+#include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
 #include "nephele/util/base64.h"
 #include "nephele/util/error.h"
@@ -71,6 +72,15 @@ TEST(ViewerExport, SceneHoldsTheRenderersLatticeTo8Bits) {
     const size_t top = sun.size() - 3;
     EXPECT_NEAR(float(sun[top]), 1.0f, 1e-5f);
     EXPECT_GT(float(sun[size_t(360 * 3)]), float(sun[size_t(360 * 3 + 2)]));  // 0 degrees: red > blue
+    // The sky light table is the library's skylightColour: kSkyColour overhead, as at 10 degrees.
+    const nlohmann::json& sky = meta["skylight"]["rgb"];
+    ASSERT_EQ(sky.size(), sun.size());
+    EXPECT_NEAR(float(sky[top + 2]), kSkyColour.z, 1e-6f);
+    RenderOptions ten;
+    ten.sunElevationDeg = 10;
+    const size_t at10 = size_t((10 + 90) * 4) * 3;
+    EXPECT_FLOAT_EQ(float(sky[at10]), skylightColour(ten).x);
+    EXPECT_FLOAT_EQ(float(sky[at10 + 2]), skylightColour(ten).z);
 }
 
 TEST(ViewerExport, RefusesWholeEarthAndEmptyModels) {
