@@ -335,10 +335,11 @@ py::dtype metaballDtype() {
     fields.append(py::make_tuple("center", "<f4", py::make_tuple(3)));
     fields.append(py::make_tuple("radius", "<f4"));
     fields.append(py::make_tuple("density", "<f4"));
+    fields.append(py::make_tuple("id", "<u4"));
     return py::module_::import("numpy").attr("dtype")(fields);
 }
 
-static_assert(sizeof(Metaball) == 5 * sizeof(float), "the structured dtype packs 5 floats");
+static_assert(sizeof(Metaball) == 6 * sizeof(float), "the structured dtype packs 5 floats and a uint32 id");
 
 py::array floatImage(int width, int height, const std::vector<float>& pixels) {
     py::array_t<float> out({height, width});
@@ -574,8 +575,9 @@ PYBIND11_MODULE(nephele, m) {
                 return py::array(metaballDtype(), {py::ssize_t(s.model.metaballs.size())},
                                  {py::ssize_t(sizeof(Metaball))}, s.model.metaballs.data(), self);
             },
-            "The metaballs as a structured array (center[3], radius, density; float32), a view of the model's "
-            "own: writing to it changes the model.")
+            "The metaballs as a structured array (center[3], radius, density: float32; id: uint32, 0 where "
+            "the metaball has none, as in independent fits), a view of the model's own: writing to it "
+            "changes the model.")
         .def_property_readonly(
             "report", [](const Model& s) { return s.report ? toPython(*s.report) : py::object(py::none()); },
             "The fit's report (nephele fit --report), a dict; None for a model read from a file.")

@@ -284,7 +284,8 @@ def test_model_metaballs_synthesis_files_and_export(tmp_path):
     m = nephele.fit(clouds(), **FIT)
     balls = m.metaballs
     # The budget of 120 (the refined fit may end a few short of it).
-    assert balls.dtype.names == ("center", "radius", "density") and len(balls) == len(m) == m.report["metaballs"]
+    assert balls.dtype.names == ("center", "radius", "density", "id") and len(balls) == len(m) == m.report["metaballs"]
+    assert (balls["id"] == 0).all()  # an independent fit's metaballs have no ids
     assert 110 <= len(m) <= 120
     assert m.report["method"] == "refined"
     s = m.synthesize(detail=False)

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <span>
 
 namespace nephele {
@@ -13,6 +14,9 @@ struct Metaball {
     std::array<float, 3> center{0, 0, 0};
     float radius = 1;   // R_j
     float density = 0;  // q_j, the density at the centre
+    // Identity across the frames of a coherent sequence (model version 3): a metaball carried
+    // from frame k to frame k+1 keeps its id; 0: none (independent fits).
+    uint32_t id = 0;
 };
 
 // Field function of Wyvill and Trotman (Eq. 1) as a function of s = (r/R)^2:

@@ -39,9 +39,11 @@ json toJson(const CloudModel& m) {
     json background = m.synthesis.backgroundValue ? json{{"value", *m.synthesis.backgroundValue}}
                                                   : json{{"image", m.synthesis.backgroundImage}};
     json balls = json::array();
-    for (const Metaball& b : m.metaballs)
-        balls.push_back(
-            {{"center", {b.center[0], b.center[1], b.center[2]}}, {"radius", b.radius}, {"density", b.density}});
+    for (const Metaball& b : m.metaballs) {
+        json ball{{"center", {b.center[0], b.center[1], b.center[2]}}, {"radius", b.radius}, {"density", b.density}};
+        if (b.id != 0) ball["id"] = b.id;
+        balls.push_back(std::move(ball));
+    }
     json out{
         {"format", kModelFormat},
         {"version", modelVersion(m)},
@@ -222,7 +224,31 @@ CloudModel fromJson(const json& j, const std::string& name) {
                                               ball.radius, extent));
         if (!(ball.density >= 0 && std::isfinite(ball.density)))
             throw fileError(name, fmt::format("'{}density' is {}; it must be finite and >= 0", where, ball.density));
+        if (b.contains("id")) {
+            if (version < 3)
+                throw fileError(name,
+                                fmt::format("'{}id' needs model version 3; this file says version {}", where, version));
+            const json& id = b.at("id");
+            const bool inRange = id.is_number_unsigned()  ? id.get<uint64_t>() >= 1 && id.get<uint64_t>() <= UINT32_MAX
+                                 : id.is_number_integer() ? id.get<int64_t>() >= 1 && id.get<int64_t>() <= UINT32_MAX
+                                                          : false;
+            if (!inRange)
+                throw fileError(name, fmt::format("'{}id' is {}; it must be an integer from 1 to {}", where, id.dump(),
+                                                  UINT32_MAX));
+            ball.id = id.get<uint32_t>();
+        }
         m.metaballs.push_back(ball);
+    }
+    // Ids name one metaball each.
+    {
+        std::vector<std::pair<uint32_t, size_t>> ids;
+        for (size_t i = 0; i < m.metaballs.size(); ++i)
+            if (m.metaballs[i].id != 0) ids.push_back({m.metaballs[i].id, i});
+        std::sort(ids.begin(), ids.end());
+        for (size_t k = 1; k < ids.size(); ++k)
+            if (ids[k].first == ids[k - 1].first)
+                throw fileError(name, fmt::format("'metaballs[{}].id' {} is also metaballs[{}]'s: ids must be unique",
+                                                  ids[k].second, ids[k].first, ids[k - 1].second));
     }
 
     if (j.contains("detail")) {
@@ -252,7 +278,11 @@ float quantiseDetail(float d) {
     return std::round(std::clamp(d, 0.0f, kDetailMaxFactor) / kDetailStep) * kDetailStep;
 }
 
-int modelVersion(const CloudModel& model) { return model.detail.empty() ? 1 : 2; }
+int modelVersion(const CloudModel& model) {
+    for (const Metaball& b : model.metaballs)
+        if (b.id != 0) return 3;
+    return model.detail.empty() ? 1 : 2;
+}
 
 float detailAt(const CloudModel& model, float x, float y) {
     if (model.detail.empty()) return 1.0f;

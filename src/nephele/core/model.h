@@ -70,9 +70,10 @@ std::vector<Metaball> wrappedMetaballs(const CloudModel& model);
 float detailAt(const CloudModel& model, float x, float y);
 
 inline constexpr const char* kModelFormat = "nephele.clouds";
-// The version a model is written with: 1 (the paper's pure metaballs, DESIGN.md's contract)
-// unless it carries a detail field, then 2. Both are read.
-inline constexpr int kModelVersion = 2;
+// The version a model is written with: 1 (the paper's pure metaballs, DESIGN.md's contract);
+// 2 when it carries a detail field; 3 when its metaballs carry ids (coherent fits), with or
+// without detail. All three are read.
+inline constexpr int kModelVersion = 3;
 int modelVersion(const CloudModel& model);
 // Models of larger images are refused as corrupt (a 21,696 x 21,696 full disk has 4.7e8 pixels).
 inline constexpr int64_t kMaxModelPixels = int64_t(1) << 31;

@@ -97,6 +97,43 @@ TEST(Model, RejectsMalformedFiles) {
     });
 }
 
+// Version 3: metaball ids (coherent fits) round-trip; a model without ids stays version 1 or 2;
+// ids are refused in older versions, out of range, or twice.
+TEST(Model, MetaballIdsRoundTripInVersion3) {
+    CloudModel m;
+    m.width = 5;
+    m.height = 3;
+    m.synthesis.backgroundValue = 0.2f;
+    m.metaballs = {{{2, 1, 1}, 2, 0.1f}, {{3, 1, 1}, 1, 0.2f}};
+    EXPECT_EQ(modelVersion(m), 1);
+    m.metaballs[0].id = 7;
+    m.metaballs[1].id = 4000000000u;
+    EXPECT_EQ(modelVersion(m), 3);
+    std::stringstream ss;
+    writeModel(ss, m);
+    EXPECT_NE(ss.str().find("\"version\": 3"), std::string::npos) << ss.str();
+    CloudModel back = readModel(ss, "m.json");
+    ASSERT_EQ(back.metaballs.size(), 2u);
+    EXPECT_EQ(back.metaballs[0].id, 7u);
+    EXPECT_EQ(back.metaballs[1].id, 4000000000u);
+    auto v3 = [](const std::string& balls) {
+        std::string s = withBall(balls);
+        s.replace(s.find("\"version\":1"), 11, "\"version\":3");
+        return s;
+    };
+    expectBad(withBall(R"({"center":[1,2,3],"radius":1,"density":0.1,"id":3})"), "needs model version 3");
+    expectBad(v3(R"({"center":[1,2,3],"radius":1,"density":0.1,"id":0})"), "metaballs[0].id");
+    expectBad(v3(R"({"center":[1,2,3],"radius":1,"density":0.1,"id":-2})"), "metaballs[0].id");
+    expectBad(v3(R"({"center":[1,2,3],"radius":1,"density":0.1,"id":1.5})"), "metaballs[0].id");
+    expectBad(v3(R"({"center":[1,2,3],"radius":1,"density":0.1,"id":4294967296})"), "metaballs[0].id");
+    expectBad(
+        v3(R"({"center":[1,2,3],"radius":1,"density":0.1,"id":5},{"center":[1,2,3],"radius":1,"density":0.1,"id":5})"),
+        "must be unique");
+    std::istringstream ok(
+        v3(R"({"center":[1,2,3],"radius":1,"density":0.1,"id":5},{"center":[1,2,3],"radius":1,"density":0.1})"));
+    EXPECT_EQ(readModel(ok, "ok.json").metaballs[1].id, 0u);
+}
+
 TEST(Base64, Rfc4648VectorsAndRejects) {
     auto enc = [](std::string_view s) {
         return base64Encode(std::span(reinterpret_cast<const uint8_t*>(s.data()), s.size()));
@@ -157,7 +194,11 @@ TEST(Model, RejectsBadDetailFields) {
         EXPECT_FLOAT_EQ(m.detail.factor[1], 0.002f);
     });
     expectBad(v2(ok, 1), "needs model version 2");
-    expectBad(v2(ok, 3), "version 3");
+    expectBad(v2(ok, 4), "version 4");  // versions 1 to 3 are read
+    EXPECT_NO_THROW({
+        std::istringstream in(v2(ok, 3));  // version 3 (ids) may carry detail too
+        readModel(in, "ok3.json");
+    });
     expectBad(v2(R"({"type":"noise","encoding":"uint16le-base64","step":0.001,"data":"AQACAA=="})"), "detail.type");
     expectBad(v2(R"({"type":"column_factor","encoding":"f32","step":0.001,"data":"AQACAA=="})"), "detail.encoding");
     expectBad(v2(R"({"type":"column_factor","encoding":"uint16le-base64","step":-1,"data":"AQACAA=="})"),
