@@ -75,6 +75,9 @@ void checkFitOptions(const FitOptions& o) {
     if (o.densityStep) checkFlagPositive(*o.densityStep, "--density-step");
     if (o.baseHeight) checkFlagNonNegative(*o.baseHeight, "--base-height");
     if (o.verticalScale) checkFlagPositive(*o.verticalScale, "--vertical-scale");
+    if (o.start && o.method != FitMethod::refined && o.method != FitMethod::mp)
+        throw UsageError(
+            fmt::format("--init (a coherent fit) goes with --method refined or mp, not {}", toString(o.method)));
     try {
         checkDensityStep(o);
     } catch (const Error& e) {
@@ -230,7 +233,9 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     padded.tropopauseKm = inputs.tropopauseKm;  // rows are not padded
     FitOptions o = options;
     o.maxMetaballs = int(std::lround(double(options.maxMetaballs) * double(W + 2 * pad) / double(W)));
-    o.detail = DetailMode::none;            // fitted below, on the map itself
+    o.detail = DetailMode::none;  // fitted below, on the map itself
+    if (o.start)
+        for (Metaball& b : o.start->metaballs) b.center[0] += float(pad);
     FitResult r = fitMetaballs(padded, o);  // the same pixel size and R*: the same default heights
 
     // Back to the map: the metaballs centred on it, in their order.
@@ -242,6 +247,11 @@ FitResult fitWrapped(const FitInputs& inputs, const FitOptions& options) {
     }
     r.deletedMetaballs += int(m.metaballs.size() - kept.size());
     m.metaballs = std::move(kept);
+    if (options.start) {
+        const uint32_t next = options.start->nextId;
+        r.carriedMetaballs = int(std::count_if(m.metaballs.begin(), m.metaballs.end(),
+                                               [&](const Metaball& b) { return b.id != 0 && b.id < next; }));
+    }
     m.width = W;
     m.projection = inputs.projection;
     std::vector<float> background =
@@ -266,6 +276,9 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
         return r;
     }
     checkDensityStep(requested);
+    if (requested.start && requested.method != FitMethod::refined && requested.method != FitMethod::mp)
+        throw UsageError(fmt::format("--init (a coherent fit) goes with --method refined or mp, not {}",
+                                     toString(requested.method)));
     FitOptions options = requested;
     if (!options.baseHeight) options.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
     if (!options.verticalScale)
@@ -330,6 +343,15 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     }
     model.metaballs = std::move(fitted.metaballs);
     result.deletedMetaballs = fitted.deleted;
+    // A coherent fit: the metaballs carried over keep their ids; new ones get the next ids.
+    if (options.start) {
+        result.startMetaballs = int(options.start->metaballs.size());
+        uint32_t next = options.start->nextId;
+        for (Metaball& m : model.metaballs) {
+            if (m.id != 0) ++result.carriedMetaballs;
+            else m.id = next++;
+        }
+    }
     // Gauss-Newton moved centres and grew radii after placement: bound the final tops again.
     for (Metaball& m : model.metaballs)
         m.center[2] = cappedCentreHeight(m.center[2], m.center[0], m.center[1], m.radius, model.verticalScale, capPx);
@@ -385,7 +407,7 @@ nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
     static constexpr double ps[] = {50, 90, 99, 100};
     const std::vector<double> tops = topHeightPercentilesKm(r.model, ps);
     heights["tops_km"] = {{"p50", tops[0]}, {"p90", tops[1]}, {"p99", tops[2]}, {"max", tops[3]}};
-    return {
+    nlohmann::json report = {
         {"image", in.imageName},
         {"mask", in.maskName},
         {"width", r.model.width},
@@ -418,6 +440,11 @@ nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
          }},
         {"model_version", modelVersion(r.model)},
     };
+    if (r.startMetaballs >= 0)
+        report["start"] = {{"metaballs", r.startMetaballs},
+                           {"carried", r.carriedMetaballs},
+                           {"new", int(r.model.metaballs.size()) - r.carriedMetaballs}};
+    return report;
 }
 
 std::vector<uint8_t> residualRgb(const Image& target, std::span<const float> synthesized, float scale) {
@@ -446,7 +473,8 @@ bool isModelFile(const std::string& input) { return hasExtension(input, ".json")
 
 SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInputSpec& spec, const FitOptions& options,
                            const std::string& outDir,
-                           const std::function<void(const std::string& input, const FitResult& result)>& fitted) {
+                           const std::function<void(const std::string& input, const FitResult& result)>& fitted,
+                           const SequenceStart& startFrom, bool keepTargets) {
     SequenceModels out;
     FitInputSpec each = spec;
     // --background auto: the images are read once, composited, then fitted against the composite.
@@ -490,11 +518,15 @@ SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInpu
                 in->backgroundName = fmt::format("auto (the 10th percentile of {} images)", images.size());
             }
     }
+    // The model before the current input and its Ib, for startFrom.
+    Image previousBackground;
     for (size_t k = 0; k < inputs.size(); ++k) {
         const std::string& input = inputs[k];
         if (isModelFile(input)) {
             out.models.push_back(readModel(input));
             out.paths.push_back(input);
+            if (keepTargets) out.targets.emplace_back();
+            if (startFrom) previousBackground = loadBackground(out.models.back(), input);
             continue;
         }
         FitInputs in;
@@ -505,10 +537,18 @@ SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInpu
             s.image = input;
             in = loadFitInputs(s);
         }
-        FitResult r = fitMetaballs(in, options);
+        FitOptions o = options;
+        if (startFrom) o.start = startFrom(out.models.empty() ? nullptr : &out.models.back(), previousBackground, in);
+        FitResult r = fitMetaballs(in, o);
         if (fitted) fitted(input, r);
         const std::string path = sequenceModelPath(outDir, input);
+        if (startFrom) {
+            previousBackground = in.background ? *in.background
+                                               : makeImage(in.target.width, in.target.height,
+                                                           r.model.synthesis.backgroundValue.value_or(0.0f));
+        }
         writeFitOutputs(r, in, {path, "", "", ""});
+        if (keepTargets) out.targets.push_back(std::move(in.target));
         out.models.push_back(std::move(r.model));
         out.paths.push_back(path);
     }
@@ -531,11 +571,14 @@ std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInput
     return out;
 }
 
-void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std::vector<FileRole> extraOutputs) {
+void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std::vector<FileRole> extraOutputs,
+                     std::vector<FileRole> extraInputs) {
     if (paths.model.empty()) throw Error("no model path given (-o MODEL.json)");
     std::vector<FileRole> outputs = fitOutputFiles(paths, spec);
     outputs.insert(outputs.end(), extraOutputs.begin(), extraOutputs.end());
-    refuseOverwrite(fitInputFiles(spec), outputs);
+    std::vector<FileRole> inputs = fitInputFiles(spec);
+    inputs.insert(inputs.end(), extraInputs.begin(), extraInputs.end());
+    refuseOverwrite(inputs, outputs);
     for (const std::string* p : {&paths.model, &paths.report, &paths.synth, &paths.residual})
         if (!p->empty()) checkOutputPath(*p);
 }

@@ -88,6 +88,10 @@ struct FitResult {
     size_t validPixels = 0;
     int deletedMetaballs = 0;  // candidates whose search ended at density 0
     double seconds = 0;
+    // A coherent fit (options.start): how many metaballs it started from (-1: an independent
+    // fit), and how many of them the model holds, ids kept.
+    int startMetaballs = -1;
+    int carriedMetaballs = 0;
 };
 
 // Fits metaballs to inputs.target with the chosen method. Never throws for an image with no
@@ -119,7 +123,9 @@ std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInput
 // Call before fitting: throws Error for an output path that cannot be written, and UsageError
 // (refuseOverwrite) for an output that is one of the inputs or another output. extraOutputs:
 // what the caller writes besides (the CLI's --plot), checked with the others.
-void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std::vector<FileRole> extraOutputs = {});
+// extraInputs: what the caller reads besides (fit --init's model and its background).
+void checkFitOutputs(const FitOutputPaths& paths, const FitInputSpec& spec, std::vector<FileRole> extraOutputs = {},
+                     std::vector<FileRole> extraInputs = {});
 // Writes every output named in paths, each atomically. Sets the model's background image name.
 void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutputPaths& paths);
 
@@ -134,15 +140,24 @@ inline constexpr const char* kBackgroundAuto = "auto";
 // images' own composite is every fit's Ib (UsageError with fewer than two images; a warning
 // where the composite is cloud, the pixels cloudy in every frame). fitted(input, result) is called
 // after each fit. Throws Error naming the file.
+// startFrom (a coherent sequence: animate's fitCoherentSequence): the start of each image's fit
+// from the model before it (fitted or read; null for the first input), its background Ib and the
+// image's inputs; none (or no startFrom): the image is fitted independently. With keepTargets, targets[i]
+// is the image fitted (intensities, valid mask; an empty Image for a model file), for the flicker
+// measure of an animation.
 struct SequenceModels {
     std::vector<CloudModel> models;
     std::vector<std::string> paths;  // where each model's file is (its background is relative to it)
+    std::vector<Image> targets;      // with keepTargets
 };
+using SequenceStart = std::function<std::optional<FitStart>(const CloudModel* previous, const Image& previousBackground,
+                                                            const FitInputs& next)>;
 std::string sequenceModelPath(const std::string& outDir, const std::string& image);
 bool isModelFile(const std::string& input);
 SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInputSpec& spec, const FitOptions& options,
                            const std::string& outDir,
-                           const std::function<void(const std::string& input, const FitResult& result)>& fitted = {});
+                           const std::function<void(const std::string& input, const FitResult& result)>& fitted = {},
+                           const SequenceStart& startFrom = {}, bool keepTargets = false);
 
 // Signed residual target - synthesized as RGB: red where the image is brighter than the fit,
 // blue where darker, full colour at |r| >= scale; masked pixels dark grey.

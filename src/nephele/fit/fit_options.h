@@ -2,9 +2,13 @@
 // and the progress it reports; below fit.h and the methods (paper_fit, refined_fit) alike.
 #pragma once
 
+#include "nephele/core/metaball.h"
+
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace nephele {
 
@@ -32,6 +36,17 @@ struct FitProgress {
     double seconds = 0;
 };
 
+// A coherent fit (an animation's frame k+1, `nephele fit --init`): the fit starts from these
+// metaballs (frame k's, moved along the flow) instead of an empty model. It refits their densities,
+// drops those that reach zero (cloud that vanished), fills the budget by the greedy pass where
+// cloud appeared, and runs the method's rounds (refit, Gauss-Newton, drop and refill) as an
+// independent fit does. Metaballs keep their ids; new ones get ids nextId, nextId + 1, ...
+// Only the refined and mp methods start from metaballs.
+struct FitStart {
+    std::vector<Metaball> metaballs;
+    uint32_t nextId = 1;
+};
+
 struct FitOptions {
     FitMethod method = FitMethod::refined;
     std::optional<float> threshold;        // cloud if intensity > threshold; default: estimateClearSky
@@ -52,6 +67,7 @@ struct FitOptions {
     // For tests of determinism: the parallel sweeps of `refined` and `mp` run the tiles of each
     // colour last to first. The model must not change (docs/reliability.md, "Determinism").
     bool reverseTileOrder = false;
+    std::optional<FitStart> start;  // a coherent fit's first metaballs; none: an independent fit
 };
 
 // The most densities one metaball's search of Sect. 3.3 may try (paper, grid). Intensities are
@@ -64,7 +80,8 @@ double minDensityStep(const FitOptions& options);
 void checkDensityStep(const FitOptions& options);
 // The checks of every fit option (the ranges `nephele fit --help` states, then checkDensityStep),
 // for callers that do not parse the command line (the Python module). Throws UsageError
-// naming the flag: "--threshold must be in [0, 1], got 2".
+// naming the flag: "--threshold must be in [0, 1], got 2"; also for a start (--init) with the
+// paper or grid method.
 void checkFitOptions(const FitOptions& options);
 
 }  // namespace nephele

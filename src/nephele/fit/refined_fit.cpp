@@ -487,6 +487,25 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
             options.reverseTileOrder);
     };
 
+    if (options.start) {
+        // A coherent fit: the given metaballs (those over the image) fitted to this image by
+        // Gauss-Newton first (their centres, radii and densities follow the cloud from where the
+        // flow put them) and then the joint refit, twice; those at density 0 (cloud that
+        // vanished) make room for the greedy pass. Refitting the densities alone first would zero
+        // a fifth of them on Irma, where a move of a pixel or two keeps most (docs/animation.md).
+        for (const Metaball& b : options.start->metaballs)
+            if (b.center[0] >= 0 && b.center[0] <= float(w) && b.center[1] >= 0 && b.center[1] <= float(h) &&
+                b.density > 0)
+                balls.push_back(b);
+        res.recompute(base, balls);
+        for (int pass = 0; pass < 2; ++pass) {
+            for (int sweep = 0; sweep < 3; ++sweep) refine();
+            refit();
+        }
+        std::erase_if(balls, [](const Metaball& b) { return !(b.density > 0.0f); });
+        res.recompute(base, balls);
+        report();
+    }
     greedy();
     for (int round = 0; round < stages.rounds; ++round) {
         // Joint refit of the densities, then Gauss-Newton on every metaball's parameters.
