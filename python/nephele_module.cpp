@@ -4,6 +4,7 @@
 // GIL and stop on Ctrl-C (KeyboardInterrupt); the library's Error and UsageError become
 // ValueError, or OSError when the message is about a file (ErrorKind below).
 #include "nephele/animate/animate.h"
+#include "nephele/animate/coherent.h"
 #include "nephele/core/model.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/fit/fit.h"
@@ -313,6 +314,8 @@ struct Model {
     std::string path;                 // the file it was read from, if any
     std::vector<FileRole> inputs;     // the files it came from (for refuseOverwrite)
     std::optional<nlohmann::json> report;
+    std::optional<Image> target;  // the image fitted (a fit's Model), for an animation's flicker measure
+    uint32_t nextId = 0;          // coherent fits: one past every id of the run so far (0: unknown)
 
     Image backgroundImage() const {
         if (background) return *background;
@@ -418,7 +421,7 @@ RgbImage renderGround(const Model& m, const std::string& ground) {
 struct FitCall {
     FitOptions options;
     FitInputSpec spec;
-    py::object image, mask, ir, progress;
+    py::object image, mask, ir, progress, init;
     int threads = 0;
     double memoryBudget = double(kDefaultMemoryBudget) / double(kGiB);
     std::optional<std::string> name, projection;
@@ -514,8 +517,33 @@ std::unique_ptr<Model> runFit(FitCall& c) {
             return d;
         },
         std::chrono::milliseconds(100));  // ten times a second: a fit reports after each metaball
-    FitResult result = runLong([&] { return fitMetaballs(inputsRead, c.options); });
+    // init: a coherent fit from this Model (or model file), the frame before (fit --init).
+    std::optional<Model> init;
+    if (!c.init.is_none()) {
+        py::object obj = c.init;
+        if (!py::isinstance<Model>(obj)) obj = py::module_::import("nephele").attr("load")(py::str(obj));
+        // A Model without ids gets them (1, 2, ... in order, as the first fit of a coherent run),
+        // so that it and this fit match by identity in an animation.
+        Model& given = obj.cast<Model&>();
+        const uint32_t next = assignMissingIds(given.model.metaballs);
+        given.nextId = std::max(given.nextId, next);
+        init = given;
+        FitOptions withStart = c.options;
+        withStart.start = FitStart{};
+        checkFitOptions(withStart);
+        for (const FileRole& r : init->reads()) inputs.push_back({r.path, r.role + " (init)"});
+    }
+    FitResult result = runLong([&] {
+        if (!init) return fitMetaballs(inputsRead, c.options);
+        return fitFromModel(init->model, init->path.empty() ? std::string("init") : init->path, init->backgroundImage(),
+                            inputsRead, c.options, std::max<uint32_t>(1, init->nextId));
+    });
     auto m = std::make_unique<Model>();
+    if (init) {
+        m->nextId = std::max<uint32_t>(1, init->nextId);
+        for (const Metaball& b : result.model.metaballs) m->nextId = std::max(m->nextId, b.id + 1);
+    }
+    m->target = inputsRead.target;
     m->report = fitReport(result, inputsRead);
     m->model = std::move(result.model);
     m->background = inputsRead.background;
@@ -705,8 +733,10 @@ PYBIND11_MODULE(nephele, m) {
            const std::string& heights, py::object ir, std::optional<std::string> btUnits,
            std::optional<double> surfaceTemperature, double lapseRate, std::optional<double> tropopauseKm,
            bool noTropopauseCap, std::optional<std::string> projection, std::optional<double> lonWest, int threads,
-           double memoryBudget, std::optional<std::string> name, const std::string& detail, py::object progress) {
+           double memoryBudget, std::optional<std::string> name, const std::string& detail, py::object progress,
+           py::object init) {
             FitCall c;
+            c.init = init;
             c.image = image;
             c.mask = mask;
             c.ir = ir;
@@ -752,7 +782,7 @@ PYBIND11_MODULE(nephele, m) {
         py::arg("no_tropopause_cap") = false, py::arg("projection") = py::none(), py::arg("lon_west") = py::none(),
         py::arg("threads") = 0, py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB),
         py::arg("name") = py::none(), py::arg("detail") = toString(FitOptions{}.detail),
-        py::arg("progress") = py::none(),
+        py::arg("progress") = py::none(), py::arg("init") = py::none(),
         R"(Fits metaballs to one image (nephele fit; Sect. 2-3 of Dobashi et al. 1999) and returns a Model.
 
 image: a 2-D array (any dtype, strides or order; NaN and Inf masked), an xarray DataArray
@@ -763,14 +793,17 @@ linearly from their valid range to [0, 1].
 mask: an array (non-zero = ignored, as --mask) or a file. The other keywords are nephele fit's
 flags in snake_case with the same defaults (pixel_size_km is --pixel-size); name is the image's
 name in messages and the model (default: the DataArray's name, else "array"); progress(dict)
-is called at most ten times a second with metaballs, mse and seconds.)");
+is called at most ten times a second with metaballs, mse and seconds. init: a Model or model
+file of the frame before (nephele fit --init): a coherent fit, its metaballs moved along the
+flow and refined, keeping their ids (Model.metaballs["id"]); a Model without ids is given ids
+1, 2, ... in its order first (so the two match by identity in nephele.animate).)");
 
     m.def(
         "animate",
         [](py::sequence items, const std::string& flow, float flowInfluence, float matchDistance, int framesPerInterval,
            py::object frames, double intervalHours, std::string ground, std::optional<std::string> outDir, bool force,
            std::optional<std::string> video, double fps, py::object progress, int threads, double memoryBudget,
-           const py::kwargs& kw) -> py::object {
+           bool independent, const py::kwargs& kw) -> py::object {
             // Fit keywords go to fit (for arrays and image files); the rest are render flags.
             py::kwargs fitKw, renderKw;
             static const std::vector<std::string> fitKeys{"mask",           "pixel_size_km",       "method",
@@ -818,14 +851,27 @@ is called at most ten times a second with metaballs, mse and seconds.)");
             std::vector<FileRole> modelWrites;  // out_dir: image files fitted, as nephele animate writes them
             std::vector<py::object> fitted;
             int i = 0;
+            bool anyFitted = false;
+            py::object previous = py::none();
             for (py::handle item : items) {
                 py::object obj = py::reinterpret_borrow<py::object>(item);
                 const bool isPath = py::isinstance<py::str>(obj);
                 if (!py::isinstance<Model>(obj)) {
-                    if (isPath && isModelFile(obj.cast<std::string>()))
+                    if (isPath && isModelFile(obj.cast<std::string>())) {
                         obj = py::module_::import("nephele").attr("load")(obj);
-                    else obj = fit(obj, **fitKw);
+                    } else if (independent) {
+                        obj = fit(obj, **fitKw);
+                    } else if (!previous.is_none()) {
+                        obj = fit(obj, **fitKw, py::arg("init") = previous);  // coherent, as nephele animate
+                    } else {
+                        // The first fit of a coherent run: ids 1, 2, ... in order, as nephele animate gives them.
+                        obj = fit(obj, **fitKw);
+                        Model& first = obj.cast<Model&>();
+                        first.nextId = assignMissingIds(first.model.metaballs);
+                    }
+                    anyFitted = true;
                 }
+                previous = obj;
                 const Model& s = obj.cast<const Model&>();
                 models.push_back(s.model);
                 names.push_back(!s.path.empty() ? s.path
@@ -840,6 +886,11 @@ is called at most ten times a second with metaballs, mse and seconds.)");
             }
             if (models.empty())
                 throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
+            if (anyFitted) ao.fits = independent ? "independent" : "coherent";
+            // The flicker measure, when every model was fitted here (their images are known).
+            if (std::all_of(fitted.begin(), fitted.end(),
+                            [](const py::object& o) { return o.cast<const Model&>().target.has_value(); }))
+                for (const py::object& o : fitted) ao.sources.push_back(*o.cast<const Model&>().target);
             ao.render = toRenderOptions(request, models.front());
             Model first;
             first.model = models.front();
@@ -889,7 +940,7 @@ is called at most ten times a second with metaballs, mse and seconds.)");
         py::arg("interval_hours") = AnimationOptions{}.intervalHours, py::arg("ground") = "",
         py::arg("out_dir") = py::none(), py::arg("force") = false, py::arg("video") = py::none(),
         py::arg("fps") = AnimationOptions{}.fps, py::arg("progress") = py::none(), py::arg("threads") = 0,
-        py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB),
+        py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB), py::arg("independent") = false,
         R"(An animation (nephele animate, Sect. 4) through a sequence of Models, model files, image
 files or arrays (fitted with the fit keywords given). flow: FILE.json, FILE.svg or "auto"
 (optical flow); frames=(A, B) as --frames A:B; the other keywords are nephele animate's flags

@@ -28,6 +28,7 @@ add_executable(nephele_tests
   nephele/render/render_test.cpp
   nephele/render/light_reference_test.cpp
   nephele/animate/animate_test.cpp
+  nephele/animate/coherent_test.cpp
   nephele/animate/flow_test.cpp
 )
 target_include_directories(nephele_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/nephele)

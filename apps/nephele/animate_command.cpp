@@ -4,6 +4,7 @@
 #include "common_flags.h"
 
 #include "nephele/animate/animate.h"
+#include "nephele/animate/coherent.h"
 #include "nephele/core/geo.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
@@ -32,6 +33,7 @@ namespace {
 struct AnimateArgs {
     std::vector<std::string> inputs;
     std::string frames, sunPath;
+    bool independent = false;    // fit each image on its own (today's fits, for comparison)
     AnimationOptions animation;  // bound to the flags; render options and frames set after parsing
     FitFlags fit;
     RenderFlags render;
@@ -90,12 +92,25 @@ int runAnimate(AnimateArgs& a) {
     createOutputFolder(ao.outDir);
     if (!ao.video.empty()) checkOutputPath(ao.video);
 
-    // 2. Models: read, or fit each image with the fit flags.
-    SequenceModels seq =
-        fitSequence(a.inputs, spec, fitOptions, ao.outDir, [](const std::string& in, const FitResult& r) {
+    // 2. Models: read, or fit each image with the fit flags: coherently (each from the one
+    //    before, moved along the flow) unless --independent.
+    double fitSeconds = 0;
+    auto fitted = [&](const std::string& in, const FitResult& r) {
+        fitSeconds += r.seconds;
+        if (r.startMetaballs > 0)
+            spdlog::info("fitted {}: {} metaballs ({} carried over of {}), PSNR {:.2f} dB, {:.2f} s", in,
+                         r.model.metaballs.size(), r.carriedMetaballs, r.startMetaballs, r.error.psnrDb, r.seconds);
+        else
             spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(),
                          r.error.psnrDb, r.seconds);
-        });
+    };
+    SequenceModels seq = a.independent ? fitSequence(a.inputs, spec, fitOptions, ao.outDir, fitted, {}, true)
+                                       : fitCoherentSequence(a.inputs, spec, fitOptions, ao.outDir, fitted, true);
+    const bool anyFitted =
+        std::any_of(a.inputs.begin(), a.inputs.end(), [](const std::string& in) { return !isModelFile(in); });
+    if (anyFitted) ao.fits = a.independent ? "independent" : "coherent";
+    ao.sources = std::move(seq.targets);
+    ao.fitSeconds = fitSeconds;
 
     // 3-5. Flow, matching, frames, video (the library does the work).
     ao.render = toRenderOptions(a.render, seq.models.front());
@@ -108,10 +123,20 @@ int runAnimate(AnimateArgs& a) {
     progress->finish();
     for (size_t i = 0; i < rep.intervals.size(); ++i) {
         const IntervalReport& r = rep.intervals[i];
-        spdlog::info("interval {} ({} -> {}, {:.2f} h): {} moved (case 1), {} faded out (case 2), {} appeared (case 3)",
-                     i, fs::path(r.from).filename().string(), fs::path(r.to).filename().string(), r.hours,
-                     r.match.moved, r.match.faded, r.match.appeared);
+        const double na = double(std::max<size_t>(1, r.match.bOfA.size()));
+        spdlog::info(
+            "interval {} ({} -> {}, {:.2f} h): {} moved (case 1; {:.1f}%, {} by identity), {} faded out (case 2), {} "
+            "appeared (case 3)",
+            i, fs::path(r.from).filename().string(), fs::path(r.to).filename().string(), r.hours, r.match.moved,
+            100.0 * r.match.moved / na, r.match.byId, r.match.faded, r.match.appeared);
     }
+    if (rep.flickerSource > 0)
+        spdlog::info(
+            "flicker (median |change| over cloud pixels, image plane): frames {:.4f}, source along the flow "
+            "{:.4f} ({:.2f}x)",
+            rep.flickerModel, rep.flickerSource, rep.flickerModel / rep.flickerSource);
+    if (anyFitted) spdlog::info("stage: fits {:.2f} s", fitSeconds);
+    for (const auto& [stage, seconds] : rep.stageSeconds) spdlog::info("stage: {} {:.2f} s", stage, seconds);
     if (rep.medianChange > 0)
         spdlog::info(
             "frame-to-frame change (mean |difference| of 8-bit values): median {:.3f}, max {:.3f} ({:.2f}x the median)",
@@ -156,6 +181,9 @@ Command makeAnimateCommand(CLI::App& root) {
         "--sun-path", args->sunPath,
         "Globe view: the sub-solar point moves from LAT0,LON0 to LAT1,LON1 over the frames (e.g. 10,20:10,-160 "
         "turns day into night); one model is then enough, --frames-per-interval frames");
+    app->add_flag("--independent", args->independent,
+                  "Fit each image on its own (default: coherent fits, each image's fit starting from the metaballs "
+                  "of the one before moved along the flow, so that they carry over with their identity)");
     addFitFlags(*app, args->fit);
     addRenderFlags(*app, args->render);
     addRunFlags(*app, args->run);

@@ -3,6 +3,7 @@
 #include "common_flags.h"
 
 #include "nephele/animate/animate.h"
+#include "nephele/animate/coherent.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
@@ -99,7 +100,8 @@ std::string demoPage(const DemoResults& d) {
     if (d.video)
         html += fmt::format(
             "<figure><video src=\"irma_animation.mp4\" controls loop autoplay muted></video><figcaption>"
-            "Five frames 10:15Z-14:15Z, an hour apart, animated along the optical flow (Sect. 4): {} metaballs "
+            "Five frames 10:15Z-14:15Z, an hour apart, fitted coherently and animated along the optical flow (Sect. "
+            "4): {} metaballs "
             "moved, {} faded out, {} appeared; {:.2f} s per frame.</figcaption></figure>\n",
             d.moved, d.faded, d.appeared, d.animation.secondsPerFrame);
     html += "<h2>The Earth from space (after Fig. 8)</h2>\n";
@@ -189,13 +191,16 @@ int runDemo(const DemoArgs& a) {
     FitInputSpec seqSpec = spec;
     seqSpec.mask = seqMask;
     options.method = FitMethod::refined;
-    const SequenceModels seq = fitSequence(frames, seqSpec, options, animDir.string());
+    // Coherent fits (docs/animation.md): each frame's fit starts from the one before, moved along the flow.
+    SequenceModels seq = fitCoherentSequence(frames, seqSpec, options, animDir.string(), {}, true);
     AnimationOptions ao;
     ao.outDir = animDir.string();
     ao.framesPerInterval = 4;
     ao.render = oblique;
     ao.render.width = 640;
     ao.render.height = 360;
+    ao.sources = std::move(seq.targets);
+    ao.fits = "coherent";
     const bool haveFfmpeg = std::system("command -v ffmpeg >/dev/null 2>&1") == 0;
     if (haveFfmpeg) ao.video = (out / "irma_animation.mp4").string();
     AnimationReport anim =

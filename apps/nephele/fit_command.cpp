@@ -2,7 +2,9 @@
 #include "commands.h"
 #include "common_flags.h"
 
+#include "nephele/animate/coherent.h"
 #include "nephele/fit/fit.h"
+#include "nephele/io/background_file.h"
 #include "nephele/util/file_io.h"
 #include "nephele/util/plot.h"
 
@@ -18,6 +20,7 @@ namespace {
 
 struct FitArgs {
     std::string image, plot;
+    std::string init;  // --init: a coherent fit from this model (the frame before)
     FitOutputPaths out;
     FitFlags fit;
     RunFlags run;
@@ -27,10 +30,21 @@ int runFit(const FitArgs& a) {
     auto scope = applyRunFlags(a.run);
     const FitOutputPaths paths = a.out;
     const FitInputSpec spec = toFitInputSpec(a.fit, a.image);
-    FitOptions options = checkedFitOptions(a.fit);     // before reading: a bad value is a usage error
-    checkFitOutputs(paths, spec, {{a.plot, "plot"}});  // fail now, not after a long fit
+    FitOptions options = checkedFitOptions(a.fit);  // before reading: a bad value is a usage error
+    std::optional<CloudModel> init;
+    std::vector<FileRole> initFiles;
+    if (!a.init.empty()) {
+        FitOptions withStart = options;
+        withStart.start = FitStart{};
+        checkFitOptions(withStart);  // --init with --method paper or grid
+        init = readModel(a.init);
+        initFiles = {{a.init, "model (--init)"},
+                     {backgroundImagePath(*init, a.init), "--init model's background image"}};
+    }
+    checkFitOutputs(paths, spec, {{a.plot, "plot"}}, initFiles);  // fail now, not after a long fit
     if (!a.plot.empty()) checkOutputPath(a.plot);
     FitInputs inputs = loadFitInputs(spec);
+    if (init) checkStartModel(*init, a.init, inputs);
     auto line = makeFitProgress(a.run.quiet, options.maxMetaballs);
     // The plot: the first greedy pass point by point (about 1% apart in count), then each later
     // report (the refined method's rounds) as a point.
@@ -56,8 +70,13 @@ int runFit(const FitArgs& a) {
     spdlog::info("{}: {}x{} pixels, {} masked; pixel size {:.4g} km ({})", a.image, inputs.target.width,
                  inputs.target.height, inputs.target.size() - inputs.target.validCount(), inputs.pixelSizeKm,
                  inputs.pixelSizeSource);
-    FitResult result = fitMetaballs(inputs, options);
+    FitResult result = init ? fitFromModel(*init, a.init, loadBackground(*init, a.init), inputs, options)
+                            : fitMetaballs(inputs, options);
     options.progress = nullptr;
+    if (init)
+        spdlog::info("coherent fit from {}: {} of its {} metaballs (moved along the flow) carried over, {} new", a.init,
+                     result.carriedMetaballs, result.startMetaballs,
+                     result.model.metaballs.size() - size_t(result.carriedMetaballs));
     writeFitOutputs(result, inputs, paths);
     if (!a.plot.empty()) {
         PlotOptions po;
@@ -89,6 +108,10 @@ Command makeFitCommand(CLI::App& root) {
                     "Satellite image: PNG, JPEG, GIF, TIFF/GeoTIFF, or NETCDF:\"file.nc\":variable")
         ->required();
     app->add_option("-o,--output", args->out.model, "Model file to write (JSON)")->required();
+    app->add_option("--init", args->init,
+                    "A coherent fit: start from this model (the frame before), its metaballs moved along the optical "
+                    "flow to this image, then refined, dropped and refilled; carried metaballs keep their ids "
+                    "(model version 3). Same image size and --pixel-size; --method refined or mp");
     app->add_option("--report", args->out.report, "Also write a JSON report: size, metaballs, MSE, PSNR, seconds, ...");
     app->add_option("--synth", args->out.synth, "Also write the synthesized image of Eq. 6 (PNG)");
     app->add_option("--plot", args->plot,

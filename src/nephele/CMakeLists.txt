@@ -54,6 +54,7 @@ add_library(nephele_lib STATIC
   animate/flow.h      animate/flow.cpp
   animate/optical_flow.h animate/optical_flow.cpp
   animate/animate.h   animate/animate.cpp
+  animate/coherent.h  animate/coherent.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 

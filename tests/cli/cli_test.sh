@@ -101,6 +101,25 @@ for f in 1 2 3; do
 done
 no_file "$tmp/part/frame_0000.png"
 no_file "$tmp/part/frame_0004.png"
+# Coherent fits (the default): the models carry ids (version 3) and the match follows them; a farm's
+# shard that reads the shared fit stage's model files renders the same bytes as the whole run.
+grep -q '"fits": "coherent"' "$tmp/full/animation.json" && grep -q '"moved_by_id": [1-9]' "$tmp/full/animation.json" \
+  && grep -q '"version": 3' "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" \
+  && passed=$((passed + 1)) || { echo "FAIL: coherent fits"; failed=$((failed + 1)); }
+M=("$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1215Z.model.json" "$tmp/full/irma_goes13_ir_20170907_1315Z.model.json")
+"$nephele" animate "${M[@]}" -o "$tmp/farm" --frames-per-interval 2 --size 160x90 --quiet --frames 2:4 || { echo "FAIL: animate farm shard"; failed=$((failed + 1)); }
+for f in 2 3 4; do
+  cmp -s "$tmp/full/frame_000$f.png" "$tmp/farm/frame_000$f.png" && passed=$((passed + 1)) || { echo "FAIL: farm frame $f differs from the whole run"; failed=$((failed + 1)); }
+done
+"$nephele" animate "$f1" "$f2" -o "$tmp/indep" "${anim_flags[@]}" --independent \
+  && grep -q '"fits": "independent"' "$tmp/indep/animation.json" && grep -q '"moved_by_id": 0' "$tmp/indep/animation.json" \
+  && ! grep -q '"id"' "$tmp/indep/irma_goes13_ir_20170907_1215Z.model.json" \
+  && passed=$((passed + 1)) || { echo "FAIL: animate --independent"; failed=$((failed + 1)); }
+# fit --init: a coherent step from the model before.
+"$nephele" fit "$f2" -o "$tmp/init.json" --init "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" --pixel-size 8 \
+  --max-metaballs 400 --report "$tmp/init_report.json" --quiet && grep -q '"carried": [1-9]' "$tmp/init_report.json" \
+  && passed=$((passed + 1)) || { echo "FAIL: fit --init"; failed=$((failed + 1)); }
+expect 1 "has 8 km pixels but .* has 1 km" -- "$nephele" fit "$f2" -o "$tmp/init2.json" --init "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" --quiet
 # Resume: a second run keeps the frames already there (unless --force) and completes the rest.
 touch -d '2000-01-01' "$tmp/part/frame_0002.png"
 "$nephele" animate "$f1" "$f2" "$f3" -o "$tmp/part" "${anim_flags[@]}" || { echo "FAIL: animate resume"; failed=$((failed + 1)); }

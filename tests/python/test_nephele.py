@@ -333,7 +333,8 @@ def test_animate_yields_frames():
     assert len(out) == 4 and all(f.shape == (27, 48, 3) and f.dtype == np.float32 for f in out)
     assert not np.array_equal(out[0], out[-1])
     # The first frame is model A rendered with the sequence's camera: fitted models are accepted too.
-    ma, mb = nephele.fit(a, **FIT), nephele.fit(b, **FIT)
+    ma = nephele.fit(a, **FIT)
+    mb = nephele.fit(b, init=ma, **FIT)  # the coherent step animate takes
     again = list(nephele.animate([ma, mb], frames_per_interval=3, size=(48, 27), frames=(0, 0)))
     assert len(again) == 1 and np.array_equal(again[0], out[0])
 
@@ -358,6 +359,8 @@ def test_animate_writes_the_cli_frames_byte_for_byte(tmp_path):
     cli_report = json.loads((tmp_path / "cli/animation.json").read_text())
     for r in (report, cli_report):
         r.pop("seconds_per_frame")
+        r.pop("stage_seconds")  # timings too
+    assert report["fits"] == "coherent" and report["intervals"][0]["moved_by_id"] > 0
     assert report == cli_report and report["intervals"][0]["hours"] == 1
     # progress: once a frame, in order, done rising to the total.
     assert [p["frame"] for p in seen] == [0, 1, 2, 3]
@@ -368,8 +371,13 @@ def test_animate_writes_the_cli_frames_byte_for_byte(tmp_path):
     nephele.animate([str(a), str(b)], out_dir=str(tmp_path / "py"), frames_per_interval=3, size=(48, 27),
                     sun_elevation=25, progress=again.append, **FIT)
     assert [p["done"] for p in again] == [1, 2, 3, 4] and all(p["seconds"] == 0 for p in again)
-    # Models in memory write the frames too (no model files: they have no image file's name).
-    ma, mb = nephele.fit(str(a), **FIT), nephele.fit(str(b), **FIT)
+    # Models in memory write the frames too (no model files: they have no image file's name);
+    # fit(init=) is the coherent step nephele animate takes.
+    ma = nephele.fit(str(a), **FIT)
+    mb = nephele.fit(str(b), init=ma, **FIT)
+    assert (ma.metaballs["id"] == np.arange(1, len(ma) + 1)).all()  # given ids by init
+    carried = int((mb.metaballs["id"] <= len(ma)).sum())
+    assert mb.report["start"]["carried"] == carried > 0.5 * len(ma)
     nephele.animate([ma, mb], out_dir=str(tmp_path / "mem"), frames_per_interval=3, size=(48, 27), sun_elevation=25)
     for f in range(4):
         name = f"frame_{f:04d}.png"

@@ -31,16 +31,33 @@
 
 #include <algorithm>
 #include <cmath>
+#include <unordered_map>
 
 #include <tbb/parallel_for.h>
 
 namespace nephele {
 
 Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance,
-                     int wrapWidth) {
+                     int wrapWidth, std::span<const Metaball> a) {
     Match m;
     m.bOfA.assign(advectedA.size(), -1);
     m.aOfB.assign(b.size(), -1);
+    // Identities first: an id names one metaball of each model (the model reader checks it).
+    if (!a.empty()) {
+        if (a.size() != advectedA.size()) throw Error("matchMetaballs: a and advectedA differ in length");
+        std::unordered_map<uint32_t, int> ofId;
+        for (size_t j = 0; j < b.size(); ++j)
+            if (b[j].id != 0) ofId.emplace(b[j].id, int(j));
+        for (size_t i = 0; i < a.size(); ++i) {
+            if (a[i].id == 0) continue;
+            auto it = ofId.find(a[i].id);
+            if (it == ofId.end() || m.aOfB[size_t(it->second)] >= 0) continue;
+            m.bOfA[i] = it->second;
+            m.aOfB[size_t(it->second)] = int(i);
+            ++m.moved;
+            ++m.byId;
+        }
+    }
     // B's centres bucketed in cells of at least maxDistance, so a query looks at 3 x 3 cells. On a
     // map that wraps, the cells tile the width exactly and the columns of cells wrap too.
     const bool wraps = wrapWidth > 0;
@@ -67,6 +84,7 @@ Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metab
         cells[size_t(int((b[j].center[1] - minY) / cell)) * size_t(nx) + size_t(column(b[j].center[0]))].push_back(
             int(j));
     for (size_t i = 0; i < advectedA.size(); ++i) {
+        if (m.bOfA[i] >= 0) continue;  // matched by identity
         const Vec2 q = advectedA[i];
         const int cx = column(q[0]), cy = int(std::floor((q[1] - minY) / cell));
         int best = -1;
@@ -95,7 +113,7 @@ Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metab
             ++m.faded;
         }
     }
-    for (int a : m.aOfB) m.appeared += a < 0;
+    for (int i : m.aOfB) m.appeared += i < 0;
     return m;
 }
 
@@ -111,20 +129,18 @@ Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float
         Vec2 p = advect(iv.flow, {m.center[0], m.center[1]}, 1.0f);
         iv.advectedA[i] = {wrapX(p[0], wrapWidth), p[1]};
     });
-    iv.match = matchMetaballs(iv.advectedA, b.metaballs, matchDistance, wrapWidth);
+    iv.match = matchMetaballs(iv.advectedA, b.metaballs, matchDistance, wrapWidth, a.metaballs);
     return iv;
 }
 
 namespace {
 
-// The detail fields (model version 2) carried along the flow and cross-faded as the metaballs
-// fade: D_s(x) = (1 - s) D_A(x moved back by s) + s D_B(x moved on by 1 - s); a model without
-// detail counts as D = 1. The moved positions are traced on every kStep-th pixel centre and
-// interpolated between (the flow is smooth on that scale; tracing all pixels costs 16 times more).
-DetailField interpolateDetail(const Interval& iv, float s) {
-    const CloudModel& A = *iv.a;
-    const CloudModel& B = *iv.b;
-    const int w = A.width, h = A.height;
+// Calls out(k, pa, pb) for every pixel k = j w + i of a w x h frame at fraction s of the
+// interval: pa its centre moved back by s (where it was at A), pb moved on by 1 - s (where it
+// will be at B). The moved positions are traced on every kStep-th pixel centre and interpolated
+// between (the flow is smooth on that scale; tracing all pixels costs 16 times more).
+template <class Out>
+void alongFlow(const Interval& iv, float s, int w, int h, Out&& out) {
     constexpr int kStep = 4;
     const int gw = (w - 1) / kStep + 2, gh = (h - 1) / kStep + 2;
     std::vector<Vec2> back(size_t(gw) * size_t(gh)), on(back.size());
@@ -135,8 +151,6 @@ DetailField interpolateDetail(const Interval& iv, float s) {
             on[size_t(gj) * size_t(gw) + size_t(gi)] = advect(iv.flow, q, 1.0f - s);
         }
     });
-    DetailField out;
-    out.factor.resize(size_t(w) * size_t(h));
     tbb::parallel_for(0, h, [&](int j) {
         const int gj = j / kStep;
         const float ty = float(j - gj * kStep) / float(kStep);
@@ -153,10 +167,21 @@ DetailField interpolateDetail(const Interval& iv, float s) {
                 }
                 return p;
             };
-            const Vec2 pa = lerp(back), pb = lerp(on);
-            out.factor[size_t(j) * size_t(w) + size_t(i)] =
-                (1.0f - s) * detailAt(A, pa[0], pa[1]) + s * detailAt(B, pb[0], pb[1]);
+            out(size_t(j) * size_t(w) + size_t(i), lerp(back), lerp(on));
         }
+    });
+}
+
+// The detail fields (model version 2) carried along the flow and cross-faded as the metaballs
+// fade: D_s(x) = (1 - s) D_A(x moved back by s) + s D_B(x moved on by 1 - s); a model without
+// detail counts as D = 1.
+DetailField interpolateDetail(const Interval& iv, float s) {
+    const CloudModel& A = *iv.a;
+    const CloudModel& B = *iv.b;
+    DetailField out;
+    out.factor.resize(size_t(A.width) * size_t(A.height));
+    alongFlow(iv, s, A.width, A.height, [&](size_t k, Vec2 pa, Vec2 pb) {
+        out.factor[k] = (1.0f - s) * detailAt(A, pa[0], pa[1]) + s * detailAt(B, pb[0], pb[1]);
     });
     return out;
 }
@@ -221,6 +246,22 @@ CloudModel interpolateModel(const Interval& iv, float s) {
         out.metaballs.push_back(m);
     }
     if (s < 1.0f && (!A.detail.empty() || !B.detail.empty())) out.detail = interpolateDetail(iv, s);
+    return out;
+}
+
+Image interpolateImages(const Interval& iv, const Image& a, const Image& b, float s) {
+    if (a.width != b.width || a.height != b.height) throw Error("interpolateImages: two images of one size");
+    const int w = a.width, h = a.height;
+    const bool wraps = iv.flow.wraps;
+    Image out = makeImage(w, h);
+    for (size_t k = 0; k < out.valid.size(); ++k) out.valid[k] = a.valid[k] && b.valid[k];
+    auto sample = [&](const Image& img, Vec2 p) {
+        const BilinearTaps t = bilinearTaps(w, h, p[0] - 0.5f, p[1] - 0.5f, wraps);
+        auto v = [&](int x, int y) { return img.pixels[size_t(y) * size_t(w) + size_t(x)]; };
+        return bilinear(t, v(t.x0, t.y0), v(t.x1, t.y0), v(t.x0, t.y1), v(t.x1, t.y1));
+    };
+    alongFlow(iv, s, w, h,
+              [&](size_t k, Vec2 pa, Vec2 pb) { out.pixels[k] = (1.0f - s) * sample(a, pa) + s * sample(b, pb); });
     return out;
 }
 
@@ -385,33 +426,95 @@ RenderOptions sequenceRenderOptions(const std::vector<CloudModel>& models, const
 
 // Frame f of the sequence: its model (interpolated along its interval) and, with a moving sun,
 // its sun; rendered with ro, the sequence's options.
+CloudModel frameModel(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
+                      const AnimationOptions& a, int f) {
+    if (models.size() < 2) return models.front();
+    FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+    return interpolateModel(intervals[size_t(ft.interval)], ft.s);
+}
+
 RenderResult renderFrame(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
-                         const RgbImage& ground, RenderOptions ro, const AnimationOptions& a, int f) {
+                         const RgbImage& ground, RenderOptions ro, const AnimationOptions& a, int f,
+                         const CloudModel* model = nullptr) {
     const int total = frameCount(int(models.size()), a.framesPerInterval);
-    CloudModel frameModel = models.front();
-    if (models.size() > 1) {
-        FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
-        frameModel = interpolateModel(intervals[size_t(ft.interval)], ft.s);
-    }
+    const CloudModel own = model ? CloudModel() : frameModel(models, intervals, a, f);
+    const CloudModel& fm = model ? *model : own;
     if (a.sunPath) {
         const double s = total > 1 ? double(f) / double(total - 1) : 0.0;
         ro.globe.sunLatDeg = a.sunPath->first.latDeg + s * (a.sunPath->second.latDeg - a.sunPath->first.latDeg);
         ro.globe.sunLonDeg = a.sunPath->first.lonDeg + s * (a.sunPath->second.lonDeg - a.sunPath->first.lonDeg);
     }
-    return renderModel(frameModel, ground, ro);
+    return renderModel(fm, ground, ro);
+}
+
+double medianOf(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    return v[v.size() / 2];
+}
+
+// The flicker measure's images of frame f in the source's image plane: the frame model's Eq. 6
+// (detail included, over the interpolated background) and the source images interpolated along
+// the flow.
+struct FlickerFrame {
+    std::vector<float> model;
+    Image source;
+};
+
+FlickerFrame flickerFrame(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
+                          const std::vector<Image>& backgrounds, const AnimationOptions& a, const CloudModel& m,
+                          int f) {
+    const FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+    const size_t i = size_t(ft.interval);
+    const Interval& iv = intervals[i];
+    FlickerFrame out;
+    std::vector<float> bg(backgrounds[i].pixels.size());
+    for (size_t k = 0; k < bg.size(); ++k)
+        bg[k] = (1.0f - ft.s) * backgrounds[i].pixels[k] + ft.s * backgrounds[i + 1].pixels[k];
+    out.model = synthesizeWithDetail(m, bg);
+    out.source = interpolateImages(iv, a.sources[i], a.sources[i + 1], ft.s);
+    return out;
+}
+
+// The median over the flicker's pixels of |x1 - x0| for the model's and the source's images:
+// the valid pixels where either frame of either holds cloud (above threshold), so that the
+// clear sky, still in both, does not set the median.
+std::pair<double, double> flickerChange(const FlickerFrame& p, const FlickerFrame& q, float threshold) {
+    std::vector<double> dm, ds;
+    for (size_t k = 0; k < p.model.size(); ++k) {
+        if (!p.source.valid[k] || !q.source.valid[k]) continue;
+        if (std::max({p.model[k], q.model[k], p.source.pixels[k], q.source.pixels[k]}) <= threshold) continue;
+        dm.push_back(std::abs(double(q.model[k]) - double(p.model[k])));
+        ds.push_back(std::abs(double(q.source.pixels[k]) - double(p.source.pixels[k])));
+    }
+    return {medianOf(std::move(dm)), medianOf(std::move(ds))};
 }
 
 // Renders frames firstFrame..lastFrame (keeping complete ones unless force) and measures the
-// frame-to-frame change.
+// frame-to-frame change, and (options.sources given) the flicker.
 void renderFrames(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals, const RgbImage& ground,
-                  RenderOptions ro, const AnimationOptions& a, AnimationReport& report) {
+                  RenderOptions ro, const AnimationOptions& a, const std::function<Image(size_t)>& background,
+                  AnimationReport& report) {
     const int total = frameCount(int(models.size()), a.framesPerInterval);
     const int first = a.firstFrame, last = a.lastFrame < 0 ? total - 1 : a.lastFrame;
     if (first < 0 || last < first || last >= total)
         throw Error(fmt::format("frame range {}:{} is outside 0:{}", first, last, total - 1));
     const auto start = std::chrono::steady_clock::now();
-    std::vector<double> changes;
+    std::vector<double> changes, pixelChanges, modelFlicker, sourceFlicker;
     std::vector<uint8_t> previous;
+    // The flicker measure needs every model's source image (options.sources) and background.
+    const bool flicker = models.size() > 1 && a.sources.size() == models.size() &&
+                         std::all_of(a.sources.begin(), a.sources.end(), [&](const Image& img) {
+                             return img.width == models.front().width && img.height == models.front().height;
+                         });
+    std::vector<Image> backgrounds;
+    if (flicker)
+        for (size_t i = 0; i < models.size(); ++i) backgrounds.push_back(background(i));
+    std::optional<FlickerFrame> previousFlicker;
+    double modelSeconds = 0, renderSeconds = 0, flickerSeconds = 0;
+    auto since = [](std::chrono::steady_clock::time_point t) {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    };
     for (int f = first; f <= last; ++f) {
         checkInterrupt();
         const std::string frameFile = framePath(a.outDir, f);
@@ -419,19 +522,42 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         if (!a.force && std::filesystem::exists(frameFile)) {
             ++report.keptFrames;
             previous.clear();
+            previousFlicker.reset();
             if (a.progress) a.progress({f, f - first + 1, last - first + 1, 0.0});
             continue;
         }
         const auto frameStart = std::chrono::steady_clock::now();
-        RenderResult r = renderFrame(models, intervals, ground, ro, a, f);
+        const CloudModel m = frameModel(models, intervals, a, f);
+        modelSeconds += since(frameStart);
+        const auto renderStart = std::chrono::steady_clock::now();
+        RenderResult r = renderFrame(models, intervals, ground, ro, a, f, &m);
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
         writePngRgb(frameFile, r.radiance.width, r.radiance.height, rgb);
+        renderSeconds += since(renderStart);
         if (!previous.empty()) {
             double sum = 0;
+            std::vector<double> px(rgb.size() / 3);
             for (size_t i = 0; i < rgb.size(); ++i) sum += std::abs(int(rgb[i]) - int(previous[i]));
+            for (size_t i = 0; i < px.size(); ++i)
+                px[i] = (std::abs(int(rgb[3 * i]) - int(previous[3 * i])) +
+                         std::abs(int(rgb[3 * i + 1]) - int(previous[3 * i + 1])) +
+                         std::abs(int(rgb[3 * i + 2]) - int(previous[3 * i + 2]))) /
+                        3.0;
             changes.push_back(sum / double(rgb.size()));
+            pixelChanges.push_back(medianOf(std::move(px)));
         }
         previous = std::move(rgb);
+        if (flicker) {
+            const auto flickerStart = std::chrono::steady_clock::now();
+            FlickerFrame ff = flickerFrame(models, intervals, backgrounds, a, m, f);
+            if (previousFlicker) {
+                auto [dm, ds] = flickerChange(*previousFlicker, ff, models.front().source.threshold);
+                modelFlicker.push_back(dm);
+                sourceFlicker.push_back(ds);
+            }
+            previousFlicker = std::move(ff);
+            flickerSeconds += since(flickerStart);
+        }
         if (a.progress)
             a.progress({f, f - first + 1, last - first + 1,
                         std::chrono::duration<double>(std::chrono::steady_clock::now() - frameStart).count()});
@@ -446,7 +572,16 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         std::sort(sorted.begin(), sorted.end());
         report.medianChange = sorted[sorted.size() / 2];
         report.maxChange = sorted.back();
+        report.medianPixelChange = medianOf(pixelChanges);
     }
+    if (!modelFlicker.empty()) {
+        report.flickerModel = medianOf(modelFlicker);
+        report.flickerSource = medianOf(sourceFlicker);
+        report.flickerModelMax = *std::max_element(modelFlicker.begin(), modelFlicker.end());
+    }
+    report.stageSeconds.push_back({"interpolate models", modelSeconds});
+    report.stageSeconds.push_back({"render and write frames", renderSeconds});
+    if (flicker) report.stageSeconds.push_back({"flicker measure", flickerSeconds});
 }
 
 // DIR/animation.json: inputs, frames, timings, the frame-to-frame change and each interval's match.
@@ -458,14 +593,33 @@ void writeAnimationJson(const std::vector<std::string>& names, size_t models, co
                         {"frames_per_interval", a.framesPerInterval},
                         {"frames", {{"first", first}, {"last", last}, {"total", total}, {"kept", report.keptFrames}}},
                         {"seconds_per_frame", report.secondsPerFrame},
-                        {"frame_change", {{"median", report.medianChange}, {"max", report.maxChange}}}};
-    for (const IntervalReport& r : report.intervals)
+                        {"frame_change",
+                         {{"median", report.medianChange},
+                          {"max", report.maxChange},
+                          {"max_over_median", report.medianChange > 0 ? report.maxChange / report.medianChange : 0.0},
+                          {"median_pixel_change", report.medianPixelChange}}}};
+    if (!a.fits.empty()) j["fits"] = a.fits;
+    if (report.flickerSource > 0)
+        j["flicker"] = {{"model_median", report.flickerModel},
+                        {"model_max", report.flickerModelMax},
+                        {"source_median", report.flickerSource},
+                        {"ratio", report.flickerModel / report.flickerSource}};
+    if (a.fitSeconds > 0) j["stage_seconds"]["fits"] = a.fitSeconds;
+    for (const auto& [stage, seconds] : report.stageSeconds) j["stage_seconds"][stage] = seconds;
+    for (const IntervalReport& r : report.intervals) {
+        const double na = double(std::max<size_t>(1, r.match.bOfA.size()));
+        const double nb = double(std::max<size_t>(1, r.match.aOfB.size()));
         j["intervals"].push_back({{"from", r.from},
                                   {"to", r.to},
                                   {"hours", r.hours},
                                   {"case1_moved", r.match.moved},
                                   {"case2_faded", r.match.faded},
-                                  {"case3_appeared", r.match.appeared}});
+                                  {"case3_appeared", r.match.appeared},
+                                  {"moved_by_id", r.match.byId},
+                                  {"share_moved", double(r.match.moved) / na},
+                                  {"share_faded", double(r.match.faded) / na},
+                                  {"share_appeared", double(r.match.appeared) / nb}});
+    }
     if (!a.video.empty()) j["video"] = a.video;
     if (a.sunPath)
         j["sun_path"] = {{"from", {a.sunPath->first.latDeg, a.sunPath->first.lonDeg}},
@@ -479,8 +633,11 @@ AnimationReport renderAnimationWith(const std::vector<CloudModel>& models, const
                                     const RgbImage& ground, const AnimationOptions& a) {
     checkSequence(models, names, a, std::move(reads));
     AnimationReport report;
+    const auto planStart = std::chrono::steady_clock::now();
     const std::vector<Interval> intervals = planIntervals(models, names, background, a, report);
-    renderFrames(models, intervals, ground, sequenceRenderOptions(models, a), a, report);
+    report.stageSeconds.push_back(
+        {"flow and matching", std::chrono::duration<double>(std::chrono::steady_clock::now() - planStart).count()});
+    renderFrames(models, intervals, ground, sequenceRenderOptions(models, a), a, background, report);
     if (!a.video.empty()) writeVideo(a.outDir, report.firstFrame, a.fps, a.video);
     writeAnimationJson(names, models.size(), a, report);
     return report;

@@ -11,6 +11,7 @@
 #include <functional>
 
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -21,13 +22,16 @@ namespace nephele {
 struct Match {
     std::vector<int> bOfA, aOfB;
     int moved = 0, faded = 0, appeared = 0;  // cases 1, 2, 3
+    int byId = 0;                            // of the moved: matched by identity (coherent fits)
 };
 
-// Associates each advected A metaball, in A's order, with the closest not yet associated B
-// metaball within maxDistance pixels (in the image plane). With wrapWidth > 0 (a whole-Earth
-// map of that width) x distances are measured the short way round, across the date line.
+// Identities first (coherent fits): A's metaball i (a[i], in advectedA's order) with an id moves
+// into B's metaball of the same id, wherever it is. Then Sect. 4.1 for the rest: each advected A
+// metaball not yet matched, in A's order, with the closest not yet associated B metaball within
+// maxDistance pixels (in the image plane). With wrapWidth > 0 (a whole-Earth map of that width)
+// x distances are measured the short way round, across the date line. a empty: distance only.
 Match matchMetaballs(const std::vector<Vec2>& advectedA, const std::vector<Metaball>& b, float maxDistance,
-                     int wrapWidth = 0);
+                     int wrapWidth = 0, std::span<const Metaball> a = {});
 
 // One interval A -> B with its flow and match.
 struct Interval {
@@ -50,6 +54,11 @@ Interval planInterval(const CloudModel& a, const CloudModel& b, Flow flow, float
 // At s = 0 it is A exactly (A's metaballs, in A's order); at s = 1 it holds B's metaballs.
 // On a map that wraps a metaball crossing the date line goes the short way round.
 CloudModel interpolateModel(const Interval& interval, float s);
+
+// Grey images a and b (the interval's source images, of its models' size) interpolated along
+// the interval's flow at fraction s: (1 - s) a(x moved back by s) + s b(x moved on by 1 - s),
+// bilinear between pixel centres; valid where both are valid at x. For the flicker measure.
+Image interpolateImages(const Interval& interval, const Image& a, const Image& b, float s);
 
 // Hours between two files from the time stamps in their names (YYYYMMDD_HHMMZ, as in
 // irma_goes13_ir_20170907_1215Z.png); empty when either has none.
@@ -86,6 +95,11 @@ struct AnimationOptions {
     // The globe view's sub-solar point moving linearly from first to second over the frames
     // (a day-to-night sequence); with it one model is enough.
     std::optional<std::pair<LatLon, LatLon>> sunPath;
+    // The images the models were fitted to (intensities, valid mask; one per model, of their
+    // size), for the flicker measure in animation.json; empty (or any of another size): none.
+    std::vector<Image> sources;
+    std::string fits;       // how the models were made ("coherent", "independent"), for animation.json
+    double fitSeconds = 0;  // the time the fits took, for animation.json's stage_seconds
 };
 
 struct IntervalReport {
@@ -99,8 +113,16 @@ struct AnimationReport {
     int firstFrame = 0, lastFrame = 0, totalFrames = 0;
     int keptFrames = 0;  // frames found complete in outDir and not re-rendered
     double secondsPerFrame = 0;
-    // Mean absolute change of the 8-bit frames between consecutive frames: median and largest.
-    double medianChange = 0, maxChange = 0;
+    // Mean absolute change of the 8-bit frames between consecutive frames: median and largest;
+    // and the median over consecutive frames of the median over pixels of |change| (mean of R, G, B).
+    double medianChange = 0, maxChange = 0, medianPixelChange = 0;
+    // The flicker measure (options.sources given): over consecutive frames, the median of the
+    // median over the cloud pixels of |change| of the frame models' Eq. 6 and of the source
+    // images interpolated along the flow, both in intensity in the source's image plane; and
+    // the largest of the model's. 0: not measured.
+    double flickerModel = 0, flickerSource = 0, flickerModelMax = 0;
+    // Seconds spent in each stage of renderAnimation (the fits are the caller's).
+    std::vector<std::pair<std::string, double>> stageSeconds;
 };
 
 // The checks of the options' ranges (--flow-influence, --match-distance, --frames-per-interval
