@@ -58,6 +58,9 @@ int runAnimate(AnimateArgs& a) {
     }
     if (a.inputs.size() < 2 && !ao.sunPath)
         throw UsageError("give at least two images or models, in time order (or one with --sun-path)");
+    if (!ao.times.empty() && ao.times.size() != a.inputs.size())
+        throw UsageError(fmt::format("--times gives {} time stamps for {} inputs: give one for each", ao.times.size(),
+                                     a.inputs.size()));
     if (ao.flow != "auto") readFlowFile(ao.flow, 1, 1);  // a bad flow file fails before any fitting
     const int total = frameCount(int(a.inputs.size()), ao.framesPerInterval);
     if (!a.frames.empty()) {
@@ -129,6 +132,11 @@ int runAnimate(AnimateArgs& a) {
             "appeared (case 3)",
             i, fs::path(r.from).filename().string(), fs::path(r.to).filename().string(), r.hours, r.match.moved,
             100.0 * r.match.moved / na, r.match.byId, r.match.faded, r.match.appeared);
+        if (r.gap)
+            spdlog::warn(
+                "interval {} spans {:.2f} h, over 1.5 times the others': a frame is missing (the flow spans "
+                "the whole gap)",
+                i, r.hours);
     }
     if (rep.flickerSource > 0)
         spdlog::info(
@@ -172,6 +180,10 @@ Command makeAnimateCommand(CLI::App& root) {
     app->add_option("--interval-hours", args->animation.intervalHours,
                     "Hours between inputs (when their names carry no YYYYMMDD_HHMMZ stamp)")
         ->capture_default_str();
+    app->add_option("--times", args->animation.times,
+                    "Time stamps of the inputs, one each, YYYYMMDD_HHMMZ, comma-separated (for names without them; "
+                    "the intervals' hours and gaps come from them)")
+        ->delimiter(',');
     app->add_option("--frames", args->frames, "Render only frames A to B (inclusive), e.g. for a render farm");
     app->add_flag("--force", args->animation.force,
                   "Re-render frames that already exist in the folder (default: keep them and resume)");
@@ -181,6 +193,12 @@ Command makeAnimateCommand(CLI::App& root) {
         "--sun-path", args->sunPath,
         "Globe view: the sub-solar point moves from LAT0,LON0 to LAT1,LON1 over the frames (e.g. 10,20:10,-160 "
         "turns day into night); one model is then enough, --frames-per-interval frames");
+    app->add_flag("--models", args->animation.models,
+                  "Also write each frame's interpolated model beside its PNG (frame_NNNN.json, with "
+                  "frame_NNNN.background.png when the backgrounds are images)");
+    app->add_flag("--vdb", args->animation.vdb,
+                  "Also write each frame's density as an OpenVDB volume (frame_NNNN.vdb, as nephele export writes it, "
+                  "one extinction for the sequence): an animated volume for Blender or Houdini");
     app->add_flag("--independent", args->independent,
                   "Fit each image on its own (default: coherent fits, each image's fit starting from the metaballs "
                   "of the one before moved along the flow, so that they carry over with their identity)");

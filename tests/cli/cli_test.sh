@@ -115,6 +115,20 @@ done
   && grep -q '"fits": "independent"' "$tmp/indep/animation.json" && grep -q '"moved_by_id": 0' "$tmp/indep/animation.json" \
   && ! grep -q '"id"' "$tmp/indep/irma_goes13_ir_20170907_1215Z.model.json" \
   && passed=$((passed + 1)) || { echo "FAIL: animate --independent"; failed=$((failed + 1)); }
+# --models and --vdb: each frame's interpolated model (it renders) and volume beside its PNG;
+# frame 0's model is the first model's metaballs exactly.
+"$nephele" animate "${M[0]}" "${M[1]}" -o "$tmp/mv" --frames-per-interval 2 --size 160x90 --models --vdb --quiet \
+  && [ -s "$tmp/mv/frame_0001.vdb" ] && [ -s "$tmp/mv/frame_0002.json" ] \
+  && "$nephele" render "$tmp/mv/frame_0001.json" -o "$tmp/mv/r.png" --size 80x45 --quiet \
+  && [ "$(grep -c '"radius"' "$tmp/mv/frame_0000.json")" = "$(grep -c '"radius"' "${M[0]}")" ] \
+  && passed=$((passed + 1)) || { echo "FAIL: animate --models --vdb"; failed=$((failed + 1)); }
+# --times for names without stamps; a gap (a missing frame) is reported.
+cp "${M[0]}" "$tmp/t0.json"; cp "${M[1]}" "$tmp/t1.json"; cp "${M[2]}" "$tmp/t2.json"
+"$nephele" animate "$tmp/t0.json" "$tmp/t1.json" "$tmp/t2.json" -o "$tmp/tg" --times 20170907_1115Z,20170907_1215Z,20170907_1415Z \
+  --frames-per-interval 1 --size 64x36 --quiet \
+  && tr -d ' \n' < "$tmp/tg/animation.json" | grep -q '"gap":false,"hours":1.0' \
+  && tr -d ' \n' < "$tmp/tg/animation.json" | grep -q '"gap":true,"hours":2.0' \
+  && passed=$((passed + 1)) || { echo "FAIL: animate --times with a gap"; failed=$((failed + 1)); }
 # fit --init: a coherent step from the model before.
 "$nephele" fit "$f2" -o "$tmp/init.json" --init "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" --pixel-size 8 \
   --max-metaballs 400 --report "$tmp/init_report.json" --quiet && grep -q '"carried": [1-9]' "$tmp/init_report.json" \

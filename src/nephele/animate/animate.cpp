@@ -6,6 +6,7 @@
 #include "nephele/io/background_file.h"
 #include "nephele/io/image_io.h"
 #include "nephele/io/png.h"
+#include "nephele/io/vdb_export.h"
 #include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
 
@@ -310,15 +311,22 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
     });
 }
 
-std::string framePath(const std::string& outDir, int frame) {
-    return (std::filesystem::path(outDir) / fmt::format("frame_{:04d}.png", frame)).string();
+std::string framePath(const std::string& outDir, int frame, const std::string& extension) {
+    return (std::filesystem::path(outDir) / fmt::format("frame_{:04d}{}", frame, extension)).string();
 }
 
 std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, int models) {
     const int total = frameCount(models, a.framesPerInterval);
     const int first = std::max(0, a.firstFrame), last = a.lastFrame < 0 ? total - 1 : std::min(a.lastFrame, total - 1);
     std::vector<FileRole> out;
-    for (int f = first; f <= last; ++f) out.push_back({framePath(a.outDir, f), fmt::format("frame {}", f)});
+    for (int f = first; f <= last; ++f) {
+        out.push_back({framePath(a.outDir, f), fmt::format("frame {}", f)});
+        if (a.models) {
+            out.push_back({framePath(a.outDir, f, ".json"), fmt::format("model of frame {}", f)});
+            out.push_back({framePath(a.outDir, f, ".background.png"), fmt::format("background of frame {}", f)});
+        }
+        if (a.vdb) out.push_back({framePath(a.outDir, f, ".vdb"), fmt::format("volume of frame {}", f)});
+    }
     out.push_back({(std::filesystem::path(a.outDir) / "animation.json").string(), "animation report"});
     out.push_back({a.video, "video"});
     return out;
@@ -353,6 +361,11 @@ void checkSequence(const std::vector<CloudModel>& models, const std::vector<std:
         refuseOverwrite(*reads, animationOutputFiles(a, int(models.size())));
     }
     if (a.sunPath && a.render.view != View::globe) throw Error("a moving sun (--sun-path) goes with the globe view");
+    if (!a.times.empty()) {
+        if (a.times.size() != models.size())
+            throw UsageError(fmt::format("--times gives {} time stamps for {} inputs: give one for each",
+                                         a.times.size(), models.size()));
+    }
     for (size_t i = 1; i < models.size(); ++i)
         if (models[i].width != models[0].width || models[i].height != models[0].height)
             throw fileError(
@@ -399,9 +412,20 @@ std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const
             flow.influence = a.influence;
         }
         intervals.push_back(planInterval(models[i], models[i + 1], std::move(flow), a.matchDistance));
-        report.intervals.push_back({names[i], names[i + 1],
-                                    hoursBetweenNames(names[i], names[i + 1]).value_or(a.intervalHours),
-                                    intervals.back().match});
+        double hours = hoursBetweenNames(names[i], names[i + 1]).value_or(a.intervalHours);
+        if (!a.times.empty()) hours = *hoursBetweenNames(a.times[i], a.times[i + 1]);  // checked by checkSequence
+        report.intervals.push_back({names[i], names[i + 1], hours, false, intervals.back().match});
+    }
+    // Gaps: an interval over 1.5 times the median (a missing frame). The flow and the match
+    // span it as any interval; it is reported.
+    std::vector<double> hours;
+    for (const IntervalReport& r : report.intervals) hours.push_back(r.hours);
+    if (!hours.empty()) {
+        // The lower median: of two intervals, the shorter.
+        const size_t mid = (hours.size() - 1) / 2;
+        std::nth_element(hours.begin(), hours.begin() + std::ptrdiff_t(mid), hours.end());
+        const double median = hours[mid];
+        for (IntervalReport& r : report.intervals) r.gap = median > 0 && r.hours > 1.5 * median;
     }
 
     return intervals;
@@ -511,7 +535,7 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
     if (flicker)
         for (size_t i = 0; i < models.size(); ++i) backgrounds.push_back(background(i));
     std::optional<FlickerFrame> previousFlicker;
-    double modelSeconds = 0, renderSeconds = 0, flickerSeconds = 0;
+    double modelSeconds = 0, renderSeconds = 0, flickerSeconds = 0, exportSeconds = 0;
     auto since = [](std::chrono::steady_clock::time_point t) {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     };
@@ -534,6 +558,31 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
         writePngRgb(frameFile, r.radiance.width, r.radiance.height, rgb);
         renderSeconds += since(renderStart);
+        if (a.models || a.vdb) {
+            const auto exportStart = std::chrono::steady_clock::now();
+            if (a.models) {
+                CloudModel out = m;
+                std::optional<Image> bg;
+                if (!out.synthesis.backgroundValue) {
+                    // The frame's Ib: A's and B's backgrounds interpolated as the frame is.
+                    const FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+                    const size_t i = size_t(ft.interval);
+                    bg = background(i);
+                    if (models.size() > 1 && ft.s > 0) {
+                        const Image b = background(i + 1);
+                        for (size_t k = 0; k < bg->pixels.size(); ++k)
+                            bg->pixels[k] = quantize16((1.0f - ft.s) * bg->pixels[k] + ft.s * b.pixels[k]);
+                    }
+                }
+                writeModelFiles(framePath(a.outDir, f, ".json"), out, bg);
+            }
+            if (a.vdb) {
+                VdbExportOptions vo;
+                vo.extinction = ro.extinction;  // one scale for the whole sequence, as the frames
+                exportVdb(m, framePath(a.outDir, f, ".vdb"), vo);
+            }
+            exportSeconds += since(exportStart);
+        }
         if (!previous.empty()) {
             double sum = 0;
             std::vector<double> px(rgb.size() / 3);
@@ -582,6 +631,7 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
     report.stageSeconds.push_back({"interpolate models", modelSeconds});
     report.stageSeconds.push_back({"render and write frames", renderSeconds});
     if (flicker) report.stageSeconds.push_back({"flicker measure", flickerSeconds});
+    if (a.models || a.vdb) report.stageSeconds.push_back({"models and volumes", exportSeconds});
 }
 
 // DIR/animation.json: inputs, frames, timings, the frame-to-frame change and each interval's match.
@@ -612,6 +662,7 @@ void writeAnimationJson(const std::vector<std::string>& names, size_t models, co
         j["intervals"].push_back({{"from", r.from},
                                   {"to", r.to},
                                   {"hours", r.hours},
+                                  {"gap", r.gap},
                                   {"case1_moved", r.match.moved},
                                   {"case2_faded", r.match.faded},
                                   {"case3_appeared", r.match.appeared},
@@ -651,6 +702,13 @@ void checkAnimationOptions(const AnimationOptions& a) {
     checkFlagRange(a.framesPerInterval, 1, 10000, "--frames-per-interval");
     checkFlagPositive(a.intervalHours, "--interval-hours");
     checkFlagPositive(a.fps, "--fps");
+    for (size_t i = 0; i < a.times.size(); ++i) {
+        if (!hoursBetweenNames(a.times[i], a.times[i]))
+            throw UsageError(
+                fmt::format("--times: '{}' is not a time stamp YYYYMMDD_HHMMZ (e.g. 20170907_1215Z)", a.times[i]));
+        if (i > 0 && !(*hoursBetweenNames(a.times[i - 1], a.times[i]) > 0))
+            throw UsageError(fmt::format("--times must increase: {} is not after {}", a.times[i], a.times[i - 1]));
+    }
 }
 
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,

@@ -85,7 +85,9 @@ struct AnimationOptions {
     float influence = 50;       // D of Eq. 9, pixels
     float matchDistance = 6;    // pixels
     int framesPerInterval = 4;
-    double intervalHours = 1.0;          // when the names carry no time stamp
+    double intervalHours = 1.0;  // when the names carry no time stamp
+    // --times: one YYYYMMDD_HHMMZ time stamp per input, in place of those in the names.
+    std::vector<std::string> times;
     int firstFrame = 0, lastFrame = -1;  // -1: the last frame
     RenderOptions render;
     bool force = false;  // re-render frames that already exist in outDir (else kept: resume)
@@ -98,6 +100,10 @@ struct AnimationOptions {
     // The images the models were fitted to (intensities, valid mask; one per model, of their
     // size), for the flicker measure in animation.json; empty (or any of another size): none.
     std::vector<Image> sources;
+    // Beside each frame's PNG: its interpolated model (frame_NNNN.json, with its background
+    // image frame_NNNN.background.png when the backgrounds are images) and/or its density as an
+    // OpenVDB volume (frame_NNNN.vdb, exportVdb with the sequence's extinction), for other tools.
+    bool models = false, vdb = false;
     std::string fits;       // how the models were made ("coherent", "independent"), for animation.json
     double fitSeconds = 0;  // the time the fits took, for animation.json's stage_seconds
 };
@@ -105,6 +111,7 @@ struct AnimationOptions {
 struct IntervalReport {
     std::string from, to;
     double hours = 0;
+    bool gap = false;  // over 1.5 times the sequence's median interval: a frame is missing
     Match match;
 };
 
@@ -126,12 +133,12 @@ struct AnimationReport {
 };
 
 // The checks of the options' ranges (--flow-influence, --match-distance, --frames-per-interval
-// 1..10000, --interval-hours, --fps), for the CLI and the Python module alike: throws
+// 1..10000, --interval-hours, --fps, --times stamps that increase), for the CLI and the Python module alike: throws
 // UsageError naming the flag. renderAnimation and AnimationFrames run them too.
 void checkAnimationOptions(const AnimationOptions& options);
 
-// The path of frame f in outDir: outDir/frame_NNNN.png.
-std::string framePath(const std::string& outDir, int frame);
+// The path of frame f in outDir: outDir/frame_NNNN.png (extension: .json, .vdb for --models, --vdb).
+std::string framePath(const std::string& outDir, int frame, const std::string& extension = ".png");
 
 // The files renderAnimation writes for a sequence of `models` models (frames firstFrame to
 // lastFrame, animation.json, the video), named for refuseOverwrite.

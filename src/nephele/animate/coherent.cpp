@@ -51,19 +51,19 @@ FitStart advectedStart(const CloudModel& previous, const Flow& flow, uint32_t fi
 
 void checkStartModel(const CloudModel& previous, const std::string& previousName, const FitInputs& inputs) {
     if (previous.width != inputs.target.width || previous.height != inputs.target.height)
-        throw fileError(previousName,
-                        fmt::format("is a {}x{} model but {} is {}x{} pixels: --init needs a model of the same frame",
-                                    previous.width, previous.height, inputs.imageName, inputs.target.width,
-                                    inputs.target.height));
+        throw fileError(
+            previousName,
+            fmt::format("is a {}x{} model but {} is {}x{} pixels: --init needs a model of the same frame",
+                        previous.width, previous.height, inputs.imageName, inputs.target.width, inputs.target.height));
     if (previous.projection != inputs.projection)
         throw fileError(previousName, fmt::format("has another map projection than {}: --init needs a model of the "
                                                   "same frame",
                                                   inputs.imageName));
     if (std::abs(previous.pixelSizeKm - inputs.pixelSizeKm) > 1e-9 * previous.pixelSizeKm)
-        throw fileError(previousName,
-                        fmt::format("has {:g} km pixels but {} has {:g} km ({}): give the same --pixel-size",
-                                    previous.pixelSizeKm, inputs.imageName, inputs.pixelSizeKm,
-                                    inputs.pixelSizeSource));
+        throw fileError(
+            previousName,
+            fmt::format("has {:g} km pixels but {} has {:g} km ({}): give the same --pixel-size", previous.pixelSizeKm,
+                        inputs.imageName, inputs.pixelSizeKm, inputs.pixelSizeSource));
 }
 
 FitResult fitFromModel(const CloudModel& previous, const std::string& previousName, const Image& previousBackground,
@@ -73,10 +73,10 @@ FitResult fitFromModel(const CloudModel& previous, const std::string& previousNa
     return fitMetaballs(inputs, options);
 }
 
-SequenceModels fitCoherentSequence(
-    const std::vector<std::string>& inputs, const FitInputSpec& spec, const FitOptions& options,
-    const std::string& outDir, const std::function<void(const std::string& input, const FitResult& result)>& fitted,
-    bool keepTargets) {
+SequenceModels fitCoherentSequence(const std::vector<std::string>& inputs, const FitInputSpec& spec,
+                                   const FitOptions& options, const std::string& outDir,
+                                   const std::function<void(const std::string& input, const FitResult& result)>& fitted,
+                                   bool keepTargets) {
     // The next new id of the run: one past every id seen, so that no id names two metaballs
     // of one sequence. The first image is fitted as an independent fit is, its metaballs given
     // ids 1, 2, ...
@@ -87,9 +87,10 @@ SequenceModels fitCoherentSequence(
         // A sequence shares one frame: refused as renderAnimation refuses it, before fitting.
         const std::string& before = previous->source.image;
         if (previous->width != next.target.width || previous->height != next.target.height)
-            throw fileError(next.imageName, fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame",
-                                                        next.target.width, next.target.height, before, previous->width,
-                                                        previous->height));
+            throw fileError(
+                next.imageName,
+                fmt::format("is {}x{} pixels but {} is {}x{}: a sequence must share one frame", next.target.width,
+                            next.target.height, before, previous->width, previous->height));
         checkStartModel(*previous, before.empty() ? "the previous model" : before, next);
         return advectedStart(*previous, flowFromModel(*previous, previousBackground, next.target), nextId);
     };

@@ -1,7 +1,7 @@
 // Coherent fits (issue 16): frame k+1 fitted from frame k's metaballs moved along the flow keeps
 // their identities, and the animation's matching follows them.
-#include "nephele/animate/animate.h"
 #include "nephele/animate/coherent.h"
+#include "nephele/animate/animate.h"
 
 #include "nephele/core/synthesis.h"
 #include "nephele/util/error.h"
@@ -178,7 +178,8 @@ TEST(InterpolateImages, MovesAlongTheFlow) {
     // Half way, the brightest pixel is half way: x = 48 (pixel 47 or 48).
     const Image h = interpolateImages(iv, a, b, 0.5f);
     const size_t row = size_t(48) * kSize;
-    const auto peak = std::max_element(h.pixels.begin() + std::ptrdiff_t(row), h.pixels.begin() + std::ptrdiff_t(row + kSize));
+    const auto peak =
+        std::max_element(h.pixels.begin() + std::ptrdiff_t(row), h.pixels.begin() + std::ptrdiff_t(row + kSize));
     const int x = int(peak - (h.pixels.begin() + std::ptrdiff_t(row)));
     EXPECT_GE(x, 47);
     EXPECT_LE(x, 48);
