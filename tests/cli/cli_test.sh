@@ -133,6 +133,12 @@ cp "${M[0]}" "$tmp/t0.json"; cp "${M[1]}" "$tmp/t1.json"; cp "${M[2]}" "$tmp/t2.
 "$nephele" fit "$f2" -o "$tmp/init.json" --init "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" --pixel-size 8 \
   --max-metaballs 400 --report "$tmp/init_report.json" --quiet && grep -q '"carried": [1-9]' "$tmp/init_report.json" \
   && passed=$((passed + 1)) || { echo "FAIL: fit --init"; failed=$((failed + 1)); }
+# A coherent fit is the same bytes for any thread count, as an independent one.
+for t in 1 2; do
+  "$nephele" fit "$f2" -o "$tmp/init_t$t.json" --init "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" --pixel-size 8 \
+    --max-metaballs 400 --threads $t --quiet
+done
+cmp -s "$tmp/init_t1.json" "$tmp/init_t2.json" && passed=$((passed + 1)) || { echo "FAIL: fit --init differs with --threads 1 and 2"; failed=$((failed + 1)); }
 expect 1 "has 8 km pixels but .* has 1 km" -- "$nephele" fit "$f2" -o "$tmp/init2.json" --init "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" --quiet
 # Resume: a second run keeps the frames already there (unless --force) and completes the rest.
 touch -d '2000-01-01' "$tmp/part/frame_0002.png"
