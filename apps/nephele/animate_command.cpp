@@ -75,6 +75,11 @@ int runAnimate(AnimateArgs& a) {
     //    --force or not, and no two outputs may be one file.
     const FitInputSpec spec = toFitInputSpec(a.fit, "");
     const FitOptions& fitOptions = checkedFitOptions(a.fit);
+    if (!a.independent && fitOptions.method != FitMethod::refined && fitOptions.method != FitMethod::mp)
+        throw UsageError(
+            fmt::format("coherent fits (the default) go with --method refined or mp, not {}: give "
+                        "--independent to fit each image with it",
+                        toString(fitOptions.method)));
     std::vector<FileRole> reads{{ao.flow == "auto" ? "" : ao.flow, "flow file"},
                                 {a.render.ground == "none" ? std::string() : a.render.ground, "ground (--ground)"}};
     std::vector<FileRole> writes = animationOutputFiles(ao, int(a.inputs.size()));
