@@ -4,6 +4,7 @@
 #include "common_flags.h"
 
 #include "nephele/animate/animate.h"
+#include "nephele/animate/coherent.h"
 #include "nephele/core/geo.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
@@ -32,6 +33,7 @@ namespace {
 struct AnimateArgs {
     std::vector<std::string> inputs;
     std::string frames, sunPath;
+    bool independent = false;    // fit each image on its own (today's fits, for comparison)
     AnimationOptions animation;  // bound to the flags; render options and frames set after parsing
     FitFlags fit;
     RenderFlags render;
@@ -56,6 +58,9 @@ int runAnimate(AnimateArgs& a) {
     }
     if (a.inputs.size() < 2 && !ao.sunPath)
         throw UsageError("give at least two images or models, in time order (or one with --sun-path)");
+    if (!ao.times.empty() && ao.times.size() != a.inputs.size())
+        throw UsageError(fmt::format("--times gives {} time stamps for {} inputs: give one for each", ao.times.size(),
+                                     a.inputs.size()));
     if (ao.flow != "auto") readFlowFile(ao.flow, 1, 1);  // a bad flow file fails before any fitting
     const int total = frameCount(int(a.inputs.size()), ao.framesPerInterval);
     if (!a.frames.empty()) {
@@ -70,6 +75,11 @@ int runAnimate(AnimateArgs& a) {
     //    --force or not, and no two outputs may be one file.
     const FitInputSpec spec = toFitInputSpec(a.fit, "");
     const FitOptions& fitOptions = checkedFitOptions(a.fit);
+    if (!a.independent && fitOptions.method != FitMethod::refined && fitOptions.method != FitMethod::mp)
+        throw UsageError(
+            fmt::format("coherent fits (the default) go with --method refined or mp, not {}: give "
+                        "--independent to fit each image with it",
+                        toString(fitOptions.method)));
     std::vector<FileRole> reads{{ao.flow == "auto" ? "" : ao.flow, "flow file"},
                                 {a.render.ground == "none" ? std::string() : a.render.ground, "ground (--ground)"}};
     std::vector<FileRole> writes = animationOutputFiles(ao, int(a.inputs.size()));
@@ -90,12 +100,25 @@ int runAnimate(AnimateArgs& a) {
     createOutputFolder(ao.outDir);
     if (!ao.video.empty()) checkOutputPath(ao.video);
 
-    // 2. Models: read, or fit each image with the fit flags.
-    SequenceModels seq =
-        fitSequence(a.inputs, spec, fitOptions, ao.outDir, [](const std::string& in, const FitResult& r) {
+    // 2. Models: read, or fit each image with the fit flags: coherently (each from the one
+    //    before, moved along the flow) unless --independent.
+    double fitSeconds = 0;
+    auto fitted = [&](const std::string& in, const FitResult& r) {
+        fitSeconds += r.seconds;
+        if (r.startMetaballs > 0)
+            spdlog::info("fitted {}: {} metaballs ({} carried over of {}), PSNR {:.2f} dB, {:.2f} s", in,
+                         r.model.metaballs.size(), r.carriedMetaballs, r.startMetaballs, r.error.psnrDb, r.seconds);
+        else
             spdlog::info("fitted {}: {} metaballs, PSNR {:.2f} dB, {:.2f} s", in, r.model.metaballs.size(),
                          r.error.psnrDb, r.seconds);
-        });
+    };
+    SequenceModels seq = a.independent ? fitSequence(a.inputs, spec, fitOptions, ao.outDir, fitted, {}, true)
+                                       : fitCoherentSequence(a.inputs, spec, fitOptions, ao.outDir, fitted, true);
+    const bool anyFitted =
+        std::any_of(a.inputs.begin(), a.inputs.end(), [](const std::string& in) { return !isModelFile(in); });
+    if (anyFitted) ao.fits = a.independent ? "independent" : "coherent";
+    ao.sources = std::move(seq.targets);
+    ao.fitSeconds = fitSeconds;
 
     // 3-5. Flow, matching, frames, video (the library does the work).
     ao.render = toRenderOptions(a.render, seq.models.front());
@@ -108,10 +131,25 @@ int runAnimate(AnimateArgs& a) {
     progress->finish();
     for (size_t i = 0; i < rep.intervals.size(); ++i) {
         const IntervalReport& r = rep.intervals[i];
-        spdlog::info("interval {} ({} -> {}, {:.2f} h): {} moved (case 1), {} faded out (case 2), {} appeared (case 3)",
-                     i, fs::path(r.from).filename().string(), fs::path(r.to).filename().string(), r.hours,
-                     r.match.moved, r.match.faded, r.match.appeared);
+        const double na = double(std::max<size_t>(1, r.match.bOfA.size()));
+        spdlog::info(
+            "interval {} ({} -> {}, {:.2f} h): {} moved (case 1; {:.1f}%, {} by identity), {} faded out (case 2), {} "
+            "appeared (case 3)",
+            i, fs::path(r.from).filename().string(), fs::path(r.to).filename().string(), r.hours, r.match.moved,
+            100.0 * r.match.moved / na, r.match.byId, r.match.faded, r.match.appeared);
+        if (r.gap)
+            spdlog::warn(
+                "interval {} spans {:.2f} h, over 1.5 times the others': a frame is missing (the flow spans "
+                "the whole gap)",
+                i, r.hours);
     }
+    if (rep.flickerSource > 0)
+        spdlog::info(
+            "flicker (median |change| over cloud pixels, image plane): frames {:.4f}, source along the flow "
+            "{:.4f} ({:.2f}x)",
+            rep.flickerModel, rep.flickerSource, rep.flickerModel / rep.flickerSource);
+    if (anyFitted) spdlog::info("stage: fits {:.2f} s", fitSeconds);
+    for (const auto& [stage, seconds] : rep.stageSeconds) spdlog::info("stage: {} {:.2f} s", stage, seconds);
     if (rep.medianChange > 0)
         spdlog::info(
             "frame-to-frame change (mean |difference| of 8-bit values): median {:.3f}, max {:.3f} ({:.2f}x the median)",
@@ -147,6 +185,10 @@ Command makeAnimateCommand(CLI::App& root) {
     app->add_option("--interval-hours", args->animation.intervalHours,
                     "Hours between inputs (when their names carry no YYYYMMDD_HHMMZ stamp)")
         ->capture_default_str();
+    app->add_option("--times", args->animation.times,
+                    "Time stamps of the inputs, one each, YYYYMMDD_HHMMZ, comma-separated (for names without them; "
+                    "the intervals' hours and gaps come from them)")
+        ->delimiter(',');
     app->add_option("--frames", args->frames, "Render only frames A to B (inclusive), e.g. for a render farm");
     app->add_flag("--force", args->animation.force,
                   "Re-render frames that already exist in the folder (default: keep them and resume)");
@@ -156,6 +198,15 @@ Command makeAnimateCommand(CLI::App& root) {
         "--sun-path", args->sunPath,
         "Globe view: the sub-solar point moves from LAT0,LON0 to LAT1,LON1 over the frames (e.g. 10,20:10,-160 "
         "turns day into night); one model is then enough, --frames-per-interval frames");
+    app->add_flag("--models", args->animation.models,
+                  "Also write each frame's interpolated model beside its PNG (frame_NNNN.json, with "
+                  "frame_NNNN.background.png when the backgrounds are images)");
+    app->add_flag("--vdb", args->animation.vdb,
+                  "Also write each frame's density as an OpenVDB volume (frame_NNNN.vdb, as nephele export writes it, "
+                  "one extinction for the sequence): an animated volume for Blender or Houdini");
+    app->add_flag("--independent", args->independent,
+                  "Fit each image on its own (default: coherent fits, each image's fit starting from the metaballs "
+                  "of the one before moved along the flow, so that they carry over with their identity)");
     addFitFlags(*app, args->fit);
     addRenderFlags(*app, args->render);
     addRunFlags(*app, args->run);
