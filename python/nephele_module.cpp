@@ -508,7 +508,7 @@ std::unique_ptr<Model> runFit(FitCall& c) {
         });
         inputs = {{maskIsPath ? c.spec.mask : "", "mask"},
                   {irIsPath ? c.spec.ir : "", "infrared image (ir)"},
-                  {c.spec.background, "background"}};
+                  {c.spec.background == kBackgroundLocal ? "" : c.spec.background, "background"}};
     }
     c.options.progress = progressCallback<FitProgress>(
         c.progress,

@@ -69,9 +69,11 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                    "Size of the noise's largest features, km (0: half the pixel size)")
         ->capture_default_str();
     app.add_option("--detail-noise-seed", o.noise.seed, "Seed of the noise")->capture_default_str();
-    auto* bg = app.add_option("--background", in.background,
-                              "Cloud-free image of the same scene (resampled if its size differs) used as Ib; auto "
-                              "(animate): the 10th percentile of the sequence's own images");
+    auto* bg =
+        app.add_option("--background", in.background,
+                       "Cloud-free image of the same scene (resampled if its size differs) used as Ib; local: the "
+                       "image's own clear-sky surface around each pixel (warm land, cool sea); auto "
+                       "(animate): the 10th percentile of the sequence's own images");
     app.add_option("--background-value", o.backgroundValue,
                    "Constant background intensity Ib in [0,1] (default: the image's floor, its 1st percentile: the "
                    "cloud-free ground)")

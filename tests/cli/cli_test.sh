@@ -169,6 +169,10 @@ expect 1 "r.png: is 160x90 pixels but" -- "$nephele" background "$f1" "$tmp/r.pn
 no_file "$tmp/bg2.png"
 "$nephele" fit "$f2" -o "$tmp/withbg.json" --background "$tmp/bg.png" --pixel-size 8 --max-metaballs 100 --quiet && [ -s "$tmp/withbg.background.png" ] \
   && passed=$((passed + 1)) || { echo "FAIL: fit with the composite background"; failed=$((failed + 1)); }
+# --background local: the image's own clear-sky surface, written beside the model as its background.
+"$nephele" fit "$f2" -o "$tmp/localbg.json" --background local --pixel-size 8 --max-metaballs 100 --report "$tmp/localbg_r.json" \
+  --quiet && [ -s "$tmp/localbg.background.png" ] && grep -q '"source": "local' "$tmp/localbg_r.json" && [ ! -e local ] \
+  && passed=$((passed + 1)) || { echo "FAIL: fit --background local"; failed=$((failed + 1)); }
 
 # Cloud-top heights from infrared: units are never guessed; a missing variable is named.
 nc="$samples/../../tests/data/real/goes16_abi_ir_bt_latlon_20200918_1950Z.nc"

@@ -23,4 +23,20 @@ struct BackgroundOptions {
 Image compositeBackground(const std::vector<Image>& images, const std::vector<std::string>& names,
                           const BackgroundOptions& options = {});
 
+// One image's own clear-sky surface, pixel by pixel (--background local; issue 15 item 1): a
+// constant Ib makes warm land under-fitted and cool land or bright ground into cloud, because the
+// cloud-free surface is not one value. Around each of a grid of block centres, the clear-sky peak
+// (estimateClearSky) of the valid pixels within a window of 2 blocks a side, so each window finds
+// its own surface. A window with too few valid pixels, or whose peak lies more than guardWidths
+// times (threshold - mode) above the whole image's clear-sky threshold (cloud covers it), takes
+// the mean of its known neighbours (then the image's clear-sky mode). Values are read bilinearly
+// between the block centres and quantised
+// to 16 bits (as the model's background PNG holds them). Defined on masked pixels too.
+struct LocalBackgroundOptions {
+    int blockPixels = 0;       // 0: a sixteenth of the image's smaller side, at least 16
+    float guardWidths = 2.0f;  // the highest surface: threshold + 2 (threshold - mode)
+    float minValidShare = 0.25f;
+};
+Image localBackground(const Image& image, const LocalBackgroundOptions& options = {});
+
 }  // namespace nephele

@@ -169,7 +169,10 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
         in.maskName = spec.mask;
         applyMask(in.target, *mask, spec.mask);
     }
-    if (!spec.background.empty()) {
+    if (spec.background == kBackgroundLocal) {
+        in.background = localBackground(in.target);
+        in.backgroundName = "local (the image's clear-sky surface around each pixel)";
+    } else if (!spec.background.empty()) {
         in.backgroundName = spec.background;
         LoadOptions bgLoad = spec.load;
         bgLoad.resampleTo = std::pair{in.target.width, in.target.height};
@@ -560,10 +563,13 @@ SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInpu
 }
 
 std::vector<FileRole> fitInputFiles(const FitInputSpec& spec) {
-    return {{fileOfImageName(spec.image), "image"},
-            {fileOfImageName(spec.ir), "infrared image (--ir)"},
-            {fileOfImageName(spec.mask), "mask"},
-            {spec.background == kBackgroundAuto ? "" : fileOfImageName(spec.background), "background"}};
+    return {
+        {fileOfImageName(spec.image), "image"},
+        {fileOfImageName(spec.ir), "infrared image (--ir)"},
+        {fileOfImageName(spec.mask), "mask"},
+        {spec.background == kBackgroundAuto || spec.background == kBackgroundLocal ? ""
+                                                                                   : fileOfImageName(spec.background),
+         "background"}};
 }
 
 std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInputSpec& spec) {

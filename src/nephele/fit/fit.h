@@ -133,6 +133,8 @@ void writeFitOutputs(FitResult& result, const FitInputs& inputs, const FitOutput
 // (compositeBackground, as `nephele background` makes it), for fitSequence; a single fit
 // refuses it.
 inline constexpr const char* kBackgroundAuto = "auto";
+// --background local: the image's own clear-sky surface around each pixel (localBackground).
+inline constexpr const char* kBackgroundLocal = "local";
 
 // A sequence for an animation: each image fitted with the same spec (its image replaced) and
 // options into outDir/NAME.model.json (sequenceModelPath), with its background image beside it;

@@ -1,9 +1,14 @@
 #include "nephele/fit/background.h"
 
+#include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
 #include "nephele/io/image_io.h"
 #include "nephele/util/error.h"
 #include "test_util.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -75,6 +80,64 @@ TEST(Background, PercentileAndErrors) {
     } catch (const Error& e) {
         EXPECT_NE(std::string(e.what()).find("odd.png"), std::string::npos);
     }
+}
+
+}  // namespace
+}  // namespace nephele
+
+namespace nephele {
+namespace {
+
+// A 256 x 192 scene with two clear surfaces (0.20 on the left, cooler land at 0.30 on the right,
+// with a little pixel noise) and round clouds of 0.6-0.9 over both, one wide enough to cover
+// whole windows.
+Image twoSurfaces() {
+    Image im = makeImage(256, 192, 0.0f);
+    uint32_t h = 12345;
+    auto noise = [&] {
+        h = h * 1664525U + 1013904223U;
+        return float(h >> 8) / 16777216.0f - 0.5f;
+    };
+    for (int y = 0; y < im.height; ++y)
+        for (int x = 0; x < im.width; ++x) {
+            float v = (x < 128 ? 0.20f : 0.30f) + 0.02f * noise();
+            for (auto [cx, cy, r, top] : {std::tuple{60, 60, 20, 0.9f}, std::tuple{200, 140, 14, 0.7f},
+                                          std::tuple{190, 50, 10, 0.6f}, std::tuple{64, 150, 40, 0.85f}}) {
+                const float d2 = float((x - cx) * (x - cx) + (y - cy) * (y - cy)) / float(r * r);
+                if (d2 < 1) v = std::max(v, top * (1 - 0.3f * d2));
+            }
+            im.pixels[size_t(y) * 256 + size_t(x)] = v;
+        }
+    return im;
+}
+
+TEST(Background, LocalFindsEachSurfaceAndSeesUnderClouds) {
+    const Image im = twoSurfaces();
+    const Image bg = localBackground(im, {16, 2.0f, 0.25f});
+    ASSERT_EQ(bg.width, 256);
+    // Away from the boundary between the surfaces, each side's own value; under the wide cloud
+    // (64, 150; radius 40) the surface around it, not the cloud.
+    EXPECT_NEAR(bg.at(20, 20), 0.20f, 0.015f);
+    EXPECT_NEAR(bg.at(235, 20), 0.30f, 0.015f);
+    EXPECT_NEAR(bg.at(64, 150), 0.20f, 0.02f);
+    EXPECT_NEAR(bg.at(200, 140), 0.30f, 0.02f);
+    for (float v : bg.pixels) {
+        EXPECT_GE(v, 0.15f);
+        EXPECT_LE(v, 0.36f);
+    }
+    // What it is for: fitted against it, the surfaces are not cloud, and the fit is closer to the
+    // image than with the one constant background of the default.
+    FitOptions o;
+    o.maxMetaballs = 150;
+    FitInputs in;
+    in.target = im;
+    in.pixelSizeKm = 4;
+    const FitResult constant = fitMetaballs(in, o);
+    in.background = bg;
+    const FitResult local = fitMetaballs(in, o);
+    std::printf("local background: PSNR %.2f dB against %.2f dB with the constant one\n", local.error.psnrDb,
+                constant.error.psnrDb);
+    EXPECT_GT(local.error.psnrDb, constant.error.psnrDb + 3.0);
 }
 
 }  // namespace
