@@ -737,7 +737,7 @@ PYBIND11_MODULE(nephele, m) {
            std::optional<double> surfaceTemperature, double lapseRate, std::optional<double> tropopauseKm,
            bool noTropopauseCap, std::optional<std::string> projection, std::optional<double> lonWest, int threads,
            double memoryBudget, std::optional<std::string> name, const std::string& detail, py::object progress,
-           py::object init) {
+           py::object init, float detailNoise, float detailNoiseScale, uint32_t detailNoiseSeed) {
             FitCall c;
             c.init = init;
             c.image = image;
@@ -751,6 +751,7 @@ PYBIND11_MODULE(nephele, m) {
             c.options.backgroundValue = backgroundValue;
             c.options.threshold = threshold;
             c.options.detail = parseDetailMode(detail);
+            c.options.noise = {detailNoise, detailNoiseScale, detailNoiseSeed};
             c.options.tolerance = tolerance;
             c.options.maxMetaballs = maxMetaballs;
             c.options.maxRadius = maxRadius;
@@ -786,6 +787,8 @@ PYBIND11_MODULE(nephele, m) {
         py::arg("threads") = 0, py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB),
         py::arg("name") = py::none(), py::arg("detail") = toString(FitOptions{}.detail),
         py::arg("progress") = py::none(), py::arg("init") = py::none(),
+        py::arg("detail_noise") = FitOptions{}.noise.amount, py::arg("detail_noise_scale") = FitOptions{}.noise.scaleKm,
+        py::arg("detail_noise_seed") = FitOptions{}.noise.seed,
         R"(Fits metaballs to one image (nephele fit; Sect. 2-3 of Dobashi et al. 1999) and returns a Model.
 
 image: a 2-D array (any dtype, strides or order; NaN and Inf masked), an xarray DataArray
@@ -809,14 +812,31 @@ flow and refined, keeping their ids (Model.metaballs["id"]); a Model without ids
            bool independent, const py::kwargs& kw) -> py::object {
             // Fit keywords go to fit (for arrays and image files); the rest are render flags.
             py::kwargs fitKw, renderKw;
-            static const std::vector<std::string> fitKeys{"mask",           "pixel_size_km",       "method",
-                                                          "background",     "background_value",    "threshold",
-                                                          "detail",         "tolerance",           "max_metaballs",
-                                                          "max_radius",     "density_step",        "base_height",
-                                                          "vertical_scale", "max_pixels",          "heights",
-                                                          "bt_units",       "surface_temperature", "lapse_rate",
-                                                          "tropopause_km",  "no_tropopause_cap",   "projection",
-                                                          "lon_west"};
+            static const std::vector<std::string> fitKeys{"mask",
+                                                          "pixel_size_km",
+                                                          "method",
+                                                          "background",
+                                                          "background_value",
+                                                          "threshold",
+                                                          "detail",
+                                                          "tolerance",
+                                                          "max_metaballs",
+                                                          "max_radius",
+                                                          "density_step",
+                                                          "base_height",
+                                                          "vertical_scale",
+                                                          "max_pixels",
+                                                          "heights",
+                                                          "bt_units",
+                                                          "surface_temperature",
+                                                          "lapse_rate",
+                                                          "tropopause_km",
+                                                          "no_tropopause_cap",
+                                                          "projection",
+                                                          "lon_west",
+                                                          "detail_noise",
+                                                          "detail_noise_scale",
+                                                          "detail_noise_seed"};
             for (auto [k, v] : kw) {
                 std::string key = py::str(k).cast<std::string>();
                 if (std::find(fitKeys.begin(), fitKeys.end(), key) != fitKeys.end()) fitKw[k] = v;

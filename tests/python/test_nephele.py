@@ -102,6 +102,14 @@ def test_detail_noise_render_equals_the_cli(tmp_path):
     assert not np.array_equal(rad, m.render(**kw))
     with pytest.raises(ValueError, match="--detail-noise must be in"):
         m.render(**kw, detail_noise=2)
+    # The fit records the noise in the model as nephele fit --detail-noise does, byte for byte.
+    cli("fit", png, "-o", tmp_path / "noise_cli.json", *FIT_FLAGS, "--detail-noise", "0.5", "--detail-noise-seed", "9")
+    nephele.fit(img, name=str(png), **FIT, detail_noise=0.5, detail_noise_seed=9).to_json(str(tmp_path / "noise_py.json"))
+    assert (tmp_path / "noise_py.json").read_bytes() == (tmp_path / "noise_cli.json").read_bytes()
+    assert json.loads((tmp_path / "noise_py.json").read_text())["detail_noise"] == {"amount": 0.5, "scale_km": 0.0,
+                                                                                   "seed": 9}
+    with pytest.raises(ValueError, match="--detail-noise must be in"):
+        nephele.fit(img, **FIT, detail_noise=1.5)
 
 
 def test_dataarray_from_the_bundled_netcdf_equals_the_cli(tmp_path):
