@@ -21,9 +21,8 @@ constexpr int kOctaves = 3;  // 4, 8 and 16 cells a side
 // The vertical warp: v read at 4 times the scale, tops moved by up to +-A/2 with A = 0.5 a s;
 // its slope dw/dz stays above 0.1 (it is above 0.4 for this tile: the change of variables holds).
 constexpr float kWarpScale = 4.0f, kWarpAmplitude = 0.5f, kMinWarpSlope = 0.1f;
-constexpr float kUnrepeat = 8.0f;
-constexpr float kSecondScale =
-    1.618034f;  // the second reading's coordinates times this  // the erosion's lookup moved by up to +-4 s
+constexpr float kUnrepeat = 8.0f;          // the erosion's lookup moved by up to +-4 s by the warp's value
+constexpr float kSecondScale = 1.618034f;  // the second reading's coordinates times this
 
 // A 32-bit integer hash (the "lowbias32" mixer of C. Wellons), of a lattice point and the seed.
 uint32_t mix(uint32_t x) {
@@ -82,10 +81,6 @@ float worley(float x, float y, float z, int period, uint32_t seed) {
 
 }  // namespace
 
-struct NoiseErosion::Tile {
-    std::vector<float> u;  // kTile^3, uniform in (0, 1)
-};
-
 const std::vector<float>& noiseTile(uint32_t seed, int& n) {
     static std::mutex mutex;
     static std::map<uint32_t, std::vector<float>> tiles;
@@ -130,25 +125,29 @@ const std::vector<float>& noiseTile(uint32_t seed, int& n) {
 NoiseErosion::NoiseErosion(const DetailNoise& settings, float scaleKm, float extinction)
     : amount_(std::clamp(settings.amount, 0.0f, 1.0f)), scale_(scaleKm), extinctionScale_(extinction * scaleKm) {
     NEPHELE_CHECK(!(amount_ > 0) || (scaleKm > 0 && std::isfinite(scaleKm)));
-    if (amount_ > 0) {
-        auto tile = std::make_shared<Tile>();
-        int n = 0;
-        tile->u = noiseTile(settings.seed, n);
-        tile_ = std::move(tile);
-    }
+    int n = 0;
+    if (amount_ > 0) tile_ = noiseTile(settings.seed, n).data();  // the cached tile, never freed
 }
 
-float NoiseErosion::amountAt(float footprintKm) const {
-    return amount_ * std::clamp((1.5f * scale_ - footprintKm) / scale_, 0.0f, 1.0f);
+float NoiseErosion::fadedAmount(float amount, float scaleKm, float footprintKm) {
+    return amount * std::clamp((1.5f * scaleKm - footprintKm) / scaleKm, 0.0f, 1.0f);
 }
+
+float NoiseErosion::amountAt(float footprintKm) const { return fadedAmount(amount_, scale_, footprintKm); }
 
 float NoiseErosion::maxWarpKm() const { return 0.5f * kWarpAmplitude * amount_ * scale_; }
+
+namespace {
+
+// E[max(0, 1 - k u)] for u uniform on (0, 1).
+float meanFactor(float k) { return k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / k; }
+
+}  // namespace
 
 float NoiseErosion::factor(float x, float u, float a) {
     const float k = 2.0f * a * (1.0f - x);
     if (!(k > 0)) return 1.0f;
-    const float mean = k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / k;
-    return std::max(0.0f, 1.0f - k * u) / mean;
+    return std::max(0.0f, 1.0f - k * u) / meanFactor(k);
 }
 
 namespace {
@@ -180,24 +179,11 @@ TilePoint tilePoint(Vec3 p, float scaleKm) {
 
 }  // namespace
 
-float NoiseErosion::u(Vec3 p) const {
-    if (!tile_) return 0.5f;
-    const TilePoint t = tilePoint(p, scale_);
-    float sum = 0;
-    for (int c = 0; c < 8; ++c) {
-        const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
-        const float w = (di ? t.tx : 1 - t.tx) * (dj ? t.ty : 1 - t.ty) * (dk ? t.tz : 1 - t.tz);
-        sum += w * tile_->u[(size_t((t.k + dk) & (kTile - 1)) * kTile + size_t((t.j + dj) & (kTile - 1))) * kTile +
-                            size_t((t.i + di) & (kTile - 1))];
-    }
-    return sum;
-}
-
 float NoiseErosion::lookupFactor(Vec3 q, float k) const {
     // The factor at the tile's 8 nodes around q, interpolated: each node's u is uniform, so the
     // interpolated factor has the expectation of f exactly (interpolating u first would not).
     const TilePoint t = tilePoint(q, scale_);
-    const float* u = tile_->u.data();
+    const float* u = tile_;
     const size_t i0 = size_t(t.i), i1 = size_t((t.i + 1) & (kTile - 1));
     const size_t j0 = size_t(t.j) * kTile, j1 = size_t((t.j + 1) & (kTile - 1)) * kTile;
     const size_t k0 = size_t(t.k) * kTile * kTile, k1 = size_t((t.k + 1) & (kTile - 1)) * kTile * kTile;
@@ -218,15 +204,10 @@ float NoiseErosion::erode(float rho, Vec3 p, float a) const {
     // Two readings of the tile, the second at 0.618 times the scale along other axes: their
     // product has no period (a single tile repeats every 4 s), and as the two are independent
     // its expectation is E[f]^2.
-    const float mean = k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / k;
+    const float mean = meanFactor(k);
     const float fa = lookupFactor(p, k);
     const float fb = lookupFactor(Vec3{p.y, p.z, p.x} * kSecondScale + Vec3{17.3f, 5.1f, 11.7f} * scale_, k);
     return rho * fa * fb / (mean * mean);
-}
-
-float NoiseErosion::warp(Vec3 p, float a, float& slope) const {
-    float v = 0.5f;
-    return warp(p, a, slope, v);
 }
 
 float NoiseErosion::warp(Vec3 p, float a, float& slope, float& value) const {
@@ -236,7 +217,7 @@ float NoiseErosion::warp(Vec3 p, float a, float& slope, float& value) const {
     // v at 4 times the scale, from a point shifted by half a period (another part of the tile).
     const float big = kWarpScale * scale_, shift = 0.5f * float(kCells) * big;
     const TilePoint t = tilePoint({p.x + shift, p.y + shift, p.z}, big);
-    const float* u = tile_->u.data();
+    const float* u = tile_;
     float v = 0, gx = 0, gy = 0, gz = 0;  // the value and its gradient in tile units
     for (int c = 0; c < 8; ++c) {
         const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;

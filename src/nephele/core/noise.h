@@ -28,7 +28,6 @@
 #include "nephele/util/vec3.h"
 
 #include <cstdint>
-#include <memory>
 #include <vector>
 
 namespace nephele {
@@ -42,18 +41,18 @@ public:
     float scaleKm() const { return scale_; }
     // The amount left at a render pixel footprint of footprintKm (all of it below s/2, 0 above 1.5 s).
     float amountAt(float footprintKm) const;
+    // The same for any amount and scale, for a caller deciding whether the noise is needed at all.
+    static float fadedAmount(float amount, float scaleKm, float footprintKm);
     // The most the vertical warp moves density up or down, km.
     float maxWarpKm() const;
     // The largest ray step (km) where the noise is seen: half its scale.
     float stepKm() const { return 0.5f * scale_; }
-    // u(p) in [0, 1], uniform over space; periodic with a period of 4 s along rotated axes.
-    float u(Vec3 p) const;
     // rho times the erosion factor g at p for the amount a (amountAt of the footprint).
     float erode(float rho, Vec3 p, float a) const;
     // The vertical warp of column (p.x, p.y): the height w(p) whose base density appears at p,
     // and its slope dw/dz (> 0, so the column's integral is unchanged: rho(w) dw = rho(w(z)) w' dz).
-    float warp(Vec3 p, float a, float& slope) const;
-    float warp(Vec3 p, float a, float& slope, float& value) const;  // and v(p) in [0, 1]
+    // v(p), the warp's reading of the field in [0, 1], in value.
+    float warp(Vec3 p, float a, float& slope, float& value) const;
     // The density at p with the noise: the lattice's, warped vertically (cauliflower tops), then
     // eroded (wispy thin cloud). a: amountAt of the footprint.
     float density(const Lattice& rho, Vec3 p, float a) const;
@@ -66,8 +65,7 @@ public:
 
 private:
     float lookupFactor(Vec3 q, float k) const;
-    struct Tile;
-    std::shared_ptr<const Tile> tile_;
+    const float* tile_ = nullptr;             // noiseTile(seed): kTile^3 values of u, cached for the process
     float amount_, scale_, extinctionScale_;  // extinctionScale_ = c s
 };
 

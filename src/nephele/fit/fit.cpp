@@ -66,6 +66,17 @@ void checkDensityStep(const FitOptions& options) {
             w, least * kMaxDensitySteps / w, least * kMaxDensitySteps, kMaxDensitySteps, std::ceil(least * 1e7) / 1e7));
 }
 
+namespace {
+
+// Only the refined and mp fits can start from given metaballs (--init, coherent sequences).
+void checkStartMethod(const FitOptions& o) {
+    if (o.start && o.method != FitMethod::refined && o.method != FitMethod::mp)
+        throw UsageError(
+            fmt::format("--init (a coherent fit) goes with --method refined or mp, not {}", toString(o.method)));
+}
+
+}  // namespace
+
 void checkFitOptions(const FitOptions& o) {
     if (o.backgroundValue) checkFlagRange(*o.backgroundValue, 0, 1, "--background-value");
     if (o.threshold) checkFlagRange(*o.threshold, 0, 1, "--threshold");
@@ -77,9 +88,7 @@ void checkFitOptions(const FitOptions& o) {
     if (o.verticalScale) checkFlagPositive(*o.verticalScale, "--vertical-scale");
     checkFlagRange(o.noise.amount, 0, 1, "--detail-noise");
     checkFlagRange(o.noise.scaleKm, 0, 1000, "--detail-noise-scale");
-    if (o.start && o.method != FitMethod::refined && o.method != FitMethod::mp)
-        throw UsageError(
-            fmt::format("--init (a coherent fit) goes with --method refined or mp, not {}", toString(o.method)));
+    checkStartMethod(o);
     try {
         checkDensityStep(o);
     } catch (const Error& e) {
@@ -282,9 +291,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
         return r;
     }
     checkDensityStep(requested);
-    if (requested.start && requested.method != FitMethod::refined && requested.method != FitMethod::mp)
-        throw UsageError(fmt::format("--init (a coherent fit) goes with --method refined or mp, not {}",
-                                     toString(requested.method)));
+    checkStartMethod(requested);
     FitOptions options = requested;
     if (!options.baseHeight) options.baseHeight = float(kDefaultBaseKm / inputs.pixelSizeKm);
     if (!options.verticalScale)

@@ -258,16 +258,19 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
         ms.emplace(o.g, o.albedo, sun.z);
     }
     MacroGrid macro = buildMacroGrid(rho);
-    const DetailNoise noiseSettings = resolveNoise(model.noise, o.noise);
-    const NoiseErosion noise(noiseSettings, noiseScaleKm(noiseSettings, model.pixelSizeKm), c);
 
     result.camera = cam;
     // A render pixel's footprint (km): constant for the satellite's orthographic view, growing
     // with the distance for a perspective one.
     const float footprint0 =
         cam.projection == Projection::orthographic ? 2.0f * cam.halfHeight / float(cam.height) : 0.0f;
-    // The noise where some pixel sees it (none at all in a satellite view whose pixels are larger).
-    const bool useNoise = noise.active() && noise.amountAt(footprint0) > 0;
+    // The noise where some pixel sees it (none at all in a satellite view whose pixels are larger):
+    // its tile is made or looked up only then.
+    DetailNoise noiseSettings = resolveNoise(model.noise, o.noise);
+    const float noiseScale = noiseScaleKm(noiseSettings, model.pixelSizeKm);
+    if (!(NoiseErosion::fadedAmount(noiseSettings.amount, noiseScale, footprint0) > 0)) noiseSettings.amount = 0;
+    const NoiseErosion noise(noiseSettings, noiseScale, c);
+    const bool useNoise = noise.active();
     if (useNoise) dilateVertically(macro, int(std::ceil(noise.maxWarpKm() / (rho.voxel.z * float(MacroGrid::kBlock)))));
 
     GroundSampler ground{

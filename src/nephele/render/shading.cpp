@@ -128,7 +128,8 @@ Vec3 skyLight(float muSun, bool throughAir) {
     if (!throughAir) return kSkyColour * twilight;
     const TransmittanceTable& air = earthTransmittance();
     const float mu = std::max(muSun, kMuLow);
-    const Vec3 T = air.at(1.0f, mu), T1 = air.at(1.0f, 1.0f);
+    static const Vec3 T1 = air.at(1.0f, 1.0f);  // an overhead sun's, once (the globe asks at every step)
+    const Vec3 T = air.at(1.0f, mu);
     return Vec3{kSkyColour.x * (1 - T.x) / (1 - T1.x), kSkyColour.y * (1 - T.y) / (1 - T1.y),
                 kSkyColour.z * (1 - T.z) / (1 - T1.z)} *
            (mu * twilight);
@@ -136,7 +137,7 @@ Vec3 skyLight(float muSun, bool throughAir) {
 
 Vec3 skylightColour(const RenderOptions& o) {
     if (!o.sunlightThroughAir) return kSkyColour;  // no air: a constant sky light, whatever the sun
-    return skyLight(std::sin(o.sunElevationDeg * kPiF / 180.0f), o.sunlightThroughAir);
+    return skyLight(std::sin(o.sunElevationDeg * kPiF / 180.0f), true);
 }
 
 RgbImage traceImage(const Camera& cam, const std::function<Vec3(const Ray&)>& shadeRay) {
