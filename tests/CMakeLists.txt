@@ -12,6 +12,7 @@ add_executable(nephele_tests
   nephele/core/model_test.cpp
   nephele/core/noise_test.cpp
   nephele/core/synthesis_test.cpp
+  nephele/core/volume_test.cpp
   nephele/io/image_io_test.cpp
   nephele/io/netcdf_header_test.cpp
   nephele/io/vdb_export_test.cpp

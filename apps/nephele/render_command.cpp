@@ -95,6 +95,7 @@ int runRender(RenderArgs& a) {
         "({:.3g} x {:.3g} x {:.3g} km)",
         model.metaballs.size(), a.output, r.radiance.width, r.radiance.height, r.stats.seconds, r.stats.extinction,
         r.stats.nodes / 1e6, r.stats.voxel.x, r.stats.voxel.y, r.stats.voxel.z);
+    for (const auto& [stage, seconds] : r.stats.stages) spdlog::debug("render stage: {} {:.3f} s", stage, seconds);
     return 0;
 }
 

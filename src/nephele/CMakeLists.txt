@@ -11,6 +11,7 @@ add_library(nephele_lib STATIC
   util/plot.h         util/plot.cpp
   util/max_tracker.h  util/max_tracker.cpp
   util/vec3.h
+  util/zero_alloc.h
   util/bilinear.h
   util/base64.h       util/base64.cpp
   # core/: the model and the math every stage shares (Eq. 1, 6-8; the sphere; images; lattices).

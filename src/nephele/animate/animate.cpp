@@ -536,6 +536,7 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         for (size_t i = 0; i < models.size(); ++i) backgrounds.push_back(background(i));
     std::optional<FlickerFrame> previousFlicker;
     double modelSeconds = 0, renderSeconds = 0, flickerSeconds = 0, exportSeconds = 0;
+    std::vector<std::pair<std::string, double>> renderStages;  // the renders' own stages, summed
     auto since = [](std::chrono::steady_clock::time_point t) {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     };
@@ -555,6 +556,12 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         modelSeconds += since(frameStart);
         const auto renderStart = std::chrono::steady_clock::now();
         RenderResult r = renderFrame(models, intervals, ground, ro, a, f, &m);
+        for (const auto& [stage, seconds] : r.stats.stages) {
+            auto it = std::find_if(renderStages.begin(), renderStages.end(),
+                                   [&](const auto& named) { return named.first == stage; });
+            if (it == renderStages.end()) renderStages.emplace_back(stage, seconds);
+            else it->second += seconds;
+        }
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
         writePngRgb(frameFile, r.radiance.width, r.radiance.height, rgb);
         renderSeconds += since(renderStart);
@@ -630,6 +637,7 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
     }
     report.stageSeconds.push_back({"interpolate models", modelSeconds});
     report.stageSeconds.push_back({"render and write frames", renderSeconds});
+    for (const auto& [stage, summed] : renderStages) report.stageSeconds.push_back({"render: " + stage, summed});
     if (flicker) report.stageSeconds.push_back({"flicker measure", flickerSeconds});
     if (a.models || a.vdb) report.stageSeconds.push_back({"models and volumes", exportSeconds});
 }

@@ -38,6 +38,31 @@ float Lattice::sampleLevel(float x, float y, int k) const {
     return c0 + ty * (c1 - c0);
 }
 
+BlockMask BlockMask::dilated(int dx, int dy, int dz) const {
+    if (empty() || (dx <= 0 && dy <= 0 && dz <= 0)) return *this;
+    BlockMask out = *this;
+    // Separable: a marked block marks its neighbours along x, then y, then z.
+    auto along = [&](int reach, int n, auto indexOf, int count0, int count1) {
+        if (reach <= 0) return;
+        const std::vector<uint8_t> in = out.marked;
+        for (int a = 0; a < count0; ++a)
+            for (int b = 0; b < count1; ++b)
+                for (int c = 0; c < n; ++c) {
+                    if (!in[indexOf(c, a, b)]) continue;
+                    for (int d = std::max(0, c - reach); d <= std::min(n - 1, c + reach); ++d)
+                        out.marked[indexOf(d, a, b)] = 1;
+                }
+    };
+    const size_t X = size_t(bx), Y = size_t(by);
+    along(
+        dx, bx, [&](int c, int a, int b) { return (size_t(b) * Y + size_t(a)) * X + size_t(c); }, by, bz);
+    along(
+        dy, by, [&](int c, int a, int b) { return (size_t(b) * Y + size_t(c)) * X + size_t(a); }, bx, bz);
+    along(
+        dz, bz, [&](int c, int a, int b) { return (size_t(c) * Y + size_t(b)) * X + size_t(a); }, bx, by);
+    return out;
+}
+
 std::vector<WorldBall> worldBalls(const CloudModel& model) {
     const float px = float(model.pixelSizeKm);
     std::vector<WorldBall> out;
@@ -124,12 +149,31 @@ Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options) {
 void applyDetail(Lattice& L, const CloudModel& model) {
     if (model.detail.empty()) return;
     const float toPixel = float(1.0 / model.pixelSizeKm);
+    const BlockMask& M = L.occupied;
+    const int B = BlockMask::kBlock;
     tbb::parallel_for(0, L.ny, [&](int j) {
         const float y = (L.origin.y + float(j) * L.voxel.y) * toPixel;
+        const int bj = M.empty() ? 0 : std::min(j / B, M.by - 1);
         for (int i = 0; i < L.nx; ++i) {
+            // Only the nodes of occupied blocks can be non-zero: each node is looked up in the
+            // block it starts (its "home"), which every non-zero node's box marks.
+            const int bi = M.empty() ? 0 : std::min(i / B, M.bx - 1);
+            if (!M.empty()) {
+                bool any = false;
+                for (int bk = 0; bk < M.bz && !any; ++bk) any = M.at(bi, bj, bk);
+                if (!any) continue;
+            }
             const float d = detailAt(model, (L.origin.x + float(i) * L.voxel.x) * toPixel, y);
             if (d == 1.0f) continue;
-            for (int k = 0; k < L.nz; ++k) L.values[L.index(i, j, k)] *= d;
+            if (M.empty()) {
+                for (int k = 0; k < L.nz; ++k) L.values[L.index(i, j, k)] *= d;
+                continue;
+            }
+            for (int bk = 0; bk < M.bz; ++bk) {
+                if (!M.at(bi, bj, bk)) continue;
+                const int kEnd = bk == M.bz - 1 ? L.nz : bk * B + B;
+                for (int k = bk * B; k < kEnd; ++k) L.values[L.index(i, j, k)] *= d;
+            }
         }
     });
 }
@@ -149,29 +193,52 @@ Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& option
     L.nz = int(std::ceil(top / hz)) + 3;
     requireMemory(fmt::format("the density lattice ({} x {} x {} nodes)", L.nx, L.ny, L.nz),
                   uint64_t(L.nx) * uint64_t(L.ny) * uint64_t(L.nz) * sizeof(float));
-    L.values.assign(size_t(L.nx) * size_t(L.ny) * size_t(L.nz), 0.0f);
+    L.values.resize(size_t(L.nx) * size_t(L.ny) * size_t(L.nz));  // zeros, untouched (zero_alloc.h)
+
+    // The node box of each metaball (the nodes its splat may write), and the blocks it marks.
+    struct NodeBox {
+        int i0, i1, j0, j1, k0, k1;
+    };
+    std::vector<NodeBox> boxes(balls.size());
+    BlockMask& M = L.occupied;
+    const int B = BlockMask::kBlock;
+    M.bx = (L.nx - 1 + B - 1) / B;
+    M.by = (L.ny - 1 + B - 1) / B;
+    M.bz = (L.nz - 1 + B - 1) / B;
+    M.marked.assign(size_t(M.bx) * size_t(M.by) * size_t(M.bz), 0);
+    // Block c covers nodes B c .. B c + B: it meets nodes a .. b when ceil(a / B) - 1 <= c <= b / B.
+    auto first = [&](int a) { return std::max(0, (a + B - 1) / B - 1); };
+    for (size_t b = 0; b < balls.size(); ++b) {
+        const WorldBall& w = balls[b];
+        NodeBox& n = boxes[b];
+        n.i0 = std::max(0, int(std::floor((w.center.x - w.radiusKm - L.origin.x) / hx)));
+        n.i1 = std::min(L.nx - 1, int(std::ceil((w.center.x + w.radiusKm - L.origin.x) / hx)));
+        n.j0 = std::max(0, int(std::floor((w.center.y - w.radiusKm - L.origin.y) / hx)));
+        n.j1 = std::min(L.ny - 1, int(std::ceil((w.center.y + w.radiusKm - L.origin.y) / hx)));
+        n.k0 = std::max(0, int(std::floor((w.center.z - w.halfHeightKm) / hz)));
+        n.k1 = std::min(L.nz - 1, int(std::ceil((w.center.z + w.halfHeightKm) / hz)));
+        if (n.i0 > n.i1 || n.j0 > n.j1 || n.k0 > n.k1) continue;
+        for (int ck = first(n.k0); ck <= std::min(M.bz - 1, n.k1 / B); ++ck)
+            for (int cj = first(n.j0); cj <= std::min(M.by - 1, n.j1 / B); ++cj)
+                for (int ci = first(n.i0); ci <= std::min(M.bx - 1, n.i1 / B); ++ci)
+                    M.marked[(size_t(ck) * size_t(M.by) + size_t(cj)) * size_t(M.bx) + size_t(ci)] = 1;
+    }
 
     // Splat each metaball over the nodes of its box. Rows of nodes (in y) are shared out in
     // bands; each band adds its metaballs in model order, so the sums do not depend on threads.
     constexpr int kBand = 8;
     const int bands = (L.ny + kBand - 1) / kBand;
     std::vector<std::vector<uint32_t>> byBand(static_cast<size_t>(bands));
-    for (size_t b = 0; b < balls.size(); ++b) {
-        int j0 = std::max(0, int(std::floor((balls[b].center.y - balls[b].radiusKm - L.origin.y) / hx)));
-        int j1 = std::min(L.ny - 1, int(std::ceil((balls[b].center.y + balls[b].radiusKm - L.origin.y) / hx)));
-        for (int band = j0 / kBand; band <= j1 / kBand; ++band) byBand[size_t(band)].push_back(uint32_t(b));
-    }
+    for (size_t b = 0; b < balls.size(); ++b)
+        for (int band = boxes[b].j0 / kBand; band <= boxes[b].j1 / kBand; ++band)
+            byBand[size_t(band)].push_back(uint32_t(b));
     tbb::parallel_for(0, bands, [&](int band) {
         int jb = band * kBand, je = std::min(L.ny, jb + kBand);
         for (uint32_t bi : byBand[size_t(band)]) {
             const WorldBall& b = balls[bi];
             float invR2 = 1.0f / (b.radiusKm * b.radiusKm), invH2 = 1.0f / (b.halfHeightKm * b.halfHeightKm);
-            int i0 = std::max(0, int(std::floor((b.center.x - b.radiusKm - L.origin.x) / hx)));
-            int i1 = std::min(L.nx - 1, int(std::ceil((b.center.x + b.radiusKm - L.origin.x) / hx)));
-            int j0 = std::max(jb, int(std::floor((b.center.y - b.radiusKm - L.origin.y) / hx)));
-            int j1 = std::min(je - 1, int(std::ceil((b.center.y + b.radiusKm - L.origin.y) / hx)));
-            int k0 = std::max(0, int(std::floor((b.center.z - b.halfHeightKm) / hz)));
-            int k1 = std::min(L.nz - 1, int(std::ceil((b.center.z + b.halfHeightKm) / hz)));
+            const NodeBox& n = boxes[bi];
+            const int i0 = n.i0, i1 = n.i1, j0 = std::max(jb, n.j0), j1 = std::min(je - 1, n.j1), k0 = n.k0, k1 = n.k1;
             for (int k = k0; k <= k1; ++k) {
                 float dz = float(k) * hz - b.center.z, sz = dz * dz * invH2;
                 if (sz >= 1) continue;
@@ -209,24 +276,45 @@ SunDepth buildSunDepth(const Lattice& density, Vec3 sun, float extinction) {
     // A low sun shears the lattice far: its size grows as 1 / tan(elevation).
     requireMemory(fmt::format("the sun's optical-depth lattice ({} x {} x {} nodes)", S.nx, S.ny, S.nz),
                   uint64_t(S.nx) * uint64_t(S.ny) * uint64_t(S.nz) * sizeof(float));
-    S.values.assign(size_t(S.nx) * size_t(S.ny) * size_t(S.nz), 0.0f);
+    S.values.resize(size_t(S.nx) * size_t(S.ny) * size_t(S.nz));  // every node is written below
     const float hz = density.voxel.z, step = hz / sun.z;
-    const float scale = 0.5f * extinction * step;
-    tbb::parallel_for(0, S.ny, [&](int j) {
-        const float v = S.origin.y + float(j) * S.voxel.y;
-        for (int i = 0; i < S.nx; ++i) {
-            const float u = S.origin.x + float(i) * S.voxel.x;
-            double tau = 0;
-            float above = 0;  // density at the level above
-            for (int k = S.nz - 1; k >= 0; --k) {
-                float z = float(k) * hz;
-                float rho = density.sampleLevel(u + z * out.shearX, v + z * out.shearY, k);
-                if (k < S.nz - 1) tau += double(scale) * (rho + above);
-                above = rho;
-                S.values[S.index(i, j, k)] = float(tau);
+    const double scale = 0.5 * double(extinction) * double(step);
+    const size_t plane = size_t(S.nx) * size_t(S.ny);
+    std::vector<double> tau(plane, 0.0);    // the sums down to the current level
+    std::vector<float> above(plane, 0.0f);  // the density sampled on the level above
+    const int dnx = density.nx, dny = density.ny;
+    for (int k = S.nz - 1; k >= 0; --k) {
+        // Node (i, j) of this level samples the density level at cell (i + ox, j + oy) with
+        // weights (tx, ty): the ray's point (u + z shearX, v + z shearY) in the density's cells.
+        const double z = double(k) * double(hz);
+        const double cx = (double(S.origin.x) + z * double(out.shearX) - double(density.origin.x)) / double(S.voxel.x);
+        const double cy = (double(S.origin.y) + z * double(out.shearY) - double(density.origin.y)) / double(S.voxel.y);
+        const int ox = int(std::floor(cx)), oy = int(std::floor(cy));
+        const float tx = float(cx - std::floor(cx)), ty = float(cy - std::floor(cy));
+        // Nodes whose cell lies inside the density lattice: 0 <= i + ox <= nx - 2.
+        const int i0 = std::clamp(-ox, 0, S.nx), i1 = std::clamp(dnx - 1 - ox, i0, S.nx);
+        const bool first = k == S.nz - 1;
+        tbb::parallel_for(0, S.ny, [&](int j) {
+            float* dst = S.values.data() + S.index(0, j, k);
+            double* t = tau.data() + size_t(j) * size_t(S.nx);
+            float* up = above.data() + size_t(j) * size_t(S.nx);
+            const int jj = j + oy;
+            const bool rowInside = jj >= 0 && jj <= dny - 2;
+            const float* r0 = rowInside ? density.values.data() + density.index(0, jj, k) : nullptr;
+            const float* r1 = rowInside ? r0 + dnx : nullptr;
+            for (int i = 0; i < S.nx; ++i) {
+                float rho = 0;
+                if (rowInside && i >= i0 && i < i1) {
+                    const int ii = i + ox;
+                    const float a = r0[ii] + tx * (r0[ii + 1] - r0[ii]), b = r1[ii] + tx * (r1[ii + 1] - r1[ii]);
+                    rho = a + ty * (b - a);
+                }
+                if (!first) t[i] += scale * double(rho + up[i]);
+                up[i] = rho;
+                dst[i] = float(t[i]);
             }
-        }
-    });
+        });
+    }
     return out;
 }
 
@@ -240,6 +328,8 @@ MacroGrid buildMacroGrid(const Lattice& d) {
     tbb::parallel_for(0, g.bz, [&](int bk) {
         for (int bj = 0; bj < g.by; ++bj)
             for (int bi = 0; bi < g.bx; ++bi) {
+                // A block outside the occupied ones holds zeros only (its maximum stays 0).
+                if (!d.occupied.empty() && !d.occupied.at(bi, bj, bk)) continue;
                 float m = 0;
                 for (int k = bk * B; k <= std::min(d.nz - 1, bk * B + B); ++k)
                     for (int j = bj * B; j <= std::min(d.ny - 1, bj * B + B); ++j)

@@ -5,18 +5,40 @@
 
 #include "nephele/core/model.h"
 #include "nephele/util/vec3.h"
+#include "nephele/util/zero_alloc.h"
 
 #include <cstdint>
 #include <vector>
 
 namespace nephele {
 
+// Which blocks of 4 x 4 x 4 cells of a lattice may hold a non-zero node: block (bi, bj, bk)
+// covers nodes 4 bi .. 4 bi + 4 (shared with its neighbours) in each axis, like MacroGrid's.
+// Outside the marked blocks every node is exactly 0.
+struct BlockMask {
+    static constexpr int kBlock = 4;
+    int bx = 0, by = 0, bz = 0;
+    std::vector<uint8_t> marked;
+    bool empty() const { return marked.empty(); }
+    bool at(int i, int j, int k) const {
+        return marked[(size_t(k) * size_t(by) + size_t(j)) * size_t(bx) + size_t(i)] != 0;
+    }
+    // The mask grown by dx, dy, dz blocks along each axis.
+    BlockMask dilated(int dx, int dy, int dz) const;
+};
+
+// A lattice's node values: zeros until written, and free where never written (zero_alloc.h).
+using LatticeValues = std::vector<float, ZeroInitAllocator<float>>;
+
 // Values on the nodes origin + (i, j, k) * voxel, read back by trilinear interpolation.
 struct Lattice {
     int nx = 0, ny = 0, nz = 0;
     Vec3 origin;  // z = 0 is the ground
     Vec3 voxel;   // node spacing, km
-    std::vector<float> values;
+    LatticeValues values;
+    // buildDensityLattice's blocks that may hold density (empty: unknown, any may); the sun's
+    // optical depth, the macro grid and the detail factor then touch only those.
+    BlockMask occupied;
 
     size_t index(int i, int j, int k) const { return (size_t(k) * size_t(ny) + size_t(j)) * size_t(nx) + size_t(i); }
     // Trilinear value at p; 0 outside the lattice (no cloud there).
@@ -63,7 +85,9 @@ void applyDetail(Lattice& lattice, const CloudModel& model);
 // on a lattice sheared along the sun: node (i, j, k) lies on the sun ray through ground point
 // (u0 + i h, v0 + j h) at height k hz. Each ray is summed once from the top down (trapezoid
 // rule, one bilinear density sample a level), so a lookup interpolates only once and shadows
-// keep their edges, unlike a level-by-level sweep that re-interpolates and blurs.
+// keep their edges, unlike a level-by-level sweep that re-interpolates and blurs. The rays of
+// one level all sample the density level at the same fractional offset (the sheared lattice has
+// the density's spacing), so a level is one 2 x 2 filter of a plane: computed plane by plane.
 struct SunDepth {
     Lattice sheared;               // x, y of its nodes are the ground point (u, v) of each sun ray
     float shearX = 0, shearY = 0;  // sunDir.xy / sunDir.z

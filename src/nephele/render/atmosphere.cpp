@@ -67,8 +67,12 @@ Vec3 opticalDepthToTop(const Atmosphere& a, float h, float mu, int steps) {
 
 // Rows: altitude with u = sqrt(h / top) (finer near the ground); columns: x in [-1, 1] with
 // mu = x |x| (finer near the horizon, where transmittance changes fastest).
-TransmittanceTable::TransmittanceTable(const Atmosphere& a) : atmosphere_(a), table_(size_t(kH) * kMu) {
-    tbb::parallel_for(0, kH, [&](int i) {
+TransmittanceTable::TransmittanceTable(const Atmosphere& a)
+    : atmosphere_(a), table_(size_t(kH) * kMu), rowDone_(new std::once_flag[kH]) {}
+
+const Vec3* TransmittanceTable::row(int i) const {
+    std::call_once(rowDone_[size_t(i)], [&] {
+        const Atmosphere& a = atmosphere_;
         const float u = float(i) / float(kH - 1), h = u * u * a.topKm;
         for (int j = 0; j < kMu; ++j) {
             const float x = -1.0f + 2.0f * float(j) / float(kMu - 1), mu = x * std::abs(x);
@@ -76,6 +80,7 @@ TransmittanceTable::TransmittanceTable(const Atmosphere& a) : atmosphere_(a), ta
             table_[size_t(i) * kMu + size_t(j)] = std::isfinite(tau.x) ? expV(tau) : Vec3{0, 0, 0};
         }
     });
+    return table_.data() + size_t(i) * kMu;
 }
 
 Vec3 TransmittanceTable::at(float h, float mu) const {
@@ -85,8 +90,8 @@ Vec3 TransmittanceTable::at(float h, float mu) const {
     const float v = (x + 1.0f) * 0.5f * float(kMu - 1);
     const int i = std::min(int(u), kH - 2), j = std::min(int(v), kMu - 2);
     const float fu = u - float(i), fv = v - float(j);
-    auto T = [&](int a, int b) { return table_[size_t(a) * kMu + size_t(b)]; };
-    const Vec3 top = T(i, j) * (1 - fv) + T(i, j + 1) * fv, bottom = T(i + 1, j) * (1 - fv) + T(i + 1, j + 1) * fv;
+    const Vec3 *r0 = row(i), *r1 = row(i + 1);
+    const Vec3 top = r0[j] * (1 - fv) + r0[j + 1] * fv, bottom = r1[j] * (1 - fv) + r1[j + 1] * fv;
     return top * (1 - fu) + bottom * fu;
 }
 

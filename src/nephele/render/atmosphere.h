@@ -6,6 +6,8 @@
 
 #include "nephele/util/vec3.h"
 
+#include <memory>
+#include <mutex>
 #include <vector>
 
 namespace nephele {
@@ -38,7 +40,9 @@ float miePhase(float cosTheta, float g);
 Vec3 opticalDepthToTop(const Atmosphere& atmosphere, float heightKm, float mu, int steps);
 
 // Transmittance to the top of the atmosphere, tabulated over altitude and mu (0 below the
-// horizon: the Earth's shadow). Built once, read with bilinear interpolation.
+// horizon: the Earth's shadow), read with bilinear interpolation. Each altitude row is computed
+// the first time a lookup needs it (thread-safe): a flat view near the ground needs two rows of
+// the 96, the globe all of them.
 class TransmittanceTable {
 public:
     explicit TransmittanceTable(const Atmosphere& atmosphere);
@@ -47,8 +51,10 @@ public:
 
 private:
     static constexpr int kH = 96, kMu = 512;
+    const Vec3* row(int i) const;
     Atmosphere atmosphere_;
-    std::vector<Vec3> table_;
+    mutable std::vector<Vec3> table_;
+    std::unique_ptr<std::once_flag[]> rowDone_;
 };
 const TransmittanceTable& earthTransmittance();
 

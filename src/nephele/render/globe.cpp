@@ -107,18 +107,31 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
     v.widthKm = float(model.width * model.pixelSizeKm);
     v.heightKm = float(model.height * model.pixelSizeKm);
     v.topKm = v.rho.upper().z;
-    v.above = v.rho;
+    // The column integral above each node (trapezoid rule), summed level by level from the top:
+    // each level streams through two planes of the density and one of running sums.
     const Lattice& L = v.rho;
-    tbb::parallel_for(0, L.ny, [&](int j) {
-        for (int i = 0; i < L.nx; ++i) {
-            double sum = 0;
-            for (int k = L.nz - 1; k >= 0; --k) {
-                if (k < L.nz - 1)
-                    sum += 0.5 * double(L.voxel.z) * (L.values[L.index(i, j, k)] + L.values[L.index(i, j, k + 1)]);
-                v.above.values[v.above.index(i, j, k)] = float(sum);
+    Lattice& A = v.above;
+    A.nx = L.nx;
+    A.ny = L.ny;
+    A.nz = L.nz;
+    A.origin = L.origin;
+    A.voxel = L.voxel;
+    A.values.resize(L.values.size());
+    const size_t plane = size_t(L.nx) * size_t(L.ny);
+    std::vector<double> sums(plane, 0.0);
+    for (int k = L.nz - 1; k >= 0; --k) {
+        tbb::parallel_for(0, L.ny, [&](int j) {
+            const size_t row = size_t(j) * size_t(L.nx);
+            float* out = A.values.data() + L.index(0, j, k);
+            const float* here = L.values.data() + L.index(0, j, k);
+            double* sum = sums.data() + row;
+            if (k < L.nz - 1) {
+                const float* up = L.values.data() + L.index(0, j, k + 1);
+                for (int i = 0; i < L.nx; ++i) sum[i] += 0.5 * double(L.voxel.z) * (here[i] + up[i]);
             }
-        }
-    });
+            for (int i = 0; i < L.nx; ++i) out[i] = float(sum[i]);
+        });
+    }
     v.zonalRho = zonalMean(v.rho, v.widthKm);
     v.zonalAbove = zonalMean(v.above, v.widthKm);
     return v;
@@ -312,11 +325,14 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
 
     CloudModel scaled;
     const CloudModel& exaggerated = verticallyExaggerated(model, o.verticalExaggeration, scaled);
+    auto mark = start;
     GlobeVolume volume = buildGlobeVolume(exaggerated, o.volume);
+    mark = result.stats.stage("density lattice and column sums", mark);
     result.stats.nodes = int64_t(volume.rho.values.size());
     result.stats.voxel = volume.rho.voxel;
     const float c = o.extinction ? *o.extinction : defaultExtinction(exaggerated);
     result.stats.extinction = c;
+    mark = result.stats.stage("extinction", mark);
 
     MapSampler ground{groundImage};
     if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
@@ -331,7 +347,9 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
                            o.ambient,
                            o.octaves,
                            go.atmosphere};
+    mark = result.stats.stage("ground", mark);
     result.radiance = traceImage(result.camera, [&](const Ray& ray) { return shadeGlobe(scene, ray); });
+    result.stats.stage("rays", mark);
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;
 }

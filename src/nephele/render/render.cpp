@@ -239,17 +239,21 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     requireImageMemory(cam);
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
     RenderResult result;
+    auto mark = start;
     Lattice rho = buildDensityLattice(model, o.volume);
+    mark = result.stats.stage("density lattice", mark);
     result.stats.nodes = int64_t(rho.values.size());
     result.stats.voxel = rho.voxel;
 
     // Extinction c (Eq. 5): given, or such that the densest column has optical depth 8.
     const float c = o.extinction ? *o.extinction : defaultExtinction(model);
     result.stats.extinction = c;
+    mark = result.stats.stage("extinction", mark);
 
     Vec3 sun = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg);
     std::optional<SunDepth> tau;
     if (sun.z > 1e-3f) tau = buildSunDepth(rho, sun, c);
+    mark = result.stats.stage("sun's optical depth", mark);
     // Multiple scattering by columns: the vertical optical depth to the top (a sun overhead).
     std::optional<SunDepth> column;
     std::optional<ColumnScattering> ms;
@@ -257,7 +261,9 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
         column = buildSunDepth(rho, {0, 0, 1}, c);
         ms.emplace(o.g, o.albedo, sun.z);
     }
+    mark = result.stats.stage("column optical depth", mark);
     MacroGrid macro = buildMacroGrid(rho);
+    mark = result.stats.stage("macro grid", mark);
 
     result.camera = cam;
     // A render pixel's footprint (km): constant for the satellite's orthographic view, growing
@@ -295,7 +301,9 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
                 useNoise ? &noise : nullptr,
                 footprint0,
                 cam.projection == Projection::perspective ? 2.0f * cam.tanHalfFovY / float(cam.height) : 0.0f};
+    mark = result.stats.stage("ground and noise", mark);
     result.radiance = traceImage(cam, [&](const Ray& ray) { return shade(scene, ray); });
+    result.stats.stage("rays", mark);
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;
 }

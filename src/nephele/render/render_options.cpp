@@ -14,6 +14,13 @@
 
 namespace nephele {
 
+std::chrono::steady_clock::time_point RenderStats::stage(const char* name,
+                                                         std::chrono::steady_clock::time_point since) {
+    const auto now = std::chrono::steady_clock::now();
+    stages.emplace_back(name, std::chrono::duration<double>(now - since).count());
+    return now;
+}
+
 namespace {
 
 Vec3 parseVec3(const std::string& text, const char* flag) {

@@ -9,10 +9,13 @@
 #include "nephele/render/camera.h"
 #include "nephele/util/vec3.h"
 
+#include <chrono>
 #include <cstdint>
 #include <numbers>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace nephele {
 
@@ -82,6 +85,11 @@ struct RenderStats {
     int64_t nodes = 0;
     Vec3 voxel;
     double seconds = 0;
+    // Wall seconds of each stage in order (the lattice, the extinction, the sun's optical depth,
+    // ..., the rays): what `--verbose` prints and animation.json records.
+    std::vector<std::pair<std::string, double>> stages;
+    // Adds the seconds since `since` as a stage and returns now.
+    std::chrono::steady_clock::time_point stage(const char* name, std::chrono::steady_clock::time_point since);
 };
 
 struct RenderResult {
