@@ -279,42 +279,51 @@ SunDepth buildSunDepth(const Lattice& density, Vec3 sun, float extinction) {
     S.values.resize(size_t(S.nx) * size_t(S.ny) * size_t(S.nz));  // every node is written below
     const float hz = density.voxel.z, step = hz / sun.z;
     const double scale = 0.5 * double(extinction) * double(step);
-    const size_t plane = size_t(S.nx) * size_t(S.ny);
-    std::vector<double> tau(plane, 0.0);    // the sums down to the current level
-    std::vector<float> above(plane, 0.0f);  // the density sampled on the level above
-    const int dnx = density.nx, dny = density.ny;
-    for (int k = S.nz - 1; k >= 0; --k) {
-        // Node (i, j) of this level samples the density level at cell (i + ox, j + oy) with
-        // weights (tx, ty): the ray's point (u + z shearX, v + z shearY) in the density's cells.
+    // Node (i, j) of level k samples the density level at cell (i + ox, j + oy) with weights
+    // (tx, ty): the ray's point (u + z shearX, v + z shearY) in the density's cells, the same
+    // for every ray of the level.
+    struct Level {
+        int ox, oy, i0, i1;  // nodes i0 <= i < i1 have their cell inside the density lattice
+        float tx, ty;
+    };
+    std::vector<Level> levels(static_cast<size_t>(S.nz));
+    for (int k = 0; k < S.nz; ++k) {
         const double z = double(k) * double(hz);
         const double cx = (double(S.origin.x) + z * double(out.shearX) - double(density.origin.x)) / double(S.voxel.x);
         const double cy = (double(S.origin.y) + z * double(out.shearY) - double(density.origin.y)) / double(S.voxel.y);
-        const int ox = int(std::floor(cx)), oy = int(std::floor(cy));
-        const float tx = float(cx - std::floor(cx)), ty = float(cy - std::floor(cy));
-        // Nodes whose cell lies inside the density lattice: 0 <= i + ox <= nx - 2.
-        const int i0 = std::clamp(-ox, 0, S.nx), i1 = std::clamp(dnx - 1 - ox, i0, S.nx);
-        const bool first = k == S.nz - 1;
-        tbb::parallel_for(0, S.ny, [&](int j) {
+        Level& l = levels[size_t(k)];
+        l.ox = int(std::floor(cx));
+        l.oy = int(std::floor(cy));
+        l.tx = float(cx - std::floor(cx));
+        l.ty = float(cy - std::floor(cy));
+        l.i0 = std::clamp(-l.ox, 0, S.nx);
+        l.i1 = std::clamp(density.nx - 1 - l.ox, l.i0, S.nx);
+    }
+    // Rows of rays are independent: each row runs down all its levels (no barrier between levels).
+    tbb::parallel_for(0, S.ny, [&](int j) {
+        std::vector<double> tau(size_t(S.nx), 0.0);    // the sums down to the current level
+        std::vector<float> above(size_t(S.nx), 0.0f);  // the density sampled on the level above
+        for (int k = S.nz - 1; k >= 0; --k) {
+            const Level& l = levels[size_t(k)];
             float* dst = S.values.data() + S.index(0, j, k);
-            double* t = tau.data() + size_t(j) * size_t(S.nx);
-            float* up = above.data() + size_t(j) * size_t(S.nx);
-            const int jj = j + oy;
-            const bool rowInside = jj >= 0 && jj <= dny - 2;
+            const int jj = j + l.oy;
+            const bool rowInside = jj >= 0 && jj <= density.ny - 2;
             const float* r0 = rowInside ? density.values.data() + density.index(0, jj, k) : nullptr;
-            const float* r1 = rowInside ? r0 + dnx : nullptr;
+            const float* r1 = rowInside ? r0 + density.nx : nullptr;
+            const bool first = k == S.nz - 1;
             for (int i = 0; i < S.nx; ++i) {
                 float rho = 0;
-                if (rowInside && i >= i0 && i < i1) {
-                    const int ii = i + ox;
-                    const float a = r0[ii] + tx * (r0[ii + 1] - r0[ii]), b = r1[ii] + tx * (r1[ii + 1] - r1[ii]);
-                    rho = a + ty * (b - a);
+                if (rowInside && i >= l.i0 && i < l.i1) {
+                    const int ii = i + l.ox;
+                    const float a = r0[ii] + l.tx * (r0[ii + 1] - r0[ii]), b = r1[ii] + l.tx * (r1[ii + 1] - r1[ii]);
+                    rho = a + l.ty * (b - a);
                 }
-                if (!first) t[i] += scale * double(rho + up[i]);
-                up[i] = rho;
-                dst[i] = float(t[i]);
+                if (!first) tau[size_t(i)] += scale * double(rho + above[size_t(i)]);
+                above[size_t(i)] = rho;
+                dst[i] = float(tau[size_t(i)]);
             }
-        });
-    }
+        }
+    });
     return out;
 }
 

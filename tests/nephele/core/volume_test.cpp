@@ -20,8 +20,8 @@ namespace {
 // lattice is empty), with a detail factor on every pixel.
 CloudModel scatteredModel() {
     std::mt19937 rng(11);
-    std::uniform_real_distribution<float> x(4.0f, 60.0f), y(4.0f, 40.0f), z(1.0f, 6.0f), r(1.0f, 9.0f),
-        q(0.05f, 0.6f), d(0.2f, 2.5f);
+    std::uniform_real_distribution<float> x(4.0f, 60.0f), y(4.0f, 40.0f), z(1.0f, 6.0f), r(1.0f, 9.0f), q(0.05f, 0.6f),
+        d(0.2f, 2.5f);
     std::vector<Metaball> balls;
     for (int i = 0; i < 60; ++i) balls.push_back({{x(rng), y(rng), z(rng)}, r(rng), q(rng)});
     CloudModel m = test::squareModel(96, 0.4f, balls);
