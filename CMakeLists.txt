@@ -46,6 +46,7 @@ if(NEPHELE_BUILD_PYTHON)
   # The static library goes into a shared Python extension.
   set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 endif()
+add_subdirectory(src/modules)  # GDAL, OpenCV, OpenVDB behind dlopen (util/module.h)
 add_subdirectory(src/nephele)
 add_subdirectory(apps/nephele)
 add_subdirectory(web)  # the browser viewer's page (nephele view), when node and npm are there

@@ -15,6 +15,14 @@ set(NEPHELE_PYTHON_INSTALL_DIR
     "lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages"
     CACHE PATH "Where cmake --install puts the Python module (relative: under CMAKE_INSTALL_PREFIX)")
 install(TARGETS nephele_python LIBRARY DESTINATION ${NEPHELE_PYTHON_INSTALL_DIR})
+# The modules it opens on first use (GDAL, OpenCV, OpenVDB; util/module.h) go beside it, where
+# it looks first; the installed path is also compiled in, as the last place to look.
+install(TARGETS ${NEPHELE_MODULES} LIBRARY DESTINATION ${NEPHELE_PYTHON_INSTALL_DIR})
+cmake_path(ABSOLUTE_PATH NEPHELE_PYTHON_INSTALL_DIR BASE_DIRECTORY ${CMAKE_INSTALL_PREFIX}
+           OUTPUT_VARIABLE nephele_module_install_dir)
+set_property(SOURCE ${PROJECT_SOURCE_DIR}/src/nephele/util/module.cpp DIRECTORY ${PROJECT_SOURCE_DIR}/src/nephele
+             APPEND PROPERTY
+             COMPILE_DEFINITIONS NEPHELE_MODULE_INSTALL_DIR="${nephele_module_install_dir}")
 
 if(NEPHELE_BUILD_TESTS)
   # pytest over the module (tests/python); its exit status 5 (no test collected) fails too.

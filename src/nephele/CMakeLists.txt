@@ -13,6 +13,7 @@ add_library(nephele_lib STATIC
   util/vec3.h
   util/bilinear.h
   util/base64.h       util/base64.cpp
+  util/module.h       util/module.cpp
   # core/: the model and the math every stage shares (Eq. 1, 6-8; the sphere; images; lattices).
   core/metaball.h     core/metaball.cpp
   core/model.h        core/model.cpp
@@ -22,7 +23,9 @@ add_library(nephele_lib STATIC
   core/volume.h       core/volume.cpp
   core/noise.h        core/noise.cpp
   core/curve.h        core/curve.cpp
-  # io/: files in and out, one heavy dependency each (GDAL, libpng, OpenEXR, OpenVDB).
+  # io/: files in and out, one heavy dependency each (GDAL and OpenVDB through their modules,
+  # libpng, OpenEXR).
+  io/gdal_api.h       io/gdal_session.h
   io/image_io.h       io/image_io.cpp
   io/georef.h         io/georef.cpp
   io/netcdf_header.h  io/netcdf_header.cpp
@@ -54,6 +57,7 @@ add_library(nephele_lib STATIC
   render/viewer_export.h render/viewer_export.cpp
   # animate/: from a sequence of models to frames (Sect. 4).
   animate/flow.h      animate/flow.cpp
+  animate/cv_api.h
   animate/optical_flow.h animate/optical_flow.cpp
   animate/animate.h   animate/animate.cpp
   animate/coherent.h  animate/coherent.cpp
@@ -65,7 +69,15 @@ list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED COMPONENTS openvdb)
 target_link_libraries(nephele_lib
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog TBB::tbb
-  PRIVATE GDAL::GDAL PNG::PNG ZLIB::ZLIB OpenEXR::OpenEXR tinyxml2::tinyxml2 ${OpenCV_LIBS} OpenVDB::openvdb nephele_warnings)
+  PRIVATE PNG::PNG ZLIB::ZLIB OpenEXR::OpenEXR tinyxml2::tinyxml2 OpenVDB::openvdb nephele_warnings
+  # util/module.cpp opens the modules of src/modules (GDAL, OpenCV, OpenVDB) with dlopen.
+  PUBLIC ${CMAKE_DL_LIBS})
+# The modules are built with the library, so that everything linking it finds them.
+add_dependencies(nephele_lib ${NEPHELE_MODULES})
+# Where util/module.cpp looks after $NEPHELE_MODULE_DIR and its own folder (this file only, so
+# that the path does not enter every compile command).
+set_property(SOURCE util/module.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+             NEPHELE_MODULE_BUILD_DIR="${NEPHELE_MODULE_BUILD_DIR}")
 
 # Floating point keeps IEEE order and rounding everywhere: no -ffast-math or -fassociative-math,
 # and no contraction into FMA (which -march=native builds would otherwise do). The same source

@@ -1,17 +1,30 @@
 #include "nephele/animate/optical_flow.h"
 
+#include "nephele/animate/cv_api.h"
 #include "nephele/core/image.h"
 #include "nephele/util/error.h"
+#include "nephele/util/module.h"
 
 #include <algorithm>
 #include <cmath>
 
+#include <string>
+#include <vector>
+
 #include <fmt/format.h>
-#include <opencv2/core.hpp>
-#include <opencv2/photo.hpp>
-#include <opencv2/video/tracking.hpp>
 
 namespace nephele {
+
+namespace {
+
+// The OpenCV module's functions. Throws Error when it cannot be loaded.
+const NepheleCvApi& api() {
+    static const NepheleCvApi* table =
+        static_cast<const NepheleCvApi*>(moduleApi("cv", NEPHELE_CV_API_ENTRY, NEPHELE_CV_API_VERSION));
+    return *table;
+}
+
+}  // namespace
 
 Flow opticalFlow(const Image& a, const Image& b, bool wraps) {
     if (a.width != b.width || a.height != b.height)
@@ -32,33 +45,29 @@ Flow opticalFlow(const Image& a, const Image& b, bool wraps) {
                         out.dense.begin() + std::ptrdiff_t(size_t(y) * size_t(a.width)));
         return out;
     }
-    cv::setNumThreads(1);  // the same flow for any thread count
-    auto to8 = [](const Image& img) {
-        cv::Mat m(img.height, img.width, CV_8U), mask(img.height, img.width, CV_8U);
-        for (int y = 0; y < img.height; ++y)
-            for (int x = 0; x < img.width; ++x) {
-                size_t i = size_t(y) * size_t(img.width) + size_t(x);
-                m.at<uint8_t>(y, x) = uint8_t(std::lround(std::clamp(img.pixels[i], 0.0f, 1.0f) * 255));
-                mask.at<uint8_t>(y, x) = img.valid[i] ? 0 : 255;
-            }
+    const NepheleCvApi& cv = api();
+    auto to8 = [&](const Image& img) {
+        std::vector<uint8_t> m(img.size()), mask(img.size());
+        bool masked = false;
+        for (size_t i = 0; i < img.size(); ++i) {
+            m[i] = uint8_t(std::lround(std::clamp(img.pixels[i], 0.0f, 1.0f) * 255));
+            mask[i] = img.valid[i] ? 0 : 255;
+            masked = masked || !img.valid[i];
+        }
         // Fill masked pixels (overlays) from their surroundings, so they do not pin the flow.
-        cv::Mat filled;
-        if (cv::countNonZero(mask) > 0) cv::inpaint(m, mask, filled, 3, cv::INPAINT_TELEA);
-        else filled = m;
-        return filled;
+        if (masked && cv.inpaint(m.data(), mask.data(), img.width, img.height) != 0)
+            throw Error(std::string("OpenCV's inpainting failed: ") + cv.lastError());
+        return m;
     };
-    cv::Mat i0 = to8(a), i1 = to8(b), flow;
-    cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
-    dis->calc(i0, i1, flow);
+    const std::vector<uint8_t> i0 = to8(a), i1 = to8(b);
+    std::vector<float> flow(2 * a.size());
+    if (cv.disFlow(i0.data(), i1.data(), a.width, a.height, flow.data()) != 0)
+        throw Error(std::string("OpenCV's optical flow failed: ") + cv.lastError());
     Flow out;
     out.width = a.width;
     out.height = a.height;
     out.dense.resize(size_t(a.width) * size_t(a.height));
-    for (int y = 0; y < a.height; ++y)
-        for (int x = 0; x < a.width; ++x) {
-            cv::Vec2f f = flow.at<cv::Vec2f>(y, x);
-            out.dense[size_t(y) * size_t(a.width) + size_t(x)] = {f[0], f[1]};
-        }
+    for (size_t i = 0; i < out.dense.size(); ++i) out.dense[i] = {flow[2 * i], flow[2 * i + 1]};
     return out;
 }
 

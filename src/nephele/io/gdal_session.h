@@ -1,43 +1,56 @@
 // gdal_session.h: what the GDAL readers (image_io.cpp, georef.cpp) share, and only they
-// include: one registration of the drivers, GDAL's error text captured per thread instead of
-// printed, and datasets closed by their owner.
+// include: the GDAL module's table (io/gdal_api.h, opened on first use), GDAL's error text
+// captured per thread instead of printed, and datasets closed by their owner.
 #pragma once
 
-#include <memory>
-#include <mutex>
-#include <string>
+#include "nephele/io/gdal_api.h"
+#include "nephele/util/module.h"
 
-#include <gdal_priv.h>
+#include <memory>
+#include <string>
 
 namespace nephele::gdal {
 
-inline void registerGdal() {
-    static std::once_flag once;
-    std::call_once(once, [] { GDALAllRegister(); });
+// The GDAL module's functions (its drivers registered). Throws Error when it cannot be loaded.
+inline const NepheleGdalApi& api() {
+    static const NepheleGdalApi* table =
+        static_cast<const NepheleGdalApi*>(moduleApi("gdal", NEPHELE_GDAL_API_ENTRY, NEPHELE_GDAL_API_VERSION));
+    return *table;
 }
 
 // Collects GDAL's error text for the current thread instead of printing it.
 class ErrorCapture {
 public:
-    ErrorCapture() { CPLPushErrorHandlerEx(&ErrorCapture::handler, this); }
-    ~ErrorCapture() { CPLPopErrorHandler(); }
+    ErrorCapture() { api().pushCapture(); }
+    ~ErrorCapture() { api().popCapture(); }
     ErrorCapture(const ErrorCapture&) = delete;
     ErrorCapture& operator=(const ErrorCapture&) = delete;
     std::string message(const std::string& fallback = "unknown GDAL error") const {
-        return message_.empty() ? fallback : message_;
+        std::string message = api().captured();
+        return message.empty() ? fallback : message;
     }
-
-private:
-    static void CPL_STDCALL handler(CPLErr level, CPLErrorNum, const char* msg) {
-        auto* self = static_cast<ErrorCapture*>(CPLGetErrorHandlerUserData());
-        if (self && level >= CE_Failure && self->message_.empty() && msg) self->message_ = msg;
-    }
-    std::string message_;
 };
 
 struct DatasetCloser {
-    void operator()(GDALDataset* ds) const { GDALClose(GDALDataset::ToHandle(ds)); }
+    void operator()(void* ds) const { api().close(ds); }
 };
-using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
+// An open dataset (a handle of the module's).
+using DatasetPtr = std::unique_ptr<void, DatasetCloser>;
+
+// A dataset's width, height and band count.
+struct DatasetSize {
+    int width = 0, height = 0, bands = 0;
+};
+inline DatasetSize sizeOf(void* ds) {
+    DatasetSize s;
+    api().size(ds, &s.width, &s.height, &s.bands);
+    return s;
+}
+
+inline NepheleGdalBand bandInfo(void* ds, int band) {
+    NepheleGdalBand info{};
+    api().bandInfo(ds, band, &info);
+    return info;
+}
 
 }  // namespace nephele::gdal

@@ -9,8 +9,6 @@
 #include <vector>
 
 #include <fmt/format.h>
-#include <gdal_priv.h>
-#include <ogr_spatialref.h>
 
 namespace nephele {
 
@@ -24,12 +22,12 @@ std::vector<double> readNetcdfVariable(const std::string& gdalName, const char* 
     if (gdalName.rfind("NETCDF:", 0) != 0) return {};
     std::string name = fmt::format("NETCDF:\"{}\":{}", fileOfImageName(gdalName), var);
     gdal::ErrorCapture quiet;
-    gdal::DatasetPtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
-    if (!ds || ds->GetRasterXSize() != width || ds->GetRasterYSize() != height || ds->GetRasterCount() < 1) return {};
+    gdal::DatasetPtr ds(gdal::api().open(name.c_str()));
+    if (!ds) return {};
+    const gdal::DatasetSize size = gdal::sizeOf(ds.get());
+    if (size.width != width || size.height != height || size.bands < 1) return {};
     std::vector<double> v(size_t(width) * size_t(height));
-    if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, width, height, v.data(), width, height, GDT_Float64, 0, 0) !=
-        CE_None)
-        return {};
+    if (gdal::api().read(ds.get(), 1, 0, NG_F64, v.data(), width, height, 0) != 0) return {};
     return v;
 }
 
@@ -109,14 +107,15 @@ bool netcdfRowsSouthUp(const std::string& gdalName, int width, int height) {
 }
 
 std::vector<double> imageRowLatitudes(const std::string& gdalName) {
-    gdal::registerGdal();
     gdal::ErrorCapture quiet;
-    gdal::DatasetPtr ds(GDALDataset::Open(gdalName.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+    gdal::DatasetPtr ds(gdal::api().open(gdalName.c_str()));
     if (!ds) return {};
-    const int width = ds->GetRasterXSize(), height = ds->GetRasterYSize();
-    double gt[6];
-    const OGRSpatialReference* srs = ds->GetSpatialRef();
-    if (ds->GetGeoTransform(gt) == CE_None && srs && srs->IsGeographic() && !(gt[1] == 1 && gt[5] == 1)) {
+    const gdal::DatasetSize size = gdal::sizeOf(ds.get());
+    const int width = size.width, height = size.height;
+    NepheleGdalGeo geo{};
+    gdal::api().geo(ds.get(), &geo);
+    const double* gt = geo.transform;
+    if (geo.hasTransform && geo.hasSrs && geo.geographic && !(gt[1] == 1 && gt[5] == 1)) {
         std::vector<double> rows(size_t(height), 0.0);
         for (int y = 0; y < height; ++y)
             rows[size_t(y)] = std::clamp(gt[3] + gt[5] * (y + 0.5) + gt[4] * width / 2.0, -90.0, 90.0);
@@ -127,24 +126,21 @@ std::vector<double> imageRowLatitudes(const std::string& gdalName) {
     return rows;
 }
 
-GeoInfo geoFromTransform(GDALDataset& ds) {
+GeoInfo geoFromTransform(const NepheleGdalGeo& ref, int width, int height) {
     GeoInfo geo;
-    double gt[6];
-    if (ds.GetGeoTransform(gt) != CE_None) return geo;
+    if (!ref.hasTransform) return geo;
+    const double* gt = ref.transform;
     if (gt[0] == 0 && gt[1] == 1 && gt[2] == 0 && gt[3] == 0 && gt[4] == 0 && gt[5] == 1) return geo;
-    const OGRSpatialReference* srs = ds.GetSpatialRef();
-    if (!srs) return geo;
+    if (!ref.hasSrs) return geo;
     double sx = std::hypot(gt[1], gt[4]), sy = std::hypot(gt[2], gt[5]);
-    const char* auth = srs->GetAuthorityName(nullptr);
-    const char* code = srs->GetAuthorityCode(nullptr);
-    std::string crs =
-        auth && code ? fmt::format("{}:{}", auth, code) : std::string(srs->GetName() ? srs->GetName() : "CRS");
-    if (srs->IsGeographic()) {
+    std::string crs = ref.authority && ref.code ? fmt::format("{}:{}", ref.authority, ref.code)
+                                                : std::string(ref.name ? ref.name : "CRS");
+    if (ref.geographic) {
         // Degrees to km on the sphere, at the image centre's latitude.
-        double lat = gt[3] + gt[5] * ds.GetRasterYSize() / 2.0 + gt[4] * ds.GetRasterXSize() / 2.0;
+        double lat = gt[3] + gt[5] * height / 2.0 + gt[4] * width / 2.0;
         return geoFromDegreeSpacing(sx, sy, lat, crs + " geotransform");
     }
-    if (srs->IsProjected()) return geoFromLinearSpacing(sx, sy, srs->GetLinearUnits(), crs + " geotransform");
+    if (ref.projected) return geoFromLinearSpacing(sx, sy, ref.linearUnits, crs + " geotransform");
     return geo;
 }
 
@@ -153,13 +149,12 @@ GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int heigh
     std::string file = fileOfImageName(gdalName);
     auto readVar = [&](const char* var) -> std::vector<double> {
         std::string name = fmt::format("NETCDF:\"{}\":{}", file, var);
-        gdal::DatasetPtr ds(GDALDataset::Open(name.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
-        if (!ds || ds->GetRasterXSize() != width || ds->GetRasterYSize() != height || ds->GetRasterCount() < 1)
-            return {};
+        gdal::DatasetPtr ds(gdal::api().open(name.c_str()));
+        if (!ds) return {};
+        const gdal::DatasetSize size = gdal::sizeOf(ds.get());
+        if (size.width != width || size.height != height || size.bands < 1) return {};
         std::vector<double> v(size_t(width) * height);
-        if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, width, height, v.data(), width, height, GDT_Float64, 0, 0) !=
-            CE_None)
-            return {};
+        if (gdal::api().read(ds.get(), 1, 0, NG_F64, v.data(), width, height, 0) != 0) return {};
         return v;
     };
     gdal::ErrorCapture quiet;

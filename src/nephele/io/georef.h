@@ -3,18 +3,18 @@
 #pragma once
 
 #include "nephele/core/image.h"
+#include "nephele/io/gdal_api.h"
 
 #include <span>
 #include <string>
 #include <vector>
 
-class GDALDataset;
-
 namespace nephele {
 
-// Pixel size from a geotransform and its spatial reference (geographic: degrees to km on the
-// sphere at the image centre's latitude; projected: the linear unit). Empty when there is none.
-GeoInfo geoFromTransform(GDALDataset& dataset);
+// Pixel size from a width x height raster's geotransform and spatial reference, as the GDAL
+// module reports them (geographic: degrees to km on the sphere at the image centre's latitude;
+// projected: the linear unit). Empty when there is none.
+GeoInfo geoFromTransform(const NepheleGdalGeo& geo, int width, int height);
 
 // Pixel size from latitude/longitude variables beside a NetCDF variable (CF 2-D coordinates):
 // the median great-circle spacing of neighbouring pixels. Empty for other files.

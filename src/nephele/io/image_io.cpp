@@ -14,39 +14,40 @@
 #include <memory>
 
 #include <fmt/format.h>
-#include <gdal_priv.h>
 
 namespace nephele {
 
+using gdal::api;
+using gdal::bandInfo;
 using gdal::DatasetPtr;
 using gdal::ErrorCapture;
-using gdal::registerGdal;
+using gdal::sizeOf;
 
 namespace {
 
 float luma(double r, double g, double b) { return float(0.2126 * r + 0.7152 * g + 0.0722 * b); }
 
+// Band numbers (from 1; 0: none).
 struct BandSet {
-    GDALRasterBand* grey = nullptr;
-    GDALRasterBand* red = nullptr;
-    GDALRasterBand* green = nullptr;
-    GDALRasterBand* blue = nullptr;
+    int grey = 0;
+    int red = 0;
+    int green = 0;
+    int blue = 0;
 };
 
-BandSet pickBands(GDALDataset& ds, const std::string& name) {
+BandSet pickBands(void* ds, const std::string& name) {
     BandSet bands;
-    int count = ds.GetRasterCount();
+    int count = sizeOf(ds).bands;
     for (int b = 1; b <= count; ++b) {
-        GDALRasterBand* band = ds.GetRasterBand(b);
-        switch (band->GetColorInterpretation()) {
-            case GCI_RedBand:
-                bands.red = band;
+        switch (api().colour(ds, b)) {
+            case NG_COLOUR_RED:
+                bands.red = b;
                 break;
-            case GCI_GreenBand:
-                bands.green = band;
+            case NG_COLOUR_GREEN:
+                bands.green = b;
                 break;
-            case GCI_BlueBand:
-                bands.blue = band;
+            case NG_COLOUR_BLUE:
+                bands.blue = b;
                 break;
             default:
                 break;
@@ -55,16 +56,16 @@ BandSet pickBands(GDALDataset& ds, const std::string& name) {
     if (bands.red && bands.green && bands.blue) return bands;
     bands = {};
     if (count == 3 || count == 4) {
-        GDALColorInterp c4 = count == 4 ? ds.GetRasterBand(4)->GetColorInterpretation() : GCI_AlphaBand;
-        if (c4 == GCI_AlphaBand || c4 == GCI_Undefined) {
-            bands.red = ds.GetRasterBand(1);
-            bands.green = ds.GetRasterBand(2);
-            bands.blue = ds.GetRasterBand(3);
+        int c4 = count == 4 ? api().colour(ds, 4) : NG_COLOUR_ALPHA;
+        if (c4 == NG_COLOUR_ALPHA || c4 == NG_COLOUR_UNDEFINED) {
+            bands.red = 1;
+            bands.green = 2;
+            bands.blue = 3;
             return bands;
         }
     }
-    bands.grey = ds.GetRasterBand(1);
-    if (count > 2 && ds.GetRasterBand(2)->GetColorInterpretation() != GCI_AlphaBand)
+    bands.grey = 1;
+    if (count > 2 && api().colour(ds, 2) != NG_COLOUR_ALPHA)
         throw fileError(name, fmt::format("has {} bands that are not RGB(A); nephele reads one grey band, "
                                           "an RGB(A) image or one NetCDF variable (NETCDF:\"file.nc\":var)",
                                           count));
@@ -86,13 +87,13 @@ void flipRows(std::vector<T>& values, std::vector<uint8_t>& valid, int w) {
 }
 
 // georef: look for the file's georeferencing (none for rasters made in memory).
-Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& options, bool georef = true) {
-    const int srcW = ds.GetRasterXSize(), srcH = ds.GetRasterYSize();
-    if (ds.GetRasterCount() == 0) {
-        char** sub = ds.GetMetadata("SUBDATASETS");
+Image loadDataset(void* ds, const std::string& name, const LoadOptions& options, bool georef = true) {
+    const gdal::DatasetSize size = sizeOf(ds);
+    const int srcW = size.width, srcH = size.height;
+    if (size.bands == 0) {
         std::string hint;
-        for (int i = 0; sub && sub[i]; ++i) {
-            std::string entry = sub[i];
+        for (int i = 0; const char* sub = api().metadataEntry(ds, 0, "SUBDATASETS", i); ++i) {
+            std::string entry = sub;
             if (entry.find("_NAME=") != std::string::npos) hint += "\n  " + entry.substr(entry.find('=') + 1);
         }
         if (!hint.empty()) throw fileError(name, "holds several variables; name one, for example:" + hint);
@@ -107,43 +108,44 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
     // The decoded bands (up to 4 read as float) plus the intensities and the valid mask.
     requireMemory(fmt::format("reading {} ({} x {} pixels)", name, srcW, srcH), uint64_t(srcPixels) * 21);
     const int w = srcW, h = srcH;
-    auto read = [&](GDALRasterBand* band, GDALDataType type, void* out) {
+    auto read = [&](int band, bool mask, NepheleGdalType type, void* out) {
         ErrorCapture errors;
-        if (band->RasterIO(GF_Read, 0, 0, srcW, srcH, out, w, h, type, 0, 0, nullptr) != CE_None)
+        if (api().read(ds, band, mask ? 1 : 0, type, out, w, h, 0) != 0)
             throw fileError(name, "cannot read pixels: " + errors.message());
     };
 
     Image img = makeImage(w, h, 0.0f);
     const size_t n = img.size();
     BandSet bands = pickBands(ds, name);
-    GDALRasterBand* first = bands.grey ? bands.grey : bands.red;
+    const int first = bands.grey ? bands.grey : bands.red;
+    const NepheleGdalBand info = bandInfo(ds, first);
 
     // Validity from GDAL's mask (alpha band, NoData, per-dataset masks).
-    int maskFlags = first->GetMaskFlags();
-    if (!(maskFlags & GMF_ALL_VALID)) {
+    if (!info.allValid) {
         std::vector<uint8_t> mask(n);
-        read(first->GetMaskBand(), GDT_Byte, mask.data());
+        read(first, true, NG_U8, mask.data());
         for (size_t i = 0; i < n; ++i) img.valid[i] = mask[i] > 127 ? 1 : 0;
     }
 
-    GDALColorTable* palette = bands.grey ? bands.grey->GetColorTable() : nullptr;
-    GDALDataType type = first->GetRasterDataType();
-    int hasScale = 0, hasOffset = 0;
-    double scale = first->GetScale(&hasScale), offset = first->GetOffset(&hasOffset);
+    const bool palette = bands.grey && info.paletteEntries >= 0;
+    const int type = info.type;
+    const int hasScale = info.hasScale, hasOffset = info.hasOffset;
+    const double scale = info.scale, offset = info.offset;
     bool scaled = (hasScale && scale != 1.0) || (hasOffset && offset != 0.0);
-    bool isInteger8or16 = type == GDT_Byte || type == GDT_UInt16 || type == GDT_Int16;
+    bool isInteger8or16 = type == NG_U8 || type == NG_U16 || type == NG_I16;
 
-    if (palette && (type == GDT_Byte || type == GDT_UInt16)) {
+    if (palette && (type == NG_U8 || type == NG_U16)) {
         // Palette: each entry's colour to luma; entries with alpha 0 are masked.
         std::vector<uint16_t> idx(n);
-        read(bands.grey, GDT_UInt16, idx.data());
-        int entries = palette->GetColorEntryCount();
+        read(bands.grey, false, NG_U16, idx.data());
+        int entries = info.paletteEntries;
         std::vector<float> value(std::max(entries, 1), 0.0f);
         std::vector<uint8_t> opaque(std::max(entries, 1), 1);
         for (int e = 0; e < entries; ++e) {
-            const GDALColorEntry* c = palette->GetColorEntry(e);
-            value[e] = luma(c->c1, c->c2, c->c3) / 255.0f;
-            opaque[e] = c->c4 != 0;
+            short c[4] = {0, 0, 0, 0};
+            api().paletteEntry(ds, bands.grey, e, c);
+            value[e] = luma(c[0], c[1], c[2]) / 255.0f;
+            opaque[e] = c[3] != 0;
         }
         for (size_t i = 0; i < n; ++i) {
             if (idx[i] >= entries) {
@@ -156,21 +158,21 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
         img.conversion = "palette expanded, Rec. 709 luma of the entries' RGB / 255";
     } else if (isInteger8or16 && !scaled) {
         // Integer data: a fixed linear rule per type.
-        double lo = type == GDT_Int16 ? -32768.0 : 0.0;
-        double range = type == GDT_Byte ? 255.0 : 65535.0;
-        const char* rule = type == GDT_Byte ? "v / 255" : type == GDT_UInt16 ? "v / 65535" : "(v + 32768) / 65535";
+        double lo = type == NG_I16 ? -32768.0 : 0.0;
+        double range = type == NG_U8 ? 255.0 : 65535.0;
+        const char* rule = type == NG_U8 ? "v / 255" : type == NG_U16 ? "v / 65535" : "(v + 32768) / 65535";
         std::vector<float> buf(n);
         auto toUnit = [&](float v) { return float((v - lo) / range); };
         if (bands.grey) {
-            read(bands.grey, GDT_Float32, img.pixels.data());
+            read(bands.grey, false, NG_F32, img.pixels.data());
             for (auto& v : img.pixels) v = toUnit(v);
             img.conversion = fmt::format("grey {}", rule);
         } else {
-            read(bands.red, GDT_Float32, buf.data());
+            read(bands.red, false, NG_F32, buf.data());
             for (size_t i = 0; i < n; ++i) img.pixels[i] = 0.2126f * toUnit(buf[i]);
-            read(bands.green, GDT_Float32, buf.data());
+            read(bands.green, false, NG_F32, buf.data());
             for (size_t i = 0; i < n; ++i) img.pixels[i] += 0.7152f * toUnit(buf[i]);
-            read(bands.blue, GDT_Float32, buf.data());
+            read(bands.blue, false, NG_F32, buf.data());
             for (size_t i = 0; i < n; ++i) img.pixels[i] += 0.0722f * toUnit(buf[i]);
             img.conversion = fmt::format("Rec. 709 luma 0.2126 R + 0.7152 G + 0.0722 B of {}", rule);
         }
@@ -178,9 +180,9 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
         // Float or calibrated data: physical values, mapped linearly from their range.
         if (!bands.grey) throw fileError(name, "colour bands of float data are not supported; give one band");
         std::vector<double> v(n);
-        read(bands.grey, GDT_Float64, v.data());
-        int hasNoData = 0;
-        double noData = bands.grey->GetNoDataValue(&hasNoData);
+        read(bands.grey, false, NG_F64, v.data());
+        const int hasNoData = info.hasNoData;
+        const double noData = info.noData;
         double lo = INFINITY, hi = -INFINITY;
         for (size_t i = 0; i < n; ++i) {
             double x = v[i];
@@ -202,15 +204,16 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
             if (!img.valid[i]) continue;
             img.pixels[i] = span != 0 ? float(std::clamp((v[i] - lo) / span, 0.0, 1.0)) : 0.5f;
         }
-        img.conversion =
-            fmt::format("{} values mapped linearly: {:.6g} -> 0, {:.6g} -> 1", GDALGetDataTypeName(type), lo, hi);
+        img.conversion = fmt::format("{} values mapped linearly: {:.6g} -> 0, {:.6g} -> 1", info.typeName, lo, hi);
     }
     for (size_t i = 0; i < n; ++i)
         if (!std::isfinite(img.pixels[i])) img.valid[i] = 0, img.pixels[i] = 0;
 
     if (georef) {
         if (netcdfRowsSouthUp(name, srcW, srcH)) flipRows(img.pixels, img.valid, w);  // north at row 0
-        img.geo = geoFromTransform(ds);
+        NepheleGdalGeo geo{};
+        api().geo(ds, &geo);
+        img.geo = geoFromTransform(geo, srcW, srcH);
         if (!img.geo.pixelSizeKm) img.geo = geoFromLatLonVariables(name, srcW, srcH);
     }
     if (options.resampleTo) {
@@ -225,29 +228,25 @@ Image loadDataset(GDALDataset& ds, const std::string& name, const LoadOptions& o
 // Bilinear resampling (antialiased when shrinking) of intensities and mask through a GDAL
 // in-memory dataset; a pixel stays valid when at least half of what it draws from was valid.
 Image resampleImage(const Image& src, int w, int h) {
-    GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
-    if (!mem) throw Error("GDAL has no MEM driver");
-    DatasetPtr ds(mem->Create("", src.width, src.height, 2, GDT_Float32, nullptr));
-    if (!ds) throw Error("cannot create a GDAL in-memory dataset");
+    void* handle = nullptr;
+    const int made = api().createMem(src.width, src.height, 2, NG_F32, &handle);
+    DatasetPtr ds(handle);
+    if (made == 1) throw Error("GDAL has no MEM driver");
+    if (made != 0) throw Error("cannot create a GDAL in-memory dataset");
     std::vector<float> valid(src.size());
     for (size_t i = 0; i < src.size(); ++i) valid[i] = src.valid[i] ? 1.0f : 0.0f;
     std::vector<float> weighted(src.size());
     for (size_t i = 0; i < src.size(); ++i) weighted[i] = src.valid[i] ? src.pixels[i] : 0.0f;
     ErrorCapture errors;
-    auto io = [&](int band, GDALRWFlag flag, float* data, int bw, int bh, GDALRasterIOExtraArg* extra) {
-        if (ds->GetRasterBand(band)->RasterIO(flag, 0, 0, src.width, src.height, data, bw, bh, GDT_Float32, 0, 0,
-                                              extra) != CE_None)
-            throw Error("resampling failed: " + errors.message());
+    auto check = [&](int status) {
+        if (status != 0) throw Error("resampling failed: " + errors.message());
     };
-    io(1, GF_Write, weighted.data(), src.width, src.height, nullptr);
-    io(2, GF_Write, valid.data(), src.width, src.height, nullptr);
-    GDALRasterIOExtraArg extra;
-    INIT_RASTERIO_EXTRA_ARG(extra);
-    extra.eResampleAlg = GRIORA_Bilinear;
+    check(api().write(ds.get(), 1, NG_F32, weighted.data()));
+    check(api().write(ds.get(), 2, NG_F32, valid.data()));
     Image out = makeImage(w, h);
     std::vector<float> outValid(out.size());
-    io(1, GF_Read, out.pixels.data(), w, h, &extra);
-    io(2, GF_Read, outValid.data(), w, h, &extra);
+    check(api().read(ds.get(), 1, 0, NG_F32, out.pixels.data(), w, h, 1));
+    check(api().read(ds.get(), 2, 0, NG_F32, outValid.data(), w, h, 1));
     for (size_t i = 0; i < out.size(); ++i) {
         // Normalised by the valid weight, so masked pixels do not darken their neighbours.
         out.valid[i] = outValid[i] >= 0.5f ? 1 : 0;
@@ -263,24 +262,21 @@ Image resampleImage(const Image& src, int w, int h) {
 // from them (netcdf_header.h says why).
 void checkNetcdfHeader(const std::string& gdalName, const std::string& shownName) {
     std::string file = fileOfImageName(gdalName);
-    VSIStatBufL stat;
-    if (VSIStatL(file.c_str(), &stat) != 0 || !VSI_ISREG(stat.st_mode)) return;
-    VSILFILE* f = VSIFOpenL(file.c_str(), "rb");
+    uint64_t size = 0;
+    void* f = api().fileOpen(file.c_str(), &size);
     if (!f) return;
     ReadAt read = [f](uint64_t offset, std::span<uint8_t> out) -> size_t {
-        if (VSIFSeekL(f, vsi_l_offset(offset), SEEK_SET) != 0) return 0;
-        return VSIFReadL(out.data(), 1, out.size(), f);
+        return api().fileRead(f, offset, out.data(), out.size());
     };
-    std::string problem = classicNetcdfHeaderProblem(read, uint64_t(stat.st_size));
-    VSIFCloseL(f);
+    std::string problem = classicNetcdfHeaderProblem(read, size);
+    api().fileClose(f);
     if (!problem.empty()) throw fileError(shownName, problem);
 }
 
 DatasetPtr openDataset(const std::string& gdalName, const std::string& shownName) {
-    registerGdal();
     checkNetcdfHeader(gdalName, shownName);
     ErrorCapture errors;
-    DatasetPtr ds(GDALDataset::Open(gdalName.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+    DatasetPtr ds(api().open(gdalName.c_str()));
     if (!ds) {
         std::string msg = errors.message("not recognized as a supported file format");
         if (msg.find("not recognized as a supported file format") != std::string::npos ||
@@ -312,25 +308,22 @@ void checkImageFile(const std::string& path) {
 Image loadImage(const std::string& path, const LoadOptions& options) {
     checkImageFile(path);
     DatasetPtr ds = openDataset(path, path);
-    return loadDataset(*ds, path, options);
+    return loadDataset(ds.get(), path, options);
 }
 
 Image loadImageFromMemory(std::span<const uint8_t> bytes, const std::string& name, const LoadOptions& options) {
     if (bytes.empty()) throw fileError(name, "file is empty");
-    registerGdal();
     static std::atomic<int> counter{0};
     std::string ext = std::filesystem::path(name).extension().string();
     std::string vsiName = fmt::format("/vsimem/nephele_{}{}", counter++, ext);
-    VSILFILE* f =
-        VSIFileFromMemBuffer(vsiName.c_str(), const_cast<GByte*>(bytes.data()), vsi_l_offset(bytes.size()), FALSE);
-    if (!f) throw fileError(name, "cannot map bytes into memory");
-    VSIFCloseL(f);
+    if (api().memFile(vsiName.c_str(), bytes.data(), bytes.size()) != 0)
+        throw fileError(name, "cannot map bytes into memory");
     struct Unlink {
         std::string n;
-        ~Unlink() { VSIUnlink(n.c_str()); }
+        ~Unlink() { api().unlink(n.c_str()); }
     } unlink{vsiName};
     DatasetPtr ds = openDataset(vsiName, name);
-    return loadDataset(*ds, name, options);
+    return loadDataset(ds.get(), name, options);
 }
 
 Image loadImageFromRaster(const RasterView& raster, const std::string& name, const LoadOptions& options) {
@@ -341,73 +334,73 @@ Image loadImageFromRaster(const RasterView& raster, const std::string& name, con
                                           "raise it with --max-pixels",
                                           raster.width, raster.height, double(raster.width) * raster.height / 1e6,
                                           options.maxPixels / 1e6));
-    registerGdal();
-    GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
-    if (!mem) throw Error("GDAL has no MEM driver");
-    GDALDataType type = GDT_Float64;
+    NepheleGdalType type = NG_F64;
     switch (raster.type) {
         case SampleType::u8:
-            type = GDT_Byte;
+            type = NG_U8;
             break;
         case SampleType::u16:
-            type = GDT_UInt16;
+            type = NG_U16;
             break;
         case SampleType::i16:
-            type = GDT_Int16;
+            type = NG_I16;
             break;
         case SampleType::u32:
-            type = GDT_UInt32;
+            type = NG_U32;
             break;
         case SampleType::i32:
-            type = GDT_Int32;
+            type = NG_I32;
             break;
         case SampleType::f32:
-            type = GDT_Float32;
+            type = NG_F32;
             break;
         case SampleType::f64:
-            type = GDT_Float64;
+            type = NG_F64;
             break;
     }
     ErrorCapture errors;
-    DatasetPtr ds(mem->Create("", raster.width, raster.height, 1, type, nullptr));
-    if (!ds) throw Error("cannot create a GDAL in-memory dataset: " + errors.message());
-    if (ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, raster.width, raster.height, const_cast<void*>(raster.data),
-                                       raster.width, raster.height, type, 0, 0, nullptr) != CE_None)
+    void* handle = nullptr;
+    const int made = api().createMem(raster.width, raster.height, 1, type, &handle);
+    DatasetPtr ds(handle);
+    if (made == 1) throw Error("GDAL has no MEM driver");
+    if (made != 0) throw Error("cannot create a GDAL in-memory dataset: " + errors.message());
+    if (api().write(ds.get(), 1, type, raster.data) != 0)
         throw fileError(name, "cannot read pixels: " + errors.message());
-    return loadDataset(*ds, name, options, false);
+    return loadDataset(ds.get(), name, options, false);
 }
 
 std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options) {
     Image grey = loadImage(path, options);  // validates the file and gives the mask
     std::array<Image, 3> out{grey, grey, grey};
     DatasetPtr ds = openDataset(path, path);
-    BandSet bands = pickBands(*ds, path);
-    const int w = ds->GetRasterXSize(), h = ds->GetRasterYSize();
+    BandSet bands = pickBands(ds.get(), path);
+    const gdal::DatasetSize size = sizeOf(ds.get());
+    const int w = size.width, h = size.height;
     if (w != grey.width || h != grey.height) return out;  // resampled: grey is what we have
-    auto read = [&](GDALRasterBand* band, std::vector<float>& v) {
+    auto read = [&](int band, std::vector<float>& v) {
         ErrorCapture errors;
         v.resize(size_t(w) * size_t(h));
-        if (band->RasterIO(GF_Read, 0, 0, w, h, v.data(), w, h, GDT_Float32, 0, 0, nullptr) != CE_None)
+        if (api().read(ds.get(), band, 0, NG_F32, v.data(), w, h, 0) != 0)
             throw fileError(path, "cannot read pixels: " + errors.message());
     };
     std::vector<float> v;
-    GDALColorTable* palette = bands.grey ? bands.grey->GetColorTable() : nullptr;
-    if (palette) {
+    const int entries = bands.grey ? bandInfo(ds.get(), bands.grey).paletteEntries : -1;
+    if (entries >= 0) {
         read(bands.grey, v);
-        int entries = palette->GetColorEntryCount();
         for (size_t i = 0; i < v.size(); ++i) {
             int e = int(v[i]);
             if (e < 0 || e >= entries) continue;
-            const GDALColorEntry* ce = palette->GetColorEntry(e);
-            out[0].pixels[i] = float(ce->c1) / 255.0f;
-            out[1].pixels[i] = float(ce->c2) / 255.0f;
-            out[2].pixels[i] = float(ce->c3) / 255.0f;
+            short ce[4] = {0, 0, 0, 0};
+            api().paletteEntry(ds.get(), bands.grey, e, ce);
+            out[0].pixels[i] = float(ce[0]) / 255.0f;
+            out[1].pixels[i] = float(ce[1]) / 255.0f;
+            out[2].pixels[i] = float(ce[2]) / 255.0f;
         }
     } else if (bands.red) {
-        GDALDataType type = bands.red->GetRasterDataType();
-        if (type != GDT_Byte && type != GDT_UInt16) return out;
-        const float range = type == GDT_Byte ? 255.0f : 65535.0f;
-        GDALRasterBand* rgb[3] = {bands.red, bands.green, bands.blue};
+        const int type = bandInfo(ds.get(), bands.red).type;
+        if (type != NG_U8 && type != NG_U16) return out;
+        const float range = type == NG_U8 ? 255.0f : 65535.0f;
+        int rgb[3] = {bands.red, bands.green, bands.blue};
         for (int c = 0; c < 3; ++c) {
             read(rgb[c], v);
             for (size_t i = 0; i < v.size(); ++i) out[size_t(c)].pixels[i] = v[i] / range;
@@ -419,17 +412,17 @@ std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOption
 PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& options) {
     Image mask = loadImage(path, options);  // checks the file, its size and gives NoData/NaN masks
     DatasetPtr ds = openDataset(path, path);
-    GDALRasterBand* band = ds->GetRasterBand(1);
     PhysicalBand out;
-    out.width = ds->GetRasterXSize();
-    out.height = ds->GetRasterYSize();
+    const gdal::DatasetSize size = sizeOf(ds.get());
+    out.width = size.width;
+    out.height = size.height;
     out.values.resize(size_t(out.width) * size_t(out.height));
     ErrorCapture errors;
-    if (band->RasterIO(GF_Read, 0, 0, out.width, out.height, out.values.data(), out.width, out.height, GDT_Float64, 0,
-                       0, nullptr) != CE_None)
+    if (api().read(ds.get(), 1, 0, NG_F64, out.values.data(), out.width, out.height, 0) != 0)
         throw fileError(path, "cannot read pixels: " + errors.message());
-    int hasScale = 0, hasOffset = 0;
-    double scale = band->GetScale(&hasScale), offset = band->GetOffset(&hasOffset);
+    const NepheleGdalBand info = bandInfo(ds.get(), 1);
+    const int hasScale = info.hasScale, hasOffset = info.hasOffset;
+    const double scale = info.scale, offset = info.offset;
     for (double& v : out.values) v = v * (hasScale ? scale : 1.0) + (hasOffset ? offset : 0.0);
     if (netcdfRowsSouthUp(path, out.width, out.height)) {  // as loadImage does: north at row 0
         std::vector<uint8_t> unused(out.values.size());
@@ -441,14 +434,13 @@ PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& option
     for (size_t i = 0; i < out.values.size(); ++i)
         if (!std::isfinite(out.values[i])) out.valid[i] = 0;
     // Units: the band's unit type, else a "units" metadata item (NetCDF's attribute).
-    out.units = band->GetUnitType() ? band->GetUnitType() : "";
+    out.units = info.unitType;
     if (out.units.empty()) {
-        if (const char* u = band->GetMetadataItem("units")) out.units = u;
+        if (const char* u = api().metadataItem(ds.get(), 1, "units")) out.units = u;
     }
     if (out.units.empty()) {
-        char** md = band->GetMetadata();
-        for (int i = 0; md && md[i]; ++i) {
-            std::string item = md[i];
+        for (int i = 0; const char* md = api().metadataEntry(ds.get(), 1, nullptr, i); ++i) {
+            std::string item = md;
             size_t eq = item.find('=');
             if (eq != std::string::npos && item.substr(0, eq).size() >= 5 && item.substr(eq - 5, 5) == "units")
                 out.units = item.substr(eq + 1);
@@ -460,18 +452,18 @@ PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& option
 PaletteImage loadPaletteIndices(const std::string& path, const LoadOptions& options) {
     checkImageFile(path);
     DatasetPtr ds = openDataset(path, path);
-    if (ds->GetRasterCount() != 1 || !ds->GetRasterBand(1)->GetColorTable())
+    const gdal::DatasetSize size = sizeOf(ds.get());
+    if (size.bands != 1 || bandInfo(ds.get(), 1).paletteEntries < 0)
         throw fileError(path, "not a one-band palette image; overlay colours are picked by palette index");
     PaletteImage out;
-    out.width = ds->GetRasterXSize();
-    out.height = ds->GetRasterYSize();
+    out.width = size.width;
+    out.height = size.height;
     if (int64_t(out.width) * out.height > options.maxPixels)
         throw fileError(path, fmt::format("image is {}x{} pixels, over the limit; raise it with --max-pixels",
                                           out.width, out.height));
     out.indices.resize(size_t(out.width) * out.height);
     ErrorCapture errors;
-    if (ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, out.width, out.height, out.indices.data(), out.width, out.height,
-                                       GDT_UInt16, 0, 0, nullptr) != CE_None)
+    if (api().read(ds.get(), 1, 0, NG_U16, out.indices.data(), out.width, out.height, 0) != 0)
         throw fileError(path, "cannot read pixels: " + errors.message());
     return out;
 }
