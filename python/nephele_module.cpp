@@ -706,12 +706,13 @@ PYBIND11_MODULE(nephele, m) {
                 d["max_density"] = st.maxDensity;
                 d["extinction"] = st.extinction;
                 d["max_extinction"] = st.maxExtinction;
+                d["mass_kept"] = st.massKept;
                 return d;
             },
             py::arg("path"), py::kw_only(), py::arg("voxel_size") = py::none(), py::arg("extinction") = py::none(),
             "Writes the extinction field (Eq. 1's density times extinction, 1/km; default: the renderer's default "
-            "extinction) as an OpenVDB volume (nephele export); voxel_size gives cubic voxels; returns its "
-            "statistics.");
+            "extinction) as an OpenVDB volume (nephele export); voxel_size gives cubic voxels (km, as OpenVDB's "
+            "vdb_render needs); returns its statistics (mass_kept: the fraction of Eq. 1's integral the voxels keep).");
 
     m.def(
         "load",

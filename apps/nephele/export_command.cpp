@@ -34,8 +34,13 @@ int runExport(const ExportArgs& a) {
     VdbExportStats s = exportVdb(model, a.output, a.options);
     spdlog::info(
         "wrote {}: grid 'density' = extinction in 1/km ({:.4g}/km per unit density), {} active voxels of {:.3g} x "
-        "{:.3g} x {:.3g} km, max {:.4g}/km",
-        a.output, s.extinction, s.activeVoxels, s.voxelKm, s.voxelKm, s.voxelZKm, s.maxExtinction);
+        "{:.3g} x {:.3g} km, max {:.4g}/km, integral {:.1f}% of Eq. 1's",
+        a.output, s.extinction, s.activeVoxels, s.voxelKm, s.voxelKm, s.voxelZKm, s.maxExtinction, 100 * s.massKept);
+    if (s.massKept < 0.9f || s.massKept > 1.1f)
+        spdlog::warn(
+            "{}: the {:.3g} km high voxels sample the metaballs coarsely (the grid's integral is {:.0f}% of Eq. 1's "
+            "above the ground): a smaller --voxel-size follows the cloud more closely",
+            a.output, s.voxelZKm, 100 * s.massKept);
     return 0;
 }
 
@@ -49,7 +54,8 @@ Command makeExportCommand(CLI::App& root) {
     app->add_option("-o,--output", args->output, "OpenVDB file to write (.vdb)")->required();
     app->add_option("--voxel-size", args->options.voxelKm,
                     "Cubic voxels of this size in km, as OpenVDB's vdb_render needs (default: the renderer's lattice: "
-                    "the pixel size horizontally, vertically from the thinnest common metaballs)");
+                    "the pixel size horizontally, vertically from the thinnest common metaballs: flat voxels). The "
+                    "progress line gives the grid's integral over Eq. 1's: how closely the voxels follow the cloud");
     app->add_option("--extinction", args->options.extinction,
                     "The grid holds Eq. 1's density times C, the extinction in 1/km (default: the renderer's "
                     "default extinction for the model, nephele render's --extinction; 1: the bare density)");

@@ -335,6 +335,9 @@ def test_model_metaballs_synthesis_files_and_export(tmp_path):
     assert back.metaballs.tobytes() == m2.metaballs.tobytes() and back.report is None
     stats = back.export_vdb(str(tmp_path / "m.vdb"))
     assert stats["active_voxels"] > 0 and (tmp_path / "m.vdb").stat().st_size > 0
+    # voxel_size: cubic voxels, and the grid's integral close to Eq. 1's (mass_kept).
+    cubic = back.export_vdb(str(tmp_path / "c.vdb"), voxel_size=2.0)
+    assert cubic["voxel_km"] == cubic["voxel_z_km"] == 2.0 and 0.8 < cubic["mass_kept"] < 1.25
 
 
 def test_progress_callback_and_its_exceptions():

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <mutex>
+#include <numbers>
 
 #include <fmt/format.h>
 #include <openvdb/openvdb.h>
@@ -45,6 +46,19 @@ void makeUuidDeterministic(const std::string& file, const std::string& name) {
     bool ok = f && std::fseek(f, long(kAt), SEEK_SET) == 0 && std::fwrite(uuid.data(), 1, kLength, f) == kLength;
     if (f) ok = std::fclose(f) == 0 && ok;
     if (!ok) throw fileError(name, "write failed (cannot stamp the file's UUID)");
+}
+
+// Eq. 1 integrated over the part of a spheroid (semi-axes R, R, H) above z = 0, per unit density.
+// A slice at t = (z - cz) / H holds pi R^2 (8/27 - G(t^2)), G(s) = (9s - 11s^2 + 17/3 s^3 - s^4) / 9
+// the integral of f from 0 to s; P below is that slice mass integrated over t (the whole
+// spheroid: P(1) - P(-1) = 0.2596, i.e. 736 pi / 2835 R^2 H).
+double massAboveGround(const WorldBall& b) {
+    auto P = [](double t) {
+        const double t2 = t * t;
+        return 8.0 * t / 27.0 - t * t2 * (3.0 - t2 * (11.0 / 5.0 - t2 * (17.0 / 21.0 - t2 / 9.0))) / 9.0;
+    };
+    const double t0 = std::clamp(-double(b.center.z) / b.halfHeightKm, -1.0, 1.0);
+    return std::numbers::pi * double(b.radiusKm) * b.radiusKm * b.halfHeightKm * (P(1.0) - P(t0));
 }
 
 }  // namespace
@@ -91,10 +105,14 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
         fmt::format("the OpenVDB grid of {} metaballs at {:.3g} x {:.3g} x {:.3g} km voxels", balls.size(), hx, hx, hz),
         uint64_t(std::min(boxVoxels * 8.0, 1e19)));
 
-    // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground).
+    // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground). Sum
+    // the voxels' values and each metaball's exact integral above the ground, to say how much of
+    // the cloud the voxels keep.
     auto acc = grid->getAccessor();
     float maxValue = 0;
+    double gridSum = 0, exactMass = 0;
     for (const WorldBall& b : balls) {
+        exactMass += double(c) * b.density * massAboveGround(b);
         const double cy = -b.center.y;
         const double invR2 = 1.0 / (double(b.radiusKm) * b.radiusKm),
                      invH2 = 1.0 / (double(b.halfHeightKm) * b.halfHeightKm);
@@ -115,12 +133,24 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
                     float v = c * b.density * fieldFunction(float(s));
                     if (v <= 0) continue;
                     openvdb::Coord ijk(i, j, k);
+                    gridSum += v;
                     float total = acc.getValue(ijk) + v;
                     acc.setValue(ijk, total);
                     maxValue = std::max(maxValue, total);
                 }
             }
         }
+    }
+
+    // Voxels so coarse that no centre falls inside a metaball would write an empty volume.
+    if (grid->activeVoxelCount() == 0 && exactMass > 0) {
+        double thinnest = 1e30;
+        for (const WorldBall& b : balls)
+            if (b.density > 0) thinnest = std::min(thinnest, 2.0 * std::min(b.radiusKm, b.halfHeightKm));
+        throw Error(fmt::format(
+            "--voxel-size {:g} km leaves every voxel centre outside the {} metaballs (the thinnest is {:.3g} km "
+            "thick): use a smaller size",
+            hx, balls.size(), thinnest));
     }
 
     // Model version 2: each column times the detail factor D at its (x, y) (y flipped back).
@@ -143,6 +173,7 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     stats.extinction = c;
     stats.maxExtinction = maxValue;
     stats.maxDensity = maxValue / c;
+    stats.massKept = exactMass > 0 ? float(gridSum * hx * hx * hz / exactMass) : 1.0f;
 
     writeFileAtomicWith(path, ".vdb", [&](const std::string& tmp) {
         try {

@@ -30,6 +30,10 @@ struct VdbExportStats {
     float extinction = 0;             // the factor applied (per km per unit density)
     float maxDensity = 0;             // Eq. 1's largest value at a voxel
     float maxExtinction = 0;          // the grid's largest value, 1/km
+    // The voxels' sum times their volume (what a trilinear renderer integrates) over Eq. 1's exact
+    // integral above the ground, before the detail factor: about 1 when the voxels resolve the
+    // metaballs; off by more when coarse voxels step over thin ones or straddle the ground.
+    float massKept = 1;
 };
 
 // Writes a FloatGrid named "density" (a fog volume, only voxels with a value > 0 active) holding
@@ -37,7 +41,8 @@ struct VdbExportStats {
 // kilometres, right-handed and z up: x east, y north (the image's rows run south), z the height
 // above the ground, vertical_scale applied. Voxel (i, j, k) is centred at (i hx, j hx, k hz).
 // Metadata: units = km (lengths), values = "extinction", value_units = "1/km",
-// extinction_per_density = the factor. Atomic. Throws Error naming path.
+// extinction_per_density = the factor. Atomic. Throws Error naming path, or naming --voxel-size
+// when the voxels are so coarse that none falls inside a metaball.
 VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options = {});
 
 // The grid's value (1/km) at world point (x east, y north, z up; km) read back from a file written by

@@ -5,6 +5,7 @@
 #include "test_util.h"
 
 #include <cmath>
+#include <filesystem>
 #include <optional>
 #include <random>
 
@@ -113,6 +114,43 @@ TEST(VdbExport, TheGridIsExtinctionInPerKm) {
         EXPECT_NEAR(s.maxExtinction, c * s.maxDensity, 1e-4 * s.maxExtinction);
     }
     EXPECT_THROW(exportVdb(m, dir.file("bad.vdb"), VdbExportOptions{std::nullopt, -1.0f}), UsageError);
+}
+
+TEST(VdbExport, TheGridKeepsEquationOnesIntegral) {
+    // One metaball cut by the ground (centre 2 px up, radius 8 px), one wholly above it: the
+    // voxels' sum times their volume approaches Eq. 1's integral above z = 0 as the voxels shrink.
+    CloudModel m = test::squareModel(40, 0.5f, {{{20, 20, 2}, 8, 0.3f}, {{12, 26, 9}, 5, 0.2f}});
+    test::TempDir dir;
+    // The error is first order in h: the voxels at z = 0 reach h/2 below the ground.
+    float previous = 2;
+    for (float h : {0.5f, 0.25f, 0.125f}) {
+        VdbExportOptions o;
+        o.voxelKm = h;
+        o.extinction = 1.0f;
+        const VdbExportStats s = exportVdb(m, dir.file("i.vdb"), o);
+        EXPECT_NEAR(s.massKept, 1.0f, 0.05f * h + 0.005f) << "voxel " << h << " km";
+        EXPECT_LT(std::abs(s.massKept - 1), std::abs(previous - 1)) << "voxel " << h << " km";
+        previous = s.massKept;
+    }
+    // The default (flat) voxels too (1 x 1 x 0.83 km here).
+    EXPECT_NEAR(exportVdb(m, dir.file("f.vdb")).massKept, 1.0f, 0.05f);
+}
+
+TEST(VdbExport, VoxelsCoarserThanTheCloudAreRefused) {
+    // No voxel centre inside the metaball: an error naming the flag, and no file.
+    CloudModel m = test::squareModel(40, 0.5f, {{{20, 20, 6}, 4, 0.3f}});
+    test::TempDir dir;
+    VdbExportOptions o;
+    o.voxelKm = 1000.0f;
+    try {
+        exportVdb(m, dir.file("coarse.vdb"), o);
+        FAIL() << "expected an error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("--voxel-size 1000 km leaves every voxel centre outside"),
+                  std::string::npos)
+            << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir.file("coarse.vdb")));
 }
 
 TEST(VdbExport, BadPathsAreNamed) {
