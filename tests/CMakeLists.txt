@@ -7,6 +7,7 @@ add_executable(nephele_tests
   nephele/util/file_io_test.cpp
   nephele/util/flag_check_test.cpp
   nephele/util/max_tracker_test.cpp
+  nephele/util/module_test.cpp
   nephele/core/geo_test.cpp
   nephele/core/metaball_test.cpp
   nephele/core/model_test.cpp
@@ -40,6 +41,11 @@ target_compile_definitions(nephele_tests PRIVATE
   NEPHELE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
   NEPHELE_SAMPLES="${PROJECT_SOURCE_DIR}/data/samples")
 gtest_discover_tests(nephele_tests DISCOVERY_TIMEOUT 60)
+
+# GDAL, OpenVDB and OpenCV are opened on first use (util/module.h), never linked into the
+# program: each would add its share of ~150 ms of relocations to every run (docs/reliability.md).
+add_test(NAME lazy_libraries COMMAND bash -c "! readelf -d \"$1\" | grep -E 'NEEDED.*(libgdal|libopenvdb|libopencv)'"
+         lazy_libraries $<TARGET_FILE:nephele>)
 
 # The command line: exit codes, messages and no partial outputs (tests/cli/cli_test.sh).
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_test.sh $<TARGET_FILE:nephele>

@@ -21,4 +21,13 @@ target_link_libraries(nephele_gdal PRIVATE GDAL::GDAL)
 nephele_add_module(nephele_cv cv_module.cpp)
 target_link_libraries(nephele_cv PRIVATE ${OpenCV_LIBS})
 
-set(NEPHELE_MODULES nephele_gdal nephele_cv CACHE INTERNAL "nephele's plug-in modules")
+# OpenVDB ships only a Find module (Debian's libopenvdb-dev); it needs boost iostreams.
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED COMPONENTS openvdb)
+nephele_add_module(nephele_vdb vdb_module.cpp)
+target_link_libraries(nephele_vdb PRIVATE OpenVDB::openvdb)
+# Default visibility: OpenVDB's header templates keep static members (a tree's type name) that
+# must be one object with libopenvdb's; hidden copies leave openvdb::initialize() reading null.
+set_target_properties(nephele_vdb PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)
+
+set(NEPHELE_MODULES nephele_gdal nephele_cv nephele_vdb CACHE INTERNAL "nephele's plug-in modules")

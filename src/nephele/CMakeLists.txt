@@ -32,6 +32,7 @@ add_library(nephele_lib STATIC
   io/png.h            io/png.cpp
   io/exr.h            io/exr.cpp
   io/background_file.h io/background_file.cpp
+  io/vdb_api.h
   io/vdb_export.h     io/vdb_export.cpp
   io/flow_file.h      io/flow_file.cpp
   # fit/: from an image to metaballs (Sect. 2-3).
@@ -64,12 +65,9 @@ add_library(nephele_lib STATIC
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 
-# OpenVDB ships only a Find module (Debian's libopenvdb-dev); it needs boost iostreams.
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
-find_package(OpenVDB REQUIRED COMPONENTS openvdb)
 target_link_libraries(nephele_lib
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog TBB::tbb
-  PRIVATE PNG::PNG ZLIB::ZLIB OpenEXR::OpenEXR tinyxml2::tinyxml2 OpenVDB::openvdb nephele_warnings
+  PRIVATE PNG::PNG ZLIB::ZLIB OpenEXR::OpenEXR tinyxml2::tinyxml2 nephele_warnings
   # util/module.cpp opens the modules of src/modules (GDAL, OpenCV, OpenVDB) with dlopen.
   PUBLIC ${CMAKE_DL_LIBS})
 # The modules are built with the library, so that everything linking it finds them.

@@ -570,3 +570,24 @@ def test_detail_field_reaches_python_and_equals_the_cli(tmp_path):
     assert (tmp_path / "py.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
     with pytest.raises(ValueError, match="--detail must be none or residual"):
         nephele.fit(img, detail="lots", **FIT)
+
+
+def test_gdal_and_openvdb_load_only_when_used(tmp_path):
+    # The heavy libraries are in modules opened on first use (util/module.h): importing the
+    # extension and rendering a model loads neither; reading an array loads GDAL's module,
+    # found from this extension (loaded RTLD_LOCAL), and an export OpenVDB's.
+    script = textwrap.dedent(
+        f"""
+        import numpy as np, nephele
+        def loaded(name):
+            return any(name in line for line in open("/proc/self/maps"))
+        print("import", loaded("libgdal"), loaded("libopenvdb"), loaded("libopencv"), flush=True)
+        m = nephele.fit(np.eye(8), max_metaballs=3)
+        print("fit", loaded("libgdal"), loaded("libnephele_gdal"), loaded("libopenvdb"), flush=True)
+        m.export_vdb({str(tmp_path / "m.vdb")!r})
+        print("export", loaded("libopenvdb"), loaded("libnephele_vdb"), flush=True)
+        """
+    )
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=os.environ.copy())
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == ["import False False False", "fit True True False", "export True True"], r.stdout

@@ -1,29 +1,31 @@
 #include "nephele/io/vdb_export.h"
 
 #include "nephele/core/volume.h"
+#include "nephele/io/vdb_api.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 #include "nephele/util/flag_check.h"
 #include "nephele/util/limits.h"
+#include "nephele/util/module.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <mutex>
+#include <memory>
 #include <numbers>
 
 #include <fmt/format.h>
-#include <openvdb/openvdb.h>
-#include <openvdb/tools/Interpolation.h>
 #include <unistd.h>
 
 namespace nephele {
 
 namespace {
 
-void initOpenVdb() {
-    static std::once_flag once;
-    std::call_once(once, [] { openvdb::initialize(); });
+// The OpenVDB module's functions (OpenVDB initialised). Throws Error when it cannot be loaded.
+const NepheleVdbApi& vdb() {
+    static const NepheleVdbApi* table =
+        static_cast<const NepheleVdbApi*>(moduleApi("vdb", NEPHELE_VDB_API_ENTRY, NEPHELE_VDB_API_VERSION));
+    return *table;
 }
 
 // OpenVDB stamps each file with a random UUID (used only to tell files apart in caches). Replace
@@ -70,7 +72,7 @@ void checkVdbExportOptions(const VdbExportOptions& options) {
 
 VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const VdbExportOptions& options) {
     checkVdbExportOptions(options);
-    initOpenVdb();
+    const NepheleVdbApi& api = vdb();
     checkOutputPath(path);  // before the work
     const float c = options.extinction ? *options.extinction : defaultExtinction(model);
     if (!(c > 0 && std::isfinite(c))) throw Error(fmt::format("the extinction must be > 0, got {:g}", c));
@@ -83,17 +85,18 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     const Spacing sp = latticeSpacing(model, vo);
     const double hx = sp.horizontal, hz = sp.vertical;
 
-    openvdb::FloatGrid::Ptr grid = openvdb::FloatGrid::create(0.0f);
-    grid->setName("density");
-    grid->setGridClass(openvdb::GRID_FOG_VOLUME);
-    openvdb::math::Mat4d xform = openvdb::math::Mat4d::identity();
-    xform.preScale(openvdb::math::Vec3d(hx, hx, hz));
-    grid->setTransform(openvdb::math::Transform::createLinearTransform(xform));
-    grid->insertMeta("units", openvdb::StringMetadata("km"));
-    grid->insertMeta("values", openvdb::StringMetadata("extinction"));
-    grid->insertMeta("value_units", openvdb::StringMetadata("1/km"));
-    grid->insertMeta("extinction_per_density", openvdb::FloatMetadata(c));
-    grid->insertMeta("source", openvdb::StringMetadata("nephele (Eq. 1 of Dobashi et al. 1999)"));
+    struct GridCloser {
+        const NepheleVdbApi* api;
+        void operator()(void* g) const { api->destroyGrid(g); }
+    };
+    std::unique_ptr<void, GridCloser> owned(api.createGrid("density", hx, hz), GridCloser{&api});
+    if (!owned) throw Error(std::string("cannot make an OpenVDB grid: ") + api.lastError());
+    void* grid = owned.get();
+    api.stringMeta(grid, "units", "km");
+    api.stringMeta(grid, "values", "extinction");
+    api.stringMeta(grid, "value_units", "1/km");
+    api.floatMeta(grid, "extinction_per_density", c);
+    api.stringMeta(grid, "source", "nephele (Eq. 1 of Dobashi et al. 1999)");
 
     // Memory: at most every voxel of every metaball's box active (leaf nodes hold 4 bytes a
     // voxel and their masks; 8 with the tree above them), and never more than the whole box.
@@ -108,7 +111,6 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     // Splat each metaball over its voxels (y flipped to north); z >= 0 only (the ground). Sum
     // the voxels' values and each metaball's exact integral above the ground, to say how much of
     // the cloud the voxels keep.
-    auto acc = grid->getAccessor();
     float maxValue = 0;
     double gridSum = 0, exactMass = 0;
     for (const WorldBall& b : balls) {
@@ -132,18 +134,15 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
                     if (s >= 1) continue;
                     float v = c * b.density * fieldFunction(float(s));
                     if (v <= 0) continue;
-                    openvdb::Coord ijk(i, j, k);
                     gridSum += v;
-                    float total = acc.getValue(ijk) + v;
-                    acc.setValue(ijk, total);
-                    maxValue = std::max(maxValue, total);
+                    maxValue = std::max(maxValue, api.add(grid, i, j, k, v));
                 }
             }
         }
     }
 
     // Voxels so coarse that no centre falls inside a metaball would write an empty volume.
-    if (grid->activeVoxelCount() == 0 && exactMass > 0) {
+    if (api.activeVoxels(grid) == 0 && exactMass > 0) {
         double thinnest = 1e30;
         for (const WorldBall& b : balls)
             if (b.density > 0) thinnest = std::min(thinnest, 2.0 * std::min(b.radiusKm, b.halfHeightKm));
@@ -155,19 +154,27 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
 
     // Model version 2: each column times the detail factor D at its (x, y) (y flipped back).
     if (!model.detail.empty()) {
-        const float toPixel = float(1.0 / model.pixelSizeKm);
-        maxValue = 0;
-        for (auto it = grid->beginValueOn(); it; ++it) {
-            const openvdb::Coord ijk = it.getCoord();
-            const float v =
-                it.getValue() * detailAt(model, float(ijk.x() * hx) * toPixel, float(-ijk.y() * hx) * toPixel);
-            it.setValue(v);
-            maxValue = std::max(maxValue, v);
-        }
+        struct Detail {
+            const CloudModel& model;
+            float toPixel;
+            double hx;
+            float maxValue;
+        } detail{model, float(1.0 / model.pixelSizeKm), hx, 0};
+        api.mapActive(
+            grid,
+            [](void* context, const int32_t ijk[3], float value) {
+                Detail& d = *static_cast<Detail*>(context);
+                const float v =
+                    value * detailAt(d.model, float(ijk[0] * d.hx) * d.toPixel, float(-ijk[1] * d.hx) * d.toPixel);
+                d.maxValue = std::max(d.maxValue, v);
+                return v;
+            },
+            &detail);
+        maxValue = detail.maxValue;
     }
 
     VdbExportStats stats;
-    stats.activeVoxels = int64_t(grid->activeVoxelCount());
+    stats.activeVoxels = api.activeVoxels(grid);
     stats.voxelKm = float(hx);
     stats.voxelZKm = float(hz);
     stats.extinction = c;
@@ -176,43 +183,31 @@ VdbExportStats exportVdb(const CloudModel& model, const std::string& path, const
     stats.massKept = exactMass > 0 ? float(gridSum * hx * hx * hz / exactMass) : 1.0f;
 
     writeFileAtomicWith(path, ".vdb", [&](const std::string& tmp) {
-        try {
-            openvdb::io::File file(tmp);
-            file.write({grid});
-            file.close();
-        } catch (const std::exception& e) {
-            throw fileError(path, std::string("cannot write the OpenVDB file: ") + e.what());
-        }
         // io::File does not report failed writes (a full disk leaves a short file and no
-        // error): read the grid back and compare, so a bad file is never renamed into place.
-        try {
-            openvdb::io::File back(tmp);
-            back.open();
-            openvdb::GridBase::Ptr read = back.readGrid("density");
-            back.close();
-            if (!read || read->activeVoxelCount() != grid->activeVoxelCount()) throw std::runtime_error("grid differs");
-        } catch (const std::exception& e) {
-            throw fileError(
-                path, std::string("write failed (the file read back is incomplete; is the disk full?): ") + e.what());
-        }
+        // error): the module reads the grid back and compares, so a bad file is never renamed
+        // into place.
+        const int status = api.write(grid, tmp.c_str());
+        if (status == 1) throw fileError(path, std::string("cannot write the OpenVDB file: ") + api.lastError());
+        if (status != 0)
+            throw fileError(path, std::string("write failed (the file read back is incomplete; is the disk full?): ") +
+                                      api.lastError());
         makeUuidDeterministic(tmp, path);
     });
     return stats;
 }
 
 float sampleVdb(const std::string& path, double x, double y, double z) {
-    initOpenVdb();
-    try {
-        openvdb::io::File file(path);
-        file.open();
-        openvdb::GridBase::Ptr base = file.readGrid("density");
-        file.close();
-        openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
-        if (!grid) throw fileError(path, "grid 'density' is not a float grid");
-        openvdb::tools::GridSampler<openvdb::FloatGrid, openvdb::tools::BoxSampler> sampler(*grid);
-        return sampler.wsSample(openvdb::Vec3R(x, y, z));
-    } catch (const openvdb::Exception& e) {
-        throw fileError(path, std::string("cannot read the OpenVDB file: ") + e.what());
+    const NepheleVdbApi& api = vdb();
+    float value = 0;
+    switch (api.sample(path.c_str(), "density", x, y, z, &value)) {
+        case 0:
+            return value;
+        case 1:
+            throw fileError(path, std::string("cannot read the OpenVDB file: ") + api.lastError());
+        case 2:
+            throw fileError(path, "grid 'density' is not a float grid");
+        default:
+            throw fileError(path, api.lastError());
     }
 }
 

@@ -1,5 +1,5 @@
 // vdb_export.h: the density field of Eq. 1 as an OpenVDB volume that Blender, Houdini and other
-// tools open. (OpenVDB's headers are slow to compile: they stay inside vdb_export.cpp.)
+// tools open. (OpenVDB itself is called only by the OpenVDB module, io/vdb_api.h.)
 #pragma once
 
 #include "nephele/core/model.h"
