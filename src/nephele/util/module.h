@@ -1,6 +1,6 @@
 // module.h: the plug-in modules that hold the heavy libraries (GDAL, OpenVDB, OpenCV), opened
 // with dlopen on first use so that a command that needs none of them does not pay for loading
-// them (about 150 ms of relocations before main(); docs/reliability.md, "Start-up").
+// them (about 150 ms of relocations before main(); README.md, "Layout").
 #pragma once
 
 #include <cstdint>
