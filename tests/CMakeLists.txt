@@ -14,6 +14,7 @@ add_executable(nephele_tests
   nephele/core/synthesis_test.cpp
   nephele/io/image_io_test.cpp
   nephele/io/netcdf_header_test.cpp
+  nephele/io/colour_table_test.cpp
   nephele/io/vdb_export_test.cpp
   nephele/fit/background_test.cpp
   nephele/fit/classify_test.cpp
@@ -26,6 +27,7 @@ add_executable(nephele_tests
   nephele/fit/surface_grid_test.cpp
   nephele/render/atmosphere_test.cpp
   nephele/render/globe_test.cpp
+  nephele/render/geostationary_test.cpp
   nephele/render/render_test.cpp
   nephele/render/light_reference_test.cpp
   nephele/render/viewer_export_test.cpp

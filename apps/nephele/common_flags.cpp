@@ -124,12 +124,35 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
            "--no-tropopause-cap", [&in] { in.tropopause.cap = false; },
            "No cap on metaball tops: the paper's unbounded stacking (Sect. 3.2), IR tops above the tropopause")
         ->excludes(trop);
+    app.add_option("--colour-table", in.colourTable,
+                   "The image is colour-enhanced (RGB): invert it through this colour table back to the values it "
+                   "shows, nearest colour (geoips-infrared, the GeoIPS Infrared table of brightness temperature: cold "
+                   "tops become the brightest cloud; or a CSV file of r,g,b,value lines, '# units: C' for "
+                   "temperatures; docs/geostationary.md)");
+    app.add_option("--colour-tolerance", in.colourTolerance,
+                   fmt::format("With --colour-table: 8-bit RGB distance beyond which a pixel is no colour of the table "
+                               "(masked; more than {} % of the pixels so is an error)",
+                               100 * kMaxFarColourFraction))
+        ->capture_default_str();
     app.add_option("--projection", in.projection.kind,
-                   "planar (a regional image) or equirectangular (a 2:1 whole-Earth map: longitude left to right "
-                   "from --lon-west, latitude 90 to -90 top to bottom; wraps across its edges)")
-        ->transform(choices<MapProjection::Kind>(
-            {{"planar", MapProjection::Kind::planar}, {"equirectangular", MapProjection::Kind::equirectangular}}))
+                   "planar (a regional image), equirectangular (a 2:1 whole-Earth map: longitude left to right "
+                   "from --lon-west, latitude 90 to -90 top to bottom; wraps across its edges) or geostationary (a "
+                   "satellite's own full disk, fitted along its lines of sight: --sub-lon, --disk; "
+                   "docs/geostationary.md)")
+        ->transform(choices<MapProjection::Kind>({{"planar", MapProjection::Kind::planar},
+                                                  {"equirectangular", MapProjection::Kind::equirectangular},
+                                                  {"geostationary", MapProjection::Kind::geostationary}}))
         ->default_str("planar");
+    app.add_option("--sub-lon", in.subLonDeg,
+                   "Geostationary: the sub-satellite longitude, degrees east (MTG-I1 0, GOES-East -75.2, Himawari "
+                   "140.7, GK-2A 128.2)");
+    app.add_option("--sat-height", in.projection.satHeightKm,
+                   "Geostationary: the satellite's height above the sphere, km")
+        ->capture_default_str();
+    app.add_option("--disk", in.disk,
+                   "Geostationary: the Earth's disk in the image, CX,CY,R in pixels (default: the edge of the "
+                   "alpha/NoData mask, or of black space)")
+        ->delimiter(',');
     app.add_option("--lon-west", in.projection.lonWestDeg,
                    "Equirectangular maps: longitude of the left edge, degrees (-180: centred on 0; 0: on 180)")
         ->capture_default_str();

@@ -31,6 +31,7 @@ add_library(nephele_lib STATIC
   io/background_file.h io/background_file.cpp
   io/vdb_export.h     io/vdb_export.cpp
   io/flow_file.h      io/flow_file.cpp
+  io/colour_table.h   io/colour_table.cpp
   # fit/: from an image to metaballs (Sect. 2-3).
   fit/fit_options.h
   fit/classify.h      fit/classify.cpp
@@ -59,6 +60,12 @@ add_library(nephele_lib STATIC
   animate/coherent.h  animate/coherent.cpp
 )
 target_include_directories(nephele_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
+
+# The bundled colour tables (data/colour_tables/, with their sources) compiled in as text.
+file(READ ${PROJECT_SOURCE_DIR}/data/colour_tables/geoips-infrared.csv NEPHELE_GEOIPS_INFRARED_CSV)
+configure_file(io/colour_tables_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/colour_tables_data.cpp @ONLY)
+target_sources(nephele_lib PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/colour_tables_data.cpp)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/data/colour_tables/geoips-infrared.csv)
 
 # OpenVDB ships only a Find module (Debian's libopenvdb-dev); it needs boost iostreams.
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)

@@ -144,6 +144,19 @@ def main():
     # model_good.json with 2 km pixels instead of 4: another frame, which an animation may not mix.
     write("model_pixel_size_2km.json", model([GOOD_BALL], pixel_size_km=2.0))
 
+    # Colour tables (--colour-table) and geostationary disks (--projection geostationary).
+    write("colour_table_bad.csv", "r,g,b,value\n0,0,0,1\n0,300,0,2\n")
+    write("colour_table_red.csv", "# only red\n255,0,0,1\n")
+    # A square of opaque grey on a transparent 32 x 32 image: its valid pixels are no disk.
+    rows = b"".join(b"\0" + b"".join(b"\x80\xff" if 4 <= x < 28 and 4 <= y < 28 else b"\0\0" for x in range(32))
+                    for y in range(32))
+    ihdr = struct.pack(">IIBBBBB", 32, 32, 8, 4, 0, 0, 0)
+    write("square_not_disk.png", b"\x89PNG\r\n\x1a\n" + png_chunk(b"IHDR", ihdr) + png_chunk(b"IDAT", zlib.compress(rows))
+          + png_chunk(b"IEND", b""))
+    geos = {"type": "geostationary", "sub_lon": 0.0, "satellite_height_km": 35786.0, "disk": [32, 24, 20]}
+    write("model_geos_bad_disk.json", model([GOOD_BALL], projection=dict(geos, disk=[32, 24])))
+    write("model_geos_good.json", model([GOOD_BALL], projection=geos))
+
     # Flow fields.
     write("flow_malformed.json", '{"curves": [[[0, 0], [1, 1]')
     flow = {"format": "nephele.flow", "version": 1}

@@ -231,7 +231,7 @@ if "$nephele" fit "$tmp/map.png" --projection equirectangular -o "$tmp/earth.jso
 if "$nephele" render "$tmp/earth.json" --view globe --eye-latlon 10,-40 --sun-latlon 0,-80 --size 128x128 \
      --ground "$samples/background_nasa_bmng_august_2048x1024.png" -o "$tmp/earth.png" --quiet && [ -s "$tmp/earth.png" ]; then
   passed=$((passed + 1)); else echo "FAIL: globe render"; failed=$((failed + 1)); fi
-expect 2 "--view globe needs a whole-Earth model" -- "$nephele" render "$tmp/irma.json" --view globe -o "$tmp/g.png"
+expect 2 "--view globe needs a model on the sphere" -- "$nephele" render "$tmp/irma.json" --view globe -o "$tmp/g.png"
 expect 2 "--eye-latlon and --sun-latlon go with --view globe" -- "$nephele" render "$tmp/earth.json" --eye-latlon 0,0 -o "$tmp/g.png"
 expect 2 "--sun-latlon must be LAT,LON" -- "$nephele" render "$tmp/earth.json" --view globe --sun-latlon 100,0 -o "$tmp/g.png"
 expect 1 "seen with --view globe or --view satellite" -- "$nephele" render "$tmp/earth.json" -o "$tmp/g.png"

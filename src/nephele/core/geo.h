@@ -18,13 +18,43 @@ struct LatLon {
 // equirectangular: a whole-Earth map, 2:1, longitude lonWest .. lonWest + 360 from left to
 // right and latitude 90 .. -90 from top to bottom; x wraps around (the date line, or wherever
 // the map's edges are), and the renderer puts metaballs on the sphere (docs/globe.md).
+// geostationary: a satellite's own full disk (docs/geostationary.md). The satellite is
+// satHeightKm above the equator at subLonDeg; the image is its fixed grid, uniform in scan angle
+// (PROJ's +proj=geos, sweep y), with the Earth's disk centred at (diskCx, diskCy) pixels and
+// its limb diskRadiusPx from there. A model in this frame lives in the disk's pixels: a
+// metaball's column is its pixel's line of sight, its height the height above the sphere along
+// that ray (so each lands on the sphere where the satellite saw it: the parallax correction).
 struct MapProjection {
-    enum class Kind { planar, equirectangular };
+    enum class Kind { planar, equirectangular, geostationary };
     Kind kind = Kind::planar;
-    double lonWestDeg = -180;  // longitude of the map's left edge (equirectangular)
+    double lonWestDeg = -180;                     // longitude of the map's left edge (equirectangular)
+    double subLonDeg = 0, satHeightKm = 35786.0;  // geostationary: the satellite
+    double diskCx = 0, diskCy = 0, diskRadiusPx = 0;
     bool wraps() const { return kind == Kind::equirectangular; }
+    bool isGeostationary() const { return kind == Kind::geostationary; }
+    bool onSphere() const { return kind != Kind::planar; }  // the globe view can show it
     bool operator==(const MapProjection&) const = default;
 };
+
+inline constexpr double kGeostationaryHeightKm = 35786.0;
+
+// The geostationary fixed grid (projection.kind == geostationary). Scan angles in radians.
+// The scan angle of one pixel: the limb's, asin(R / (R + h)), over the disk's radius.
+double geoScanAnglePerPixel(const MapProjection& projection);
+// Ground size of a pixel at the sub-satellite point, km (h x the scan angle per pixel): the
+// model's pixel_size_km; heights and radii in pixels are in these units everywhere.
+double geoPixelSizeKm(const MapProjection& projection);
+// The satellite's position in the Earth-centred frame, km.
+Vec3 geoSatellitePosition(const MapProjection& projection);
+// The pixel (x, y) where the satellite sees the Earth-centred point p (km); false where p is
+// hidden from it (the satellite below p's horizon).
+bool geoPixelFromPoint(const MapProjection& projection, const double p[3], double& x, double& y);
+// The point at heightKm above the sphere on the line of sight of pixel (x, y), nearest to the
+// satellite; false where the ray misses that sphere.
+bool geoPointFromPixel(const MapProjection& projection, double x, double y, double heightKm, double p[3]);
+// The cosine of the satellite's zenith angle seen from the ground point of pixel (x, y); 0 off
+// the disk. A layer dh thick is dh / cos long along the line of sight.
+double geoCosZenith(const MapProjection& projection, double x, double y);
 
 // Great-circle distance between a and b on the sphere of radius kEarthRadiusKm (haversine).
 double greatCircleKm(LatLon a, LatLon b);

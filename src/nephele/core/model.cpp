@@ -58,6 +58,13 @@ json toJson(const CloudModel& m) {
     };
     if (m.projection.kind == MapProjection::Kind::equirectangular)
         out["projection"] = {{"type", "equirectangular"}, {"lon_west", m.projection.lonWestDeg}};
+    if (m.projection.isGeostationary())
+        out["projection"] = {
+            {"type", "geostationary"},
+            {"sub_lon", m.projection.subLonDeg},
+            {"satellite_height_km", m.projection.satHeightKm},
+            {"disk", {m.projection.diskCx, m.projection.diskCy, m.projection.diskRadiusPx}},
+        };
     if (!m.detail.empty()) out["detail"] = detailJson(m.detail);
     if (m.noise.active())
         out["detail_noise"] = {{"amount", m.noise.amount}, {"scale_km", m.noise.scaleKm}, {"seed", m.noise.seed}};
@@ -208,9 +215,31 @@ CloudModel fromJson(const json& j, const std::string& name) {
             if (std::abs(m.width - 2 * m.height) > 1)
                 throw fileError(name, fmt::format("an equirectangular model is a 2:1 whole-Earth map; {}x{} is not",
                                                   m.width, m.height));
+        } else if (type == "geostationary") {
+            // A satellite's full disk (docs/geostationary.md); the metaballs are in its pixels.
+            MapProjection& g = m.projection;
+            g.kind = MapProjection::Kind::geostationary;
+            g.subLonDeg = r.number(p, "sub_lon", "projection.");
+            g.satHeightKm = r.number(p, "satellite_height_km", "projection.");
+            const json& disk = r.get(p, "disk", "projection.");
+            if (!disk.is_array() || disk.size() != 3 || !disk[0].is_number() || !disk[1].is_number() ||
+                !disk[2].is_number())
+                throw fileError(name, "'projection.disk' must be [cx, cy, radius] in pixels");
+            g.diskCx = disk[0].get<double>();
+            g.diskCy = disk[1].get<double>();
+            g.diskRadiusPx = disk[2].get<double>();
+            if (std::abs(g.subLonDeg) > 360)
+                throw fileError(name, "'projection.sub_lon' must be within -360 .. 360 degrees");
+            if (!(g.satHeightKm >= 100 && g.satHeightKm <= 1e6))
+                throw fileError(
+                    name, fmt::format("'projection.satellite_height_km' must be 100 .. 1e6 km, got {}", g.satHeightKm));
+            if (!(std::isfinite(g.diskCx) && std::isfinite(g.diskCy) && g.diskRadiusPx >= 1 && g.diskRadiusPx < 1e6 &&
+                  std::abs(g.diskCx) < 1e7 && std::abs(g.diskCy) < 1e7))
+                throw fileError(name, "'projection.disk' must be finite pixels with a radius of at least 1");
         } else if (type != "planar") {
-            throw fileError(
-                name, fmt::format("'projection.type' is {}; expected \"planar\" or \"equirectangular\"", type.dump()));
+            throw fileError(name, fmt::format("'projection.type' is {}; expected \"planar\", \"equirectangular\" or "
+                                              "\"geostationary\"",
+                                              type.dump()));
         }
     }
 

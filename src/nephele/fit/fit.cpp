@@ -9,6 +9,7 @@
 #include "nephele/fit/paper_fit.h"
 #include "nephele/fit/refined_fit.h"
 #include "nephele/fit/surface_grid.h"
+#include "nephele/io/colour_table.h"
 #include "nephele/io/georef.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
@@ -109,6 +110,22 @@ void checkFitInputSpec(const FitInputSpec& s) {
     if (s.tropopause.km && !s.tropopause.cap)
         throw UsageError("--tropopause-km and --no-tropopause-cap exclude each other");
     checkFlagRange(s.projection.lonWestDeg, -360, 360, "--lon-west");
+    checkFlagRange(s.colourTolerance, 0, 442, "--colour-tolerance");
+    const bool geos = s.projection.isGeostationary();
+    if (!geos && s.subLonDeg) throw UsageError("--sub-lon goes with --projection geostationary");
+    if (!geos && s.disk) throw UsageError("--disk goes with --projection geostationary");
+    if (!geos && s.projection.satHeightKm != kGeostationaryHeightKm)
+        throw UsageError("--sat-height goes with --projection geostationary");
+    if (geos && s.pixelSizeKm)
+        throw UsageError(
+            "--pixel-size does not go with --projection geostationary (the scale is the satellite's: its height x the "
+            "scan angle of a pixel)");
+    if (s.subLonDeg) checkFlagRange(*s.subLonDeg, -360, 360, "--sub-lon");
+    checkFlagRange(s.projection.satHeightKm, 100, 1e6, "--sat-height");
+    if (s.disk &&
+        !((*s.disk)[2] >= 1 && (*s.disk)[2] < 1e6 && std::isfinite((*s.disk)[0]) && std::isfinite((*s.disk)[1])))
+        throw UsageError(fmt::format("--disk must be CX,CY,R in pixels with R >= 1, got {},{},{}", (*s.disk)[0],
+                                     (*s.disk)[1], (*s.disk)[2]));
 }
 
 namespace {
@@ -122,12 +139,145 @@ void refuseAutoBackground(const FitInputSpec& spec) {
 
 }  // namespace
 
-FitInputs loadFitInputs(const FitInputSpec& spec) {
-    refuseAutoBackground(spec);
+namespace {
+
+// A colour-enhanced image through its table: the values as a calibrated band (an infrared
+// table: brightness temperatures) or, for any other quantity, intensities over the table's range.
+struct ColourValues {
     std::optional<PhysicalBand> band;
-    if (spec.heights == HeightsMode::ir) band = loadPhysicalBand(spec.ir.empty() ? spec.image : spec.ir, spec.load);
+    Image intensity;
+    ColourInversion inversion;
+    std::string table;
+};
+
+ColourValues invertColourImage(const FitInputSpec& spec) {
+    const ColourTable table = loadColourTable(spec.colourTable);
+    ColourValues out;
+    out.table = table.name;
+    out.inversion = invertColourTable(loadImageChannels(spec.image, spec.load), table, spec.colourTolerance);
+    const ColourInversion& inv = out.inversion;
+    if (double(inv.farPixels) > kMaxFarColourFraction * double(inv.validPixels))
+        throw fileError(
+            spec.image,
+            fmt::format("{} of its {} pixels ({:.1f} %) are farther than {} (8-bit RGB distance) from "
+                        "every colour of the colour table {} (mean distance {:.1f}, at most {} % may be): "
+                        "is it the image's table? (--colour-tolerance)",
+                        inv.farPixels, inv.validPixels, 100.0 * double(inv.farPixels) / double(inv.validPixels),
+                        spec.colourTolerance, table.name, inv.meanDistance, 100 * kMaxFarColourFraction));
+    if (inv.farPixels > 0)
+        spdlog::warn("{}: {} pixels are farther than {} from every colour of {} (overlays?): masked", spec.image,
+                     inv.farPixels, spec.colourTolerance, table.name);
+    const Image& v = inv.values;
+    if (!table.units.empty()) {
+        PhysicalBand band;
+        band.width = v.width;
+        band.height = v.height;
+        band.values.assign(v.pixels.begin(), v.pixels.end());
+        band.valid = v.valid;
+        band.units = table.units;
+        band.geo = v.geo;
+        out.band = std::move(band);
+        return out;
+    }
+    const auto [lo, hi] = std::minmax_element(table.values.begin(), table.values.end());
+    out.intensity = v;
+    for (float& p : out.intensity.pixels) p = *hi > *lo ? std::clamp((p - *lo) / (*hi - *lo), 0.0f, 1.0f) : 0.0f;
+    out.intensity.conversion = fmt::format("{}, mapped linearly from {} .. {} to 0 .. 1", v.conversion, *lo, *hi);
+    return out;
+}
+
+// The disk of a geostationary image from its valid pixels (alpha, NoData), or, where every
+// pixel is valid, from those brighter than black space: centre and radius of their bounding box.
+std::array<double, 3> findDisk(const Image& target, const std::string& name) {
+    const bool allValid = target.validCount() == target.size();
+    int x0 = target.width, x1 = -1, y0 = target.height, y1 = -1;
+    for (int y = 0; y < target.height; ++y)
+        for (int x = 0; x < target.width; ++x) {
+            const size_t i = size_t(y) * size_t(target.width) + size_t(x);
+            if (!target.valid[i] || (allValid && !(target.pixels[i] > 1.5f / 255.0f))) continue;
+            x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+        }
+    if (x1 < 0) throw fileError(name, "has no pixel on the Earth's disk (all masked or black): give --disk CX,CY,R");
+    const std::array<double, 3> disk{0.5 * (x0 + x1 + 1), 0.5 * (y0 + y1 + 1),
+                                     0.5 * std::max(x1 - x0 + 1, y1 - y0 + 1)};
+    if (allValid && x0 == 0 && y0 == 0 && x1 == target.width - 1 && y1 == target.height - 1)
+        throw fileError(
+            name, "has no alpha, NoData or black space around the Earth's disk to find it by: give --disk CX,CY,R");
+    return disk;
+}
+
+MapProjection geostationaryFrame(const FitInputSpec& spec, Image& target) {
+    MapProjection g = spec.projection;
+    if (!spec.subLonDeg)
+        throw UsageError(
+            fmt::format("{}: the file does not say where the satellite is: give --sub-lon DEG (the "
+                        "sub-satellite longitude; MTG-I1 0, GOES-East -75.2, Himawari 140.7)",
+                        spec.image));
+    g.subLonDeg = *spec.subLonDeg;
+    const std::array<double, 3> disk = spec.disk ? *spec.disk : findDisk(target, spec.image);
+    g.diskCx = disk[0], g.diskCy = disk[1], g.diskRadiusPx = disk[2];
+    // A satellite's own view is a disk: valid pixels well beyond the circle are another
+    // projection (GeoIPS's "static" sectors are equidistant-cylindrical maps of the disk).
+    size_t outside = 0, valid = 0;
+    for (int y = 0; y < target.height; ++y)
+        for (int x = 0; x < target.width; ++x) {
+            const size_t i = size_t(y) * size_t(target.width) + size_t(x);
+            if (!target.valid[i]) continue;
+            ++valid;
+            if (std::hypot(x + 0.5 - g.diskCx, y + 0.5 - g.diskCy) > g.diskRadiusPx + 1) {
+                ++outside;
+                target.valid[i] = 0;  // off the Earth
+            }
+        }
+    if (!spec.disk && double(outside) > 0.02 * double(valid))
+        throw fileError(
+            spec.image,
+            fmt::format("is not a satellite's own full disk: {} of its {} valid pixels ({:.1f} %) lie "
+                        "outside the circle of their extent (centre {:.1f},{:.1f}, radius {:.1f} px); a "
+                        "map of the disk (such as an equidistant-cylindrical sector) is another projection",
+                        outside, valid, 100.0 * double(outside) / double(valid), g.diskCx, g.diskCy, g.diskRadiusPx));
+    return g;
+}
+
+}  // namespace
+
+FitInputs loadFitInputs(const FitInputSpec& given) {
+    refuseAutoBackground(given);
+    // A full disk: the satellite and the disk from the file where it says (the flags win).
+    FitInputSpec spec = given;
+    if (spec.projection.isGeostationary())
+        if (const auto v = geostationaryFromFile(spec.image)) {
+            if (!spec.subLonDeg) spec.subLonDeg = v->subLonDeg;
+            if (!spec.disk) spec.disk = std::array<double, 3>{v->diskCx, v->diskCy, v->diskRadiusPx};
+            if (spec.projection.satHeightKm == kGeostationaryHeightKm) spec.projection.satHeightKm = v->satHeightKm;
+            spdlog::info("{}: {}", spec.image, v->source);
+        }
+    std::optional<PhysicalBand> band;
     Image target;
-    if (!(spec.heights == HeightsMode::ir && spec.ir.empty())) target = loadImage(spec.image, spec.load);
+    std::optional<ColourValues> colours;
+    if (!spec.colourTable.empty()) {
+        colours = invertColourImage(spec);
+        if (colours->band && spec.heights == HeightsMode::ir && spec.ir.empty()) {
+            band = colours->band;  // fitted by the infrared rule below, as a calibrated IR file
+        } else if (colours->band) {
+            InfraredOptions o = spec.infrared;
+            target = intensityFromTemperature(brightnessTemperatureC(*colours->band, spec.image, o), o);
+            target.geo = colours->band->geo;
+            target.conversion = fmt::format("colour table {} inverted to brightness temperature; {}", colours->table,
+                                            target.conversion);
+        } else {
+            target = colours->intensity;
+        }
+        if (spec.heights == HeightsMode::ir && !spec.ir.empty()) band = loadPhysicalBand(spec.ir, spec.load);
+        if (spec.heights == HeightsMode::ir && !band)
+            throw UsageError(
+                fmt::format("--heights ir with --colour-table {} needs a table of brightness "
+                            "temperatures (# units: C or K) or --ir FILE",
+                            spec.colourTable));
+    } else {
+        if (spec.heights == HeightsMode::ir) band = loadPhysicalBand(spec.ir.empty() ? spec.image : spec.ir, spec.load);
+        if (!(spec.heights == HeightsMode::ir && spec.ir.empty())) target = loadImage(spec.image, spec.load);
+    }
     std::optional<Image> mask;
     if (!spec.mask.empty()) mask = loadImage(spec.mask, spec.load);
     // The rows' latitudes (for the tropopause): the image's georeferencing, else the IR file's.
@@ -135,7 +285,14 @@ FitInputs loadFitInputs(const FitInputSpec& spec) {
     std::vector<double> rowLat;
     for (const std::string* name : {&spec.image, &spec.ir})
         if (rowLat.size() != size_t(H) && !name->empty() && !spec.projection.wraps()) rowLat = imageRowLatitudes(*name);
-    return fitInputsFromImages(std::move(target), std::move(band), std::move(mask), spec, rowLat);
+    FitInputs in = fitInputsFromImages(std::move(target), std::move(band), std::move(mask), spec, rowLat);
+    if (colours) {
+        in.colourTable = colours->table;
+        in.colourFarPixels = colours->inversion.farPixels;
+        in.colourMeanDistance = colours->inversion.meanDistance;
+        in.colourMaxDistance = colours->inversion.maxDistance;
+    }
+    return in;
 }
 
 FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperatureBand, std::optional<Image> mask,
@@ -157,11 +314,24 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
     } else {
         in.target = std::move(target);
     }
-    // The tropopause by row: a whole-Earth map's latitudes, else the rows' (the file's or the
-    // caller's), else a constant.
+    // A full disk: the satellite and its disk, the pixels off the Earth masked.
     const int H = in.target.height;
     std::vector<double> rowLat;
-    if (spec.projection.wraps()) {
+    if (spec.projection.isGeostationary()) {
+        in.projection = geostationaryFrame(spec, in.target);
+        for (int y = 0; y < H; ++y) {
+            const double yc = std::clamp(y + 0.5, in.projection.diskCy - 0.999 * in.projection.diskRadiusPx,
+                                         in.projection.diskCy + 0.999 * in.projection.diskRadiusPx);
+            double p[3];
+            rowLat.push_back(geoPointFromPixel(in.projection, in.projection.diskCx, yc, 0.0, p)
+                                 ? latLonFromEcef({float(p[0]), float(p[1]), float(p[2])}).latDeg
+                                 : 0.0);
+        }
+    }
+    // The tropopause by row: a whole-Earth map's latitudes, else the rows' (the file's or the
+    // caller's), else a constant.
+    if (spec.projection.isGeostationary()) {
+    } else if (spec.projection.wraps()) {
         for (int y = 0; y < H; ++y) rowLat.push_back(90.0 - 180.0 * (y + 0.5) / H);
     } else if (rowLatDeg.size() == size_t(H)) {
         rowLat.assign(rowLatDeg.begin(), rowLatDeg.end());
@@ -202,7 +372,14 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
         in.pixelSizeSource =
             fmt::format("default ({} km; the file has no georeferencing: give --pixel-size)", kDefaultPixelSizeKm);
     }
-    in.projection = spec.projection;
+    if (!spec.projection.isGeostationary()) in.projection = spec.projection;
+    if (spec.projection.isGeostationary()) {
+        in.pixelSizeKm = geoPixelSizeKm(in.projection);
+        in.pixelSizeSource = fmt::format(
+            "geostationary disk (satellite {} km above {} E, disk radius {:.1f} px): the pixel at the sub-satellite "
+            "point",
+            in.projection.satHeightKm, in.projection.subLonDeg, in.projection.diskRadiusPx);
+    }
     if (spec.projection.wraps()) {
         if (std::abs(in.target.width - 2 * in.target.height) > 1)
             throw fileError(
@@ -317,6 +494,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     model.width = target.width;
     model.height = target.height;
     model.pixelSizeKm = inputs.pixelSizeKm;
+    model.projection = inputs.projection;  // planar, or a geostationary disk (fitted in its pixels)
     model.baseHeight = *options.baseHeight;
     model.verticalScale = *options.verticalScale;
     model.source = {inputs.imageName, toString(options.method), result.threshold};
@@ -442,6 +620,11 @@ nlohmann::json fitReport(const FitResult& r, const FitInputs& in) {
         {"pixel_size_source", in.pixelSizeSource},
         {"conversion", in.target.conversion},
         {"heights", heights},
+        {"colour_table", in.colourTable.empty() ? nlohmann::json()
+                                                : nlohmann::json{{"table", in.colourTable},
+                                                                 {"far_pixels", in.colourFarPixels},
+                                                                 {"mean_distance_rgb", in.colourMeanDistance},
+                                                                 {"max_distance_rgb", in.colourMaxDistance}}},
         {"detail",
          {
              {"mode", r.model.detail.empty() ? "none" : "residual"},

@@ -11,6 +11,7 @@
 #include "nephele/io/image_io.h"
 #include "nephele/util/file_io.h"
 
+#include <array>
 #include <functional>
 #include <optional>
 #include <string>
@@ -38,7 +39,20 @@ struct FitInputSpec {
     std::optional<double> pixelSizeKm;  // --pixel-size; overrides the file's georeferencing
     LoadOptions load;
     MapProjection projection;  // equirectangular: a whole-Earth map (--projection)
+    // --colour-table NAME|FILE: the image is colour-enhanced; its RGB is inverted back to the
+    // table's values (brightness temperature for an infrared table, cold = bright).
+    std::string colourTable;
+    // --projection geostationary: --sub-lon (else the file's +proj=geos), --sat-height (in
+    // projection.satHeightKm), --disk CX,CY,R pixels (else the alpha/NoData edge).
+    std::optional<double> subLonDeg;
+    std::optional<std::array<double, 3>> disk;
+    // --colour-tolerance: 8-bit RGB distance beyond which a pixel is no colour of the table
+    // (masked; more than kMaxFarColourFraction of the pixels so is an error).
+    double colourTolerance = 6;
 };
+
+// The most of an image's pixels that may be far from every colour of its --colour-table.
+inline constexpr double kMaxFarColourFraction = 0.05;
 
 inline constexpr double kDefaultPixelSizeKm = 1.0;         // when neither the file nor the user says
 inline constexpr double kDefaultBaseKm = 2.0;              // default base plane: a typical cloud base
@@ -55,6 +69,9 @@ struct FitInputs {
     MapProjection projection;          // equirectangular maps wrap across their edges
     std::vector<float> tropopauseKm;   // the cap on metaball tops, km, one a row; empty: none
     std::string tropopauseSource;      // how it was chosen (tropopauseByRow)
+    std::string colourTable;           // --colour-table: the table inverted, and how well it matched
+    size_t colourFarPixels = 0;
+    double colourMeanDistance = 0, colourMaxDistance = 0;
 };
 
 // Throws UsageError for flags that do not go together (--ir without --heights ir, --lon-west

@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <numbers>
 #include <vector>
 
@@ -178,6 +180,40 @@ GeoInfo geoFromLatLonVariables(const std::string& gdalName, int width, int heigh
         if (geo.pixelSizeKm) return geo;
     }
     return {};
+}
+
+std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalName) {
+    gdal::registerGdal();
+    gdal::ErrorCapture quiet;
+    gdal::DatasetPtr ds(GDALDataset::Open(gdalName.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY));
+    if (!ds) return std::nullopt;
+    const OGRSpatialReference* srs = ds->GetSpatialRef();
+    double gt[6];
+    if (!srs || ds->GetGeoTransform(gt) != CE_None || gt[1] == 0 || gt[5] == 0) return std::nullopt;
+    char* text = nullptr;
+    if (srs->exportToProj4(&text) != OGRERR_NONE || !text) {
+        CPLFree(text);
+        return std::nullopt;
+    }
+    const std::string proj4 = text;
+    CPLFree(text);
+    if (proj4.find("+proj=geos") == std::string::npos) return std::nullopt;
+    auto param = [&](const char* key, double fallback) {
+        const size_t at = proj4.find(key);
+        return at == std::string::npos ? fallback : std::atof(proj4.c_str() + at + std::strlen(key));
+    };
+    const double hMetres = param("+h=", 35786023.0);
+    const double metres = srs->GetLinearUnits();  // of the geotransform
+    GeostationaryView v;
+    v.subLonDeg = param("+lon_0=", 0.0);
+    v.satHeightKm = hMetres / 1000.0;
+    // Scan angle = coordinate / h; the disk's centre is the pixel of angle 0.
+    const double anglePerPixel = std::abs(gt[1]) * metres / hMetres;
+    v.diskCx = -gt[0] / gt[1];
+    v.diskCy = -gt[3] / gt[5];
+    v.diskRadiusPx = std::asin(kEarthRadiusKm / (kEarthRadiusKm + v.satHeightKm)) / anglePerPixel;
+    v.source = fmt::format("+proj=geos in the file (lon_0 {}, h {} km)", v.subLonDeg, v.satHeightKm);
+    return v;
 }
 
 }  // namespace nephele

@@ -4,6 +4,7 @@
 
 #include "nephele/core/image.h"
 
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -43,5 +44,16 @@ std::vector<double> imageRowLatitudes(const std::string& gdalName);
 // The latitude of each row of a width x height latitude grid (row-major): the median of the
 // row's finite values; empty when a row has none.
 std::vector<double> rowLatitudesFromGrid(std::span<const double> lat, int width, int height);
+
+// The geostationary view a file states: a spatial reference with +proj=geos (GeoTIFF; GDAL
+// also reads a GOES-R NetCDF's goes_imager_projection and x/y scan angles as one), with
+// lon_0 and h, and the disk from the geotransform (x and y are h times the scan angles).
+// Empty for other files.
+struct GeostationaryView {
+    double subLonDeg = 0, satHeightKm = 0;
+    double diskCx = 0, diskCy = 0, diskRadiusPx = 0;  // pixels
+    std::string source;                               // for the report: "+proj=geos in the file"
+};
+std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalName);
 
 }  // namespace nephele

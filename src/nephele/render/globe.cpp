@@ -52,8 +52,11 @@ struct GlobeVolume {
     // docs/globe.md.
     Lattice zonalRho, zonalAbove;
     float widthKm = 0, heightKm = 0, topKm = 0;
+    float pixelKm = 0;  // the model's pixel size
+    bool polar = true;  // a whole-Earth map meets itself at the poles; a geostationary disk does not
 
     float poleWeight(float y) const {
+        if (!polar) return 0.0f;
         const float lat = std::abs(90.0f - 180.0f * y / heightKm);
         return std::clamp((lat - 80.0f) / 8.0f, 0.0f, 1.0f);
     }
@@ -106,7 +109,23 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
     applyDetail(v.rho, model);  // the detail field with x periodic, as the map is
     v.widthKm = float(model.width * model.pixelSizeKm);
     v.heightKm = float(model.height * model.pixelSizeKm);
+    v.pixelKm = float(model.pixelSizeKm);
     v.topKm = v.rho.upper().z;
+    if (model.projection.isGeostationary()) {
+        // A geostationary model's column is its pixel's line of sight, which crosses a layer dh
+        // thick over dh / cos(zenith): the density along the ray is the model's times that
+        // cosine, so the satellite sees each column's Eq. 6 integral (docs/geostationary.md).
+        v.polar = false;
+        Lattice& L = v.rho;
+        tbb::parallel_for(0, L.ny, [&](int j) {
+            const double y = double(L.origin.y + float(j) * L.voxel.y) / model.pixelSizeKm;
+            for (int i = 0; i < L.nx; ++i) {
+                const double x = double(L.origin.x + float(i) * L.voxel.x) / model.pixelSizeKm;
+                const float c = float(geoCosZenith(model.projection, x, y));
+                for (int k = 0; k < L.nz; ++k) L.values[L.index(i, j, k)] *= c;
+            }
+        });
+    }
     v.above = v.rho;
     const Lattice& L = v.rho;
     tbb::parallel_for(0, L.ny, [&](int j) {
@@ -119,8 +138,10 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
             }
         }
     });
-    v.zonalRho = zonalMean(v.rho, v.widthKm);
-    v.zonalAbove = zonalMean(v.above, v.widthKm);
+    if (v.polar) {
+        v.zonalRho = zonalMean(v.rho, v.widthKm);
+        v.zonalAbove = zonalMean(v.above, v.widthKm);
+    }
     return v;
 }
 
@@ -133,10 +154,19 @@ struct GlobeScene {
     float extinction, albedo, g, ambient;
     int octaves;
     bool atmosphere;
+    bool groundIsMap = true;  // geostationary: the ground is an equirectangular map, not the disk
 };
 
-// Map-space point (km) of a planet-centred point p at distance r from the centre.
+// Map-space point (km) of a planet-centred point p at distance r from the centre. A
+// geostationary model's map is the disk: the pixel where the satellite sees p (off the lattice,
+// so no cloud, where p is hidden from it).
 Vec3 mapPoint(const GlobeScene& s, Vec3 p, float r) {
+    if (s.projection.isGeostationary()) {
+        const double q[3] = {p.x, p.y, p.z};
+        double x = 0, y = 0;
+        if (!geoPixelFromPoint(s.projection, q, x, y)) return {-1e9f, -1e9f, r - float(kEarthRadiusKm)};
+        return {float(x) * s.volume.pixelKm, float(y) * s.volume.pixelKm, r - float(kEarthRadiusKm)};
+    }
     float lat = std::asin(std::clamp(p.z / r, -1.0f, 1.0f)) * kRadToDeg;
     float lon = std::atan2(p.y, p.x) * kRadToDeg;
     float u = (lon - float(s.projection.lonWestDeg)) / 360.0f;
@@ -172,6 +202,7 @@ struct MapTrack {
         else if (m0.x - m1.x > 0.5f * s.volume.widthKm) m1.x += s.volume.widthKm;
     }
     Vec3 at(float t, Vec3 p, float r) {
+        if (s.projection.isGeostationary()) return mapPoint(s, p, r);  // exact: no wrap, no poles
         const float polar = 15.0f / 180.0f * s.volume.heightKm;
         if (m0.y < polar || m0.y > s.volume.heightKm - polar) return mapPoint(s, p, r);
         while (t > t1) advance();
@@ -194,6 +225,15 @@ Vec3 towardSun(const GlobeScene& s, Vec3 p, float r, Vec3 m, float muSun) {
     const float horizontal = std::sqrt(p.x * p.x + p.y * p.y);                    // r cos(lat)
     if (shift < 0.1f * s.volume.rho.voxel.x || horizontal < 1e-3f * r) return m;  // a high sun: the column itself
     const Vec3 up = p * (1.0f / r), east{-p.y / horizontal, p.x / horizontal, 0.0f};
+    if (s.projection.isGeostationary()) {
+        // The disk's pixels are not east and north: shift on the sphere and map the point.
+        Vec3 h = s.sun - up * dot(s.sun, up);
+        const float hl = length(h);
+        if (hl < 1e-6f) return m;
+        const Vec3 q = p + h * (shift / hl);
+        const Vec3 mq = mapPoint(s, q, length(q));
+        return {mq.x, mq.y, m.z};
+    }
     const Vec3 north = cross(up, east);
     const float se = dot(s.sun, east), sn = dot(s.sun, north), sh = std::sqrt(se * se + sn * sn);
     if (sh < 1e-6f) return m;
@@ -201,6 +241,20 @@ Vec3 towardSun(const GlobeScene& s, Vec3 p, float r, Vec3 m, float muSun) {
     if (x < 0) x += s.volume.widthKm;
     else if (x >= s.volume.widthKm) x -= s.volume.widthKm;
     return {x, std::clamp(y, 0.0f, s.volume.heightKm), m.z};
+}
+
+// The ground's reflectance at the surface point p (map point m). A geostationary model's
+// ground is an equirectangular map (2:1, from 180 W, as the Blue Marble) or an image in the
+// disk's pixels (its background); where the satellite does not see p, the map's mean.
+Vec3 groundAt(const GlobeScene& s, Vec3 p, Vec3 m) {
+    if (!s.projection.isGeostationary()) return s.ground.at(m.x / s.volume.widthKm, m.y / s.volume.heightKm);
+    if (s.groundIsMap) {
+        const LatLon ll = latLonFromEcef(p);
+        const float u = float((ll.lonDeg + 180.0) / 360.0);
+        return s.ground.at(u - std::floor(u), float((90.0 - ll.latDeg) / 180.0));
+    }
+    if (m.x < 0) return s.ground.mean;
+    return s.ground.at(m.x / s.volume.widthKm, m.y / s.volume.heightKm);
 }
 
 // Sky light on the day side, fading out through twilight.
@@ -256,7 +310,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
     if (hitGround) {
         const Vec3 p = ray.origin + ray.dir * g0;
         const Vec3 m = mapPoint(s, p, R);
-        const Vec3 refl = s.ground.at(m.x / s.volume.widthKm, m.y / s.volume.heightKm);
+        const Vec3 refl = groundAt(s, p, m);
         const float muSun = dot(p, s.sun) / R;
         Vec3 E{0, 0, 0};
         if (muSun > 0) {
@@ -298,9 +352,10 @@ VolumeOptions globeVolumeOptions(const CloudModel& model, const VolumeOptions& o
 
 RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, const RenderOptions& o) {
     const auto start = std::chrono::steady_clock::now();
-    if (!model.projection.wraps())
+    if (!model.projection.onSphere())
         throw Error(
-            "the globe view needs a whole-Earth model: fit an equirectangular map with --projection equirectangular");
+            "the globe view needs a model on the sphere: fit an equirectangular map with --projection "
+            "equirectangular, or a full disk with --projection geostationary");
     const GlobeOptions& go = o.globe;
     if (!(go.altitudeKm > 1))
         throw Error(fmt::format("the globe camera's altitude must be > 1 km, got {}", go.altitudeKm));
@@ -320,17 +375,12 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
 
     MapSampler ground{groundImage};
     if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
-    const GlobeScene scene{volume,
-                           ground,
-                           earthTransmittance(),
-                           model.projection,
-                           sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}),
-                           c,
-                           o.albedo,
-                           o.g,
-                           o.ambient,
-                           o.octaves,
-                           go.atmosphere};
+    const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
+                           sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
+                           go.atmosphere,
+                           // A geostationary model's ground: a 2:1 map, else the disk's own pixels.
+                           !model.projection.isGeostationary() ||
+                               (groundImage.width > 0 && std::abs(groundImage.width - 2 * groundImage.height) <= 1)};
     result.radiance = traceImage(result.camera, [&](const Ray& ray) { return shadeGlobe(scene, ray); });
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;

@@ -108,8 +108,10 @@ RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
             throw UsageError(e.what());
         }
     }
-    if (o.view == View::globe && !model.projection.wraps())
-        throw UsageError("--view globe needs a whole-Earth model (nephele fit MAP --projection equirectangular)");
+    if (o.view == View::globe && !model.projection.onSphere())
+        throw UsageError(
+            "--view globe needs a model on the sphere (nephele fit MAP --projection equirectangular, or nephele fit "
+            "DISK --projection geostationary)");
     if (o.view == View::globe && !f.eye.empty())
         throw UsageError("--eye goes with the flat views; the globe view takes --eye-latlon");
     if (o.view == View::globe && f.size.empty()) o.width = o.height = 1024;

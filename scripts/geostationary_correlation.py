@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""The correlation of a globe render seen from a geostationary satellite with the disk it was fitted to.
+
+    geostationary_correlation.py DISK.png RENDER.png SUB_LON CX,CY,R FOV_DEG [--table CSV] [--out SIDE.png]
+
+DISK.png is the satellite's colour-enhanced disk (inverted through the table, default
+data/colour_tables/geoips-infrared.csv, to the infrared rule's intensity (40 C - T) / 130 C,
+as `nephele fit --colour-table` does); RENDER.png is `nephele render MODEL --view globe
+--eye-latlon 0,SUB_LON --altitude 35786 --fov FOV_DEG` (a pinhole camera at the satellite looking
+at the Earth's centre). Each pixel of the disk's fixed grid (uniform in scan angle, PROJ geos,
+sweep y) is looked up in the render along its line of sight, and the Pearson correlation of the
+two over the disk's pixels is printed. --out writes the disk and the resampled render side by
+side (grey PNG, through ffmpeg). numpy and ffmpeg only.
+"""
+import argparse
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+R, H = 6371.0, 35786.0
+
+
+def read_png(path, fmt, channels):
+    probe = subprocess.run(["ffprobe", "-v", "error", "-select_streams", "v:0", "-show_entries", "stream=width,height",
+                            "-of", "csv=p=0", path], check=True, capture_output=True, text=True).stdout.strip()
+    w, h = (int(v) for v in probe.split(",")[:2])
+    raw = subprocess.run(["ffmpeg", "-v", "error", "-i", path, "-f", "rawvideo", "-pix_fmt", fmt, "-"], check=True,
+                         capture_output=True).stdout
+    return np.frombuffer(raw, np.uint8).reshape(h, w, channels).astype(np.float64)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("disk")
+    ap.add_argument("render")
+    ap.add_argument("sub_lon", type=float)
+    ap.add_argument("disk_circle")
+    ap.add_argument("fov", type=float)
+    ap.add_argument("--table", default=os.path.join(os.path.dirname(__file__), "..", "data", "colour_tables",
+                                                    "geoips-infrared.csv"))
+    ap.add_argument("--out")
+    a = ap.parse_args()
+    cx, cy, rad = (float(v) for v in a.disk_circle.split(","))
+
+    # The disk's intensities through the colour table (nearest colour), masked where alpha is 0.
+    rgba = read_png(a.disk, "rgba", 4)
+    table = np.loadtxt(a.table, delimiter=",", comments="#", skiprows=1 if False else 0, dtype=str)
+    rows = [r for r in table if r[0].strip().isdigit()]
+    lut = np.array([[float(v) for v in r[:3]] for r in rows])
+    values = np.array([float(r[3]) for r in rows])
+    h, w = rgba.shape[:2]
+    px = rgba[..., :3].reshape(-1, 3)
+    colours, inverse = np.unique(px, axis=0, return_inverse=True)
+    nearest = np.argmin(((colours[:, None, :] - lut[None, :, :]) ** 2).sum(-1), axis=1)
+    temp = values[nearest][inverse.reshape(-1)].reshape(h, w)
+    disk = np.clip((40.0 - temp) / 130.0, 0, 1)
+    valid = rgba[..., 3] > 0
+
+    # Each fixed-grid pixel's line of sight, in the pinhole render (satellite frame: x toward
+    # the satellite, y east, z north; the camera looks along -x, right = east, up = north).
+    render = read_png(a.render, "gray", 1)[..., 0]
+    rh, rw = render.shape
+    angle = math.asin(R / (R + H)) / rad
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
+    ax, ay = (xx - cx) * angle, (cy - yy) * angle
+    dy, dz = np.tan(ax), np.tan(ay) / np.cos(ax)  # direction (-1, dy, dz)
+    t = math.tan(math.radians(a.fov) / 2)
+    u, v = dy / t, dz / t
+    rx = (u * rh / rw + 1) * 0.5 * rw - 0.5
+    ry = (1 - v) * 0.5 * rh - 0.5
+    x0 = np.clip(np.floor(rx).astype(int), 0, rw - 2)
+    y0 = np.clip(np.floor(ry).astype(int), 0, rh - 2)
+    fx, fy = np.clip(rx - x0, 0, 1), np.clip(ry - y0, 0, 1)
+    seen = (render[y0, x0] * (1 - fx) + render[y0, x0 + 1] * fx) * (1 - fy) + \
+           (render[y0 + 1, x0] * (1 - fx) + render[y0 + 1, x0 + 1] * fx) * fy
+    inside = valid & (np.hypot(xx - cx, yy - cy) < rad - 1)
+    c = np.corrcoef(disk[inside], seen[inside])[0, 1]
+    print(f"correlation {c:.4f} over {inside.sum()} disk pixels")
+    if a.out:
+        side = np.concatenate([disk * 255 * inside, seen * inside], axis=1).astype(np.uint8)
+        subprocess.run(["ffmpeg", "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "gray", "-s",
+                        f"{side.shape[1]}x{side.shape[0]}", "-i", "-", a.out], input=side.tobytes(), check=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
