@@ -597,7 +597,11 @@ PYBIND11_MODULE(nephele, m) {
         .def_property_readonly("base_height", [](const Model& s) { return s.model.baseHeight; })
         .def_property_readonly("vertical_scale", [](const Model& s) { return s.model.verticalScale; })
         .def_property_readonly("projection",
-                               [](const Model& s) { return s.model.projection.wraps() ? "equirectangular" : "planar"; })
+                               [](const Model& s) {
+                                   return s.model.projection.isGeostationary() ? "geostationary"
+                                          : s.model.projection.wraps()         ? "equirectangular"
+                                                                               : "planar";
+                               })
         .def_property_readonly(
             "metaballs",
             [](py::object self) {

@@ -81,3 +81,9 @@ if(NEPHELE_VIEWER_NODE_MODULES AND NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
   # The load-time goal of issue 17 is measured, not tested (a timed test fails on a busy machine
   # and passes on a fast one): scripts/viewer-timing.cjs, docs/viewer.md.
 endif()
+
+# A real full disk on the globe (issue 19): the render from the satellite correlates >= 0.9
+# with the MTG-I1 disk it was fitted to (skipped without numpy or ffmpeg).
+add_test(NAME geostationary_real_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/geostationary/real_disk_test.sh
+         $<TARGET_FILE:nephele> ${PROJECT_SOURCE_DIR})
+set_tests_properties(geostationary_real_disk PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

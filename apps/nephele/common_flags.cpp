@@ -174,8 +174,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
     RenderOptions& o = f.options;
     // --view stays a name: the library's RenderRequest (shared with Python) takes it as one.
     app.add_option("--view", f.view,
-                   "satellite (straight down, the source image's frame), oblique, or globe (a whole-Earth model "
-                   "on the sphere, seen from --eye-latlon at --altitude)")
+                   "satellite (straight down, the source image's frame), oblique, or globe (a whole-Earth or "
+                   "geostationary model on the sphere, seen from --eye-latlon at --altitude)")
         ->capture_default_str();
     app.add_option("--eye-latlon", f.eyeLatLon,
                    "Globe view: the point under the camera, LAT,LON in degrees (default 15,-60)");

@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <span>
 
 #include <fmt/format.h>
@@ -69,6 +70,9 @@ struct DemoResults {
     std::span<const GlobeShot> shots;
     std::span<const double> globeSeconds;
     std::string viewerNote;  // empty: viewer/ was written
+    const FitResult* disk;   // the MTG-I1 full disk (null when the sample is missing)
+    std::span<const GlobeShot> diskShots;
+    std::span<const double> diskSeconds;
 };
 
 // index.html: the whole pipeline at a glance.
@@ -125,6 +129,19 @@ std::string demoPage(const DemoResults& d) {
     for (size_t i = 0; i < d.shots.size(); ++i)
         html += figure(d.shots[i].file, fmt::format("{} (1024x1024, Rayleigh and Mie scattering, {:.2f} s).",
                                                     d.shots[i].caption, d.globeSeconds[i]));
+    if (d.disk) {
+        html += "<h2>A full disk from a geostationary satellite (docs/geostationary.md)</h2>\n";
+        html += figure("disk_source.png",
+                       "MTG-I1 FCI infrared, 2025-06-23 12:00Z (EUMETSAT, via GeoIPS): its Infrared colour table "
+                       "inverted to brightness temperature, cold tops bright; off the Earth masked.");
+        html += figure("disk_synth.png",
+                       fmt::format("Fitted in the satellite's own view, along its lines of sight, tops from the "
+                                   "temperatures: {} metaballs, PSNR {:.2f} dB, {:.2f} s.",
+                                   d.disk->model.metaballs.size(), d.disk->error.psnrDb, d.disk->seconds));
+        for (size_t i = 0; i < d.diskShots.size(); ++i)
+            html += figure(d.diskShots[i].file,
+                           fmt::format("{} (768x768, {:.2f} s).", d.diskShots[i].caption, d.diskSeconds[i]));
+    }
     html += "</body></html>\n";
     return html;
 }
@@ -288,13 +305,56 @@ int runDemo(const DemoArgs& a) {
         globeSeconds.push_back(g.stats.seconds);
     }
 
+    // 5b. A real full disk (MTG-I1 over 0 E, colour-enhanced IR) fitted in the satellite's own
+    //     view, each cloud on the sphere at its height along the line of sight, seen from another
+    //     longitude and low over the limb.
+    const std::string diskImage = (samples / "mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png").string();
+    std::optional<FitResult> disk;
+    const GlobeShot diskShots[] = {
+        {"disk_from_west.png",
+         {20, -45, 35786, 15, -10, true},
+         "The MTG-I1 disk on the globe seen from 20 N 45 W, 50 degrees west of the satellite: clouds beyond "
+         "its limb were not seen"},
+        {"disk_limb.png",
+         {42, 12, 2500, 30, 25, true},
+         "Low over the Mediterranean, 2500 km up: the limb of the Earth around Europe and North Africa"},
+    };
+    std::vector<double> diskSeconds;
+    if (fs::exists(diskImage)) {
+        FitInputSpec diskSpec;
+        diskSpec.image = diskImage;
+        diskSpec.colourTable = "geoips-infrared";
+        diskSpec.projection.kind = MapProjection::Kind::geostationary;
+        diskSpec.subLonDeg = 0.0;
+        diskSpec.heights = HeightsMode::ir;
+        diskSpec.background = kBackgroundLocal;
+        FitInputs diskInputs = loadFitInputs(diskSpec);
+        FitOptions diskFit;
+        diskFit.maxMetaballs = 8000;
+        disk = fitMetaballs(diskInputs, diskFit);
+        writeFitOutputs(*disk, diskInputs,
+                        {(out / "disk_model.json").string(), "", (out / "disk_synth.png").string(), ""});
+        writePng((out / "disk_source.png").string(), diskInputs.target);
+        for (const GlobeShot& shot : diskShots) {
+            RenderOptions go;
+            go.view = View::globe;
+            go.width = go.height = 768;
+            go.fovDeg = 0;
+            go.globe = shot.view;
+            RenderResult g = renderModel(disk->model, earthGround, go);
+            writeRender((out / shot.file).string(), g.radiance, 0.0f);
+            diskSeconds.push_back(g.stats.seconds);
+        }
+    }
+
     // 6. A page that shows the whole pipeline at a glance.
     int moved = 0, faded = 0, appeared = 0;
     for (const IntervalReport& r : anim.intervals)
         moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
     const std::string html =
         demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds, closeRender.stats.seconds,
-                  !ao.video.empty(), anim, moved, faded, appeared, earth, shots, globeSeconds, viewerNote});
+                  !ao.video.empty(), anim, moved, faded, appeared, earth, shots, globeSeconds, viewerNote,
+                  disk ? &*disk : nullptr, std::span<const GlobeShot>(diskShots, disk ? 2 : 0), diskSeconds});
     writeFileAtomic((out / "index.html").string(), html);
 
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
@@ -319,6 +379,12 @@ int runDemo(const DemoArgs& a) {
         "in {:.2f}, {:.2f}, {:.2f} s\n",
         earth.model.metaballs.size(), earth.error.psnrDb, earth.seconds, globeSeconds[0], globeSeconds[1],
         globeSeconds[2]);
+    if (disk)
+        fmt::print(
+            "  full disk: MTG-I1 fitted along its lines of sight, {} metaballs (PSNR {:.2f} dB, {:.2f} s); "
+            "on the globe from 20 N 45 W and low over the limb, 768x768, in {:.2f}, {:.2f} s\n",
+            disk->model.metaballs.size(), disk->error.psnrDb, disk->seconds, diskSeconds[0], diskSeconds[1]);
+    else fmt::print("  full disk: none ({} not found)\n", diskImage);
     if (viewerNote.empty())
         fmt::print("  viewer: {} (nephele view of irma_model.json)\n", (out / "viewer" / "index.html").string());
     else fmt::print("  viewer: none, {}\n", viewerNote);
@@ -329,6 +395,7 @@ int runDemo(const DemoArgs& a) {
         "    animation/frame_*.png,\n"
         "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png,\n"
         "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png,\n"
+        "    disk_model.json, disk_source.png, disk_synth.png, disk_from_west.png, disk_limb.png,\n"
         "    viewer/ (index.html, viewer.js, scene.js)\n",
         out.string());
     return 0;

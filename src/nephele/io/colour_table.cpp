@@ -112,8 +112,8 @@ ColourTable parseColourTable(std::istream& in, const std::string& name) {
         std::stringstream ss(s);
         for (std::string f; std::getline(ss, f, ',');) fields.push_back(trim(f));
         if (fields.size() != 4)
-            throw fileError(name, fmt::format("line {}: '{}' has {} fields; expected r,g,b,value", number, s,
-                                              fields.size()));
+            throw fileError(name,
+                            fmt::format("line {}: '{}' has {} fields; expected r,g,b,value", number, s, fields.size()));
         std::array<uint8_t, 3> colour{};
         for (int c = 0; c < 3; ++c) {
             size_t used = 0;

@@ -37,9 +37,9 @@ ColourTable parseColourTable(std::istream& in, const std::string& name);
 // candidates for each cell), its value; a colour listed more than once, the mean of its
 // entries' values. Pixels farther than toleranceRgb from every colour are masked and counted.
 struct ColourInversion {
-    Image values;            // the table's values; valid = the image's valid and near a colour
-    size_t farPixels = 0;    // valid pixels farther than toleranceRgb from every colour
-    size_t validPixels = 0;  // valid pixels of the image
+    Image values;                              // the table's values; valid = the image's valid and near a colour
+    size_t farPixels = 0;                      // valid pixels farther than toleranceRgb from every colour
+    size_t validPixels = 0;                    // valid pixels of the image
     double meanDistance = 0, maxDistance = 0;  // over the valid pixels, 8-bit RGB units
 };
 ColourInversion invertColourTable(const std::array<Image, 3>& rgb, const ColourTable& table, double toleranceRgb);
