@@ -149,6 +149,9 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
     app.add_option("--sat-height", in.projection.satHeightKm,
                    "Geostationary: the satellite's height above the sphere, km")
         ->capture_default_str();
+    app.add_option("--sweep", in.sweep,
+                   "Geostationary: the sweep angle axis of the fixed grid, y (Meteosat, Himawari, GK-2A) or x "
+                   "(GOES-R ABI) (default: the file's +sweep, else y)");
     app.add_option("--disk", in.disk,
                    "Geostationary: the Earth's disk in the image, CX,CY,R in pixels (default: the edge of the "
                    "alpha/NoData mask, or of black space)")

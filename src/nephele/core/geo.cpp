@@ -92,9 +92,11 @@ bool geoPixelFromPoint(const MapProjection& g, const double p[3], double& x, dou
     const double H = kEarthRadiusKm + g.satHeightKm;
     // Hidden: the satellite below the horizon of p, (S - p) . p <= 0.
     if ((H - q[0]) * q[0] - q[1] * q[1] - q[2] * q[2] <= 0) return false;
-    // PROJ's geos forward, sweep y: x = atan(dy / dx), y = atan(dz / hypot(dy, dx)).
+    // PROJ's geos forward: sweep y, x = atan(dy / dx) and y = atan(dz / hypot(dy, dx)); sweep x,
+    // x = atan(dy / hypot(dz, dx)) and y = atan(dz / dx).
     const double dx = H - q[0];
-    const double ax = std::atan(q[1] / dx), ay = std::atan(q[2] / std::hypot(q[1], dx));
+    const double ax = g.sweepX ? std::atan(q[1] / std::hypot(q[2], dx)) : std::atan(q[1] / dx);
+    const double ay = g.sweepX ? std::atan(q[2] / dx) : std::atan(q[2] / std::hypot(q[1], dx));
     const double a = geoScanAnglePerPixel(g);
     x = g.diskCx + ax / a;
     y = g.diskCy - ay / a;
@@ -105,7 +107,8 @@ bool geoPointFromPixel(const MapProjection& g, double x, double y, double height
     const double a = geoScanAnglePerPixel(g);
     const double ax = (x - g.diskCx) * a, ay = (g.diskCy - y) * a;
     // The ray's direction in the satellite frame (toward the Earth), from the forward formulas.
-    double d[3] = {-1.0, std::tan(ax), std::tan(ay) / std::cos(ax)};
+    double d[3] = {-1.0, g.sweepX ? std::tan(ax) / std::cos(ay) : std::tan(ax),
+                   g.sweepX ? std::tan(ay) : std::tan(ay) / std::cos(ax)};
     const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     for (double& v : d) v /= n;
     const double H = kEarthRadiusKm + g.satHeightKm, r = kEarthRadiusKm + heightKm;

@@ -20,7 +20,8 @@ struct LatLon {
 // the map's edges are), and the renderer puts metaballs on the sphere (docs/globe.md).
 // geostationary: a satellite's own full disk (docs/geostationary.md). The satellite is
 // satHeightKm above the equator at subLonDeg; the image is its fixed grid, uniform in scan angle
-// (PROJ's +proj=geos, sweep y), with the Earth's disk centred at (diskCx, diskCy) pixels and
+// (PROJ's +proj=geos: sweep y as Meteosat, Himawari and GK-2A scan, or sweep x as GOES-R's ABI
+// does), with the Earth's disk centred at (diskCx, diskCy) pixels and
 // its limb diskRadiusPx from there. A model in this frame lives in the disk's pixels: a
 // metaball's column is its pixel's line of sight, its height the height above the sphere along
 // that ray (so each lands on the sphere where the satellite saw it: the parallax correction).
@@ -30,6 +31,7 @@ struct MapProjection {
     double lonWestDeg = -180;                     // longitude of the map's left edge (equirectangular)
     double subLonDeg = 0, satHeightKm = 35786.0;  // geostationary: the satellite
     double diskCx = 0, diskCy = 0, diskRadiusPx = 0;
+    bool sweepX = false;  // geostationary: the sweep angle axis is x (GOES-R), else y
     bool wraps() const { return kind == Kind::equirectangular; }
     bool isGeostationary() const { return kind == Kind::geostationary; }
     bool onSphere() const { return kind != Kind::planar; }  // the globe view can show it

@@ -64,6 +64,7 @@ json toJson(const CloudModel& m) {
             {"sub_lon", m.projection.subLonDeg},
             {"satellite_height_km", m.projection.satHeightKm},
             {"disk", {m.projection.diskCx, m.projection.diskCy, m.projection.diskRadiusPx}},
+            {"sweep", m.projection.sweepX ? "x" : "y"},
         };
     if (!m.detail.empty()) out["detail"] = detailJson(m.detail);
     if (m.noise.active())
@@ -228,6 +229,13 @@ CloudModel fromJson(const json& j, const std::string& name) {
             g.diskCx = disk[0].get<double>();
             g.diskCy = disk[1].get<double>();
             g.diskRadiusPx = disk[2].get<double>();
+            if (p.contains("sweep")) {  // optional: y (Meteosat, Himawari) when absent
+                const json& sweep = p.at("sweep");
+                if (sweep != "x" && sweep != "y")
+                    throw fileError(name,
+                                    fmt::format("'projection.sweep' is {}; expected \"x\" or \"y\"", sweep.dump()));
+                g.sweepX = sweep == "x";
+            }
             if (std::abs(g.subLonDeg) > 360)
                 throw fileError(name, "'projection.sub_lon' must be within -360 .. 360 degrees");
             if (!(g.satHeightKm >= 100 && g.satHeightKm <= 1e6))

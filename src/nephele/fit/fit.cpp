@@ -114,6 +114,9 @@ void checkFitInputSpec(const FitInputSpec& s) {
     const bool geos = s.projection.isGeostationary();
     if (!geos && s.subLonDeg) throw UsageError("--sub-lon goes with --projection geostationary");
     if (!geos && s.disk) throw UsageError("--disk goes with --projection geostationary");
+    if (!geos && s.sweep) throw UsageError("--sweep goes with --projection geostationary");
+    if (s.sweep && *s.sweep != "x" && *s.sweep != "y")
+        throw UsageError(fmt::format("--sweep must be x or y, got '{}'", *s.sweep));
     if (!geos && s.projection.satHeightKm != kGeostationaryHeightKm)
         throw UsageError("--sat-height goes with --projection geostationary");
     if (geos && s.pixelSizeKm)
@@ -214,6 +217,7 @@ MapProjection geostationaryFrame(const FitInputSpec& spec, Image& target) {
                         "sub-satellite longitude; MTG-I1 0, GOES-East -75.2, Himawari 140.7)",
                         spec.image));
     g.subLonDeg = *spec.subLonDeg;
+    g.sweepX = spec.sweep == "x";
     const std::array<double, 3> disk = spec.disk ? *spec.disk : findDisk(target, spec.image);
     g.diskCx = disk[0], g.diskCy = disk[1], g.diskRadiusPx = disk[2];
     // A satellite's own view is a disk: valid pixels well beyond the circle are another
@@ -250,6 +254,7 @@ FitInputs loadFitInputs(const FitInputSpec& given) {
             if (!spec.subLonDeg) spec.subLonDeg = v->subLonDeg;
             if (!spec.disk) spec.disk = std::array<double, 3>{v->diskCx, v->diskCy, v->diskRadiusPx};
             if (spec.projection.satHeightKm == kGeostationaryHeightKm) spec.projection.satHeightKm = v->satHeightKm;
+            if (!spec.sweep) spec.sweep = v->sweepX ? "x" : "y";
             spdlog::info("{}: {}", spec.image, v->source);
         }
     std::optional<PhysicalBand> band;

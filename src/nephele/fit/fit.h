@@ -46,6 +46,7 @@ struct FitInputSpec {
     // projection.satHeightKm), --disk CX,CY,R pixels (else the alpha/NoData edge).
     std::optional<double> subLonDeg;
     std::optional<std::array<double, 3>> disk;
+    std::optional<std::string> sweep;  // --sweep x|y (else the file's, else y)
     // --colour-tolerance: 8-bit RGB distance beyond which a pixel is no colour of the table
     // (masked; more than kMaxFarColourFraction of the pixels so is an error).
     double colourTolerance = 6;

@@ -212,7 +212,9 @@ std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalNa
     v.diskCx = -gt[0] / gt[1];
     v.diskCy = -gt[3] / gt[5];
     v.diskRadiusPx = std::asin(kEarthRadiusKm / (kEarthRadiusKm + v.satHeightKm)) / anglePerPixel;
-    v.source = fmt::format("+proj=geos in the file (lon_0 {}, h {} km)", v.subLonDeg, v.satHeightKm);
+    v.sweepX = proj4.find("+sweep=x") != std::string::npos;
+    v.source = fmt::format("+proj=geos in the file (lon_0 {}, h {} km, sweep {})", v.subLonDeg, v.satHeightKm,
+                           v.sweepX ? 'x' : 'y');
     return v;
 }
 

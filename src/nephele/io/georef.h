@@ -52,6 +52,7 @@ std::vector<double> rowLatitudesFromGrid(std::span<const double> lat, int width,
 struct GeostationaryView {
     double subLonDeg = 0, satHeightKm = 0;
     double diskCx = 0, diskCy = 0, diskRadiusPx = 0;  // pixels
+    bool sweepX = false;                              // +sweep=x (GOES-R)
     std::string source;                               // for the report: "+proj=geos in the file"
 };
 std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalName);

@@ -31,12 +31,19 @@ MapProjection meteosatFrame(double radiusPx, double cx, double cy, double subLon
 
 Vec3 toVec(const double p[3]) { return {float(p[0]), float(p[1]), float(p[2])}; }
 
-TEST(Geostationary, TheFixedGridIsProjsGeos) {
-    // PROJ's +proj=geos (sweep y, the sphere): x and y are h times the scan angles.
-    const MapProjection g = meteosatFrame(500, 512, 512, 140.7);
+class FixedGrid : public testing::TestWithParam<bool> {};
+
+TEST_P(FixedGrid, IsProjsGeos) {
+    // PROJ's +proj=geos on the sphere, sweep y (Meteosat, Himawari) or x (GOES-R): x and y are h
+    // times the scan angles.
+    const bool sweepX = GetParam();
+    MapProjection g = meteosatFrame(500, 512, 512, 140.7);
+    g.sweepX = sweepX;
     OGRSpatialReference geos, ll;
-    ASSERT_EQ(geos.importFromProj4("+proj=geos +h=35786000 +lon_0=140.7 +sweep=y +R=6371000 +units=m +no_defs"),
-              OGRERR_NONE);
+    ASSERT_EQ(
+        geos.importFromProj4(sweepX ? "+proj=geos +h=35786000 +lon_0=140.7 +sweep=x +R=6371000 +units=m +no_defs"
+                                    : "+proj=geos +h=35786000 +lon_0=140.7 +sweep=y +R=6371000 +units=m +no_defs"),
+        OGRERR_NONE);
     ASSERT_EQ(ll.importFromProj4("+proj=longlat +R=6371000 +no_defs"), OGRERR_NONE);
     ll.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     geos.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
@@ -54,8 +61,14 @@ TEST(Geostationary, TheFixedGridIsProjsGeos) {
             ASSERT_TRUE(geoPixelFromPoint(g, q, px, py));
             EXPECT_NEAR(px, 512 + x / 35786000.0 / a, 2e-3) << lat << "," << dlon;
             EXPECT_NEAR(py, 512 - y / 35786000.0 / a, 2e-3) << lat << "," << dlon;
+            double back[3];
+            ASSERT_TRUE(geoPointFromPixel(g, px, py, 0, back));
+            EXPECT_NEAR(greatCircleKm(latLonFromEcef(toVec(back)), {lat, 140.7 + dlon}), 0, 1e-2);
         }
 }
+
+INSTANTIATE_TEST_SUITE_P(Geostationary, FixedGrid, testing::Values(false, true),
+                         [](const testing::TestParamInfo<bool>& i) { return i.param ? "SweepX" : "SweepY"; });
 
 TEST(Geostationary, PixelsAndPointsRoundTrip) {
     const MapProjection g = meteosatFrame(479, 500, 500);
@@ -88,7 +101,7 @@ TEST(Geostationary, PixelsAndPointsRoundTrip) {
 }
 
 TEST(Geostationary, TheSatelliteAndTheDiskComeFromAGeosGeoTiff) {
-    // A 2 km fixed grid window of Himawari (140.7 E) whose pixel (10, 20) is the disk's centre.
+    // A 2 km fixed grid window (sweep x, as GOES-R) over 140.7 E whose pixel (10, 20) is the disk's centre.
     test::TempDir dir;
     const std::string path = dir.file("himawari.tif");
     GDALAllRegister();
@@ -97,7 +110,7 @@ TEST(Geostationary, TheSatelliteAndTheDiskComeFromAGeosGeoTiff) {
     GDALDataset* ds = gtiff->Create(path.c_str(), 64, 48, 1, GDT_Byte, nullptr);
     ASSERT_NE(ds, nullptr);
     OGRSpatialReference srs;
-    ASSERT_EQ(srs.importFromProj4("+proj=geos +h=35785863 +lon_0=140.7 +sweep=y +R=6371000 +units=m +no_defs"),
+    ASSERT_EQ(srs.importFromProj4("+proj=geos +h=35785863 +lon_0=140.7 +sweep=x +R=6371000 +units=m +no_defs"),
               OGRERR_NONE);
     ds->SetSpatialRef(&srs);
     const double step = 2000.0;  // metres of h x scan angle
@@ -108,6 +121,7 @@ TEST(Geostationary, TheSatelliteAndTheDiskComeFromAGeosGeoTiff) {
     ASSERT_TRUE(v.has_value());
     EXPECT_NEAR(v->subLonDeg, 140.7, 1e-9);
     EXPECT_NEAR(v->satHeightKm, 35785.863, 1e-6);
+    EXPECT_TRUE(v->sweepX);
     EXPECT_NEAR(v->diskCx, 10, 1e-9);
     EXPECT_NEAR(v->diskCy, 20, 1e-9);
     EXPECT_NEAR(v->diskRadiusPx, std::asin(6371.0 / (6371.0 + 35785.863)) * 35785863.0 / step, 1e-6);
