@@ -16,6 +16,7 @@ add_executable(nephele_tests
   nephele/core/volume_test.cpp
   nephele/io/image_io_test.cpp
   nephele/io/netcdf_header_test.cpp
+  nephele/io/colour_table_test.cpp
   nephele/io/vdb_export_test.cpp
   nephele/fit/background_test.cpp
   nephele/fit/classify_test.cpp
@@ -28,6 +29,7 @@ add_executable(nephele_tests
   nephele/fit/surface_grid_test.cpp
   nephele/render/atmosphere_test.cpp
   nephele/render/globe_test.cpp
+  nephele/render/geostationary_test.cpp
   nephele/render/render_test.cpp
   nephele/render/light_reference_test.cpp
   nephele/render/viewer_export_test.cpp
@@ -86,3 +88,9 @@ if(NEPHELE_VIEWER_NODE_MODULES AND NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
   # The load-time goal of issue 17 is measured, not tested (a timed test fails on a busy machine
   # and passes on a fast one): scripts/viewer-timing.cjs, docs/viewer.md.
 endif()
+
+# A real full disk on the globe (issue 19): the render from the satellite correlates >= 0.9
+# with the MTG-I1 disk it was fitted to (skipped without numpy or ffmpeg).
+add_test(NAME geostationary_real_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/geostationary/real_disk_test.sh
+         $<TARGET_FILE:nephele> ${PROJECT_SOURCE_DIR})
+set_tests_properties(geostationary_real_disk PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

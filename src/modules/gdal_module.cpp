@@ -177,6 +177,11 @@ void geo(void* ds, NepheleGdalGeo* out) {
     out->authority = srs->GetAuthorityName(nullptr);
     out->code = srs->GetAuthorityCode(nullptr);
     out->name = srs->GetName();
+    thread_local std::string proj4;  // valid until this thread's next geo()
+    char* text = nullptr;
+    proj4 = srs->exportToProj4(&text) == OGRERR_NONE && text ? text : "";
+    CPLFree(text);
+    out->proj4 = proj4.c_str();
 }
 
 void* fileOpen(const char* file, uint64_t* size) {

@@ -10,7 +10,7 @@
 extern "C" {
 
 // Change it with any change of the structs below.
-#define NEPHELE_GDAL_API_VERSION 1u
+#define NEPHELE_GDAL_API_VERSION 2u
 #define NEPHELE_GDAL_API_ENTRY "nephele_gdal_api"
 
 // Sample types (GDAL's GDT_*): the buffers' types, and a band's (other: none of these).
@@ -46,6 +46,7 @@ struct NepheleGdalGeo {
     const char* authority;
     const char* code;
     const char* name;
+    const char* proj4;  // the SRS as PROJ.4 text ("" when it has none); valid until the next geo() on this thread
 };
 
 // Datasets and files are opaque handles; bands are numbered from 1. A status is 0 on success.
