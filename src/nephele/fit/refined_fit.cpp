@@ -77,6 +77,10 @@ struct Residual {
     float gain;
     std::vector<float> r, wt;
     double sumSq = 0;
+    // The tiles' private windows of a sweep (sweepByTiles), kept from sweep to sweep of a round:
+    // at 5500^2 a fresh one is 100+ MB, which the allocator maps and the kernel zero-fills page
+    // by page every sweep (system time 0.5 s at 2750^2, 6.4 s at 5500^2: issue 20).
+    std::vector<float> copies;
 
     Residual(const Image& t, float g) : target(t), w(t.width), h(t.height), gain(g), r(t.size(), 0.0f), wt(t.size()) {
         for (size_t i = 0; i < wt.size(); ++i) wt[i] = t.valid[i] ? 1.0f : 0.0f;
@@ -270,14 +274,17 @@ double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& l
         const float nInv = 1.0f / (next.radius * next.radius), nRk = next.radius * (16.0f / 945.0f);
         const float ncx = next.center[0], ncy = next.center[1], gq = g * q, gn = g * next.density;
         double change = 0;
-        scratch.clear();
+        // The disc's pixels, at most (2 ceil(reach) + 3)^2: sized once, not zeroed row by row
+        // (every element is written before it is read).
+        const size_t side = 2 * size_t(std::ceil(reach)) + 3;
+        if (scratch.size() < side * side) scratch.resize(side * side);
+        size_t filled = 0;
         view.forEachRow(
             cx, cy, reach, [&](const float* rr, const float* ww, const uint8_t*, int xa, int xb, int, float dy) {
                 const float ody2 = dy * dy;
                 const float ndy = dy + cy - ncy, ndy2 = ndy * ndy;
-                size_t at = scratch.size();
-                scratch.resize(at + size_t(xb - xa + 1));
-                float* d = scratch.data() + at;
+                float* d = scratch.data() + filled;
+                filled += size_t(xb - xa + 1);
                 change += laneSums<1>(xb - xa + 1, [&](int i) {
                     const float px = float(xa + i) + 0.5f;
                     const float odx = px - cx, ndx = px - ncx;
@@ -325,7 +332,7 @@ double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Re
     }
     std::vector<double> changes(tiles.size(), 0.0);
     tbb::enumerable_thread_specific<std::vector<float>> scratch;
-    std::vector<float> copies;
+    std::vector<float>& copies = res.copies;  // every element read is written first
     for (int colour = 0; colour < 4; ++colour) {
         checkInterrupt();
         // The tiles of this colour, and the window each one's metaballs can reach.
@@ -350,7 +357,7 @@ double sweepByTiles(Residual& res, std::vector<Metaball>& balls, float reach, Re
                 windows.push_back(win);
                 offsets.push_back(offsets.back() + win.size());
             }
-        copies.resize(offsets.back());
+        if (copies.size() < offsets.back()) copies.resize(offsets.back());
         tbb::parallel_for(size_t(0), mine.size(), [&](size_t at) {
             const size_t m = reverse ? mine.size() - 1 - at : at;
             const Window& win = windows[m];
@@ -520,6 +527,9 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
         // Metaballs whose density reached zero free their place in the budget.
         size_t before = balls.size();
         std::erase_if(balls, [](const Metaball& b) { return !(b.density > 0.0f); });
+        // The sweeps' windows are not needed until the next sweep: free them so that they do not
+        // add to the peak of the synthesis and the greedy pass.
+        std::vector<float>().swap(res.copies);
         res.recompute(base, balls);  // also clears the drift of the incremental updates
         if (balls.size() < before || int(balls.size()) < options.maxMetaballs) greedy();
     }
