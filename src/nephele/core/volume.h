@@ -87,7 +87,7 @@ void applyDetail(Lattice& lattice, const CloudModel& model);
 // rule, one bilinear density sample a level), so a lookup interpolates only once and shadows
 // keep their edges, unlike a level-by-level sweep that re-interpolates and blurs. The rays of
 // one level all sample the density level at the same fractional offset (the sheared lattice has
-// the density's spacing), so a level is one 2 x 2 filter of a plane: computed plane by plane.
+// the density's spacing): the weights are found once per level, then each ray is 2 x 2 filters.
 struct SunDepth {
     Lattice sheared;               // x, y of its nodes are the ground point (u, v) of each sun ray
     float shearX = 0, shearY = 0;  // sunDir.xy / sunDir.z
