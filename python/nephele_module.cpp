@@ -26,6 +26,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -437,7 +438,10 @@ std::unique_ptr<Model> runFit(FitCall& c) {
     if (c.projection) {
         if (*c.projection == "planar") c.spec.projection.kind = MapProjection::Kind::planar;
         else if (*c.projection == "equirectangular") c.spec.projection.kind = MapProjection::Kind::equirectangular;
-        else throw UsageError(fmt::format("--projection must be planar or equirectangular, got '{}'", *c.projection));
+        else if (*c.projection == "geostationary") c.spec.projection.kind = MapProjection::Kind::geostationary;
+        else
+            throw UsageError(
+                fmt::format("--projection must be planar, equirectangular or geostationary, got '{}'", *c.projection));
     }
     if (c.btUnits) {
         if (*c.btUnits == "C") c.spec.infrared.units = TemperatureUnit::celsius;
@@ -742,8 +746,18 @@ PYBIND11_MODULE(nephele, m) {
            std::optional<double> surfaceTemperature, double lapseRate, std::optional<double> tropopauseKm,
            bool noTropopauseCap, std::optional<std::string> projection, std::optional<double> lonWest, int threads,
            double memoryBudget, std::optional<std::string> name, const std::string& detail, py::object progress,
-           py::object init, float detailNoise, float detailNoiseScale, uint32_t detailNoiseSeed) {
+           py::object init, float detailNoise, float detailNoiseScale, uint32_t detailNoiseSeed,
+           std::optional<std::string> colourTable, double colourTolerance, std::optional<double> subLon,
+           std::optional<double> satHeight, std::optional<std::array<double, 3>> disk,
+           std::optional<std::string> sweep) {
             FitCall c;
+            // The colour table and the geostationary view, as nephele fit's flags of those names.
+            if (colourTable) c.spec.colourTable = *colourTable;
+            c.spec.colourTolerance = colourTolerance;
+            c.spec.subLonDeg = subLon;
+            if (satHeight) c.spec.projection.satHeightKm = *satHeight;
+            c.spec.disk = disk;
+            c.spec.sweep = sweep;
             c.init = init;
             c.image = image;
             c.mask = mask;
@@ -793,7 +807,9 @@ PYBIND11_MODULE(nephele, m) {
         py::arg("name") = py::none(), py::arg("detail") = toString(FitOptions{}.detail),
         py::arg("progress") = py::none(), py::arg("init") = py::none(),
         py::arg("detail_noise") = FitOptions{}.noise.amount, py::arg("detail_noise_scale") = FitOptions{}.noise.scaleKm,
-        py::arg("detail_noise_seed") = FitOptions{}.noise.seed,
+        py::arg("detail_noise_seed") = FitOptions{}.noise.seed, py::arg("colour_table") = py::none(),
+        py::arg("colour_tolerance") = FitInputSpec{}.colourTolerance, py::arg("sub_lon") = py::none(),
+        py::arg("sat_height") = py::none(), py::arg("disk") = py::none(), py::arg("sweep") = py::none(),
         R"(Fits metaballs to one image (nephele fit; Sect. 2-3 of Dobashi et al. 1999) and returns a Model.
 
 image: a 2-D array (any dtype, strides or order; NaN and Inf masked), an xarray DataArray
@@ -807,7 +823,11 @@ name in messages and the model (default: the DataArray's name, else "array"); pr
 is called at most ten times a second with metaballs, mse and seconds. init: a Model or model
 file of the frame before (nephele fit --init): a coherent fit, its metaballs moved along the
 flow and refined, keeping their ids (Model.metaballs["id"]); a Model without ids is given ids
-1, 2, ... in its order first (so the two match by identity in nephele.animate).)");
+1, 2, ... in its order first (so the two match by identity in nephele.animate).
+projection="geostationary" fits a satellite's full disk along its lines of sight (sub_lon,
+sat_height, disk=(cx, cy, r) in pixels, sweep "x" or "y": the flags of those names);
+colour_table ("geoips-infrared" or a CSV file) and colour_tolerance invert a colour-enhanced
+image, given as a file (docs/geostationary.md).)");
 
     m.def(
         "animate",
@@ -818,6 +838,12 @@ flow and refined, keeping their ids (Model.metaballs["id"]); a Model without ids
             // Fit keywords go to fit (for arrays and image files); the rest are render flags.
             py::kwargs fitKw, renderKw;
             static const std::vector<std::string> fitKeys{"mask",
+                                                          "colour_table",
+                                                          "colour_tolerance",
+                                                          "sub_lon",
+                                                          "sat_height",
+                                                          "disk",
+                                                          "sweep",
                                                           "pixel_size_km",
                                                           "method",
                                                           "background",

@@ -591,3 +591,22 @@ def test_gdal_and_openvdb_load_only_when_used(tmp_path):
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=os.environ.copy())
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines() == ["import False False False", "fit True True False", "export True True"], r.stdout
+
+
+def test_geostationary_disk_with_colour_table_equals_the_cli(tmp_path):
+    # A real full disk (MTG-I1, GeoIPS Infrared enhancement) fitted in the satellite's own view:
+    # the keywords are nephele fit's flags, byte for byte; a bad projection or table is refused.
+    disk = ROOT / "data/samples/mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png"
+    flags = ["--colour-table", "geoips-infrared", "--projection", "geostationary", "--sub-lon", "0",
+             "--heights", "ir", "--max-metaballs", "300", "-q"]
+    cli("fit", disk, "-o", tmp_path / "cli.json", *flags)
+    m = nephele.fit(str(disk), colour_table="geoips-infrared", projection="geostationary", sub_lon=0,
+                    heights="ir", max_metaballs=300)
+    m.to_json(str(tmp_path / "py.json"))
+    assert (tmp_path / "py.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
+    assert m.projection == "geostationary"
+    assert json.loads((tmp_path / "py.json").read_text())["projection"]["type"] == "geostationary"
+    with pytest.raises(ValueError, match="planar, equirectangular or geostationary"):
+        nephele.fit(str(disk), projection="polar")
+    with pytest.raises(ValueError, match="no-such-table"):
+        nephele.fit(str(disk), colour_table="no-such-table")
