@@ -1,6 +1,6 @@
 // The renderer's lattices (core/volume.h): the occupied blocks hold every non-zero node, the
 // detail factor and the macro grid computed on them alone equal the full passes, the sun's
-// optical depth built plane by plane equals each ray summed on its own, and the zero-start
+// optical depth built with per-level weights equals each ray summed on its own, and the zero-start
 // allocator gives zeros.
 #include "nephele/core/volume.h"
 
@@ -73,7 +73,8 @@ TEST(Volume, DetailAndMacroGridOnOccupiedBlocksEqualTheFullPasses) {
 }
 
 // Each sun ray summed on its own, down its column of the sheared lattice: the trapezoid rule on
-// one bilinear density sample a level, the definition buildSunDepth computes plane by plane.
+// one bilinear density sample at each node's own position, which buildSunDepth reproduces with
+// weights found once per level.
 float rayByRay(const Lattice& density, const SunDepth& s, float extinction, Vec3 sun, int i, int j, int k) {
     const Lattice& S = s.sheared;
     const float hz = density.voxel.z, scale = 0.5f * extinction * hz / sun.z;
@@ -89,7 +90,7 @@ float rayByRay(const Lattice& density, const SunDepth& s, float extinction, Vec3
     return float(tau);
 }
 
-TEST(Volume, SunDepthPlaneByPlaneEqualsEachRaySummedAlone) {
+TEST(Volume, SunDepthWithPerLevelWeightsEqualsEachRaySummedAlone) {
     const CloudModel m = scatteredModel();
     const Lattice L = buildDensityLattice(m, {});
     const float c = 3.0f;
