@@ -201,7 +201,10 @@ int runDemo(const DemoArgs& a) {
     oblique.exposureEv = 1.0f;
     oblique.verticalExaggeration = 3.0f;  // a 16 km layer over 5800 km: shown 3x taller
     std::string sea = (samples / "irma_sector_bmng_august.png").string();
-    RenderResult obliqueRender = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, oblique);
+    // The renders of one model share its lattices (RenderCache).
+    RenderCache irmaCache;
+    RenderResult obliqueRender =
+        renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, oblique, &irmaCache);
     writeRender((out / "irma_oblique.png").string(), obliqueRender.radiance, oblique.exposureEv);
     // A close view of the eyewall's cloud deck at a low sun, with the noise erosion below the
     // pixel (issue 15 item 3) at the scale of a pixel, and the same view without it.
@@ -215,16 +218,16 @@ int runDemo(const DemoArgs& a) {
     close.sunElevationDeg = 10;
     close.noise.amount = 1.0f;
     close.noise.scaleKm = float(result.model.pixelSizeKm);
-    RenderResult closeRender = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, close);
+    RenderResult closeRender = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, close, &irmaCache);
     writeRender((out / "irma_close.png").string(), closeRender.radiance, close.exposureEv);
     close.noise.amount = 0.0f;
-    RenderResult closePlain = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, close);
+    RenderResult closePlain = renderModel(result.model, fs::exists(sea) ? loadGround(sea) : ground, close, &irmaCache);
     writeRender((out / "irma_close_plain.png").string(), closePlain.radiance, close.exposureEv);
     RenderOptions satellite;
     satellite.view = View::satellite;
     satellite.width = satellite.height = 0;
     satellite.sunElevationDeg = 90;
-    RenderResult satelliteRender = renderModel(result.model, ground, satellite);
+    RenderResult satelliteRender = renderModel(result.model, ground, satellite, &irmaCache);
     writeRender((out / "irma_satellite.png").string(), satelliteRender.radiance, satellite.exposureEv);
 
     // The browser viewer of the same model over its background (nephele view), when the page was
@@ -294,13 +297,14 @@ int runDemo(const DemoArgs& a) {
          "From over the night side: the sun behind the Earth lights the limb"},
     };
     std::vector<double> globeSeconds;
+    RenderCache earthCache;  // the three views of the Earth model share its volume
     for (const GlobeShot& shot : shots) {
         RenderOptions go;
         go.view = View::globe;
         go.width = go.height = 1024;
         go.fovDeg = 0;
         go.globe = shot.view;
-        RenderResult g = renderModel(earth.model, earthGround, go);
+        RenderResult g = renderModel(earth.model, earthGround, go, &earthCache);
         writeRender((out / shot.file).string(), g.radiance, 0.0f);
         globeSeconds.push_back(g.stats.seconds);
     }
@@ -320,6 +324,7 @@ int runDemo(const DemoArgs& a) {
          "Low over the Mediterranean, 2500 km up: the limb of the Earth around Europe and North Africa"},
     };
     std::vector<double> diskSeconds;
+    RenderCache diskCache;
     if (fs::exists(diskImage)) {
         FitInputSpec diskSpec;
         diskSpec.image = diskImage;
@@ -341,7 +346,7 @@ int runDemo(const DemoArgs& a) {
             go.width = go.height = 768;
             go.fovDeg = 0;
             go.globe = shot.view;
-            RenderResult g = renderModel(disk->model, earthGround, go);
+            RenderResult g = renderModel(disk->model, earthGround, go, &diskCache);
             writeRender((out / shot.file).string(), g.radiance, 0.0f);
             diskSeconds.push_back(g.stats.seconds);
         }

@@ -459,7 +459,7 @@ CloudModel frameModel(const std::vector<CloudModel>& models, const std::vector<I
 
 RenderResult renderFrame(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
                          const RgbImage& ground, RenderOptions ro, const AnimationOptions& a, int f,
-                         const CloudModel* model = nullptr) {
+                         const CloudModel* model = nullptr, RenderCache* cache = nullptr) {
     const int total = frameCount(int(models.size()), a.framesPerInterval);
     const CloudModel own = model ? CloudModel() : frameModel(models, intervals, a, f);
     const CloudModel& fm = model ? *model : own;
@@ -468,7 +468,7 @@ RenderResult renderFrame(const std::vector<CloudModel>& models, const std::vecto
         ro.globe.sunLatDeg = a.sunPath->first.latDeg + s * (a.sunPath->second.latDeg - a.sunPath->first.latDeg);
         ro.globe.sunLonDeg = a.sunPath->first.lonDeg + s * (a.sunPath->second.lonDeg - a.sunPath->first.lonDeg);
     }
-    return renderModel(fm, ground, ro);
+    return renderModel(fm, ground, ro, cache);
 }
 
 double medianOf(std::vector<double> v) {
@@ -537,6 +537,9 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
     std::optional<FlickerFrame> previousFlicker;
     double modelSeconds = 0, renderSeconds = 0, flickerSeconds = 0, exportSeconds = 0;
     std::vector<std::pair<std::string, double>> renderStages;  // the renders' own stages, summed
+    // Frames of one model (a sun moving over it) reuse its lattices; frames of a moving cloud
+    // differ and rebuild them.
+    RenderCache cache;
     auto since = [](std::chrono::steady_clock::time_point t) {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
     };
@@ -555,7 +558,7 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         const CloudModel m = frameModel(models, intervals, a, f);
         modelSeconds += since(frameStart);
         const auto renderStart = std::chrono::steady_clock::now();
-        RenderResult r = renderFrame(models, intervals, ground, ro, a, f, &m);
+        RenderResult r = renderFrame(models, intervals, ground, ro, a, f, &m, &cache);
         for (const auto& [stage, seconds] : r.stats.stages) {
             auto it = std::find_if(renderStages.begin(), renderStages.end(),
                                    [&](const auto& named) { return named.first == stage; });

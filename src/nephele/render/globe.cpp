@@ -12,6 +12,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <numbers>
 
 #include <fmt/format.h>
@@ -363,7 +364,8 @@ VolumeOptions globeVolumeOptions(const CloudModel& model, const VolumeOptions& o
     return o;
 }
 
-RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, const RenderOptions& o) {
+RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, const RenderOptions& o,
+                         RenderCache* cache) {
     const auto start = std::chrono::steady_clock::now();
     if (!model.projection.onSphere())
         throw Error(
@@ -381,7 +383,27 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     CloudModel scaled;
     const CloudModel& exaggerated = verticallyExaggerated(model, o.verticalExaggeration, scaled);
     auto mark = start;
-    GlobeVolume volume = buildGlobeVolume(exaggerated, o.volume);
+    // The volume depends on the model alone: from the cache when it holds this model's (a sun
+    // moving over one model, several views of it).
+    std::shared_ptr<GlobeVolume> held;
+    const uint64_t key = cache ? latticeFingerprint(model, o) : 0;
+    if (cache && cache->key == key && cache->globe) {
+        held = std::static_pointer_cast<GlobeVolume>(cache->globe);
+        ++cache->hits;
+    } else {
+        if (cache) {
+            cache->key = 0;  // free what it held before building the next
+            cache->flat.reset();
+            cache->globe.reset();
+            ++cache->misses;
+        }
+        held = std::make_shared<GlobeVolume>(buildGlobeVolume(exaggerated, o.volume));
+        if (cache) {
+            cache->key = key;
+            cache->globe = held;
+        }
+    }
+    const GlobeVolume& volume = *held;
     mark = result.stats.stage("density lattice and column sums", mark);
     result.stats.nodes = int64_t(volume.rho.values.size());
     result.stats.voxel = volume.rho.voxel;

@@ -16,6 +16,7 @@ VolumeOptions globeVolumeOptions(const CloudModel& model, const VolumeOptions& o
 
 // Renders an equirectangular model (MapProjection::Kind::equirectangular) over ground, an
 // equirectangular reflectance map (any size; empty: grey). Throws Error for a planar model.
-RenderResult renderGlobe(const CloudModel& model, const RgbImage& ground, const RenderOptions& options);
+RenderResult renderGlobe(const CloudModel& model, const RgbImage& ground, const RenderOptions& options,
+                         RenderCache* cache = nullptr);
 
 }  // namespace nephele

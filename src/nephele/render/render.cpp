@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <numbers>
 
 #include <fmt/format.h>
@@ -228,8 +229,19 @@ Vec3 shade(const Scene& s, const Ray& ray) {
 
 }  // namespace
 
-RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, const RenderOptions& o) {
-    if (o.view == View::globe) return renderGlobe(source, groundImage, o);
+namespace {
+
+// What the cache holds for a flat view.
+struct FlatLattices {
+    Lattice rho;
+    MacroGrid macro;
+};
+
+}  // namespace
+
+RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, const RenderOptions& o,
+                         RenderCache* cache) {
+    if (o.view == View::globe) return renderGlobe(source, groundImage, o, cache);
     if (source.projection.wraps() && o.view != View::satellite && !o.camera)
         throw Error("a whole-Earth (equirectangular) model is seen with --view globe or --view satellite");
     const auto start = std::chrono::steady_clock::now();
@@ -240,7 +252,23 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
     RenderResult result;
     auto mark = start;
-    Lattice rho = buildDensityLattice(model, o.volume);
+    // The density lattice and its macro grid: from the cache when it holds this model's.
+    std::shared_ptr<FlatLattices> lattices;
+    const uint64_t key = cache ? latticeFingerprint(source, o) : 0;
+    if (cache && cache->key == key && cache->flat) {
+        lattices = std::static_pointer_cast<FlatLattices>(cache->flat);
+        ++cache->hits;
+    } else {
+        if (cache) {
+            cache->key = 0;  // free what it held before building the next
+            cache->flat.reset();
+            cache->globe.reset();
+            ++cache->misses;
+        }
+        lattices = std::make_shared<FlatLattices>();
+        lattices->rho = buildDensityLattice(model, o.volume);
+    }
+    const Lattice& rho = lattices->rho;
     mark = result.stats.stage("density lattice", mark);
     result.stats.nodes = int64_t(rho.values.size());
     result.stats.voxel = rho.voxel;
@@ -262,7 +290,12 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
         ms.emplace(o.g, o.albedo, sun.z);
     }
     mark = result.stats.stage("column optical depth", mark);
-    MacroGrid macro = buildMacroGrid(rho);
+    if (lattices->macro.maxValue.empty()) lattices->macro = buildMacroGrid(rho);
+    MacroGrid macro = lattices->macro;  // a copy: the noise dilates it for this render only
+    if (cache && cache->key != key) {
+        cache->key = key;
+        cache->flat = lattices;
+    }
     mark = result.stats.stage("macro grid", mark);
 
     result.camera = cam;

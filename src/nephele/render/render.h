@@ -10,7 +10,8 @@
 namespace nephele {
 
 // Renders model over ground (its size sets only the texture resolution); View::globe goes to
-// renderGlobe (globe.h).
-RenderResult renderModel(const CloudModel& model, const RgbImage& ground, const RenderOptions& options);
+// renderGlobe (globe.h). With a cache, the lattices of a model rendered before are reused.
+RenderResult renderModel(const CloudModel& model, const RgbImage& ground, const RenderOptions& options,
+                         RenderCache* cache = nullptr);
 
 }  // namespace nephele

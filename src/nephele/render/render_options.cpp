@@ -14,6 +14,40 @@
 
 namespace nephele {
 
+uint64_t latticeFingerprint(const CloudModel& m, const RenderOptions& o) {
+    uint64_t h = 1469598103934665603ULL;
+    auto bytes = [&](const void* p, size_t n) {
+        const auto* c = static_cast<const unsigned char*>(p);
+        for (size_t i = 0; i < n; ++i) h = (h ^ c[i]) * 1099511628211ULL;
+    };
+    auto value = [&](const auto& v) { bytes(&v, sizeof v); };
+    value(m.width);
+    value(m.height);
+    value(m.pixelSizeKm);
+    value(m.verticalScale);
+    value(m.projection.kind);
+    for (double v : {m.projection.lonWestDeg, m.projection.subLonDeg, m.projection.satHeightKm, m.projection.diskCx,
+                     m.projection.diskCy, m.projection.diskRadiusPx})
+        value(v);
+    value(m.projection.sweepX);
+    const size_t n = m.metaballs.size();
+    value(n);
+    for (const Metaball& b : m.metaballs) {
+        bytes(b.center.data(), sizeof(float) * 3);
+        value(b.radius);
+        value(b.density);
+    }
+    value(m.detail.factor.size());
+    if (!m.detail.factor.empty()) bytes(m.detail.factor.data(), m.detail.factor.size() * sizeof(float));
+    value(o.volume.voxelKm);
+    value(o.volume.voxelZKm);
+    value(o.volume.maxNodes);
+    value(o.verticalExaggeration);
+    const bool globe = o.view == View::globe;
+    value(globe);
+    return h == 0 ? 1 : h;
+}
+
 std::chrono::steady_clock::time_point RenderStats::stage(const char* name,
                                                          std::chrono::steady_clock::time_point since) {
     const auto now = std::chrono::steady_clock::now();

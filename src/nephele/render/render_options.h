@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -91,6 +92,22 @@ struct RenderStats {
     // Adds the seconds since `since` as a stage and returns now.
     std::chrono::steady_clock::time_point stage(const char* name, std::chrono::steady_clock::time_point since);
 };
+
+// What a render builds from the model alone (the density lattice and its macro grid, the
+// globe's volume), kept for the next render of the same model: the views of one model, or the
+// frames of a globe animation whose sun moves over one model. A render looks it up by a
+// fingerprint of the model's contents and the lattice options, so a changed model is rebuilt,
+// never served stale. One render at a time; it holds the lattices' memory until destroyed.
+struct RenderCache {
+    uint64_t key = 0;             // the fingerprint of what is held; 0: nothing
+    std::shared_ptr<void> flat;   // render.cpp's lattice and macro grid
+    std::shared_ptr<void> globe;  // globe.cpp's volume
+    int hits = 0, misses = 0;     // renders that found it, renders that built it
+};
+// The fingerprint the cache uses: FNV-1a over everything of model and options the lattices
+// depend on (size, pixel size, vertical scale, projection, metaballs, detail field, the lattice
+// options, the vertical exaggeration and the view kind).
+uint64_t latticeFingerprint(const CloudModel& model, const RenderOptions& options);
 
 struct RenderResult {
     RgbImage radiance;  // linear; a white Lambertian ground under an overhead sun is 1

@@ -1,4 +1,5 @@
 #include "nephele/render/globe.h"
+#include "nephele/render/render.h"
 
 #include "nephele/core/synthesis.h"
 #include "nephele/util/error.h"
@@ -181,6 +182,60 @@ TEST(Globe, FootprintsWrapAcrossTheMapsEdges) {
     EXPECT_NEAR(at(kW - 2, 90), at(3, 90), 1e-6f);
     EXPECT_FLOAT_EQ(at(kW / 2, 90), 0.1f);
     EXPECT_EQ(wrappedMetaballs(m).size(), 2u);
+}
+
+}  // namespace
+}  // namespace nephele
+
+namespace nephele {
+namespace {
+
+// A render cache gives the renders of one model the same pictures as renders without it, and a
+// changed model is rebuilt (a miss), never drawn from the lattices of the one before.
+TEST(RenderCache, ReusedLatticesGiveTheSamePicturesAndAChangedModelIsRebuilt) {
+    CloudModel m = globeModel({{10, -40}, {-5, -30}, {20, -60}}, 6);
+    RenderCache cache;
+    for (LatLon sun : {LatLon{10, -40}, LatLon{0, 10}, LatLon{30, -80}}) {
+        const RenderOptions o = globeView({10, -40}, sun, true);
+        const RenderResult cached = renderModel(m, blackGround(), o, &cache), plain = renderModel(m, blackGround(), o);
+        EXPECT_EQ(cached.radiance.rgb, plain.radiance.rgb);
+    }
+    EXPECT_EQ(cache.misses, 1);
+    EXPECT_EQ(cache.hits, 2);
+    m.metaballs[1].density *= 0.5f;  // another model: rebuilt, and the picture changes
+    const RenderOptions o = globeView({10, -40}, {10, -40}, true);
+    const RenderResult changed = renderModel(m, blackGround(), o, &cache), alone = renderModel(m, blackGround(), o);
+    EXPECT_EQ(cache.misses, 2);
+    EXPECT_EQ(changed.radiance.rgb, alone.radiance.rgb);
+
+    // Flat views: the density lattice and macro grid shared by views with other suns and
+    // cameras, and with the noise erosion (which dilates its own copy of the macro grid).
+    CloudModel flat = m;
+    flat.projection = {};
+    RenderCache flatCache;
+    for (int i = 0; i < 3; ++i) {
+        RenderOptions f;
+        f.width = 64;
+        f.height = 36;
+        f.sunElevationDeg = 20.0f + 25.0f * float(i);
+        f.obliqueAzimuthDeg = 90.0f * float(i);
+        if (i == 2) {
+            f.noise.amount = 1.0f;
+            f.noise.scaleKm = 2000.0f;  // larger than the pixels: the erosion is on
+        }
+        const RenderResult cached = renderModel(flat, blackGround(), f, &flatCache),
+                           uncached = renderModel(flat, blackGround(), f);
+        EXPECT_EQ(cached.radiance.rgb, uncached.radiance.rgb) << i;
+    }
+    EXPECT_EQ(flatCache.misses, 1);
+    EXPECT_EQ(flatCache.hits, 2);
+    RenderOptions exaggerated;
+    exaggerated.width = 64;
+    exaggerated.height = 36;
+    exaggerated.verticalExaggeration = 3;
+    EXPECT_EQ(renderModel(flat, blackGround(), exaggerated, &flatCache).radiance.rgb,
+              renderModel(flat, blackGround(), exaggerated).radiance.rgb);
+    EXPECT_EQ(flatCache.misses, 2);
 }
 
 }  // namespace
