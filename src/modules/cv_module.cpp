@@ -56,7 +56,7 @@ int disFlow(const uint8_t* a, const uint8_t* b, int width, int height, float* fl
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) const NepheleCvApi* nephele_cv_api(uint32_t version) {
+extern "C" __attribute__((visibility("default"))) const void* nephele_cv_api(uint32_t version) {
     static const NepheleCvApi api{NEPHELE_CV_API_VERSION, lastError, inpaint, disFlow};
     return version == NEPHELE_CV_API_VERSION ? &api : nullptr;
 }

@@ -210,7 +210,7 @@ void unlink(const char* name) { VSIUnlink(name); }
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) const NepheleGdalApi* nephele_gdal_api(uint32_t version) {
+extern "C" __attribute__((visibility("default"))) const void* nephele_gdal_api(uint32_t version) {
     static const NepheleGdalApi api = [] {
         GDALAllRegister();
         return NepheleGdalApi{NEPHELE_GDAL_API_VERSION,

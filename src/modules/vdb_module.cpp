@@ -112,7 +112,7 @@ int sample(const char* path, const char* name, double x, double y, double z, flo
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) const NepheleVdbApi* nephele_vdb_api(uint32_t version) {
+extern "C" __attribute__((visibility("default"))) const void* nephele_vdb_api(uint32_t version) {
     static const NepheleVdbApi api = [] {
         openvdb::initialize();
         return NepheleVdbApi{NEPHELE_VDB_API_VERSION,

@@ -559,11 +559,11 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         modelSeconds += since(frameStart);
         const auto renderStart = std::chrono::steady_clock::now();
         RenderResult r = renderFrame(models, intervals, ground, ro, a, f, &m, &cache);
-        for (const auto& [stage, seconds] : r.stats.stages) {
+        for (const auto& stage : r.stats.stages) {  // (no structured binding: clang cannot capture one)
             auto it = std::find_if(renderStages.begin(), renderStages.end(),
-                                   [&](const auto& named) { return named.first == stage; });
-            if (it == renderStages.end()) renderStages.emplace_back(stage, seconds);
-            else it->second += seconds;
+                                   [&](const auto& named) { return named.first == stage.first; });
+            if (it == renderStages.end()) renderStages.push_back(stage);
+            else it->second += stage.second;
         }
         std::vector<uint8_t> rgb = toneMap(r.radiance, ro.exposureEv);
         writePngRgb(frameFile, r.radiance.width, r.radiance.height, rgb);

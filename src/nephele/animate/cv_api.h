@@ -25,5 +25,6 @@ struct NepheleCvApi {
 };
 
 // The entry point: the module's table, or null when version is not its own.
-const NepheleCvApi* nephele_cv_api(uint32_t version);
+// Declared as returning const void*: the type util/module.cpp calls every entry point through.
+const void* nephele_cv_api(uint32_t version);
 }

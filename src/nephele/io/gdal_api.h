@@ -91,5 +91,6 @@ struct NepheleGdalApi {
 
 // The entry point: the module's table, or null when version is not its own. Registers GDAL's
 // drivers first.
-const NepheleGdalApi* nephele_gdal_api(uint32_t version);
+// Declared as returning const void*: the type util/module.cpp calls every entry point through.
+const void* nephele_gdal_api(uint32_t version);
 }

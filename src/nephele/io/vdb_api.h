@@ -39,5 +39,6 @@ struct NepheleVdbApi {
 
 // The entry point: the module's table, or null when version is not its own. Initialises
 // OpenVDB first.
-const NepheleVdbApi* nephele_vdb_api(uint32_t version);
+// Declared as returning const void*: the type util/module.cpp calls every entry point through.
+const void* nephele_vdb_api(uint32_t version);
 }
