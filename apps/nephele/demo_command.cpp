@@ -296,18 +296,23 @@ int runDemo(const DemoArgs& a) {
          {0, 150, 35786, -5, -40, true},
          "From over the night side: the sun behind the Earth lights the limb"},
     };
-    std::vector<double> globeSeconds;
-    RenderCache earthCache;  // the three views of the Earth model share its volume
-    for (const GlobeShot& shot : shots) {
-        RenderOptions go;
-        go.view = View::globe;
-        go.width = go.height = 1024;
-        go.fovDeg = 0;
-        go.globe = shot.view;
-        RenderResult g = renderModel(earth.model, earthGround, go, &earthCache);
-        writeRender((out / shot.file).string(), g.radiance, 0.0f);
-        globeSeconds.push_back(g.stats.seconds);
-    }
+    // The globe views of one model, size x size, sharing its volume (RenderCache); their seconds.
+    auto renderShots = [&](const CloudModel& model, std::span<const GlobeShot> views, int size) {
+        std::vector<double> seconds;
+        RenderCache cache;
+        for (const GlobeShot& shot : views) {
+            RenderOptions go;
+            go.view = View::globe;
+            go.width = go.height = size;
+            go.fovDeg = 0;
+            go.globe = shot.view;
+            RenderResult g = renderModel(model, earthGround, go, &cache);
+            writeRender((out / shot.file).string(), g.radiance, 0.0f);
+            seconds.push_back(g.stats.seconds);
+        }
+        return seconds;
+    };
+    const std::vector<double> globeSeconds = renderShots(earth.model, shots, 1024);
 
     // 5b. A real full disk (MTG-I1 over 0 E, colour-enhanced IR) fitted in the satellite's own
     //     view, each cloud on the sphere at its height along the line of sight, seen from another
@@ -324,7 +329,6 @@ int runDemo(const DemoArgs& a) {
          "Low over the Mediterranean, 2500 km up: the limb of the Earth around Europe and North Africa"},
     };
     std::vector<double> diskSeconds;
-    RenderCache diskCache;
     if (fs::exists(diskImage)) {
         FitInputSpec diskSpec;
         diskSpec.image = diskImage;
@@ -340,16 +344,7 @@ int runDemo(const DemoArgs& a) {
         writeFitOutputs(*disk, diskInputs,
                         {(out / "disk_model.json").string(), "", (out / "disk_synth.png").string(), ""});
         writePng((out / "disk_source.png").string(), diskInputs.target);
-        for (const GlobeShot& shot : diskShots) {
-            RenderOptions go;
-            go.view = View::globe;
-            go.width = go.height = 768;
-            go.fovDeg = 0;
-            go.globe = shot.view;
-            RenderResult g = renderModel(disk->model, earthGround, go, &diskCache);
-            writeRender((out / shot.file).string(), g.radiance, 0.0f);
-            diskSeconds.push_back(g.stats.seconds);
-        }
+        diskSeconds = renderShots(disk->model, diskShots, 768);
     }
 
     // 6. A page that shows the whole pipeline at a glance.

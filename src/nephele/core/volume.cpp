@@ -38,31 +38,6 @@ float Lattice::sampleLevel(float x, float y, int k) const {
     return c0 + ty * (c1 - c0);
 }
 
-BlockMask BlockMask::dilated(int dx, int dy, int dz) const {
-    if (empty() || (dx <= 0 && dy <= 0 && dz <= 0)) return *this;
-    BlockMask out = *this;
-    // Separable: a marked block marks its neighbours along x, then y, then z.
-    auto along = [&](int reach, int n, auto indexOf, int count0, int count1) {
-        if (reach <= 0) return;
-        const std::vector<uint8_t> in = out.marked;
-        for (int a = 0; a < count0; ++a)
-            for (int b = 0; b < count1; ++b)
-                for (int c = 0; c < n; ++c) {
-                    if (!in[indexOf(c, a, b)]) continue;
-                    for (int d = std::max(0, c - reach); d <= std::min(n - 1, c + reach); ++d)
-                        out.marked[indexOf(d, a, b)] = 1;
-                }
-    };
-    const size_t X = size_t(bx), Y = size_t(by);
-    along(
-        dx, bx, [&](int c, int a, int b) { return (size_t(b) * Y + size_t(a)) * X + size_t(c); }, by, bz);
-    along(
-        dy, by, [&](int c, int a, int b) { return (size_t(b) * Y + size_t(c)) * X + size_t(a); }, bx, bz);
-    along(
-        dz, bz, [&](int c, int a, int b) { return (size_t(c) * Y + size_t(b)) * X + size_t(a); }, bx, by);
-    return out;
-}
-
 std::vector<WorldBall> worldBalls(const CloudModel& model) {
     const float px = float(model.pixelSizeKm);
     std::vector<WorldBall> out;

@@ -23,8 +23,6 @@ struct BlockMask {
     bool at(int i, int j, int k) const {
         return marked[(size_t(k) * size_t(by) + size_t(j)) * size_t(bx) + size_t(i)] != 0;
     }
-    // The mask grown by dx, dy, dz blocks along each axis.
-    BlockMask dilated(int dx, int dy, int dz) const;
 };
 
 // A lattice's node values: zeros until written, and free where never written (zero_alloc.h).

@@ -127,8 +127,7 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
             }
         });
     }
-    // The column integral above each node (trapezoid rule), summed level by level from the top:
-    // each level streams through two planes of the density and one of running sums.
+    // The column integral above each node (trapezoid rule), summed level by level from the top.
     const Lattice& L = v.rho;
     Lattice& A = v.above;
     A.nx = L.nx;
@@ -137,21 +136,20 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
     A.origin = L.origin;
     A.voxel = L.voxel;
     A.values.resize(L.values.size());
-    const size_t plane = size_t(L.nx) * size_t(L.ny);
-    std::vector<double> sums(plane, 0.0);
-    for (int k = L.nz - 1; k >= 0; --k) {
-        tbb::parallel_for(0, L.ny, [&](int j) {
-            const size_t row = size_t(j) * size_t(L.nx);
+    // Rows in parallel, each down all its levels with a running sum per column (no barrier
+    // between levels, as buildSunDepth).
+    tbb::parallel_for(0, L.ny, [&](int j) {
+        std::vector<double> sum(size_t(L.nx), 0.0);
+        for (int k = L.nz - 1; k >= 0; --k) {
             float* out = A.values.data() + L.index(0, j, k);
             const float* here = L.values.data() + L.index(0, j, k);
-            double* sum = sums.data() + row;
             if (k < L.nz - 1) {
                 const float* up = L.values.data() + L.index(0, j, k + 1);
-                for (int i = 0; i < L.nx; ++i) sum[i] += 0.5 * double(L.voxel.z) * (here[i] + up[i]);
+                for (int i = 0; i < L.nx; ++i) sum[size_t(i)] += 0.5 * double(L.voxel.z) * (here[i] + up[i]);
             }
-            for (int i = 0; i < L.nx; ++i) out[i] = float(sum[i]);
-        });
-    }
+            for (int i = 0; i < L.nx; ++i) out[i] = float(sum[size_t(i)]);
+        }
+    });
     if (v.polar) {
         v.zonalRho = zonalMean(v.rho, v.widthKm);
         v.zonalAbove = zonalMean(v.above, v.widthKm);
@@ -385,24 +383,8 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     auto mark = start;
     // The volume depends on the model alone: from the cache when it holds this model's (a sun
     // moving over one model, several views of it).
-    std::shared_ptr<GlobeVolume> held;
-    const uint64_t key = cache ? latticeFingerprint(model, o) : 0;
-    if (cache && cache->key == key && cache->globe) {
-        held = std::static_pointer_cast<GlobeVolume>(cache->globe);
-        ++cache->hits;
-    } else {
-        if (cache) {
-            cache->key = 0;  // free what it held before building the next
-            cache->flat.reset();
-            cache->globe.reset();
-            ++cache->misses;
-        }
-        held = std::make_shared<GlobeVolume>(buildGlobeVolume(exaggerated, o.volume));
-        if (cache) {
-            cache->key = key;
-            cache->globe = held;
-        }
-    }
+    const std::shared_ptr<GlobeVolume> held = cachedOrBuilt<GlobeVolume>(
+        cache, cache ? latticeFingerprint(model, o) : 0, [&] { return buildGlobeVolume(exaggerated, o.volume); });
     const GlobeVolume& volume = *held;
     mark = result.stats.stage("density lattice and column sums", mark);
     result.stats.nodes = int64_t(volume.rho.values.size());

@@ -253,21 +253,10 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     RenderResult result;
     auto mark = start;
     // The density lattice and its macro grid: from the cache when it holds this model's.
-    std::shared_ptr<FlatLattices> lattices;
-    const uint64_t key = cache ? latticeFingerprint(source, o) : 0;
-    if (cache && cache->key == key && cache->flat) {
-        lattices = std::static_pointer_cast<FlatLattices>(cache->flat);
-        ++cache->hits;
-    } else {
-        if (cache) {
-            cache->key = 0;  // free what it held before building the next
-            cache->flat.reset();
-            cache->globe.reset();
-            ++cache->misses;
-        }
-        lattices = std::make_shared<FlatLattices>();
-        lattices->rho = buildDensityLattice(model, o.volume);
-    }
+    const std::shared_ptr<FlatLattices> lattices =
+        cachedOrBuilt<FlatLattices>(cache, cache ? latticeFingerprint(source, o) : 0, [&] {
+            return FlatLattices{buildDensityLattice(model, o.volume), {}};
+        });
     const Lattice& rho = lattices->rho;
     mark = result.stats.stage("density lattice", mark);
     result.stats.nodes = int64_t(rho.values.size());
@@ -292,10 +281,6 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     mark = result.stats.stage("column optical depth", mark);
     if (lattices->macro.maxValue.empty()) lattices->macro = buildMacroGrid(rho);
     MacroGrid macro = lattices->macro;  // a copy: the noise dilates it for this render only
-    if (cache && cache->key != key) {
-        cache->key = key;
-        cache->flat = lattices;
-    }
     mark = result.stats.stage("macro grid", mark);
 
     result.camera = cam;

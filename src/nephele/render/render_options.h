@@ -99,11 +99,32 @@ struct RenderStats {
 // fingerprint of the model's contents and the lattice options, so a changed model is rebuilt,
 // never served stale. One render at a time; it holds the lattices' memory until destroyed.
 struct RenderCache {
-    uint64_t key = 0;             // the fingerprint of what is held; 0: nothing
-    std::shared_ptr<void> flat;   // render.cpp's lattice and macro grid
-    std::shared_ptr<void> globe;  // globe.cpp's volume
-    int hits = 0, misses = 0;     // renders that found it, renders that built it
+    uint64_t key = 0;            // the fingerprint of what is held (it includes the view kind)
+    std::shared_ptr<void> held;  // render.cpp's flat lattices or globe.cpp's volume
+    const void* type = nullptr;  // which of them (a tag per held type)
+    int hits = 0, misses = 0;    // renders that found it, renders that built it
 };
+// What cache holds for key, else build()'s result, then held in its place (the old one freed
+// first). Without a cache, build() alone.
+template <class T, class Build>
+std::shared_ptr<T> cachedOrBuilt(RenderCache* cache, uint64_t key, Build&& build) {
+    static const char tag = 0;
+    if (cache && cache->held && cache->key == key && cache->type == &tag) {
+        ++cache->hits;
+        return std::static_pointer_cast<T>(cache->held);
+    }
+    if (cache) {
+        cache->held.reset();
+        ++cache->misses;
+    }
+    auto made = std::make_shared<T>(build());
+    if (cache) {
+        cache->key = key;
+        cache->held = made;
+        cache->type = &tag;
+    }
+    return made;
+}
 // The fingerprint the cache uses: FNV-1a over everything of model and options the lattices
 // depend on (size, pixel size, vertical scale, projection, metaballs, detail field, the lattice
 // options, the vertical exaggeration and the view kind).
