@@ -6,11 +6,13 @@
 #include "nephele/animate/animate.h"
 #include "nephele/animate/coherent.h"
 #include "nephele/core/model.h"
+#include "nephele/core/mosaic.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/fit/fit.h"
 #include "nephele/io/background_file.h"
 #include "nephele/io/georef.h"
 #include "nephele/io/image_io.h"
+#include "nephele/io/mosaic_files.h"
 #include "nephele/io/vdb_export.h"
 #include "nephele/render/ground.h"
 #include "nephele/render/render.h"
@@ -723,6 +725,56 @@ PYBIND11_MODULE(nephele, m) {
             "vdb_render needs); returns its statistics (mass_kept: the fraction of Eq. 1's integral the voxels keep).");
 
     m.def(
+        "mosaic",
+        [](py::sequence items, int width, double seam) {
+            // Models or model files, as nephele mosaic takes them.
+            std::vector<std::unique_ptr<Model>> read;
+            std::vector<const Model*> models;
+            for (py::handle item : items) {
+                if (py::isinstance<Model>(item)) {
+                    models.push_back(&item.cast<const Model&>());
+                    continue;
+                }
+                const std::string path = py::str(item).cast<std::string>();
+                auto s = std::make_unique<Model>();
+                runLong([&] {
+                    s->model = readModel(path);
+                    s->background = loadBackground(s->model, path);
+                    return 0;
+                });
+                s->path = path;
+                models.push_back(s.get());
+                read.push_back(std::move(s));
+            }
+            MosaicOptions o;
+            o.width = width;
+            o.seamDeg = seam;
+            checkMosaicOptions(o);
+            std::vector<Image> backgrounds;
+            backgrounds.reserve(models.size());
+            for (const Model* s : models) backgrounds.push_back(s->backgroundImage());
+            std::vector<MosaicDisk> disks;
+            for (size_t k = 0; k < models.size(); ++k)
+                disks.push_back({&models[k]->model, &backgrounds[k],
+                                 models[k]->path.empty() ? fmt::format("model {}", k + 1) : models[k]->path});
+            MosaicResult r = runLong([&] { return mosaicDisks(disks, o); });
+            auto out = std::make_unique<Model>();
+            out->report = mosaicReport(r, o);
+            out->model = std::move(r.model);
+            out->background = std::move(r.background);
+            for (const Model* s : models) {
+                const std::vector<FileRole> f = s->reads();
+                out->inputs.insert(out->inputs.end(), f.begin(), f.end());
+            }
+            return out;
+        },
+        py::arg("models"), py::kw_only(), py::arg("width") = MosaicOptions{}.width,
+        py::arg("seam") = MosaicOptions{}.seamDeg,
+        "Makes one whole-Earth Model of geostationary Models or model files (nephele mosaic): each point from the "
+        "satellite that sees it most directly, seams blended over seam degrees of zenith angle; width 0: the finest "
+        "disk's pixel size. Its report gives each disk's metaballs kept and the share of the Earth it leads.");
+
+    m.def(
         "load",
         [](const std::string& path) {
             auto s = std::make_unique<Model>();
@@ -748,8 +800,8 @@ PYBIND11_MODULE(nephele, m) {
            double memoryBudget, std::optional<std::string> name, const std::string& detail, py::object progress,
            py::object init, float detailNoise, float detailNoiseScale, uint32_t detailNoiseSeed,
            std::optional<std::string> colourTable, double colourTolerance, std::optional<double> subLon,
-           std::optional<double> satHeight, std::optional<std::array<double, 3>> disk,
-           std::optional<std::string> sweep) {
+           std::optional<double> satHeight, std::optional<std::array<double, 3>> disk, std::optional<std::string> sweep,
+           std::optional<std::array<double, 4>> mapBounds) {
             FitCall c;
             // The colour table and the geostationary view, as nephele fit's flags of those names.
             if (colourTable) c.spec.colourTable = *colourTable;
@@ -758,6 +810,7 @@ PYBIND11_MODULE(nephele, m) {
             if (satHeight) c.spec.projection.satHeightKm = *satHeight;
             c.spec.disk = disk;
             c.spec.sweep = sweep;
+            c.spec.mapBounds = mapBounds;
             c.init = init;
             c.image = image;
             c.mask = mask;
@@ -810,6 +863,7 @@ PYBIND11_MODULE(nephele, m) {
         py::arg("detail_noise_seed") = FitOptions{}.noise.seed, py::arg("colour_table") = py::none(),
         py::arg("colour_tolerance") = FitInputSpec{}.colourTolerance, py::arg("sub_lon") = py::none(),
         py::arg("sat_height") = py::none(), py::arg("disk") = py::none(), py::arg("sweep") = py::none(),
+        py::arg("map_bounds") = py::none(),
         R"(Fits metaballs to one image (nephele fit; Sect. 2-3 of Dobashi et al. 1999) and returns a Model.
 
 image: a 2-D array (any dtype, strides or order; NaN and Inf masked), an xarray DataArray
@@ -825,7 +879,8 @@ file of the frame before (nephele fit --init): a coherent fit, its metaballs mov
 flow and refined, keeping their ids (Model.metaballs["id"]); a Model without ids is given ids
 1, 2, ... in its order first (so the two match by identity in nephele.animate).
 projection="geostationary" fits a satellite's full disk along its lines of sight (sub_lon,
-sat_height, disk=(cx, cy, r) in pixels, sweep "x" or "y": the flags of those names);
+sat_height, disk=(cx, cy, r) in pixels, sweep "x" or "y", map_bounds=(west, south, east,
+north) for a map of the disk: the flags of those names);
 colour_table ("geoips-infrared" or a CSV file) and colour_tolerance invert a colour-enhanced
 image, given as a file (docs/geostationary.md).)");
 
@@ -844,6 +899,7 @@ image, given as a file (docs/geostationary.md).)");
                                                           "sat_height",
                                                           "disk",
                                                           "sweep",
+                                                          "map_bounds",
                                                           "pixel_size_km",
                                                           "method",
                                                           "background",

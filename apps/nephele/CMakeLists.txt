@@ -7,6 +7,7 @@ add_executable(nephele
   render_command.cpp
   animate_command.cpp
   background_command.cpp
+  mosaic_command.cpp
   export_command.cpp
   mask_command.cpp
   demo_command.cpp

@@ -21,6 +21,7 @@ Command makeMaskCommand(CLI::App& root);
 Command makeRenderCommand(CLI::App& root);
 Command makeAnimateCommand(CLI::App& root);
 Command makeBackgroundCommand(CLI::App& root);
+Command makeMosaicCommand(CLI::App& root);
 Command makeExportCommand(CLI::App& root);
 Command makeDemoCommand(CLI::App& root);
 Command makeViewCommand(CLI::App& root);

@@ -156,6 +156,11 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                    "Geostationary: the Earth's disk in the image, CX,CY,R in pixels (default: the edge of the "
                    "alpha/NoData mask, or of black space)")
         ->delimiter(',');
+    app.add_option("--map-bounds", in.mapBounds,
+                   "Geostationary: the image is an equidistant-cylindrical map of the disk (a GeoIPS static sector) "
+                   "over WEST,SOUTH,EAST,NORTH degrees; it is resampled into the satellite's fixed grid (--sub-lon) "
+                   "and fitted there")
+        ->delimiter(',');
     app.add_option("--lon-west", in.projection.lonWestDeg,
                    "Equirectangular maps: longitude of the left edge, degrees (-180: centred on 0; 0: on 180)")
         ->capture_default_str();

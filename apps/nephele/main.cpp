@@ -26,8 +26,8 @@ int main(int argc, char** argv) {
     app.set_version_flag("--version", NEPHELE_VERSION);
     app.require_subcommand(1);
     std::vector<Command> commands{makeFitCommand(app),    makeRenderCommand(app),     makeAnimateCommand(app),
-                                  makeExportCommand(app), makeBackgroundCommand(app), makeMaskCommand(app),
-                                  makeDemoCommand(app),   makeViewCommand(app)};
+                                  makeExportCommand(app), makeBackgroundCommand(app), makeMosaicCommand(app),
+                                  makeMaskCommand(app),   makeDemoCommand(app),       makeViewCommand(app)};
     std::string helpTopic;
     CLI::App* help = app.add_subcommand("help", "Print the usage of one command");
     help->add_option("COMMAND", helpTopic, "The command to describe");

@@ -19,6 +19,7 @@ add_library(nephele_lib STATIC
   core/metaball.h     core/metaball.cpp
   core/model.h        core/model.cpp
   core/geo.h          core/geo.cpp
+  core/mosaic.h       core/mosaic.cpp
   core/image.h        core/image.cpp
   core/synthesis.h    core/synthesis.cpp
   core/volume.h       core/volume.cpp
@@ -33,6 +34,7 @@ add_library(nephele_lib STATIC
   io/png.h            io/png.cpp
   io/exr.h            io/exr.cpp
   io/background_file.h io/background_file.cpp
+  io/mosaic_files.h   io/mosaic_files.cpp
   io/vdb_api.h
   io/vdb_export.h     io/vdb_export.cpp
   io/flow_file.h      io/flow_file.cpp
@@ -42,6 +44,7 @@ add_library(nephele_lib STATIC
   fit/classify.h      fit/classify.cpp
   fit/surface_grid.h  fit/surface_grid.cpp
   fit/heights.h       fit/heights.cpp
+  fit/map_sector.h    fit/map_sector.cpp
   fit/background.h    fit/background.cpp
   fit/overlay_mask.h  fit/overlay_mask.cpp
   fit/detail.h        fit/detail.cpp

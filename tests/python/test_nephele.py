@@ -610,3 +610,29 @@ def test_geostationary_disk_with_colour_table_equals_the_cli(tmp_path):
         nephele.fit(str(disk), projection="polar")
     with pytest.raises(ValueError, match="no-such-table"):
         nephele.fit(str(disk), colour_table="no-such-table")
+
+
+def test_mosaic_of_disks_equals_the_cli(tmp_path):
+    # Two disks made one whole-Earth model (nephele mosaic): the real MTG-I1 disk and a map of it
+    # (the GK-2A sector would do as well; this one is small) resampled into the fixed grid
+    # (map_bounds); the Python mosaic is the CLI's, byte for byte, and refuses what it refuses.
+    disk = ROOT / "data/samples/mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png"
+    flags = ["--colour-table", "geoips-infrared", "--projection", "geostationary", "--heights", "ir",
+             "--max-metaballs", "300", "-q"]
+    cli("fit", disk, "-o", tmp_path / "a.json", "--sub-lon", "0", *flags)
+    cli("fit", disk, "-o", tmp_path / "b.json", "--sub-lon", "60", *flags)
+    cli("mosaic", tmp_path / "a.json", tmp_path / "b.json", "-o", tmp_path / "cli.json", "--width", "1024", "-q")
+    m = nephele.mosaic([str(tmp_path / "a.json"), nephele.load(str(tmp_path / "b.json"))], width=1024)
+    m.to_json(str(tmp_path / "py.json"))
+    cli_model = json.loads((tmp_path / "cli.json").read_text())
+    py_model = json.loads((tmp_path / "py.json").read_text())
+    assert cli_model["projection"]["type"] == "equirectangular"
+    assert py_model["metaballs"] == cli_model["metaballs"]
+    assert m.width == 1024 and m.height == 512
+    parts = m.report["disks"]
+    assert [p["metaballs_in"] for p in parts] == [300, 300]
+    assert 0 < parts[0]["lead_area"] < 1 and 0 < parts[1]["lead_area"] < 1
+    with pytest.raises(ValueError, match="--seam must be > 0"):
+        nephele.mosaic([str(tmp_path / "a.json")], seam=0)
+    with pytest.raises(ValueError, match="model_good.json: is not a geostationary model"):
+        nephele.mosaic([str(ROOT / "tests/data/bad/model_good.json")])

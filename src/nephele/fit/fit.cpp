@@ -6,6 +6,7 @@
 #include "nephele/core/geo.h"
 #include "nephele/fit/background.h"
 #include "nephele/fit/classify.h"
+#include "nephele/fit/map_sector.h"
 #include "nephele/fit/paper_fit.h"
 #include "nephele/fit/refined_fit.h"
 #include "nephele/fit/surface_grid.h"
@@ -115,6 +116,15 @@ void checkFitInputSpec(const FitInputSpec& s) {
     if (!geos && s.subLonDeg) throw UsageError("--sub-lon goes with --projection geostationary");
     if (!geos && s.disk) throw UsageError("--disk goes with --projection geostationary");
     if (!geos && s.sweep) throw UsageError("--sweep goes with --projection geostationary");
+    if (!geos && s.mapBounds) throw UsageError("--map-bounds goes with --projection geostationary");
+    if (s.mapBounds) {
+        checkMapBounds(*s.mapBounds, "--map-bounds");
+        if (s.disk) throw UsageError("--map-bounds and --disk exclude each other (the map's disk is the fixed grid's)");
+        if (!s.subLonDeg)
+            throw UsageError("--map-bounds needs --sub-lon (a map of the disk does not say where the satellite is)");
+        if (!s.background.empty() && s.background != kBackgroundLocal)
+            throw UsageError("--map-bounds takes --background local, not a file (it would be in the map's pixels)");
+    }
     if (s.sweep && *s.sweep != "x" && *s.sweep != "y")
         throw UsageError(fmt::format("--sweep must be x or y, got '{}'", *s.sweep));
     if (!geos && s.projection.satHeightKm != kGeostationaryHeightKm)
@@ -301,8 +311,43 @@ FitInputs loadFitInputs(const FitInputSpec& given) {
 }
 
 FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperatureBand, std::optional<Image> mask,
-                              const FitInputSpec& spec, std::span<const double> rowLatDeg) {
-    refuseAutoBackground(spec);
+                              const FitInputSpec& given, std::span<const double> rowLatDeg) {
+    refuseAutoBackground(given);
+    FitInputSpec spec = given;
+    std::string sectorNote;
+    if (spec.mapBounds) {
+        // A map of the disk: back into the satellite's fixed grid, where it is fitted as a disk.
+        checkFitInputSpec(spec);
+        const bool useBand = temperatureBand && spec.heights == HeightsMode::ir && spec.ir.empty();
+        const int mapW = useBand ? temperatureBand->width : target.width;
+        const int mapH = useBand ? temperatureBand->height : target.height;
+        if (mapW < 2 || mapH < 2) throw fileError(spec.image, "is too small to be a map of a disk");
+        MapProjection base = spec.projection;
+        base.subLonDeg = *spec.subLonDeg;
+        base.sweepX = spec.sweep == "x";
+        const MapProjection grid = fixedGridForMap(base, mapW, *spec.mapBounds);
+        const SectorLookup lookup = sectorLookup(grid, mapW, mapH, *spec.mapBounds);
+        auto sameSize = [&](int w, int h, const std::string& name) {
+            if (w != mapW || h != mapH)
+                throw fileError(name, fmt::format("is {}x{} pixels but {} is {}x{}", w, h, spec.image, mapW, mapH));
+        };
+        if (target.width > 0) {
+            sameSize(target.width, target.height, spec.image);
+            target = resampleSector(target, lookup);
+        }
+        if (temperatureBand) {
+            sameSize(temperatureBand->width, temperatureBand->height, spec.ir.empty() ? spec.image : spec.ir);
+            temperatureBand = resampleSector(*temperatureBand, lookup);
+        }
+        if (mask) {
+            sameSize(mask->width, mask->height, spec.mask);
+            mask = resampleSector(*mask, lookup, true);
+        }
+        spec.disk = std::array<double, 3>{grid.diskCx, grid.diskCy, grid.diskRadiusPx};
+        sectorNote = fmt::format("; resampled from the map of {},{},{},{} ({}x{} px) into the fixed grid ({}x{} px)",
+                                 (*spec.mapBounds)[0], (*spec.mapBounds)[1], (*spec.mapBounds)[2], (*spec.mapBounds)[3],
+                                 mapW, mapH, lookup.width, lookup.height);
+    }
     FitInputs in;
     in.imageName = spec.image;
     std::optional<Image> temperatures;
@@ -382,8 +427,8 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
         in.pixelSizeKm = geoPixelSizeKm(in.projection);
         in.pixelSizeSource = fmt::format(
             "geostationary disk (satellite {} km above {} E, disk radius {:.1f} px): the pixel at the sub-satellite "
-            "point",
-            in.projection.satHeightKm, in.projection.subLonDeg, in.projection.diskRadiusPx);
+            "point{}",
+            in.projection.satHeightKm, in.projection.subLonDeg, in.projection.diskRadiusPx, sectorNote);
     }
     if (spec.projection.wraps()) {
         if (std::abs(in.target.width - 2 * in.target.height) > 1)

@@ -47,6 +47,10 @@ struct FitInputSpec {
     std::optional<double> subLonDeg;
     std::optional<std::array<double, 3>> disk;
     std::optional<std::string> sweep;  // --sweep x|y (else the file's, else y)
+    // --map-bounds WEST,SOUTH,EAST,NORTH: the image is an equidistant-cylindrical map of the disk
+    // over these bounds (a GeoIPS static sector), resampled into the satellite's fixed grid
+    // (fit/map_sector.h) before it is fitted.
+    std::optional<std::array<double, 4>> mapBounds;
     // --colour-tolerance: 8-bit RGB distance beyond which a pixel is no colour of the table
     // (masked; more than kMaxFarColourFraction of the pixels so is an error).
     double colourTolerance = 6;

@@ -3,14 +3,20 @@
 // geostationary satellite, fitted back with the geostationary projection, puts the clouds back
 // where they are on the sphere (the parallax of their height corrected).
 #include "nephele/core/geo.h"
+#include "nephele/core/mosaic.h"
 #include "nephele/fit/fit.h"
+#include "nephele/fit/map_sector.h"
 #include "nephele/io/georef.h"
 #include "nephele/render/globe.h"
 #include "nephele/render/render.h"
+#include "nephele/util/error.h"
 
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <numbers>
+#include <optional>
+#include <span>
 
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
@@ -128,13 +134,9 @@ TEST(Geostationary, TheSatelliteAndTheDiskComeFromAGeosGeoTiff) {
     EXPECT_FALSE(geostationaryFromFile(test::sample("irma_goes13_ir_20170907_1215Z.png")).has_value());
 }
 
-// The round trip. Three clouds with 12 km tops on a whole-Earth model, rendered by the globe
-// renderer from the satellite above 0 E and resampled into its fixed grid (the globe camera
-// is a pinhole; the satellite scans in equal angles), then fitted with the geostationary
-// projection and cloud tops at 12 km (what --heights ir gives for such tops).
-TEST(Geostationary, AGlobeRenderFittedBackPutsTheCloudsWhereTheyAre) {
+// A whole-Earth model of clouds with 12 km tops at the given places (map of 1024 x 512).
+CloudModel knownClouds(std::span<const LatLon> clouds) {
     constexpr int kMapW = 1024, kMapH = 512;
-    const LatLon clouds[] = {{20, 45}, {28, 38}, {12, 52}};
     CloudModel known;
     known.width = kMapW, known.height = kMapH;
     known.pixelSizeKm = mapPixelSizeKm(kMapW);  // 39.1 km
@@ -147,26 +149,30 @@ TEST(Geostationary, AGlobeRenderFittedBackPutsTheCloudsWhereTheyAre) {
         mapFromLatLon(known.projection, kMapW, kMapH, c, x, y);
         known.metaballs.push_back({{float(x), float(y), float((topKm - halfKm) / known.pixelSizeKm)}, radiusPx, 0.4f});
     }
+    return known;
+}
 
-    // The satellite's fixed grid: 8 km pixels at the sub-satellite point; the image is the
-    // window of it around the clouds.
+// The square window W x H (W == H) of the fixed grid (8 km pixels at the sub-satellite point) of the satellite
+// above subLon whose centre is at centre; its image: the globe renderer's view of known from
+// the satellite (a pinhole, oversampled 2x), resampled along each pixel's line of sight (the
+// satellite scans in equal angles), scaled to a peak of 0.8 (normalise) or as rendered.
+Image satelliteView(const CloudModel& known, double subLon, LatLon centreLL, int W, int H, MapProjection& disk,
+                    bool normalise = true, std::optional<float> extinction = std::nullopt) {
     const double radiusPx8 = std::asin(6371.0 / 42157.0) * 35786.0 / 8.0;
-    const int W = 300, H = 300;
     double wx = 0, wy = 0;
-    MapProjection disk = meteosatFrame(radiusPx8, 0, 0);
+    disk = meteosatFrame(radiusPx8, 0, 0, subLon);
     {
-        const Vec3 mid = ecefFromLatLon({20, 45}, kEarthRadiusKm);
+        const Vec3 mid = ecefFromLatLon(centreLL, kEarthRadiusKm);
         const double q[3] = {mid.x, mid.y, mid.z};
-        ASSERT_TRUE(geoPixelFromPoint(disk, q, wx, wy));
+        EXPECT_TRUE(geoPixelFromPoint(disk, q, wx, wy));
     }
-    disk.diskCx = W / 2.0 - wx, disk.diskCy = H / 2.0 - wy;  // the window's centre at 20 N 45 E
+    disk.diskCx = W / 2.0 - wx, disk.diskCy = H / 2.0 - wy;  // the window's centre there
 
-    // Render with a pinhole camera from the satellite covering the window, oversampled 2x.
     const Vec3 eye = geoSatellitePosition(disk);
     double centre[3];
-    ASSERT_TRUE(geoPointFromPixel(disk, W / 2.0, H / 2.0, 0, centre));
+    EXPECT_TRUE(geoPointFromPixel(disk, W / 2.0, H / 2.0, 0, centre));
     Camera cam;
-    cam.width = cam.height = 2 * W;
+    cam.width = 2 * W, cam.height = 2 * H;
     cam.eye = eye;
     cam.forward = normalize(toVec(centre) - eye);
     cam.right = normalize(cross(cam.forward, Vec3{0, 0, 1}));
@@ -178,9 +184,9 @@ TEST(Geostationary, AGlobeRenderFittedBackPutsTheCloudsWhereTheyAre) {
     o.camera = cam;
     o.ambient = 0;
     o.globe = {0, 0, 35786, 0, 0, false};
+    o.extinction = extinction;
     const RenderResult r = renderGlobe(known, RgbImage{2, 1, std::vector<float>(6, 0.0f)}, o);
 
-    // Resample into the fixed grid: each pixel's line of sight, where the pinhole image has it.
     Image target = makeImage(W, H, 0.0f);
     float peak = 0;
     for (int y = 0; y < H; ++y)
@@ -206,22 +212,40 @@ TEST(Geostationary, AGlobeRenderFittedBackPutsTheCloudsWhereTheyAre) {
             target.pixels[size_t(y) * W + size_t(x)] = a + ty * (b - a);
             peak = std::max(peak, a + ty * (b - a));
         }
-    ASSERT_GT(peak, 0.0f);
-    for (float& v : target.pixels) v = 0.8f * v / peak;
+    EXPECT_GT(peak, 0.0f);
+    if (normalise)
+        for (float& v : target.pixels) v = 0.8f * v / std::max(peak, 1e-6f);
+    return target;
+}
 
+// The fit of a satellite's window with cloud tops at 12 km (what --heights ir gives for such tops).
+FitResult fitWindow(const Image& target, const MapProjection& disk, int maxMetaballs) {
     FitInputs in;
     in.target = target;
     in.imageName = "globe render";
     in.projection = disk;
     in.pixelSizeKm = geoPixelSizeKm(disk);
-    ASSERT_NEAR(in.pixelSizeKm, 8.0, 1e-6);
-    in.cloudTopsKm = makeImage(W, H, topKm);
+    in.cloudTopsKm = makeImage(target.width, target.height, 12.0f);
     FitOptions fo;
-    fo.maxMetaballs = 300;
+    fo.maxMetaballs = maxMetaballs;
     fo.backgroundValue = 0.0f;
     fo.threshold = 0.02f;
     fo.detail = DetailMode::none;
-    const FitResult fit = fitMetaballs(in, fo);
+    return fitMetaballs(in, fo);
+}
+
+// The round trip. Three clouds with 12 km tops on a whole-Earth model, rendered by the globe
+// renderer from the satellite above 0 E and resampled into its fixed grid, then fitted with the
+// geostationary projection.
+TEST(Geostationary, AGlobeRenderFittedBackPutsTheCloudsWhereTheyAre) {
+    const LatLon clouds[] = {{20, 45}, {28, 38}, {12, 52}};
+    const CloudModel known = knownClouds(clouds);
+    const int W = 300, H = 300;
+    MapProjection disk;
+    const Image target = satelliteView(known, 0, {20, 45}, W, H, disk);
+    const FitResult fit = fitWindow(target, disk, 300);
+    const double pixelKm = geoPixelSizeKm(disk);
+    ASSERT_NEAR(pixelKm, 8.0, 1e-6);
     ASSERT_EQ(fit.model.projection, disk);
     ASSERT_GT(fit.model.metaballs.size(), 3u);
 
@@ -245,12 +269,231 @@ TEST(Geostationary, AGlobeRenderFittedBackPutsTheCloudsWhereTheyAre) {
         ASSERT_GT(weight, 0) << "no metaball near " << c.latDeg << "," << c.lonDeg;
         const double errCorrected = greatCircleKm(latLonFromEcef(corrected), c);
         const double errNaive = greatCircleKm(latLonFromEcef(naive), c);
-        EXPECT_LT(errCorrected, in.pixelSizeKm) << "cloud at " << c.latDeg << "," << c.lonDeg;
+        EXPECT_LT(errCorrected, pixelKm) << "cloud at " << c.latDeg << "," << c.lonDeg;
         // Without the correction the cloud sits ~ h tan(zenith) further from the sub-satellite point.
-        EXPECT_GT(errNaive, in.pixelSizeKm) << "cloud at " << c.latDeg << "," << c.lonDeg;
+        EXPECT_GT(errNaive, pixelKm) << "cloud at " << c.latDeg << "," << c.lonDeg;
         std::printf("cloud %g,%g: %.2f km off corrected, %.2f km uncorrected\n", c.latDeg, c.lonDeg, errCorrected,
                     errNaive);
     }
+}
+
+// A disk model's projection and size only, for the weights.
+CloudModel diskOnly(double subLon, double radiusPx = 500) {
+    CloudModel m;
+    m.width = m.height = int(2 * radiusPx + 2);
+    m.projection = meteosatFrame(radiusPx, radiusPx + 1, radiusPx + 1, subLon);
+    m.pixelSizeKm = geoPixelSizeKm(m.projection);
+    return m;
+}
+
+TEST(Mosaic, TheMostDirectSatelliteLeadsAndTheSeamIsBlended) {
+    const CloudModel a = diskOnly(0), b = diskOnly(60), c = diskOnly(140);
+    const MosaicDisk disks[] = {{&a, nullptr, "a"}, {&b, nullptr, "b"}, {&c, nullptr, "c"}};
+    double w[3];
+    // Beyond the seams: the satellite overhead alone.
+    mosaicWeights(disks, {0, 5}, 5.0, w);
+    EXPECT_EQ(w[0], 1.0);
+    EXPECT_EQ(w[1] + w[2], 0.0);
+    mosaicWeights(disks, {-10, 62}, 5.0, w);
+    EXPECT_EQ(w[1], 1.0);
+    // Halfway between two satellites on the equator: equal zenith angles, half each.
+    mosaicWeights(disks, {0, 30}, 5.0, w);
+    EXPECT_NEAR(w[0], 0.5, 1e-6);  // float ground points
+    EXPECT_NEAR(w[1], 0.5, 1e-6);
+    EXPECT_EQ(w[2], 0.0);
+    // No satellite sees the far side of the Earth from all three.
+    mosaicWeights(disks, {0, -110}, 5.0, w);
+    EXPECT_EQ(w[0] + w[1] + w[2], 0.0);
+    // Everywhere: the weights sum to 1 where a satellite sees the point, and change
+    // continuously across the seams (no step larger than a 0.1 degree step of the point allows).
+    double prev[3] = {0, 0, 0};
+    for (double lon = -60; lon <= 200; lon += 0.1) {
+        mosaicWeights(disks, {12, lon}, 5.0, w);
+        const double sum = w[0] + w[1] + w[2];
+        EXPECT_NEAR(sum, 1.0, 1e-12) << lon;
+        if (lon > -59.9) {
+            for (int k = 0; k < 3; ++k) EXPECT_LT(std::abs(w[k] - prev[k]), 0.05) << lon;
+        }
+        std::copy(w, w + 3, prev);
+    }
+}
+
+// Each cloud's place on the sphere and its integral of the vertical optical depth (sum of
+// q R^3 vs over the metaballs within 150 km; in map pixels of the mosaic).
+struct CloudMass {
+    LatLon place;
+    double mass = 0;
+    size_t metaballs = 0;
+};
+CloudMass cloudIn(const CloudModel& m, LatLon c) {
+    CloudMass out;
+    Vec3 sum{0, 0, 0};
+    for (const Metaball& b : m.metaballs) {
+        const LatLon ll = latLonFromMap(m.projection, m.width, m.height, b.center[0], b.center[1]);
+        if (greatCircleKm(ll, c) > 150) continue;
+        const double w = double(b.density) * b.radius * b.radius * b.radius * m.verticalScale;
+        sum = sum + ecefFromLatLon(ll, 1.0) * float(w);
+        out.mass += w;
+        ++out.metaballs;
+    }
+    out.place = latLonFromEcef(sum);
+    return out;
+}
+
+// Two satellites, above 0 E and 60 E, see three clouds with 12 km tops: one nearer each
+// satellite and one on the seam between them. Each window is fitted in its satellite's view and
+// the two made one whole-Earth model.
+TEST(Mosaic, TwoSatellitesFitBackIntoOneWholeEarthModel) {
+    const LatLon nearA{18, 20}, seam{15, 30}, nearB{12, 40};
+    const LatLon clouds[] = {nearA, seam, nearB};
+    const CloudModel known = knownClouds(clouds);
+    MapProjection gridA, gridB;
+    const Image imageA = satelliteView(known, 0, seam, 360, 360, gridA);
+    const Image imageB = satelliteView(known, 60, seam, 360, 360, gridB);
+    const FitResult fitA = fitWindow(imageA, gridA, 400), fitB = fitWindow(imageB, gridB, 400);
+    const MosaicDisk both[] = {{&fitA.model, nullptr, "A"}, {&fitB.model, nullptr, "B"}};
+    MosaicOptions o;
+    o.width = 4096;  // 9.8 km pixels
+    const MosaicResult m = mosaicDisks(both, o);
+    const MosaicResult onlyA = mosaicDisks(std::span(both, 1), o), onlyB = mosaicDisks(std::span(both + 1, 1), o);
+    ASSERT_EQ(m.model.projection.kind, MapProjection::Kind::equirectangular);
+    ASSERT_EQ(m.model.width, 4096);
+
+    for (LatLon c : clouds) {
+        const CloudMass all = cloudIn(m.model, c), a = cloudIn(onlyA.model, c), b = cloudIn(onlyB.model, c);
+        std::printf("cloud %g,%g: %.2f km off; mass %.4g (A alone %.4g, B alone %.4g), %zu metaballs\n", c.latDeg,
+                    c.lonDeg, greatCircleKm(all.place, c), all.mass, a.mass, b.mass, all.metaballs);
+        ASSERT_GT(a.mass, 0);
+        ASSERT_GT(b.mass, 0);
+        // Where it is, parallax corrected: within a pixel of the fixed grids (8 km).
+        EXPECT_LT(greatCircleKm(all.place, c), 8.0) << c.latDeg << "," << c.lonDeg;
+        // Both satellites' fits, made whole-Earth alone, hold the same cloud: the footprint's
+        // elongation and cos(zenith) undo the slant view (zenith 20 to 48 degrees here).
+        EXPECT_NEAR(a.mass / b.mass, 1.0, 0.25) << c.latDeg << "," << c.lonDeg;
+    }
+    // Beyond the seam each cloud is its nearer satellite's alone: exactly the metaballs that
+    // satellite's fit gives by itself.
+    EXPECT_EQ(cloudIn(m.model, nearA).mass, cloudIn(onlyA.model, nearA).mass);
+    EXPECT_EQ(cloudIn(m.model, nearA).metaballs, cloudIn(onlyA.model, nearA).metaballs);
+    EXPECT_EQ(cloudIn(m.model, nearB).mass, cloudIn(onlyB.model, nearB).mass);
+    EXPECT_EQ(cloudIn(m.model, nearB).metaballs, cloudIn(onlyB.model, nearB).metaballs);
+    // On the seam, half of each: the mean of the two, not their sum.
+    const double seamAll = cloudIn(m.model, seam).mass;
+    const double seamA = cloudIn(onlyA.model, seam).mass, seamB = cloudIn(onlyB.model, seam).mass;
+    EXPECT_NEAR(seamAll / (0.5 * (seamA + seamB)), 1.0, 0.05);
+    // The satellites' shares of the Earth: 0 E leads west of 30 E, 60 E east of it, in the windows.
+    EXPECT_GT(m.parts[0].leadArea, 0.0);
+    EXPECT_GT(m.parts[1].leadArea, 0.0);
+    EXPECT_GT(m.unseenArea, 0.9);  // two windows of 2,900 km see a small part of the Earth
+}
+
+// A disk model of known metaballs (64 km radius, at satellite zenith angles of 15 to 62
+// degrees), made whole-Earth alone, seen from its own satellite looks as the disk model does:
+// the same clouds in the same pixels with the same optical depth (the cos(zenith) that the
+// globe renderer applies to a disk's density, here in the metaballs' densities; the footprint
+// stretched along the line of sight). Rendered optically thin (extinction 0.02 / km: radiance
+// in proportion to the optical depth), summed over the window and compared pixel by pixel.
+TEST(Mosaic, ADiskMadeWholeEarthLooksAsTheDiskFromItsSatellite) {
+    const double radiusPx8 = std::asin(6371.0 / 42157.0) * 35786.0 / 8.0;
+    CloudModel disk;
+    disk.width = disk.height = int(2 * radiusPx8) + 2;
+    disk.projection = meteosatFrame(radiusPx8, disk.width / 2.0, disk.height / 2.0, 0);
+    disk.pixelSizeKm = geoPixelSizeKm(disk.projection);
+    disk.verticalScale = 0.5f;
+    disk.synthesis.backgroundValue = 0.0f;
+    const LatLon places[] = {{15, 30}, {5, 14}, {28, 44}, {10, 50}, {25, 20}, {-2, 40}};
+    for (LatLon c : places) {
+        const Vec3 p = ecefFromLatLon(c, kEarthRadiusKm + 6.0);
+        const double q[3] = {p.x, p.y, p.z};
+        double x = 0, y = 0;
+        ASSERT_TRUE(geoPixelFromPoint(disk.projection, q, x, y));
+        disk.metaballs.push_back({{float(x), float(y), float(6.0 / disk.pixelSizeKm)}, 8.0f, 0.5f});
+    }
+    const MosaicDisk one[] = {{&disk, nullptr, "disk"}};
+    MosaicOptions o;
+    o.width = 4096;
+    const MosaicResult m = mosaicDisks(one, o);
+    ASSERT_EQ(m.parts[0].metaballsKept, disk.metaballs.size());
+    MapProjection grid;
+    const Image fromDisk = satelliteView(disk, 0, {15, 32}, 400, 400, grid, false, 0.02f);
+    const Image fromMap = satelliteView(m.model, 0, {15, 32}, 400, 400, grid, false, 0.02f);
+    double sd = 0, sm = 0, sdm = 0, sdd = 0, smm = 0, n = 0;
+    for (size_t i = 0; i < fromDisk.size(); ++i) {
+        if (!fromDisk.valid[i]) continue;
+        const double d = fromDisk.pixels[i], mm = fromMap.pixels[i];
+        sd += d, sm += mm, sdm += d * mm, sdd += d * d, smm += mm * mm, n += 1;
+    }
+    const double corr = (sdm - sd * sm / n) / std::sqrt((sdd - sd * sd / n) * (smm - sm * sm / n));
+    std::printf("the whole-Earth model's radiance / the disk's %.4f, correlation %.4f\n", sm / sd, corr);
+    EXPECT_NEAR(sm / sd, 1.0, 0.05);
+    EXPECT_GT(corr, 0.97);
+}
+
+TEST(Mosaic, RefusesADiskThatIsNotGeostationary) {
+    const CloudModel a = diskOnly(0);
+    CloudModel flat;
+    flat.width = flat.height = 10;
+    const MosaicDisk disks[] = {{&a, nullptr, "a.json"}, {&flat, nullptr, "flat.json"}};
+    try {
+        mosaicDisks(disks, {});
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("flat.json"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("not a geostationary"), std::string::npos) << e.what();
+    }
+}
+
+// A map of a disk (an equidistant-cylindrical sector across the date line, as GeoIPS's GK-2A
+// sector is) resampled back into the satellite's fixed grid: a marker at a known latitude and
+// longitude lands on the fixed-grid pixel that sees it.
+TEST(MapSector, AMapOfTheDiskComesBackIntoTheFixedGrid) {
+    const std::array<double, 4> bounds{38.2712, -89.9288, 218.1288, 89.9288};  // GeoIPS geokompsat
+    const int mapW = 900, mapH = 900;
+    const LatLon marker{-18.0, 158.0};  // the Coral Sea
+    Image map = makeImage(mapW, mapH, 0.1f);
+    for (int y = 0; y < mapH; ++y)
+        for (int x = 0; x < mapW; ++x) {
+            const double lon = bounds[0] + (x + 0.5) / mapW * (bounds[2] - bounds[0]);
+            const double lat = bounds[3] - (y + 0.5) / mapH * (bounds[3] - bounds[1]);
+            if (greatCircleKm({lat, lon}, marker) < 150) map.pixels[size_t(y) * mapW + size_t(x)] = 0.9f;
+            if (greatCircleKm({lat, lon}, {0, 128.2}) > 9000) map.valid[size_t(y) * mapW + size_t(x)] = 0;
+        }
+    FitInputSpec spec;
+    spec.image = "sector.png";
+    spec.projection.kind = MapProjection::Kind::geostationary;
+    spec.subLonDeg = 128.2;
+    spec.mapBounds = bounds;
+    const FitInputs in = fitInputsFromImages(map, std::nullopt, std::nullopt, spec);
+    const MapProjection& g = in.projection;
+    ASSERT_TRUE(g.isGeostationary());
+    EXPECT_EQ(g.subLonDeg, 128.2);
+    // The sub-satellite pixel as large as the map's along the equator (179.86 degrees / 900 px).
+    EXPECT_NEAR(in.pixelSizeKm, (bounds[2] - bounds[0]) / mapW * std::numbers::pi / 180 * kEarthRadiusKm, 1e-9);
+    EXPECT_EQ(in.target.width, fixedGridSize(g));
+    // The marker's centre: the bright pixels' mean, against the pixel that sees the marker.
+    double sx = 0, sy = 0, n = 0;
+    for (int y = 0; y < in.target.height; ++y)
+        for (int x = 0; x < in.target.width; ++x)
+            if (in.target.valid[size_t(y) * size_t(in.target.width) + size_t(x)] && in.target.at(x, y) > 0.5f)
+                sx += x + 0.5, sy += y + 0.5, n += 1;
+    ASSERT_GT(n, 10);
+    const Vec3 p = ecefFromLatLon(marker, kEarthRadiusKm);
+    const double q[3] = {p.x, p.y, p.z};
+    double mx = 0, my = 0;
+    ASSERT_TRUE(geoPixelFromPoint(g, q, mx, my));
+    EXPECT_NEAR(sx / n, mx, 0.5);
+    EXPECT_NEAR(sy / n, my, 0.5);
+    // Beyond 9,000 km from the sub-satellite point the map is masked, and so is the grid.
+    size_t validFar = 0;
+    for (int y = 0; y < in.target.height; ++y)
+        for (int x = 0; x < in.target.width; ++x) {
+            double ground[3];
+            if (!geoPointFromPixel(g, x + 0.5, y + 0.5, 0, ground)) continue;
+            if (greatCircleKm(latLonFromEcef(toVec(ground)), {0, 128.2}) > 9100 &&
+                in.target.valid[size_t(y) * size_t(in.target.width) + size_t(x)])
+                ++validFar;
+        }
+    EXPECT_EQ(validFar, 0u);
 }
 
 }  // namespace
