@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -251,9 +252,18 @@ FitInputs loadFitInputs(const FitInputSpec& given) {
     FitInputSpec spec = given;
     if (spec.projection.isGeostationary())
         if (const auto v = geostationaryFromFile(spec.image)) {
+            // What the file does not state (GDAL would default it) must come from a flag.
+            const bool heightGiven = spec.projection.satHeightKm != kGeostationaryHeightKm;
+            for (const auto& [missing, stated, flag] : {std::tuple{&v->noSubLon, bool(spec.subLonDeg), "--sub-lon DEG"},
+                                                        std::tuple{&v->noHeight, heightGiven, "--sat-height KM"},
+                                                        std::tuple{&v->noSweep, bool(spec.sweep), "--sweep x|y"}})
+                if (!missing->empty() && !stated)
+                    throw UsageError(fmt::format("{}: {}: give {}", spec.image, *missing, flag));
             if (!spec.subLonDeg) spec.subLonDeg = v->subLonDeg;
-            if (!spec.disk) spec.disk = std::array<double, 3>{v->diskCx, v->diskCy, v->diskRadiusPx};
-            if (spec.projection.satHeightKm == kGeostationaryHeightKm) spec.projection.satHeightKm = v->satHeightKm;
+            if (!heightGiven) spec.projection.satHeightKm = v->satHeightKm;
+            // The limb's scan angle at the satellite's height (the flag's, where given).
+            const double limb = std::asin(kEarthRadiusKm / (kEarthRadiusKm + spec.projection.satHeightKm));
+            if (!spec.disk) spec.disk = std::array<double, 3>{v->diskCx, v->diskCy, limb / v->scanAnglePerPixel};
             if (!spec.sweep) spec.sweep = v->sweepX ? "x" : "y";
             spdlog::info("{}: {}", spec.image, v->source);
         }

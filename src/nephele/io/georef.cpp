@@ -2,6 +2,7 @@
 
 #include "nephele/core/geo.h"
 #include "nephele/io/gdal_session.h"
+#include "nephele/util/error.h"
 
 #include <algorithm>
 #include <cmath>
@@ -191,19 +192,78 @@ std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalNa
         const size_t at = proj4.find(key);
         return at == std::string::npos ? fallback : std::atof(proj4.c_str() + at + std::strlen(key));
     };
-    const double hMetres = param("+h=", 35786023.0);
-    const double metres = geo.linearUnits;  // of the geotransform
+    const double hMetres = param("+h=", 35786023.0);  // the height GDAL scaled x and y by
+    const double metres = geo.linearUnits;            // of the geotransform
     GeostationaryView v;
     v.subLonDeg = param("+lon_0=", 0.0);
     v.satHeightKm = hMetres / 1000.0;
+    v.sweepX = proj4.find("+sweep=x") != std::string::npos;
+
+    const std::string file = fileOfImageName(gdalName);
+
+    // A CF grid mapping (NetCDF): what the file states, apart from what GDAL took by default.
+    std::string ellipsoid;
+    const char* gridMapping = gdal::api().metadataItem(ds.get(), 1, "grid_mapping");
+    if (gridMapping && *gridMapping) {
+        const std::string gm = gridMapping;
+        auto attr = [&](const std::string& var, const char* key) -> const char* {
+            return gdal::api().metadataItem(ds.get(), 0, (var + "#" + key).c_str());
+        };
+        if (!attr(gm, "longitude_of_projection_origin"))
+            v.noSubLon =
+                fmt::format("its grid mapping {} has no longitude_of_projection_origin (GDAL would take 0)", gm);
+        if (!attr(gm, "perspective_point_height"))
+            v.noHeight = fmt::format(
+                "its grid mapping {} has no perspective_point_height (GDAL would take Meteosat's 35,785,831 m "
+                "and scale the scan angles by it)",
+                gm);
+        if (!attr(gm, "sweep_angle_axis") && !attr(gm, "fixed_angle_axis"))
+            v.noSweep = fmt::format(
+                "its grid mapping {} has neither sweep_angle_axis nor fixed_angle_axis (GDAL would take sweep y; "
+                "GOES-R's ABI is x)",
+                gm);
+        // The scan angles' variables (x and y, as GOES-R names them and GDAL reports them):
+        // without units GDAL takes their values for metres.
+        for (const char* axis : {"x", "y"}) {
+            bool present = false;
+            for (int i = 0; const char* entry = gdal::api().metadataEntry(ds.get(), 0, nullptr, i); ++i)
+                if (std::strncmp(entry, axis, 1) == 0 && entry[1] == '#') present = true;
+            if (present && !attr(axis, "units"))
+                throw fileError(file,
+                                fmt::format("the fixed grid's variable {} has no units (GOES-R: \"rad\", the scan "
+                                            "angle in radians): its values cannot be told from metres",
+                                            axis));
+        }
+        const char* a = attr(gm, "semi_major_axis");
+        const char* b = attr(gm, "semi_minor_axis");
+        if (a && b) ellipsoid = fmt::format(", ellipsoid {} x {} m read as the sphere of {} km", a, b, kEarthRadiusKm);
+    }
+
+    // The fixed grid: square pixels in scan angle, rows south and columns east.
+    const double stepX = gt[1] * metres / hMetres, stepY = -gt[5] * metres / hMetres;
+    if (gt[2] != 0 || gt[4] != 0)
+        throw fileError(file, "its +proj=geos geotransform is rotated: not a satellite's fixed grid");
+    if (stepX < 0 || stepY < 0)
+        throw fileError(file, fmt::format("its +proj=geos geotransform runs {}: nephele reads fixed grids with the "
+                                          "columns east and the rows south (north first)",
+                                          stepX < 0 ? "west" : "north"));
+    if (std::abs(stepX - stepY) > 1e-3 * std::max(stepX, stepY))
+        throw fileError(file, fmt::format("the scan angle of a pixel is {:.6g} rad in x but {:.6g} rad in y: a fixed "
+                                          "grid's pixels are square in scan angle (are the x/y variables' scale_factor "
+                                          "and units right?)",
+                                          stepX, stepY));
     // Scan angle = coordinate / h; the disk's centre is the pixel of angle 0.
-    const double anglePerPixel = std::abs(gt[1]) * metres / hMetres;
+    v.scanAnglePerPixel = stepX;
     v.diskCx = -gt[0] / gt[1];
     v.diskCy = -gt[3] / gt[5];
-    v.diskRadiusPx = std::asin(kEarthRadiusKm / (kEarthRadiusKm + v.satHeightKm)) / anglePerPixel;
-    v.sweepX = proj4.find("+sweep=x") != std::string::npos;
-    v.source = fmt::format("+proj=geos in the file (lon_0 {}, h {} km, sweep {})", v.subLonDeg, v.satHeightKm,
-                           v.sweepX ? 'x' : 'y');
+    v.diskRadiusPx = std::asin(kEarthRadiusKm / (kEarthRadiusKm + v.satHeightKm)) / v.scanAnglePerPixel;
+    if (!(v.diskRadiusPx >= 1 && v.diskRadiusPx <= 1e5))
+        throw fileError(file, fmt::format("its scan angle of {:.6g} rad a pixel puts the Earth's limb {:.4g} pixels "
+                                          "from the centre: not a fixed grid (are the x/y variables' scale_factor "
+                                          "and units \"rad\" right?)",
+                                          v.scanAnglePerPixel, v.diskRadiusPx));
+    v.source = fmt::format("+proj=geos in the file (lon_0 {}, h {} km, sweep {}, {:.6g} rad a pixel{})", v.subLonDeg,
+                           v.satHeightKm, v.sweepX ? 'x' : 'y', v.scanAnglePerPixel, ellipsoid);
     return v;
 }
 

@@ -45,15 +45,28 @@ std::vector<double> imageRowLatitudes(const std::string& gdalName);
 // row's finite values; empty when a row has none.
 std::vector<double> rowLatitudesFromGrid(std::span<const double> lat, int width, int height);
 
-// The geostationary view a file states: a spatial reference with +proj=geos (GeoTIFF; GDAL
-// also reads a GOES-R NetCDF's goes_imager_projection and x/y scan angles as one), with
-// lon_0 and h, and the disk from the geotransform (x and y are h times the scan angles).
-// Empty for other files.
+// The geostationary view a file states: a spatial reference with +proj=geos, with lon_0 and h,
+// and the disk from the geotransform (x and y are h times the scan angles): a GeoTIFF's, or the
+// one GDAL's netCDF driver makes of a CF "geostationary" grid mapping (a GOES-R ABI file's
+// goes_imager_projection, with its x/y scan angles in radians, int16 packed by scale_factor and
+// add_offset: GDAL unpacks them and multiplies them by perspective_point_height). Empty for
+// other files. The ellipsoid is not used: nephele's Earth is the sphere of kEarthRadiusKm, the
+// satellite satHeightKm above it and the scan angles as the file states them
+// (docs/geostationary.md).
+//
+// For a NetCDF grid mapping, the attributes GDAL would default when missing are reported in
+// noSubLon, noHeight and noSweep (what is missing, for the message; empty when stated): GDAL
+// takes lon_0 0, Meteosat's h of 35,785,831 m and sweep y without a word. Throws Error (naming
+// the file) for a fixed grid that cannot be one: x and y steps that differ, rows running north
+// or columns west, x/y variables without units, or a limb under 1 or over 100,000 pixels from
+// the centre (scan angles not in radians, a missing scale_factor).
 struct GeostationaryView {
     double subLonDeg = 0, satHeightKm = 0;
     double diskCx = 0, diskCy = 0, diskRadiusPx = 0;  // pixels
+    double scanAnglePerPixel = 0;                     // radians
     bool sweepX = false;                              // +sweep=x (GOES-R)
     std::string source;                               // for the report: "+proj=geos in the file"
+    std::string noSubLon, noHeight, noSweep;          // NetCDF: an attribute GDAL defaulted
 };
 std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalName);
 

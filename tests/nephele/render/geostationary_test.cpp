@@ -7,8 +7,10 @@
 #include "nephele/io/georef.h"
 #include "nephele/render/globe.h"
 #include "nephele/render/render.h"
+#include "nephele/util/error.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 
@@ -125,7 +127,47 @@ TEST(Geostationary, TheSatelliteAndTheDiskComeFromAGeosGeoTiff) {
     EXPECT_NEAR(v->diskCx, 10, 1e-9);
     EXPECT_NEAR(v->diskCy, 20, 1e-9);
     EXPECT_NEAR(v->diskRadiusPx, std::asin(6371.0 / (6371.0 + 35785.863)) * 35785863.0 / step, 1e-6);
+    EXPECT_NEAR(v->scanAnglePerPixel, step / 35785863.0, 1e-15);
+    EXPECT_TRUE(v->noSubLon.empty() && v->noHeight.empty() && v->noSweep.empty());  // no grid mapping to lack them
     EXPECT_FALSE(geostationaryFromFile(test::sample("irma_goes13_ir_20170907_1215Z.png")).has_value());
+}
+
+// A +proj=geos geotransform that is no fixed grid is refused naming the file: pixels not square
+// in scan angle (a scale_factor missing on one axis), rows running north, a limb under a pixel
+// from the centre (scan angles in radians taken for metres the other way round).
+TEST(Geostationary, AGeosGeoTiffThatIsNoFixedGridIsRefused) {
+    test::TempDir dir;
+    GDALAllRegister();
+    GDALDriver* gtiff = GetGDALDriverManager()->GetDriverByName("GTiff");
+    ASSERT_NE(gtiff, nullptr);
+    auto write = [&](const std::string& name, std::array<double, 6> gt) {
+        const std::string path = dir.file(name);
+        GDALDataset* ds = gtiff->Create(path.c_str(), 16, 16, 1, GDT_Byte, nullptr);
+        OGRSpatialReference srs;
+        srs.importFromProj4("+proj=geos +h=35786023 +lon_0=-75 +sweep=x +R=6371000 +units=m +no_defs");
+        ds->SetSpatialRef(&srs);
+        ds->SetGeoTransform(gt.data());
+        GDALClose(GDALDataset::ToHandle(ds));
+        return path;
+    };
+    const double step = 2004.0;
+    auto refusal = [](const std::string& path) {
+        try {
+            geostationaryFromFile(path);
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string("(accepted)");
+    };
+    auto refused = [&](const std::string& name, std::array<double, 6> gt, const std::string& message) {
+        const std::string what = refusal(write(name, gt));
+        EXPECT_NE(what.find(name + ": " + message), std::string::npos) << what;
+    };
+    refused("unequal.tif", {-8 * step, step, 0, 8 * step, 0, -2 * step}, "the scan angle of a pixel is");
+    refused("north.tif", {-8 * step, step, 0, -8 * step, 0, step}, "its +proj=geos geotransform runs north");
+    refused("radians.tif", {-8 * 35786023.0, 35786023.0, 0, 8 * 35786023.0, 0, -35786023.0},
+            "its scan angle of 1 rad a pixel puts the Earth's limb 0.1517 pixels");
+    EXPECT_TRUE(geostationaryFromFile(write("good.tif", {-8 * step, step, 0, 8 * step, 0, -step})).has_value());
 }
 
 // The round trip. Three clouds with 12 km tops on a whole-Earth model, rendered by the globe
