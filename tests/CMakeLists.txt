@@ -94,3 +94,11 @@ endif()
 add_test(NAME geostationary_real_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/geostationary/real_disk_test.sh
          $<TARGET_FILE:nephele> ${PROJECT_SOURCE_DIR})
 set_tests_properties(geostationary_real_disk PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# A GOES-R ABI NetCDF file (issue 19): the satellite, the sweep and the disk come from its
+# goes_imager_projection and packed x/y scan angles, and markers at known latitudes and
+# longitudes land there (tests/geostationary/make_goesr_netcdf.py, goesr_check.py; skipped
+# without netCDF4 for python).
+add_test(NAME geostationary_goesr_netcdf COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/geostationary/goesr_netcdf_test.sh
+         $<TARGET_FILE:nephele> ${PROJECT_SOURCE_DIR})
+set_tests_properties(geostationary_goesr_netcdf PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
