@@ -75,6 +75,7 @@ foreach(line IN LISTS bad_cases)
   string(REGEX MATCH "^[a-z_0-9]+" case "${line}")
   add_test(NAME bad/${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bad/run_case.sh $<TARGET_FILE:nephele>
            ${PROJECT_SOURCE_DIR} ${case})
+  set_tests_properties(bad/${case} PROPERTIES SKIP_RETURN_CODE 77)  # an option's tool missing (goesr)
 endforeach()
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bad/catalogue.txt)
 

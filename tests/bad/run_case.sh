@@ -4,7 +4,8 @@
 # no sanitizer or uncaught-exception report appears, and a failed run leaves no file behind
 # (a successful one no temporary file). With the option "inputs", @IN@ is a folder of input
 # files (made below, with a symbolic and a hard link) whose names and bytes must be the same
-# after the run: a refused run may neither change nor add a file there.
+# after the run: a refused run may neither change nor add a file there. With "goesr", @IN@ holds
+# the GOES-R NetCDF files of make_goesr_netcdf.py --bad-set (the case skips, 77, without netCDF4).
 set -uo pipefail
 nephele=$1 root=$2 name=$3
 catalogue=$root/tests/bad/catalogue.txt
@@ -40,6 +41,11 @@ for opt in ${options//,/ }; do
       cp "$s/irma_goes13_ir_20170907_1315Z.png" "$in/seq/a.png"
       cp "$s/irma_goes13_ir_20170907_1215Z.png" "$s/global_clouds_xplanetclouds_2048x1024.png" \
          "$s/background_nasa_bmng_august_2048x1024.png" "$in/samples/" ;;
+    goesr)
+      # GOES-R ABI NetCDF files, each with one thing wrong (make_goesr_netcdf.py --bad-set);
+      # skipped (77) without netCDF4 for python.
+      /usr/bin/python3 -c "import netCDF4, numpy" 2>/dev/null || { echo "no netCDF4 for python: skipped"; exit 77; }
+      /usr/bin/python3 "$root/tests/geostationary/make_goesr_netcdf.py" --bad-set "$in" || exit 1 ;;
     -) ;;
     *) echo "unknown option '$opt'"; exit 1 ;;
   esac
