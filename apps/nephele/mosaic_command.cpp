@@ -8,8 +8,8 @@
 
 #include <memory>
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 namespace nephele::cli {
 
@@ -26,9 +26,8 @@ int runMosaic(const MosaicArgs& a) {
     auto scope = applyRunFlags(a.run);
     if (!hasExtension(a.output, ".json")) throw UsageError("-o must name a .json model file");
     checkMosaicOptions(a.options);
-    refuseOverwrite(mosaicInputFiles(a.models), {{a.output, "model"},
-                                                 {backgroundFileFor(a.output), "model's background"},
-                                                 {a.report, "report"}});
+    refuseOverwrite(mosaicInputFiles(a.models),
+                    {{a.output, "model"}, {backgroundFileFor(a.output), "model's background"}, {a.report, "report"}});
     checkOutputPath(a.output);
     if (!a.report.empty()) checkOutputPath(a.report);
     MosaicResult r = mosaicModelFiles(a.models, a.options);
@@ -37,10 +36,10 @@ int runMosaic(const MosaicArgs& a) {
                      p.metaballsKept, p.metaballsIn, 100.0 * p.leadArea);
     writeMosaic(a.output, r);
     if (!a.report.empty()) writeFileAtomic(a.report, mosaicReport(r, a.options).dump(2) + "\n");
-    spdlog::info("wrote {}: a {}x{} whole-Earth model ({:.2f} km pixels), {} metaballs; {:.1f} % of the surface "
-                 "seen by no disk",
-                 a.output, r.model.width, r.model.height, r.model.pixelSizeKm, r.model.metaballs.size(),
-                 100.0 * r.unseenArea);
+    spdlog::info(
+        "wrote {}: a {}x{} whole-Earth model ({:.2f} km pixels), {} metaballs; {:.1f} % of the surface "
+        "seen by no disk",
+        a.output, r.model.width, r.model.height, r.model.pixelSizeKm, r.model.metaballs.size(), 100.0 * r.unseenArea);
     return 0;
 }
 

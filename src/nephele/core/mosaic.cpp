@@ -17,7 +17,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 struct Sight {
     bool seen = false;
-    double x = 0, y = 0;   // the pixel where the disk sees the point
+    double x = 0, y = 0;    // the pixel where the disk sees the point
     double zenithDeg = 90;  // the satellite's zenith angle at the ground point
 };
 
@@ -99,8 +99,7 @@ MosaicResult mosaicDisks(std::span<const MosaicDisk> disks, const MosaicOptions&
         finestKm = std::min(finestKm, d.model->pixelSizeKm);
     }
     int width = options.width;
-    if (width == 0)
-        width = std::min(kMaxMosaicWidth, 2 * int(std::lround(mapPixelSizeKm(1) / finestKm / 2.0)));
+    if (width == 0) width = std::min(kMaxMosaicWidth, 2 * int(std::lround(mapPixelSizeKm(1) / finestKm / 2.0)));
     width = std::max(width, 16);
     const int height = width / 2;
     const size_t K = disks.size();
@@ -193,10 +192,9 @@ MosaicResult mosaicDisks(std::span<const MosaicDisk> disks, const MosaicOptions&
             // of the minor semi-axis along the major one, at most 0.6 of it apart (so that their
             // sum has one crest, as the ellipse does).
             const double ratio = major / minor;
-            const int n =
-                ratio < kMosaicRoundRatio
-                    ? 1
-                    : std::min(kMaxMosaicSplit, 1 + int(std::ceil(2.0 * (major - minor) / (0.6 * minor))));
+            const int n = ratio < kMosaicRoundRatio
+                              ? 1
+                              : std::min(kMaxMosaicSplit, 1 + int(std::ceil(2.0 * (major - minor) / (0.6 * minor))));
             const double rb = n == 1 ? std::sqrt(major * minor) : minor;
             const double tau = double(b.density) * cosZ * w[k] * double(d.verticalScale) * double(b.radius) * km;
             const double q = tau * major * minor / (double(n) * double(m.verticalScale) * rb * rb * rb * pm);

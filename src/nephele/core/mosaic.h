@@ -39,8 +39,8 @@ struct MosaicPart {
 };
 
 struct MosaicResult {
-    CloudModel model;   // equirectangular, lonWest -180
-    Image background;   // Ib of each map pixel: the disks' blended by the weights; 0 where none sees
+    CloudModel model;  // equirectangular, lonWest -180
+    Image background;  // Ib of each map pixel: the disks' blended by the weights; 0 where none sees
     std::vector<MosaicPart> parts;
     double unseenArea = 0;  // the fraction of the Earth's surface no disk sees
 };

@@ -73,9 +73,10 @@ void checkMapBounds(const std::array<double, 4>& b, const char* what) {
     const auto [w, s, e, n] = b;
     if (!(std::isfinite(w) && std::isfinite(s) && std::isfinite(e) && std::isfinite(n) && w < e && e <= w + 360 &&
           s >= -90 && s < n && n <= 90 && std::abs(w) <= 720 && std::abs(e) <= 720))
-        throw UsageError(fmt::format("{} must be WEST,SOUTH,EAST,NORTH in degrees (west < east <= west + 360, -90 <= "
-                                     "south < north <= 90), got {},{},{},{}",
-                                     what, w, s, e, n));
+        throw UsageError(
+            fmt::format("{} must be WEST,SOUTH,EAST,NORTH in degrees (west < east <= west + 360, -90 <= "
+                        "south < north <= 90), got {},{},{},{}",
+                        what, w, s, e, n));
 }
 
 MapProjection fixedGridForMap(const MapProjection& base, int mapWidth, const std::array<double, 4>& bounds) {
