@@ -32,22 +32,22 @@ def read_png(path, fmt, channels):
     return np.frombuffer(raw, np.uint8).reshape(h, w, channels).astype(np.float64)
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("disk")
-    ap.add_argument("render")
-    ap.add_argument("sub_lon", type=float)
-    ap.add_argument("disk_circle")
-    ap.add_argument("fov", type=float)
-    ap.add_argument("--table", default=os.path.join(os.path.dirname(__file__), "..", "data", "colour_tables",
-                                                    "geoips-infrared.csv"))
-    ap.add_argument("--out")
-    a = ap.parse_args()
-    cx, cy, rad = (float(v) for v in a.disk_circle.split(","))
+def write_grey_png(path, image):
+    """Writes a 2-D uint8 array as a grey PNG (through ffmpeg)."""
+    image = np.ascontiguousarray(image, dtype=np.uint8)
+    subprocess.run(["ffmpeg", "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "gray", "-s",
+                    f"{image.shape[1]}x{image.shape[0]}", "-i", "-", path], input=image.tobytes(), check=True)
 
-    # The disk's intensities through the colour table (nearest colour), masked where alpha is 0.
-    rgba = read_png(a.disk, "rgba", 4)
-    table = np.loadtxt(a.table, delimiter=",", comments="#", skiprows=1 if False else 0, dtype=str)
+
+def default_table():
+    return os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data", "colour_tables", "geoips-infrared.csv")
+
+
+def disk_intensity(path, table_path=None):
+    """The disk's intensities through the colour table (nearest colour; the infrared rule
+    (40 C - T) / 130 C), and its valid pixels (alpha > 0)."""
+    rgba = read_png(path, "rgba", 4)
+    table = np.loadtxt(table_path or default_table(), delimiter=",", comments="#", dtype=str)
     rows = [r for r in table if r[0].strip().isdigit()]
     lut = np.array([[float(v) for v in r[:3]] for r in rows])
     values = np.array([float(r[3]) for r in rows])
@@ -56,33 +56,57 @@ def main():
     colours, inverse = np.unique(px, axis=0, return_inverse=True)
     nearest = np.argmin(((colours[:, None, :] - lut[None, :, :]) ** 2).sum(-1), axis=1)
     temp = values[nearest][inverse.reshape(-1)].reshape(h, w)
-    disk = np.clip((40.0 - temp) / 130.0, 0, 1)
-    valid = rgba[..., 3] > 0
+    return np.clip((40.0 - temp) / 130.0, 0, 1), rgba[..., 3] > 0
 
-    # Each fixed-grid pixel's line of sight, in the pinhole render (satellite frame: x toward
-    # the satellite, y east, z north; the camera looks along -x, right = east, up = north).
-    render = read_png(a.render, "gray", 1)[..., 0]
+
+def fov_for_disk(size_px, radius_px):
+    """The field of view (degrees) of a size_px pinhole render at the satellite that shows the
+    disk's limb radius_px from its centre, as the disk of that radius in a size_px image."""
+    return math.degrees(2 * math.atan(size_px / 2 * math.tan(math.asin(R / (R + H))) / radius_px))
+
+
+def along_lines_of_sight(render, shape, cx, cy, rad, fov):
+    """The pinhole render (2-D array) looked up along each fixed-grid pixel's line of sight
+    (uniform in scan angle, PROJ geos, sweep y), bilinearly: an array of the disk's shape."""
+    # Satellite frame: x toward the satellite, y east, z north; the camera looks along -x,
+    # right = east, up = north.
+    h, w = shape
     rh, rw = render.shape
     angle = math.asin(R / (R + H)) / rad
     yy, xx = np.mgrid[0:h, 0:w] + 0.5
     ax, ay = (xx - cx) * angle, (cy - yy) * angle
     dy, dz = np.tan(ax), np.tan(ay) / np.cos(ax)  # direction (-1, dy, dz)
-    t = math.tan(math.radians(a.fov) / 2)
+    t = math.tan(math.radians(fov) / 2)
     u, v = dy / t, dz / t
     rx = (u * rh / rw + 1) * 0.5 * rw - 0.5
     ry = (1 - v) * 0.5 * rh - 0.5
     x0 = np.clip(np.floor(rx).astype(int), 0, rw - 2)
     y0 = np.clip(np.floor(ry).astype(int), 0, rh - 2)
     fx, fy = np.clip(rx - x0, 0, 1), np.clip(ry - y0, 0, 1)
-    seen = (render[y0, x0] * (1 - fx) + render[y0, x0 + 1] * fx) * (1 - fy) + \
-           (render[y0 + 1, x0] * (1 - fx) + render[y0 + 1, x0 + 1] * fx) * fy
+    return (render[y0, x0] * (1 - fx) + render[y0, x0 + 1] * fx) * (1 - fy) + \
+        (render[y0 + 1, x0] * (1 - fx) + render[y0 + 1, x0 + 1] * fx) * fy
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("disk")
+    ap.add_argument("render")
+    ap.add_argument("sub_lon", type=float)
+    ap.add_argument("disk_circle")
+    ap.add_argument("fov", type=float)
+    ap.add_argument("--table", default=default_table())
+    ap.add_argument("--out")
+    a = ap.parse_args()
+    cx, cy, rad = (float(v) for v in a.disk_circle.split(","))
+    disk, valid = disk_intensity(a.disk, a.table)
+    h, w = disk.shape
+    seen = along_lines_of_sight(read_png(a.render, "gray", 1)[..., 0], (h, w), cx, cy, rad, a.fov)
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
     inside = valid & (np.hypot(xx - cx, yy - cy) < rad - 1)
     c = np.corrcoef(disk[inside], seen[inside])[0, 1]
     print(f"correlation {c:.4f} over {inside.sum()} disk pixels")
     if a.out:
-        side = np.concatenate([disk * 255 * inside, seen * inside], axis=1).astype(np.uint8)
-        subprocess.run(["ffmpeg", "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "gray", "-s",
-                        f"{side.shape[1]}x{side.shape[0]}", "-i", "-", a.out], input=side.tobytes(), check=True)
+        write_grey_png(a.out, np.concatenate([disk * 255 * inside, seen * inside], axis=1))
     return 0
 
 
