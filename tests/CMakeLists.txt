@@ -94,3 +94,10 @@ endif()
 add_test(NAME geostationary_real_disk COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/geostationary/real_disk_test.sh
          $<TARGET_FILE:nephele> ${PROJECT_SOURCE_DIR})
 set_tests_properties(geostationary_real_disk PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# The Blue Marble ground on the sphere lines up with the MTG-I1 disk's coasts (issue 19): on 8
+# landmarks the shift is within 1 px of the Earth's flattening's, and a ground rolled 3 map
+# pixels fails (skipped without numpy or ffmpeg).
+add_test(NAME geostationary_landmarks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/geostationary/landmarks_test.sh
+         $<TARGET_FILE:nephele> ${PROJECT_SOURCE_DIR})
+set_tests_properties(geostationary_landmarks PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)

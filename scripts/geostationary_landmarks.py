@@ -1,0 +1,163 @@
+#!/usr/bin/env python3
+"""Do the coasts of the ground nephele puts on the sphere line up with a satellite's disk?
+
+    geostationary_landmarks.py DISK.png RENDER.png CX,CY,R FOV_DEG [--tolerance PX] [--crops DIR]
+
+RENDER.png is `nephele render MODEL --view globe --eye-latlon 0,0 --altitude 35786 --fov FOV_DEG
+--ground MAP` of a geostationary model with no metaballs (the ground alone, as the satellite at
+0 E sees it on nephele's sphere); DISK.png is the satellite's disk (MTG-I1's, colour-enhanced
+infrared, inverted through the colour table as geostationary_correlation.py does) with the disk
+CX,CY,R of that model. Each fixed-grid pixel is looked up in the render along its line of sight
+(geostationary_correlation.along_lines_of_sight), so the two are on one grid.
+
+For each landmark (a coast, cloud-free on the 2025-06-23 12:00Z MTG disk), a 48x48 window around
+the pixel where nephele's fixed grid puts its latitude and longitude: the shift (dx, dy) of the
+ground relative to the disk (the ground shows at (x + dx, y + dy) what the disk shows at (x, y);
+x east, y south) that maximizes the normalized cross-correlation of the gradient magnitudes of
+the two, searched over +-6 px and refined by a parabola through the peak on each axis.
+
+nephele's Earth is a sphere (radius 6371 km); the satellite sees the WGS84 ellipsoid, whose
+latitudes (geodetic, as the Blue Marble's) are up to 0.19 degrees poleward of the sphere's at
+45 degrees. So a coast lands a little poleward on nephele's ground (the `flattening` column, from
+the two fixed grids with the same scan angle per pixel: PROJ's geos on WGS84 and nephele's on
+its sphere). The script asserts, for each landmark, that the peak is inside the search, that
+its correlation is >= 0.5, and that the measured shift is within --tolerance px (default 1.0) of
+the flattening's. Exit 1 if any is not. numpy and ffmpeg only.
+"""
+import argparse
+import math
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import geostationary_correlation as gc  # noqa: E402
+
+# Cloud-free coasts with contrast in both images (looked at on crops): name, latitude, longitude
+# (WGS84, degrees), the feature.
+LANDMARKS = [
+    ("cap_blanc", 20.8, -17.0, "Cap Blanc and the Banc d'Arguin, Mauritania"),
+    ("canaries", 28.0, -15.5, "the Canary Islands and the coast of Morocco"),
+    ("gulf_of_sidra", 31.0, 18.5, "the Gulf of Sidra, Libya"),
+    ("nile_delta", 31.3, 31.0, "the Nile delta"),
+    ("sinai", 28.5, 33.8, "Sinai between the Gulfs of Suez and Aqaba"),
+    ("qatar", 25.8, 50.8, "Qatar and Bahrain, the Arabian Gulf"),
+    ("benguela", -12.6, 13.4, "the coast of Angola at Benguela"),
+    ("walvis_bay", -22.9, 14.5, "Walvis Bay, Namibia"),
+]
+# Straight coasts fix only the shift across them (Cabo Frio, Namibia: +2.6 px along the coast),
+# and cloud hides Dakar, Gibraltar, Cape Guardafui, Cape Agulhas and the Bay of Biscay: left out.
+WINDOW, SEARCH, MIN_NCC = 48, 6, 0.5
+A_WGS84, B_WGS84 = 6378.137, 6356.752314
+
+
+def sphere_pixel(lat, lon, cx, cy, rad):
+    """Where nephele's fixed grid (the sphere, satellite over 0 E) sees lat, lon: pixel x, y."""
+    return _pixel(gc.R * _unit(lat, lon), gc.R + gc.H, math.asin(gc.R / (gc.R + gc.H)) / rad, cx, cy)
+
+
+def ellipsoid_pixel(lat, lon, cx, cy, rad):
+    """Where the satellite sees the geodetic lat, lon on WGS84 (PROJ +proj=geos +h=35786, sweep y),
+    with nephele's scan angle per pixel."""
+    e2 = 1 - (B_WGS84 / A_WGS84) ** 2
+    p, l = math.radians(lat), math.radians(lon)
+    n = A_WGS84 / math.sqrt(1 - e2 * math.sin(p) ** 2)
+    point = np.array([n * math.cos(p) * math.cos(l), n * math.cos(p) * math.sin(l), n * (1 - e2) * math.sin(p)])
+    return _pixel(point, A_WGS84 + gc.H, math.asin(gc.R / (gc.R + gc.H)) / rad, cx, cy)
+
+
+def _unit(lat, lon):
+    p, l = math.radians(lat), math.radians(lon)
+    return np.array([math.cos(p) * math.cos(l), math.cos(p) * math.sin(l), math.sin(p)])
+
+
+def _pixel(point, distance, angle, cx, cy):
+    vx, vy, vz = distance - point[0], point[1], point[2]  # from the satellite over 0 E
+    ax, ay = math.atan(vy / vx), math.atan(vz / math.hypot(vx, vy))  # sweep y
+    return cx + ax / angle, cy - ay / angle
+
+
+def gradient_magnitude(image):
+    gy, gx = np.gradient(image)
+    return np.hypot(gx, gy)
+
+
+def _standardized(a):
+    return (a - a.mean()) / (a.std() + 1e-12)
+
+
+def _vertex(m, c, p):
+    d = m - 2 * c + p
+    return 0.0 if d >= 0 else 0.5 * (m - p) / d
+
+
+def best_shift(disk_grad, ground_grad, x0, y0, window=WINDOW, search=SEARCH):
+    """The shift (dx, dy) of the ground's window that best matches the disk's window at (x0, y0)
+    (its top-left pixel), subpixel; its correlation; whether the peak is inside the search."""
+    a = _standardized(disk_grad[y0:y0 + window, x0:x0 + window])
+    ncc = np.empty((2 * search + 1, 2 * search + 1))
+    for dy in range(-search, search + 1):
+        for dx in range(-search, search + 1):
+            b = ground_grad[y0 + dy:y0 + dy + window, x0 + dx:x0 + dx + window]
+            ncc[dy + search, dx + search] = (a * _standardized(b)).mean()
+    iy, ix = np.unravel_index(np.argmax(ncc), ncc.shape)
+    inside = 0 < ix < 2 * search and 0 < iy < 2 * search
+    sx, sy = float(ix - search), float(iy - search)
+    if inside:
+        sx += _vertex(ncc[iy, ix - 1], ncc[iy, ix], ncc[iy, ix + 1])
+        sy += _vertex(ncc[iy - 1, ix], ncc[iy, ix], ncc[iy + 1, ix])
+    return sx, sy, float(ncc[iy, ix]), inside
+
+
+def _crop(image, x0, y0, window):
+    c = image[y0:y0 + window, x0:x0 + window]
+    return (c - c.min()) / (c.max() - c.min() + 1e-12) * 255
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("disk")
+    ap.add_argument("render")
+    ap.add_argument("disk_circle")
+    ap.add_argument("fov", type=float)
+    ap.add_argument("--table", default=gc.default_table())
+    ap.add_argument("--tolerance", type=float, default=1.0)
+    ap.add_argument("--crops", help="write each landmark's disk | ground crop (x4) to this folder")
+    a = ap.parse_args()
+    cx, cy, rad = (float(v) for v in a.disk_circle.split(","))
+    disk, _ = gc.disk_intensity(a.disk, a.table)
+    ground = gc.along_lines_of_sight(gc.read_png(a.render, "gray", 1)[..., 0], disk.shape, cx, cy, rad, a.fov)
+    disk_grad, ground_grad = gradient_magnitude(disk), gradient_magnitude(ground)
+    km = gc.H * math.asin(gc.R / (gc.R + gc.H)) / rad  # the pixel at the sub-satellite point
+    print(f"{'landmark':13s} {'pixel':>9s} {'shift px':>13s} {'km':>13s} {'flattening':>13s} {'off':>5s} {'ncc':>5s}")
+    failures = []
+    for name, lat, lon, _ in LANDMARKS:
+        x, y = sphere_pixel(lat, lon, cx, cy, rad)
+        ex, ey = ellipsoid_pixel(lat, lon, cx, cy, rad)
+        fx, fy = x - ex, y - ey  # where the ground shows it, relative to where the disk does
+        x0, y0 = int(round(x)) - WINDOW // 2, int(round(y)) - WINDOW // 2
+        sx, sy, ncc, inside = best_shift(disk_grad, ground_grad, x0, y0)
+        residual = math.hypot(sx - fx, sy - fy)
+        print(f"{name:13s} {x:4.0f},{y:4.0f} {sx:+6.2f},{sy:+6.2f} {sx * km:+6.1f},{sy * km:+6.1f} "
+              f"{fx:+6.2f},{fy:+6.2f} {residual:5.2f} {ncc:5.2f}")
+        if not inside:
+            failures.append(f"{name}: the best shift is at the edge of the +-{SEARCH} px search")
+        elif ncc < MIN_NCC:
+            failures.append(f"{name}: correlation {ncc:.2f} < {MIN_NCC}")
+        elif residual > a.tolerance:
+            failures.append(f"{name}: {residual:.2f} px from the flattening's shift (> {a.tolerance})")
+        if a.crops:
+            os.makedirs(a.crops, exist_ok=True)
+            gap = np.full((WINDOW, 2), 255.0)
+            side = np.concatenate([_crop(disk, x0, y0, WINDOW), gap, _crop(ground, x0, y0, WINDOW)], axis=1)
+            gc.write_grey_png(os.path.join(a.crops, f"{name}.png"), np.kron(side, np.ones((4, 4))))
+    print(f"(x east, y south; km at the disk's {km:.2f} km pixel of the sub-satellite point; off: px from the "
+          "flattening's shift)")
+    for f in failures:
+        print("FAIL:", f)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
