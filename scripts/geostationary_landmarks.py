@@ -14,15 +14,16 @@ For each landmark (a coast, cloud-free on the 2025-06-23 12:00Z MTG disk), a 48x
 the pixel where nephele's fixed grid puts its latitude and longitude: the shift (dx, dy) of the
 ground relative to the disk (the ground shows at (x + dx, y + dy) what the disk shows at (x, y);
 x east, y south) that maximizes the normalized cross-correlation of the gradient magnitudes of
-the two, searched over +-6 px and refined by a parabola through the peak on each axis.
+the two, searched over +-6 px and refined by the quadratic through the 3x3 around the peak.
 
 nephele's Earth is a sphere (radius 6371 km); the satellite sees the WGS84 ellipsoid, whose
 latitudes (geodetic, as the Blue Marble's) are up to 0.19 degrees poleward of the sphere's at
 45 degrees. So a coast lands a little poleward on nephele's ground (the `flattening` column, from
 the two fixed grids with the same scan angle per pixel: PROJ's geos on WGS84 and nephele's on
 its sphere). The script asserts, for each landmark, that the peak is inside the search, that
-its correlation is >= 0.5, and that the measured shift is within --tolerance px (default 1.0) of
-the flattening's. Exit 1 if any is not. numpy and ffmpeg only.
+its correlation is >= 0.5, that it is a peak and not a ridge (a straight coast), and that the
+measured shift is within --tolerance px (default 1.0) of the flattening's. Exit 1 if any is
+not. numpy and ffmpeg only.
 """
 import argparse
 import math
@@ -41,14 +42,16 @@ LANDMARKS = [
     ("canaries", 28.0, -15.5, "the Canary Islands and the coast of Morocco"),
     ("gulf_of_sidra", 31.0, 18.5, "the Gulf of Sidra, Libya"),
     ("nile_delta", 31.3, 31.0, "the Nile delta"),
+    ("cyprus", 35.0, 33.2, "Cyprus"),
     ("sinai", 28.5, 33.8, "Sinai between the Gulfs of Suez and Aqaba"),
     ("qatar", 25.8, 50.8, "Qatar and Bahrain, the Arabian Gulf"),
-    ("benguela", -12.6, 13.4, "the coast of Angola at Benguela"),
-    ("walvis_bay", -22.9, 14.5, "Walvis Bay, Namibia"),
+    ("benguela", -12.6, 13.4, "the coast of Angola at Benguela and Lobito"),
 ]
-# Straight coasts fix only the shift across them (Cabo Frio, Namibia: +2.6 px along the coast),
-# and cloud hides Dakar, Gibraltar, Cape Guardafui, Cape Agulhas and the Bay of Biscay: left out.
-WINDOW, SEARCH, MIN_NCC = 48, 6, 0.5
+# Cloud hides Dakar, Gibraltar, Cape Guardafui, Cape Agulhas and the Bay of Biscay, and Cape Bon
+# correlates only 0.37; the straight coasts of Namibia and southern Angola (Walvis Bay,
+# Luderitz, Cabo Frio: sharpness 0.09-0.15, shifts up to 0.9 px off along the coast) fix only
+# the shift across them: left out.
+WINDOW, SEARCH, MIN_NCC, MIN_SHARPNESS = 48, 6, 0.5, 0.1
 A_WGS84, B_WGS84 = 6378.137, 6356.752314
 
 
@@ -87,14 +90,12 @@ def _standardized(a):
     return (a - a.mean()) / (a.std() + 1e-12)
 
 
-def _vertex(m, c, p):
-    d = m - 2 * c + p
-    return 0.0 if d >= 0 else 0.5 * (m - p) / d
-
-
 def best_shift(disk_grad, ground_grad, x0, y0, window=WINDOW, search=SEARCH):
     """The shift (dx, dy) of the ground's window that best matches the disk's window at (x0, y0)
-    (its top-left pixel), subpixel; its correlation; whether the peak is inside the search."""
+    (its top-left pixel), subpixel (the vertex of the quadratic through the 3x3 around the
+    peak); its correlation; whether the peak is inside the search; and the peak's sharpness
+    across its flattest direction over across its sharpest (the eigenvalues of the quadratic:
+    near 0 on a straight coast, which fixes only the shift across it)."""
     a = _standardized(disk_grad[y0:y0 + window, x0:x0 + window])
     ncc = np.empty((2 * search + 1, 2 * search + 1))
     for dy in range(-search, search + 1):
@@ -102,12 +103,17 @@ def best_shift(disk_grad, ground_grad, x0, y0, window=WINDOW, search=SEARCH):
             b = ground_grad[y0 + dy:y0 + dy + window, x0 + dx:x0 + dx + window]
             ncc[dy + search, dx + search] = (a * _standardized(b)).mean()
     iy, ix = np.unravel_index(np.argmax(ncc), ncc.shape)
-    inside = 0 < ix < 2 * search and 0 < iy < 2 * search
-    sx, sy = float(ix - search), float(iy - search)
-    if inside:
-        sx += _vertex(ncc[iy, ix - 1], ncc[iy, ix], ncc[iy, ix + 1])
-        sy += _vertex(ncc[iy - 1, ix], ncc[iy, ix], ncc[iy + 1, ix])
-    return sx, sy, float(ncc[iy, ix]), inside
+    if not (0 < ix < 2 * search and 0 < iy < 2 * search):
+        return float(ix - search), float(iy - search), float(ncc[iy, ix]), False, 0.0
+    n = ncc[iy - 1:iy + 2, ix - 1:ix + 2]
+    g = np.array([n[1, 2] - n[1, 0], n[2, 1] - n[0, 1]]) / 2
+    hxy = (n[2, 2] - n[2, 0] - n[0, 2] + n[0, 0]) / 4
+    hess = np.array([[n[1, 2] - 2 * n[1, 1] + n[1, 0], hxy], [hxy, n[2, 1] - 2 * n[1, 1] + n[0, 1]]])
+    curvatures = np.linalg.eigvalsh(-hess)  # ascending; both > 0 at a peak
+    sharpness = float(curvatures[0] / curvatures[1]) if curvatures[1] > 0 else 0.0
+    step = -np.linalg.solve(hess, g) if curvatures[0] > 0 else np.zeros(2)
+    step = np.clip(step, -1, 1)
+    return ix - search + float(step[0]), iy - search + float(step[1]), float(ncc[iy, ix]), True, sharpness
 
 
 def _crop(image, x0, y0, window):
@@ -130,21 +136,24 @@ def main():
     ground = gc.along_lines_of_sight(gc.read_png(a.render, "gray", 1)[..., 0], disk.shape, cx, cy, rad, a.fov)
     disk_grad, ground_grad = gradient_magnitude(disk), gradient_magnitude(ground)
     km = gc.H * math.asin(gc.R / (gc.R + gc.H)) / rad  # the pixel at the sub-satellite point
-    print(f"{'landmark':13s} {'pixel':>9s} {'shift px':>13s} {'km':>13s} {'flattening':>13s} {'off':>5s} {'ncc':>5s}")
+    print(f"{'landmark':13s} {'pixel':>9s} {'shift px':>13s} {'km':>13s} {'flattening':>13s} {'off':>5s} {'ncc':>5s} "
+          f"{'sharp':>5s}")
     failures = []
     for name, lat, lon, _ in LANDMARKS:
         x, y = sphere_pixel(lat, lon, cx, cy, rad)
         ex, ey = ellipsoid_pixel(lat, lon, cx, cy, rad)
         fx, fy = x - ex, y - ey  # where the ground shows it, relative to where the disk does
         x0, y0 = int(round(x)) - WINDOW // 2, int(round(y)) - WINDOW // 2
-        sx, sy, ncc, inside = best_shift(disk_grad, ground_grad, x0, y0)
+        sx, sy, ncc, inside, sharpness = best_shift(disk_grad, ground_grad, x0, y0)
         residual = math.hypot(sx - fx, sy - fy)
         print(f"{name:13s} {x:4.0f},{y:4.0f} {sx:+6.2f},{sy:+6.2f} {sx * km:+6.1f},{sy * km:+6.1f} "
-              f"{fx:+6.2f},{fy:+6.2f} {residual:5.2f} {ncc:5.2f}")
+              f"{fx:+6.2f},{fy:+6.2f} {residual:5.2f} {ncc:5.2f} {sharpness:5.2f}")
         if not inside:
             failures.append(f"{name}: the best shift is at the edge of the +-{SEARCH} px search")
         elif ncc < MIN_NCC:
             failures.append(f"{name}: correlation {ncc:.2f} < {MIN_NCC}")
+        elif sharpness < MIN_SHARPNESS:
+            failures.append(f"{name}: the peak is a ridge (sharpness {sharpness:.2f} < {MIN_SHARPNESS})")
         elif residual > a.tolerance:
             failures.append(f"{name}: {residual:.2f} px from the flattening's shift (> {a.tolerance})")
         if a.crops:
