@@ -20,7 +20,8 @@ import sys
 
 import numpy as np
 
-R, H = 6371.0, 35786.0
+R, H = 6371.0, 35786.0  # nephele's sphere, the satellite's height
+A, B = 6378.137, 6356.752314245  # WGS84, where the fixed grid is (core/geo.h)
 
 
 def read_png(path, fmt, channels):
@@ -67,17 +68,34 @@ def fov_for_disk(size_px, radius_px):
 
 def along_lines_of_sight(render, shape, cx, cy, rad, fov):
     """The pinhole render (2-D array) looked up along each fixed-grid pixel's line of sight
-    (uniform in scan angle, PROJ geos, sweep y), bilinearly: an array of the disk's shape."""
-    # Satellite frame: x toward the satellite, y east, z north; the camera looks along -x,
-    # right = east, up = north.
+    (nephele's fixed grid, src/nephele/core/geo.cpp: uniform in scan angle, PROJ geos on WGS84,
+    sweep y; the ground point's geodetic latitude and longitude is nephele's sphere point of
+    that latitude and longitude), bilinearly: an array of the disk's shape."""
+    # Satellite frame: x toward the satellite, y east, z north; the camera (at R + H on nephele's
+    # sphere) looks along -x, right = east, up = north.
     h, w = shape
     rh, rw = render.shape
-    angle = math.asin(R / (R + H)) / rad
+    angle = math.asin(A / (A + H)) / rad
     yy, xx = np.mgrid[0:h, 0:w] + 0.5
     ax, ay = (xx - cx) * angle, (cy - yy) * angle
     dy, dz = np.tan(ax), np.tan(ay) / np.cos(ax)  # direction (-1, dy, dz)
-    t = math.tan(math.radians(fov) / 2)
-    u, v = dy / t, dz / t
+    norm = np.sqrt(1 + dy * dy + dz * dz)
+    d0, d1, d2 = -1 / norm, dy / norm, dz / norm
+    dist = A + H
+    qa = (d0 * d0 + d1 * d1) / A ** 2 + d2 * d2 / B ** 2
+    qb, qc = dist * d0 / A ** 2, dist * dist / A ** 2 - 1
+    disc = qb * qb - qa * qc
+    hit = disc >= 0
+    t = np.where(hit, (-qb - np.sqrt(np.maximum(disc, 0))) / qa, 0)
+    qx, qy, qz = dist + t * d0, t * d1, t * d2
+    lat = np.arctan2(qz * A * A / (B * B), np.hypot(qx, qy))
+    lon = np.arctan2(qy, qx)
+    sx, sy, sz = R * np.cos(lat) * np.cos(lon), R * np.cos(lat) * np.sin(lon), R * np.sin(lat)
+    depth = (R + H) - sx
+    # Rays that miss the Earth: their direction (off the disk; masked by the caller).
+    ey, ez = np.where(hit, sy / depth, dy), np.where(hit, sz / depth, dz)
+    tan_half = math.tan(math.radians(fov) / 2)
+    u, v = ey / tan_half, ez / tan_half
     rx = (u * rh / rw + 1) * 0.5 * rw - 0.5
     ry = (1 - v) * 0.5 * rh - 0.5
     x0 = np.clip(np.floor(rx).astype(int), 0, rw - 2)

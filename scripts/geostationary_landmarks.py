@@ -16,13 +16,13 @@ ground relative to the disk (the ground shows at (x + dx, y + dy) what the disk 
 x east, y south) that maximizes the normalized cross-correlation of the gradient magnitudes of
 the two, searched over +-6 px and refined by the quadratic through the 3x3 around the peak.
 
-nephele's Earth is a sphere (radius 6371 km); the satellite sees the WGS84 ellipsoid, whose
-latitudes (geodetic, as the Blue Marble's) are up to 0.19 degrees poleward of the sphere's at
-45 degrees. So a coast lands a little poleward on nephele's ground (the `flattening` column, from
-the two fixed grids with the same scan angle per pixel: PROJ's geos on WGS84 and nephele's on
-its sphere). The script asserts, for each landmark, that the peak is inside the search, that
-its correlation is >= 0.5, that it is a peak and not a ridge (a straight coast), and that the
-measured shift is within --tolerance px (default 1.0) of the flattening's. Exit 1 if any is
+nephele's fixed grid is on the WGS84 ellipsoid the satellite sees, and each of its points goes
+to nephele's sphere at its geodetic latitude and longitude (where the Blue Marble has them;
+src/nephele/core/geo.h), so the ground should show each coast where the disk does: shift 0.
+(On the sphere alone, before, coasts sat 0.9-1.3 px poleward: the flattening, 0.19 degrees of
+latitude at 45 degrees.) The script asserts, for each landmark, that the peak is inside the
+search, that its correlation is >= 0.5, that it is a peak and not a ridge (a straight coast),
+and that the measured shift is within --tolerance px (default 1.0) of zero. Exit 1 if any is
 not. numpy and ffmpeg only.
 """
 import argparse
@@ -55,19 +55,14 @@ WINDOW, SEARCH, MIN_NCC, MIN_SHARPNESS = 48, 6, 0.5, 0.1
 A_WGS84, B_WGS84 = 6378.137, 6356.752314
 
 
-def sphere_pixel(lat, lon, cx, cy, rad):
-    """Where nephele's fixed grid (the sphere, satellite over 0 E) sees lat, lon: pixel x, y."""
-    return _pixel(gc.R * _unit(lat, lon), gc.R + gc.H, math.asin(gc.R / (gc.R + gc.H)) / rad, cx, cy)
-
-
 def ellipsoid_pixel(lat, lon, cx, cy, rad):
-    """Where the satellite sees the geodetic lat, lon on WGS84 (PROJ +proj=geos +h=35786, sweep y),
-    with nephele's scan angle per pixel."""
+    """Where the satellite sees the geodetic lat, lon on WGS84 (PROJ +proj=geos +h=35786, sweep y,
+    nephele's fixed grid): pixel x, y."""
     e2 = 1 - (B_WGS84 / A_WGS84) ** 2
     p, l = math.radians(lat), math.radians(lon)
     n = A_WGS84 / math.sqrt(1 - e2 * math.sin(p) ** 2)
     point = np.array([n * math.cos(p) * math.cos(l), n * math.cos(p) * math.sin(l), n * (1 - e2) * math.sin(p)])
-    return _pixel(point, A_WGS84 + gc.H, math.asin(gc.R / (gc.R + gc.H)) / rad, cx, cy)
+    return _pixel(point, A_WGS84 + gc.H, math.asin(A_WGS84 / (A_WGS84 + gc.H)) / rad, cx, cy)
 
 
 def _unit(lat, lon):
@@ -135,14 +130,13 @@ def main():
     disk, _ = gc.disk_intensity(a.disk, a.table)
     ground = gc.along_lines_of_sight(gc.read_png(a.render, "gray", 1)[..., 0], disk.shape, cx, cy, rad, a.fov)
     disk_grad, ground_grad = gradient_magnitude(disk), gradient_magnitude(ground)
-    km = gc.H * math.asin(gc.R / (gc.R + gc.H)) / rad  # the pixel at the sub-satellite point
-    print(f"{'landmark':13s} {'pixel':>9s} {'shift px':>13s} {'km':>13s} {'flattening':>13s} {'off':>5s} {'ncc':>5s} "
+    km = gc.H * math.asin(A_WGS84 / (A_WGS84 + gc.H)) / rad  # the pixel at the sub-satellite point
+    print(f"{'landmark':13s} {'pixel':>9s} {'shift px':>13s} {'km':>13s} {'expected':>13s} {'off':>5s} {'ncc':>5s} "
           f"{'sharp':>5s}")
     failures = []
     for name, lat, lon, _ in LANDMARKS:
-        x, y = sphere_pixel(lat, lon, cx, cy, rad)
-        ex, ey = ellipsoid_pixel(lat, lon, cx, cy, rad)
-        fx, fy = x - ex, y - ey  # where the ground shows it, relative to where the disk does
+        x, y = ellipsoid_pixel(lat, lon, cx, cy, rad)
+        fx, fy = 0.0, 0.0  # nephele's ground shows it where the disk does
         x0, y0 = int(round(x)) - WINDOW // 2, int(round(y)) - WINDOW // 2
         sx, sy, ncc, inside, sharpness = best_shift(disk_grad, ground_grad, x0, y0)
         residual = math.hypot(sx - fx, sy - fy)
@@ -155,14 +149,14 @@ def main():
         elif sharpness < MIN_SHARPNESS:
             failures.append(f"{name}: the peak is a ridge (sharpness {sharpness:.2f} < {MIN_SHARPNESS})")
         elif residual > a.tolerance:
-            failures.append(f"{name}: {residual:.2f} px from the flattening's shift (> {a.tolerance})")
+            failures.append(f"{name}: {residual:.2f} px from where the disk shows it (> {a.tolerance})")
         if a.crops:
             os.makedirs(a.crops, exist_ok=True)
             gap = np.full((WINDOW, 2), 255.0)
             side = np.concatenate([_crop(disk, x0, y0, WINDOW), gap, _crop(ground, x0, y0, WINDOW)], axis=1)
             gc.write_grey_png(os.path.join(a.crops, f"{name}.png"), np.kron(side, np.ones((4, 4))))
     print(f"(x east, y south; km at the disk's {km:.2f} km pixel of the sub-satellite point; off: px from the "
-          "flattening's shift)")
+          "expected shift, 0)")
     for f in failures:
         print("FAIL:", f)
     return 1 if failures else 0

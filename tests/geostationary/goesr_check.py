@@ -8,7 +8,7 @@
   pixel) within 0.001 pixel; pixel_size_km h x the scan angle of a pixel.
 - Each marker: the metaballs within its square (and 3 pixels around), their mass-weighted
   centre put on the sphere at their tops' height along that pixel's line of sight through the
-  model's own projection (PROJ's geos, sweep x, on the sphere: src/nephele/core/geo.cpp) lands
+  model's own projection (PROJ's geos, sweep x, on WGS84: src/nephele/core/geo.cpp) lands
   within one pixel's ground size (pixel_size_km) of the marker's latitude and longitude.
 - That the check can fail: the same metaballs through a projection with the sub-satellite
   longitude 0.2 degrees off (GOES-East's nominal -75.2 for the file's -75), the other sweep,
@@ -25,24 +25,15 @@ import make_goesr_netcdf as g  # noqa: E402
 
 
 def point_of_pixel(proj, x, y, height_km):
-    """geoPointFromPixel of src/nephele/core/geo.cpp, then latitude/longitude; None off the Earth."""
+    """geoPointFromPixel of src/nephele/core/geo.cpp, as latitude/longitude; None off the Earth."""
     h = proj["satellite_height_km"]
     cx, cy, radius = proj["disk"]
-    a = math.asin(g.R_KM / (g.R_KM + h)) / radius
+    a = g.limb_scan_angle(h) / radius
     ax, ay = (x - cx) * a, (cy - y) * a
-    if proj["sweep"] == "x":
-        d = [-1.0, math.tan(ax) / math.cos(ay), math.tan(ay)]
-    else:
+    if proj["sweep"] != "x":  # the checks below try the other sweep: its direction, then the same ray
         d = [-1.0, math.tan(ax), math.tan(ay) / math.cos(ax)]
-    n = math.sqrt(sum(v * v for v in d))
-    d = [v / n for v in d]
-    big_h, r = g.R_KM + h, g.R_KM + height_km
-    b, c = big_h * d[0], big_h * big_h - r * r
-    if b * b - c < 0:
-        return None
-    t = -b - math.sqrt(b * b - c)
-    q = (big_h + t * d[0], t * d[1], t * d[2])
-    return math.degrees(math.asin(q[2] / r)), proj["sub_lon"] + math.degrees(math.atan2(q[1], q[0]))
+        ax, ay = math.atan(d[1] / math.hypot(d[2], 1.0)), math.atan(d[2])
+    return g.nephele_lat_lon(ax, ay, proj["sub_lon"], h, height_km)
 
 
 def main():
@@ -58,7 +49,7 @@ def main():
     step, x_off, y_off, w, h = g.grid(args.coarsen, args.window)
     step, x_off, y_off = g.f32(step), g.f32(x_off), g.f32(y_off)
     h_km = g.H_M / 1000.0
-    want_disk = (-x_off / step + 0.5, y_off / step + 0.5, math.asin(g.R_KM / (g.R_KM + h_km)) / step)
+    want_disk = (-x_off / step + 0.5, y_off / step + 0.5, g.limb_scan_angle(h_km) / step)
     problems = []
 
     def expect(what, got, want, tol):
@@ -91,7 +82,7 @@ def main():
         parts = [float(v) for v in spec.split(",")]
         lat, lon, t_k = parts[:3]
         size = parts[3] if len(parts) > 3 else 5.0
-        mx, my = g.sphere_scan_angles(lat, lon, (args.surface_k - t_k) / g.LAPSE_K_PER_KM)
+        mx, my = g.nephele_scan_angles(lat, lon, (args.surface_k - t_k) / g.LAPSE_K_PER_KM)
         mpx, mpy = (mx - x_off) / step + 0.5, (y_off - my) / step + 0.5
         near = [b for b in balls if abs(b["center"][0] - mpx) <= size / 2 + 3 and abs(b["center"][1] - mpy) <= size / 2 + 3]
         if not near:

@@ -44,7 +44,7 @@ $python - "$tmp/rad.json" <<'EOF'
 import json, math, sys
 p = json.load(open(sys.argv[1]))["projection"]
 step = float.fromhex((5.6e-05 * 24).hex())
-want = [113.0, 113.0, math.asin(6371 / (6371 + 35786.023)) / step]
+want = [113.0, 113.0, math.asin(6378.137 / (6378.137 + 35786.023)) / step]
 ok = p["sub_lon"] == -75 and p["sweep"] == "x" and abs(p["satellite_height_km"] - 35786.023) < 1e-6 \
     and all(abs(a - b) < 1e-3 for a, b in zip(p["disk"], want))
 print("ok   Rad:" if ok else "FAIL Rad:", p, "want disk", want)

@@ -3,7 +3,8 @@
 # MTG-I1 disk (issue 19): a geostationary model with no metaballs (a threshold above every
 # pixel) rendered from the satellite is looked up along each pixel's line of sight, and on 8
 # cloud-free coasts the shift of the ground against the disk (cross-correlation of gradient
-# magnitudes) is within 1 px of the Earth's flattening's, which nephele's sphere leaves
+# magnitudes) is within 1 px of zero (the fixed grid on WGS84, its points at their geodetic
+# latitudes on nephele's sphere)
 # (scripts/geostationary_landmarks.py; docs/geostationary.md). A negative control: the ground
 # rolled 3 map pixels (59 km) east must fail. Skipped (77) without numpy or ffmpeg.
 set -euo pipefail
@@ -16,15 +17,15 @@ trap 'rm -rf "$tmp"' EXIT
 disk=$root/data/samples/mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png
 ground=$root/data/samples/background_nasa_bmng_august_2048x1024.png
 # The disk is FCI's full fixed grid (+-5568 km of h x scan angle) resampled to 1000 px: 11.136
-# km a pixel, the limb of nephele's sphere asin(6371 / 42157) / (11.136 / 35786) = 487.5 px
+# km a pixel, the limb of WGS84 asin(6378.137 / 42164.137) / (11.136 / 35786) = 488.0 px
 # from the centre. Its alpha stops at 479 px (GeoIPS masks the view beyond ~80 degrees of
 # satellite zenith), so the disk is given, not found.
-circle=500,500,487.5
+circle=500,500,488
 "$nephele" fit "$disk" --colour-table geoips-infrared --projection geostationary --sub-lon 0 --disk $circle \
     --threshold 1 --detail none -o "$tmp/ground.json" -q
 grep -q '"type": "geostationary"' "$tmp/ground.json"
 grep -q '"metaballs": \[\]' "$tmp/ground.json"
-fov=$($python -c "import sys; sys.path.insert(0, '$root/scripts'); import geostationary_correlation as g; print(f'{g.fov_for_disk(1000, 487.5):.6f}')")
+fov=$($python -c "import sys; sys.path.insert(0, '$root/scripts'); import geostationary_correlation as g; print(f'{g.fov_for_disk(1000, 488):.6f}')")
 render() {  # GROUND OUT: the ground alone from the satellite, the sun overhead, flat light
   "$nephele" render "$tmp/ground.json" --view globe --eye-latlon 0,0 --altitude 35786 --sun-latlon 0,0 \
       --size 1000x1000 --fov "$fov" --ground "$1" --ambient 1 --no-atmosphere -o "$2" -q

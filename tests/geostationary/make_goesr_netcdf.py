@@ -26,17 +26,18 @@ LAT,LON,T_K[,SIZE] is a cloud: a SIZE x SIZE square of pixels (default 5) at T_K
 the satellite sees the point at latitude LAT, longitude LON and height (surface - T) / 6.5 K/km,
 the cloud top nephele's --heights ir gives it (the square's edge pixels blended by the part they
 hold, so that its centre is sub-pixel). Where the satellite
-sees a point is the fixed grid on nephele's sphere (R = 6371 km, the satellite the file's
-perspective_point_height above it, PROJ's +proj=geos +sweep=x; src/nephele/core/geo.cpp), so
-that the test can ask nephele's answer to be exact; --navigation ellipsoid uses the PUG's
-formulas on the file's GRS80 ellipsoid instead (the file's own meaning).
+sees a point is nephele's fixed grid (PROJ's +proj=geos +sweep=x on WGS84, the satellite the
+file's perspective_point_height above its equator, heights above the ellipsoid of semi-axes
+a + h, b + h; src/nephele/core/geo.cpp), so that the test can ask nephele's answer to be exact;
+--navigation ellipsoid uses the PUG's formulas on the file's GRS80 ellipsoid at the ground
+instead (the file's own meaning; GRS80 and WGS84 differ by 0.1 mm in b).
 
 --omit ATTR (repeatable) leaves an attribute of goes_imager_projection, x or y out (written
 VAR:ATTR, e.g. goes_imager_projection:perspective_point_height), for the bad-input cases.
 --set VAR:ATTR=VALUE overrides one (a number, or a string). --bad-set DIR writes the files of the
 bad-input catalogue (BAD_SET below) into DIR.
 
-Also: --compare LAT,LON prints the scan angles of that ground point on the sphere and on the
+Also: --compare LAT,LON prints the scan angles of that ground point in nephele's grid and on the
 ellipsoid and how far apart they put it (docs/geostationary.md).
 """
 import argparse
@@ -67,27 +68,48 @@ def f32(v):
     return float(np.float32(v))
 
 
-def sphere_scan_angles(lat, lon, height_km=0.0, sub_lon=SUB_LON, h_km=H_M / 1000.0):
-    """PROJ's geos forward, sweep x, on the sphere of R_KM with the satellite h_km above it."""
+WGS84_A_KM, WGS84_B_KM = 6378.137, 6356.752314245  # nephele's fixed grid (core/geo.h)
+
+
+def _surface(height_km):
+    """nephele's surface height_km above WGS84: the ellipsoid of semi-axes a + h, b + h."""
+    return WGS84_A_KM + height_km, WGS84_B_KM + height_km
+
+
+def nephele_scan_angles(lat, lon, height_km=0.0, sub_lon=SUB_LON, h_km=H_M / 1000.0):
+    """nephele's fixed grid (src/nephele/core/geo.cpp): PROJ's geos forward, sweep x, on WGS84
+    with the satellite h_km above its equator, of the point of geodetic latitude lat and
+    longitude lon on the surface height_km above it."""
+    big_a, big_b = _surface(height_km)
     la, dl = math.radians(lat), math.radians(lon - sub_lon)
-    r = R_KM + height_km
-    q = (r * math.cos(la) * math.cos(dl), r * math.cos(la) * math.sin(dl), r * math.sin(la))
-    dx = R_KM + h_km - q[0]
+    c, s = math.cos(la), math.sin(la)
+    n = math.sqrt(big_a * big_a * c * c + big_b * big_b * s * s)
+    q = (big_a * big_a * c / n * math.cos(dl), big_a * big_a * c / n * math.sin(dl), big_b * big_b * s / n)
+    dx = WGS84_A_KM + h_km - q[0]
     return math.atan(q[1] / math.hypot(q[2], dx)), math.atan(q[2] / dx)
 
 
-def sphere_lat_lon(ax, ay, sub_lon=SUB_LON, h_km=H_M / 1000.0, height_km=0.0):
-    """The inverse: the point height_km above the sphere on the line of sight of scan angles."""
+def nephele_lat_lon(ax, ay, sub_lon=SUB_LON, h_km=H_M / 1000.0, height_km=0.0):
+    """The inverse: the geodetic latitude and longitude of the point height_km above WGS84 on
+    the line of sight of scan angles (sweep x); None where the ray misses."""
     d = np.array([-1.0, math.tan(ax) / math.cos(ay), math.tan(ay)])
     d /= np.linalg.norm(d)
-    big_h, r = R_KM + h_km, R_KM + height_km
-    b, c = big_h * d[0], big_h * big_h - r * r
-    disc = b * b - c
+    big_a, big_b = _surface(height_km)
+    dist = WGS84_A_KM + h_km
+    qa = (d[0] ** 2 + d[1] ** 2) / big_a ** 2 + d[2] ** 2 / big_b ** 2
+    qb, qc = dist * d[0] / big_a ** 2, dist * dist / big_a ** 2 - 1
+    disc = qb * qb - qa * qc
     if disc < 0:
         return None
-    t = -b - math.sqrt(disc)
-    q = (big_h + t * d[0], t * d[1], t * d[2])
-    return math.degrees(math.asin(q[2] / r)), sub_lon + math.degrees(math.atan2(q[1], q[0]))
+    t = (-qb - math.sqrt(disc)) / qa
+    q = (dist + t * d[0], t * d[1], t * d[2])
+    lat = math.atan2(q[2] * big_a ** 2 / big_b ** 2, math.hypot(q[0], q[1]))
+    return math.degrees(lat), sub_lon + math.degrees(math.atan2(q[1], q[0]))
+
+
+def limb_scan_angle(h_km=H_M / 1000.0):
+    """nephele's equatorial limb: asin(a / (a + h))."""
+    return math.asin(WGS84_A_KM / (WGS84_A_KM + h_km))
 
 
 def ellipsoid_scan_angles(lat, lon, sub_lon=SUB_LON):
@@ -160,7 +182,7 @@ def main(argv=None):
     ap.add_argument("--variable", default="CMI", choices=["CMI", "Rad"])
     ap.add_argument("--surface-k", type=float, default=313.15)
     ap.add_argument("--marker", action="append", default=[])
-    ap.add_argument("--navigation", default="sphere", choices=["sphere", "ellipsoid"])
+    ap.add_argument("--navigation", default="nephele", choices=["nephele", "ellipsoid"])
     ap.add_argument("--omit", action="append", default=[])
     ap.add_argument("--set", action="append", default=[])
     ap.add_argument("--format", default="NETCDF4", choices=["NETCDF4", "NETCDF3_CLASSIC"])
@@ -177,11 +199,11 @@ def main(argv=None):
     if args.compare:
         lat, lon = (float(v) for v in args.compare.split(","))
         es = ellipsoid_scan_angles(lat, lon)
-        ss = sphere_scan_angles(lat, lon)
-        back = sphere_lat_lon(*es)
-        print(f"ellipsoid (PUG) scan angles {es[0]:.7f} {es[1]:.7f} rad; sphere {ss[0]:.7f} {ss[1]:.7f} rad; "
+        ss = nephele_scan_angles(lat, lon)
+        back = nephele_lat_lon(*es)
+        print(f"ellipsoid (PUG) scan angles {es[0]:.7f} {es[1]:.7f} rad; nephele {ss[0]:.7f} {ss[1]:.7f} rad; "
               f"difference {abs(es[0] - ss[0]) / STEP_2KM:.2f} x {abs(es[1] - ss[1]) / STEP_2KM:.2f} 2-km pixels; "
-              f"the file's scan angles read on the sphere: {back[0]:.4f} {back[1]:.4f}, "
+              f"the file's scan angles read by nephele: {back[0]:.4f} {back[1]:.4f}, "
               f"{great_circle_km(lat, lon, *back):.1f} km from {lat} {lon}")
         return
     if not args.output:
@@ -193,11 +215,13 @@ def main(argv=None):
     xs = np.array([f32(x_off) + f32(step) * i for i in range(w)])  # as a reader unpacks them (float32 attributes)
     ys = np.array([f32(y_off) - f32(step) * j for j in range(h)])
 
-    # The Earth's disk (nephele's sphere; the ellipsoid's limb with --navigation ellipsoid).
+    # The Earth's disk (nephele's WGS84; the PUG's GRS80 with --navigation ellipsoid).
     ax, ay = np.meshgrid(xs, ys)
-    if args.navigation == "sphere":
-        limb = math.asin(R_KM / (R_KM + H_M / 1000.0))
-        on_earth = np.hypot(ax, ay) < limb
+    if args.navigation == "nephele":
+        dist = WGS84_A_KM + H_M / 1000.0  # the ray meets WGS84 (sweep x directions)
+        dy, dz = np.tan(ax) / np.cos(ay), np.tan(ay)
+        qa = (1 + dy ** 2) / WGS84_A_KM ** 2 + dz ** 2 / WGS84_B_KM ** 2
+        on_earth = (dist / WGS84_A_KM ** 2) ** 2 - qa * (dist ** 2 / WGS84_A_KM ** 2 - 1) >= 0
     else:
         big_h = H_M + A_M
         qa = np.sin(ax) ** 2 + np.cos(ax) ** 2 * (np.cos(ay) ** 2 + (A_M / B_M) ** 2 * np.sin(ay) ** 2)
@@ -209,8 +233,8 @@ def main(argv=None):
         lat, lon, t_k = parts[:3]
         size = parts[3] if len(parts) > 3 else 5.0
         top_km = (args.surface_k - t_k) / LAPSE_K_PER_KM
-        if args.navigation == "sphere":
-            mx, my = sphere_scan_angles(lat, lon, top_km)
+        if args.navigation == "nephele":
+            mx, my = nephele_scan_angles(lat, lon, top_km)
         else:
             mx, my = ellipsoid_scan_angles(lat, lon)  # the ground point: a check of the navigation, not of heights
         # The marker's centre in pixels (pixel i's centre at i + 0.5, as GDAL and nephele count).

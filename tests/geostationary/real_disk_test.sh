@@ -12,16 +12,16 @@ command -v ffmpeg >/dev/null || { echo "no ffmpeg: skipped"; exit 77; }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 disk=$root/data/samples/mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png
-# The disk's limb is 487.5 px from its centre (FCI's fixed grid over 1000 px; its alpha stops
+# The disk's limb is 488 px from its centre (FCI's fixed grid over 1000 px; its alpha stops
 # short, at 79 degrees of satellite zenith: docs/geostationary.md, "Landmarks").
 "$nephele" fit "$disk" --colour-table geoips-infrared --projection geostationary --sub-lon 0 --heights ir \
-    --disk 500,500,487.5 --background local --max-metaballs 6000 -o "$tmp/mtg.json" -q
+    --disk 500,500,488 --background local --max-metaballs 6000 -o "$tmp/mtg.json" -q
 grep -q '"type": "geostationary"' "$tmp/mtg.json"
-# The camera at the satellite (0 N 0 E, 35,786 km), the disk's 487.5 px radius over 500 px:
-# fov = 2 atan(500 tan(asin(6371 / 42157)) / 487.5) = 17.823 degrees; the sun over the disk.
+# The camera at the satellite (0 N 0 E, 35,786 km), the disk's 488 px radius over 500 px:
+# fov = 2 atan(500 tan(asin(6371 / 42157)) / 488) = 17.805 degrees; the sun over the disk.
 "$nephele" render "$tmp/mtg.json" --view globe --eye-latlon 0,0 --altitude 35786 --sun-latlon 0,0 \
-    --size 500x500 --fov 17.823 --extinction 10 --exposure -1.5 -o "$tmp/globe.png" -q
-out=$($python "$root/scripts/geostationary_correlation.py" "$disk" "$tmp/globe.png" 0 500,500,487.5 17.823)
+    --size 500x500 --fov 17.805 --extinction 10 --exposure -1.5 -o "$tmp/globe.png" -q
+out=$($python "$root/scripts/geostationary_correlation.py" "$disk" "$tmp/globe.png" 0 500,500,488 17.805)
 echo "$out"
 $python -c "import sys; c = float('$out'.split()[1]); sys.exit(0 if c >= 0.9 else 1)" || {
   echo "FAIL: correlation below 0.9"

@@ -59,25 +59,63 @@ LatLon parseLatLon(const std::string& text, const std::string& what) {
 
 namespace {
 
-// The satellite frame: x from the Earth's centre toward the satellite (the sub-satellite
-// point), y east, z north.
-void toSatelliteFrame(const MapProjection& g, const double p[3], double q[3]) {
-    const double c = std::cos(g.subLonDeg * kDeg), s = std::sin(g.subLonDeg * kDeg);
-    q[0] = c * p[0] + s * p[1];
-    q[1] = -s * p[0] + c * p[1];
-    q[2] = p[2];
+constexpr double kE2 = 1.0 - (kWgs84PolarKm * kWgs84PolarKm) / (kWgs84EquatorialKm * kWgs84EquatorialKm);
+
+// The satellite's distance from the Earth's centre: its height above the equator of WGS84.
+double satelliteDistance(const MapProjection& g) { return kWgs84EquatorialKm + g.satHeightKm; }
+
+// The surface heightKm above WGS84: the ellipsoid of semi-axes a + h and b + h (within 0.05 km of
+// the geodetic height for clouds), on which a point is named by its normal's (geodetic) latitude.
+void ellipsoidPoint(double latDeg, double lonDeg, double heightKm, double q[3]) {
+    const double A = kWgs84EquatorialKm + heightKm, B = kWgs84PolarKm + heightKm;
+    const double lat = latDeg * kDeg, lon = lonDeg * kDeg;
+    const double c = std::cos(lat), s = std::sin(lat), n = std::sqrt(A * A * c * c + B * B * s * s);
+    q[0] = A * A * c / n * std::cos(lon);
+    q[1] = A * A * c / n * std::sin(lon);
+    q[2] = B * B * s / n;
 }
-void fromSatelliteFrame(const MapProjection& g, const double q[3], double p[3]) {
-    const double c = std::cos(g.subLonDeg * kDeg), s = std::sin(g.subLonDeg * kDeg);
-    p[0] = c * q[0] - s * q[1];
-    p[1] = s * q[0] + c * q[1];
-    p[2] = q[2];
+
+// nephele's sphere point of the same latitude, longitude and height.
+void spherePoint(double latDeg, double lonDeg, double heightKm, double p[3]) {
+    const double r = kEarthRadiusKm + heightKm, lat = latDeg * kDeg, lon = lonDeg * kDeg;
+    p[0] = r * std::cos(lat) * std::cos(lon);
+    p[1] = r * std::cos(lat) * std::sin(lon);
+    p[2] = r * std::sin(lat);
+}
+
+// The point on the satellite's ray through pixel (x, y) at heightKm above WGS84 (nearer the
+// satellite), in the satellite frame (x toward the satellite, y east, z north); false where the
+// ray misses that surface.
+bool rayPoint(const MapProjection& g, double x, double y, double heightKm, double q[3]) {
+    const double a = geoScanAnglePerPixel(g);
+    const double ax = (x - g.diskCx) * a, ay = (g.diskCy - y) * a;
+    // The ray's direction in the satellite frame (toward the Earth), from PROJ's forward formulas.
+    double d[3] = {-1.0, g.sweepX ? std::tan(ax) / std::cos(ay) : std::tan(ax),
+                   g.sweepX ? std::tan(ay) : std::tan(ay) / std::cos(ax)};
+    const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (double& v : d) v /= n;
+    const double D = satelliteDistance(g);
+    const double A2 = std::pow(kWgs84EquatorialKm + heightKm, 2), B2 = std::pow(kWgs84PolarKm + heightKm, 2);
+    // ((D + t d0)^2 + (t d1)^2) / A^2 + (t d2)^2 / B^2 = 1, the nearer root.
+    const double qa = (d[0] * d[0] + d[1] * d[1]) / A2 + d[2] * d[2] / B2, qb = D * d[0] / A2, qc = D * D / A2 - 1;
+    const double disc = qb * qb - qa * qc;
+    if (disc < 0) return false;
+    const double t = (-qb - std::sqrt(disc)) / qa;
+    q[0] = D + t * d[0], q[1] = t * d[1], q[2] = t * d[2];
+    return true;
+}
+
+// Latitude (geodetic) and longitude of q in the satellite frame on the surface heightKm above WGS84.
+LatLon ellipsoidLatLon(const MapProjection& g, const double q[3], double heightKm) {
+    const double A = kWgs84EquatorialKm + heightKm, B = kWgs84PolarKm + heightKm;
+    return {std::atan2(q[2] * A * A / (B * B), std::hypot(q[0], q[1])) / kDeg,
+            g.subLonDeg + std::atan2(q[1], q[0]) / kDeg};
 }
 
 }  // namespace
 
 double geoScanAnglePerPixel(const MapProjection& g) {
-    return std::asin(kEarthRadiusKm / (kEarthRadiusKm + g.satHeightKm)) / g.diskRadiusPx;
+    return std::asin(kWgs84EquatorialKm / satelliteDistance(g)) / g.diskRadiusPx;
 }
 
 double geoPixelSizeKm(const MapProjection& g) { return g.satHeightKm * geoScanAnglePerPixel(g); }
@@ -86,49 +124,64 @@ Vec3 geoSatellitePosition(const MapProjection& g) {
     return ecefFromLatLon({0.0, g.subLonDeg}, kEarthRadiusKm + g.satHeightKm);
 }
 
-bool geoPixelFromPoint(const MapProjection& g, const double p[3], double& x, double& y) {
-    double q[3];
-    toSatelliteFrame(g, p, q);
-    const double H = kEarthRadiusKm + g.satHeightKm;
-    // Hidden: the satellite below the horizon of p, (S - p) . p <= 0.
-    if ((H - q[0]) * q[0] - q[1] * q[1] - q[2] * q[2] <= 0) return false;
+bool geoPixelFromPoint(const MapProjection& g, const double p[3], double& x, double& y, double* cosZenith) {
+    // The real point of nephele's sphere point p: the same latitude, longitude and height on WGS84.
+    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    const double lat = std::asin(std::clamp(p[2] / r, -1.0, 1.0)) / kDeg, lon = std::atan2(p[1], p[0]) / kDeg;
+    const double h = r - kEarthRadiusKm;
+    double e[3], q[3];
+    ellipsoidPoint(lat, lon - g.subLonDeg, h, e);  // already in the satellite frame (lon from lon_0)
+    q[0] = e[0], q[1] = e[1], q[2] = e[2];
+    const double D = satelliteDistance(g);
+    // Hidden: the satellite below the horizon of q, (S - q) . normal <= 0 (PROJ's geos test).
+    const double A2 = std::pow(kWgs84EquatorialKm + h, 2), B2 = std::pow(kWgs84PolarKm + h, 2);
+    if ((D - q[0]) * q[0] / A2 - q[1] * q[1] / A2 - q[2] * q[2] / B2 <= 0) return false;
     // PROJ's geos forward: sweep y, x = atan(dy / dx) and y = atan(dz / hypot(dy, dx)); sweep x,
     // x = atan(dy / hypot(dz, dx)) and y = atan(dz / dx).
-    const double dx = H - q[0];
+    const double dx = D - q[0];
     const double ax = g.sweepX ? std::atan(q[1] / std::hypot(q[2], dx)) : std::atan(q[1] / dx);
     const double ay = g.sweepX ? std::atan(q[2] / dx) : std::atan(q[2] / std::hypot(q[1], dx));
     const double a = geoScanAnglePerPixel(g);
     x = g.diskCx + ax / a;
     y = g.diskCy - ay / a;
+    if (cosZenith) {
+        const double n[3] = {q[0] / A2, q[1] / A2, q[2] / B2};
+        const double v[3] = {dx, -q[1], -q[2]};
+        *cosZenith = (v[0] * n[0] + v[1] * n[1] + v[2] * n[2]) / (std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) *
+                                                                  std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]));
+    }
     return true;
 }
 
 bool geoPointFromPixel(const MapProjection& g, double x, double y, double heightKm, double p[3]) {
-    const double a = geoScanAnglePerPixel(g);
-    const double ax = (x - g.diskCx) * a, ay = (g.diskCy - y) * a;
-    // The ray's direction in the satellite frame (toward the Earth), from the forward formulas.
-    double d[3] = {-1.0, g.sweepX ? std::tan(ax) / std::cos(ay) : std::tan(ax),
-                   g.sweepX ? std::tan(ay) : std::tan(ay) / std::cos(ax)};
-    const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    for (double& v : d) v /= n;
-    const double H = kEarthRadiusKm + g.satHeightKm, r = kEarthRadiusKm + heightKm;
-    // |S + t d|^2 = r^2 with S = (H, 0, 0): t^2 + 2 t H d0 + H^2 - r^2 = 0, the nearer root.
-    const double b = H * d[0], c = H * H - r * r, disc = b * b - c;
-    if (disc < 0) return false;
-    const double t = -b - std::sqrt(disc);
-    const double q[3] = {H + t * d[0], t * d[1], t * d[2]};
-    fromSatelliteFrame(g, q, p);
+    double q[3];
+    if (!rayPoint(g, x, y, heightKm, q)) return false;
+    const LatLon ll = ellipsoidLatLon(g, q, heightKm);
+    spherePoint(ll.latDeg, ll.lonDeg, heightKm, p);
     return true;
 }
 
 double geoCosZenith(const MapProjection& g, double x, double y) {
-    double p[3];
-    if (!geoPointFromPixel(g, x, y, 0.0, p)) return 0.0;
-    const Vec3 s = geoSatellitePosition(g);
-    const double v[3] = {s.x - p[0], s.y - p[1], s.z - p[2]};
+    double q[3];
+    if (!rayPoint(g, x, y, 0.0, q)) return 0.0;
+    // The ellipsoid's normal at q and the way to the satellite, in the satellite frame.
+    const double a2 = kWgs84EquatorialKm * kWgs84EquatorialKm, b2 = kWgs84PolarKm * kWgs84PolarKm;
+    const double nrm[3] = {q[0] / a2, q[1] / a2, q[2] / b2};
+    const double v[3] = {satelliteDistance(g) - q[0], -q[1], -q[2]};
+    const double nn = std::sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
     const double nv = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    return std::max(0.0, (v[0] * p[0] + v[1] * p[1] + v[2] * p[2]) / (nv * kEarthRadiusKm));
+    return std::max(0.0, (v[0] * nrm[0] + v[1] * nrm[1] + v[2] * nrm[2]) / (nn * nv));
 }
+
+double geoRangeKm(const MapProjection& g, const double p[3]) {
+    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    const double lat = std::asin(std::clamp(p[2] / r, -1.0, 1.0)) / kDeg, lon = std::atan2(p[1], p[0]) / kDeg;
+    double q[3];
+    ellipsoidPoint(lat, lon - g.subLonDeg, r - kEarthRadiusKm, q);
+    return std::sqrt(std::pow(satelliteDistance(g) - q[0], 2) + q[1] * q[1] + q[2] * q[2]);
+}
+
+double geoLimbScanAngle(const MapProjection& g) { return std::asin(kWgs84EquatorialKm / satelliteDistance(g)); }
 
 double greatCircleKm(LatLon p, LatLon q) {
     const double d2r = std::numbers::pi / 180.0;

@@ -39,23 +39,37 @@ struct MapProjection {
 };
 
 inline constexpr double kGeostationaryHeightKm = 35786.0;
+// WGS84's semi-axes (km): the Earth a satellite sees. The fixed grid below is on it, and its
+// points are put on nephele's sphere at their geodetic latitude and longitude (where maps,
+// such as the Blue Marble, have them) and their height.
+inline constexpr double kWgs84EquatorialKm = 6378.137;
+inline constexpr double kWgs84PolarKm = 6356.752314245;
 
-// The geostationary fixed grid (projection.kind == geostationary). Scan angles in radians.
-// The scan angle of one pixel: the limb's, asin(R / (R + h)), over the disk's radius.
+// The geostationary fixed grid (projection.kind == geostationary), PROJ's +proj=geos on WGS84
+// with the satellite satHeightKm above the equator (a + h from the centre); scan angles in
+// radians. A point of nephele's sphere stands for the point of the same geodetic latitude,
+// longitude and height on WGS84 (heights above the ellipsoid of semi-axes a + h, b + h).
+// The scan angle of one pixel: the equatorial limb's, asin(a / (a + h)), over the disk's radius.
 double geoScanAnglePerPixel(const MapProjection& projection);
+double geoLimbScanAngle(const MapProjection& projection);  // asin(a / (a + h))
 // Ground size of a pixel at the sub-satellite point, km (h x the scan angle per pixel): the
 // model's pixel_size_km; heights and radii in pixels are in these units everywhere.
 double geoPixelSizeKm(const MapProjection& projection);
-// The satellite's position in the Earth-centred frame, km.
+// The satellite's position on nephele's sphere: satHeightKm above its equator at subLonDeg
+// (where a camera sees the sphere as the satellite sees the Earth), km.
 Vec3 geoSatellitePosition(const MapProjection& projection);
+// The distance from the satellite to the real point of nephele's sphere point p, km.
+double geoRangeKm(const MapProjection& projection, const double p[3]);
 // The pixel (x, y) where the satellite sees the Earth-centred point p (km); false where p is
-// hidden from it (the satellite below p's horizon).
-bool geoPixelFromPoint(const MapProjection& projection, const double p[3], double& x, double& y);
+// hidden from it (the satellite below p's horizon). cosZenith: the cosine of the satellite's
+// zenith angle at p (the ellipsoid's normal there).
+bool geoPixelFromPoint(const MapProjection& projection, const double p[3], double& x, double& y,
+                       double* cosZenith = nullptr);
 // The point at heightKm above the sphere on the line of sight of pixel (x, y), nearest to the
 // satellite; false where the ray misses that sphere.
 bool geoPointFromPixel(const MapProjection& projection, double x, double y, double heightKm, double p[3]);
-// The cosine of the satellite's zenith angle seen from the ground point of pixel (x, y); 0 off
-// the disk. A layer dh thick is dh / cos long along the line of sight.
+// The cosine of the satellite's zenith angle seen from the ground point of pixel (x, y) (the
+// ellipsoid's normal there); 0 off the disk. A layer dh thick is dh / cos long along the line of sight.
 double geoCosZenith(const MapProjection& projection, double x, double y);
 
 // Great-circle distance between a and b on the sphere of radius kEarthRadiusKm (haversine).

@@ -19,21 +19,17 @@ struct Sight {
     bool seen = false;
     double x = 0, y = 0;    // the pixel where the disk sees the point
     double zenithDeg = 90;  // the satellite's zenith angle at the ground point
+    double cosZenith = 0;
 };
 
 // How disk sees the ground point g (km, on the sphere).
 Sight sight(const CloudModel& disk, const double g[3]) {
     Sight s;
     const MapProjection& p = disk.projection;
-    if (!geoPixelFromPoint(p, g, s.x, s.y)) return s;
+    if (!geoPixelFromPoint(p, g, s.x, s.y, &s.cosZenith)) return s;
     if (!(s.x >= 0 && s.x < disk.width && s.y >= 0 && s.y < disk.height)) return s;
     if (std::hypot(s.x - p.diskCx, s.y - p.diskCy) > p.diskRadiusPx) return s;
-    const Vec3 sat = geoSatellitePosition(p);
-    const double v[3] = {sat.x - g[0], sat.y - g[1], sat.z - g[2]};
-    const double nv = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    const double ng = std::sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
-    const double c = (v[0] * g[0] + v[1] * g[1] + v[2] * g[2]) / (nv * ng);
-    s.zenithDeg = std::acos(std::clamp(c, -1.0, 1.0)) / kDeg;
+    s.zenithDeg = std::acos(std::clamp(s.cosZenith, -1.0, 1.0)) / kDeg;
     s.seen = s.zenithDeg < 90;
     return s;
 }
@@ -158,9 +154,9 @@ MosaicResult mosaicDisks(std::span<const MosaicDisk> disks, const MosaicOptions&
             if (!(w[k] > 0)) return;
             // The footprint on the ground: a pixel there is range x the scan angle across the
             // line of sight and 1 / cos(zenith) longer along it (toward the sub-satellite point).
-            const double v[3] = {sat.x - g[0], sat.y - g[1], sat.z - g[2]};
-            const double range = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-            const double cosZ = std::max(1e-3, (v[0] * u[0] + v[1] * u[1] + v[2] * u[2]) / range);
+            const double v[3] = {sat.x - g[0], sat.y - g[1], sat.z - g[2]};  // toward the satellite
+            const double range = geoRangeKm(d.projection, g);
+            const double cosZ = std::max(1e-3, sights[k].cosZenith);
             const LatLon ll = latLonFromEcef({float(p[0]), float(p[1]), float(p[2])});
             const double lat = ll.latDeg * kDeg, lon = ll.lonDeg * kDeg;
             const double east[3] = {-std::sin(lon), std::cos(lon), 0};

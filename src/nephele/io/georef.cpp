@@ -256,7 +256,9 @@ std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalNa
     v.scanAnglePerPixel = stepX;
     v.diskCx = -gt[0] / gt[1];
     v.diskCy = -gt[3] / gt[5];
-    v.diskRadiusPx = std::asin(kEarthRadiusKm / (kEarthRadiusKm + v.satHeightKm)) / v.scanAnglePerPixel;
+    MapProjection at;
+    at.satHeightKm = v.satHeightKm;
+    v.diskRadiusPx = geoLimbScanAngle(at) / v.scanAnglePerPixel;
     if (!(v.diskRadiusPx >= 1 && v.diskRadiusPx <= 1e5))
         throw fileError(file, fmt::format("its scan angle of {:.6g} rad a pixel puts the Earth's limb {:.4g} pixels "
                                           "from the centre: not a fixed grid (are the x/y variables' scale_factor "

@@ -41,17 +41,18 @@ Vec3 toVec(const double p[3]) { return {float(p[0]), float(p[1]), float(p[2])}; 
 class FixedGrid : public testing::TestWithParam<bool> {};
 
 TEST_P(FixedGrid, IsProjsGeos) {
-    // PROJ's +proj=geos on the sphere, sweep y (Meteosat, Himawari) or x (GOES-R): x and y are h
-    // times the scan angles.
+    // PROJ's +proj=geos on WGS84, sweep y (Meteosat, Himawari) or x (GOES-R): x and y are h
+    // times the scan angles; a geodetic latitude and longitude is nephele's sphere point of the
+    // same latitude and longitude.
     const bool sweepX = GetParam();
     MapProjection g = meteosatFrame(500, 512, 512, 140.7);
     g.sweepX = sweepX;
     OGRSpatialReference geos, ll;
     ASSERT_EQ(
-        geos.importFromProj4(sweepX ? "+proj=geos +h=35786000 +lon_0=140.7 +sweep=x +R=6371000 +units=m +no_defs"
-                                    : "+proj=geos +h=35786000 +lon_0=140.7 +sweep=y +R=6371000 +units=m +no_defs"),
+        geos.importFromProj4(sweepX ? "+proj=geos +h=35786000 +lon_0=140.7 +sweep=x +ellps=WGS84 +units=m +no_defs"
+                                    : "+proj=geos +h=35786000 +lon_0=140.7 +sweep=y +ellps=WGS84 +units=m +no_defs"),
         OGRERR_NONE);
-    ASSERT_EQ(ll.importFromProj4("+proj=longlat +R=6371000 +no_defs"), OGRERR_NONE);
+    ASSERT_EQ(ll.importFromProj4("+proj=longlat +ellps=WGS84 +no_defs"), OGRERR_NONE);
     ll.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     geos.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     std::unique_ptr<OGRCoordinateTransformation> t(OGRCreateCoordinateTransformation(&ll, &geos));
@@ -89,7 +90,7 @@ TEST(Geostationary, PixelsAndPointsRoundTrip) {
     EXPECT_TRUE(geoPointFromPixel(g, 500 + 478.5, 500, 0, p));
     EXPECT_LT(geoCosZenith(g, 500 + 478.5, 500), 0.12);
     // The pixel at the sub-satellite point: h x the scan angle (11.3 km for MTG's 479 px radius).
-    EXPECT_NEAR(geoPixelSizeKm(g), 35786.0 * std::asin(6371.0 / 42157.0) / 479, 1e-9);
+    EXPECT_NEAR(geoPixelSizeKm(g), 35786.0 * std::asin(6378.137 / 42164.137) / 479, 1e-9);
     for (double x : {40.0, 260.0, 500.0, 777.0, 950.0})
         for (double y : {80.0, 300.0, 640.0, 900.0})
             for (double h : {0.0, 12.0}) {
@@ -131,7 +132,7 @@ TEST(Geostationary, TheSatelliteAndTheDiskComeFromAGeosGeoTiff) {
     EXPECT_TRUE(v->sweepX);
     EXPECT_NEAR(v->diskCx, 10, 1e-9);
     EXPECT_NEAR(v->diskCy, 20, 1e-9);
-    EXPECT_NEAR(v->diskRadiusPx, std::asin(6371.0 / (6371.0 + 35785.863)) * 35785863.0 / step, 1e-6);
+    EXPECT_NEAR(v->diskRadiusPx, std::asin(6378.137 / (6378.137 + 35785.863)) * 35785863.0 / step, 1e-6);
     EXPECT_NEAR(v->scanAnglePerPixel, step / 35785863.0, 1e-15);
     EXPECT_TRUE(v->noSubLon.empty() && v->noHeight.empty() && v->noSweep.empty());  // no grid mapping to lack them
     EXPECT_FALSE(geostationaryFromFile(test::sample("irma_goes13_ir_20170907_1215Z.png")).has_value());
@@ -171,7 +172,7 @@ TEST(Geostationary, AGeosGeoTiffThatIsNoFixedGridIsRefused) {
     refused("unequal.tif", {-8 * step, step, 0, 8 * step, 0, -2 * step}, "the scan angle of a pixel is");
     refused("north.tif", {-8 * step, step, 0, -8 * step, 0, step}, "its +proj=geos geotransform runs north");
     refused("radians.tif", {-8 * 35786023.0, 35786023.0, 0, 8 * 35786023.0, 0, -35786023.0},
-            "its scan angle of 1 rad a pixel puts the Earth's limb 0.1517 pixels");
+            "its scan angle of 1 rad a pixel puts the Earth's limb 0.1519 pixels");
     EXPECT_TRUE(geostationaryFromFile(write("good.tif", {-8 * step, step, 0, 8 * step, 0, -step})).has_value());
 }
 
@@ -199,7 +200,7 @@ CloudModel knownClouds(std::span<const LatLon> clouds) {
 // satellite scans in equal angles), scaled to a peak of 0.8 (normalise) or as rendered.
 Image satelliteView(const CloudModel& known, double subLon, LatLon centreLL, int W, int H, MapProjection& disk,
                     bool normalise = true, std::optional<float> extinction = std::nullopt) {
-    const double radiusPx8 = std::asin(6371.0 / 42157.0) * 35786.0 / 8.0;
+    const double radiusPx8 = std::asin(kWgs84EquatorialKm / (kWgs84EquatorialKm + 35786.0)) * 35786.0 / 8.0;
     double wx = 0, wy = 0;
     disk = meteosatFrame(radiusPx8, 0, 0, subLon);
     {
@@ -435,7 +436,7 @@ TEST(Mosaic, TwoSatellitesFitBackIntoOneWholeEarthModel) {
 // stretched along the line of sight). Rendered optically thin (extinction 0.02 / km: radiance
 // in proportion to the optical depth), summed over the window and compared pixel by pixel.
 TEST(Mosaic, ADiskMadeWholeEarthLooksAsTheDiskFromItsSatellite) {
-    const double radiusPx8 = std::asin(6371.0 / 42157.0) * 35786.0 / 8.0;
+    const double radiusPx8 = std::asin(kWgs84EquatorialKm / (kWgs84EquatorialKm + 35786.0)) * 35786.0 / 8.0;
     CloudModel disk;
     disk.width = disk.height = int(2 * radiusPx8) + 2;
     disk.projection = meteosatFrame(radiusPx8, disk.width / 2.0, disk.height / 2.0, 0);
