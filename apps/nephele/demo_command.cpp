@@ -4,6 +4,7 @@
 
 #include "nephele/animate/animate.h"
 #include "nephele/animate/coherent.h"
+#include "nephele/core/mosaic.h"
 #include "nephele/core/synthesis.h"
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
@@ -16,6 +17,8 @@
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 
+#include <array>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
@@ -59,6 +62,22 @@ struct GlobeShot {
     GlobeOptions view;
     const char* caption;
 };
+// A bundled full disk and how it is fitted: its satellite, file, time, the stem of its outputs
+// (STEM_model.json, ...), the sub-satellite longitude, and --map-bounds or --disk when given.
+struct DemoDisk {
+    const char* satellite;
+    const char* file;
+    const char* date;
+    const char* stem;
+    double subLonDeg;
+    std::optional<std::array<double, 4>> mapBounds;
+    std::optional<std::array<double, 3>> disk;
+};
+struct FittedDisk {
+    const DemoDisk* disk;
+    FitResult fit;
+    Image background;  // its local background Ib (empty: none)
+};
 struct DemoResults {
     const FitResult& refined;
     const FitResult& paper;
@@ -73,6 +92,11 @@ struct DemoResults {
     const FitResult* disk;   // the MTG-I1 full disk (null when the sample is missing)
     std::span<const GlobeShot> diskShots;
     std::span<const double> diskSeconds;
+    std::span<const FittedDisk> fitted;  // every disk fitted, in the mosaic's order
+    const MosaicResult* world;           // null: fewer than two disks
+    double mosaicSeconds;
+    std::span<const GlobeShot> worldShots;
+    std::span<const double> worldSeconds;
 };
 
 // index.html: the whole pipeline at a glance.
@@ -141,6 +165,33 @@ std::string demoPage(const DemoResults& d) {
         for (size_t i = 0; i < d.diskShots.size(); ++i)
             html += figure(d.diskShots[i].file,
                            fmt::format("{} (768x768, {:.2f} s).", d.diskShots[i].caption, d.diskSeconds[i]));
+    }
+    if (d.world) {
+        html += "<h2>Three satellites made one Earth (docs/geostationary.md, \"Several disks\")</h2>\n";
+        std::string disks;
+        for (size_t k = 0; k < d.fitted.size(); ++k) {
+            const MosaicPart& p = d.world->parts[k];
+            disks += fmt::format("{}{} over {:g} E, {} ({} of {} metaballs kept, leads on {:.1f} % of the Earth)",
+                                 k == 0                     ? ""
+                                 : k + 1 == d.fitted.size() ? " and "
+                                                            : ", ",
+                                 d.fitted[k].disk->satellite, d.fitted[k].disk->subLonDeg, d.fitted[k].disk->date,
+                                 p.metaballsKept, p.metaballsIn, 100.0 * p.leadArea);
+        }
+        html += fmt::format(
+            "<p>The disks of {}, each fitted in its own satellite's view with 8000 metaballs, made one whole-Earth "
+            "model (world_model.json, {} metaballs, {}x{}, {:.1f} % of the surface seen by none; the mosaic took "
+            "{:.2f} s): each point from the satellite that sees it most directly, blended over {:g} degrees "
+            "of zenith angle at the seams, each metaball moved to where its satellite's line of sight puts it "
+            "(its footprint, longer toward the limb along the line of sight, made a row of round metaballs: "
+            "hence more metaballs than the disks kept). "
+            "The images are of different days and hours, so the seams join clouds that were never there "
+            "together.</p>\n",
+            disks, d.world->model.metaballs.size(), d.world->model.width, d.world->model.height,
+            100.0 * d.world->unseenArea, d.mosaicSeconds, MosaicOptions{}.seamDeg);
+        for (size_t i = 0; i < d.worldShots.size(); ++i)
+            html += figure(d.worldShots[i].file, fmt::format("{}, sun near the eye (768x768, {:.2f} s).",
+                                                             d.worldShots[i].caption, d.worldSeconds[i]));
     }
     html += "</body></html>\n";
     return html;
@@ -314,11 +365,50 @@ int runDemo(const DemoArgs& a) {
     };
     const std::vector<double> globeSeconds = renderShots(earth.model, shots, 1024);
 
-    // 5b. A real full disk (MTG-I1 over 0 E, colour-enhanced IR) fitted in the satellite's own
-    //     view, each cloud on the sphere at its height along the line of sight, seen from another
-    //     longitude and low over the limb.
-    const std::string diskImage = (samples / "mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png").string();
-    std::optional<FitResult> disk;
+    // 5b. Real full disks fitted in their satellites' own views, each cloud on the sphere at its
+    //     height along the line of sight: MTG-I1 over 0 E (its native fixed grid) and two GeoIPS
+    //     static sectors, GK-2A over 128.2 E and EWS-G1 over 61.5 E (equidistant-cylindrical maps
+    //     of the disk, resampled back into the satellite's fixed grid by --map-bounds).
+    const DemoDisk demoDisks[] = {
+        // The MTG file is FCI's whole fixed grid resampled to 1000 px: the limb is 487.5 px from
+        // the centre. Its alpha edge at 479 px is a zenith mask of GeoIPS's (about 79 degrees),
+        // not the limb, so the disk is given rather than found from alpha (docs/geostationary.md,
+        // "Landmarks": with 479 px the ground misses the coasts by up to 6 px).
+        {"MTG-I1", "mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png", "2025-06-23 12:00Z", "disk", 0.0, std::nullopt,
+         std::array<double, 3>{500, 500, 487.5}},
+        // GeoIPS sectors geokompsat and ewsg (geoips/plugins/yaml/sectors/static/): eqc on a
+        // sphere of 6371228 m, 10 km pixels, 2000x2000 over +-10,000 km about the sub-satellite
+        // point (data/samples/SOURCES.md).
+        {"EWS-G1", "ewsg1_gvar_ir_enhanced_disk_20201211_2309Z.png", "2020-12-11 23:09Z", "ewsg1", 61.5,
+         std::array<double, 4>{-28.4288, -89.9288, 151.4288, 89.9288}, std::nullopt},
+        {"GK-2A", "gk2a_ami_ir_enhanced_disk_20231208_0300Z.png", "2023-12-08 03:00Z", "gk2a", 128.2,
+         std::array<double, 4>{38.2712, -89.9288, 218.1288, 89.9288}, std::nullopt},
+    };
+    std::vector<FittedDisk> fitted;
+    for (const DemoDisk& d : demoDisks) {
+        const std::string image = (samples / d.file).string();
+        if (!fs::exists(image)) continue;
+        FitInputSpec diskSpec;
+        diskSpec.image = image;
+        diskSpec.colourTable = "geoips-infrared";
+        diskSpec.projection.kind = MapProjection::Kind::geostationary;
+        diskSpec.subLonDeg = d.subLonDeg;
+        diskSpec.disk = d.disk;
+        diskSpec.mapBounds = d.mapBounds;
+        diskSpec.heights = HeightsMode::ir;
+        diskSpec.background = kBackgroundLocal;
+        FitInputs diskInputs = loadFitInputs(diskSpec);
+        FitOptions diskFit;
+        diskFit.maxMetaballs = 8000;
+        FittedDisk f{&d, fitMetaballs(diskInputs, diskFit), {}};
+        writeFitOutputs(f.fit, diskInputs,
+                        {(out / fmt::format("{}_model.json", d.stem)).string(), "",
+                         (out / fmt::format("{}_synth.png", d.stem)).string(), ""});
+        writePng((out / fmt::format("{}_source.png", d.stem)).string(), diskInputs.target);
+        f.background = std::move(diskInputs.background).value_or(Image{});
+        fitted.push_back(std::move(f));
+    }
+    const FittedDisk* mtg = !fitted.empty() && fitted[0].disk == &demoDisks[0] ? &fitted[0] : nullptr;
     const GlobeShot diskShots[] = {
         {"disk_from_west.png",
          {20, -45, 35786, 15, -10, true},
@@ -329,32 +419,68 @@ int runDemo(const DemoArgs& a) {
          "Low over the Mediterranean, 2500 km up: the limb of the Earth around Europe and North Africa"},
     };
     std::vector<double> diskSeconds;
-    if (fs::exists(diskImage)) {
-        FitInputSpec diskSpec;
-        diskSpec.image = diskImage;
-        diskSpec.colourTable = "geoips-infrared";
-        diskSpec.projection.kind = MapProjection::Kind::geostationary;
-        diskSpec.subLonDeg = 0.0;
-        diskSpec.heights = HeightsMode::ir;
-        diskSpec.background = kBackgroundLocal;
-        FitInputs diskInputs = loadFitInputs(diskSpec);
-        FitOptions diskFit;
-        diskFit.maxMetaballs = 8000;
-        disk = fitMetaballs(diskInputs, diskFit);
-        writeFitOutputs(*disk, diskInputs,
-                        {(out / "disk_model.json").string(), "", (out / "disk_synth.png").string(), ""});
-        writePng((out / "disk_source.png").string(), diskInputs.target);
-        diskSeconds = renderShots(disk->model, diskShots, 768);
+    if (mtg) diskSeconds = renderShots(mtg->fit.model, diskShots, 768);
+
+    // 5c. The disks made one whole-Earth model (core/mosaic.h): each point from the satellite
+    //     that sees it most directly, the seams blended, each metaball moved to where its
+    //     satellite's line of sight puts it; seen from above each satellite in turn.
+    std::optional<MosaicResult> world;
+    double mosaicSeconds = 0;
+    const GlobeShot worldShots[] = {
+        {"world_africa.png",
+         {0, 20, 35786, 5, 25, true},
+         "Over Africa (0 N 20 E): MTG-I1's clouds, EWS-G1's east of the seam near 31 E"},
+        {"world_indian_ocean.png",
+         {5, 90, 35786, 0, 85, true},
+         "Over the Indian Ocean (5 N 90 E): EWS-G1's clouds, taken at night (23:09Z), between MTG-I1's "
+         "west of about 31 E and GK-2A's east of about 95 E"},
+        // At 140 E rather than further east: beyond about 170 E only GK-2A sees, near its limb,
+        // and its metaballs there are streaks along its lines of sight.
+        {"world_west_pacific.png",
+         {-15, 140, 35786, -10, 135, true},
+         "Over Australia and the West Pacific (15 S 140 E): GK-2A's clouds, TC Jasper in the Coral Sea; at the "
+         "lower right, beyond about 170 E, near GK-2A's limb with no satellite further east, its clouds are "
+         "streaks along its lines of sight"},
+    };
+    std::vector<double> worldSeconds;
+    if (fitted.size() >= 2) {
+        std::vector<MosaicDisk> disks;
+        for (const FittedDisk& f : fitted)
+            disks.push_back({&f.fit.model, f.background.pixels.empty() ? nullptr : &f.background,
+                             fmt::format("{}_model.json", f.disk->stem)});
+        const auto start = std::chrono::steady_clock::now();
+        world = mosaicDisks(disks, MosaicOptions{});
+        mosaicSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        writeModelFiles((out / "world_model.json").string(), world->model, world->background);
+        worldSeconds = renderShots(world->model, worldShots, 768);
     }
 
     // 6. A page that shows the whole pipeline at a glance.
     int moved = 0, faded = 0, appeared = 0;
     for (const IntervalReport& r : anim.intervals)
         moved += r.match.moved, faded += r.match.faded, appeared += r.match.appeared;
-    const std::string html =
-        demoPage({result, paper, obliqueRender.stats.seconds, satelliteRender.stats.seconds, closeRender.stats.seconds,
-                  !ao.video.empty(), anim, moved, faded, appeared, earth, shots, globeSeconds, viewerNote,
-                  disk ? &*disk : nullptr, std::span<const GlobeShot>(diskShots, disk ? 2 : 0), diskSeconds});
+    const std::string html = demoPage({result,
+                                       paper,
+                                       obliqueRender.stats.seconds,
+                                       satelliteRender.stats.seconds,
+                                       closeRender.stats.seconds,
+                                       !ao.video.empty(),
+                                       anim,
+                                       moved,
+                                       faded,
+                                       appeared,
+                                       earth,
+                                       shots,
+                                       globeSeconds,
+                                       viewerNote,
+                                       mtg ? &mtg->fit : nullptr,
+                                       std::span<const GlobeShot>(diskShots, mtg ? 2 : 0),
+                                       diskSeconds,
+                                       fitted,
+                                       world ? &*world : nullptr,
+                                       mosaicSeconds,
+                                       std::span<const GlobeShot>(worldShots, world ? 3 : 0),
+                                       worldSeconds});
     writeFileAtomic((out / "index.html").string(), html);
 
     fmt::print("nephele demo: {} ({}x{}, {} unmasked pixels; threshold {:.3f}, background {:.3f})\n",
@@ -379,12 +505,24 @@ int runDemo(const DemoArgs& a) {
         "in {:.2f}, {:.2f}, {:.2f} s\n",
         earth.model.metaballs.size(), earth.error.psnrDb, earth.seconds, globeSeconds[0], globeSeconds[1],
         globeSeconds[2]);
-    if (disk)
+    if (mtg)
         fmt::print(
             "  full disk: MTG-I1 fitted along its lines of sight, {} metaballs (PSNR {:.2f} dB, {:.2f} s); "
             "on the globe from 20 N 45 W and low over the limb, 768x768, in {:.2f}, {:.2f} s\n",
-            disk->model.metaballs.size(), disk->error.psnrDb, disk->seconds, diskSeconds[0], diskSeconds[1]);
-    else fmt::print("  full disk: none ({} not found)\n", diskImage);
+            mtg->fit.model.metaballs.size(), mtg->fit.error.psnrDb, mtg->fit.seconds, diskSeconds[0], diskSeconds[1]);
+    else fmt::print("  full disk: none ({} not found)\n", (samples / demoDisks[0].file).string());
+    if (world) {
+        std::string parts;
+        for (size_t k = 0; k < fitted.size(); ++k)
+            parts += fmt::format("{}{} {} of {} metaballs, leads {:.1f} %", k ? "; " : "", fitted[k].disk->satellite,
+                                 world->parts[k].metaballsKept, world->parts[k].metaballsIn,
+                                 100.0 * world->parts[k].leadArea);
+        fmt::print(
+            "  whole Earth: {} disks made one model ({}; {} metaballs, {:.2f} s); over Africa, the Indian Ocean\n"
+            "    and the West Pacific, 768x768, in {:.2f}, {:.2f}, {:.2f} s\n",
+            fitted.size(), parts, world->model.metaballs.size(), mosaicSeconds, worldSeconds[0], worldSeconds[1],
+            worldSeconds[2]);
+    } else fmt::print("  whole Earth: none (fewer than two disks found)\n");
     if (viewerNote.empty())
         fmt::print("  viewer: {} (nephele view of irma_model.json)\n", (out / "viewer" / "index.html").string());
     else fmt::print("  viewer: none, {}\n", viewerNote);
@@ -396,6 +534,8 @@ int runDemo(const DemoArgs& a) {
         "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png,\n"
         "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png,\n"
         "    disk_model.json, disk_source.png, disk_synth.png, disk_from_west.png, disk_limb.png,\n"
+        "    ewsg1_model.json, ewsg1_source.png, ewsg1_synth.png, gk2a_model.json, gk2a_source.png, gk2a_synth.png,\n"
+        "    world_model.json, world_africa.png, world_indian_ocean.png, world_west_pacific.png,\n"
         "    viewer/ (index.html, viewer.js, scene.js)\n",
         out.string());
     return 0;
