@@ -370,19 +370,19 @@ int runDemo(const DemoArgs& a) {
     //     static sectors, GK-2A over 128.2 E and EWS-G1 over 61.5 E (equidistant-cylindrical maps
     //     of the disk, resampled back into the satellite's fixed grid by --map-bounds).
     const DemoDisk demoDisks[] = {
-        // The MTG file is FCI's whole fixed grid resampled to 1000 px: the limb is 487.5 px from
+        // The MTG file is FCI's whole fixed grid resampled to 1000 px: the limb is 488 px from
         // the centre. Its alpha edge at 479 px is a zenith mask of GeoIPS's (about 79 degrees),
         // not the limb, so the disk is given rather than found from alpha (docs/geostationary.md,
         // "Landmarks": with 479 px the ground misses the coasts by up to 6 px).
         {"MTG-I1", "mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png", "2025-06-23 12:00Z", "disk", 0.0, std::nullopt,
-         std::array<double, 3>{500, 500, 487.5}},
+         std::array<double, 3>{500, 500, 488}},
         // GeoIPS sectors geokompsat and ewsg (geoips/plugins/yaml/sectors/static/): eqc on a
         // sphere of 6371228 m, 10 km pixels, 2000x2000 over +-10,000 km about the sub-satellite
         // point (data/samples/SOURCES.md).
         {"EWS-G1", "ewsg1_gvar_ir_enhanced_disk_20201211_2309Z.png", "2020-12-11 23:09Z", "ewsg1", 61.5,
-         std::array<double, 4>{-28.4288, -89.9288, 151.4288, 89.9288}, std::nullopt},
+         std::array<double, 4>{-28.4289, -89.9289, 151.4289, 89.9289}, std::nullopt},
         {"GK-2A", "gk2a_ami_ir_enhanced_disk_20231208_0300Z.png", "2023-12-08 03:00Z", "gk2a", 128.2,
-         std::array<double, 4>{38.2712, -89.9288, 218.1288, 89.9288}, std::nullopt},
+         std::array<double, 4>{38.2711, -89.9289, 218.1289, 89.9289}, std::nullopt},
     };
     std::vector<FittedDisk> fitted;
     for (const DemoDisk& d : demoDisks) {

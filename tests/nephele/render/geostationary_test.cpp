@@ -489,7 +489,7 @@ TEST(Mosaic, RefusesADiskThatIsNotGeostationary) {
 // sector is) resampled back into the satellite's fixed grid: a marker at a known latitude and
 // longitude lands on the fixed-grid pixel that sees it.
 TEST(MapSector, AMapOfTheDiskComesBackIntoTheFixedGrid) {
-    const std::array<double, 4> bounds{38.2712, -89.9288, 218.1288, 89.9288};  // GeoIPS geokompsat
+    const std::array<double, 4> bounds{38.2711, -89.9289, 218.1289, 89.9289};  // GeoIPS geokompsat
     const int mapW = 900, mapH = 900;
     const LatLon marker{-18.0, 158.0};  // the Coral Sea
     Image map = makeImage(mapW, mapH, 0.1f);
