@@ -31,6 +31,12 @@ int runExport(const ExportArgs& a) {
             "{} is a whole-Earth map: the grid is in map space (x = longitude, y = latitude, both as equatorial "
             "km; z = height), not bent onto the sphere",
             a.model);
+    if (model.projection.isGeostationary())
+        spdlog::warn(
+            "{} is a geostationary disk: the grid is in the disk's pixel space (x, y = the pixel whose line of sight "
+            "the column is, as km of the sub-satellite pixel; z = height along it), not put on the sphere; nephele "
+            "mosaic makes it a whole-Earth map",
+            a.model);
     VdbExportStats s = exportVdb(model, a.output, a.options);
     spdlog::info(
         "wrote {}: grid 'density' = extinction in 1/km ({:.4g}/km per unit density), {} active voxels of {:.3g} x "

@@ -58,6 +58,10 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
         throw Error(
             "a whole-Earth (equirectangular) model: the viewer shows flat fields only (the globe is not in it "
             "yet); use nephele render --view globe");
+    if (model.projection.isGeostationary())
+        throw Error(
+            "a geostationary disk: its columns are the satellite's lines of sight, which the viewer's flat field "
+            "would stand upright; use nephele render --view globe (or --view satellite)");
     if (model.metaballs.empty()) throw Error("the model has no metaballs: nothing for the viewer to show");
 
     // The renderer's lattice (Eq. 1 with the detail field), to 8 bits of its maximum.
