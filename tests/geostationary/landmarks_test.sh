@@ -7,14 +7,8 @@
 # latitudes on nephele's sphere)
 # (scripts/geostationary_landmarks.py; docs/geostationary.md). A negative control: the ground
 # rolled 3 map pixels (59 km) east must fail. Skipped (77) without numpy or ffmpeg.
-set -euo pipefail
-nephele=$1 root=$2
-python=/usr/bin/python3
-$python -c "import numpy" 2>/dev/null || { echo "no numpy: skipped"; exit 77; }
-command -v ffmpeg >/dev/null || { echo "no ffmpeg: skipped"; exit 77; }
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-disk=$root/data/samples/mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png
+# shellcheck source=mtg_disk_common.sh
+source "$(dirname "$0")/mtg_disk_common.sh"
 ground=$root/data/samples/background_nasa_bmng_august_2048x1024.png
 # The disk is FCI's full fixed grid (+-5568 km of h x scan angle) resampled to 1000 px: 11.136
 # km a pixel, the limb of WGS84 asin(6378.137 / 42164.137) / (11.136 / 35786) = 488.0 px

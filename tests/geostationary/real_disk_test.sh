@@ -4,14 +4,8 @@
 # render, looked up along each pixel's line of sight, correlates >= 0.9 with the disk's
 # intensities (scripts/geostationary_correlation.py; docs/geostationary.md). Skipped (77)
 # without numpy or ffmpeg.
-set -euo pipefail
-nephele=$1 root=$2
-python=/usr/bin/python3
-$python -c "import numpy" 2>/dev/null || { echo "no numpy: skipped"; exit 77; }
-command -v ffmpeg >/dev/null || { echo "no ffmpeg: skipped"; exit 77; }
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-disk=$root/data/samples/mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png
+# shellcheck source=mtg_disk_common.sh
+source "$(dirname "$0")/mtg_disk_common.sh"
 # The disk's limb is 488 px from its centre (FCI's fixed grid over 1000 px; its alpha stops
 # short, at 79 degrees of satellite zenith: docs/geostationary.md, "Landmarks").
 "$nephele" fit "$disk" --colour-table geoips-infrared --projection geostationary --sub-lon 0 --heights ir \

@@ -59,8 +59,6 @@ LatLon parseLatLon(const std::string& text, const std::string& what) {
 
 namespace {
 
-constexpr double kE2 = 1.0 - (kWgs84PolarKm * kWgs84PolarKm) / (kWgs84EquatorialKm * kWgs84EquatorialKm);
-
 // The satellite's distance from the Earth's centre: its height above the equator of WGS84.
 double satelliteDistance(const MapProjection& g) { return kWgs84EquatorialKm + g.satHeightKm; }
 
@@ -73,6 +71,15 @@ void ellipsoidPoint(double latDeg, double lonDeg, double heightKm, double q[3]) 
     q[0] = A * A * c / n * std::cos(lon);
     q[1] = A * A * c / n * std::sin(lon);
     q[2] = B * B * s / n;
+}
+
+// The real point of nephele's sphere point p: the point of the same latitude, longitude and
+// height on WGS84, in the satellite frame (longitude from lon_0); its height in heightKm.
+void realPoint(const MapProjection& g, const double p[3], double q[3], double& heightKm) {
+    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    const double lat = std::asin(std::clamp(p[2] / r, -1.0, 1.0)) / kDeg, lon = std::atan2(p[1], p[0]) / kDeg;
+    heightKm = r - kEarthRadiusKm;
+    ellipsoidPoint(lat, lon - g.subLonDeg, heightKm, q);
 }
 
 // nephele's sphere point of the same latitude, longitude and height.
@@ -114,9 +121,11 @@ LatLon ellipsoidLatLon(const MapProjection& g, const double q[3], double heightK
 
 }  // namespace
 
-double geoScanAnglePerPixel(const MapProjection& g) {
-    return std::asin(kWgs84EquatorialKm / satelliteDistance(g)) / g.diskRadiusPx;
+double geoLimbScanAngle(double satHeightKm) {
+    return std::asin(kWgs84EquatorialKm / (kWgs84EquatorialKm + satHeightKm));
 }
+
+double geoScanAnglePerPixel(const MapProjection& g) { return geoLimbScanAngle(g.satHeightKm) / g.diskRadiusPx; }
 
 double geoPixelSizeKm(const MapProjection& g) { return g.satHeightKm * geoScanAnglePerPixel(g); }
 
@@ -125,13 +134,8 @@ Vec3 geoSatellitePosition(const MapProjection& g) {
 }
 
 bool geoPixelFromPoint(const MapProjection& g, const double p[3], double& x, double& y, double* cosZenith) {
-    // The real point of nephele's sphere point p: the same latitude, longitude and height on WGS84.
-    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-    const double lat = std::asin(std::clamp(p[2] / r, -1.0, 1.0)) / kDeg, lon = std::atan2(p[1], p[0]) / kDeg;
-    const double h = r - kEarthRadiusKm;
-    double e[3], q[3];
-    ellipsoidPoint(lat, lon - g.subLonDeg, h, e);  // already in the satellite frame (lon from lon_0)
-    q[0] = e[0], q[1] = e[1], q[2] = e[2];
+    double q[3], h = 0;
+    realPoint(g, p, q, h);
     const double D = satelliteDistance(g);
     // Hidden: the satellite below the horizon of q, (S - q) . normal <= 0 (PROJ's geos test).
     const double A2 = std::pow(kWgs84EquatorialKm + h, 2), B2 = std::pow(kWgs84PolarKm + h, 2);
@@ -174,14 +178,10 @@ double geoCosZenith(const MapProjection& g, double x, double y) {
 }
 
 double geoRangeKm(const MapProjection& g, const double p[3]) {
-    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-    const double lat = std::asin(std::clamp(p[2] / r, -1.0, 1.0)) / kDeg, lon = std::atan2(p[1], p[0]) / kDeg;
-    double q[3];
-    ellipsoidPoint(lat, lon - g.subLonDeg, r - kEarthRadiusKm, q);
+    double q[3], h = 0;
+    realPoint(g, p, q, h);
     return std::sqrt(std::pow(satelliteDistance(g) - q[0], 2) + q[1] * q[1] + q[2] * q[2]);
 }
-
-double geoLimbScanAngle(const MapProjection& g) { return std::asin(kWgs84EquatorialKm / satelliteDistance(g)); }
 
 double greatCircleKm(LatLon p, LatLon q) {
     const double d2r = std::numbers::pi / 180.0;

@@ -51,7 +51,7 @@ inline constexpr double kWgs84PolarKm = 6356.752314245;
 // longitude and height on WGS84 (heights above the ellipsoid of semi-axes a + h, b + h).
 // The scan angle of one pixel: the equatorial limb's, asin(a / (a + h)), over the disk's radius.
 double geoScanAnglePerPixel(const MapProjection& projection);
-double geoLimbScanAngle(const MapProjection& projection);  // asin(a / (a + h))
+double geoLimbScanAngle(double satHeightKm);  // asin(a / (a + h))
 // Ground size of a pixel at the sub-satellite point, km (h x the scan angle per pixel): the
 // model's pixel_size_km; heights and radii in pixels are in these units everywhere.
 double geoPixelSizeKm(const MapProjection& projection);

@@ -34,7 +34,10 @@ Sight sight(const CloudModel& disk, const double g[3]) {
     return s;
 }
 
-void weightsFromSights(std::span<const Sight> sights, double seamDeg, std::span<double> w) {
+// How each disk sees the ground point g (sights), and the weights of mosaicWeights (w).
+void sightsAndWeights(std::span<const MosaicDisk> disks, const double g[3], double seamDeg, std::span<Sight> sights,
+                      std::span<double> w) {
+    for (size_t k = 0; k < disks.size(); ++k) sights[k] = sight(*disks[k].model, g);
     double best = 90;
     for (const Sight& s : sights)
         if (s.seen) best = std::min(best, s.zenithDeg);
@@ -70,9 +73,8 @@ double medianCentreKm(const CloudModel& m) {
 void mosaicWeights(std::span<const MosaicDisk> disks, LatLon p, double seamDeg, std::span<double> weights) {
     double g[3];
     groundPoint(p, g);
-    std::vector<Sight> sights;
-    for (const MosaicDisk& d : disks) sights.push_back(sight(*d.model, g));
-    weightsFromSights(sights, seamDeg, weights);
+    std::vector<Sight> sights(disks.size());
+    sightsAndWeights(disks, g, seamDeg, sights, weights);
 }
 
 void checkMosaicOptions(const MosaicOptions& o) {
@@ -148,9 +150,8 @@ MosaicResult mosaicDisks(std::span<const MosaicDisk> disks, const MosaicOptions&
             const double u[3] = {p[0] / r3, p[1] / r3, p[2] / r3};
             const double g[3] = {u[0] * kEarthRadiusKm, u[1] * kEarthRadiusKm, u[2] * kEarthRadiusKm};
             std::vector<Sight> sights(K);
-            for (size_t j = 0; j < K; ++j) sights[j] = sight(*disks[j].model, g);
             std::vector<double> w(K);
-            weightsFromSights(sights, options.seamDeg, w);
+            sightsAndWeights(disks, g, options.seamDeg, sights, w);
             if (!(w[k] > 0)) return;
             // The footprint on the ground: a pixel there is range x the scan angle across the
             // line of sight and 1 / cos(zenith) longer along it (toward the sub-satellite point).
@@ -233,8 +234,7 @@ MosaicResult mosaicDisks(std::span<const MosaicDisk> disks, const MosaicOptions&
         for (int x = 0; x < width; ++x) {
             double g[3];
             groundPoint(latLonFromMap(m.projection, width, height, x + 0.5, y + 0.5), g);
-            for (size_t k = 0; k < K; ++k) sights[k] = sight(*disks[k].model, g);
-            weightsFromSights(sights, options.seamDeg, w);
+            sightsAndWeights(disks, g, options.seamDeg, sights, w);
             const size_t o = size_t(y) * size_t(width) + size_t(x);
             double bg = 0, detail = 0, wsum = 0;
             size_t best = K;

@@ -272,8 +272,7 @@ FitInputs loadFitInputs(const FitInputSpec& given) {
             if (!spec.subLonDeg) spec.subLonDeg = v->subLonDeg;
             if (!heightGiven) spec.projection.satHeightKm = v->satHeightKm;
             // The limb's scan angle at the satellite's height (the flag's, where given).
-            MapProjection at = spec.projection;
-            const double limb = geoLimbScanAngle(at);
+            const double limb = geoLimbScanAngle(spec.projection.satHeightKm);
             if (!spec.disk) spec.disk = std::array<double, 3>{v->diskCx, v->diskCy, limb / v->scanAnglePerPixel};
             if (!spec.sweep) spec.sweep = v->sweepX ? "x" : "y";
             spdlog::info("{}: {}", spec.image, v->source);

@@ -83,7 +83,7 @@ MapProjection fixedGridForMap(const MapProjection& base, int mapWidth, const std
     MapProjection g = base;
     g.kind = MapProjection::Kind::geostationary;
     const double pixelKm = (bounds[2] - bounds[0]) * kDeg * kEarthRadiusKm / double(mapWidth);
-    g.diskRadiusPx = geoLimbScanAngle(g) * g.satHeightKm / pixelKm;
+    g.diskRadiusPx = geoLimbScanAngle(g.satHeightKm) * g.satHeightKm / pixelKm;
     const int size = 2 * int(std::ceil(g.diskRadiusPx)) + 2;
     g.diskCx = g.diskCy = 0.5 * size;
     return g;

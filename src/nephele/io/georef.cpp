@@ -236,7 +236,7 @@ std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalNa
         }
         const char* a = attr(gm, "semi_major_axis");
         const char* b = attr(gm, "semi_minor_axis");
-        if (a && b) ellipsoid = fmt::format(", ellipsoid {} x {} m read as the sphere of {} km", a, b, kEarthRadiusKm);
+        if (a && b) ellipsoid = fmt::format(", ellipsoid {} x {} m read as WGS84", a, b);
     }
 
     // The fixed grid: square pixels in scan angle, rows south and columns east.
@@ -256,9 +256,7 @@ std::optional<GeostationaryView> geostationaryFromFile(const std::string& gdalNa
     v.scanAnglePerPixel = stepX;
     v.diskCx = -gt[0] / gt[1];
     v.diskCy = -gt[3] / gt[5];
-    MapProjection at;
-    at.satHeightKm = v.satHeightKm;
-    v.diskRadiusPx = geoLimbScanAngle(at) / v.scanAnglePerPixel;
+    v.diskRadiusPx = geoLimbScanAngle(v.satHeightKm) / v.scanAnglePerPixel;
     if (!(v.diskRadiusPx >= 1 && v.diskRadiusPx <= 1e5))
         throw fileError(file, fmt::format("its scan angle of {:.6g} rad a pixel puts the Earth's limb {:.4g} pixels "
                                           "from the centre: not a fixed grid (are the x/y variables' scale_factor "
