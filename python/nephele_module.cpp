@@ -889,7 +889,8 @@ image, given as a file (docs/geostationary.md).)");
         [](py::sequence items, const std::string& flow, float flowInfluence, float matchDistance, int framesPerInterval,
            py::object frames, double intervalHours, std::string ground, std::optional<std::string> outDir, bool force,
            std::optional<std::string> video, double fps, py::object progress, int threads, double memoryBudget,
-           bool independent, const py::kwargs& kw) -> py::object {
+           bool independent, std::vector<std::string> times, bool writeModels, bool writeVdb,
+           const py::kwargs& kw) -> py::object {
             // Fit keywords go to fit (for arrays and image files); the rest are render flags.
             py::kwargs fitKw, renderKw;
             static const std::vector<std::string> fitKeys{"mask",
@@ -938,13 +939,17 @@ image, given as a file (docs/geostationary.md).)");
             ao.intervalHours = intervalHours;
             ao.fps = fps;
             ao.force = force;
+            ao.times = std::move(times);
+            ao.models = writeModels;
+            ao.vdb = writeVdb;
             if (!frames.is_none()) {
                 auto ab = frames.cast<std::pair<int, int>>();
                 ao.firstFrame = ab.first;
                 ao.lastFrame = ab.second;
             }
-            if (!outDir && (force || video))
-                throw UsageError("force and video go with out_dir (the frames written as nephele animate -o DIR)");
+            if (!outDir && (force || video || writeModels || writeVdb))
+                throw UsageError(
+                    "force, video, models and vdb go with out_dir (the frames written as nephele animate -o DIR)");
             if (outDir) ao.outDir = *outDir;
             if (video) ao.video = *video;
             checkAnimationOptions(ao);
@@ -1022,7 +1027,7 @@ image, given as a file (docs/geostationary.md).)");
                 // The files nephele animate -o DIR writes, by the library's renderAnimation: the fitted
                 // image files' models DIR/NAME.model.json, the frames, animation.json and the video.
                 reads.push_back({ground, "ground"});
-                std::vector<FileRole> writes = animationOutputFiles(ao, int(models.size()));
+                std::vector<FileRole> writes = animationOutputFiles(ao, names);
                 writes.insert(writes.end(), modelWrites.begin(), modelWrites.end());
                 refuseOverwrite(reads, writes);
                 for (size_t k = 0, w = 0; k < fitted.size(); ++k) {
@@ -1051,14 +1056,17 @@ image, given as a file (docs/geostationary.md).)");
         py::arg("out_dir") = py::none(), py::arg("force") = false, py::arg("video") = py::none(),
         py::arg("fps") = AnimationOptions{}.fps, py::arg("progress") = py::none(), py::arg("threads") = 0,
         py::arg("memory_budget") = double(kDefaultMemoryBudget) / double(kGiB), py::arg("independent") = false,
+        py::arg("times") = std::vector<std::string>{}, py::arg("models") = false, py::arg("vdb") = false,
         R"(An animation (nephele animate, Sect. 4) through a sequence of Models, model files, image
 files or arrays (fitted with the fit keywords given). flow: FILE.json, FILE.svg or "auto"
 (optical flow); frames=(A, B) as --frames A:B; the other keywords are nephele animate's flags
 in snake_case and the render flags of Model.render.
 Without out_dir: an iterator of frames, one float32 (height, width, 3) linear radiance array
 a step. With out_dir=DIR: writes what nephele animate -o DIR writes (DIR/NAME.model.json for
-each image file fitted, DIR/frame_NNNN.png, DIR/animation.json; video=FILE.mp4; frames
-already there are kept unless force) and returns animation.json as a dict.
+each image file fitted, DIR/frame_NNNN.png, DIR/animation.json; video=FILE.mp4; models=True
+and vdb=True each frame's model and volume as --models and --vdb; frames already there are
+kept unless force) and returns animation.json as a dict. times=["YYYYMMDD_HHMMZ", ...] as
+--times: one stamp an input, for names without them.
 progress(dict) is called after each frame with frame, done, total (the frames of the range)
 and seconds (that frame's render); an exception it raises stops the animation.)");
 

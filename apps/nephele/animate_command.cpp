@@ -62,7 +62,7 @@ int runAnimate(AnimateArgs& a) {
         throw UsageError(fmt::format("--times gives {} time stamps for {} inputs: give one for each", ao.times.size(),
                                      a.inputs.size()));
     if (ao.flow != "auto") readFlowFile(ao.flow, 1, 1);  // a bad flow file fails before any fitting
-    const int total = frameCount(int(a.inputs.size()), ao.framesPerInterval);
+    const int total = frameSchedule(a.inputs, ao).total();
     if (!a.frames.empty()) {
         char tail = 0;
         if (std::sscanf(a.frames.c_str(), "%d:%d%c", &ao.firstFrame, &ao.lastFrame, &tail) != 2 || ao.firstFrame < 0 ||
@@ -82,7 +82,7 @@ int runAnimate(AnimateArgs& a) {
                         toString(fitOptions.method)));
     std::vector<FileRole> reads{{ao.flow == "auto" ? "" : ao.flow, "flow file"},
                                 {a.render.ground == "none" ? std::string() : a.render.ground, "ground (--ground)"}};
-    std::vector<FileRole> writes = animationOutputFiles(ao, int(a.inputs.size()));
+    std::vector<FileRole> writes = animationOutputFiles(ao, a.inputs);
     for (size_t i = 0; i < a.inputs.size(); ++i) {
         const std::string& in = a.inputs[i];
         if (isModelFile(in)) {

@@ -122,12 +122,15 @@ done
   && "$nephele" render "$tmp/mv/frame_0001.json" -o "$tmp/mv/r.png" --size 80x45 --quiet \
   && [ "$(grep -c '"radius"' "$tmp/mv/frame_0000.json")" = "$(grep -c '"radius"' "${M[0]}")" ] \
   && passed=$((passed + 1)) || { echo "FAIL: animate --models --vdb"; failed=$((failed + 1)); }
-# --times for names without stamps; a gap (a missing frame) is reported.
+# --times for names without stamps; a gap (a missing frame) is reported and gets frames in
+# proportion to its hours (1 + 2 + the last: 4 frames), so time plays at one speed.
 cp "${M[0]}" "$tmp/t0.json"; cp "${M[1]}" "$tmp/t1.json"; cp "${M[2]}" "$tmp/t2.json"
 "$nephele" animate "$tmp/t0.json" "$tmp/t1.json" "$tmp/t2.json" -o "$tmp/tg" --times 20170907_1115Z,20170907_1215Z,20170907_1415Z \
   --frames-per-interval 1 --size 64x36 --quiet \
   && tr -d ' \n' < "$tmp/tg/animation.json" | grep -q '"gap":false,"hours":1.0' \
   && tr -d ' \n' < "$tmp/tg/animation.json" | grep -q '"gap":true,"hours":2.0' \
+  && tr -d ' \n' < "$tmp/tg/animation.json" | grep -q '"frames":2,"from":"[^"]*t1.json","gap":true' \
+  && [ -s "$tmp/tg/frame_0003.png" ] && [ ! -e "$tmp/tg/frame_0004.png" ] \
   && passed=$((passed + 1)) || { echo "FAIL: animate --times with a gap"; failed=$((failed + 1)); }
 # fit --init: a coherent step from the model before.
 "$nephele" fit "$f2" -o "$tmp/init.json" --init "$tmp/full/irma_goes13_ir_20170907_1115Z.model.json" --pixel-size 8 \

@@ -414,6 +414,29 @@ def test_animate_writes_the_cli_frames_byte_for_byte(tmp_path):
         assert (tmp_path / "mem" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
 
 
+def test_animate_times_models_and_vdb_as_the_cli(tmp_path):
+    # Names without stamps, --times with a two-hour gap: the gap gets twice the frames (1, 2 and
+    # the last), and each frame's model and volume are written beside its PNG as the CLI writes them.
+    names = [tmp_path / f"{k}.png" for k in "abc"]
+    for k, path in enumerate(names):
+        write_png(path, np.roll(clouds(seed=3), 2 * k, axis=1))
+    times = ["20170907_1115Z", "20170907_1215Z", "20170907_1415Z"]
+    flags = ["--frames-per-interval", "1", "--size", "48x27", "--times", ",".join(times), "--models", "--vdb"]
+    cli("animate", *names, "-o", tmp_path / "cli", *flags, *FIT_FLAGS)
+    report = nephele.animate([str(p) for p in names], out_dir=str(tmp_path / "py"), frames_per_interval=1,
+                             size=(48, 27), times=times, models=True, vdb=True, **FIT)
+    assert [r["frames"] for r in report["intervals"]] == [1, 2] and report["frames"]["total"] == 4
+    assert [r["gap"] for r in report["intervals"]] == [False, True]
+    cli_files = sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert sorted(p.name for p in (tmp_path / "py").iterdir()) == cli_files
+    assert {f"frame_{f:04d}{e}" for f in range(4) for e in (".png", ".json", ".vdb")} <= set(cli_files)
+    for name in cli_files:
+        if name.endswith((".png", ".json")) and name != "animation.json":
+            assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+    with pytest.raises(ValueError, match="out_dir"):
+        nephele.animate([str(p) for p in names], models=True, **FIT)
+
+
 def test_animate_progress_and_its_exceptions(tmp_path):
     a, b = clouds(seed=3), np.roll(clouds(seed=3), 3, axis=1)
     seen = []
@@ -434,7 +457,7 @@ def test_animate_progress_and_its_exceptions(tmp_path):
     # Option checks are the library's, with the CLI's messages.
     with pytest.raises(ValueError, match=r"--frames-per-interval must be in \[1, 10000\], got 0"):
         nephele.animate([a, b], frames_per_interval=0, **FIT)
-    with pytest.raises(ValueError, match="force and video go with out_dir"):
+    with pytest.raises(ValueError, match="force, video, models and vdb go with out_dir"):
         nephele.animate([a, b], force=True, **FIT)
 
 

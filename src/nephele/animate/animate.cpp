@@ -311,12 +311,24 @@ void writeVideo(const std::string& frameDir, int firstFrame, double fps, const s
     });
 }
 
+namespace {
+
+// The lower median of the intervals' hours (of two, the shorter); 0 for none.
+double medianHours(std::vector<double> hours) {
+    if (hours.empty()) return 0;
+    const size_t mid = (hours.size() - 1) / 2;
+    std::nth_element(hours.begin(), hours.begin() + std::ptrdiff_t(mid), hours.end());
+    return hours[mid];
+}
+
+}  // namespace
+
 std::string framePath(const std::string& outDir, int frame, const std::string& extension) {
     return (std::filesystem::path(outDir) / fmt::format("frame_{:04d}{}", frame, extension)).string();
 }
 
-std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, int models) {
-    const int total = frameCount(models, a.framesPerInterval);
+std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, const std::vector<std::string>& names) {
+    const int total = frameSchedule(names, a).total();
     const int first = std::max(0, a.firstFrame), last = a.lastFrame < 0 ? total - 1 : std::min(a.lastFrame, total - 1);
     std::vector<FileRole> out;
     for (int f = first; f <= last; ++f) {
@@ -358,7 +370,7 @@ void checkSequence(const std::vector<CloudModel>& models, const std::vector<std:
         throw Error("an animation needs at least two images or models, or one and a moving sun (--sun-path)");
     if (reads) {
         reads->push_back({a.flow == "auto" ? "" : a.flow, "flow file"});
-        refuseOverwrite(*reads, animationOutputFiles(a, int(models.size())));
+        refuseOverwrite(*reads, animationOutputFiles(a, names));
     }
     if (a.sunPath && a.render.view != View::globe) throw Error("a moving sun (--sun-path) goes with the globe view");
     if (!a.times.empty()) {
@@ -398,6 +410,7 @@ std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const
                             a.flow, fmt::format("a curve point ({:.1f}, {:.1f}) lies far outside the {}x{} image", p[0],
                                                 p[1], W, H));
     }
+    const std::vector<double> hours = intervalHours(names, a);
     std::vector<Interval> intervals;
     for (size_t i = 0; i + 1 < models.size(); ++i) {
         Flow flow;
@@ -412,20 +425,15 @@ std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const
             flow.influence = a.influence;
         }
         intervals.push_back(planInterval(models[i], models[i + 1], std::move(flow), a.matchDistance));
-        double hours = hoursBetweenNames(names[i], names[i + 1]).value_or(a.intervalHours);
-        if (!a.times.empty()) hours = *hoursBetweenNames(a.times[i], a.times[i + 1]);  // checked by checkSequence
-        report.intervals.push_back({names[i], names[i + 1], hours, false, intervals.back().match});
+        report.intervals.push_back({names[i], names[i + 1], hours[i], false, 0, intervals.back().match});
     }
     // Gaps: an interval over 1.5 times the median (a missing frame). The flow and the match
-    // span it as any interval; it is reported.
-    std::vector<double> hours;
-    for (const IntervalReport& r : report.intervals) hours.push_back(r.hours);
-    if (!hours.empty()) {
-        // The lower median: of two intervals, the shorter.
-        const size_t mid = (hours.size() - 1) / 2;
-        std::nth_element(hours.begin(), hours.begin() + std::ptrdiff_t(mid), hours.end());
-        const double median = hours[mid];
-        for (IntervalReport& r : report.intervals) r.gap = median > 0 && r.hours > 1.5 * median;
+    // span it as any interval, its frames are in proportion to its hours; it is reported.
+    const FrameSchedule schedule = frameSchedule(hours, a.framesPerInterval);
+    const double median = medianHours(hours);
+    for (size_t i = 0; i < report.intervals.size(); ++i) {
+        report.intervals[i].gap = median > 0 && hours[i] > 1.5 * median;
+        report.intervals[i].frames = schedule.frames[i];
     }
 
     return intervals;
@@ -451,17 +459,18 @@ RenderOptions sequenceRenderOptions(const std::vector<CloudModel>& models, const
 // Frame f of the sequence: its model (interpolated along its interval) and, with a moving sun,
 // its sun; rendered with ro, the sequence's options.
 CloudModel frameModel(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
-                      const AnimationOptions& a, int f) {
+                      const FrameSchedule& schedule, int f) {
     if (models.size() < 2) return models.front();
-    FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+    const FrameTime ft = schedule.at(f);
     return interpolateModel(intervals[size_t(ft.interval)], ft.s);
 }
 
 RenderResult renderFrame(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
-                         const RgbImage& ground, RenderOptions ro, const AnimationOptions& a, int f,
-                         const CloudModel* model = nullptr, RenderCache* cache = nullptr) {
-    const int total = frameCount(int(models.size()), a.framesPerInterval);
-    const CloudModel own = model ? CloudModel() : frameModel(models, intervals, a, f);
+                         const FrameSchedule& schedule, const RgbImage& ground, RenderOptions ro,
+                         const AnimationOptions& a, int f, const CloudModel* model = nullptr,
+                         RenderCache* cache = nullptr) {
+    const int total = schedule.total();
+    const CloudModel own = model ? CloudModel() : frameModel(models, intervals, schedule, f);
     const CloudModel& fm = model ? *model : own;
     if (a.sunPath) {
         const double s = total > 1 ? double(f) / double(total - 1) : 0.0;
@@ -485,10 +494,10 @@ struct FlickerFrame {
     Image source;
 };
 
-FlickerFrame flickerFrame(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
+FlickerFrame flickerFrame(const std::vector<Interval>& intervals, const FrameSchedule& schedule,
                           const std::vector<Image>& backgrounds, const AnimationOptions& a, const CloudModel& m,
                           int f) {
-    const FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+    const FrameTime ft = schedule.at(f);
     const size_t i = size_t(ft.interval);
     const Interval& iv = intervals[i];
     FlickerFrame out;
@@ -516,10 +525,10 @@ std::pair<double, double> flickerChange(const FlickerFrame& p, const FlickerFram
 
 // Renders frames firstFrame..lastFrame (keeping complete ones unless force) and measures the
 // frame-to-frame change, and (options.sources given) the flicker.
-void renderFrames(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals, const RgbImage& ground,
-                  RenderOptions ro, const AnimationOptions& a, const std::function<Image(size_t)>& background,
-                  AnimationReport& report) {
-    const int total = frameCount(int(models.size()), a.framesPerInterval);
+void renderFrames(const std::vector<CloudModel>& models, const std::vector<Interval>& intervals,
+                  const FrameSchedule& schedule, const RgbImage& ground, RenderOptions ro, const AnimationOptions& a,
+                  const std::function<Image(size_t)>& background, AnimationReport& report) {
+    const int total = schedule.total();
     const int first = a.firstFrame, last = a.lastFrame < 0 ? total - 1 : a.lastFrame;
     if (first < 0 || last < first || last >= total)
         throw Error(fmt::format("frame range {}:{} is outside 0:{}", first, last, total - 1));
@@ -555,10 +564,10 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
             continue;
         }
         const auto frameStart = std::chrono::steady_clock::now();
-        const CloudModel m = frameModel(models, intervals, a, f);
+        const CloudModel m = frameModel(models, intervals, schedule, f);
         modelSeconds += since(frameStart);
         const auto renderStart = std::chrono::steady_clock::now();
-        RenderResult r = renderFrame(models, intervals, ground, ro, a, f, &m, &cache);
+        RenderResult r = renderFrame(models, intervals, schedule, ground, ro, a, f, &m, &cache);
         for (const auto& stage : r.stats.stages) {  // (no structured binding: clang cannot capture one)
             auto it = std::find_if(renderStages.begin(), renderStages.end(),
                                    [&](const auto& named) { return named.first == stage.first; });
@@ -575,7 +584,7 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
                 std::optional<Image> bg;
                 if (!out.synthesis.backgroundValue) {
                     // The frame's Ib: A's and B's backgrounds interpolated as the frame is.
-                    const FrameTime ft = frameTime(f, int(models.size()), a.framesPerInterval);
+                    const FrameTime ft = schedule.at(f);
                     const size_t i = size_t(ft.interval);
                     bg = background(i);
                     if (models.size() > 1 && ft.s > 0) {
@@ -608,7 +617,7 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
         previous = std::move(rgb);
         if (flicker) {
             const auto flickerStart = std::chrono::steady_clock::now();
-            FlickerFrame ff = flickerFrame(models, intervals, backgrounds, a, m, f);
+            FlickerFrame ff = flickerFrame(intervals, schedule, backgrounds, a, m, f);
             if (previousFlicker) {
                 auto [dm, ds] = flickerChange(*previousFlicker, ff, models.front().source.threshold);
                 modelFlicker.push_back(dm);
@@ -674,6 +683,7 @@ void writeAnimationJson(const std::vector<std::string>& names, size_t models, co
                                   {"to", r.to},
                                   {"hours", r.hours},
                                   {"gap", r.gap},
+                                  {"frames", r.frames},
                                   {"case1_moved", r.match.moved},
                                   {"case2_faded", r.match.faded},
                                   {"case3_appeared", r.match.appeared},
@@ -699,7 +709,8 @@ AnimationReport renderAnimationWith(const std::vector<CloudModel>& models, const
     const std::vector<Interval> intervals = planIntervals(models, names, background, a, report);
     report.stageSeconds.push_back(
         {"flow and matching", std::chrono::duration<double>(std::chrono::steady_clock::now() - planStart).count()});
-    renderFrames(models, intervals, ground, sequenceRenderOptions(models, a), a, background, report);
+    renderFrames(models, intervals, frameSchedule(names, a), ground, sequenceRenderOptions(models, a), a, background,
+                 report);
     if (!a.video.empty()) writeVideo(a.outDir, report.firstFrame, a.fps, a.video);
     writeAnimationJson(names, models.size(), a, report);
     return report;
@@ -750,7 +761,8 @@ AnimationFrames::AnimationFrames(std::vector<CloudModel> models, std::vector<std
     intervals_ = planIntervals(
         models_, names, [&](size_t i) { return backgrounds[i]; }, options_, report_);
     render_ = sequenceRenderOptions(models_, options_);
-    const int total = frameCount(int(models_.size()), options_.framesPerInterval);
+    schedule_ = frameSchedule(names, options_);
+    const int total = schedule_.total();
     first_ = options_.firstFrame;
     last_ = options_.lastFrame < 0 ? total - 1 : options_.lastFrame;
     if (first_ < 0 || last_ < first_ || last_ >= total)
@@ -764,23 +776,51 @@ RenderResult AnimationFrames::render(int frame) const {
     if (frame < first_ || frame > last_)
         throw Error(fmt::format("frame {} is outside the range {}:{}", frame, first_, last_));
     const auto start = std::chrono::steady_clock::now();
-    RenderResult r = renderFrame(models_, intervals_, ground_, render_, options_, frame);
+    RenderResult r = renderFrame(models_, intervals_, schedule_, ground_, render_, options_, frame);
     if (options_.progress)
         options_.progress({frame, frame - first_ + 1, last_ - first_ + 1,
                            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
     return r;
 }
 
-int frameCount(int models, int framesPerInterval) {
-    if (models < 1) throw Error("an animation needs at least one model");
-    if (models == 1) return framesPerInterval;
-    return (models - 1) * framesPerInterval + 1;
+std::vector<double> intervalHours(const std::vector<std::string>& names, const AnimationOptions& a) {
+    std::vector<double> hours;
+    for (size_t i = 0; i + 1 < names.size(); ++i)
+        hours.push_back(a.times.size() == names.size()
+                            ? hoursBetweenNames(a.times[i], a.times[i + 1]).value_or(0.0)
+                            : hoursBetweenNames(names[i], names[i + 1]).value_or(a.intervalHours));
+    return hours;
 }
 
-FrameTime frameTime(int frame, int models, int framesPerInterval) {
-    const int last = frameCount(models, framesPerInterval) - 1;
-    if (frame >= last) return {models - 2, 1.0f};
-    return {frame / framesPerInterval, float(frame % framesPerInterval) / float(framesPerInterval)};
+FrameSchedule frameSchedule(const std::vector<double>& hours, int framesPerInterval) {
+    FrameSchedule s;
+    s.framesPerInterval = std::max(1, framesPerInterval);
+    const double median = medianHours(hours);
+    for (double h : hours)
+        s.frames.push_back(median > 0 && h > 0 ? std::max(1, int(std::lround(double(s.framesPerInterval) * h / median)))
+                                               : s.framesPerInterval);
+    return s;
+}
+
+FrameSchedule frameSchedule(const std::vector<std::string>& names, const AnimationOptions& a) {
+    if (names.empty()) throw Error("an animation needs at least one model");
+    return frameSchedule(intervalHours(names, a), a.framesPerInterval);
+}
+
+int FrameSchedule::total() const {
+    if (frames.empty()) return framesPerInterval;
+    int n = 1;
+    for (int f : frames) n += f;
+    return n;
+}
+
+FrameTime FrameSchedule::at(int frame) const {
+    if (frames.empty()) return {0, float(frame) / float(framesPerInterval)};
+    for (size_t i = 0; i < frames.size(); ++i) {
+        if (frame < frames[i]) return {int(i), float(std::max(frame, 0)) / float(frames[i])};
+        frame -= frames[i];
+    }
+    return {int(frames.size()) - 1, 1.0f};
 }
 
 }  // namespace nephele

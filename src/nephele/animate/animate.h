@@ -81,10 +81,10 @@ struct AnimationProgress {
 // all frames, frames DIR/frame_NNNN.png, an optional video, and DIR/animation.json.
 struct AnimationOptions {
     std::string outDir;
-    std::string flow = "auto";  // FILE.json, FILE.svg (curves for every interval) or auto
-    float influence = 50;       // D of Eq. 9, pixels
-    float matchDistance = 6;    // pixels
-    int framesPerInterval = 4;
+    std::string flow = "auto";   // FILE.json, FILE.svg (curves for every interval) or auto
+    float influence = 50;        // D of Eq. 9, pixels
+    float matchDistance = 6;     // pixels
+    int framesPerInterval = 4;   // of an interval of the median length (FrameSchedule)
     double intervalHours = 1.0;  // when the names carry no time stamp
     // --times: one YYYYMMDD_HHMMZ time stamp per input, in place of those in the names.
     std::vector<std::string> times;
@@ -112,6 +112,7 @@ struct IntervalReport {
     std::string from, to;
     double hours = 0;
     bool gap = false;  // over 1.5 times the sequence's median interval: a frame is missing
+    int frames = 0;    // its frames (FrameSchedule): in proportion to its hours
     Match match;
 };
 
@@ -140,9 +141,9 @@ void checkAnimationOptions(const AnimationOptions& options);
 // The path of frame f in outDir: outDir/frame_NNNN.png (extension: .json, .vdb for --models, --vdb).
 std::string framePath(const std::string& outDir, int frame, const std::string& extension = ".png");
 
-// The files renderAnimation writes for a sequence of `models` models (frames firstFrame to
+// The files renderAnimation writes for the sequence of inputs `names` (frames firstFrame to
 // lastFrame, animation.json, the video), named for refuseOverwrite.
-std::vector<FileRole> animationOutputFiles(const AnimationOptions& options, int models);
+std::vector<FileRole> animationOutputFiles(const AnimationOptions& options, const std::vector<std::string>& names);
 
 // names[i] labels models[i] (and gives its time stamp); modelPaths[i] locates its background.
 // Throws Error for bad flow files, models of different sizes, pixel sizes or projections, and
@@ -157,6 +158,32 @@ AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std
 AnimationReport renderAnimation(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                 const std::vector<Image>& backgrounds, const std::vector<FileRole>& reads,
                                 const RgbImage& ground, const AnimationOptions& options);
+
+// The hours of each interval between consecutive inputs: from options.times, else the time
+// stamps in the names (hoursBetweenNames), else options.intervalHours.
+std::vector<double> intervalHours(const std::vector<std::string>& names, const AnimationOptions& options);
+
+// The interval and fraction of a frame.
+struct FrameTime {
+    int interval;
+    float s;
+};
+
+// Which frames belong to which interval. An interval of the sequence's (lower) median length
+// gets framesPerInterval frames and any other its share in proportion to its hours, at least
+// one, so that time plays at one speed: a two-hour gap (a missing frame) in an hourly sequence
+// gets twice the frames. The last input has a frame of its own. One model (a moving sun only):
+// framesPerInterval frames of it.
+struct FrameSchedule {
+    std::vector<int> frames;  // per interval; empty: one model
+    int framesPerInterval = 1;
+
+    int total() const;
+    FrameTime at(int frame) const;  // frames past the last are the last input's
+};
+FrameSchedule frameSchedule(const std::vector<double>& intervalHours, int framesPerInterval);
+// For names[i] labelling the inputs (one model: one name).
+FrameSchedule frameSchedule(const std::vector<std::string>& names, const AnimationOptions& options);
 
 // An animation's frames one at a time, in memory (the Python module's nephele.animate): the
 // checks, flow, matching, one camera, extinction and lattice of renderAnimation, and the same
@@ -181,18 +208,9 @@ private:
     AnimationOptions options_;
     std::vector<Interval> intervals_;
     RenderOptions render_;
+    FrameSchedule schedule_;
     AnimationReport report_;
     int first_ = 0, last_ = 0;
 };
-
-// Frames of a sequence of n models with framesPerInterval frames each: (n - 1) * N + 1; one
-// model (a moving sun only): N.
-int frameCount(int models, int framesPerInterval);
-// The interval and fraction of frame f.
-struct FrameTime {
-    int interval;
-    float s;
-};
-FrameTime frameTime(int frame, int models, int framesPerInterval);
 
 }  // namespace nephele

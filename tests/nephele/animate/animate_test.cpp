@@ -182,15 +182,42 @@ TEST(RenderAnimation, RefusesASequenceWhosePixelSizesDiffer) {
 }
 
 TEST(FrameTime, CoversTheSequence) {
-    EXPECT_EQ(frameCount(3, 4), 9);
-    FrameTime t = frameTime(5, 3, 4);
+    const FrameSchedule even = frameSchedule(std::vector<double>{1, 1}, 4);
+    EXPECT_EQ(even.total(), 9);
+    FrameTime t = even.at(5);
     EXPECT_EQ(t.interval, 1);
     EXPECT_FLOAT_EQ(t.s, 0.25f);
-    FrameTime last = frameTime(8, 3, 4);
+    FrameTime last = even.at(8);
     EXPECT_EQ(last.interval, 1);
     EXPECT_FLOAT_EQ(last.s, 1.0f);
+    EXPECT_EQ(frameSchedule(std::vector<double>{}, 4).total(), 4);  // one model, a moving sun
     EXPECT_EQ(hoursBetweenNames("a_20170907_1015Z.png", "b_20170907_1245Z.png").value(), 2.5);
     EXPECT_FALSE(hoursBetweenNames("a.png", "b_20170907_1245Z.png").has_value());
+}
+
+// A gap (a missing frame) gets frames in proportion to its hours, so that time plays at one
+// speed: every frame of the sequence is the same time step after the one before.
+TEST(FrameTime, AGapGetsFramesInProportionToItsHours) {
+    const std::vector<std::string> names{"a_20170907_1015Z.png", "b_20170907_1045Z.png", "c_20170907_1145Z.png",
+                                         "d_20170907_1215Z.png"};
+    AnimationOptions o;
+    o.framesPerInterval = 3;
+    EXPECT_EQ(intervalHours(names, o), (std::vector<double>{0.5, 1.0, 0.5}));
+    const FrameSchedule s = frameSchedule(names, o);
+    EXPECT_EQ(s.frames, (std::vector<int>{3, 6, 3}));
+    EXPECT_EQ(s.total(), 13);
+    // Frame f is at 10:15Z + f x 10 minutes.
+    const double start[] = {0.0, 0.5, 1.5}, span[] = {0.5, 1.0, 0.5};
+    for (int f = 0; f < s.total(); ++f) {
+        const FrameTime t = s.at(f);
+        EXPECT_NEAR(start[t.interval] + double(t.s) * span[t.interval], f / 6.0, 1e-6) << "frame " << f;
+    }
+    // --times in place of the names' stamps; without either, --interval-hours for every interval.
+    o.times = {"20170907_0000Z", "20170907_0200Z", "20170907_0300Z", "20170907_0400Z"};
+    EXPECT_EQ(frameSchedule(names, o).frames, (std::vector<int>{6, 3, 3}));
+    o.times.clear();
+    EXPECT_EQ(frameSchedule(std::vector<std::string>{"x.json", "y.json", "z.json"}, o).frames,
+              (std::vector<int>{3, 3}));
 }
 
 // renderAnimation refuses, before any work, a frame, report or video that is one of the files
@@ -206,7 +233,7 @@ TEST(RenderAnimation, RefusesToWriteOverItsInputs) {
     o.framesPerInterval = 2;
     o.render.width = 8;
     o.render.height = 8;
-    EXPECT_EQ(animationOutputFiles(o, 2).size(), 3u + 2u);  // frames 0-2, animation.json, video
+    EXPECT_EQ(animationOutputFiles(o, {modelPath, modelPath}).size(), 3u + 2u);  // frames 0-2, animation.json, video
     try {
         renderAnimation({m, m}, {modelPath, modelPath}, {modelPath, modelPath}, RgbImage{}, o);
         FAIL() << "frame 1 would have replaced the model";
@@ -216,7 +243,7 @@ TEST(RenderAnimation, RefusesToWriteOverItsInputs) {
     EXPECT_EQ(readFile(modelPath), before);
     EXPECT_FALSE(std::filesystem::exists(framePath(o.outDir, 0)));
     o.firstFrame = o.lastFrame = 2;  // a shard that does not touch frame 1 may run
-    EXPECT_EQ(animationOutputFiles(o, 2).front().path, framePath(o.outDir, 2));
+    EXPECT_EQ(animationOutputFiles(o, {modelPath, modelPath}).front().path, framePath(o.outDir, 2));
 }
 
 }  // namespace
