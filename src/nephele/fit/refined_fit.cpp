@@ -102,6 +102,11 @@ struct Residual {
     }
 
     double mse(size_t validPixels) const { return validPixels ? std::max(0.0, sumSq) / double(validPixels) : 0.0; }
+    // Whether the pixel under (x, y) holds data: a metaball's centre stays on such pixels.
+    bool validAt(float x, float y) const {
+        const int i = std::clamp(int(x), 0, w - 1), j = std::clamp(int(y), 0, h - 1);
+        return target.valid[size_t(j) * size_t(w) + size_t(i)] != 0;
+    }
 };
 
 // The rectangle [x0, x1) x [y0, y1) of the image that one worker reads and writes: the whole
@@ -265,6 +270,10 @@ double refineOne(const ResidualView& view, Metaball& ball, const RefineLimits& l
         next.center[0] = std::clamp(float(cx + step[1]), 0.0f, lim.width);
         next.center[1] = std::clamp(float(cy + step[2]), 0.0f, lim.height);
         next.radius = std::clamp(float(R + step[3]), lim.minRadius, lim.maxRadius);
+        // A centre does not move onto pixels without data (a masked overlay, beyond a disk's
+        // limb): nothing there holds a metaball back, so it would drift in, grow and show as
+        // a round blob over the masked label bar or in space (a centre already there may leave).
+        if (!view.res.validAt(next.center[0], next.center[1]) && view.res.validAt(cx, cy)) next.center = ball.center;
         if (next.density == q && next.center == ball.center && next.radius == R) return 0;
 
         // Change of Eq. 2 over a disc holding both the old and the new footprint.

@@ -6,6 +6,7 @@
 #include "nephele/io/image_io.h"
 #include "test_util.h"
 
+#include <algorithm>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -116,6 +117,25 @@ TEST(RefinedFit, BeatsPaperOnARealFrame) {
     o.method = FitMethod::refined;
     double refined = fitMetaballs(in, o).error.psnrDb;
     EXPECT_GE(refined, paper + 2.0) << "paper " << paper << " refined " << refined;
+}
+
+// No metaball centre ends on a pixel without data: on the real frame with its overlays and label
+// bar masked, Gauss-Newton moved 126 of 6000 centres onto masked pixels (28 into the label bar,
+// where nothing held them back: round blobs along the bottom of every render) before centres were
+// kept off them.
+TEST(RefinedFit, KeepsEveryCentreOnPixelsWithData) {
+    FitInputs in = test::maskedIrmaFrame();
+    FitOptions o;
+    o.maxMetaballs = 3000;
+    const FitResult r = fitMetaballs(in, o);
+    ASSERT_GT(r.model.metaballs.size(), 2000u);
+    int onMasked = 0;
+    for (const Metaball& b : r.model.metaballs) {
+        const int x = std::clamp(int(b.center[0]), 0, in.target.width - 1),
+                  y = std::clamp(int(b.center[1]), 0, in.target.height - 1);
+        onMasked += in.target.valid[size_t(y) * size_t(in.target.width) + size_t(x)] ? 0 : 1;
+    }
+    EXPECT_EQ(onMasked, 0);
 }
 
 }  // namespace
