@@ -1,8 +1,9 @@
-// nephele view MODEL.json -o DIR: a static folder a browser opens from disk to turn the clouds by
-// hand (docs/viewer.md).
+// nephele view MODEL.json|ANIMATION_DIR -o DIR: a static folder a browser opens from disk to turn
+// the clouds by hand, and with an animation (nephele animate --models) to play it (docs/viewer.md).
 #include "commands.h"
 #include "common_flags.h"
 
+#include "nephele/animate/animate.h"
 #include "nephele/io/background_file.h"
 #include "nephele/render/ground.h"
 #include "nephele/render/viewer_export.h"
@@ -12,6 +13,7 @@
 #include <filesystem>
 #include <memory>
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 namespace nephele::cli {
@@ -23,48 +25,64 @@ namespace fs = std::filesystem;
 struct ViewArgs {
     std::string model, output, ground;
     float voxelKm = 0;
-    int64_t maxVoxels = ViewerExportOptions{}.volume.maxNodes;
+    int64_t maxVoxels = 0;
+    bool maxVoxelsGiven = false;  // else ViewerExportOptions' default, or kViewerFrameMaxNodes a frame
     RunFlags run;
 };
 
 int runView(const ViewArgs& a) {
     auto scope = applyRunFlags(a.run);
-    if (a.maxVoxels < 1000) throw UsageError("--max-voxels must be at least 1000");
+    if (a.maxVoxelsGiven && a.maxVoxels < 1000) throw UsageError("--max-voxels must be at least 1000");
     if (a.voxelKm < 0) throw UsageError("--voxel-size must be > 0");
     const fs::path out(a.output);
-    CloudModel model = readModel(a.model);
-    const std::string groundPath = a.ground.empty()     ? backgroundImagePath(model, a.model)
+    // A folder is an animation: its frames' models, as nephele animate --models wrote them.
+    const bool animation = fs::is_directory(a.model);
+    std::vector<std::string> files{a.model};
+    ViewerExportOptions o;
+    if (animation) {
+        const AnimationFolder folder = readAnimationFolder(a.model);
+        files = folder.frameModels;
+        o.frameFiles = folder.frameModels;
+        o.firstFrame = folder.firstFrame;
+        o.volume.maxNodes = kViewerFrameMaxNodes;
+    }
+    std::vector<CloudModel> frames;
+    for (const std::string& f : files) frames.push_back(readModel(f));
+    // The ground of the first frame (an animation's: its first model's background, as nephele
+    // animate's frames).
+    const std::string groundPath = a.ground.empty()     ? backgroundImagePath(frames.front(), files.front())
                                    : a.ground == "none" ? std::string()
                                                         : a.ground;
-    refuseOverwrite(
-        {{a.model, "model"}, {groundPath, a.ground.empty() ? "model's background image" : "ground (--ground)"}},
-        {{(out / "index.html").string(), "page"},
-         {(out / "viewer.js").string(), "script"},
-         {(out / "scene.js").string(), "scene"}});
+    std::vector<FileRole> reads{{groundPath, a.ground.empty() ? "model's background image" : "ground (--ground)"}};
+    for (const std::string& f : files) reads.push_back({f, "model"});
+    refuseOverwrite(reads, {{(out / "index.html").string(), "page"},
+                            {(out / "viewer.js").string(), "script"},
+                            {(out / "scene.js").string(), "scene"}});
     RgbImage ground = a.ground == "none" ? RgbImage{}
-                      : a.ground.empty() ? groundFromBackground(loadBackground(model, a.model))
+                      : a.ground.empty() ? groundFromBackground(loadBackground(frames.front(), files.front()))
                                          : loadGround(a.ground);
-    ViewerExportOptions o;
     o.volume.voxelKm = a.voxelKm;
-    o.volume.maxNodes = a.maxVoxels;
-    o.title = fs::path(a.model).filename().string();
+    if (a.maxVoxelsGiven) o.volume.maxNodes = a.maxVoxels;
+    o.title = fs::path(a.model).lexically_normal().filename().string();
+    if (o.title.empty()) o.title = fs::path(a.model).lexically_normal().parent_path().filename().string();
     const char* page = std::getenv("NEPHELE_VIEWER_PAGE");
     o.pageDir = page && *page ? page : NEPHELE_VIEWER_PAGE_DIR;
     ViewerExportStats s;
     try {
-        s = exportViewer(model, ground, a.output, o);
+        s = exportViewer(frames, ground, a.output, o);
     } catch (const Error& e) {
-        // The model's problems (a whole-Earth map, no metaballs, the memory budget) name it; a
-        // missing page or an unwritable folder already names its path.
+        // The model's problems (a whole-Earth map, no metaballs, the memory budget) name it (an
+        // animation's frame problems name the frame's file); a missing page or an unwritable
+        // folder already names its path.
         const std::string what = e.what();
-        if (what.starts_with(o.pageDir) || what.starts_with(a.output)) throw;
+        if (what.starts_with(o.pageDir) || what.starts_with(a.output) || animation) throw;
         throw fileError(a.model, what);
     }
     spdlog::info(
-        "wrote {}: index.html, viewer.js, scene.js ({:.1f} MB; density {} x {} x {} nodes of {:.3g} x {:.3g} x "
+        "wrote {}: index.html, viewer.js, scene.js ({:.1f} MB; {}density {} x {} x {} nodes of {:.3g} x {:.3g} x "
         "{:.3g} km, 8 bits); open {} in a browser",
-        a.output, double(s.bytes) / 1e6, s.nx, s.ny, s.nz, s.voxelKm.x, s.voxelKm.y, s.voxelKm.z,
-        (out / "index.html").string());
+        a.output, double(s.bytes) / 1e6, animation ? fmt::format("{} frames, ", s.frames) : "", s.nx, s.ny, s.nz,
+        s.voxelKm.x, s.voxelKm.y, s.voxelKm.z, (out / "index.html").string());
     return 0;
 }
 
@@ -73,19 +91,29 @@ int runView(const ViewArgs& a) {
 Command makeViewCommand(CLI::App& root) {
     auto args = std::make_shared<ViewArgs>();
     CLI::App* app = root.add_subcommand(
-        "view", "Write a browser viewer (a folder opened from disk, no server): orbit the clouds, move the sun");
-    app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
+        "view",
+        "Write a browser viewer (a folder opened from disk, no server): orbit the clouds, move the sun; of an "
+        "animation, play it");
+    app->add_option("MODEL", args->model,
+                    "Model file written by nephele fit, or an animation's folder (nephele animate -o DIR --models: "
+                    "its animation.json and frame_NNNN.json)")
+        ->required();
     app->add_option("-o,--output", args->output, "Folder to write index.html, viewer.js and scene.js into")->required();
     app->add_option("--ground", args->ground,
                     "Ground image (sRGB reflectance) over the model's extent (default: its background); none: black");
     app->add_option("--voxel-size", args->voxelKm,
                     "Horizontal spacing of the density volume in km (default: the pixel size, coarser when it "
                     "exceeds --max-voxels)");
-    app->add_option("--max-voxels", args->maxVoxels,
-                    "Most nodes in the density volume (8 bits each): its spacing grows until it fits")
-        ->capture_default_str();
+    CLI::Option* maxVoxels = app->add_option(
+        "--max-voxels", args->maxVoxels,
+        fmt::format("Most nodes in the density volume (8 bits each; of each frame of an animation): its "
+                    "spacing grows until it fits (default: {} M, {} M a frame)",
+                    ViewerExportOptions{}.volume.maxNodes / 1'000'000, kViewerFrameMaxNodes / 1'000'000));
     addRunFlags(*app, args->run);
-    return {app, [args] { return runView(*args); }};
+    return {app, [args, maxVoxels] {
+                args->maxVoxelsGiven = maxVoxels->count() > 0;
+                return runView(*args);
+            }};
 }
 
 }  // namespace nephele::cli

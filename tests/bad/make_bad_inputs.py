@@ -22,6 +22,7 @@ NETCDF = os.path.join(ROOT, "tests", "data", "real")
 
 def write(name, data):
     mode = "w" if isinstance(data, str) else "wb"
+    os.makedirs(os.path.dirname(os.path.join(OUT, name)), exist_ok=True)
     with open(os.path.join(OUT, name), mode) as f:
         f.write(data)
 
@@ -156,6 +157,18 @@ def main():
     geos = {"type": "geostationary", "sub_lon": 0.0, "satellite_height_km": 35786.0, "disk": [32, 24, 20]}
     write("model_geos_bad_disk.json", model([GOOD_BALL], projection=dict(geos, disk=[32, 24])))
     write("model_geos_good.json", model([GOOD_BALL], projection=geos))
+
+    # Animation folders for nephele view (nephele animate -o DIR --models writes animation.json and
+    # frame_NNNN.json): a report that is not nephele's (a flow file), a frame without its model,
+    # a frame model that is not a model.
+    report = {"format": "nephele.animation", "version": 1, "inputs": ["a.json", "b.json"], "flow": "auto",
+              "frames_per_interval": 1, "frames": {"first": 0, "last": 1, "total": 2, "kept": 0}}
+    write("animation_not_nephele/animation.json", json.dumps({"format": "nephele.flow", "version": 1, "curves": []}))
+    write("animation_frame_missing/animation.json", json.dumps(report, indent=1))
+    write("animation_frame_missing/frame_0000.json", model([GOOD_BALL]))
+    write("animation_frame_not_model/animation.json", json.dumps(report, indent=1))
+    write("animation_frame_not_model/frame_0000.json", model([GOOD_BALL]))
+    write("animation_frame_not_model/frame_0001.json", model([GOOD_BALL], format="something.else"))
 
     # Flow fields.
     write("flow_malformed.json", '{"curves": [[[0, 0], [1, 1]')

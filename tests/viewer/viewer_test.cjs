@@ -9,6 +9,7 @@ const fs = require("fs");
 const os = require("os");
 const path = require("path");
 const zlib = require("zlib");
+const { execFileSync } = require("child_process");
 const { chromium } = require("playwright-core");
 
 const work = process.argv[2];
@@ -154,6 +155,8 @@ async function checkViews(context, page, check, errors, url) {
     }
     const flags = await page.evaluate(() => window.nephele.flags().command);
     check(/--sun-elevation/.test(flags), `the render flags line: ${flags}`);
+    check(await page.locator("#time").isHidden(), "a single model's page shows no time slider");
+    if (cases.animation) await checkAnimation(context, check, errors);
     check(errors.length === 0, `no console error${errors.length ? ": " + errors.join(" | ") : ""}`);
 
     // A bad flag in the fragment: a visible message naming it, and the default view.
@@ -179,6 +182,75 @@ async function checkViews(context, page, check, errors, url) {
       await p.close();
     }
   }
+}
+
+// An animation's viewer: the time slider changes the picture (and the flags line and fragment
+// follow the frame); a frame's picture matches `nephele render` of that frame's model
+// (DIR/frame_NNNN.json) run with the page's own flags line; a frame out of range in the fragment
+// gives a visible message.
+async function checkAnimation(context, check, errors) {
+  const a = cases.animation, start = Date.now();
+  const p = await context.newPage();
+  p.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  p.on("pageerror", (e) => errors.push(String(e)));
+  const url = "file://" + path.resolve(work, a.dir, "index.html");
+  const frameFlags = (frame) => ({ ...a.flags, frame: String(frame) });
+  // Opened at the first frame and view (the fragment), so that its first full frame is small.
+  await p.goto(url + "#" + Object.entries(frameFlags(a.frames[0])).map(([k, v]) => `${k}=${v}`).join("&"));
+  check(await p.evaluate(() => window.nephele.ready), `${a.dir} loads`);
+  await p.evaluate(() => window.nephele.full);
+  check(await p.locator("#time").isVisible(), `${a.dir}: the time slider and play button are shown`);
+  // The slider: frame a.frames[0] drawn through setView, then the slider moved to a.frames[1].
+  await p.evaluate((f) => window.nephele.setView(f), frameFlags(a.frames[0]));
+  const shot0 = path.join(work, `viewer_anim_frame${a.frames[0]}.png`);
+  await p.locator("#view").screenshot({ path: shot0 });
+  await p.locator("#frame").fill(String(a.frames[1]));
+  await p.evaluate(() => window.nephele.idle());
+  const shot1 = path.join(work, `viewer_anim_frame${a.frames[1]}.png`);
+  await p.locator("#view").screenshot({ path: shot1 });
+  const moved = compare(readPng(shot0), readPng(shot1));
+  check(moved.mad > 0.002, `the time slider changes the picture: frames ${a.frames[0]} and ${a.frames[1]} differ by ` +
+    `${moved.mad.toFixed(4)} (> 0.002)`);
+  const line = await p.locator("#flags").inputValue();
+  const hash = await p.evaluate(() => location.hash);
+  const name = `frame_${String(a.frames[1]).padStart(4, "0")}.json`;
+  check(line.includes(name) && hash.includes(`frame=${a.frames[1]}`),
+    `the flags line and the fragment follow the frame: '${line}', '${hash}'`);
+
+  // The play button: the frames advance (from the last, round to the first) until paused.
+  await p.locator("#play").click();
+  const advanced = await p.waitForFunction((f) => document.getElementById("frameValue").textContent !== String(f),
+    a.frames[1], { timeout: 30000 }).then(() => true, () => false);
+  await p.locator("#play").click();
+  await p.evaluate(() => window.nephele.idle());
+  const paused = await p.locator("#frameValue").textContent();
+  await p.waitForTimeout(500);
+  const still = (await p.locator("#frameValue").textContent()) === paused;
+  check(advanced && still && (await p.locator("#play").textContent()) === "play",
+    `the play button advances the frames (from frame ${a.frames[1]}) and pauses (at frame ${paused})`);
+
+  // A frame against `nephele render` of its model, with the page's flags line.
+  const result = await p.evaluate((f) => window.nephele.setView(f), frameFlags(a.compare));
+  const shot = path.join(work, `viewer_anim_compare.png`);
+  await p.locator("#view").screenshot({ path: shot });
+  const model = path.join(work, a.models, `frame_${String(a.compare).padStart(4, "0")}.json`);
+  const render = path.join(work, "render_anim_compare.png");
+  execFileSync(a.nephele, ["render", model, "-o", render, ...result.flags.command.split(" "), "--quiet"]);
+  const m = compare(readPng(shot), readPng(render));
+  console.log(`animation frame ${result.frame}: ${result.size.join("x")}, flags ${result.flags.command}`);
+  check(result.frame === a.compare && m.correlation >= 0.95 && m.mad <= 0.05,
+    `animation frame ${a.compare}: correlation ${m.correlation.toFixed(4)} (>= 0.95), mean abs difference ` +
+    `${m.mad.toFixed(4)} (<= 0.05)`);
+  await p.close();
+
+  // A frame the animation does not have: a visible message.
+  const q = await context.newPage();
+  await q.goto(url + "#frame=99");
+  const ok = await q.evaluate(() => window.nephele.ready);
+  const text = (await q.locator("#message").isVisible()) ? await q.locator("#message").textContent() : "";
+  check(ok === true && text.includes("frame must be a whole number in"), `a frame out of range: '${text}'`);
+  await q.close();
+  console.log(`the animation's checks: ${((Date.now() - start) / 1000).toFixed(1)} s`);
 }
 
 main().catch((e) => {

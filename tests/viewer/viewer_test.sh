@@ -55,6 +55,18 @@ to_json() {  # "--a 1 --b 2" -> {"a": "1", "b": "2"}
   echo "{$out}"
 }
 
+# An animation (nephele animate --models, docs/viewer.md): two Irma frames an hour apart, few
+# metaballs, two frames an interval; viewer_test.cjs moves its time slider and compares a frame
+# with `nephele render` of that frame's model through the page's own flags line.
+rm -rf "$work/anim" "$work/viewer_anim"
+anim_frames=("$samples/irma_goes13_ir_20170907_1115Z.png" "$samples/irma_goes13_ir_20170907_1215Z.png")
+"$nephele" mask "${anim_frames[@]}" -o "$work/anim_mask.png" --palette-indices 0-9 --bottom-rows 13 --quiet
+"$nephele" animate "${anim_frames[@]}" -o "$work/anim" --mask "$work/anim_mask.png" --pixel-size 8 \
+  --max-metaballs 600 --frames-per-interval 2 --models --size 160x90 --quiet
+"$nephele" view "$work/anim" -o "$work/viewer_anim"
+du -sb "$work/viewer_anim"
+anim_view="--view oblique --size 480x270 --sun-azimuth 120 --sun-elevation 25"
+
 # A scene that is not nephele's, and a folder without one.
 rm -rf "$work/not_a_scene" "$work/no_scene"
 mkdir -p "$work/not_a_scene" "$work/no_scene"
@@ -68,6 +80,8 @@ cat > "$work/cases.json" <<JSON
            {"name": "octaves", "flags": $(to_json "$octaves")},
            {"name": "night", "flags": $(to_json "$night")},
            {"name": "no_ground", "dir": "viewer_no_ground", "flags": $(to_json "$no_ground")}],
- "broken": [["not_a_scene", "is not a nephele viewer scene"], ["no_scene", "scene.js is missing"]]}
+ "broken": [["not_a_scene", "is not a nephele viewer scene"], ["no_scene", "scene.js is missing"]],
+ "animation": {"dir": "viewer_anim", "models": "anim", "nephele": "$nephele", "frames": [0, 2], "compare": 1,
+               "flags": $(to_json "$anim_view")}}
 JSON
 NODE_PATH=$modules node "$here/viewer_test.cjs" "$work" views

@@ -1,5 +1,7 @@
 // flags.js: `nephele render`'s flags by name, in the page's URL fragment
-// (index.html#view=satellite&sun-elevation=20&size=640x360) and back as a command line.
+// (index.html#view=satellite&sun-elevation=20&size=640x360) and back as a command line; for an
+// animation also `frame` (frame=5: the frame of `nephele animate`, whose model
+// DIR/frame_0005.json the command line renders).
 
 // What a fragment may hold: each flag's parser. Values are checked as render_options.cpp does.
 function number(name, lo, hi) {
@@ -68,7 +70,18 @@ export function defaultOptions(meta) {
     elevation: d.elevation, azimuth: d.azimuth, sunAzimuth: d.sun_azimuth, sunElevation: d.sun_elevation,
     extinction: null, g: d.g, albedo: d.albedo, octaves: d.octaves, multipleScattering: d.multiple_scattering,
     ambient: d.ambient, exposure: d.exposure, verticalExaggeration: d.vertical_exaggeration, noAtmosphere: false,
+    frame: meta.first_frame,
   };
+}
+
+// The frame flag of an animation: a whole number among its frames.
+function parseFrame(meta, t) {
+  const first = meta.first_frame, last = first + meta.frames.length - 1;
+  if (!meta.animation) throw new Error("frame: this folder shows one model, not an animation (nephele view ANIMATION_DIR)");
+  const v = Number(t);
+  if (t === "" || !Number.isInteger(v) || v < first || v > last)
+    throw new Error(`frame must be a whole number in [${first}, ${last}], got '${t}'`);
+  return v;
 }
 
 const KEYS = {
@@ -96,7 +109,11 @@ export function parseFlags(meta, flags) {
   }
   for (const [rawKey, value] of entries) {
     const key = rawKey.replace(/^--/, "");
-    if (!(key in PARSERS)) throw new Error(`unknown flag --${key} (the viewer takes: ${Object.keys(PARSERS).join(", ")})`);
+    if (key === "frame") {
+      o.frame = parseFrame(meta, value);
+      continue;
+    }
+    if (!(key in PARSERS)) throw new Error(`unknown flag --${key} (the viewer takes: ${Object.keys(PARSERS).concat(meta.animation ? ["frame"] : []).join(", ")})`);
     o[KEYS[key]] = PARSERS[key](value);
   }
   if (o.eye) {
@@ -109,7 +126,8 @@ export function parseFlags(meta, flags) {
 const fmt = (v) => String(Math.round(v * 1000) / 1000);
 
 // The options as `nephele render` flags (each value that differs from the default, the camera and
-// the sun always), and as a URL fragment.
+// the sun always; of an animation the command gives the extinction always, the sequence's, as
+// each frame model's own differs), and as a URL fragment (with the frame first).
 export function toFlags(meta, o, size) {
   const d = defaultOptions(meta);
   const f = [];
@@ -134,7 +152,10 @@ export function toFlags(meta, o, size) {
   if (o.multipleScattering !== d.multipleScattering) f.push(["multiple-scattering", o.multipleScattering]);
   if (o.ambient !== d.ambient) f.push(["ambient", String(o.ambient)]);
   if (o.noAtmosphere) f.push(["no-atmosphere", ""]);
-  const command = f.map(([k, v]) => (v === "" ? `--${k}` : `--${k} ${v}`)).join(" ");
-  const fragment = f.map(([k, v]) => (v === "" ? k : `${k}=${v}`)).join("&");
+  const sequence = meta.animation && o.extinction === null
+    ? [["extinction", String(Math.fround(meta.model.extinction / o.verticalExaggeration))]] : [];
+  const command = f.concat(sequence).map(([k, v]) => (v === "" ? `--${k}` : `--${k} ${v}`)).join(" ");
+  const frame = meta.animation ? [["frame", String(o.frame)]] : [];
+  const fragment = frame.concat(f).map(([k, v]) => (v === "" ? k : `${k}=${v}`)).join("&");
   return { command, fragment };
 }

@@ -1,7 +1,8 @@
 // main.js: the page of `nephele view` (docs/viewer.md): reads scene.js (written by the library),
 // ray-marches the clouds with three.js's WebGL2 renderer, and offers orbit/zoom/pan, the sun,
 // exposure, vertical exaggeration, view presets, the camera as `nephele render` flags, the URL
-// fragment, and a page API for tests: window.nephele.setView(flags) -> Promise (frame drawn).
+// fragment, an animation's time slider and play button, and a page API for tests:
+// window.nephele.setView(flags) -> Promise (frame drawn).
 import * as THREE from "three";
 import { vertexShader, fragmentShader } from "./shader.js";
 import * as cam from "./camera.js";
@@ -45,27 +46,33 @@ function texture3d(data, nx, ny, nz, type, filter) {
   return t;
 }
 
+// Frame i's density bytes (times its max_density / 255), checked against its lattice.
+async function frameDensity(scene, i) {
+  const L = scene.meta.frames[i].lattice;
+  const density = await inflate(scene.density[i]);
+  if (density.length !== L.nx * L.ny * L.nz)
+    throw new Error(`scene.js: frame ${i}'s density volume has ${density.length} values, not ${L.nx} x ${L.ny} x ${L.nz}`);
+  return density;
+}
+
 class Viewer {
-  constructor(renderer, scene, density, groundBytes) {
+  // first: the frame shown first (an index into meta.frames), density its bytes.
+  constructor(renderer, scene, first, density, groundBytes) {
     this.meta = scene.meta;
-    const meta = this.meta, L = meta.lattice;
+    this.sceneData = scene;
+    const meta = this.meta;
     this.canvas = $("view");
     this.renderer = renderer;
     this.renderer.setPixelRatio(1);
     this.gl = this.renderer.getContext();
     this.floatLinear = this.renderer.extensions.has("OES_texture_float_linear");
-    this.density = density;  // bytes: times max_density / 255
-    const macro = buildMacroGrid(L, density, meta.constants.macro_block);
-    this.macroSize = [macro.bx, macro.by, macro.bz];
     const u = {};
     const uniform = (name, value) => (u[name] = { value });
-    uniform("density", texture3d(density, L.nx, L.ny, L.nz, THREE.UnsignedByteType, THREE.LinearFilter));
-    uniform("macroGrid", texture3d(macro.values, macro.bx, macro.by, macro.bz, THREE.UnsignedByteType, THREE.NearestFilter));
-    uniform("maxDensity", L.max_density);
-    uniform("macroSize", new THREE.Vector3(...this.macroSize));
-    uniform("rhoOrigin", new THREE.Vector3(...L.origin));
-    uniform("rhoVoxel", new THREE.Vector3(...L.voxel));
-    uniform("rhoSize", new THREE.Vector3(L.nx, L.ny, L.nz));
+    for (const n of ["density", "macroGrid"]) uniform(n, null);
+    uniform("maxDensity", 0);
+    for (const n of ["macroSize", "rhoOrigin", "rhoVoxel", "rhoSize"]) uniform(n, new THREE.Vector3());
+    this.uniforms = u;
+    this.showFrame(first, density);
     for (const n of ["sunOrigin", "sunSize", "colOrigin", "colSize", "eye", "forward", "right", "up", "sunDir", "sunColour"])
       uniform(n, new THREE.Vector3());
     uniform("sunDepth", null);
@@ -98,7 +105,6 @@ class Viewer {
     uniform("hasSun", false);
     uniform("useColumn", false);
     uniform("octaves", 1);
-    this.uniforms = u;
     const material = new THREE.RawShaderMaterial({
       glslVersion: THREE.GLSL3, vertexShader, fragmentShader, uniforms: u, depthTest: false, depthWrite: false,
     });
@@ -114,13 +120,42 @@ class Viewer {
     this.frames = 0;
   }
 
+  // Frame i (0: the first of meta.frames) with its density bytes: the volume, its empty-space
+  // blocks and its lattice; the sun's lattices are rebuilt at the next draw.
+  showFrame(i, density) {
+    const u = this.uniforms, L = this.meta.frames[i].lattice;
+    this.frameIndex = i;
+    this.frame = this.meta.frames[i];
+    this.lattice = L;
+    this.density = density;  // bytes: times max_density / 255
+    const macro = buildMacroGrid(L, density, this.meta.constants.macro_block);
+    for (const n of ["density", "macroGrid"]) if (u[n].value) u[n].value.dispose();
+    u.density.value = texture3d(density, L.nx, L.ny, L.nz, THREE.UnsignedByteType, THREE.LinearFilter);
+    u.macroGrid.value = texture3d(macro.values, macro.bx, macro.by, macro.bz, THREE.UnsignedByteType, THREE.NearestFilter);
+    u.maxDensity.value = L.max_density;
+    u.macroSize.value.set(macro.bx, macro.by, macro.bz);
+    u.rhoOrigin.value.set(...L.origin);
+    u.rhoVoxel.value.set(...L.voxel);
+    u.rhoSize.value.set(L.nx, L.ny, L.nz);
+    this.sunKey = this.columnKey = null;
+  }
+
+  // The frame the options ask for (an animation's frame number), its volume decoded if another.
+  async loadFrame() {
+    const i = this.options.frame - this.meta.first_frame;
+    if (i === this.frameIndex) return;
+    const density = await frameDensity(this.sceneData, i);
+    this.showFrame(i, density);
+    this.setOptions(this.options);
+  }
+
   // The options: a flags object or fragment string, over render's defaults.
   setOptions(o) {
     this.options = o;
     const m = this.meta.model;
     const size = o.size || (o.view === "satellite" ? [m.width, m.height] : [this.meta.defaults.width, this.meta.defaults.height]);
     this.size = size;
-    const ve = o.verticalExaggeration, top = Math.max(m.top_km * ve, 0.1);
+    const ve = o.verticalExaggeration, top = Math.max(this.frame.top_km * ve, 0.1);
     const [W, H] = m.field_km;
     if (o.view === "satellite") this.camera = cam.makeSatelliteCamera(W, H, size[0], size[1], top);
     else if (o.view === "oblique")
@@ -131,7 +166,7 @@ class Viewer {
 
   // The physics for the current options: per-sun lattices (recomputed only when they change).
   prepare() {
-    const o = this.options, L = this.meta.lattice, u = this.uniforms;
+    const o = this.options, L = this.lattice, u = this.uniforms;
     const ve = o.verticalExaggeration;
     const lattice = { ...L, voxel: [L.voxel[0], L.voxel[1], L.voxel[2] * ve] };
     const c = o.extinction !== null ? o.extinction : this.meta.model.extinction / ve;
@@ -233,8 +268,12 @@ class Viewer {
     $("exposure").value = o.exposure;
     $("exaggeration").value = o.verticalExaggeration;
     for (const id of ["sunAzimuth", "sunElevation", "exposure", "exaggeration"]) $(id + "Value").textContent = $(id).value;
+    if (this.meta.animation) {
+      $("frame").value = o.frame;
+      $("frameValue").textContent = o.frame;
+    }
     const f = this.flags();
-    $("flags").value = `nephele render ${this.meta.title || "MODEL.json"} -o view.png ${f.command}`;
+    $("flags").value = `nephele render ${this.frame.file || "MODEL.json"} -o view.png ${f.command}`;
   }
 }
 
@@ -248,7 +287,7 @@ function attachControls(viewer, redraw) {
       let c = viewer.camera;
       if (o.view === "satellite") {
         const m = viewer.meta.model;
-        c = cam.makeObliqueCamera(m.field_km[0], m.field_km[1], Math.max(m.top_km * o.verticalExaggeration, 0.1), 89,
+        c = cam.makeObliqueCamera(m.field_km[0], m.field_km[1], Math.max(viewer.frame.top_km * o.verticalExaggeration, 0.1), 89,
           0, o.fov, viewer.size[0], viewer.size[1]);
       }
       o.target = c.target ? [...c.target] : cam.add(c.eye, cam.mul(c.forward, 1000));
@@ -306,9 +345,12 @@ async function main() {
   if (!scene || typeof scene !== "object" || !scene.meta)
     throw new Error("scene.js is missing or is not a nephele viewer scene: write this folder with `nephele view MODEL.json -o DIR`");
   const meta = scene.meta;
-  if (meta.format !== "nephele.viewer" || meta.version !== 1)
-    throw new Error(`scene.js is not a nephele viewer scene of version 1 (format '${meta.format}', version ${meta.version})`);
-  const L = meta.lattice;
+  if (meta.format !== "nephele.viewer" || meta.version !== 2)
+    throw new Error(`scene.js is not a nephele viewer scene of version 2 (format '${meta.format}', version ${meta.version}): ` +
+      "write this folder again with this nephele's `nephele view`");
+  if (!Array.isArray(meta.frames) || !Array.isArray(scene.density) || scene.density.length !== meta.frames.length ||
+      meta.frames.length < 1)
+    throw new Error("scene.js: its frames and their density volumes do not match");
   const timings = (window.nephele.timings = { scriptsMs: performance.now() });
   // The WebGL context first: the GPU process starts while the volume is decoded.
   let renderer;
@@ -318,15 +360,22 @@ async function main() {
     throw new Error(`no WebGL2 here (${e.message}): the viewer needs it`);
   }
   timings.contextMs = performance.now();
-  const density = await inflate(scene.density);
+  // The fragment's frame (else the first) is the one decoded first.
+  let first = 0;
+  if (meta.animation) {
+    try {
+      first = parseFlags(meta, location.hash).frame - meta.first_frame;
+    } catch (e) {
+      first = 0;  // the message comes with the view below
+    }
+  }
+  const density = await frameDensity(scene, first);
   timings.inflatedMs = performance.now();
-  if (density.length !== L.nx * L.ny * L.nz)
-    throw new Error(`scene.js: the density volume has ${density.length} values, not ${L.nx} x ${L.ny} x ${L.nz}`);
   const ground = meta.ground.width > 0 ? await inflate(scene.ground) : null;
   if (ground && ground.length !== meta.ground.width * meta.ground.height * 4)
     throw new Error("scene.js: the ground image has the wrong size");
   timings.decodedMs = performance.now();
-  const viewer = new Viewer(renderer, scene, density, ground);
+  const viewer = new Viewer(renderer, scene, first, density, ground);
   timings.setupMs = performance.now();
   document.title = `nephele view: ${meta.title}`;
   $("title").textContent = meta.title;
@@ -350,6 +399,7 @@ async function main() {
     showError(`${e.message}; showing the default view`);
     viewer.setOptions(parseFlags(meta, ""));
   }
+  await viewer.loadFrame();
   attachControls(viewer, redraw);
   const slider = (id, key) =>
     $(id).addEventListener("input", () => {
@@ -370,11 +420,58 @@ async function main() {
       viewer.setOptions(o);
       redraw(1);
     });
+  // An animation's time slider and play button: each frame's volume is decoded when shown (a
+  // frame change rebuilds the sun's lattices); playing draws at half the resolution, and the
+  // full frame when it stops. Frame changes run one after another (frameWork); frame(o) picks
+  // the frame when its turn comes, so a pause or a view asked for meanwhile wins.
+  let frameWork = Promise.resolve(), playing = false, playLoop = Promise.resolve();
+  const showFrame = (frame, scale) =>
+    (frameWork = frameWork.then(async () => {
+      const f = frame(viewer.options);
+      if (f === null) return;
+      viewer.options.frame = f;
+      await viewer.loadFrame();
+      viewer.updateControls();
+      viewer.draw(scale);
+      if (scale === 1) history.replaceState(null, "", `#${viewer.flags().fragment}`);
+    }).catch((e) => showError(`nephele view: ${e.message}`)));
+  const setPlaying = (on) => {
+    playing = on;
+    $("play").textContent = on ? "pause" : "play";
+  };
+  if (meta.animation) {
+    const last = meta.first_frame + meta.frames.length - 1;
+    $("time").hidden = false;
+    $("frame").min = meta.first_frame;
+    $("frame").max = last;
+    viewer.updateControls();
+    const slid = () => Number($("frame").value);
+    $("frame").addEventListener("input", () => {
+      setPlaying(false);
+      showFrame(slid, 4);
+    });
+    $("frame").addEventListener("change", () => showFrame(slid, 1));
+    $("play").addEventListener("click", () => {
+      if (playing) {
+        setPlaying(false);
+        return;
+      }
+      setPlaying(true);
+      playLoop = (async () => {
+        while (playing) {
+          await showFrame((o) => (!playing ? null : o.frame >= last ? meta.first_frame : o.frame + 1), 2);
+          await new Promise((r) => requestAnimationFrame(r));
+        }
+        await showFrame((o) => o.frame, 1);
+      })();
+    });
+  }
   window.addEventListener("hashchange", () => {
     if (location.hash.slice(1) === viewer.flags().fragment) return;
     try {
+      setPlaying(false);
       apply(location.hash);
-      redraw(1);
+      showFrame((o) => o.frame, 1);
     } catch (e) {
       showError(e.message);
     }
@@ -384,22 +481,29 @@ async function main() {
   window.nephele.setView = (flags) =>
     new Promise((resolve, reject) => {
       try {
+        setPlaying(false);
         apply(flags);
       } catch (e) {
         showError(e.message);
         reject(e);
         return;
       }
-      requestAnimationFrame(() => {
+      frameWork = frameWork.then(() => viewer.loadFrame()).then(() => requestAnimationFrame(() => {
         try {
           const ms = viewer.draw(1);
-          requestAnimationFrame(() => resolve({ ms, flags: viewer.flags(), size: viewer.size }));
+          viewer.updateControls();
+          requestAnimationFrame(() => resolve({ ms, flags: viewer.flags(), size: viewer.size, frame: viewer.options.frame }));
         } catch (e) {
           reject(e);
         }
-      });
+      }), reject);
     });
   window.nephele.flags = () => viewer.flags();
+  // Resolves when the frames asked for (the time slider, play once paused, the fragment) are drawn.
+  window.nephele.idle = async () => {
+    await playLoop;
+    await frameWork;
+  };
   // Mean milliseconds of n full frames of the current view (the sun's lattices already built).
   window.nephele.timeFrames = (n) => {
     viewer.draw(1);
@@ -408,7 +512,7 @@ async function main() {
     return (performance.now() - start) / n;
   };
   window.nephele.info = () => ({
-    lattice: [L.nx, L.ny, L.nz], floatLinear: viewer.floatLinear, lastFrameMs: viewer.lastFrameMs,
+    lattice: [viewer.lattice.nx, viewer.lattice.ny, viewer.lattice.nz], frames: meta.frames.length, floatLinear: viewer.floatLinear, lastFrameMs: viewer.lastFrameMs,
     renderer: (() => {
       const ext = viewer.gl.getExtension("WEBGL_debug_renderer_info");
       return viewer.gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : viewer.gl.RENDERER);

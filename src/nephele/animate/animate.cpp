@@ -315,6 +315,49 @@ std::string framePath(const std::string& outDir, int frame, const std::string& e
     return (std::filesystem::path(outDir) / fmt::format("frame_{:04d}{}", frame, extension)).string();
 }
 
+AnimationFolder readAnimationFolder(const std::string& dir) {
+    namespace fs = std::filesystem;
+    const std::string report = (fs::path(dir) / "animation.json").string();
+    if (!fs::exists(report))
+        throw fileError(report,
+                        "not found: the folder is not an animation (write one with nephele animate ... -o DIR "
+                        "--models)");
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(readFile(report));
+    } catch (const nlohmann::json::exception& e) {
+        throw fileError(report, fmt::format("not valid JSON ({})", e.what()));
+    }
+    // nephele's animation report: "format" (written since the viewer reads it) or, in older
+    // reports, the keys nephele animate writes.
+    const auto isInt = [&](const nlohmann::json& o, const char* key) {
+        return o.is_object() && o.contains(key) && o[key].is_number_integer();
+    };
+    const bool formatOk = !j.is_object() || !j.contains("format") || j["format"] == "nephele.animation";
+    if (!formatOk || !isInt(j, "frames_per_interval") || !j.contains("frames") || !isInt(j["frames"], "first") ||
+        !isInt(j["frames"], "last") || !isInt(j["frames"], "total"))
+        throw fileError(report,
+                        "not a nephele animation report (nephele animate writes it, with \"format\": "
+                        "\"nephele.animation\" and its frames)");
+    AnimationFolder folder;
+    folder.firstFrame = j["frames"]["first"];
+    folder.lastFrame = j["frames"]["last"];
+    const int total = j["frames"]["total"];
+    if (folder.firstFrame < 0 || folder.lastFrame < folder.firstFrame || folder.lastFrame >= total ||
+        folder.lastFrame - folder.firstFrame >= 100000)
+        throw fileError(
+            report, fmt::format("frames {}:{} of {} is not a frame range", folder.firstFrame, folder.lastFrame, total));
+    for (int f = folder.firstFrame; f <= folder.lastFrame; ++f) {
+        const std::string model = framePath(dir, f, ".json");
+        if (!fs::is_regular_file(model))
+            throw fileError(model, fmt::format("not found: the animation's frame {} has no model (the viewer needs "
+                                               "each frame's; write them with nephele animate --models)",
+                                               f));
+        folder.frameModels.push_back(model);
+    }
+    return folder;
+}
+
 std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, int models) {
     const int total = frameCount(models, a.framesPerInterval);
     const int first = std::max(0, a.firstFrame), last = a.lastFrame < 0 ? total - 1 : std::min(a.lastFrame, total - 1);
@@ -649,7 +692,9 @@ void renderFrames(const std::vector<CloudModel>& models, const std::vector<Inter
 void writeAnimationJson(const std::vector<std::string>& names, size_t models, const AnimationOptions& a,
                         const AnimationReport& report) {
     const int first = report.firstFrame, last = report.lastFrame, total = report.totalFrames;
-    nlohmann::json j = {{"inputs", names},
+    nlohmann::json j = {{"format", "nephele.animation"},
+                        {"version", 1},
+                        {"inputs", names},
                         {"flow", models > 1 ? a.flow : "none"},
                         {"frames_per_interval", a.framesPerInterval},
                         {"frames", {{"first", first}, {"last", last}, {"total", total}, {"kept", report.keptFrames}}},

@@ -140,6 +140,16 @@ void checkAnimationOptions(const AnimationOptions& options);
 // The path of frame f in outDir: outDir/frame_NNNN.png (extension: .json, .vdb for --models, --vdb).
 std::string framePath(const std::string& outDir, int frame, const std::string& extension = ".png");
 
+// The frames of an animation folder as nephele animate --models writes it, for the viewer:
+// DIR/animation.json's frames first to last and each one's model DIR/frame_NNNN.json. Throws
+// Error naming the file: DIR/animation.json missing, unreadable or not nephele's (not an
+// animation report), or a frame's model missing (written without --models, or deleted).
+struct AnimationFolder {
+    int firstFrame = 0, lastFrame = 0;
+    std::vector<std::string> frameModels;  // frame firstFrame + i
+};
+AnimationFolder readAnimationFolder(const std::string& dir);
+
 // The files renderAnimation writes for a sequence of `models` models (frames firstFrame to
 // lastFrame, animation.json, the video), named for refuseOverwrite.
 std::vector<FileRole> animationOutputFiles(const AnimationOptions& options, int models);

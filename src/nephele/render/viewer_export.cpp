@@ -6,6 +6,7 @@
 #include "nephele/util/base64.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
+#include "nephele/util/interrupt.h"
 
 #include <algorithm>
 #include <cmath>
@@ -50,10 +51,28 @@ const char* viewName(View v) {
     return "oblique";
 }
 
-}  // namespace
+// The renderer's lattice of one frame (Eq. 1 with the detail field), to 8 bits of its maximum.
+struct FrameDensity {
+    Lattice lattice;  // its values dropped
+    float maxDensity = 0;
+    std::string packed;  // base64 zlib of the bytes
+};
 
-std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, const ViewerExportOptions& options,
-                              ViewerExportStats* stats) {
+FrameDensity frameDensity(const CloudModel& model, const VolumeOptions& volume) {
+    FrameDensity f;
+    f.lattice = buildDensityLattice(model, volume);
+    const auto& values = f.lattice.values;
+    for (float v : values) f.maxDensity = std::max(f.maxDensity, v);
+    std::vector<uint8_t> density(values.size());
+    const float toByte = f.maxDensity > 0 ? 255.0f / f.maxDensity : 0.0f;
+    for (size_t i = 0; i < density.size(); ++i)
+        density[i] = uint8_t(std::clamp(std::lround(values[i] * toByte), 0L, 255L));
+    f.packed = base64Encode(deflate(density));
+    f.lattice.values = LatticeValues();
+    return f;
+}
+
+void checkViewable(const CloudModel& model) {
     if (model.projection.wraps())
         throw Error(
             "a whole-Earth (equirectangular) model: the viewer shows flat fields only (the globe is not in it "
@@ -63,15 +82,76 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
             "a geostationary disk: its columns are the satellite's lines of sight, which the viewer's flat field "
             "would stand upright; use nephele render --view globe (or --view satellite)");
     if (model.metaballs.empty()) throw Error("the model has no metaballs: nothing for the viewer to show");
+}
 
-    // The renderer's lattice (Eq. 1 with the detail field), to 8 bits of its maximum.
-    const Lattice rho = buildDensityLattice(model, options.volume);
-    float maxDensity = 0;
-    for (float v : rho.values) maxDensity = std::max(maxDensity, v);
-    std::vector<uint8_t> density(rho.values.size());
-    const float toByte = maxDensity > 0 ? 255.0f / maxDensity : 0.0f;
-    for (size_t i = 0; i < density.size(); ++i)
-        density[i] = uint8_t(std::clamp(std::lround(rho.values[i] * toByte), 0L, 255L));
+}  // namespace
+
+std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, const ViewerExportOptions& options,
+                              ViewerExportStats* stats) {
+    return viewerSceneScript(std::span<const CloudModel>(&model, 1), ground, options, stats);
+}
+
+std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage& ground,
+                              const ViewerExportOptions& options, ViewerExportStats* stats) {
+    if (frames.empty()) throw Error("the viewer needs a model");
+    const bool animation = frames.size() > 1;
+    if (animation && options.frameFiles.size() != frames.size())
+        throw Error("the viewer of an animation needs the file of each frame's model");
+    for (size_t i = 0; i < frames.size(); ++i) {
+        try {
+            checkViewable(frames[i]);
+        } catch (const Error& e) {
+            if (!animation) throw;
+            throw fileError(options.frameFiles[i], e.what());
+        }
+        if (frames[i].width != frames[0].width || frames[i].height != frames[0].height ||
+            frames[i].pixelSizeKm != frames[0].pixelSizeKm)
+            throw fileError(options.frameFiles[i], fmt::format("is not of the frame of {} (size or pixel size): an "
+                                                               "animation's frames share one",
+                                                               options.frameFiles[0]));
+    }
+    const CloudModel& model = frames.front();
+    // One spacing for every frame (as renderAnimation's): the coarsest any frame needs to fit
+    // the budget, so none exceeds it; a single model's is its own.
+    VolumeOptions volume = options.volume;
+    if (animation) {
+        Spacing coarsest{0, 0};
+        for (const CloudModel& m : frames) {
+            const Spacing sp = latticeSpacing(m, options.volume);
+            coarsest = {std::max(coarsest.horizontal, sp.horizontal), std::max(coarsest.vertical, sp.vertical)};
+        }
+        volume.voxelKm = coarsest.horizontal;
+        volume.voxelZKm = coarsest.vertical;
+    }
+    nlohmann::json frameMeta = nlohmann::json::array();
+    std::string densities;
+    for (size_t i = 0; i < frames.size(); ++i) {
+        checkInterrupt();
+        const FrameDensity f = frameDensity(frames[i], volume);
+        const Lattice& rho = f.lattice;
+        // The file `nephele render` reads for this frame, as the page's line names it: the
+        // model's name, or the animation folder's and the frame's.
+        const std::string file =
+            animation ? options.title + "/" + fs::path(options.frameFiles[i]).filename().string() : options.title;
+        frameMeta.push_back({{"file", file},
+                             {"top_km", cloudTopKm(frames[i])},
+                             {"metaballs", frames[i].metaballs.size()},
+                             {"lattice",
+                              {{"nx", rho.nx},
+                               {"ny", rho.ny},
+                               {"nz", rho.nz},
+                               {"origin", vec(rho.origin)},
+                               {"voxel", vec(rho.voxel)},
+                               {"max_density", f.maxDensity}}}});
+        densities += fmt::format("{}\"{}\"", i ? ",\n" : "", f.packed);
+        if (stats && int64_t(rho.nx) * rho.ny * rho.nz > int64_t(stats->nx) * stats->ny * stats->nz) {
+            stats->nx = rho.nx;
+            stats->ny = rho.ny;
+            stats->nz = rho.nz;
+            stats->voxelKm = rho.voxel;
+        }
+    }
+    if (stats) stats->frames = int(frames.size());
 
     // The ground as sRGB bytes, RGBA (WebGL's sRGB textures have four channels).
     std::vector<uint8_t> rgba(size_t(ground.width) * size_t(ground.height) * 4);
@@ -96,22 +176,18 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
 
     nlohmann::json meta;
     meta["format"] = "nephele.viewer";
-    meta["version"] = 1;
+    meta["version"] = 2;
     meta["title"] = options.title;
+    // The extinction of the first frame for all of them, as renderAnimation's frames.
     meta["model"] = {{"width", model.width},
                      {"height", model.height},
                      {"pixel_size_km", model.pixelSizeKm},
                      {"field_km", {model.width * model.pixelSizeKm, model.height * model.pixelSizeKm}},
-                     {"top_km", cloudTopKm(model)},
                      {"extinction", defaultExtinction(model)},
-                     {"metaballs", model.metaballs.size()},
                      {"detail", !model.detail.empty()}};
-    meta["lattice"] = {{"nx", rho.nx},
-                       {"ny", rho.ny},
-                       {"nz", rho.nz},
-                       {"origin", vec(rho.origin)},
-                       {"voxel", vec(rho.voxel)},
-                       {"max_density", maxDensity}};
+    meta["animation"] = animation;
+    meta["first_frame"] = animation ? options.firstFrame : 0;
+    meta["frames"] = frameMeta;
     meta["ground"] = {{"width", ground.width}, {"height", ground.height}, {"mean", vec(meanColour(ground))}};
     meta["sunlight"] = {{"from_deg", kSunTableFromDeg}, {"step_deg", kSunTableStepDeg}, {"rgb", sunlight}};
     meta["skylight"] = {{"from_deg", kSunTableFromDeg}, {"step_deg", kSunTableStepDeg}, {"rgb", sky}};
@@ -140,18 +216,17 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
 
     std::string script =
         "// nephele view: the scene the page draws (docs/viewer.md). Written by nephele; do not edit.\n";
-    script += "window.nepheleScene = {\"meta\": " + meta.dump() + ",\n\"density\": \"" +
-              base64Encode(deflate(density)) + "\",\n\"ground\": \"" + base64Encode(deflate(rgba)) + "\"};\n";
-    if (stats) {
-        stats->nx = rho.nx;
-        stats->ny = rho.ny;
-        stats->nz = rho.nz;
-        stats->voxelKm = rho.voxel;
-    }
+    script += "window.nepheleScene = {\"meta\": " + meta.dump() + ",\n\"density\": [" + densities +
+              "],\n\"ground\": \"" + base64Encode(deflate(rgba)) + "\"};\n";
     return script;
 }
 
 ViewerExportStats exportViewer(const CloudModel& model, const RgbImage& ground, const std::string& outDir,
+                               const ViewerExportOptions& options) {
+    return exportViewer(std::span<const CloudModel>(&model, 1), ground, outDir, options);
+}
+
+ViewerExportStats exportViewer(std::span<const CloudModel> frames, const RgbImage& ground, const std::string& outDir,
                                const ViewerExportOptions& options) {
     const fs::path page(options.pageDir);
     for (const char* name : {"index.html", "viewer.js"})
@@ -160,7 +235,7 @@ ViewerExportStats exportViewer(const CloudModel& model, const RgbImage& ground, 
                                                          "node and npm at build time; docs/viewer.md)",
                                                          name));
     ViewerExportStats stats;
-    const std::string script = viewerSceneScript(model, ground, options, &stats);
+    const std::string script = viewerSceneScript(frames, ground, options, &stats);
     createOutputFolder(outDir);
     const fs::path out(outDir);
     std::string html = readFile((page / "index.html").string());

@@ -2,8 +2,10 @@
 // (no server, no network) to turn the clouds by hand. The library builds what the page draws:
 // the density lattice of the renderer (Eq. 1 times the detail field, buildDensityLattice), the
 // ground in sRGB, the sunlight's colour over the sun's elevation and the render's defaults; the
-// page (web/, bundled by the build) ray-marches them with the physics of render.cpp. See
-// docs/viewer.md.
+// page (web/, bundled by the build) ray-marches them with the physics of render.cpp. An
+// animation is one such lattice per frame, of the frames' models as the animation interpolated
+// them (nephele animate --models), with one spacing and one extinction for all, as its frames
+// are rendered. See docs/viewer.md.
 #pragma once
 
 #include "nephele/core/image.h"
@@ -11,32 +13,52 @@
 #include "nephele/core/volume.h"
 
 #include <cstdint>
+#include <span>
 #include <string>
+#include <vector>
 
 namespace nephele {
 
 struct ViewerExportOptions {
-    // The density lattice; fewer nodes than the renderer's default (24 M) keep the folder small
-    // and the page fast: about 512 x 340 x 64 for the demo's Irma model.
+    // The density lattice (of each frame); fewer nodes than the renderer's default (24 M) keep
+    // the folder small and the page fast: about 512 x 340 x 64 for the demo's Irma model.
     VolumeOptions volume{0, 0, 12'000'000};
     std::string pageDir;  // the built page: index.html and viewer.js (the build's web/ folder)
-    std::string title;    // shown by the page (default: none)
+    std::string title;    // shown by the page, and the model's file in its `nephele render` line
+    // An animation (more than one model): each frame's model file (named in messages; the
+    // page's `nephele render` line gives it as TITLE/frame_NNNN.json, title the folder's name),
+    // and the number of the first frame.
+    std::vector<std::string> frameFiles;
+    int firstFrame = 0;
 };
 
 struct ViewerExportStats {
-    int nx = 0, ny = 0, nz = 0;  // density lattice nodes (8 bits each)
+    int nx = 0, ny = 0, nz = 0;  // density lattice nodes (8 bits each; the largest frame's)
     Vec3 voxelKm;
+    int frames = 0;
     uint64_t bytes = 0;  // the folder's three files together
 };
 
-// The page's data as the JavaScript file scene.js (a JSON object and two base64 zlib streams,
-// since a page opened from disk may not fetch files beside it). Error for a whole-Earth model
-// (the viewer shows flat fields only) or an empty one.
+// The default node budget of one frame's lattice in an animation's viewer: a third of a single
+// model's, so that a dozen frames stay a few MB each and the page rebuilds a frame's sunlight fast.
+constexpr int64_t kViewerFrameMaxNodes = 4'000'000;
+
+// The page's data as the JavaScript file scene.js (a JSON object and base64 zlib streams, the
+// density of each frame and the ground, since a page opened from disk may not fetch files
+// beside it). frames: one model, or an animation's frame models in order (options.frameFiles
+// names them): one lattice spacing for all (the coarsest any frame needs to fit
+// options.volume.maxNodes) and the extinction of the first, as renderAnimation's frames.
+// Error for a whole-Earth model (the viewer shows flat fields only) or an empty one.
+std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage& ground,
+                              const ViewerExportOptions& options, ViewerExportStats* stats = nullptr);
 std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, const ViewerExportOptions& options,
                               ViewerExportStats* stats = nullptr);
 
 // Writes outDir/index.html and outDir/viewer.js (copied from options.pageDir) and
-// outDir/scene.js; creates outDir. Error when pageDir lacks the page or a file cannot be written.
+// outDir/scene.js; creates outDir. Error when pageDir lacks the page or a file cannot be written;
+// nothing is written before the scene is complete.
+ViewerExportStats exportViewer(std::span<const CloudModel> frames, const RgbImage& ground, const std::string& outDir,
+                               const ViewerExportOptions& options);
 ViewerExportStats exportViewer(const CloudModel& model, const RgbImage& ground, const std::string& outDir,
                                const ViewerExportOptions& options);
 

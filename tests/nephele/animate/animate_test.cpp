@@ -219,5 +219,47 @@ TEST(RenderAnimation, RefusesToWriteOverItsInputs) {
     EXPECT_EQ(animationOutputFiles(o, 2).front().path, framePath(o.outDir, 2));
 }
 
+// The viewer's reading of an animation folder (nephele view ANIMATION_DIR): the frames of
+// animation.json and their models as renderAnimation wrote them (--models); a folder without
+// animation.json, one that is not nephele's, or a frame without its model is refused naming it.
+TEST(ReadAnimationFolder, FindsEachFramesModelAndNamesWhatIsMissing) {
+    test::TempDir dir;
+    CloudModel a = test::squareModel(16, 0.5f, {{{6, 8, 2}, 4, 0.3f}});
+    CloudModel b = test::squareModel(16, 0.5f, {{{10, 8, 2}, 4, 0.3f}});
+    const std::string pa = dir.file("a.json"), pb = dir.file("b.json");
+    writeModel(pa, a);
+    writeModel(pb, b);
+    AnimationOptions o;
+    o.outDir = dir.file("anim");
+    o.flow = "auto";
+    o.framesPerInterval = 2;
+    o.render.width = 8;
+    o.render.height = 8;
+    o.models = true;
+    createOutputFolder(o.outDir);
+    renderAnimation({a, b}, {pa, pb}, {pa, pb}, RgbImage{}, o);
+    const AnimationFolder folder = readAnimationFolder(o.outDir);
+    EXPECT_EQ(folder.firstFrame, 0);
+    EXPECT_EQ(folder.lastFrame, 2);
+    ASSERT_EQ(folder.frameModels.size(), 3u);
+    EXPECT_EQ(folder.frameModels[1], framePath(o.outDir, 1, ".json"));
+    EXPECT_EQ(readModel(folder.frameModels[2]).metaballs.size(), 1u);
+
+    auto refusal = [](const std::string& d) {
+        try {
+            readAnimationFolder(d);
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    std::filesystem::remove(framePath(o.outDir, 1, ".json"));
+    EXPECT_NE(refusal(o.outDir).find(framePath(o.outDir, 1, ".json") + ": not found"), std::string::npos);
+    writeFileAtomic(dir.file("anim/animation.json"),
+                    std::string(R"({"format": "nephele.flow", "version": 1, "curves": []})"));
+    EXPECT_NE(refusal(o.outDir).find("animation.json: not a nephele animation report"), std::string::npos);
+    EXPECT_NE(refusal(dir.path().string()).find(dir.file("animation.json") + ": not found"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace nephele

@@ -47,16 +47,21 @@ TEST(ViewerExport, SceneHoldsTheRenderersLatticeTo8Bits) {
     const nlohmann::json scene = sceneObject(script);
     const nlohmann::json& meta = scene["meta"];
     EXPECT_EQ(meta["format"], "nephele.viewer");
-    EXPECT_EQ(meta["version"], 1);
+    EXPECT_EQ(meta["version"], 2);
+    EXPECT_EQ(meta["animation"], false);
+    ASSERT_EQ(meta["frames"].size(), 1u);
+    ASSERT_EQ(scene["density"].size(), 1u);
+    const nlohmann::json& lattice = meta["frames"][0]["lattice"];
 
     const Lattice rho = buildDensityLattice(m, o.volume);
-    EXPECT_EQ(meta["lattice"]["nx"], rho.nx);
-    EXPECT_EQ(meta["lattice"]["ny"], rho.ny);
-    EXPECT_EQ(meta["lattice"]["nz"], rho.nz);
+    EXPECT_EQ(lattice["nx"], rho.nx);
+    EXPECT_EQ(lattice["ny"], rho.ny);
+    EXPECT_EQ(lattice["nz"], rho.nz);
     EXPECT_EQ(stats.nx, rho.nx);
-    const float maxDensity = meta["lattice"]["max_density"];
+    EXPECT_FLOAT_EQ(float(meta["frames"][0]["top_km"]), cloudTopKm(m));
+    const float maxDensity = lattice["max_density"];
     EXPECT_FLOAT_EQ(maxDensity, *std::max_element(rho.values.begin(), rho.values.end()));
-    const std::vector<uint8_t> bytes = inflateBase64(scene["density"], rho.values.size());
+    const std::vector<uint8_t> bytes = inflateBase64(scene["density"][0], rho.values.size());
     for (size_t i = 0; i < bytes.size(); ++i)
         ASSERT_NEAR(bytes[i] * maxDensity / 255.0f, rho.values[i], maxDensity / 510.0f + 1e-6f);
     EXPECT_FLOAT_EQ(float(meta["model"]["extinction"]), defaultExtinction(m));
@@ -81,6 +86,55 @@ TEST(ViewerExport, SceneHoldsTheRenderersLatticeTo8Bits) {
     const size_t at10 = size_t((10 + 90) * 4) * 3;
     EXPECT_FLOAT_EQ(float(sky[at10]), skylightColour(ten).x);
     EXPECT_FLOAT_EQ(float(sky[at10 + 2]), skylightColour(ten).z);
+}
+
+// An animation's frames: one lattice each, all with one spacing (the coarsest any frame needs
+// within the budget) and the first frame's extinction, each frame's model file named.
+TEST(ViewerExport, AnAnimationHasOneLatticeAFrameWithOneSpacing) {
+    std::vector<CloudModel> frames{test::squareModel(32, 0.5f, {{{16, 16, 4}, 8, 0.3f}}),
+                                   test::squareModel(32, 0.5f, {{{12, 16, 6}, 10, 0.5f}, {{20, 10, 2}, 3, 0.2f}})};
+    ViewerExportOptions o;
+    o.volume.maxNodes = 20'000;
+    o.title = "anim";
+    o.frameFiles = {"some/where/anim/frame_0003.json", "some/where/anim/frame_0004.json"};
+    o.firstFrame = 3;
+    ViewerExportStats stats;
+    const nlohmann::json scene = sceneObject(viewerSceneScript(frames, {}, o, &stats));
+    const nlohmann::json& meta = scene["meta"];
+    EXPECT_EQ(meta["animation"], true);
+    EXPECT_EQ(meta["first_frame"], 3);
+    EXPECT_EQ(stats.frames, 2);
+    ASSERT_EQ(meta["frames"].size(), 2u);
+    ASSERT_EQ(scene["density"].size(), 2u);
+    EXPECT_EQ(meta["frames"][1]["file"], "anim/frame_0004.json");
+    EXPECT_FLOAT_EQ(float(meta["model"]["extinction"]), defaultExtinction(frames[0]));
+    VolumeOptions fixed = o.volume;
+    for (const CloudModel& m : frames) {
+        const Spacing sp = latticeSpacing(m, o.volume);
+        fixed.voxelKm = std::max(fixed.voxelKm, sp.horizontal);
+        fixed.voxelZKm = std::max(fixed.voxelZKm, sp.vertical);
+    }
+    for (size_t i = 0; i < frames.size(); ++i) {
+        const nlohmann::json& lattice = meta["frames"][i]["lattice"];
+        const Lattice rho = buildDensityLattice(frames[i], fixed);
+        EXPECT_LE(int64_t(rho.nx) * rho.ny * rho.nz, o.volume.maxNodes);
+        EXPECT_EQ(lattice["nz"], rho.nz);
+        EXPECT_FLOAT_EQ(float(lattice["voxel"][0]), fixed.voxelKm);
+        EXPECT_FLOAT_EQ(float(lattice["voxel"][2]), fixed.voxelZKm);
+        const std::vector<uint8_t> bytes = inflateBase64(scene["density"][i], rho.values.size());
+        const float maxDensity = lattice["max_density"];
+        for (size_t k = 0; k < bytes.size(); ++k)
+            ASSERT_NEAR(bytes[k] * maxDensity / 255.0f, rho.values[k], maxDensity / 510.0f + 1e-6f);
+    }
+    // A frame the viewer cannot show is named by its file.
+    frames[1].metaballs.clear();
+    try {
+        viewerSceneScript(frames, {}, o);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("frame_0004.json: the model has no metaballs"), std::string::npos)
+            << e.what();
+    }
 }
 
 TEST(ViewerExport, RefusesWholeEarthAndEmptyModels) {
