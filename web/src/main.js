@@ -46,7 +46,7 @@ function texture3d(data, nx, ny, nz, type, filter) {
   return t;
 }
 
-// Frame i's density bytes (times its max_density / 255), checked against its lattice.
+// Frame i's density bytes (times its density_scale / 255), checked against its lattice.
 async function frameDensity(scene, i) {
   const L = scene.meta.frames[i].lattice;
   const density = await inflate(scene.density[i]);
@@ -127,12 +127,12 @@ class Viewer {
     this.frameIndex = i;
     this.frame = this.meta.frames[i];
     this.lattice = L;
-    this.density = density;  // bytes: times max_density / 255
+    this.density = density;  // bytes: times density_scale / 255
     const macro = buildMacroGrid(L, density, this.meta.constants.macro_block);
     for (const n of ["density", "macroGrid"]) if (u[n].value) u[n].value.dispose();
     u.density.value = texture3d(density, L.nx, L.ny, L.nz, THREE.UnsignedByteType, THREE.LinearFilter);
     u.macroGrid.value = texture3d(macro.values, macro.bx, macro.by, macro.bz, THREE.UnsignedByteType, THREE.NearestFilter);
-    u.maxDensity.value = L.max_density;
+    u.maxDensity.value = L.density_scale;
     u.macroSize.value.set(macro.bx, macro.by, macro.bz);
     u.rhoOrigin.value.set(...L.origin);
     u.rhoVoxel.value.set(...L.voxel);
@@ -187,7 +187,7 @@ class Viewer {
     };
     const sunKey = hasSun ? [sun.join(), ve, c].join("|") : "none";
     if (hasSun && sunKey !== this.sunKey) {
-      const d = buildSunDepth(lattice, this.density, L.max_density / 255, sun, c);
+      const d = buildSunDepth(lattice, this.density, L.density_scale / 255, sun, c);
       if (u.sunDepth.value) u.sunDepth.value.dispose();
       u.sunDepth.value = upload(d);
       u.sunOrigin.value.set(...d.lattice.origin);
@@ -197,7 +197,7 @@ class Viewer {
     this.sunKey = sunKey;
     const columnKey = [ve, c].join("|");
     if (useColumn && columnKey !== this.columnKey) {
-      const d = buildSunDepth(lattice, this.density, L.max_density / 255, [0, 0, 1], c);
+      const d = buildSunDepth(lattice, this.density, L.density_scale / 255, [0, 0, 1], c);
       if (u.columnDepth.value) u.columnDepth.value.dispose();
       u.columnDepth.value = upload(d);
       u.colOrigin.value.set(...d.lattice.origin);

@@ -13,7 +13,7 @@ precision highp int;
 precision highp sampler3D;
 precision highp sampler2D;
 
-uniform sampler3D density;   // 8 bits: times maxDensity
+uniform sampler3D density;   // 8 bits: times maxDensity (the lattice's density_scale)
 uniform vec3 rhoOrigin, rhoVoxel, rhoSize;
 uniform float maxDensity;
 uniform sampler3D macroGrid; // block maxima, nearest

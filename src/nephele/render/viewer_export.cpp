@@ -51,9 +51,17 @@ const char* viewName(View v) {
     return "oblique";
 }
 
-// The renderer's lattice of one frame (Eq. 1 with the detail field), to 8 bits of its maximum.
+// The share of a lattice's cloud (positive) nodes below the density of byte 255: the densest
+// thousandth is clipped. A few very dense metaballs (the coherent Irma fits reach 1.33, the
+// lattice 24 times its 99.9th percentile) would otherwise make one step of 8 bits coarser than
+// the thin cloud, which then rounds to nothing (tested in tests/viewer).
+constexpr double kViewerDensityQuantile = 0.999;
+
+// The renderer's lattice of one frame (Eq. 1 with the detail field), to 8 bits of its 99.9th
+// percentile over the cloud's nodes (densities above it clipped).
 struct FrameDensity {
     Lattice lattice;  // its values dropped
+    float scale = 0;  // the density of byte 255
     float maxDensity = 0;
     std::string packed;  // base64 zlib of the bytes
 };
@@ -62,9 +70,17 @@ FrameDensity frameDensity(const CloudModel& model, const VolumeOptions& volume) 
     FrameDensity f;
     f.lattice = buildDensityLattice(model, volume);
     const auto& values = f.lattice.values;
-    for (float v : values) f.maxDensity = std::max(f.maxDensity, v);
+    std::vector<float> positive;
+    for (float v : values)
+        if (v > 0) positive.push_back(v);
+    if (!positive.empty()) {
+        f.maxDensity = *std::max_element(positive.begin(), positive.end());
+        const size_t k = std::min(positive.size() - 1, size_t(kViewerDensityQuantile * double(positive.size())));
+        std::nth_element(positive.begin(), positive.begin() + std::ptrdiff_t(k), positive.end());
+        f.scale = positive[k];
+    }
     std::vector<uint8_t> density(values.size());
-    const float toByte = f.maxDensity > 0 ? 255.0f / f.maxDensity : 0.0f;
+    const float toByte = f.scale > 0 ? 255.0f / f.scale : 0.0f;
     for (size_t i = 0; i < density.size(); ++i)
         density[i] = uint8_t(std::clamp(std::lround(values[i] * toByte), 0L, 255L));
     f.packed = base64Encode(deflate(density));
@@ -142,6 +158,7 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
                                {"nz", rho.nz},
                                {"origin", vec(rho.origin)},
                                {"voxel", vec(rho.voxel)},
+                               {"density_scale", f.scale},
                                {"max_density", f.maxDensity}}}});
         densities += fmt::format("{}\"{}\"", i ? ",\n" : "", f.packed);
         if (stats && int64_t(rho.nx) * rho.ny * rho.nz > int64_t(stats->nx) * stats->ny * stats->nz) {

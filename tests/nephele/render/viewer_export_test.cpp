@@ -59,11 +59,18 @@ TEST(ViewerExport, SceneHoldsTheRenderersLatticeTo8Bits) {
     EXPECT_EQ(lattice["nz"], rho.nz);
     EXPECT_EQ(stats.nx, rho.nx);
     EXPECT_FLOAT_EQ(float(meta["frames"][0]["top_km"]), cloudTopKm(m));
-    const float maxDensity = lattice["max_density"];
-    EXPECT_FLOAT_EQ(maxDensity, *std::max_element(rho.values.begin(), rho.values.end()));
+    EXPECT_FLOAT_EQ(float(lattice["max_density"]), *std::max_element(rho.values.begin(), rho.values.end()));
+    // The 8 bits span the densities up to the 99.9th percentile of the cloud's nodes; above it clipped.
+    const float scale = lattice["density_scale"];
+    std::vector<float> positive;
+    for (float v : rho.values)
+        if (v > 0) positive.push_back(v);
+    std::sort(positive.begin(), positive.end());
+    EXPECT_FLOAT_EQ(scale, positive[size_t(0.999 * double(positive.size()))]);
+    EXPECT_LT(scale, float(lattice["max_density"]));
     const std::vector<uint8_t> bytes = inflateBase64(scene["density"][0], rho.values.size());
     for (size_t i = 0; i < bytes.size(); ++i)
-        ASSERT_NEAR(bytes[i] * maxDensity / 255.0f, rho.values[i], maxDensity / 510.0f + 1e-6f);
+        ASSERT_NEAR(bytes[i] * scale / 255.0f, std::min(rho.values[i], scale), scale / 510.0f + 1e-6f);
     EXPECT_FLOAT_EQ(float(meta["model"]["extinction"]), defaultExtinction(m));
 
     // The ground in sRGB bytes, RGBA.
@@ -122,9 +129,9 @@ TEST(ViewerExport, AnAnimationHasOneLatticeAFrameWithOneSpacing) {
         EXPECT_FLOAT_EQ(float(lattice["voxel"][0]), fixed.voxelKm);
         EXPECT_FLOAT_EQ(float(lattice["voxel"][2]), fixed.voxelZKm);
         const std::vector<uint8_t> bytes = inflateBase64(scene["density"][i], rho.values.size());
-        const float maxDensity = lattice["max_density"];
+        const float scale = lattice["density_scale"];
         for (size_t k = 0; k < bytes.size(); ++k)
-            ASSERT_NEAR(bytes[k] * maxDensity / 255.0f, rho.values[k], maxDensity / 510.0f + 1e-6f);
+            ASSERT_NEAR(bytes[k] * scale / 255.0f, std::min(rho.values[k], scale), scale / 510.0f + 1e-6f);
     }
     // A frame the viewer cannot show is named by its file.
     frames[1].metaballs.clear();
