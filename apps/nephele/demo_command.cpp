@@ -88,7 +88,7 @@ struct DemoResults {
     const FitResult& earth;
     std::span<const GlobeShot> shots;
     std::span<const double> globeSeconds;
-    std::string viewerNote;  // empty: viewer/ was written
+    std::string viewerNote;  // empty: viewer/ and animation_viewer/ were written
     const FitResult* disk;   // the MTG-I1 full disk (null when the sample is missing)
     std::span<const GlobeShot> diskShots;
     std::span<const double> diskSeconds;
@@ -143,7 +143,10 @@ std::string demoPage(const DemoResults& d) {
         html +=
             "<p><a href=\"viewer/index.html#view=oblique&amp;sun-azimuth=110&amp;sun-elevation=20&amp;exposure=1&amp;"
             "vertical-exaggeration=3\">Turn the clouds by hand</a> in the browser viewer (nephele view: drag to "
-            "orbit, move the sun; opened from disk, no server).</p>\n";
+            "orbit, move the sun; opened from disk, no server), and <a href=\"animation_viewer/index.html#frame=0&amp;"
+            "view=oblique&amp;size=640x360&amp;sun-azimuth=110&amp;sun-elevation=20&amp;exposure=1&amp;"
+            "vertical-exaggeration=3\">play the animation</a> there (nephele view animation: a time slider, a "
+            "frame's volume each).</p>\n";
     else html += fmt::format("<p>No browser viewer: {}.</p>\n", d.viewerNote);
     html += "<h2>The Earth from space (after Fig. 8)</h2>\n";
     html += figure("earth_synth.png",
@@ -284,8 +287,8 @@ int runDemo(const DemoArgs& a) {
     // The browser viewer of the same model over its background (nephele view), when the page was
     // built (node and npm at build time).
     std::string viewerNote;
+    ViewerExportOptions vo;
     {
-        ViewerExportOptions vo;
         vo.title = "irma_model.json";
         const char* page = std::getenv("NEPHELE_VIEWER_PAGE");
         vo.pageDir = page && *page ? page : NEPHELE_VIEWER_PAGE_DIR;
@@ -317,10 +320,18 @@ int runDemo(const DemoArgs& a) {
     ao.render.height = 360;
     ao.sources = std::move(seq.targets);
     ao.fits = "coherent";
+    ao.models = viewerNote.empty();  // the frames' models, for the animation's viewer
     const bool haveFfmpeg = std::system("command -v ffmpeg >/dev/null 2>&1") == 0;
     if (haveFfmpeg) ao.video = (out / "irma_animation.mp4").string();
-    AnimationReport anim =
-        renderAnimation(seq.models, frames, seq.paths, fs::exists(sea) ? loadGround(sea) : ground, ao);
+    const RgbImage animationGround = fs::exists(sea) ? loadGround(sea) : ground;
+    AnimationReport anim = renderAnimation(seq.models, frames, seq.paths, animationGround, ao);
+    // Its browser viewer, as nephele view animation writes it: a lattice a frame.
+    if (viewerNote.empty()) {
+        vo.title = "animation";
+        vo.volume.maxNodes = kViewerFrameMaxNodes;
+        exportAnimationViewer(readAnimationFolder(animDir.string()), animationGround,
+                              (out / "animation_viewer").string(), vo);
+    }
 
     // 5. The Earth from space (Fig. 8): the global cloud map fitted on the sphere, seen at noon,
     //    at the terminator with a low, reddened sun, and from the night side.
@@ -524,19 +535,20 @@ int runDemo(const DemoArgs& a) {
             worldSeconds[2]);
     } else fmt::print("  whole Earth: none (fewer than two disks found)\n");
     if (viewerNote.empty())
-        fmt::print("  viewer: {} (nephele view of irma_model.json)\n", (out / "viewer" / "index.html").string());
+        fmt::print("  viewer: {} (nephele view of irma_model.json), {} (of animation/)\n",
+                   (out / "viewer" / "index.html").string(), (out / "animation_viewer" / "index.html").string());
     else fmt::print("  viewer: none, {}\n", viewerNote);
     fmt::print("  open {} for the whole pipeline at a glance\n", (out / "index.html").string());
     fmt::print(
         "  wrote {}: irma_model.json, irma_report.json, irma_source.png, irma_synth.png, irma_residual.png,\n"
         "    irma_oblique.png, irma_close.png, irma_close_plain.png, irma_satellite.png, irma_animation.mp4,\n"
-        "    animation/frame_*.png,\n"
+        "    animation/frame_*.png, animation/frame_*.json,\n"
         "    irma_paper_*.json/png (the paper's method), irma_overlay_mask.png,\n"
         "    earth_model.json, earth_synth.png, earth_noon.png, earth_terminator.png, earth_night.png,\n"
         "    disk_model.json, disk_source.png, disk_synth.png, disk_from_west.png, disk_limb.png,\n"
         "    ewsg1_model.json, ewsg1_source.png, ewsg1_synth.png, gk2a_model.json, gk2a_source.png, gk2a_synth.png,\n"
         "    world_model.json, world_africa.png, world_indian_ocean.png, world_west_pacific.png,\n"
-        "    viewer/ (index.html, viewer.js, scene.js)\n",
+        "    viewer/ and animation_viewer/ (index.html, viewer.js, scene.js)\n",
         out.string());
     return 0;
 }

@@ -37,45 +37,42 @@ int runView(const ViewArgs& a) {
     const fs::path out(a.output);
     // A folder is an animation: its frames' models, as nephele animate --models wrote them.
     const bool animation = fs::is_directory(a.model);
-    std::vector<std::string> files{a.model};
-    ViewerExportOptions o;
-    if (animation) {
-        const AnimationFolder folder = readAnimationFolder(a.model);
-        files = folder.frameModels;
-        o.frameFiles = folder.frameModels;
-        o.firstFrame = folder.firstFrame;
-        o.volume.maxNodes = kViewerFrameMaxNodes;
-    }
-    std::vector<CloudModel> frames;
-    for (const std::string& f : files) frames.push_back(readModel(f));
+    AnimationFolder folder;
+    if (animation) folder = readAnimationFolder(a.model);
+    else folder = {a.model, 0, 0, {a.model}, {readModel(a.model)}};
+    const std::string& firstFile = folder.frameModels.front();
     // The ground of the first frame (an animation's: its first model's background, as nephele
     // animate's frames).
-    const std::string groundPath = a.ground.empty()     ? backgroundImagePath(frames.front(), files.front())
+    const std::string groundPath = a.ground.empty()     ? backgroundImagePath(folder.models.front(), firstFile)
                                    : a.ground == "none" ? std::string()
                                                         : a.ground;
     std::vector<FileRole> reads{{groundPath, a.ground.empty() ? "model's background image" : "ground (--ground)"}};
-    for (const std::string& f : files) reads.push_back({f, "model"});
+    for (const std::string& f : folder.frameModels) reads.push_back({f, "model"});
     refuseOverwrite(reads, {{(out / "index.html").string(), "page"},
                             {(out / "viewer.js").string(), "script"},
                             {(out / "scene.js").string(), "scene"}});
     RgbImage ground = a.ground == "none" ? RgbImage{}
-                      : a.ground.empty() ? groundFromBackground(loadBackground(frames.front(), files.front()))
+                      : a.ground.empty() ? groundFromBackground(loadBackground(folder.models.front(), firstFile))
                                          : loadGround(a.ground);
+    ViewerExportOptions o;
     o.volume.voxelKm = a.voxelKm;
     if (a.maxVoxelsGiven) o.volume.maxNodes = a.maxVoxels;
+    else if (animation) o.volume.maxNodes = kViewerFrameMaxNodes;
     o.title = fs::path(a.model).lexically_normal().filename().string();
     if (o.title.empty()) o.title = fs::path(a.model).lexically_normal().parent_path().filename().string();
     const char* page = std::getenv("NEPHELE_VIEWER_PAGE");
     o.pageDir = page && *page ? page : NEPHELE_VIEWER_PAGE_DIR;
     ViewerExportStats s;
     try {
-        s = exportViewer(frames, ground, a.output, o);
+        s = animation ? exportAnimationViewer(folder, ground, a.output, o)
+                      : exportViewer(folder.models.front(), ground, a.output, o);
     } catch (const Error& e) {
-        // The model's problems (a whole-Earth map, no metaballs, the memory budget) name it (an
-        // animation's frame problems name the frame's file); a missing page or an unwritable
-        // folder already names its path.
+        // The model's problems (a whole-Earth map, no metaballs, the memory budget) name it (or
+        // the animation); a missing page, an unwritable folder or a frame's model already names
+        // its path.
         const std::string what = e.what();
-        if (what.starts_with(o.pageDir) || what.starts_with(a.output) || animation) throw;
+        if (what.starts_with(o.pageDir) || what.starts_with(a.output) || (animation && what.starts_with(a.model)))
+            throw;
         throw fileError(a.model, what);
     }
     spdlog::info(

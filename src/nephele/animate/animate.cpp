@@ -340,6 +340,7 @@ AnimationFolder readAnimationFolder(const std::string& dir) {
                         "not a nephele animation report (nephele animate writes it, with \"format\": "
                         "\"nephele.animation\" and its frames)");
     AnimationFolder folder;
+    folder.dir = dir;
     folder.firstFrame = j["frames"]["first"];
     folder.lastFrame = j["frames"]["last"];
     const int total = j["frames"]["total"];
@@ -355,7 +356,18 @@ AnimationFolder readAnimationFolder(const std::string& dir) {
                                                f));
         folder.frameModels.push_back(model);
     }
+    for (const std::string& model : folder.frameModels) {
+        checkInterrupt();
+        folder.models.push_back(readModel(model));
+    }
     return folder;
+}
+
+ViewerExportStats exportAnimationViewer(const AnimationFolder& folder, const RgbImage& ground,
+                                        const std::string& outDir, ViewerExportOptions options) {
+    options.frameFiles = folder.frameModels;
+    options.firstFrame = folder.firstFrame;
+    return exportViewer(folder.models, ground, outDir, options);
 }
 
 std::vector<FileRole> animationOutputFiles(const AnimationOptions& a, int models) {

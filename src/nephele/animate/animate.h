@@ -6,6 +6,7 @@
 #include "nephele/core/geo.h"
 #include "nephele/core/model.h"
 #include "nephele/render/render.h"
+#include "nephele/render/viewer_export.h"
 #include "nephele/util/file_io.h"
 
 #include <functional>
@@ -141,14 +142,23 @@ void checkAnimationOptions(const AnimationOptions& options);
 std::string framePath(const std::string& outDir, int frame, const std::string& extension = ".png");
 
 // The frames of an animation folder as nephele animate --models writes it, for the viewer:
-// DIR/animation.json's frames first to last and each one's model DIR/frame_NNNN.json. Throws
-// Error naming the file: DIR/animation.json missing, unreadable or not nephele's (not an
-// animation report), or a frame's model missing (written without --models, or deleted).
+// DIR/animation.json's frames first to last and each one's model DIR/frame_NNNN.json, read.
+// Throws Error naming the file: DIR/animation.json missing, unreadable or not nephele's (not an
+// animation report), a frame's model missing (written without --models, or deleted) or not a
+// nephele model.
 struct AnimationFolder {
+    std::string dir;
     int firstFrame = 0, lastFrame = 0;
-    std::vector<std::string> frameModels;  // frame firstFrame + i
+    std::vector<std::string> frameModels;  // the file of frame firstFrame + i
+    std::vector<CloudModel> models;        // its model
 };
 AnimationFolder readAnimationFolder(const std::string& dir);
+
+// The browser viewer of an animation folder (nephele view ANIMATION_DIR, nephele demo):
+// exportViewer of its frames' models, named by their files, one lattice a frame within
+// options.volume.maxNodes (kViewerFrameMaxNodes is the commands' default).
+ViewerExportStats exportAnimationViewer(const AnimationFolder& folder, const RgbImage& ground,
+                                        const std::string& outDir, ViewerExportOptions options);
 
 // The files renderAnimation writes for a sequence of `models` models (frames firstFrame to
 // lastFrame, animation.json, the video), named for refuseOverwrite.

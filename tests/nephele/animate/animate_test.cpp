@@ -243,7 +243,9 @@ TEST(ReadAnimationFolder, FindsEachFramesModelAndNamesWhatIsMissing) {
     EXPECT_EQ(folder.lastFrame, 2);
     ASSERT_EQ(folder.frameModels.size(), 3u);
     EXPECT_EQ(folder.frameModels[1], framePath(o.outDir, 1, ".json"));
-    EXPECT_EQ(readModel(folder.frameModels[2]).metaballs.size(), 1u);
+    ASSERT_EQ(folder.models.size(), 3u);
+    EXPECT_EQ(folder.models[2].metaballs.size(), 1u);
+    EXPECT_EQ(folder.models[2].metaballs[0].center, b.metaballs[0].center);  // s = 1: B's exactly
 
     auto refusal = [](const std::string& d) {
         try {
