@@ -54,7 +54,7 @@ const char* viewName(View v) {
 // The share of a lattice's cloud (positive) nodes below the density of byte 255: the densest
 // thousandth is clipped. A few very dense metaballs (the coherent Irma fits reach 1.33, the
 // lattice 24 times its 99.9th percentile) would otherwise make one step of 8 bits coarser than
-// the thin cloud, which then rounds to nothing (tested in tests/viewer).
+// the thin cloud, which then rounds to nothing (docs/viewer.md).
 constexpr double kViewerDensityQuantile = 0.999;
 
 // The renderer's lattice of one frame (Eq. 1 with the detail field), to 8 bits of its 99.9th
