@@ -58,8 +58,9 @@ int runView(const ViewArgs& a) {
     o.volume.voxelKm = a.voxelKm;
     if (a.maxVoxelsGiven) o.volume.maxNodes = a.maxVoxels;
     else if (animation) o.volume.maxNodes = kViewerFrameMaxNodes;
-    o.title = fs::path(a.model).lexically_normal().filename().string();
-    if (o.title.empty()) o.title = fs::path(a.model).lexically_normal().parent_path().filename().string();
+    // The model's file name, or the animation folder's ("." and "anim/" name the folder itself).
+    const fs::path named = fs::absolute(a.model).lexically_normal();
+    o.title = (named.has_filename() ? named : named.parent_path()).filename().string();
     const char* page = std::getenv("NEPHELE_VIEWER_PAGE");
     o.pageDir = page && *page ? page : NEPHELE_VIEWER_PAGE_DIR;
     ViewerExportStats s;
