@@ -48,13 +48,14 @@ int runView(const ViewArgs& a) {
     o.volume.voxelKm = a.voxelKm;
     o.volume.maxNodes = a.maxVoxels;
     o.title = fs::path(a.model).filename().string();
+    if (!a.ground.empty() && a.ground != "none") o.groundName = a.ground;
     const char* page = std::getenv("NEPHELE_VIEWER_PAGE");
     o.pageDir = page && *page ? page : NEPHELE_VIEWER_PAGE_DIR;
     ViewerExportStats s;
     try {
         s = exportViewer(model, ground, a.output, o);
     } catch (const Error& e) {
-        // The model's problems (a whole-Earth map, no metaballs, the memory budget) name it; a
+        // The model's problems (a geostationary disk, no metaballs, the memory budget) name it; a
         // missing page or an unwritable folder already names its path.
         const std::string what = e.what();
         if (what.starts_with(o.pageDir) || what.starts_with(a.output)) throw;
@@ -73,11 +74,14 @@ int runView(const ViewArgs& a) {
 Command makeViewCommand(CLI::App& root) {
     auto args = std::make_shared<ViewArgs>();
     CLI::App* app = root.add_subcommand(
-        "view", "Write a browser viewer (a folder opened from disk, no server): orbit the clouds, move the sun");
+        "view",
+        "Write a browser viewer (a folder opened from disk, no server): orbit the clouds, move the sun; a whole-Earth "
+        "model is shown on the globe (--view globe's camera, atmosphere and night side)");
     app->add_option("MODEL", args->model, "Model file written by nephele fit")->required();
     app->add_option("-o,--output", args->output, "Folder to write index.html, viewer.js and scene.js into")->required();
     app->add_option("--ground", args->ground,
-                    "Ground image (sRGB reflectance) over the model's extent (default: its background); none: black");
+                    "Ground image (sRGB reflectance) over the model's extent, for a whole-Earth model an "
+                    "equirectangular map (default: its background); none: black (the globe: grey)");
     app->add_option("--voxel-size", args->voxelKm,
                     "Horizontal spacing of the density volume in km (default: the pixel size, coarser when it "
                     "exceeds --max-voxels)");

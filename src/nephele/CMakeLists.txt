@@ -61,6 +61,8 @@ add_library(nephele_lib STATIC
   render/globe.h      render/globe.cpp
   render/render.h     render/render.cpp
   render/viewer_export.h render/viewer_export.cpp
+  render/viewer_globe.h render/viewer_globe.cpp
+  render/viewer_streams.h render/viewer_streams.cpp
   # animate/: from a sequence of models to frames (Sect. 4).
   animate/flow.h      animate/flow.cpp
   animate/cv_api.h

@@ -2,7 +2,7 @@
 // (index.html#view=satellite&sun-elevation=20&size=640x360) and back as a command line.
 
 // What a fragment may hold: each flag's parser. Values are checked as render_options.cpp does.
-function number(name, lo, hi) {
+export function number(name, lo, hi) {
   return (text) => {
     const v = Number(text);
     if (text === "" || !Number.isFinite(v)) throw new Error(`${name} must be a number, got '${text}'`);
@@ -18,9 +18,9 @@ function vec3(name) {
     return v;
   };
 }
-const PARSERS = {
+export const PARSERS = {
   view: (t) => {
-    if (t === "globe") throw new Error("--view globe: the viewer shows flat fields only (the globe is not in it yet)");
+    if (t === "globe") throw new Error("--view globe needs a whole-Earth model (fit with --projection equirectangular): this one is a flat field");
     if (t !== "satellite" && t !== "oblique") throw new Error(`--view must be satellite or oblique, got '${t}'`);
     return t;
   },
@@ -79,22 +79,22 @@ const KEYS = {
   "no-atmosphere": "noAtmosphere",
 };
 
+// The [name, text] pairs of flags ({name: text} or a fragment "a=1&b=2").
+export function flagEntries(flags) {
+  if (typeof flags !== "string") return Object.entries(flags || {}).map(([k, v]) => [k, String(v)]);
+  const text = flags.replace(/^#/, "");
+  return text === "" ? [] : text.split("&").map((kv) => {
+    const i = kv.indexOf("=");
+    const k = decodeURIComponent(i < 0 ? kv : kv.slice(0, i)), v = i < 0 ? "" : decodeURIComponent(kv.slice(i + 1));
+    return [k, v];
+  });
+}
+
 // Options from flags ({name: text} or a fragment "a=1&b=2"), over the defaults. Throws Error
 // naming the flag for a bad value or an unknown flag.
 export function parseFlags(meta, flags) {
   const o = defaultOptions(meta);
-  let entries;
-  if (typeof flags === "string") {
-    const text = flags.replace(/^#/, "");
-    entries = text === "" ? [] : text.split("&").map((kv) => {
-      const i = kv.indexOf("=");
-      const k = decodeURIComponent(i < 0 ? kv : kv.slice(0, i)), v = i < 0 ? "" : decodeURIComponent(kv.slice(i + 1));
-      return [k, v];
-    });
-  } else {
-    entries = Object.entries(flags || {}).map(([k, v]) => [k, String(v)]);
-  }
-  for (const [rawKey, value] of entries) {
+  for (const [rawKey, value] of flagEntries(flags)) {
     const key = rawKey.replace(/^--/, "");
     if (!(key in PARSERS)) throw new Error(`unknown flag --${key} (the viewer takes: ${Object.keys(PARSERS).join(", ")})`);
     o[KEYS[key]] = PARSERS[key](value);

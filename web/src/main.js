@@ -7,6 +7,7 @@ import { vertexShader, fragmentShader } from "./shader.js";
 import * as cam from "./camera.js";
 import { buildSunDepth, buildMacroGrid, columnScattering, sunlightColour, skylightColour } from "./physics.js";
 import { parseFlags, toFlags } from "./flags.js";
+import { GlobeViewer, attachGlobeControls, parseGlobeFlags } from "./globe.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -326,7 +327,10 @@ async function main() {
   if (ground && ground.length !== meta.ground.width * meta.ground.height * 4)
     throw new Error("scene.js: the ground image has the wrong size");
   timings.decodedMs = performance.now();
-  const viewer = new Viewer(renderer, scene, density, ground);
+  // A whole-Earth model is drawn on the globe (globe.js), through the same interface.
+  const viewer = meta.globe ? await GlobeViewer.create(renderer, scene, density, ground, inflate)
+    : new Viewer(renderer, scene, density, ground);
+  const parse = meta.globe ? parseGlobeFlags : parseFlags;
   timings.setupMs = performance.now();
   document.title = `nephele view: ${meta.title}`;
   $("title").textContent = meta.title;
@@ -341,16 +345,16 @@ async function main() {
     });
   };
   const apply = (flags) => {
-    viewer.setOptions(parseFlags(meta, flags));
+    viewer.setOptions(parse(meta, flags));
     $("message").hidden = true;
   };
   try {
     apply(location.hash);
   } catch (e) {
     showError(`${e.message}; showing the default view`);
-    viewer.setOptions(parseFlags(meta, ""));
+    viewer.setOptions(parse(meta, ""));
   }
-  attachControls(viewer, redraw);
+  (meta.globe ? attachGlobeControls : attachControls)(viewer, redraw);
   const slider = (id, key) =>
     $(id).addEventListener("input", () => {
       viewer.options[key] = Number($(id).value);

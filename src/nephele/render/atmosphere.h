@@ -49,8 +49,14 @@ public:
     Vec3 at(float heightKm, float mu) const;
     const Atmosphere& atmosphere() const { return atmosphere_; }
 
+    // The table's nodes, for a consumer that interpolates them itself as at() does (the browser
+    // viewer's globe): row i is the height u^2 topKm with u = i / (kAltitudes - 1), column j the
+    // direction mu = x |x| with x = -1 + 2 j / (kDirections - 1).
+    static constexpr int kAltitudes = 96, kDirections = 512;
+    Vec3 node(int i, int j) const { return row(i)[j]; }
+
 private:
-    static constexpr int kH = 96, kMu = 512;
+    static constexpr int kH = kAltitudes, kMu = kDirections;
     const Vec3* row(int i) const;
     Atmosphere atmosphere_;
     mutable std::vector<Vec3> table_;

@@ -59,7 +59,7 @@ struct GlobeVolume {
     float poleWeight(float y) const {
         if (!polar) return 0.0f;
         const float lat = std::abs(90.0f - 180.0f * y / heightKm);
-        return std::clamp((lat - 80.0f) / 8.0f, 0.0f, 1.0f);
+        return std::clamp((lat - kPoleBlendFromDeg) / (kPoleBlendToDeg - kPoleBlendFromDeg), 0.0f, 1.0f);
     }
     float density(Vec3 m) const { return blend(rho, zonalRho, m); }
     float densityAbove(Vec3 m) const { return blend(above, zonalAbove, m); }
@@ -69,7 +69,7 @@ private:
         const float w = poleWeight(m.y);
         const float v = w < 1 ? field.sample(m) : 0.0f;
         // Nearer the pole than 84 degrees, the ring at 84 (the rows nearest the pole hold little).
-        const float ring = 6.0f / 180.0f * heightKm;
+        const float ring = (90.0f - kPoleRingDeg) / 180.0f * heightKm;
         return w > 0 ? v + w * (zonal.sample({0.5f, std::clamp(m.y, ring, heightKm - ring), m.z}) - v) : v;
     }
 };
@@ -100,24 +100,19 @@ Lattice zonalMean(const Lattice& field, float widthKm) {
     return z;
 }
 
-GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& options) {
+}  // namespace
+
+Lattice globeDensityLattice(const CloudModel& model, const VolumeOptions& options) {
     CloudModel flat = model;
     flat.projection = {};
     flat.metaballs = wrappedMetaballs(model);  // footprints across the map's edges on both sides
     flat.detail = {};
-    GlobeVolume v;
-    v.rho = buildDensityLattice(flat, globeVolumeOptions(flat, options));
-    applyDetail(v.rho, model);  // the detail field with x periodic, as the map is
-    v.widthKm = float(model.width * model.pixelSizeKm);
-    v.heightKm = float(model.height * model.pixelSizeKm);
-    v.pixelKm = float(model.pixelSizeKm);
-    v.topKm = v.rho.upper().z;
+    Lattice L = buildDensityLattice(flat, options);
+    applyDetail(L, model);  // the detail field with x periodic, as the map is
     if (model.projection.isGeostationary()) {
         // A geostationary model's column is its pixel's line of sight, which crosses a layer dh
         // thick over dh / cos(zenith): the density along the ray is the model's times that
         // cosine, so the satellite sees each column's Eq. 6 integral (docs/geostationary.md).
-        v.polar = false;
-        Lattice& L = v.rho;
         tbb::parallel_for(0, L.ny, [&](int j) {
             const double y = double(L.origin.y + float(j) * L.voxel.y) / model.pixelSizeKm;
             for (int i = 0; i < L.nx; ++i) {
@@ -127,6 +122,19 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
             }
         });
     }
+    return L;
+}
+
+namespace {
+
+GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& options) {
+    GlobeVolume v;
+    v.rho = globeDensityLattice(model, globeVolumeOptions(model, options));
+    v.widthKm = float(model.width * model.pixelSizeKm);
+    v.heightKm = float(model.height * model.pixelSizeKm);
+    v.pixelKm = float(model.pixelSizeKm);
+    v.topKm = v.rho.upper().z;
+    v.polar = !model.projection.isGeostationary();
     // The column integral above each node (trapezoid rule), summed level by level from the top.
     const Lattice& L = v.rho;
     Lattice& A = v.above;
@@ -233,7 +241,7 @@ struct MapTrack {
 Vec3 towardSun(const GlobeScene& s, Vec3 p, float r, Vec3 m, float muSun) {
     const float sinTheta = std::sqrt(std::max(0.0f, 1.0f - muSun * muSun));
     const float shift =
-        std::min(150.0f, 0.5f * std::max(0.0f, s.volume.topKm - m.z) * sinTheta / std::max(muSun, 1e-4f));
+        std::min(kSunShiftMaxKm, 0.5f * std::max(0.0f, s.volume.topKm - m.z) * sinTheta / std::max(muSun, 1e-4f));
     const float horizontal = std::sqrt(p.x * p.x + p.y * p.y);                    // r cos(lat)
     if (shift < 0.1f * s.volume.rho.voxel.x || horizontal < 1e-3f * r) return m;  // a high sun: the column itself
     const Vec3 up = p * (1.0f / r), east{-p.y / horizontal, p.x / horizontal, 0.0f};
@@ -308,7 +316,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
             float J = 0;
             if (sunlight.x + sunlight.y + sunlight.z > 0)
                 J = octaves.inScattered(std::exp(-s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) /
-                                                 std::max(muSun, 0.02f)));
+                                                 std::max(muSun, kMinSunCosine)));
             const float dT = std::exp(-sigma * h);
             const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
             Lc = Lc + sunlight * (J * scattered) + skyLight(muSun, s.atmosphere) * (s.ambient / kPiF * scattered);

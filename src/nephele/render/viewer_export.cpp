@@ -2,8 +2,8 @@
 
 #include "nephele/render/render_options.h"
 #include "nephele/render/shading.h"
-#include "nephele/render/tonemap.h"
-#include "nephele/util/base64.h"
+#include "nephele/render/viewer_globe.h"
+#include "nephele/render/viewer_streams.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 
@@ -12,7 +12,6 @@
 #include <filesystem>
 
 #include <fmt/format.h>
-#include <zlib.h>
 #include <nlohmann/json.hpp>
 
 namespace nephele {
@@ -24,15 +23,6 @@ namespace fs = std::filesystem;
 // The sunlight table's range and step over the sun's elevation, degrees.
 constexpr float kSunTableFromDeg = -90.0f, kSunTableStepDeg = 0.25f;
 constexpr int kSunTableEntries = 721;
-
-std::vector<uint8_t> deflate(std::span<const uint8_t> bytes) {
-    uLongf size = compressBound(uLong(bytes.size()));
-    std::vector<uint8_t> out(size);
-    if (compress2(out.data(), &size, bytes.data(), uLong(bytes.size()), 6) != Z_OK)
-        throw Error("the viewer's data: zlib compression failed");
-    out.resize(size);
-    return out;
-}
 
 nlohmann::json vec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
 
@@ -54,10 +44,18 @@ const char* viewName(View v) {
 
 std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, const ViewerExportOptions& options,
                               ViewerExportStats* stats) {
-    if (model.projection.wraps())
-        throw Error(
-            "a whole-Earth (equirectangular) model: the viewer shows flat fields only (the globe is not in it "
-            "yet); use nephele render --view globe");
+    if (model.projection.wraps()) {
+        GlobeLatticeStats lattice;
+        std::string script =
+            viewerGlobeScript(model, ground, {options.volume, options.title, options.groundName}, &lattice);
+        if (stats) {
+            stats->nx = lattice.nx;
+            stats->ny = lattice.ny;
+            stats->nz = lattice.nz;
+            stats->voxelKm = lattice.voxelKm;
+        }
+        return script;
+    }
     if (model.projection.isGeostationary())
         throw Error(
             "a geostationary disk: its columns are the satellite's lines of sight, which the viewer's flat field "
@@ -73,14 +71,7 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
     for (size_t i = 0; i < density.size(); ++i)
         density[i] = uint8_t(std::clamp(std::lround(rho.values[i] * toByte), 0L, 255L));
 
-    // The ground as sRGB bytes, RGBA (WebGL's sRGB textures have four channels).
-    std::vector<uint8_t> rgba(size_t(ground.width) * size_t(ground.height) * 4);
-    for (size_t i = 0; i < size_t(ground.width) * size_t(ground.height); ++i) {
-        for (size_t c = 0; c < 3; ++c)
-            rgba[4 * i + c] =
-                uint8_t(std::lround(linearToSrgb(std::clamp(ground.rgb[3 * i + c], 0.0f, 1.0f)) * 255.0f));
-        rgba[4 * i + 3] = 255;
-    }
+    const std::vector<uint8_t> rgba = srgbaBytes(ground);  // the ground in sRGB
 
     const RenderOptions defaults;
     // The sunlight's and the sky light's colours by the sun's elevation, from the library itself
@@ -140,8 +131,8 @@ std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, c
 
     std::string script =
         "// nephele view: the scene the page draws (docs/viewer.md). Written by nephele; do not edit.\n";
-    script += "window.nepheleScene = {\"meta\": " + meta.dump() + ",\n\"density\": \"" +
-              base64Encode(deflate(density)) + "\",\n\"ground\": \"" + base64Encode(deflate(rgba)) + "\"};\n";
+    script += "window.nepheleScene = {\"meta\": " + meta.dump() + ",\n\"density\": \"" + deflateBase64(density) +
+              "\",\n\"ground\": \"" + deflateBase64(rgba) + "\"};\n";
     if (stats) {
         stats->nx = rho.nx;
         stats->ny = rho.ny;

@@ -19,8 +19,9 @@ struct ViewerExportOptions {
     // The density lattice; fewer nodes than the renderer's default (24 M) keep the folder small
     // and the page fast: about 512 x 340 x 64 for the demo's Irma model.
     VolumeOptions volume{0, 0, 12'000'000};
-    std::string pageDir;  // the built page: index.html and viewer.js (the build's web/ folder)
-    std::string title;    // shown by the page (default: none)
+    std::string pageDir;     // the built page: index.html and viewer.js (the build's web/ folder)
+    std::string title;       // shown by the page (default: none)
+    std::string groundName;  // the ground file as given (--ground), for the page's render-flags line
 };
 
 struct ViewerExportStats {
@@ -30,8 +31,9 @@ struct ViewerExportStats {
 };
 
 // The page's data as the JavaScript file scene.js (a JSON object and two base64 zlib streams,
-// since a page opened from disk may not fetch files beside it). Error for a whole-Earth model
-// (the viewer shows flat fields only) or an empty one.
+// since a page opened from disk may not fetch files beside it). A whole-Earth model gives the
+// globe's scene (viewerGlobeScript, viewer_globe.h). Error for a geostationary disk (its columns
+// are lines of sight) or an empty model.
 std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, const ViewerExportOptions& options,
                               ViewerExportStats* stats = nullptr);
 
