@@ -131,14 +131,15 @@ async function main() {
 // The pictures against `nephele render`, the flags line, the console, and the messages.
 async function checkViews(context, page, check, errors, url) {
   {
+    const pages = {};  // a case with its own folder (another `nephele view`) gets a page of its own
     for (const c of cases.views) {
-      // A case with its own folder (another `nephele view`) gets its own page.
       let p = page;
-      if (c.dir) {
-        p = await context.newPage();
+      if (c.dir && pages[c.dir]) p = pages[c.dir];
+      else if (c.dir) {
+        p = pages[c.dir] = await context.newPage();
         p.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
         p.on("pageerror", (e) => errors.push(String(e)));
-        await p.goto("file://" + path.resolve(work, c.dir, "index.html"));
+        await p.goto("file://" + path.resolve(work, c.dir, "index.html") + (c.fragment ? `#${c.fragment}` : ""));
         check(await p.evaluate(() => window.nephele.ready), `${c.dir} loads`);
         await p.evaluate(() => window.nephele.full);
       }
@@ -146,12 +147,14 @@ async function checkViews(context, page, check, errors, url) {
       const shot = path.join(work, `viewer_${c.name}.png`);
       await p.locator("#view").screenshot({ path: shot });
       const frameMs = await p.evaluate(() => window.nephele.timeFrames(1));
-      if (c.dir) await p.close();
       const m = compare(readPng(shot), readPng(path.join(work, `render_${c.name}.png`)));
       console.log(`${c.name}: ${result.size.join("x")}, flags ${result.flags.command}; frame ${frameMs.toFixed(0)} ms`);
+      if (c.command)
+        check(result.flags.command === c.command, `${c.name}: the flags line is render's command (${c.command})`);
       check(m.correlation >= 0.95 && m.mad <= 0.05,
         `${c.name}: correlation ${m.correlation.toFixed(4)} (>= 0.95), mean abs difference ${m.mad.toFixed(4)} (<= 0.05)`);
     }
+    for (const p of Object.values(pages)) await p.close();
     const flags = await page.evaluate(() => window.nephele.flags().command);
     check(/--sun-elevation/.test(flags), `the render flags line: ${flags}`);
     check(errors.length === 0, `no console error${errors.length ? ": " + errors.join(" | ") : ""}`);

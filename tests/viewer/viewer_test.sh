@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# nephele view in a real browser (docs/viewer.md): fits the Irma frame as the demo does, writes
-# the viewer and two `nephele render` references, then tests/viewer/viewer_test.cjs opens the
+# nephele view in a real browser (docs/viewer.md): fits the Irma frame as the demo does (and the
+# global map for the globe), writes the viewers and `nephele render` references, then tests/viewer/viewer_test.cjs opens the
 # page from disk in headless Chromium (SwiftShader's WebGL2) through playwright-core and compares.
 # Usage: viewer_test.sh NEPHELE SAMPLES_DIR NODE_MODULES_DIR [views|load] (load: only the page's
 # load time against the goal). Exit 77 (skipped) without Chromium, node or playwright-core.
@@ -47,6 +47,17 @@ rm -rf "$work/viewer_no_ground"
 "$nephele" render "$work/irma.json" -o "$work/render_satellite.png" $satellite --quiet
 "$nephele" render "$work/irma.json" -o "$work/render_oblique_low_sun.png" $oblique --quiet
 "$nephele" render "$work/irma.json" -o "$work/render_lookat.png" $lookat --quiet
+# The globe (a whole-Earth model): the bundled global map fitted with few metaballs, over the Blue
+# Marble, at noon and across the terminator; the page's flags line must be render's command.
+bmng=$samples/background_nasa_bmng_august_2048x1024.png
+"$nephele" fit "$samples/global_clouds_xplanetclouds_2048x1024.png" --projection equirectangular \
+  --max-metaballs 2000 -o "$work/earth.json" --quiet
+rm -rf "$work/earth_viewer"
+"$nephele" view "$work/earth.json" -o "$work/earth_viewer" --ground "$bmng" --quiet
+globe_day="--view globe --eye-latlon 10,-40 --altitude 35786 --size 384x384 --sun-latlon 10,-40"
+globe_terminator="--view globe --eye-latlon 20,-30 --altitude 20000 --size 384x384 --sun-latlon 15,50"
+"$nephele" render "$work/earth.json" -o "$work/render_globe_day.png" $globe_day --ground "$bmng" --quiet
+"$nephele" render "$work/earth.json" -o "$work/render_globe_terminator.png" $globe_terminator --ground "$bmng" --quiet
 to_json() {  # "--a 1 --b 2" -> {"a": "1", "b": "2"}
   local out="" key=""
   for w in $1; do
@@ -67,7 +78,11 @@ cat > "$work/cases.json" <<JSON
            {"name": "lookat", "flags": $(to_json "$lookat")},
            {"name": "octaves", "flags": $(to_json "$octaves")},
            {"name": "night", "flags": $(to_json "$night")},
-           {"name": "no_ground", "dir": "viewer_no_ground", "flags": $(to_json "$no_ground")}],
+           {"name": "no_ground", "dir": "viewer_no_ground", "flags": $(to_json "$no_ground")},
+           {"name": "globe_day", "dir": "earth_viewer", "fragment": "size=384x384", "flags": $(to_json "$globe_day"),
+            "command": "$globe_day"},
+           {"name": "globe_terminator", "dir": "earth_viewer", "flags": $(to_json "$globe_terminator"),
+            "command": "$globe_terminator"}],
  "broken": [["not_a_scene", "is not a nephele viewer scene"], ["no_scene", "scene.js is missing"]]}
 JSON
 NODE_PATH=$modules node "$here/viewer_test.cjs" "$work" views
