@@ -355,9 +355,9 @@ export class GlobeViewer {
   // The panel: the flat viewer's sun sliders and view buttons give way to the sun's latitude and
   // longitude (the sub-solar point) and a button that puts the sun over the eye.
   buildPanel() {
-    for (const id of ["sunAzimuth", "sunElevation"]) $(id).closest("label").hidden = true;
+    for (const id of ["sunAzimuth", "sunElevation"]) $(id).closest("label").style.display = "none";
     const buttons = document.querySelector("[data-view]");
-    if (buttons) buttons.parentElement.hidden = true;
+    if (buttons) buttons.parentElement.style.display = "none";
     const help = document.querySelector("#panel > div");
     if (help) help.textContent = "drag: turn the globe · wheel: zoom";
     const box = document.createElement("div");
@@ -411,6 +411,7 @@ export function attachGlobeControls(viewer, redraw) {
     viewer.setOptions(o);
     redraw(4);
   });
+  let wheelDone = null;
   canvas.addEventListener("wheel", (e) => {
     e.preventDefault();
     const o = viewer.options;
@@ -418,6 +419,8 @@ export function attachGlobeControls(viewer, redraw) {
     o.altitude = Math.max(100, Math.min(1e6, o.altitude * Math.exp(e.deltaY * 0.001)));
     viewer.setOptions(o);
     redraw(4);
+    clearTimeout(wheelDone);
+    wheelDone = setTimeout(() => redraw(1), 400);  // the full frame once the wheel rests
   }, { passive: false });
   const slider = (id, index) => {
     $(id).addEventListener("input", () => {

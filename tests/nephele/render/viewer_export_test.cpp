@@ -1,5 +1,7 @@
 #include "nephele/render/viewer_export.h"
 
+#include "nephele/render/atmosphere.h"
+#include "nephele/render/globe.h"
 #include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
 #include "nephele/util/base64.h"
@@ -83,12 +85,88 @@ TEST(ViewerExport, SceneHoldsTheRenderersLatticeTo8Bits) {
     EXPECT_FLOAT_EQ(float(sky[at10 + 2]), skylightColour(ten).z);
 }
 
-TEST(ViewerExport, RefusesWholeEarthAndEmptyModels) {
+TEST(ViewerExport, RefusesGeostationaryAndEmptyModels) {
     CloudModel m = test::squareModel(32, 0.5f, {{{16, 16, 4}, 8, 0.3f}});
-    m.projection.kind = MapProjection::Kind::equirectangular;
+    m.projection.kind = MapProjection::Kind::geostationary;
     EXPECT_THROW(viewerSceneScript(m, {}, {}), Error);
     CloudModel empty = test::squareModel(32, 0.5f, {});
     EXPECT_THROW(viewerSceneScript(empty, {}, {}), Error);
+    empty.projection.kind = MapProjection::Kind::equirectangular;
+    EXPECT_THROW(viewerSceneScript(empty, {}, {}), Error);
+}
+
+// A whole-Earth model: the page draws the globe renderer's own lattice in map space (24 levels,
+// footprints across the date line on both sides), and the library's transmittance table and sky
+// light, so that it does not restate the atmosphere's physics.
+TEST(ViewerExport, AWholeEarthModelGivesTheGlobesLatticeAndAtmosphere) {
+    CloudModel m;
+    m.width = 128;
+    m.height = 64;
+    m.pixelSizeKm = mapPixelSizeKm(m.width);
+    m.verticalScale = 0.02f;
+    m.projection.kind = MapProjection::Kind::equirectangular;
+    m.synthesis.backgroundValue = 0.1f;
+    m.metaballs = {{{1.0f, 30.0f, 0.1f}, 5.0f, 0.8f}, {{70.0f, 20.0f, 0.2f}, 3.0f, 0.5f}};  // the first across x = 0
+    RgbImage ground{4, 2, std::vector<float>(24, 0.25f)};
+    ViewerExportOptions o;
+    o.volume.maxNodes = 200'000;
+    o.groundName = "bmng.png";
+    ViewerExportStats stats;
+    const nlohmann::json scene = sceneObject(viewerSceneScript(m, ground, o, &stats));
+    const nlohmann::json& meta = scene["meta"];
+    EXPECT_EQ(meta["format"], "nephele.viewer");
+    EXPECT_EQ(meta["defaults"]["view"], "globe");
+    EXPECT_DOUBLE_EQ(double(meta["defaults"]["altitude"]), GlobeOptions{}.altitudeKm);
+    EXPECT_DOUBLE_EQ(double(meta["globe"]["lon_west"]), -180.0);
+    EXPECT_EQ(meta["ground"]["file"], "bmng.png");
+
+    // The lattice: globe.cpp's, 24 levels of the cloud top, within the node budget.
+    const nlohmann::json& L = meta["lattice"];
+    const int nx = L["nx"], ny = L["ny"], nz = L["nz"];
+    EXPECT_EQ(stats.nx, nx);
+    EXPECT_LE(int64_t(nx) * ny * nz, o.volume.maxNodes);
+    EXPECT_FLOAT_EQ(float(L["voxel"][2]), globeVolumeOptions(m, {}).voxelZKm);
+    EXPECT_LT(float(L["origin"][0]), 0.0f);  // the metaball across the date line, west of x = 0
+    VolumeOptions same{float(L["voxel"][0]), float(L["voxel"][2]), o.volume.maxNodes};
+    const Lattice rho = globeDensityLattice(m, same);
+    ASSERT_EQ(rho.nx, nx);
+    ASSERT_EQ(rho.nz, nz);
+    const float maxDensity = L["max_density"];
+    const std::vector<uint8_t> bytes = inflateBase64(scene["density"], rho.values.size());
+    for (size_t i = 0; i < bytes.size(); ++i)
+        ASSERT_NEAR(bytes[i] * maxDensity / 255.0f, rho.values[i], maxDensity / 510.0f + 1e-6f);
+    // Both copies of the metaball across the edge: density near x = 0 and near x = width.
+    const float W = float(m.width * m.pixelSizeKm), y = 30.5f * float(m.pixelSizeKm), z = 0.1f * float(m.pixelSizeKm);
+    EXPECT_GT(rho.sample({2.0f * float(m.pixelSizeKm), y, z}), 0.0f);
+    EXPECT_GT(rho.sample({W - 2.0f * float(m.pixelSizeKm), y, z}), 0.0f);
+
+    // The transmittance table, to 16 bits: the library's nodes.
+    const TransmittanceTable& air = earthTransmittance();
+    const int nh = meta["transmittance"]["altitudes"], nmu = meta["transmittance"]["directions"];
+    ASSERT_EQ(nh, TransmittanceTable::kAltitudes);
+    const std::vector<uint8_t> t = inflateBase64(scene["transmittance"], size_t(nh) * size_t(nmu) * 6);
+    auto node = [&](int i, int j, int c) {
+        const size_t at = ((size_t(i) * size_t(nmu) + size_t(j)) * 3 + size_t(c)) * 2;
+        return float(t[at] | (t[at + 1] << 8)) / 65535.0f;
+    };
+    for (int i : {0, 40, nh - 1})
+        for (int j : {0, 200, 300, nmu - 1}) {
+            const Vec3 v = air.node(i, j);
+            EXPECT_NEAR(node(i, j, 0), v.x, 1e-5f);
+            EXPECT_NEAR(node(i, j, 2), v.z, 1e-5f);
+        }
+    EXPECT_NEAR(node(0, nmu - 1, 2), air.at(0.0f, 1.0f).z, 1e-5f);  // overhead from the ground
+    EXPECT_EQ(node(0, 0, 1), 0.0f);                                 // straight down: the ground
+
+    // The sky light, skyLight's, with and without the air.
+    const nlohmann::json& sky = meta["skylight"];
+    const size_t at10 = size_t((10 + 90) * 4) * 3, at90 = size_t(180 * 4) * 3;
+    const float mu10 = std::sin(10.0f * 3.14159265f / 180.0f);
+    EXPECT_NEAR(float(sky["rgb"][at10 + 2]), skyLight(mu10, true).z, 1e-5f);
+    EXPECT_NEAR(float(sky["rgb_no_air"][at90 + 1]), kSkyColour.y, 1e-6f);
+    EXPECT_EQ(float(sky["rgb_no_air"][0]), 0.0f);  // the sun straight below: night
+    EXPECT_FLOAT_EQ(float(meta["atmosphere"]["rayleigh_scattering"][2]), air.atmosphere().rayleighScattering.z);
+    EXPECT_FLOAT_EQ(float(meta["model"]["extinction"]), defaultExtinction(m));
 }
 
 TEST(ViewerExport, NeedsTheBuiltPage) {
