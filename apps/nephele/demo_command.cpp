@@ -89,6 +89,7 @@ struct DemoResults {
     std::span<const GlobeShot> shots;
     std::span<const double> globeSeconds;
     std::string viewerNote;  // empty: viewer/ was written
+    bool earthViewer;        // earth_viewer/ was written
     const FitResult* disk;   // the MTG-I1 full disk (null when the sample is missing)
     std::span<const GlobeShot> diskShots;
     std::span<const double> diskSeconds;
@@ -153,6 +154,12 @@ std::string demoPage(const DemoResults& d) {
     for (size_t i = 0; i < d.shots.size(); ++i)
         html += figure(d.shots[i].file, fmt::format("{} (1024x1024, Rayleigh and Mie scattering, {:.2f} s).",
                                                     d.shots[i].caption, d.globeSeconds[i]));
+    if (d.earthViewer)
+        html +=
+            "<p><a "
+            "href=\"earth_viewer/index.html#view=globe&amp;eye-latlon=20,-30&amp;altitude=20000&amp;size=768x768&amp;"
+            "sun-latlon=15,50\">Turn the globe by hand</a> in the browser viewer (nephele view of earth_model.json: "
+            "drag to turn it, the wheel to zoom, move the sun; the same shading as these pictures).</p>\n";
     if (d.disk) {
         html += "<h2>A full disk from a geostationary satellite (docs/geostationary.md)</h2>\n";
         html += figure("disk_source.png",
@@ -284,11 +291,12 @@ int runDemo(const DemoArgs& a) {
     // The browser viewer of the same model over its background (nephele view), when the page was
     // built (node and npm at build time).
     std::string viewerNote;
+    const char* viewerPage = std::getenv("NEPHELE_VIEWER_PAGE");
+    const std::string viewerPageDir = viewerPage && *viewerPage ? viewerPage : NEPHELE_VIEWER_PAGE_DIR;
     {
         ViewerExportOptions vo;
         vo.title = "irma_model.json";
-        const char* page = std::getenv("NEPHELE_VIEWER_PAGE");
-        vo.pageDir = page && *page ? page : NEPHELE_VIEWER_PAGE_DIR;
+        vo.pageDir = viewerPageDir;
         if (fs::is_regular_file(fs::path(vo.pageDir) / "viewer.js"))
             exportViewer(result.model, ground, (out / "viewer").string(), vo);
         else
@@ -364,6 +372,14 @@ int runDemo(const DemoArgs& a) {
         return seconds;
     };
     const std::vector<double> globeSeconds = renderShots(earth.model, shots, 1024);
+    // The browser viewer of the Earth model over the same ground, on the globe (nephele view).
+    if (viewerNote.empty()) {
+        ViewerExportOptions vo;
+        vo.title = "earth_model.json";
+        vo.groundName = bmng;
+        vo.pageDir = viewerPageDir;
+        exportViewer(earth.model, earthGround, (out / "earth_viewer").string(), vo);
+    }
 
     // 5b. Real full disks fitted in their satellites' own views, each cloud on the sphere at its
     //     height along the line of sight: MTG-I1 over 0 E (its native fixed grid) and two GeoIPS
@@ -473,6 +489,7 @@ int runDemo(const DemoArgs& a) {
                                        shots,
                                        globeSeconds,
                                        viewerNote,
+                                       viewerNote.empty(),
                                        mtg ? &mtg->fit : nullptr,
                                        std::span<const GlobeShot>(diskShots, mtg ? 2 : 0),
                                        diskSeconds,
@@ -524,7 +541,8 @@ int runDemo(const DemoArgs& a) {
             worldSeconds[2]);
     } else fmt::print("  whole Earth: none (fewer than two disks found)\n");
     if (viewerNote.empty())
-        fmt::print("  viewer: {} (nephele view of irma_model.json)\n", (out / "viewer" / "index.html").string());
+        fmt::print("  viewers: {} (nephele view of irma_model.json), {} (earth_model.json on the globe)\n",
+                   (out / "viewer" / "index.html").string(), (out / "earth_viewer" / "index.html").string());
     else fmt::print("  viewer: none, {}\n", viewerNote);
     fmt::print("  open {} for the whole pipeline at a glance\n", (out / "index.html").string());
     fmt::print(
@@ -536,7 +554,7 @@ int runDemo(const DemoArgs& a) {
         "    disk_model.json, disk_source.png, disk_synth.png, disk_from_west.png, disk_limb.png,\n"
         "    ewsg1_model.json, ewsg1_source.png, ewsg1_synth.png, gk2a_model.json, gk2a_source.png, gk2a_synth.png,\n"
         "    world_model.json, world_africa.png, world_indian_ocean.png, world_west_pacific.png,\n"
-        "    viewer/ (index.html, viewer.js, scene.js)\n",
+        "    viewer/ and earth_viewer/ (index.html, viewer.js, scene.js)\n",
         out.string());
     return 0;
 }

@@ -119,7 +119,8 @@ export function toGlobeFlags(meta, o, size) {
 
 // What globe.cpp builds from the density (buildGlobeVolume): the column above each node (the
 // trapezoid rule from the top, node spacing 1, in the density's byte units) and the zonal means
-// of both over the nodes with x in [0, widthKm), rows x levels.
+// of both over the nodes with x in [0, widthKm), rows x levels, in the units their textures read
+// (the density's bytes / 255).
 export function buildColumns(L, bytes, widthKm) {
   const { nx, ny, nz } = L;
   const plane = nx * ny;
@@ -146,7 +147,7 @@ export function buildColumns(L, bytes, widthKm) {
         sr += bytes[row + i];
         sa += above[row + i];
       }
-      zonalRho[k * ny + j] = sr / n;
+      zonalRho[k * ny + j] = sr / n / 255;  // as the 8-bit texture reads its bytes
       zonalAbove[k * ny + j] = sa / n;
     }
   return { above, zonalRho, zonalAbove };

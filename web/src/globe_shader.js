@@ -15,7 +15,7 @@ precision highp sampler2D;
 
 uniform sampler3D density;     // 8 bits: times maxDensity
 uniform sampler3D above;       // the column above each node, in byte units times node spacing 1
-uniform sampler2D zonalRho, zonalAbove;  // their zonal means, rows x levels
+uniform sampler2D zonalRho, zonalAbove;  // their zonal means (as the textures' values), rows x levels
 uniform vec3 rhoOrigin, rhoVoxel, rhoSize;
 uniform float maxDensity, aboveScale;  // aboveScale: km x density per unit of 'above'
 uniform float widthKm, heightKm, topKm, lonWest, earthRadius;
@@ -92,10 +92,10 @@ float sampleZonal(sampler2D tex, vec2 yz) {
   if (f.x >= rhoSize.y - 1.0 || f.y >= rhoSize.z - 1.0) return 0.0;
   return texture(tex, (f + 0.5) / rhoSize.yz).r;
 }
-// GlobeVolume::blend: toward a pole, into the zonal mean of the ring at poleRing degrees.
-float blendPole(float v, float w, sampler2D zonal, vec3 m) {
+// GlobeVolume::blend: toward a pole, into the zonal mean (times scale) of the ring at poleRing degrees.
+float blendPole(float v, float w, sampler2D zonal, float scale, vec3 m) {
   float ring = (90.0 - poleRing) / 180.0 * heightKm;
-  return w > 0.0 ? v + w * (sampleZonal(zonal, vec2(clamp(m.y, ring, heightKm - ring), m.z)) - v) : v;
+  return w > 0.0 ? v + w * (scale * sampleZonal(zonal, vec2(clamp(m.y, ring, heightKm - ring), m.z)) - v) : v;
 }
 float poleWeight(float y) {
   float lat = abs(90.0 - 180.0 * y / heightKm);
@@ -104,12 +104,12 @@ float poleWeight(float y) {
 float densityAt(vec3 m) {
   float w = poleWeight(m.y);
   float v = w < 1.0 ? maxDensity * sampleLattice(density, m) : 0.0;
-  return blendPole(v, w, zonalRho, m) ;
+  return blendPole(v, w, zonalRho, maxDensity, m);
 }
 float aboveAt(vec3 m) {
   float w = poleWeight(m.y);
   float v = w < 1.0 ? aboveScale * sampleLattice(above, m) : 0.0;
-  return blendPole(v, w, zonalAbove, m);
+  return blendPole(v, w, zonalAbove, aboveScale, m);
 }
 
 // mapPoint: the map-space point (km) of planet-centred p at distance r.
