@@ -1,6 +1,6 @@
 // Times a `nephele view` folder in headless Chromium with SwiftShader's software WebGL2 (the
 // numbers of docs/viewer.md): load to the first picture and to the full default frame (median of
-// RUNS page loads), then the frame time of a few views.
+// RUNS page loads), then the frame time of a few views (the globe's for a whole-Earth model).
 // Usage: NODE_PATH=build/web/npm/node_modules node scripts/viewer-timing.cjs VIEWER_DIR [RUNS]
 "use strict";
 const fs = require("fs");
@@ -36,8 +36,12 @@ const median = (v) => [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)];
     }
     console.log(`load, median of ${runs}: first picture ${median(loads.previewMs).toFixed(0)} ms, ` +
       `full default frame ${median(loads.frameMs).toFixed(0)} ms`);
-    for (const flags of [{ view: "satellite" }, { view: "oblique", size: "640x360" }, { view: "oblique" },
-      { view: "oblique", size: "1920x1080" }]) {
+    const globe = await page.evaluate(() => Boolean(window.nepheleScene.meta.globe));  // a whole-Earth model
+    const views = globe
+      ? [{ size: "512x512" }, {}, { "eye-latlon": "20,-30", altitude: 20000, "sun-latlon": "15,50" }, { size: "1920x1080" }]
+      : [{ view: "satellite" }, { view: "oblique", size: "640x360" }, { view: "oblique" },
+        { view: "oblique", size: "1920x1080" }];
+    for (const flags of views) {
       const r = await page.evaluate((f) => window.nephele.setView(f), flags);
       const ms = await page.evaluate(() => window.nephele.timeFrames(2));
       console.log(`frame ${r.size.join("x")} (${r.flags.command}): ${ms.toFixed(0)} ms`);
