@@ -61,6 +61,7 @@ int runView(const ViewArgs& a) {
     // The model's file name, or the animation folder's ("." and "anim/" name the folder itself).
     const fs::path named = fs::absolute(a.model).lexically_normal();
     o.title = (named.has_filename() ? named : named.parent_path()).filename().string();
+    if (!a.ground.empty() && a.ground != "none") o.groundName = a.ground;
     const char* page = std::getenv("NEPHELE_VIEWER_PAGE");
     o.pageDir = page && *page ? page : NEPHELE_VIEWER_PAGE_DIR;
     ViewerExportStats s;
@@ -68,7 +69,7 @@ int runView(const ViewArgs& a) {
         s = animation ? exportAnimationViewer(folder, ground, a.output, o)
                       : exportViewer(folder.models.front(), ground, a.output, o);
     } catch (const Error& e) {
-        // The model's problems (a whole-Earth map, no metaballs, the memory budget) name it (or
+        // The model's problems (a geostationary disk, no metaballs, the memory budget) name it (or
         // the animation); a missing page, an unwritable folder or a frame's model already names
         // its path.
         const std::string what = e.what();
@@ -91,14 +92,16 @@ Command makeViewCommand(CLI::App& root) {
     CLI::App* app = root.add_subcommand(
         "view",
         "Write a browser viewer (a folder opened from disk, no server): orbit the clouds, move the sun; of an "
-        "animation, play it");
+        "animation, play it; a whole-Earth model is shown on the globe (--view globe's camera, atmosphere and "
+        "night side)");
     app->add_option("MODEL", args->model,
                     "Model file written by nephele fit, or an animation's folder (nephele animate -o DIR --models: "
                     "its animation.json and frame_NNNN.json)")
         ->required();
     app->add_option("-o,--output", args->output, "Folder to write index.html, viewer.js and scene.js into")->required();
     app->add_option("--ground", args->ground,
-                    "Ground image (sRGB reflectance) over the model's extent (default: its background); none: black");
+                    "Ground image (sRGB reflectance) over the model's extent, for a whole-Earth model an "
+                    "equirectangular map (default: its background); none: black (the globe: grey)");
     app->add_option("--voxel-size", args->voxelKm,
                     "Horizontal spacing of the density volume in km (default: the pixel size, coarser when it "
                     "exceeds --max-voxels)");

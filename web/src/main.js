@@ -8,6 +8,7 @@ import { vertexShader, fragmentShader } from "./shader.js";
 import * as cam from "./camera.js";
 import { buildSunDepth, buildMacroGrid, columnScattering, sunlightColour, skylightColour } from "./physics.js";
 import { parseFlags, toFlags } from "./flags.js";
+import { GlobeViewer, attachGlobeControls, parseGlobeFlags } from "./globe.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -348,8 +349,8 @@ async function main() {
   if (meta.format !== "nephele.viewer" || meta.version !== 2)
     throw new Error(`scene.js is not a nephele viewer scene of version 2 (format '${meta.format}', version ${meta.version}): ` +
       "write this folder again with this nephele's `nephele view`");
-  if (!Array.isArray(meta.frames) || !Array.isArray(scene.density) || scene.density.length !== meta.frames.length ||
-      meta.frames.length < 1)
+  if (!meta.globe && (!Array.isArray(meta.frames) || !Array.isArray(scene.density) ||
+      scene.density.length !== meta.frames.length || meta.frames.length < 1))
     throw new Error("scene.js: its frames and their density volumes do not match");
   const timings = (window.nephele.timings = { scriptsMs: performance.now() });
   // The WebGL context first: the GPU process starts while the volume is decoded.
@@ -369,13 +370,20 @@ async function main() {
       first = 0;  // the message comes with the view below
     }
   }
-  const density = await frameDensity(scene, first);
+  // The globe has one volume (a string); a flat scene one a frame (frameDensity checks its size).
+  const density = meta.globe ? await inflate(scene.density) : await frameDensity(scene, first);
   timings.inflatedMs = performance.now();
+  if (meta.globe && density.length !== meta.lattice.nx * meta.lattice.ny * meta.lattice.nz)
+    throw new Error(`scene.js: the density volume has ${density.length} values, not ` +
+      `${meta.lattice.nx} x ${meta.lattice.ny} x ${meta.lattice.nz}`);
   const ground = meta.ground.width > 0 ? await inflate(scene.ground) : null;
   if (ground && ground.length !== meta.ground.width * meta.ground.height * 4)
     throw new Error("scene.js: the ground image has the wrong size");
   timings.decodedMs = performance.now();
-  const viewer = new Viewer(renderer, scene, first, density, ground);
+  // A whole-Earth model is drawn on the globe (globe.js), through the same interface.
+  const viewer = meta.globe ? await GlobeViewer.create(renderer, scene, density, ground, inflate)
+    : new Viewer(renderer, scene, first, density, ground);
+  const parse = meta.globe ? parseGlobeFlags : parseFlags;
   timings.setupMs = performance.now();
   document.title = `nephele view: ${meta.title}`;
   $("title").textContent = meta.title;
@@ -390,17 +398,17 @@ async function main() {
     });
   };
   const apply = (flags) => {
-    viewer.setOptions(parseFlags(meta, flags));
+    viewer.setOptions(parse(meta, flags));
     $("message").hidden = true;
   };
   try {
     apply(location.hash);
   } catch (e) {
     showError(`${e.message}; showing the default view`);
-    viewer.setOptions(parseFlags(meta, ""));
+    viewer.setOptions(parse(meta, ""));
   }
   await viewer.loadFrame();
-  attachControls(viewer, redraw);
+  (meta.globe ? attachGlobeControls : attachControls)(viewer, redraw);
   const slider = (id, key) =>
     $(id).addEventListener("input", () => {
       viewer.options[key] = Number($(id).value);

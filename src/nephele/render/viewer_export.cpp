@@ -2,8 +2,8 @@
 
 #include "nephele/render/render_options.h"
 #include "nephele/render/shading.h"
-#include "nephele/render/tonemap.h"
-#include "nephele/util/base64.h"
+#include "nephele/render/viewer_globe.h"
+#include "nephele/render/viewer_streams.h"
 #include "nephele/util/error.h"
 #include "nephele/util/file_io.h"
 #include "nephele/util/interrupt.h"
@@ -13,7 +13,6 @@
 #include <filesystem>
 
 #include <fmt/format.h>
-#include <zlib.h>
 #include <nlohmann/json.hpp>
 
 namespace nephele {
@@ -25,15 +24,6 @@ namespace fs = std::filesystem;
 // The sunlight table's range and step over the sun's elevation, degrees.
 constexpr float kSunTableFromDeg = -90.0f, kSunTableStepDeg = 0.25f;
 constexpr int kSunTableEntries = 721;
-
-std::vector<uint8_t> deflate(std::span<const uint8_t> bytes) {
-    uLongf size = compressBound(uLong(bytes.size()));
-    std::vector<uint8_t> out(size);
-    if (compress2(out.data(), &size, bytes.data(), uLong(bytes.size()), 6) != Z_OK)
-        throw Error("the viewer's data: zlib compression failed");
-    out.resize(size);
-    return out;
-}
 
 nlohmann::json vec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
 
@@ -83,7 +73,7 @@ FrameDensity frameDensity(const CloudModel& model, const VolumeOptions& volume) 
     const float toByte = f.scale > 0 ? 255.0f / f.scale : 0.0f;
     for (size_t i = 0; i < density.size(); ++i)
         density[i] = uint8_t(std::clamp(std::lround(values[i] * toByte), 0L, 255L));
-    f.packed = base64Encode(deflate(density));
+    f.packed = deflateBase64(density);
     f.lattice.values = LatticeValues();
     return f;
 }
@@ -91,8 +81,8 @@ FrameDensity frameDensity(const CloudModel& model, const VolumeOptions& volume) 
 void checkViewable(const CloudModel& model) {
     if (model.projection.wraps())
         throw Error(
-            "a whole-Earth (equirectangular) model: the viewer shows flat fields only (the globe is not in it "
-            "yet); use nephele render --view globe");
+            "a whole-Earth (equirectangular) model in an animation: the viewer's globe shows one model; use "
+            "nephele view on one frame's model, or nephele animate --view globe for the frames");
     if (model.projection.isGeostationary())
         throw Error(
             "a geostationary disk: its columns are the satellite's lines of sight, which the viewer's flat field "
@@ -111,6 +101,20 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
                               const ViewerExportOptions& options, ViewerExportStats* stats) {
     if (frames.empty()) throw Error("the viewer needs a model");
     const bool animation = frames.size() > 1;
+    if (!animation && frames.front().projection.wraps()) {
+        // A whole-Earth model: the globe's scene.
+        GlobeLatticeStats lattice;
+        std::string script =
+            viewerGlobeScript(frames.front(), ground, {options.volume, options.title, options.groundName}, &lattice);
+        if (stats) {
+            stats->nx = lattice.nx;
+            stats->ny = lattice.ny;
+            stats->nz = lattice.nz;
+            stats->voxelKm = lattice.voxelKm;
+            stats->frames = 1;
+        }
+        return script;
+    }
     if (animation && options.frameFiles.size() != frames.size())
         throw Error("the viewer of an animation needs the file of each frame's model");
     for (size_t i = 0; i < frames.size(); ++i) {
@@ -170,14 +174,7 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
     }
     if (stats) stats->frames = int(frames.size());
 
-    // The ground as sRGB bytes, RGBA (WebGL's sRGB textures have four channels).
-    std::vector<uint8_t> rgba(size_t(ground.width) * size_t(ground.height) * 4);
-    for (size_t i = 0; i < size_t(ground.width) * size_t(ground.height); ++i) {
-        for (size_t c = 0; c < 3; ++c)
-            rgba[4 * i + c] =
-                uint8_t(std::lround(linearToSrgb(std::clamp(ground.rgb[3 * i + c], 0.0f, 1.0f)) * 255.0f));
-        rgba[4 * i + 3] = 255;
-    }
+    const std::vector<uint8_t> rgba = srgbaBytes(ground);  // the ground in sRGB
 
     const RenderOptions defaults;
     // The sunlight's and the sky light's colours by the sun's elevation, from the library itself
@@ -234,7 +231,7 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
     std::string script =
         "// nephele view: the scene the page draws (docs/viewer.md). Written by nephele; do not edit.\n";
     script += "window.nepheleScene = {\"meta\": " + meta.dump() + ",\n\"density\": [" + densities +
-              "],\n\"ground\": \"" + base64Encode(deflate(rgba)) + "\"};\n";
+              "],\n\"ground\": \"" + deflateBase64(rgba) + "\"};\n";
     return script;
 }
 

@@ -23,8 +23,9 @@ struct ViewerExportOptions {
     // The density lattice (of each frame); fewer nodes than the renderer's default (24 M) keep
     // the folder small and the page fast: about 512 x 340 x 64 for the demo's Irma model.
     VolumeOptions volume{0, 0, 12'000'000};
-    std::string pageDir;  // the built page: index.html and viewer.js (the build's web/ folder)
-    std::string title;    // shown by the page, and the model's file in its `nephele render` line
+    std::string pageDir;     // the built page: index.html and viewer.js (the build's web/ folder)
+    std::string title;       // shown by the page, and the model's file in its `nephele render` line
+    std::string groundName;  // the ground file as given (--ground), for the page's render-flags line
     // An animation (more than one model): each frame's model file (named in messages; the
     // page's `nephele render` line gives it as TITLE/frame_NNNN.json, title the folder's name),
     // and the number of the first frame.
@@ -48,7 +49,9 @@ constexpr int64_t kViewerFrameMaxNodes = 4'000'000;
 // beside it). frames: one model, or an animation's frame models in order (options.frameFiles
 // names them): one lattice spacing for all (the coarsest any frame needs to fit
 // options.volume.maxNodes) and the extinction of the first, as renderAnimation's frames.
-// Error for a whole-Earth model (the viewer shows flat fields only) or an empty one.
+// A whole-Earth model gives the globe's scene (viewerGlobeScript, viewer_globe.h; one model, no
+// animation). Error for a geostationary disk (its columns are lines of sight), an animation of
+// whole-Earth models, or an empty model.
 std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage& ground,
                               const ViewerExportOptions& options, ViewerExportStats* stats = nullptr);
 std::string viewerSceneScript(const CloudModel& model, const RgbImage& ground, const ViewerExportOptions& options,
