@@ -336,7 +336,6 @@ int runDemo(const DemoArgs& a) {
     // Its browser viewer, as nephele view animation writes it: a lattice a frame.
     if (viewerNote.empty()) {
         vo.title = "animation";
-        vo.volume.maxNodes = kViewerFrameMaxNodes;
         exportAnimationViewer(readAnimationFolder(animDir.string()), animationGround,
                               (out / "animation_viewer").string(), vo);
     }

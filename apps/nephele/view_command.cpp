@@ -26,7 +26,7 @@ struct ViewArgs {
     std::string model, output, ground;
     float voxelKm = 0;
     int64_t maxVoxels = 0;
-    bool maxVoxelsGiven = false;  // else ViewerExportOptions' default, or kViewerFrameMaxNodes a frame
+    bool maxVoxelsGiven = false;  // else the viewer's default for the scene (kViewerMaxNodes, ...)
     RunFlags run;
 };
 
@@ -56,8 +56,7 @@ int runView(const ViewArgs& a) {
                                          : loadGround(a.ground);
     ViewerExportOptions o;
     o.volume.voxelKm = a.voxelKm;
-    if (a.maxVoxelsGiven) o.volume.maxNodes = a.maxVoxels;
-    else if (animation) o.volume.maxNodes = kViewerFrameMaxNodes;
+    if (a.maxVoxelsGiven) o.volume.maxNodes = a.maxVoxels;  // else the viewer's default for the scene
     // The model's file name, or the animation folder's ("." and "anim/" name the folder itself).
     const fs::path named = fs::absolute(a.model).lexically_normal();
     o.title = (named.has_filename() ? named : named.parent_path()).filename().string();
@@ -108,8 +107,8 @@ Command makeViewCommand(CLI::App& root) {
     CLI::Option* maxVoxels = app->add_option(
         "--max-voxels", args->maxVoxels,
         fmt::format("Most nodes in the density volume (8 bits each; of each frame of an animation): its "
-                    "spacing grows until it fits (default: {} M, {} M a frame)",
-                    ViewerExportOptions{}.volume.maxNodes / 1'000'000, kViewerFrameMaxNodes / 1'000'000));
+                    "spacing grows until it fits (default: {} M, {} M a frame, {} M on the globe)",
+                    kViewerMaxNodes / 1'000'000, kViewerFrameMaxNodes / 1'000'000, kViewerGlobeMaxNodes / 1'000'000));
     addRunFlags(*app, args->run);
     return {app, [args, maxVoxels] {
                 args->maxVoxelsGiven = maxVoxels->count() > 0;

@@ -520,7 +520,8 @@ async function main() {
     return (performance.now() - start) / n;
   };
   window.nephele.info = () => ({
-    lattice: [viewer.lattice.nx, viewer.lattice.ny, viewer.lattice.nz], frames: meta.frames.length, floatLinear: viewer.floatLinear, lastFrameMs: viewer.lastFrameMs,
+    lattice: (({ nx, ny, nz }) => [nx, ny, nz])(viewer.lattice || meta.lattice), frames: meta.frames ? meta.frames.length : 1,
+    floatLinear: viewer.floatLinear, lastFrameMs: viewer.lastFrameMs,
     renderer: (() => {
       const ext = viewer.gl.getExtension("WEBGL_debug_renderer_info");
       return viewer.gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : viewer.gl.RENDERER);

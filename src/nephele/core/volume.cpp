@@ -87,6 +87,9 @@ Extent modelExtent(const std::vector<WorldBall>& balls, const CloudModel& model)
 }  // namespace
 
 Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options) {
+    // The coarsening below needs a budget it can reach (a lattice has at least 4^3 nodes).
+    if (options.maxNodes < 64)
+        throw Error(fmt::format("a density lattice needs a budget of at least 64 nodes, got {}", options.maxNodes));
     const std::vector<WorldBall> balls = worldBalls(model);
     const float px = float(model.pixelSizeKm);
     const Extent e = modelExtent(balls, model);

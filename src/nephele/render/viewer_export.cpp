@@ -78,6 +78,12 @@ FrameDensity frameDensity(const CloudModel& model, const VolumeOptions& volume) 
     return f;
 }
 
+// The volume options with the default budget when none is given.
+VolumeOptions budgeted(VolumeOptions volume, int64_t defaultNodes) {
+    if (volume.maxNodes <= 0) volume.maxNodes = defaultNodes;
+    return volume;
+}
+
 void checkViewable(const CloudModel& model) {
     if (model.projection.wraps())
         throw Error(
@@ -104,8 +110,9 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
     if (!animation && frames.front().projection.wraps()) {
         // A whole-Earth model: the globe's scene.
         GlobeLatticeStats lattice;
-        std::string script =
-            viewerGlobeScript(frames.front(), ground, {options.volume, options.title, options.groundName}, &lattice);
+        std::string script = viewerGlobeScript(
+            frames.front(), ground, {budgeted(options.volume, kViewerGlobeMaxNodes), options.title, options.groundName},
+            &lattice);
         if (stats) {
             stats->nx = lattice.nx;
             stats->ny = lattice.ny;
@@ -133,11 +140,11 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
     const CloudModel& model = frames.front();
     // One spacing for every frame (as renderAnimation's): the coarsest any frame needs to fit
     // the budget, so none exceeds it; a single model's is its own.
-    VolumeOptions volume = options.volume;
+    VolumeOptions volume = budgeted(options.volume, animation ? kViewerFrameMaxNodes : kViewerMaxNodes);
     if (animation) {
         Spacing coarsest{0, 0};
         for (const CloudModel& m : frames) {
-            const Spacing sp = latticeSpacing(m, options.volume);
+            const Spacing sp = latticeSpacing(m, volume);
             coarsest = {std::max(coarsest.horizontal, sp.horizontal), std::max(coarsest.vertical, sp.vertical)};
         }
         volume.voxelKm = coarsest.horizontal;

@@ -21,8 +21,9 @@ namespace nephele {
 
 struct ViewerExportOptions {
     // The density lattice (of each frame); fewer nodes than the renderer's default (24 M) keep
-    // the folder small and the page fast: about 512 x 340 x 64 for the demo's Irma model.
-    VolumeOptions volume{0, 0, 12'000'000};
+    // the folder small and the page fast. maxNodes 0: the viewer's default for the scene
+    // (viewerMaxNodes).
+    VolumeOptions volume{0, 0, 0};
     std::string pageDir;     // the built page: index.html and viewer.js (the build's web/ folder)
     std::string title;       // shown by the page, and the model's file in its `nephele render` line
     std::string groundName;  // the ground file as given (--ground), for the page's render-flags line
@@ -40,9 +41,13 @@ struct ViewerExportStats {
     uint64_t bytes = 0;  // the folder's three files together
 };
 
-// The default node budget of one frame's lattice in an animation's viewer: a third of a single
-// model's, so that a dozen frames stay a few MB each and the page rebuilds a frame's sunlight fast.
-constexpr int64_t kViewerFrameMaxNodes = 4'000'000;
+// The viewer's default node budgets. A flat model: 8 M (about 540 x 370 x 45 for the demo's Irma
+// model); above about 10 M the page's software GL (SwiftShader) falls off a cliff: the demo's
+// Irma model at 11.8 M nodes drew a 640 x 360 frame in 9.5 s, at 8.8 M in 0.94 s (docs/viewer.md).
+// One frame of an animation: 4 M, so that a dozen frames stay a few MB each and the page rebuilds
+// a frame's sunlight fast. The globe: 12 M (it has no cliff there: 3.2 s a 1024 x 1024 frame at 8
+// and at 12 M).
+constexpr int64_t kViewerMaxNodes = 8'000'000, kViewerFrameMaxNodes = 4'000'000, kViewerGlobeMaxNodes = 12'000'000;
 
 // The page's data as the JavaScript file scene.js (a JSON object and base64 zlib streams, the
 // density of each frame and the ground, since a page opened from disk may not fetch files

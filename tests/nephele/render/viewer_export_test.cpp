@@ -55,7 +55,7 @@ TEST(ViewerExport, SceneHoldsTheRenderersLatticeTo8Bits) {
     ASSERT_EQ(scene["density"].size(), 1u);
     const nlohmann::json& lattice = meta["frames"][0]["lattice"];
 
-    const Lattice rho = buildDensityLattice(m, o.volume);
+    const Lattice rho = buildDensityLattice(m, {0, 0, kViewerMaxNodes});  // the viewer's default budget
     EXPECT_EQ(lattice["nx"], rho.nx);
     EXPECT_EQ(lattice["ny"], rho.ny);
     EXPECT_EQ(lattice["nz"], rho.nz);
