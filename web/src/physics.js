@@ -2,20 +2,6 @@
 // lattice sheared along it, core/volume.cpp buildSunDepth; the column scattering's constants,
 // shading.cpp ColumnScattering; the macro grid of block maxima), computed here when the sun moves.
 
-// Bilinear value of lattice `values` (nx, ny, nz, origin, voxel) at (x, y) on node level k; 0 outside
-// (Lattice::sampleLevel).
-function sampleLevel(L, values, x, y, k) {
-  const fx = (x - L.origin[0]) / L.voxel[0], fy = (y - L.origin[1]) / L.voxel[1];
-  if (!(fx >= 0 && fy >= 0) || k < 0 || k >= L.nz) return 0;
-  const i = Math.floor(fx), j = Math.floor(fy);
-  if (i >= L.nx - 1 || j >= L.ny - 1) return 0;
-  const tx = fx - i, ty = fy - j;
-  const b = (k * L.ny + j) * L.nx + i;
-  const c0 = values[b] + tx * (values[b + 1] - values[b]);
-  const c1 = values[b + L.nx] + tx * (values[b + L.nx + 1] - values[b + L.nx]);
-  return c0 + ty * (c1 - c0);
-}
-
 // Optical depth extinction * integral of density toward the sun from each node of a lattice
 // sheared along the sun (buildSunDepth): node (i, j, k) lies on the sun ray through ground point
 // (u0 + i h, v0 + j h) at height k hz; each ray summed from the top down by the trapezoid rule.
@@ -33,18 +19,34 @@ export function buildSunDepth(L, density, toDensity, sun, extinction) {
   };
   const values = new Float32Array(S.nx * S.ny * S.nz);
   const hz = L.voxel[2], step = hz / sun[2], scale = 0.5 * extinction * toDensity * step;
-  const plane = S.nx * S.ny;
-  for (let j = 0; j < S.ny; ++j) {
-    const v = S.origin[1] + j * S.voxel[1];
-    for (let i = 0; i < S.nx; ++i) {
-      const u = S.origin[0] + i * S.voxel[0];
-      let tau = 0, above = 0;
-      for (let k = S.nz - 1; k >= 0; --k) {
-        const z = k * hz;
-        const rho = sampleLevel(L, density, u + z * shearX, v + z * shearY, k);
-        if (k < S.nz - 1) tau += scale * (rho + above);
-        above = rho;
-        values[k * plane + j * S.nx + i] = tau;
+  const plane = S.nx * S.ny, lplane = L.nx * L.ny;
+  // Every ray of a level samples the density at the same fraction of a cell (the sheared
+  // lattice has the density's spacing), so a level is one 2 x 2 filter with that level's
+  // weights, run over the plane, and each ray's sum is carried from level to level
+  // (a bilinear lookup at every node took most of the page's load).
+  const tau = new Float64Array(plane), above = new Float64Array(plane);
+  for (let k = S.nz - 1; k >= 0; --k) {
+    const z = k * hz;
+    const cx = (S.origin[0] - L.origin[0] + z * shearX) / L.voxel[0];
+    const cy = (S.origin[1] - L.origin[1] + z * shearY) / L.voxel[1];
+    const ci = Math.floor(cx), cj = Math.floor(cy), tx = cx - ci, ty = cy - cj;
+    const lbase = k * lplane, out = k * plane, first = k === S.nz - 1;
+    for (let j = 0; j < S.ny; ++j) {
+      const lj = j + cj, row = j * S.nx;
+      const inRows = lj >= 0 && lj < L.ny - 1;
+      for (let i = 0; i < S.nx; ++i) {
+        const li = i + ci;
+        let rho = 0;
+        if (inRows && li >= 0 && li < L.nx - 1) {
+          const b = lbase + lj * L.nx + li;
+          const c0 = density[b] + tx * (density[b + 1] - density[b]);
+          const c1 = density[b + L.nx] + tx * (density[b + L.nx + 1] - density[b + L.nx]);
+          rho = c0 + ty * (c1 - c0);
+        }
+        const n = row + i;
+        if (!first) tau[n] += scale * (rho + above[n]);
+        above[n] = rho;
+        values[out + n] = tau[n];
       }
     }
   }
@@ -52,7 +54,7 @@ export function buildSunDepth(L, density, toDensity, sun, extinction) {
 }
 
 // buildSunDepth for a sun overhead (the column scattering's vertical optical depth): each ray runs
-// through nodes, so sampleLevel reads them directly (0 on the last row and column, as it does).
+// through nodes, read directly (0 on the last row and column, as Lattice::sampleLevel gives).
 function buildColumnDepth(L, density, extinction, sun) {
   const S = { voxel: [...L.voxel], nz: L.nz, origin: [...L.origin], nx: L.nx + 1, ny: L.ny + 1 };
   const values = new Float32Array(S.nx * S.ny * S.nz);
