@@ -125,6 +125,19 @@ export function parseFlags(meta, flags) {
 
 const fmt = (v) => String(Math.round(v * 1000) / 1000);
 
+// The flags of the light and the look both views share (`nephele render`'s names), where o
+// differs from the defaults d: [name, value] pairs.
+export function shadingFlags(o, d) {
+  const f = [];
+  if (o.exposure !== d.exposure) f.push(["exposure", fmt(o.exposure)]);
+  if (o.verticalExaggeration !== d.verticalExaggeration) f.push(["vertical-exaggeration", fmt(o.verticalExaggeration)]);
+  if (o.extinction !== null) f.push(["extinction", String(o.extinction)]);
+  if (o.g !== d.g) f.push(["phase", `hg:${o.g}`]);
+  if (o.albedo !== d.albedo) f.push(["albedo", String(o.albedo)]);
+  if (o.octaves !== d.octaves) f.push(["octaves", String(o.octaves)]);
+  return f;
+}
+
 // The options as `nephele render` flags (each value that differs from the default, the camera and
 // the sun always; of an animation the command gives the extinction always, the sequence's, as
 // each frame model's own differs), and as a URL fragment (with the frame first).
@@ -143,12 +156,7 @@ export function toFlags(meta, o, size) {
   }
   f.push(["size", `${size[0]}x${size[1]}`]);
   f.push(["sun-azimuth", fmt(o.sunAzimuth)], ["sun-elevation", fmt(o.sunElevation)]);
-  if (o.exposure !== d.exposure) f.push(["exposure", fmt(o.exposure)]);
-  if (o.verticalExaggeration !== d.verticalExaggeration) f.push(["vertical-exaggeration", fmt(o.verticalExaggeration)]);
-  if (o.extinction !== null) f.push(["extinction", String(o.extinction)]);
-  if (o.g !== d.g) f.push(["phase", `hg:${o.g}`]);
-  if (o.albedo !== d.albedo) f.push(["albedo", String(o.albedo)]);
-  if (o.octaves !== d.octaves) f.push(["octaves", String(o.octaves)]);
+  f.push(...shadingFlags(o, d));
   if (o.multipleScattering !== d.multipleScattering) f.push(["multiple-scattering", o.multipleScattering]);
   if (o.ambient !== d.ambient) f.push(["ambient", String(o.ambient)]);
   if (o.noAtmosphere) f.push(["no-atmosphere", ""]);

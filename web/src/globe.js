@@ -6,8 +6,9 @@
 // move the sun. main.js draws it through the same interface as the flat viewer.
 import * as THREE from "three";
 import { vertexShader, globeFragmentShader } from "./globe_shader.js";
-import { PARSERS, number, flagEntries } from "./flags.js";
+import { PARSERS, number, flagEntries, shadingFlags } from "./flags.js";
 import * as cam from "./camera.js";
+import { drawFrame } from "./frame.js";
 
 const $ = (id) => document.getElementById(id);
 const DEG = Math.PI / 180;
@@ -104,12 +105,7 @@ export function toGlobeFlags(meta, o, size) {
   const f = [["view", "globe"], ["eye-latlon", o.eyeLatLon.map(fmt).join(",")], ["altitude", fmt(o.altitude)]];
   if (o.fov > 0) f.push(["fov", fmt(o.fov)]);
   f.push(["size", `${size[0]}x${size[1]}`], ["sun-latlon", o.sunLatLon.map(fmt).join(",")]);
-  if (o.exposure !== d.exposure) f.push(["exposure", fmt(o.exposure)]);
-  if (o.verticalExaggeration !== d.verticalExaggeration) f.push(["vertical-exaggeration", fmt(o.verticalExaggeration)]);
-  if (o.extinction !== null) f.push(["extinction", String(o.extinction)]);
-  if (o.g !== d.g) f.push(["phase", `hg:${o.g}`]);
-  if (o.albedo !== d.albedo) f.push(["albedo", String(o.albedo)]);
-  if (o.octaves !== d.octaves) f.push(["octaves", String(o.octaves)]);
+  f.push(...shadingFlags(o, d));
   if (o.ambient !== d.ambient) f.push(["ambient", String(o.ambient)]);
   if (o.noAtmosphere) f.push(["no-atmosphere", ""]);
   const command = f.map(([k, v]) => (v === "" ? `--${k}` : `--${k} ${v}`)).join(" ");
@@ -329,22 +325,7 @@ export class GlobeViewer {
 
   // Draws one frame (scale > 1: a coarse preview) and waits for the GPU; returns milliseconds.
   draw(scale = 1) {
-    const start = performance.now();
-    this.prepare();
-    const [w, h] = this.size;
-    this.canvas.style.width = `${w}px`;
-    this.canvas.style.height = `${h}px`;
-    this.renderer.setSize(Math.max(1, Math.round(w / scale)), Math.max(1, Math.round(h / scale)), false);
-    this.uniforms.pixelScale.value = w / Math.max(1, Math.round(w / scale));
-    this.renderer.render(this.scene, this.camera3);
-    this.gl.readPixels(0, 0, 1, 1, this.gl.RGBA, this.gl.UNSIGNED_BYTE, new Uint8Array(4));  // wait for it
-    const ms = performance.now() - start;
-    if (scale === 1) {
-      this.lastFrameMs = ms;
-      this.frames += 1;
-    }
-    $("status").textContent = `${w}x${h}${scale === 1 ? "" : " (preview)"}: ${ms.toFixed(0)} ms`;
-    return ms;
+    return drawFrame(this, scale);
   }
 
   // One 1 x 1 draw, not waited for: the GPU process compiles the shader and takes the textures.

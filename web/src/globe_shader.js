@@ -5,6 +5,7 @@
 // transmittance table, the sky light fading through twilight, the ground map lit through the
 // clouds' shadows, the air light in front of and behind the clouds (atmosphere.cpp
 // integrateAir), then the tone mapping of tonemap.cpp (exposure, ACES, sRGB).
+import { toneMapGlsl } from "./shader.js";
 export { vertexShader } from "./shader.js";
 
 export const globeFragmentShader = `
@@ -275,7 +276,7 @@ vec3 shadeGlobe(vec3 o, vec3 d) {
   return front * sunIrradiance + frontT * (Lc + behind);
 }
 
-float linearToSrgb(float v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055; }
+${toneMapGlsl}
 
 void main() {
   vec2 px = vec2(gl_FragCoord.x, imageSize.y / pixelScale - gl_FragCoord.y) * pixelScale;
@@ -283,12 +284,6 @@ void main() {
   float aspect = imageSize.x / imageSize.y;
   vec3 dir = normalize(forward + right * (u * tanHalfFovY * aspect) + up * (v * tanHalfFovY));
   vec3 Lr = shadeGlobe(eye, dir);
-  vec3 outc;
-  for (int c = 0; c < 3; ++c) {
-    float x = max(0.0, Lr[c] * exposureScale);
-    float mapped = clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
-    outc[c] = linearToSrgb(mapped);
-  }
-  fragColour = vec4(outc, 1.0);
+  fragColour = vec4(toneMapped(Lr * exposureScale), 1.0);
 }
 `;

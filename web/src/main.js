@@ -9,6 +9,7 @@ import * as cam from "./camera.js";
 import { buildSunDepth, buildMacroGrid, columnScattering, sunlightColour, skylightColour } from "./physics.js";
 import { parseFlags, toFlags } from "./flags.js";
 import { GlobeViewer, attachGlobeControls, parseGlobeFlags } from "./globe.js";
+import { drawFrame } from "./frame.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -232,22 +233,7 @@ class Viewer {
 
   // Draws one frame (scale > 1: a coarse preview) and waits for the GPU; returns milliseconds.
   draw(scale = 1) {
-    const start = performance.now();
-    this.prepare();
-    const [w, h] = this.size;
-    this.canvas.style.width = `${w}px`;
-    this.canvas.style.height = `${h}px`;
-    this.renderer.setSize(Math.max(1, Math.round(w / scale)), Math.max(1, Math.round(h / scale)), false);
-    this.uniforms.pixelScale.value = w / Math.max(1, Math.round(w / scale));
-    this.renderer.render(this.scene, this.camera3);
-    this.gl.readPixels(0, 0, 1, 1, this.gl.RGBA, this.gl.UNSIGNED_BYTE, new Uint8Array(4));  // wait for it
-    const ms = performance.now() - start;
-    if (scale === 1) {
-      this.lastFrameMs = ms;
-      this.frames += 1;
-    }
-    $("status").textContent = `${w}x${h}${scale === 1 ? "" : " (preview)"}: ${ms.toFixed(0)} ms`;
-    return ms;
+    return drawFrame(this, scale);
   }
 
   drawStandIn() {

@@ -2,6 +2,21 @@
 // pixel: extinction, single scattering with the optical depth toward the sun, the column
 // scattering (delta-Eddington) or the octaves, sky light, the ground lit through the clouds'
 // shadows, then the tone mapping of tonemap.cpp (exposure, ACES, sRGB).
+// The tone mapping of render/tonemap.cpp (ACES filmic per channel, then sRGB), for the shaders
+// of both pages: toneMapped(linear radiance times the exposure) is the pixel's colour.
+export const toneMapGlsl = `
+float linearToSrgb(float v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055; }
+vec3 toneMapped(vec3 L) {
+  vec3 outc;
+  for (int c = 0; c < 3; ++c) {
+    float x = max(0.0, L[c]);
+    float mapped = clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
+    outc[c] = linearToSrgb(mapped);
+  }
+  return outc;
+}
+`;
+
 export const vertexShader = `
 in vec3 position;
 void main() { gl_Position = vec4(position.xy, 0.0, 1.0); }
@@ -213,7 +228,7 @@ vec3 shade(vec3 origin, vec3 dir) {
   return L;
 }
 
-float linearToSrgb(float v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055; }
+${toneMapGlsl}
 
 void main() {
   vec2 px = vec2(gl_FragCoord.x, imageSize.y / pixelScale - gl_FragCoord.y) * pixelScale;
@@ -228,12 +243,6 @@ void main() {
     dir = normalize(forward + right * (u * tanHalfFovY * aspect) + up * (v * tanHalfFovY));
   }
   vec3 Lr = shade(origin, dir);
-  vec3 outc;
-  for (int c = 0; c < 3; ++c) {
-    float x = max(0.0, Lr[c] * exposureScale);
-    float mapped = clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
-    outc[c] = linearToSrgb(mapped);
-  }
-  fragColour = vec4(outc, 1.0);
+  fragColour = vec4(toneMapped(Lr * exposureScale), 1.0);
 }
 `;
