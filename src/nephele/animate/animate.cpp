@@ -449,10 +449,11 @@ void checkSequence(const std::vector<CloudModel>& models, const std::vector<std:
 }
 
 // Sect. 4.1-4.2, interval by interval: the flow (curves or optical flow) and the match.
-// background(i): Ib of models[i] (for the optical flow between the synthesized images).
+// background(i): Ib of models[i] (for the optical flow between the synthesized images);
+// schedule: the sequence's frames, each interval's count reported.
 std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const std::vector<std::string>& names,
                                     const std::function<Image(size_t)>& background, const AnimationOptions& a,
-                                    AnimationReport& report) {
+                                    const FrameSchedule& schedule, AnimationReport& report) {
     const int W = models.front().width, H = models.front().height;
     std::vector<FlowCurve> curves;
     if (a.flow != "auto") {
@@ -484,7 +485,6 @@ std::vector<Interval> planIntervals(const std::vector<CloudModel>& models, const
     }
     // Gaps: an interval over 1.5 times the median (a missing frame). The flow and the match
     // span it as any interval, its frames are in proportion to its hours; it is reported.
-    const FrameSchedule schedule = frameSchedule(hours, a.framesPerInterval);
     const double median = medianHours(hours);
     for (size_t i = 0; i < report.intervals.size(); ++i) {
         report.intervals[i].gap = median > 0 && hours[i] > 1.5 * median;
@@ -763,11 +763,11 @@ AnimationReport renderAnimationWith(const std::vector<CloudModel>& models, const
     checkSequence(models, names, a, std::move(reads));
     AnimationReport report;
     const auto planStart = std::chrono::steady_clock::now();
-    const std::vector<Interval> intervals = planIntervals(models, names, background, a, report);
+    const FrameSchedule schedule = frameSchedule(names, a);
+    const std::vector<Interval> intervals = planIntervals(models, names, background, a, schedule, report);
     report.stageSeconds.push_back(
         {"flow and matching", std::chrono::duration<double>(std::chrono::steady_clock::now() - planStart).count()});
-    renderFrames(models, intervals, frameSchedule(names, a), ground, sequenceRenderOptions(models, a), a, background,
-                 report);
+    renderFrames(models, intervals, schedule, ground, sequenceRenderOptions(models, a), a, background, report);
     if (!a.video.empty()) writeVideo(a.outDir, report.firstFrame, a.fps, a.video);
     writeAnimationJson(names, models.size(), a, report);
     return report;
@@ -815,10 +815,10 @@ AnimationFrames::AnimationFrames(std::vector<CloudModel> models, std::vector<std
     if (names.size() != models_.size() || backgrounds.size() != models_.size())
         throw Error("an animation needs one name and one background for each model");
     checkSequence(models_, names, options_, std::nullopt);
-    intervals_ = planIntervals(
-        models_, names, [&](size_t i) { return backgrounds[i]; }, options_, report_);
-    render_ = sequenceRenderOptions(models_, options_);
     schedule_ = frameSchedule(names, options_);
+    intervals_ = planIntervals(
+        models_, names, [&](size_t i) { return backgrounds[i]; }, options_, schedule_, report_);
+    render_ = sequenceRenderOptions(models_, options_);
     const int total = schedule_.total();
     first_ = options_.firstFrame;
     last_ = options_.lastFrame < 0 ? total - 1 : options_.lastFrame;

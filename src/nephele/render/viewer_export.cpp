@@ -21,12 +21,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The sunlight table's range and step over the sun's elevation, degrees.
-constexpr float kSunTableFromDeg = -90.0f, kSunTableStepDeg = 0.25f;
-constexpr int kSunTableEntries = 721;
-
-nlohmann::json vec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
-
 const char* viewName(View v) {
     switch (v) {
         case View::satellite:
@@ -69,11 +63,7 @@ FrameDensity frameDensity(const CloudModel& model, const VolumeOptions& volume) 
         std::nth_element(positive.begin(), positive.begin() + std::ptrdiff_t(k), positive.end());
         f.scale = positive[k];
     }
-    std::vector<uint8_t> density(values.size());
-    const float toByte = f.scale > 0 ? 255.0f / f.scale : 0.0f;
-    for (size_t i = 0; i < density.size(); ++i)
-        density[i] = uint8_t(std::clamp(std::lround(values[i] * toByte), 0L, 255L));
-    f.packed = deflateBase64(density);
+    f.packed = deflateBase64(densityBytes(values, f.scale));
     f.lattice.values = LatticeValues();
     return f;
 }
@@ -167,8 +157,8 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
                               {{"nx", rho.nx},
                                {"ny", rho.ny},
                                {"nz", rho.nz},
-                               {"origin", vec(rho.origin)},
-                               {"voxel", vec(rho.voxel)},
+                               {"origin", jsonVec(rho.origin)},
+                               {"voxel", jsonVec(rho.voxel)},
                                {"density_scale", f.scale},
                                {"max_density", f.maxDensity}}}});
         densities += fmt::format("{}\"{}\"", i ? ",\n" : "", f.packed);
@@ -187,9 +177,9 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
     // The sunlight's and the sky light's colours by the sun's elevation, from the library itself
     // (sunlightColour, skylightColour), so the page does not restate their physics.
     nlohmann::json sunlight = nlohmann::json::array(), sky = nlohmann::json::array();
-    for (int i = 0; i < kSunTableEntries; ++i) {
+    for (int i = 0; i < kElevationTableEntries; ++i) {
         RenderOptions o;
-        o.sunElevationDeg = kSunTableFromDeg + kSunTableStepDeg * float(i);
+        o.sunElevationDeg = kElevationTableFromDeg + kElevationTableStepDeg * float(i);
         const Vec3 c = sunlightColour(o), k = skylightColour(o);
         for (float v : {c.x, c.y, c.z}) sunlight.push_back(v);
         for (float v : {k.x, k.y, k.z}) sky.push_back(v);
@@ -209,11 +199,11 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
     meta["animation"] = animation;
     meta["first_frame"] = animation ? options.firstFrame : 0;
     meta["frames"] = frameMeta;
-    meta["ground"] = {{"width", ground.width}, {"height", ground.height}, {"mean", vec(meanColour(ground))}};
-    meta["sunlight"] = {{"from_deg", kSunTableFromDeg}, {"step_deg", kSunTableStepDeg}, {"rgb", sunlight}};
-    meta["skylight"] = {{"from_deg", kSunTableFromDeg}, {"step_deg", kSunTableStepDeg}, {"rgb", sky}};
+    meta["ground"] = {{"width", ground.width}, {"height", ground.height}, {"mean", jsonVec(meanColour(ground))}};
+    meta["sunlight"] = {{"from_deg", kElevationTableFromDeg}, {"step_deg", kElevationTableStepDeg}, {"rgb", sunlight}};
+    meta["skylight"] = {{"from_deg", kElevationTableFromDeg}, {"step_deg", kElevationTableStepDeg}, {"rgb", sky}};
     meta["constants"] = {{"sun_irradiance", kSunIrradiance},
-                         {"sky_colour", vec(kSkyColour)},
+                         {"sky_colour", jsonVec(kSkyColour)},
                          {"octave_a", kOctaveA},
                          {"octave_b", kOctaveB},
                          {"octave_c", kOctaveC},

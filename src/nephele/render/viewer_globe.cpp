@@ -15,16 +15,6 @@
 
 namespace nephele {
 
-namespace {
-
-// The sky light table's range and step over the sun's elevation, degrees (as the flat scene's).
-constexpr float kSkyTableFromDeg = -90.0f, kSkyTableStepDeg = 0.25f;
-constexpr int kSkyTableEntries = 721;
-
-nlohmann::json vec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
-
-}  // namespace
-
 std::string viewerGlobeScript(const CloudModel& model, const RgbImage& ground, const GlobeSceneOptions& options,
                               GlobeLatticeStats* stats) {
     if (!model.projection.wraps()) throw Error("the viewer's globe needs a whole-Earth (equirectangular) model");
@@ -44,10 +34,7 @@ std::string viewerGlobeScript(const CloudModel& model, const RgbImage& ground, c
     const Lattice rho = globeDensityLattice(model, volume);
     float maxDensity = 0;
     for (float v : rho.values) maxDensity = std::max(maxDensity, v);
-    std::vector<uint8_t> density(rho.values.size());
-    const float toByte = maxDensity > 0 ? 255.0f / maxDensity : 0.0f;
-    for (size_t i = 0; i < density.size(); ++i)
-        density[i] = uint8_t(std::clamp(std::lround(rho.values[i] * toByte), 0L, 255L));
+    const std::vector<uint8_t> density = densityBytes(rho.values, maxDensity);
 
     // The atmosphere's transmittance table as the library computes it, to 16 bits, rows of
     // directions by altitude (TransmittanceTable::node), RGB.
@@ -68,9 +55,9 @@ std::string viewerGlobeScript(const CloudModel& model, const RgbImage& ground, c
 
     // The sky light where the sun stands at each elevation (skyLight), with and without the air.
     nlohmann::json skyAir = nlohmann::json::array(), skyNoAir = nlohmann::json::array();
-    for (int i = 0; i < kSkyTableEntries; ++i) {
+    for (int i = 0; i < kElevationTableEntries; ++i) {
         const float mu =
-            std::sin((kSkyTableFromDeg + kSkyTableStepDeg * float(i)) * std::numbers::pi_v<float> / 180.0f);
+            std::sin((kElevationTableFromDeg + kElevationTableStepDeg * float(i)) * std::numbers::pi_v<float> / 180.0f);
         const Vec3 a = skyLight(mu, true), b = skyLight(mu, false);
         for (float v : {a.x, a.y, a.z}) skyAir.push_back(v);
         for (float v : {b.x, b.y, b.z}) skyNoAir.push_back(v);
@@ -101,27 +88,29 @@ std::string viewerGlobeScript(const CloudModel& model, const RgbImage& ground, c
     meta["lattice"] = {{"nx", rho.nx},
                        {"ny", rho.ny},
                        {"nz", rho.nz},
-                       {"origin", vec(rho.origin)},
-                       {"voxel", vec(rho.voxel)},
+                       {"origin", jsonVec(rho.origin)},
+                       {"voxel", jsonVec(rho.voxel)},
                        {"max_density", maxDensity}};
     meta["ground"] = {{"width", ground.width},
                       {"height", ground.height},
-                      {"mean", vec(ground.rgb.empty() ? Vec3{0.2f, 0.2f, 0.2f} : meanColour(ground))},
+                      {"mean", jsonVec(ground.rgb.empty() ? Vec3{0.2f, 0.2f, 0.2f} : meanColour(ground))},
                       {"file", options.groundName}};
     meta["atmosphere"] = {{"ground_radius_km", a.groundRadiusKm},
                           {"top_km", a.topKm},
-                          {"rayleigh_scattering", vec(a.rayleighScattering)},
+                          {"rayleigh_scattering", jsonVec(a.rayleighScattering)},
                           {"rayleigh_scale_km", a.rayleighScaleKm},
                           {"mie_scattering", a.mieScattering},
                           {"mie_extinction", a.mieExtinction},
                           {"mie_scale_km", a.mieScaleKm},
                           {"mie_g", a.mieG},
-                          {"ozone_absorption", vec(a.ozoneAbsorption)},
+                          {"ozone_absorption", jsonVec(a.ozoneAbsorption)},
                           {"ozone_centre_km", a.ozoneCentreKm},
                           {"ozone_half_width_km", a.ozoneHalfWidthKm}};
     meta["transmittance"] = {{"altitudes", kH}, {"directions", kMu}, {"scale", 65535}};
-    meta["skylight"] = {
-        {"from_deg", kSkyTableFromDeg}, {"step_deg", kSkyTableStepDeg}, {"rgb", skyAir}, {"rgb_no_air", skyNoAir}};
+    meta["skylight"] = {{"from_deg", kElevationTableFromDeg},
+                        {"step_deg", kElevationTableStepDeg},
+                        {"rgb", skyAir},
+                        {"rgb_no_air", skyNoAir}};
     meta["constants"] = {{"sun_irradiance", kSunIrradiance}, {"octave_a", kOctaveA}, {"octave_c", kOctaveC}};
     meta["defaults"] = {{"view", "globe"},
                         {"width", 1024},

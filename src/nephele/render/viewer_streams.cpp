@@ -30,4 +30,13 @@ std::vector<uint8_t> srgbaBytes(const RgbImage& image) {
     return rgba;
 }
 
+std::vector<uint8_t> densityBytes(std::span<const float> values, float scale) {
+    std::vector<uint8_t> bytes(values.size());
+    const float toByte = scale > 0 ? 255.0f / scale : 0.0f;
+    for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = uint8_t(std::clamp(std::lround(values[i] * toByte), 0L, 255L));
+    return bytes;
+}
+
+nlohmann::json jsonVec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
+
 }  // namespace nephele
