@@ -13,20 +13,6 @@
 
 namespace nephele {
 
-float Lattice::sample(Vec3 p) const {
-    float fx = (p.x - origin.x) / voxel.x, fy = (p.y - origin.y) / voxel.y, fz = (p.z - origin.z) / voxel.z;
-    if (!(fx >= 0 && fy >= 0 && fz >= 0)) return 0.0f;
-    int i = int(fx), j = int(fy), k = int(fz);
-    if (i >= nx - 1 || j >= ny - 1 || k >= nz - 1) return 0.0f;
-    float tx = fx - float(i), ty = fy - float(j), tz = fz - float(k);
-    const float* v = values.data() + index(i, j, k);
-    const size_t sy = size_t(nx), sz = size_t(nx) * size_t(ny);
-    float c00 = v[0] + tx * (v[1] - v[0]), c10 = v[sy] + tx * (v[sy + 1] - v[sy]);
-    float c01 = v[sz] + tx * (v[sz + 1] - v[sz]), c11 = v[sz + sy] + tx * (v[sz + sy + 1] - v[sz + sy]);
-    float c0 = c00 + ty * (c10 - c00), c1 = c01 + ty * (c11 - c01);
-    return c0 + tz * (c1 - c0);
-}
-
 float Lattice::sampleLevel(float x, float y, int k) const {
     float fx = (x - origin.x) / voxel.x, fy = (y - origin.y) / voxel.y;
     if (!(fx >= 0 && fy >= 0) || k < 0 || k >= nz) return 0.0f;
@@ -86,6 +72,11 @@ Extent modelExtent(const std::vector<WorldBall>& balls, const CloudModel& model)
 
 }  // namespace
 
+Bounds densityBounds(const CloudModel& model) {
+    const Extent e = modelExtent(worldBalls(model), model);
+    return {{e.x0, e.y0, 0.0f}, {e.x1, e.y1, e.top}};
+}
+
 Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options) {
     // The coarsening below needs a budget it can reach (a lattice has at least 4^3 nodes).
     if (options.maxNodes < 64)
@@ -120,13 +111,33 @@ Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options) {
         hx *= 1.1f;
         hz *= 1.1f;
     }
-
+    // A view whose pixels are much coarser (by 8x or more): horizontally the spacing times the
+    // largest power of two up to half their footprint (so views of about the same size share a
+    // lattice), vertically as is. Below 8x the lattice is kept, so that a render still samples
+    // the field the export writes (docs/light-check.md compares the two at 5x).
+    if (options.voxelKm <= 0 && options.footprintKm >= 8.0f * hx) {
+        float coarse = hx;
+        while (2.0f * coarse <= 0.5f * options.footprintKm) coarse *= 2.0f;
+        return {coarse, hz, true};
+    }
     return {hx, hz};
 }
 
-void applyDetail(Lattice& L, const CloudModel& model) {
+void applyDetail(Lattice& L, const CloudModel& model, bool average) {
     if (model.detail.empty()) return;
     const float toPixel = float(1.0 / model.pixelSizeKm);
+    // D at a node, or its mean over the node's cell (n x n samples at most a pixel apart).
+    const int n = average ? std::max(1, int(std::ceil(L.voxel.x * toPixel))) : 1;
+    auto factor = [&](float x, float y) {
+        if (n == 1) return detailAt(model, x, y);
+        const float cell = L.voxel.x * toPixel;
+        double sum = 0;
+        for (int b = 0; b < n; ++b)
+            for (int a = 0; a < n; ++a)
+                sum += detailAt(model, x + cell * ((float(a) + 0.5f) / float(n) - 0.5f),
+                                y + cell * ((float(b) + 0.5f) / float(n) - 0.5f));
+        return float(sum / double(n * n));
+    };
     const BlockMask& M = L.occupied;
     const int B = BlockMask::kBlock;
     tbb::parallel_for(0, L.ny, [&](int j) {
@@ -141,7 +152,7 @@ void applyDetail(Lattice& L, const CloudModel& model) {
                 for (int bk = 0; bk < M.bz && !any; ++bk) any = M.at(bi, bj, bk);
                 if (!any) continue;
             }
-            const float d = detailAt(model, (L.origin.x + float(i) * L.voxel.x) * toPixel, y);
+            const float d = factor((L.origin.x + float(i) * L.voxel.x) * toPixel, y);
             if (d == 1.0f) continue;
             if (M.empty()) {
                 for (int k = 0; k < L.nz; ++k) L.values[L.index(i, j, k)] *= d;
@@ -157,11 +168,22 @@ void applyDetail(Lattice& L, const CloudModel& model) {
 }
 
 Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options) {
-    const std::vector<WorldBall> balls = worldBalls(model);
-    const Extent e = modelExtent(balls, model);
-    const float x0 = e.x0, y0 = e.y0, x1 = e.x1, y1 = e.y1;
+    std::vector<WorldBall> balls = worldBalls(model);
     const Spacing spacing = latticeSpacing(model, options);
     const float hx = spacing.horizontal, hz = spacing.vertical;
+    // A lattice coarsened for a small image is prefiltered: a metaball narrower than 1.5
+    // spacings, which the nodes would catch or miss depending on where it falls, is widened to
+    // that at a density that keeps its integral over each level (R^2 q). (At 1 spacing the sum
+    // over the nodes still misses the mass by 5% on the unit test's field; at 1.5 by 0.5%.)
+    const bool prefilter = spacing.prefiltered;
+    if (prefilter)
+        for (WorldBall& b : balls)
+            if (const float wide = 1.5f * hx; b.radiusKm < wide) {
+                b.density *= (b.radiusKm / wide) * (b.radiusKm / wide);
+                b.radiusKm = wide;
+            }
+    const Extent e = modelExtent(balls, model);
+    const float x0 = e.x0, y0 = e.y0, x1 = e.x1, y1 = e.y1;
     const float top = std::max(e.top, hz);
     Lattice L;
     L.voxel = {hx, hx, hz};
@@ -232,7 +254,7 @@ Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& option
             }
         }
     });
-    applyDetail(L, model);
+    applyDetail(L, model, prefilter);
     return L;
 }
 

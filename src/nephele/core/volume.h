@@ -39,8 +39,21 @@ struct Lattice {
     BlockMask occupied;
 
     size_t index(int i, int j, int k) const { return (size_t(k) * size_t(ny) + size_t(j)) * size_t(nx) + size_t(i); }
-    // Trilinear value at p; 0 outside the lattice (no cloud there).
-    float sample(Vec3 p) const;
+    // Trilinear value at p; 0 outside the lattice (no cloud there). Inline: the renderer's
+    // march takes three a step.
+    float sample(Vec3 p) const {
+        const float fx = (p.x - origin.x) / voxel.x, fy = (p.y - origin.y) / voxel.y, fz = (p.z - origin.z) / voxel.z;
+        if (!(fx >= 0 && fy >= 0 && fz >= 0)) return 0.0f;
+        const int i = int(fx), j = int(fy), k = int(fz);
+        if (i >= nx - 1 || j >= ny - 1 || k >= nz - 1) return 0.0f;
+        const float tx = fx - float(i), ty = fy - float(j), tz = fz - float(k);
+        const float* v = values.data() + index(i, j, k);
+        const size_t sy = size_t(nx), sz = size_t(nx) * size_t(ny);
+        const float c00 = v[0] + tx * (v[1] - v[0]), c10 = v[sy] + tx * (v[sy + 1] - v[sy]);
+        const float c01 = v[sz] + tx * (v[sz + 1] - v[sz]), c11 = v[sz + sy] + tx * (v[sz + sy + 1] - v[sz + sy]);
+        const float c0 = c00 + ty * (c10 - c00), c1 = c01 + ty * (c11 - c01);
+        return c0 + tz * (c1 - c0);
+    }
     // Bilinear value at (x, y) on node level k; 0 outside.
     float sampleLevel(float x, float y, int k) const;
     Vec3 upper() const {
@@ -52,7 +65,22 @@ struct VolumeOptions {
     float voxelKm = 0;              // horizontal node spacing; 0: the model's pixel size
     float voxelZKm = 0;             // vertical node spacing; 0: from the thinnest common metaballs
     int64_t maxNodes = 24'000'000;  // spacing grows until the lattice fits
+    // The finest footprint (km) of the pixels that will see the lattice (viewFootprintKm); 0:
+    // none given. When voxelKm is 0 and it is 8 or more spacings, the horizontal spacing grows
+    // by powers of two up to half of it (the vertical one stays): a small image gets a coarse
+    // lattice, as it cannot show finer detail. That
+    // lattice is prefiltered to keep the cloud's mass: a metaball narrower than the spacing is
+    // splatted widened to 1.5 spacings at a density that keeps its integral over each level, and the
+    // detail factor is averaged over each node's cell.
+    float footprintKm = 0;
 };
+
+// The box the metaballs fill (km): the model's ground [0, W] x [0, H], widened to where
+// metaballs reach, from the ground to the highest top.
+struct Bounds {
+    Vec3 lo, hi;
+};
+Bounds densityBounds(const CloudModel& model);
 
 // World position (km) of a metaball's centre, and its horizontal and vertical semi-axes (km).
 struct WorldBall {
@@ -69,6 +97,7 @@ float exactDensity(const CloudModel& model, const std::vector<WorldBall>& balls,
 // options to keep one spacing across the frames of an animation.
 struct Spacing {
     float horizontal, vertical;
+    bool prefiltered = false;  // the footprint coarsened the horizontal spacing (VolumeOptions)
 };
 Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options);
 
@@ -76,8 +105,9 @@ Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options);
 // each column times the model's detail factor D (model version 2).
 Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options);
 // Multiplies each column of nodes by the model's detail factor D at its (x, y) (periodic in x on
-// a map that wraps); nothing for a model without detail. buildDensityLattice calls it.
-void applyDetail(Lattice& lattice, const CloudModel& model);
+// a map that wraps), or by D's mean over the node's cell when `average` (a prefiltered lattice);
+// nothing for a model without detail. buildDensityLattice calls it.
+void applyDetail(Lattice& lattice, const CloudModel& model, bool average = false);
 
 // Optical depth c * integral of density from a point toward the sun (Eq. 5's tau(s)), stored
 // on a lattice sheared along the sun: node (i, j, k) lies on the sun ray through ground point

@@ -252,10 +252,22 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
     RenderResult result;
     auto mark = start;
+    // The lattice need not be finer than half the finest pixel footprint on the cloud's box
+    // (VolumeOptions::footprintKm): a small image gets a coarse, prefiltered one.
+    VolumeOptions volume = o.volume;
+    {
+        const Bounds box = densityBounds(model);
+        volume.footprintKm = viewFootprintKm(cam, box.lo, box.hi);
+        // Only the spacing it leads to keys the cache: views of about the same size share one.
+        const Spacing spacing = latticeSpacing(model, volume);
+        volume.footprintKm = spacing.prefiltered ? 2.0f * spacing.horizontal : 0.0f;
+    }
+    RenderOptions keyed = o;
+    keyed.volume = volume;
     // The density lattice and its macro grid: from the cache when it holds this model's.
     const std::shared_ptr<FlatLattices> lattices =
-        cachedOrBuilt<FlatLattices>(cache, cache ? latticeFingerprint(source, o) : 0, [&] {
-            return FlatLattices{buildDensityLattice(model, o.volume), {}};
+        cachedOrBuilt<FlatLattices>(cache, cache ? latticeFingerprint(source, keyed) : 0, [&] {
+            return FlatLattices{buildDensityLattice(model, volume), {}};
         });
     const Lattice& rho = lattices->rho;
     mark = result.stats.stage("density lattice", mark);

@@ -42,6 +42,7 @@ uint64_t latticeFingerprint(const CloudModel& m, const RenderOptions& o) {
     value(o.volume.voxelKm);
     value(o.volume.voxelZKm);
     value(o.volume.maxNodes);
+    value(o.volume.footprintKm);
     value(o.verticalExaggeration);
     const bool globe = o.view == View::globe;
     value(globe);

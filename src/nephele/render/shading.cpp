@@ -75,6 +75,17 @@ Vec3 meanColour(const RgbImage& image) {
     return {float(sum[0] / texels), float(sum[1] / texels), float(sum[2] / texels)};
 }
 
+float viewFootprintKm(const Camera& c, Vec3 lo, Vec3 hi) {
+    if (c.height <= 0) return 0.0f;
+    if (c.projection == Projection::orthographic) return 2.0f * c.halfHeight / float(c.height);
+    float d2 = 0;
+    for (int a = 0; a < 3; ++a) {
+        const float d = std::max({lo[a] - c.eye[a], 0.0f, c.eye[a] - hi[a]});
+        d2 += d * d;
+    }
+    return std::sqrt(d2) * 2.0f * c.tanHalfFovY / float(c.height);
+}
+
 float cloudTopKm(const CloudModel& model) {
     float top = 0;
     for (const Metaball& m : model.metaballs) top = std::max(top, m.center[2] + model.verticalScale * m.radius);

@@ -96,6 +96,9 @@ void requireImageMemory(const Camera& camera);
 
 // The camera of options for model (its view, size, and the clouds' top for the oblique framing).
 Camera renderCamera(const CloudModel& model, const RenderOptions& options);
+// The finest footprint (km) of camera's pixels on the box lo..hi: an orthographic pixel's
+// size, or a perspective pixel's at the box's point nearest the eye (0 when the eye is inside).
+float viewFootprintKm(const Camera& camera, Vec3 lo, Vec3 hi);
 // Height of the highest metaball top, km.
 float cloudTopKm(const CloudModel& model);
 

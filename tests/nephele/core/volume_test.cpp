@@ -114,6 +114,41 @@ TEST(Volume, SunDepthWithPerLevelWeightsEqualsEachRaySummedAlone) {
     }
 }
 
+double latticeMass(const Lattice& L) {
+    double sum = 0;
+    for (float v : L.values) sum += double(v);
+    return sum * double(L.voxel.x) * double(L.voxel.y) * double(L.voxel.z);
+}
+
+// A view whose pixels are 8 or more spacings wide gets a coarse lattice, prefiltered: metaballs
+// narrower than 1.5 of its spacings are widened at a density that keeps their mass, and the detail factor
+// is averaged over each cell. Its integral (with the detail) stays that of the full lattice; the
+// same spacing without the prefilter (given as voxelKm) catches or misses the small metaballs.
+TEST(Volume, CoarseLatticeForLargePixelsKeepsTheMass) {
+    const CloudModel m = scatteredModel();
+    const float px = float(m.pixelSizeKm);
+    const Lattice fine = buildDensityLattice(m, {});
+    VolumeOptions small;
+    small.footprintKm = 20.0f * px;  // half of it is 10 px: the spacing becomes 8 px
+    const Spacing s = latticeSpacing(m, small);
+    ASSERT_TRUE(s.prefiltered);
+    EXPECT_FLOAT_EQ(s.horizontal, 8.0f * px);
+    EXPECT_FLOAT_EQ(s.vertical, latticeSpacing(m, {}).vertical);
+    const Lattice coarse = buildDensityLattice(m, small);
+    EXPECT_FLOAT_EQ(coarse.voxel.x, 8.0f * px);
+    EXPECT_LT(coarse.values.size() * 30, fine.values.size());
+    const double want = latticeMass(fine), got = latticeMass(coarse);
+    EXPECT_NEAR(got / want, 1.0, 0.03);
+    VolumeOptions pointSampled;
+    pointSampled.voxelKm = 8.0f * px;
+    EXPECT_FALSE(latticeSpacing(m, pointSampled).prefiltered);
+    EXPECT_GT(std::abs(latticeMass(buildDensityLattice(m, pointSampled)) / want - 1.0), 0.06);
+    // Footprints under 8 spacings keep the lattice as it is.
+    small.footprintKm = 7.9f * px;
+    EXPECT_FALSE(latticeSpacing(m, small).prefiltered);
+    EXPECT_EQ(buildDensityLattice(m, small).values.size(), fine.values.size());
+}
+
 TEST(Volume, ZeroStartAllocatorGivesZeros) {
     for (size_t n : {size_t(1000), size_t(5'000'000)}) {  // from calloc, and mapped (20 MB)
         LatticeValues v;

@@ -209,7 +209,9 @@ TEST(RenderCache, ReusedLatticesGiveTheSamePicturesAndAChangedModelIsRebuilt) {
     EXPECT_EQ(changed.radiance.rgb, alone.radiance.rgb);
 
     // Flat views: the density lattice and macro grid shared by views with other suns and
-    // cameras, and with the noise erosion (which dilates its own copy of the macro grid).
+    // cameras, and with the noise erosion (which dilates its own copy of the macro grid). The
+    // spacing is given, as an animation gives it: else each camera's footprint on this
+    // Earth-wide field would choose its own coarse lattice (VolumeOptions), tested below.
     CloudModel flat = m;
     flat.projection = {};
     RenderCache flatCache;
@@ -217,6 +219,7 @@ TEST(RenderCache, ReusedLatticesGiveTheSamePicturesAndAChangedModelIsRebuilt) {
         RenderOptions f;
         f.width = 64;
         f.height = 36;
+        f.volume.voxelKm = float(flat.pixelSizeKm);
         f.sunElevationDeg = 20.0f + 25.0f * float(i);
         f.obliqueAzimuthDeg = 90.0f * float(i);
         if (i == 2) {
@@ -229,13 +232,26 @@ TEST(RenderCache, ReusedLatticesGiveTheSamePicturesAndAChangedModelIsRebuilt) {
     }
     EXPECT_EQ(flatCache.misses, 1);
     EXPECT_EQ(flatCache.hits, 2);
+    // A thumbnail's pixels are: it gets its own coarse lattice (a miss), the same picture as
+    // without the cache, and a second one of the same size reuses it.
+    RenderOptions thumb;
+    thumb.width = 32;
+    thumb.height = 18;
+    const RenderResult small = renderModel(flat, blackGround(), thumb, &flatCache);
+    EXPECT_GE(small.stats.voxel.x, 4.0f * float(flat.pixelSizeKm));
+    EXPECT_EQ(small.radiance.rgb, renderModel(flat, blackGround(), thumb).radiance.rgb);
+    EXPECT_EQ(flatCache.misses, 2);
+    thumb.sunElevationDeg = 60;
+    renderModel(flat, blackGround(), thumb, &flatCache);
+    EXPECT_EQ(flatCache.misses, 2);
     RenderOptions exaggerated;
     exaggerated.width = 64;
     exaggerated.height = 36;
+    exaggerated.volume.voxelKm = float(flat.pixelSizeKm);
     exaggerated.verticalExaggeration = 3;
     EXPECT_EQ(renderModel(flat, blackGround(), exaggerated, &flatCache).radiance.rgb,
               renderModel(flat, blackGround(), exaggerated).radiance.rgb);
-    EXPECT_EQ(flatCache.misses, 2);
+    EXPECT_EQ(flatCache.misses, 3);
 }
 
 }  // namespace
