@@ -16,6 +16,7 @@
 #include <numbers>
 
 #include <fmt/format.h>
+#include <tbb/parallel_for.h>
 
 namespace nephele {
 
@@ -37,8 +38,8 @@ struct GroundSampler {
 
 struct Scene {
     const Lattice& rho;
-    const SunDepth* tau;     // null: the sun is below the horizon
-    const SunDepth* column;  // vertical optical depth to the top (multiple scattering by columns); or null
+    const SunDepth* tau;    // null: the sun is below the horizon
+    const Lattice* column;  // each column's vertical optical depth (multiple scattering by columns; one level); or null
     const ColumnScattering* ms;
     const MacroGrid& macro;
     const GroundSampler& ground;
@@ -80,6 +81,31 @@ void dilateVertically(MacroGrid& g, int blocks) {
                     m = std::max(m, in.at(i, j, d));
                 g.maxValue[(size_t(k) * size_t(g.by) + size_t(j)) * size_t(g.bx) + size_t(i)] = m;
             }
+}
+
+// Each column's optical depth from the ground to the top of rho, c times the trapezoid sum of its
+// nodes (what buildSunDepth gives on its ground level for an overhead sun), on one level of rho's
+// horizontal nodes and a row and a column of zeros beyond them.
+Lattice columnOpticalDepth(const Lattice& rho, float extinction) {
+    Lattice out;
+    out.nx = rho.nx + 1;
+    out.ny = rho.ny + 1;
+    out.nz = 1;
+    out.origin = {rho.origin.x, rho.origin.y, 0.0f};
+    out.voxel = rho.voxel;
+    out.values.resize(size_t(out.nx) * size_t(out.ny));
+    const double scale = 0.5 * double(extinction) * double(rho.voxel.z);
+    tbb::parallel_for(0, rho.ny, [&](int j) {
+        std::vector<double> sum(size_t(rho.nx), 0.0);
+        for (int k = rho.nz - 1; k > 0; --k) {
+            const float* upper = rho.values.data() + rho.index(0, j, k);
+            const float* lower = rho.values.data() + rho.index(0, j, k - 1);
+            for (int i = 0; i < rho.nx; ++i) sum[size_t(i)] += double(upper[i] + lower[i]);
+        }
+        float* dst = out.values.data() + out.index(0, j, 0);
+        for (int i = 0; i < rho.nx; ++i) dst[i] = float(scale * sum[size_t(i)]);
+    });
+    return out;
 }
 
 // Parametric interval of the ray inside the box [lo, hi]; false if it misses.
@@ -178,11 +204,15 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                 const float tauSun = std::max(0.0f, s.tau->at(mid) + tauNoise), sunT = std::exp(-tauSun);
                 const float k = s.ms->scale;
                 const float dTs = std::exp(-k * sigma * h);
+                const float beam = std::exp(-k * tauSun);  // the delta-scaled direct beam
                 const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
-                const float Jpeak = kSunIrradiance * s.ms->albedo * pSmooth * (std::exp(-k * tauSun) - sunT);
-                const float Jdiffuse =
-                    s.ms->diffuseSource(k * s.column->at(mid), k * s.column->atGround(mid.x, mid.y), mu) *
-                    (kSunIrradiance / kPi);
+                const float Jpeak = kSunIrradiance * s.ms->albedo * pSmooth * (beam - sunT);
+                // The slab is the vertical column through the point (at least as thick as the
+                // point's depth), the point at the depth mu0 k tauSun where the slab's direct beam is
+                // the 3D one toward the sun (as in the tilted column approximation).
+                const float tCol = s.ms->mu0 * k * tauSun;
+                const float tcCol = std::max(tCol, k * s.column->sampleLevel(mid.x, mid.y, 0));
+                const float Jdiffuse = s.ms->diffuseSource(tCol, tcCol, mu, beam) * (kSunIrradiance / kPi);
                 L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
                     s.skyColour * (skyIn * scattered);
                 T *= dT;
@@ -208,7 +238,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             if (s.column) {
                 // Multiple scattering by columns: the forward peak counts as direct light, and
                 // the column's diffuse light comes down too, E (I0 - 2/3 I1) at its bottom.
-                const float k = s.ms->scale, tc = k * s.column->atGround(p.x, p.y);
+                const float k = s.ms->scale, tc = k * s.column->sampleLevel(p.x, p.y, 0);
                 float I0, I1;
                 s.ms->moments(tc, tc, I0, I1);
                 direct = kSunIrradiance * (s.sun.z * std::exp(-k * tauGround) + std::max(0.0f, I0 - 2.0f / 3.0f * I1));
@@ -271,11 +301,11 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     std::optional<SunDepth> tau;
     if (sun.z > 1e-3f) tau = buildSunDepth(rho, sun, c);
     mark = result.stats.stage("sun's optical depth", mark);
-    // Multiple scattering by columns: the vertical optical depth to the top (a sun overhead).
-    std::optional<SunDepth> column;
+    // Multiple scattering by columns: each column's vertical optical depth.
+    std::optional<Lattice> column;
     std::optional<ColumnScattering> ms;
     if (tau && o.octaves > 1 && o.multipleScattering == MultipleScattering::column) {
-        column = buildSunDepth(rho, {0, 0, 1}, c);
+        column = columnOpticalDepth(rho, c);
         ms.emplace(o.g, o.albedo, sun.z);
     }
     mark = result.stats.stage("column optical depth", mark);

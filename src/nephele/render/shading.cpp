@@ -40,13 +40,14 @@ ColumnScattering::ColumnScattering(float hgG, float singleAlbedo, float sunMu0) 
     alpha_ = -m * (1 - w * gg) * beta_ - 0.75 * w * gg * m * m;
 }
 
-void ColumnScattering::moments(float t, float tc, float& I0, float& I1) const {
+void ColumnScattering::moments(float t, float tc, float beam, float& I0, float& I1) const {
     // I1' = 3 (1 - w) I0 - 3/4 w e, I0' = (1 - w g) I1 + 3/4 w g mu0 e, e = exp(-t / mu0),
-    // with I0 - 2/3 I1 = 0 at the top (t = 0) and I0 + 2/3 I1 = 0 at the bottom (t = tc).
+    // with I0 - 2/3 I1 = 0 at the top (t = 0) and I0 + 2/3 I1 = 0 at the bottom (t = tc); the
+    // caller's beam is e at t (0 <= t <= tc).
     if (albedo > 0.9999f) {
         // Conservative: I1 = b e + A, I0 = -b mu0 e + (1 - g) A t + B (float: once a march step).
         const float T = std::max(0.0f, tc), x = std::clamp(t, 0.0f, T), m = mu0;
-        const float e = std::exp(-x / m), eBottom = std::exp(-T / m);
+        const float e = beam, eBottom = std::exp(-T / m);
         const float b = 0.75f * albedo * m;
         const float A = -b * (m + 2.0f / 3.0f + (2.0f / 3.0f - m) * eBottom) / ((1 - g) * T + 4.0f / 3.0f);
         const float B = b * (m + 2.0f / 3.0f) + 2.0f / 3.0f * A;
@@ -55,7 +56,7 @@ void ColumnScattering::moments(float t, float tc, float& I0, float& I1) const {
         return;
     }
     const double m = mu0, T = std::max(0.0f, tc), x = std::clamp(t, 0.0f, tc);
-    const double e = std::exp(-x / m), eBottom = std::exp(-T / m);
+    const double e = beam, eBottom = std::exp(-T / m);
     const double k = k_, P = p_, beta = beta_, alpha = alpha_;
     // Homogeneous part D exp(-k (T - t)) + C exp(-k t): every exponential at most 1.
     const double E = std::exp(-k * T), lo = 1 - 2 * P / 3, hi = 1 + 2 * P / 3;

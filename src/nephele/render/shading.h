@@ -43,26 +43,36 @@ struct Octaves {
 static_assert(kOctaveB == 0.5f, "Octaves::inScattered takes exp(-b^i tau) by repeated square roots");
 
 // Multiple scattering of sunlight in the independent-column delta-Eddington approximation
-// (docs/light-check.md): each vertical column is a plane-parallel slab (in optical-depth
-// coordinates an uneven profile is a uniform slab), the Henyey-Greenstein phase function is split
+// (docs/light-check.md): each column is a plane-parallel slab (in optical-depth coordinates an
+// uneven profile is a uniform slab), the Henyey-Greenstein phase function is split
 // into a forward peak of weight f = g^2, treated as unscattered, and a smooth rest of asymmetry
 // g' = g / (1 + g) (Joseph, Wiscombe and Weinman 1976), so optical depths scale by
 // s = 1 - albedo f and the albedo becomes albedo' = (1 - f) albedo / s; the two-stream (Eddington)
 // equations with the sun's beam, no diffuse light from above and none from below (a black
 // ground) have a closed-form solution I(t, mu) = I0(t) + mu I1(t) at scaled depth t below the
-// column's top in a column of scaled optical thickness tc.
+// column's top in a column of scaled optical thickness tc. The renderer places a point at the
+// depth t = mu0 s tau_sun whose direct beam exp(-t / mu0) is the 3D one along the sun (as in the
+// tilted independent column approximation) in a slab as thick as its vertical column, or t.
 struct ColumnScattering {
     float scale = 1, albedo = 1, g = 0, mu0 = 1;  // s, albedo', g', the sun's cosine of zenith angle
 
     ColumnScattering(float hgG, float singleAlbedo, float sunMu0);
     // The Eddington moments (I0, I1) of the diffuse radiance, for a sun of irradiance pi (F0 = 1):
     // radiance I0 + mu I1 along direction cosine mu (from the upward vertical).
-    void moments(float t, float tc, float& I0, float& I1) const;
+    void moments(float t, float tc, float& I0, float& I1) const {
+        moments(t, tc, std::exp(-std::clamp(t, 0.0f, std::max(0.0f, tc)) / mu0), I0, I1);
+    }
+    // The same with the direct beam at t, beam = exp(-t / mu0), given (one exponential less;
+    // 0 <= t <= tc).
+    void moments(float t, float tc, float beam, float& I0, float& I1) const;
     // The diffuse light scattered toward direction cosine mu (upward positive) per unit scaled
     // optical depth, for a sun of irradiance pi: albedo' (I0 + g' mu I1), never negative.
     float diffuseSource(float t, float tc, float mu) const {
+        return diffuseSource(t, tc, mu, std::exp(-std::clamp(t, 0.0f, std::max(0.0f, tc)) / mu0));
+    }
+    float diffuseSource(float t, float tc, float mu, float beam) const {
         float I0, I1;
-        moments(t, tc, I0, I1);
+        moments(t, tc, beam, I0, I1);
         return std::max(0.0f, albedo * (I0 + g * mu * I1));
     }
 

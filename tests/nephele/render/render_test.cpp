@@ -57,8 +57,9 @@ struct Reference {
         Vec3 L{0, 0, 0};
         float T = 1, Ts = 1;
         float cosTheta = dot(sun, ray.dir);
-        // Multiple scattering by columns (ColumnScattering): the vertical optical depths by
-        // marching straight up from the point and from the ground under it.
+        // Multiple scattering by columns (ColumnScattering): the point at the depth mu0 k tau of
+        // the optical depth tau toward the sun, in a slab as thick as the vertical column under it
+        // (by marching straight up from the ground), or that depth.
         const bool columns = o.multipleScattering == MultipleScattering::column && o.octaves > 1 && sun.z > 1e-3f;
         const ColumnScattering ms(o.g, o.albedo, sun.z);
         const Vec3 up{0, 0, 1};
@@ -76,9 +77,8 @@ struct Reference {
                 const float Jss = kSunIrradiance * phaseHG(cosTheta, o.g) * std::exp(-tau) * o.albedo;
                 const float Jpeak =
                     kSunIrradiance * ms.albedo * phaseHG(cosTheta, ms.g) * (std::exp(-k * tau) - std::exp(-tau));
-                const float Jd =
-                    ms.diffuseSource(k * sunDepth(p, up, zTop), k * sunDepth({p.x, p.y, 0}, up, zTop), -ray.dir.z) *
-                    (kSunIrradiance / kPi);
+                const float tCol = ms.mu0 * k * tau, tcCol = std::max(tCol, k * sunDepth({p.x, p.y, 0}, up, zTop));
+                const float Jd = ms.diffuseSource(tCol, tcCol, -ray.dir.z) * (kSunIrradiance / kPi);
                 L = L + sunlightColour(o) * (Ts * ((1 - dT) * Jss + (1 - dTs) * (Jpeak + Jd))) +
                     skylightColour(o) * (sky * scattered);
                 T *= dT;
