@@ -5,10 +5,12 @@
 // 4x4 blocks of cloud pixels: single scattering (--octaves 1) within 2% mean ratio (the goal of
 // issue 15). The default multiple scattering (independent columns, delta-Eddington) does NOT
 // reach the goal in every case (mean ratio within 5%, relative RMS <= 10%; docs/light-check.md
-// has the table): it is held to what it reaches today, a mean ratio within 25% and a relative
-// RMS <= 35% in every case, which the former default (the octaves of Wrenninge et al., 1.3x to
-// 4.5x too bright on thin cloud, 0.55x on thick) misses in every case, so the test fails if the
-// multiple scattering were that wrong. Whether each case meets the goal is printed.
+// has the table): it is held to what it reaches today with about a fifth of margin, a mean ratio
+// within 16% and a relative RMS <= 18% from 30 to 90 degrees of sun elevation (worst now: 0.871,
+// 15.1%) and within 25% and <= 31% at 10 degrees (0.794, 25.8%), which the former default (the
+// octaves of Wrenninge et al., 1.3x to 4.5x too bright on thin cloud, 0.55x on thick) misses in
+// every case, so the test fails if the multiple scattering were that wrong. Whether each case
+// meets the goal is printed.
 #include "nephele/core/model.h"
 #include "nephele/render/render.h"
 #include "nephele/util/file_io.h"
@@ -102,7 +104,11 @@ TEST_P(LightReference, MatchesCyclesPathTracing) {
 
     o.octaves = RenderOptions{}.octaves;  // the default multiple scattering against 128 bounces
     const Score multiple = score(model, c, o, "multiple");
-    const auto within = [](const Score& sc) { return std::abs(sc.meanRatio - 1) <= 0.25 && sc.relRms <= 0.35; };
+    const bool lowSun = o.sunElevationDeg < 20;
+    const double meanBound = lowSun ? 0.25 : 0.16, rmsBound = lowSun ? 0.31 : 0.18;
+    const auto within = [&](const Score& sc) {
+        return std::abs(sc.meanRatio - 1) <= meanBound && sc.relRms <= rmsBound;
+    };
     EXPECT_TRUE(within(multiple)) << "mean ratio " << multiple.meanRatio << ", relative RMS " << multiple.relRms;
 
     o.multipleScattering = MultipleScattering::octaves;  // the former default fails the check
