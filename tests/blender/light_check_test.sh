@@ -2,9 +2,9 @@
 # The light check live (docs/light-check.md): one case of scripts/light_check.py (the Irma crop
 # from above, sun at 60 degrees) rendered by nephele and by Blender Cycles from nephele's export
 # and scene file. Single scattering within 2% mean ratio (the goal); the default multiple
-# scattering within the bounds the ctest LightReference holds it to (mean ratio within 25%,
-# relative RMS <= 35% plus twice this run's Monte Carlo noise: it uses half the samples of the
-# stored references). Skipped (exit 77) without Blender, numpy or gdal_translate.
+# scattering within the bounds the ctest LightReference holds it to from 30 to 90 degrees (mean
+# ratio within 16%, relative RMS <= 18% plus twice this run's Monte Carlo noise: it uses half the
+# samples of the stored references). Skipped (exit 77) without Blender, numpy or gdal_translate.
 set -u
 nephele=$1
 root=$2
@@ -24,7 +24,7 @@ s, m = row["single"], row["multiple"]
 print(f"single {s['mean_ratio']:.3f} (rms {s['rel_rms']:.3f}); multiple {m['mean_ratio']:.3f} "
       f"(rms {m['rel_rms']:.3f}, Cycles noise {m['noise']:.3f}); {s['blocks']} blocks")
 ok = s["blocks"] > 10 and abs(s["mean_ratio"] - 1) <= 0.02
-ok = ok and abs(m["mean_ratio"] - 1) <= 0.25 and m["rel_rms"] <= math.hypot(0.35, 2 * m["noise"])
+ok = ok and abs(m["mean_ratio"] - 1) <= 0.16 and m["rel_rms"] <= math.hypot(0.18, 2 * m["noise"])
 print("PASS" if ok else "FAIL: nephele's light differs from Cycles'")
 sys.exit(0 if ok else 1)
 PY

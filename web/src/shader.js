@@ -36,7 +36,7 @@ uniform vec3 macroSize;
 uniform sampler3D sunDepth;  // optical depth toward the sun, sheared lattice
 uniform vec3 sunOrigin, sunSize;
 uniform vec2 shear;
-uniform sampler3D columnDepth;  // vertical optical depth to the top
+uniform sampler3D columnDepth;  // vertical optical depth to the top (its ground level: each column's total)
 uniform vec3 colOrigin, colSize;
 uniform sampler2D ground;    // sRGB reflectance
 uniform bool hasGround;
@@ -83,7 +83,6 @@ float sampleGround(sampler3D tex, vec3 origin, vec3 voxel, vec3 size, vec2 p) {
 float rhoAt(vec3 p) { return maxDensity * sampleLattice(density, rhoOrigin, rhoVoxel, rhoSize, p); }
 float tauAt(vec3 p) { return sampleLattice(sunDepth, sunOrigin, rhoVoxel, sunSize, vec3(p.xy - p.z * shear, p.z)); }
 float tauGround(vec2 p) { return sampleGround(sunDepth, sunOrigin, rhoVoxel, sunSize, p); }
-float columnAt(vec3 p) { return sampleLattice(columnDepth, colOrigin, rhoVoxel, colSize, p); }
 float columnGround(vec2 p) { return sampleGround(columnDepth, colOrigin, rhoVoxel, colSize, p); }
 
 // ColumnScattering::moments: the Eddington moments (I0, I1) at scaled depth t of a column tc thick.
@@ -181,7 +180,9 @@ vec3 shade(vec3 origin, vec3 dir) {
         float dTs = exp(-k * sigma * h);
         float Jss = sunIrradiance * w0 * sunT * albedo;
         float Jpeak = sunIrradiance * msAlbedo * pSmooth * (exp(-k * tauSun) - sunT);
-        float Jdiffuse = diffuseSource(k * columnAt(mid), k * columnGround(mid.xy), mu) * (sunIrradiance / PI);
+        // As render.cpp: the point at the depth mu0 k tauSun of its vertical column's slab.
+        float tCol = msMu0 * k * tauSun;
+        float Jdiffuse = diffuseSource(tCol, max(tCol, k * columnGround(mid.xy)), mu) * (sunIrradiance / PI);
         L += sunColour * (Ts * ((1.0 - dT) * Jss + (1.0 - dTs) * (Jpeak + Jdiffuse))) + skyColour * (skyIn * scattered);
         T *= dT;
         Ts *= dTs;
