@@ -229,8 +229,10 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
     app.add_option("--vertical-exaggeration", o.verticalExaggeration,
                    "Multiply heights and thicknesses by this (clouds are a thin layer: 3-5 shows their relief)")
         ->capture_default_str();
-    app.add_option("--voxel-size", f.voxelKm,
-                   "Horizontal spacing of the density lattice in km (default: the pixel size)");
+    app.add_option(
+        "--voxel-size", f.voxelKm,
+        "Horizontal spacing of the density lattice in km (default: the pixel size, or coarser for an image whose "
+        "pixels span 8 or more of it, docs/rendering.md)");
 }
 
 RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {
