@@ -6,7 +6,7 @@
 import * as THREE from "three";
 import { vertexShader, fragmentShader } from "./shader.js";
 import * as cam from "./camera.js";
-import { buildSunDepth, buildMacroGrid, columnScattering, sunlightColour, skylightColour } from "./physics.js";
+import { buildSunDepth, buildColumnTotals, buildMacroGrid, columnScattering, sunlightColour, skylightColour } from "./physics.js";
 import { parseFlags, toFlags } from "./flags.js";
 import { GlobeViewer, attachGlobeControls, parseGlobeFlags } from "./globe.js";
 import { drawFrame } from "./frame.js";
@@ -199,7 +199,7 @@ class Viewer {
     this.sunKey = sunKey;
     const columnKey = [ve, c].join("|");
     if (useColumn && columnKey !== this.columnKey) {
-      const d = buildSunDepth(lattice, this.density, L.density_scale / 255, [0, 0, 1], c);
+      const d = buildColumnTotals(lattice, this.density, L.density_scale / 255, c);
       if (u.columnDepth.value) u.columnDepth.value.dispose();
       u.columnDepth.value = upload(d);
       u.colOrigin.value.set(...d.lattice.origin);

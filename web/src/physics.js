@@ -73,6 +73,22 @@ function buildColumnDepth(L, density, extinction, sun) {
   return { lattice: S, values, shearX: 0, shearY: 0 };
 }
 
+// Each column's vertical optical depth from the ground to the top, on one level (the column
+// scattering's slab thickness; render.cpp's columnOpticalDepth): nodes i < nx - 1, j < ny - 1,
+// 0 beyond, as buildColumnDepth's ground level.
+export function buildColumnTotals(L, density, toDensity, extinction) {
+  const S = { voxel: [...L.voxel], nz: 1, origin: [...L.origin], nx: L.nx + 1, ny: L.ny + 1 };
+  const values = new Float32Array(S.nx * S.ny);
+  const scale = 0.5 * extinction * toDensity * L.voxel[2], lplane = L.nx * L.ny;
+  for (let j = 0; j < L.ny - 1; ++j)
+    for (let i = 0; i < L.nx - 1; ++i) {
+      let sum = 0;
+      for (let k = L.nz - 1; k > 0; --k) sum += density[k * lplane + j * L.nx + i] + density[(k - 1) * lplane + j * L.nx + i];
+      values[j * S.nx + i] = scale * sum;
+    }
+  return { lattice: S, values, shearX: 0, shearY: 0 };
+}
+
 // Maxima of blocks of 4 x 4 x 4 cells, nodes shared with neighbours included (buildMacroGrid).
 export function buildMacroGrid(L, bytes, B) {
   const bx = Math.ceil((L.nx - 1) / B), by = Math.ceil((L.ny - 1) / B), bz = Math.ceil((L.nz - 1) / B);

@@ -36,7 +36,7 @@ uniform vec3 macroSize;
 uniform sampler3D sunDepth;  // optical depth toward the sun, sheared lattice
 uniform vec3 sunOrigin, sunSize;
 uniform vec2 shear;
-uniform sampler3D columnDepth;  // vertical optical depth to the top (its ground level: each column's total)
+uniform sampler3D columnDepth;  // one level: each column's vertical optical depth (buildColumnTotals)
 uniform vec3 colOrigin, colSize;
 uniform sampler2D ground;    // sRGB reflectance
 uniform bool hasGround;
