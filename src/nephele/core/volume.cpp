@@ -258,7 +258,7 @@ Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& option
     return L;
 }
 
-SunDepth buildSunDepth(const Lattice& density, Vec3 sun, float extinction, LatticeValues recycled) {
+SunDepth buildSunDepth(const Lattice& density, Vec3 sun, float extinction) {
     NEPHELE_CHECK(sun.z > 0);  // callers trace the sun's light only when it is above the horizon
     SunDepth out;
     out.shearX = sun.x / sun.z;
@@ -276,10 +276,7 @@ SunDepth buildSunDepth(const Lattice& density, Vec3 sun, float extinction, Latti
     // A low sun shears the lattice far: its size grows as 1 / tan(elevation).
     requireMemory(fmt::format("the sun's optical-depth lattice ({} x {} x {} nodes)", S.nx, S.ny, S.nz),
                   uint64_t(S.nx) * uint64_t(S.ny) * uint64_t(S.nz) * sizeof(float));
-    // Every node is written below: recycled storage that is large enough is used as it is.
-    const size_t nodes = size_t(S.nx) * size_t(S.ny) * size_t(S.nz);
-    if (recycled.capacity() >= nodes) S.values = std::move(recycled);
-    S.values.resize(nodes);
+    S.values.resize(size_t(S.nx) * size_t(S.ny) * size_t(S.nz));  // every node is written below
     const float hz = density.voxel.z, step = hz / sun.z;
     const double scale = 0.5 * double(extinction) * double(step);
     // Node (i, j) of level k samples the density level at cell (i + ox, j + oy) with weights

@@ -123,9 +123,7 @@ struct SunDepth {
     float at(Vec3 p) const { return sheared.sample({p.x - p.z * shearX, p.y - p.z * shearY, p.z}); }
     float atGround(float x, float y) const { return sheared.sampleLevel(x, y, 0); }
 };
-// recycled: the storage of an earlier SunDepth (every node is written, so none is cleared): a
-// series of renders (an animation's frames) then skips the kernel's zeroing of fresh pages.
-SunDepth buildSunDepth(const Lattice& density, Vec3 sunDir, float extinction, LatticeValues recycled = {});
+SunDepth buildSunDepth(const Lattice& density, Vec3 sunDir, float extinction);
 
 // Maxima of blocks of 4 x 4 x 4 cells (nodes shared with neighbours included).
 struct MacroGrid {

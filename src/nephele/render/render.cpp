@@ -311,7 +311,7 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
 
     Vec3 sun = sunDirection(o.sunAzimuthDeg, o.sunElevationDeg);
     std::optional<SunDepth> tau;
-    if (sun.z > 1e-3f) tau = buildSunDepth(rho, sun, c, cache ? std::move(cache->spareSunDepth) : LatticeValues{});
+    if (sun.z > 1e-3f) tau = buildSunDepth(rho, sun, c);
     mark = result.stats.stage("sun's optical depth", mark);
     // Multiple scattering by columns: each column's vertical optical depth.
     std::optional<Lattice> column;
@@ -364,7 +364,6 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     mark = result.stats.stage("ground and noise", mark);
     result.radiance = traceImage(cam, [&](const Ray& ray) { return shade(scene, ray); });
     result.stats.stage("rays", mark);
-    if (cache && tau) cache->spareSunDepth = std::move(tau->sheared.values);
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;
 }

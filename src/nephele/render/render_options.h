@@ -103,9 +103,6 @@ struct RenderCache {
     std::shared_ptr<void> held;  // render.cpp's flat lattices or globe.cpp's volume
     const void* type = nullptr;  // which of them (a tag per held type)
     int hits = 0, misses = 0;    // renders that found it, renders that built it
-    // The last flat render's optical-depth lattice toward the sun, whose storage the next one
-    // reuses (buildSunDepth's recycled): it depends on the sun, so it is rebuilt every render.
-    LatticeValues spareSunDepth;
 };
 // What cache holds for key, else build()'s result, then held in its place (the old one freed
 // first). Without a cache, build() alone.

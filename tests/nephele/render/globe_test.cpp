@@ -232,9 +232,6 @@ TEST(RenderCache, ReusedLatticesGiveTheSamePicturesAndAChangedModelIsRebuilt) {
     }
     EXPECT_EQ(flatCache.misses, 1);
     EXPECT_EQ(flatCache.hits, 2);
-    // The sun's optical depth of each view was built in the storage of the one before (the
-    // suns differ, so it was rebuilt each time, and the pictures above are equal all the same).
-    EXPECT_FALSE(flatCache.spareSunDepth.empty());
     // A thumbnail's pixels are: it gets its own coarse lattice (a miss), the same picture as
     // without the cache, and a second one of the same size reuses it.
     RenderOptions thumb;
