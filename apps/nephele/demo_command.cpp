@@ -323,6 +323,9 @@ int runDemo(const DemoArgs& a) {
     AnimationOptions ao;
     ao.outDir = animDir.string();
     ao.framesPerInterval = 4;
+    // The demo's own folder: a second run renders its frames again, as it rewrites everything
+    // else (resuming would keep an earlier demo's frames, which may lack the models the viewer reads).
+    ao.force = true;
     ao.render = oblique;
     ao.render.width = 640;
     ao.render.height = 360;
