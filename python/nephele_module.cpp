@@ -433,6 +433,7 @@ struct FitCall {
     std::optional<std::string> name, projection;
     std::optional<double> lonWest;
     std::optional<std::string> btUnits;
+    std::vector<std::string> backgroundImages;  // background "auto": the sequence composited
 };
 
 std::unique_ptr<Model> runFit(FitCall& c) {
@@ -476,6 +477,18 @@ std::unique_ptr<Model> runFit(FitCall& c) {
     else if (!c.mask.is_none()) c.spec.mask = "mask";
     checkFitInputSpec(c.spec);
     checkFitOptions(c.options);
+    // background "auto": the composite of the sequence's images, read as this image is.
+    std::optional<Image> composite;
+    if (c.spec.background == kBackgroundAuto) {
+        if (c.backgroundImages.empty())
+            throw UsageError(
+                "background='auto' composites the images of a sequence: give them as background_images=[...] "
+                "(nephele.animate does), or background=FILE, background_value=V or the default");
+        composite = runLong([&] { return sequenceComposite(c.backgroundImages, c.spec); });
+        c.spec.background.clear();
+    } else if (!c.backgroundImages.empty()) {
+        throw UsageError("background_images go with background='auto'");
+    }
 
     std::vector<FileRole> inputs;
     FitInputs inputsRead;
@@ -515,6 +528,15 @@ std::unique_ptr<Model> runFit(FitCall& c) {
         inputs = {{maskIsPath ? c.spec.mask : "", "mask"},
                   {irIsPath ? c.spec.ir : "", "infrared image (ir)"},
                   {c.spec.background == kBackgroundLocal ? "" : c.spec.background, "background"}};
+    }
+    if (composite) {
+        if (composite->width != inputsRead.target.width || composite->height != inputsRead.target.height)
+            throw fileError(c.spec.image, fmt::format("is {}x{}, the background_images {}x{}", inputsRead.target.width,
+                                                      inputsRead.target.height, composite->width, composite->height));
+        inputsRead.background = std::move(*composite);
+        inputsRead.backgroundName = sequenceCompositeName(c.backgroundImages);
+        for (const std::string& image : c.backgroundImages)
+            if (!isModelFile(image)) inputs.push_back({fileOfImageName(image), "background image (auto)"});
     }
     c.options.progress = progressCallback<FitProgress>(
         c.progress,
@@ -801,8 +823,9 @@ PYBIND11_MODULE(nephele, m) {
            py::object init, float detailNoise, float detailNoiseScale, uint32_t detailNoiseSeed,
            std::optional<std::string> colourTable, double colourTolerance, std::optional<double> subLon,
            std::optional<double> satHeight, std::optional<std::array<double, 3>> disk, std::optional<std::string> sweep,
-           std::optional<std::array<double, 4>> mapBounds) {
+           std::optional<std::array<double, 4>> mapBounds, std::vector<std::string> backgroundImages) {
             FitCall c;
+            c.backgroundImages = std::move(backgroundImages);
             // The colour table and the geostationary view, as nephele fit's flags of those names.
             if (colourTable) c.spec.colourTable = *colourTable;
             c.spec.colourTolerance = colourTolerance;
@@ -863,7 +886,7 @@ PYBIND11_MODULE(nephele, m) {
         py::arg("detail_noise_seed") = FitOptions{}.noise.seed, py::arg("colour_table") = py::none(),
         py::arg("colour_tolerance") = FitInputSpec{}.colourTolerance, py::arg("sub_lon") = py::none(),
         py::arg("sat_height") = py::none(), py::arg("disk") = py::none(), py::arg("sweep") = py::none(),
-        py::arg("map_bounds") = py::none(),
+        py::arg("map_bounds") = py::none(), py::arg("background_images") = std::vector<std::string>{},
         R"(Fits metaballs to one image (nephele fit; Sect. 2-3 of Dobashi et al. 1999) and returns a Model.
 
 image: a 2-D array (any dtype, strides or order; NaN and Inf masked), an xarray DataArray
@@ -882,7 +905,10 @@ projection="geostationary" fits a satellite's full disk along its lines of sight
 sat_height, disk=(cx, cy, r) in pixels, sweep "x" or "y", map_bounds=(west, south, east,
 north) for a map of the disk: the flags of those names);
 colour_table ("geoips-infrared" or a CSV file) and colour_tolerance invert a colour-enhanced
-image, given as a file (docs/geostationary.md).)");
+image, given as a file (docs/geostationary.md).
+background="auto" with background_images=[files]: Ib is the per-pixel 10th percentile of those
+images of the sequence (each read as the image is), as nephele animate --background auto fits
+each of its images; nephele.animate passes its image files.)");
 
     m.def(
         "animate",
@@ -905,6 +931,7 @@ image, given as a file (docs/geostationary.md).)");
                                                           "method",
                                                           "background",
                                                           "background_value",
+                                                          "background_images",
                                                           "threshold",
                                                           "detail",
                                                           "tolerance",
@@ -929,6 +956,21 @@ image, given as a file (docs/geostationary.md).)");
                 std::string key = py::str(k).cast<std::string>();
                 if (std::find(fitKeys.begin(), fitKeys.end(), key) != fitKeys.end()) fitKw[k] = v;
                 else renderKw[k] = v;
+            }
+            // background="auto": every fit's Ib is the composite of the sequence's image files, as
+            // nephele animate --background auto.
+            if (fitKw.contains("background") && !fitKw["background"].is_none() &&
+                fitKw["background"].cast<std::string>() == kBackgroundAuto && !fitKw.contains("background_images")) {
+                std::vector<std::string> files;
+                for (py::handle item : items) {
+                    if (py::isinstance<Model>(item)) continue;
+                    if (!py::isinstance<py::str>(item))
+                        throw UsageError(
+                            "background='auto' composites the sequence's image files; an array has no file: give "
+                            "background=FILE (nephele background makes one) or fit the arrays first");
+                    files.push_back(item.cast<std::string>());
+                }
+                fitKw["background_images"] = files;
             }
             RunScope scope(threads, memoryBudget);
             AnimationOptions ao;

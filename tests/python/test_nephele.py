@@ -437,6 +437,35 @@ def test_animate_times_models_and_vdb_as_the_cli(tmp_path):
         nephele.animate([str(p) for p in names], models=True, **FIT)
 
 
+def test_animate_background_auto_as_the_cli(tmp_path):
+    # background="auto": every fit's Ib is the composite of the sequence's image files, as
+    # nephele animate --background auto: the same models (and their background files) and frames.
+    names = [tmp_path / f"s_20170907_{h}15Z.png" for h in ("10", "11", "12")]
+    for k, path in enumerate(names):
+        write_png(path, np.roll(clouds(seed=5), 5 * k, axis=1))
+    flags = ["--frames-per-interval", "1", "--size", "48x27", "--background", "auto"]
+    cli("animate", *names, "-o", tmp_path / "cli", *flags, *FIT_FLAGS)
+    nephele.animate([str(p) for p in names], out_dir=str(tmp_path / "py"), frames_per_interval=1, size=(48, 27),
+                    background="auto", **FIT)
+    cli_files = sorted(p.name for p in (tmp_path / "cli").iterdir())
+    assert sorted(p.name for p in (tmp_path / "py").iterdir()) == cli_files
+    assert {f"s_20170907_{h}15Z.model.background.png" for h in ("10", "11", "12")} <= set(cli_files)
+    for name in cli_files:
+        if name != "animation.json":
+            assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+    # The composite differs from each fit's own default Ib: the test means something.
+    alone = nephele.fit(str(names[0]), **FIT)
+    auto = nephele.fit(str(names[0]), background="auto", background_images=[str(p) for p in names], **FIT)
+    assert alone.report != auto.report
+    assert "auto (the 10th percentile of 3 images)" in json.dumps(auto.report)
+    with pytest.raises(ValueError, match="background_images"):
+        nephele.fit(str(names[0]), background="auto", **FIT)
+    with pytest.raises(ValueError, match="at least two"):
+        nephele.fit(str(names[0]), background="auto", background_images=[str(names[0])], **FIT)
+    with pytest.raises(ValueError, match="array has no file"):
+        nephele.animate([clouds(seed=5), clouds(seed=6)], background="auto", size=(48, 27), **FIT)
+
+
 def test_animate_progress_and_its_exceptions(tmp_path):
     a, b = clouds(seed=3), np.roll(clouds(seed=3), 3, axis=1)
     seen = []

@@ -728,6 +728,51 @@ std::string sequenceModelPath(const std::string& outDir, const std::string& imag
 
 bool isModelFile(const std::string& input) { return hasExtension(input, ".json"); }
 
+std::string sequenceCompositeName(const std::vector<std::string>& inputs) {
+    const size_t images =
+        size_t(std::count_if(inputs.begin(), inputs.end(), [](const std::string& in) { return !isModelFile(in); }));
+    return fmt::format("auto (the 10th percentile of {} images)", images);
+}
+
+Image sequenceComposite(const std::vector<std::string>& inputs, const FitInputSpec& spec,
+                        std::vector<std::optional<FitInputs>>* loaded) {
+    FitInputSpec each = spec;
+    each.background.clear();
+    std::vector<Image> images;
+    std::vector<std::string> names;
+    if (loaded) loaded->assign(inputs.size(), std::nullopt);
+    for (size_t k = 0; k < inputs.size(); ++k) {
+        if (isModelFile(inputs[k])) continue;
+        FitInputSpec s = each;
+        s.image = inputs[k];
+        FitInputs in = loadFitInputs(s);
+        images.push_back(in.target);
+        names.push_back(inputs[k]);
+        if (loaded) (*loaded)[k] = std::move(in);
+    }
+    if (images.size() < 2)
+        throw UsageError(
+            fmt::format("--background auto composites the sequence's images; it needs at least two "
+                        "images to fit, got {}",
+                        images.size()));
+    Image composite = compositeBackground(images, names);
+    const float threshold = estimateClearSky(images[0]).threshold;
+    size_t cloudy = 0, valid = 0;
+    for (size_t i = 0; i < composite.size(); ++i) {
+        if (!composite.valid[i]) composite.pixels[i] = 0;  // masked in every frame: never counted
+        composite.pixels[i] = quantize16(composite.pixels[i]);
+        if (!composite.valid[i]) continue;
+        ++valid;
+        cloudy += composite.pixels[i] > threshold;
+    }
+    if (valid && cloudy * 10 > valid)
+        spdlog::warn(
+            "--background auto: {:.0f}% of the composite of {} images is cloud (cloudy in every frame); "
+            "its clouds are not fitted there: give more frames or --background FILE",
+            100.0 * double(cloudy) / double(valid), images.size());
+    return composite;
+}
+
 SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInputSpec& spec, const FitOptions& options,
                            const std::string& outDir,
                            const std::function<void(const std::string& input, const FitResult& result)>& fitted,
@@ -736,43 +781,13 @@ SequenceModels fitSequence(const std::vector<std::string>& inputs, const FitInpu
     FitInputSpec each = spec;
     // --background auto: the images are read once, composited, then fitted against the composite.
     std::vector<std::optional<FitInputs>> loaded(inputs.size());
-    std::optional<Image> composite;
     if (spec.background == kBackgroundAuto) {
         each.background.clear();
-        std::vector<Image> images;
-        std::vector<std::string> names;
-        for (size_t k = 0; k < inputs.size(); ++k) {
-            if (isModelFile(inputs[k])) continue;
-            FitInputSpec s = each;
-            s.image = inputs[k];
-            loaded[k] = loadFitInputs(s);
-            images.push_back(loaded[k]->target);
-            names.push_back(inputs[k]);
-        }
-        if (images.size() < 2)
-            throw UsageError(
-                fmt::format("--background auto composites the sequence's images; it needs at least two "
-                            "images to fit, got {}",
-                            images.size()));
-        composite = compositeBackground(images, names);
-        const float threshold = estimateClearSky(images[0]).threshold;
-        size_t cloudy = 0, valid = 0;
-        for (size_t i = 0; i < composite->size(); ++i) {
-            if (!composite->valid[i]) composite->pixels[i] = 0;  // masked in every frame: never counted
-            composite->pixels[i] = quantize16(composite->pixels[i]);
-            if (!composite->valid[i]) continue;
-            ++valid;
-            cloudy += composite->pixels[i] > threshold;
-        }
-        if (valid && cloudy * 10 > valid)
-            spdlog::warn(
-                "--background auto: {:.0f}% of the composite of {} images is cloud (cloudy in every frame); "
-                "its clouds are not fitted there: give more frames or --background FILE",
-                100.0 * double(cloudy) / double(valid), images.size());
+        const Image composite = sequenceComposite(inputs, spec, &loaded);
         for (std::optional<FitInputs>& in : loaded)
             if (in) {
                 in->background = composite;
-                in->backgroundName = fmt::format("auto (the 10th percentile of {} images)", images.size());
+                in->backgroundName = sequenceCompositeName(inputs);
             }
     }
     // The model before the current input and its Ib, for startFrom.

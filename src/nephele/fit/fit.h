@@ -158,6 +158,16 @@ inline constexpr const char* kBackgroundAuto = "auto";
 // --background local: the image's own clear-sky surface around each pixel (localBackground).
 inline constexpr const char* kBackgroundLocal = "local";
 
+// --background auto's Ib for a sequence: the per-pixel 10th percentile (compositeBackground) of
+// the images among inputs (model files skipped), each loaded with spec (its image replaced, its
+// background ignored), quantised to 16 bits, 0 where every frame is masked. UsageError with fewer
+// than two images; a warning where the composite is cloud (the pixels cloudy in every frame).
+// loaded, when given, gets each input's FitInputs (none for a model file), so that they need not
+// be read again. sequenceCompositeName: the name a fit's report gives it.
+Image sequenceComposite(const std::vector<std::string>& inputs, const FitInputSpec& spec,
+                        std::vector<std::optional<FitInputs>>* loaded = nullptr);
+std::string sequenceCompositeName(const std::vector<std::string>& inputs);
+
 // A sequence for an animation: each image fitted with the same spec (its image replaced) and
 // options into outDir/NAME.model.json (sequenceModelPath), with its background image beside it;
 // inputs ending in .json are model files and are read instead. With spec.background "auto" the
