@@ -959,7 +959,7 @@ each of its images; nephele.animate passes its image files.)");
             }
             // background="auto": every fit's Ib is the composite of the sequence's image files, as
             // nephele animate --background auto.
-            if (fitKw.contains("background") && !fitKw["background"].is_none() &&
+            if (fitKw.contains("background") && py::isinstance<py::str>(fitKw["background"]) &&
                 fitKw["background"].cast<std::string>() == kBackgroundAuto && !fitKw.contains("background_images")) {
                 std::vector<std::string> files;
                 for (py::handle item : items) {

@@ -168,8 +168,11 @@ void applyDetail(Lattice& L, const CloudModel& model, bool average) {
 }
 
 Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options) {
+    return buildDensityLatticeAt(model, latticeSpacing(model, options));
+}
+
+Lattice buildDensityLatticeAt(const CloudModel& model, const Spacing& spacing) {
     std::vector<WorldBall> balls = worldBalls(model);
-    const Spacing spacing = latticeSpacing(model, options);
     const float hx = spacing.horizontal, hz = spacing.vertical;
     // A lattice coarsened for a small image is prefiltered: a metaball narrower than 1.5
     // spacings, which the nodes would catch or miss depending on where it falls, is widened to

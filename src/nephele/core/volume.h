@@ -68,10 +68,10 @@ struct VolumeOptions {
     // The finest footprint (km) of the pixels that will see the lattice (viewFootprintKm); 0:
     // none given. When voxelKm is 0 and it is 8 or more spacings, the horizontal spacing grows
     // by powers of two up to half of it (the vertical one stays): a small image gets a coarse
-    // lattice, as it cannot show finer detail. That
-    // lattice is prefiltered to keep the cloud's mass: a metaball narrower than the spacing is
-    // splatted widened to 1.5 spacings at a density that keeps its integral over each level, and the
-    // detail factor is averaged over each node's cell.
+    // lattice, as it cannot show finer detail. That lattice is prefiltered to keep the cloud's
+    // mass: a metaball narrower than 1.5 spacings is splatted widened to 1.5 spacings at a
+    // density that keeps its integral over each level, and the detail factor is averaged over
+    // each node's cell.
     float footprintKm = 0;
 };
 
@@ -104,6 +104,8 @@ Spacing latticeSpacing(const CloudModel& model, const VolumeOptions& options);
 // The lattice of density over [0, W] x [0, H] x [0, top] (and beyond where metaballs reach),
 // each column times the model's detail factor D (model version 2).
 Lattice buildDensityLattice(const CloudModel& model, const VolumeOptions& options);
+// The same at a spacing latticeSpacing gave (a caller that needs the spacing first).
+Lattice buildDensityLatticeAt(const CloudModel& model, const Spacing& spacing);
 // Multiplies each column of nodes by the model's detail factor D at its (x, y) (periodic in x on
 // a map that wraps), or by D's mean over the node's cell when `average` (a prefiltered lattice);
 // nothing for a model without detail. buildDensityLattice calls it.

@@ -285,19 +285,17 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     // The lattice need not be finer than half the finest pixel footprint on the cloud's box
     // (VolumeOptions::footprintKm): a small image gets a coarse, prefiltered one.
     VolumeOptions volume = o.volume;
-    {
-        const Bounds box = densityBounds(model);
-        volume.footprintKm = viewFootprintKm(cam, box.lo, box.hi);
-        // Only the spacing it leads to keys the cache: views of about the same size share one.
-        const Spacing spacing = latticeSpacing(model, volume);
-        volume.footprintKm = spacing.prefiltered ? 2.0f * spacing.horizontal : 0.0f;
-    }
+    const Bounds box = densityBounds(model);
+    volume.footprintKm = viewFootprintKm(cam, box.lo, box.hi);
+    const Spacing spacing = latticeSpacing(model, volume);
+    // Only the coarse spacing the footprint led to keys the cache (views of about the same size
+    // share one lattice), not the footprint itself.
     RenderOptions keyed = o;
-    keyed.volume = volume;
+    keyed.volume.footprintKm = spacing.prefiltered ? spacing.horizontal : 0.0f;
     // The density lattice and its macro grid: from the cache when it holds this model's.
     const std::shared_ptr<FlatLattices> lattices =
         cachedOrBuilt<FlatLattices>(cache, cache ? latticeFingerprint(source, keyed) : 0, [&] {
-            return FlatLattices{buildDensityLattice(model, volume), {}};
+            return FlatLattices{buildDensityLatticeAt(model, spacing), {}};
         });
     const Lattice& rho = lattices->rho;
     mark = result.stats.stage("density lattice", mark);
