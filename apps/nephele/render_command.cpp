@@ -4,11 +4,14 @@
 
 #include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
+#include "nephele/io/image_io.h"
 #include "nephele/render/render.h"
 #include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
 #include "nephele/util/file_io.h"
 
+#include <chrono>
+#include <future>
 #include <memory>
 
 #include <fmt/format.h>
@@ -69,7 +72,17 @@ int runRender(RenderArgs& a) {
     auto scope = applyRunFlags(a.run);
     checkRenderRequest(a.render);
     checkImageOutput(a.output);
+    // The CLI's own stages, logged with the render's at --verbose: the whole wait, not only the render.
+    auto mark = std::chrono::steady_clock::now();
+    auto lap = [&mark](const char* what) {
+        const auto now = std::chrono::steady_clock::now();
+        spdlog::debug("{} {:.3f} s", what, std::chrono::duration<double>(now - mark).count());
+        mark = now;
+    };
+    // A ground image given: GDAL loads while the model is read.
+    const auto gdal = a.render.ground.empty() || a.render.ground == "none" ? std::future<void>() : preloadImageReader();
     CloudModel model = readModel(a.model);
+    lap("read model");
     refuseOverwrite({{a.model, "model"},
                      {a.render.ground.empty()     ? backgroundImagePath(model, a.model)
                       : a.render.ground == "none" ? std::string()
@@ -82,13 +95,16 @@ int runRender(RenderArgs& a) {
     }
     RenderOptions o = toRenderOptions(a.render, model);
     RgbImage ground = loadRenderGround(a.render, model, a.model);
+    lap("options and ground");
     RenderResult r;
     try {
         r = renderModel(model, ground, o);
     } catch (const Error& e) {  // the budget and option checks: say which model
         throw fileError(a.model, e.what());
     }
+    lap("render");
     writeRender(a.output, r.radiance, o.exposureEv);
+    lap("write image");
     if (!a.scene.empty()) writeFileAtomic(a.scene, sceneJson(o, r));
     spdlog::info(
         "rendered {} metaballs to {} ({}x{}) in {:.2f} s: extinction {:.4g}/km, lattice {:.1f} M nodes "

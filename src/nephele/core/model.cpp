@@ -11,6 +11,7 @@
 #include <istream>
 #include <ostream>
 #include <sstream>
+#include <utility>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -386,10 +387,14 @@ void writeModel(const std::string& path, const CloudModel& model) {
     writeFileAtomic(path, ss.str());
 }
 
-CloudModel readModel(std::istream& in, const std::string& name) {
+namespace {
+
+// The model in JSON text or a stream (json::parse takes either), with its parse errors named.
+template <typename Source>
+CloudModel parseModel(Source&& source, const std::string& name) {
     json j;
     try {
-        j = json::parse(in);
+        j = json::parse(std::forward<Source>(source));
     } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers such as 1e999
         std::string what = e.what();
         // nlohmann prefixes "[json.exception.parse_error.101] parse error at ..."; keep the rest.
@@ -399,6 +404,10 @@ CloudModel readModel(std::istream& in, const std::string& name) {
     return fromJson(j, name);
 }
 
+}  // namespace
+
+CloudModel readModel(std::istream& in, const std::string& name) { return parseModel(in, name); }
+
 CloudModel readModel(const std::string& path) {
     std::error_code ec;
     const auto size = std::filesystem::file_size(path, ec);
@@ -406,8 +415,7 @@ CloudModel readModel(const std::string& path) {
     if (!ec) requireMemory(fmt::format("reading {} ({})", path, formatBytes(size)), uint64_t(size) * 6 + (1 << 20));
     std::string text = readFile(path);
     if (text.empty()) throw fileError(path, "file is empty");
-    std::istringstream in(text);
-    return readModel(in, path);
+    return parseModel(text, path);  // from the text: no second copy in a stream
 }
 
 }  // namespace nephele

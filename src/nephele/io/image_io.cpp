@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <future>
 #include <memory>
 
 #include <fmt/format.h>
@@ -369,24 +370,43 @@ Image loadImageFromRaster(const RasterView& raster, const std::string& name, con
     return loadDataset(ds.get(), name, options, false);
 }
 
+std::future<void> preloadImageReader() {
+    return std::async(std::launch::async, [] {
+        try {
+            (void)api();
+        } catch (...) {  // the read that needs the module reports it
+        }
+    });
+}
+
 std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options) {
-    Image grey = loadImage(path, options);  // validates the file and gives the mask
-    std::array<Image, 3> out{grey, grey, grey};
+    // One dataset for the grey image (which validates the file and gives the mask) and the
+    // colour bands, so that GDAL decodes the file once (its block cache holds the rows).
+    checkImageFile(path);
     DatasetPtr ds = openDataset(path, path);
+    Image grey = loadDataset(ds.get(), path, options);
     BandSet bands = pickBands(ds.get(), path);
     const gdal::DatasetSize size = sizeOf(ds.get());
     const int w = size.width, h = size.height;
-    if (w != grey.width || h != grey.height) return out;  // resampled: grey is what we have
+    const int entries = bands.grey ? bandInfo(ds.get(), bands.grey).paletteEntries : -1;
+    const int type = bands.red ? bandInfo(ds.get(), bands.red).type : NG_OTHER;
+    // Resampled (grey is what we have), or neither a palette nor 8- or 16-bit colour: grey three times.
+    if (w != grey.width || h != grey.height || (entries < 0 && type != NG_U8 && type != NG_U16))
+        return {grey, grey, grey};
+    // The channels share grey's mask and georeferencing; their pixels are read, not copied.
+    std::vector<float> greyPixels = std::move(grey.pixels);
+    grey.pixels.clear();
+    std::array<Image, 3> out{grey, grey, grey};
     auto read = [&](int band, std::vector<float>& v) {
         ErrorCapture errors;
         v.resize(size_t(w) * size_t(h));
         if (api().read(ds.get(), band, 0, NG_F32, v.data(), w, h, 0) != 0)
             throw fileError(path, "cannot read pixels: " + errors.message());
     };
-    std::vector<float> v;
-    const int entries = bands.grey ? bandInfo(ds.get(), bands.grey).paletteEntries : -1;
     if (entries >= 0) {
+        std::vector<float> v;
         read(bands.grey, v);
+        for (Image& c : out) c.pixels = greyPixels;  // an index outside the palette keeps its grey
         for (size_t i = 0; i < v.size(); ++i) {
             int e = int(v[i]);
             if (e < 0 || e >= entries) continue;
@@ -396,15 +416,14 @@ std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOption
             out[1].pixels[i] = float(ce[1]) / 255.0f;
             out[2].pixels[i] = float(ce[2]) / 255.0f;
         }
-    } else if (bands.red) {
-        const int type = bandInfo(ds.get(), bands.red).type;
-        if (type != NG_U8 && type != NG_U16) return out;
-        const float range = type == NG_U8 ? 255.0f : 65535.0f;
-        int rgb[3] = {bands.red, bands.green, bands.blue};
-        for (int c = 0; c < 3; ++c) {
-            read(rgb[c], v);
-            for (size_t i = 0; i < v.size(); ++i) out[size_t(c)].pixels[i] = v[i] / range;
-        }
+        return out;
+    }
+    const float range = type == NG_U8 ? 255.0f : 65535.0f;
+    const int rgb[3] = {bands.red, bands.green, bands.blue};
+    for (int c = 0; c < 3; ++c) {
+        std::vector<float>& v = out[size_t(c)].pixels;
+        read(rgb[c], v);
+        for (float& x : v) x /= range;
     }
     return out;
 }

@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 #include <png.h>
+#include <zlib.h>
 
 namespace nephele {
 
@@ -46,6 +47,14 @@ std::string encodePng(int width, int height, int colorType, int bitDepth, const 
     png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), bitDepth, colorType, PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_set_compression_level(png, 6);
+    if (bitDepth == 8) {
+        // 8-bit images (renders, frames) are written on every render: the Paeth filter alone and
+        // zlib's run-length strategy encode them 4-5x faster than libpng's default (all five
+        // filters tried per row, full deflate) for 5-7% more bytes (a 1024 x 1024 globe: 34 ms
+        // and 755 KB against 169 ms and 719 KB; docs/benchmarking.md).
+        png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_PAETH);
+        png_set_compression_strategy(png, Z_RLE);
+    }
     png_write_info(png, info);
     if (bitDepth == 16) png_set_swap(png);  // our uint16 are little-endian; PNG is big-endian
     png_write_image(png, rows.data());

@@ -15,13 +15,19 @@ Vec3 expV(Vec3 v) { return {std::exp(-v.x), std::exp(-v.y), std::exp(-v.z)}; }
 Vec3 mul(Vec3 a, Vec3 b) { return {a.x * b.x, a.y * b.y, a.z * b.z}; }
 }  // namespace
 
-Vec3 Atmosphere::rayleigh(float h) const { return rayleighScattering * std::exp(-std::max(h, 0.0f) / rayleighScaleKm); }
-float Atmosphere::mie(float h) const { return mieScattering * std::exp(-std::max(h, 0.0f) / mieScaleKm); }
-Vec3 Atmosphere::extinction(float h) const {
-    const float ozone = std::max(0.0f, 1.0f - std::abs(h - ozoneCentreKm) / ozoneHalfWidthKm);
-    const float m = mieExtinction * std::exp(-std::max(h, 0.0f) / mieScaleKm);
-    return rayleigh(h) + Vec3{m, m, m} + ozoneAbsorption * ozone;
+AirDensity Atmosphere::density(float h) const {
+    return {std::exp(-std::max(h, 0.0f) / rayleighScaleKm), std::exp(-std::max(h, 0.0f) / mieScaleKm),
+            std::max(0.0f, 1.0f - std::abs(h - ozoneCentreKm) / ozoneHalfWidthKm)};
 }
+Vec3 Atmosphere::rayleigh(const AirDensity& d) const { return rayleighScattering * d.rayleigh; }
+float Atmosphere::mie(const AirDensity& d) const { return mieScattering * d.mie; }
+Vec3 Atmosphere::extinction(const AirDensity& d) const {
+    const float m = mieExtinction * d.mie;
+    return rayleigh(d) + Vec3{m, m, m} + ozoneAbsorption * d.ozone;
+}
+Vec3 Atmosphere::rayleigh(float h) const { return rayleigh(density(h)); }
+float Atmosphere::mie(float h) const { return mie(density(h)); }
+Vec3 Atmosphere::extinction(float h) const { return extinction(density(h)); }
 
 const Atmosphere& earthAtmosphere() {
     static const Atmosphere a;
@@ -112,10 +118,13 @@ AirLight integrateAir(const TransmittanceTable& table, Vec3 o, Vec3 d, float t0,
         const float t = t0 + (float(i) + 0.5f) * dt;
         const Vec3 p = o + d * t;
         const float r = length(p), h = r - a.groundRadiusKm;
-        const Vec3 ext = a.extinction(h);
+        // The two density profiles once each: extinction and scattering share them (the values of
+        // Atmosphere::extinction, rayleigh and mie exactly, in half the exponentials).
+        const AirDensity air = a.density(h);
+        const Vec3 ext = a.extinction(air);
         const Vec3 half = depth + ext * (0.5f * dt);  // to the sample's midpoint
         const Vec3 sunT = table.at(h, dot(p, sun) / r);
-        const Vec3 scatter = a.rayleigh(h) * pr + Vec3{1, 1, 1} * (a.mie(h) * pm);
+        const Vec3 scatter = a.rayleigh(air) * pr + Vec3{1, 1, 1} * (a.mie(air) * pm);
         out.radiance = out.radiance + mul(mul(expV(half), sunT), scatter) * dt;
         depth = depth + ext * dt;
     }

@@ -13,6 +13,12 @@
 namespace nephele {
 
 // Coefficients per km at sea level for red, green, blue (680, 550, 440 nm), as in Bruneton 2017.
+// The air's density profiles at one height, relative to the ground's: Rayleigh's and Mie's
+// exponentials, and ozone's tent.
+struct AirDensity {
+    float rayleigh = 1, mie = 1, ozone = 0;
+};
+
 struct Atmosphere {
     Vec3 rayleighScattering{5.802e-3f, 13.558e-3f, 33.1e-3f};
     float rayleighScaleKm = 8.0f;
@@ -26,6 +32,11 @@ struct Atmosphere {
     Vec3 extinction(float heightKm) const;  // per km
     Vec3 rayleigh(float heightKm) const;    // scattering, per km
     float mie(float heightKm) const;        // scattering, per km
+    // The same from the profiles at a height, for a caller that needs several of them there.
+    AirDensity density(float heightKm) const;
+    Vec3 extinction(const AirDensity& d) const;
+    Vec3 rayleigh(const AirDensity& d) const;
+    float mie(const AirDensity& d) const;
 };
 
 const Atmosphere& earthAtmosphere();

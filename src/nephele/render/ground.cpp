@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <array>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 namespace nephele {
 
 RgbImage groundFromBackground(const Image& background) {
@@ -22,9 +25,12 @@ RgbImage loadGround(const std::string& path, const LoadOptions& options) {
     out.width = channels[0].width;
     out.height = channels[0].height;
     out.rgb.resize(channels[0].size() * 3);
-    for (size_t i = 0; i < channels[0].size(); ++i)
-        for (int c = 0; c < 3; ++c)
-            out.rgb[3 * i + size_t(c)] = srgbToLinear(std::clamp(channels[size_t(c)].pixels[i], 0.0f, 1.0f));
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, channels[0].size(), 1 << 15), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i < r.end(); ++i)
+                for (int c = 0; c < 3; ++c)
+                    out.rgb[3 * i + size_t(c)] = srgbToLinear(std::clamp(channels[size_t(c)].pixels[i], 0.0f, 1.0f));
+        });
     return out;
 }
 

@@ -187,10 +187,20 @@ std::string readFile(const std::string& path) {
     if (fs::is_directory(path, ec)) throw fileError(path, "is a folder, not a file");
     std::ifstream in(path, std::ios::binary);
     if (!in) throw fileError(path, "cannot open for reading");
-    std::ostringstream ss;
-    ss << in.rdbuf();
+    // Straight into a string of the file's size (a stringstream copies it twice); a file that
+    // grows or shrinks meanwhile is read to its end.
+    std::string text;
+    const auto size = fs::file_size(path, ec);
+    if (!ec) text.resize(size_t(size));
+    in.read(text.data(), std::streamsize(text.size()));
+    text.resize(size_t(in.gcount()));
     if (in.bad()) throw fileError(path, "read failed");
-    return ss.str();
+    if (in) {  // not at the end yet: the rest
+        std::ostringstream ss;
+        ss << in.rdbuf();
+        text += ss.str();
+    }
+    return text;
 }
 
 }  // namespace nephele
