@@ -89,6 +89,12 @@ const Vec3* TransmittanceTable::row(int i) const {
     return table_.data() + size_t(i) * kMu;
 }
 
+void TransmittanceTable::computeAll() const {
+    if (complete_.load(std::memory_order_acquire)) return;
+    tbb::parallel_for(0, kH, [&](int i) { row(i); });
+    complete_.store(true, std::memory_order_release);
+}
+
 Vec3 TransmittanceTable::at(float h, float mu) const {
     const float u = std::sqrt(std::clamp(h / atmosphere_.topKm, 0.0f, 1.0f)) * float(kH - 1);
     mu = std::clamp(mu, -1.0f, 1.0f);
@@ -96,7 +102,8 @@ Vec3 TransmittanceTable::at(float h, float mu) const {
     const float v = (x + 1.0f) * 0.5f * float(kMu - 1);
     const int i = std::min(int(u), kH - 2), j = std::min(int(v), kMu - 2);
     const float fu = u - float(i), fv = v - float(j);
-    const Vec3 *r0 = row(i), *r1 = row(i + 1);
+    const Vec3* base = complete_.load(std::memory_order_acquire) ? table_.data() : nullptr;
+    const Vec3 *r0 = base ? base + size_t(i) * kMu : row(i), *r1 = base ? r0 + kMu : row(i + 1);
     const Vec3 top = r0[j] * (1 - fv) + r0[j + 1] * fv, bottom = r1[j] * (1 - fv) + r1[j + 1] * fv;
     return top * (1 - fu) + bottom * fu;
 }

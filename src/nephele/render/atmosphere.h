@@ -6,6 +6,7 @@
 
 #include "nephele/util/vec3.h"
 
+#include <atomic>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -59,6 +60,9 @@ public:
     explicit TransmittanceTable(const Atmosphere& atmosphere);
     Vec3 at(float heightKm, float mu) const;
     const Atmosphere& atmosphere() const { return atmosphere_; }
+    // Computes every row now, in parallel (the globe reads them all): at() then reads the table
+    // without asking each row whether it is done.
+    void computeAll() const;
 
     // The table's nodes, for a consumer that interpolates them itself as at() does (the browser
     // viewer's globe): row i is the height u^2 topKm with u = i / (kAltitudes - 1), column j the
@@ -72,6 +76,7 @@ private:
     Atmosphere atmosphere_;
     mutable std::vector<Vec3> table_;
     std::unique_ptr<std::once_flag[]> rowDone_;
+    mutable std::atomic<bool> complete_{false};  // every row done (computeAll)
 };
 const TransmittanceTable& earthTransmittance();
 

@@ -84,19 +84,23 @@ Lattice zonalMean(const Lattice& field, float widthKm) {
     z.origin = {0.0f, field.origin.y, field.origin.z};
     z.voxel = {1.0f, field.voxel.y, field.voxel.z};
     z.values.assign(size_t(2) * size_t(z.ny) * size_t(z.nz), 0.0f);
-    for (int k = 0; k < field.nz; ++k)
+    // The nodes with x in [0, widthKm): the same for every row.
+    int i0 = field.nx, i1 = 0;
+    for (int i = 0; i < field.nx; ++i) {
+        const float x = field.origin.x + float(i) * field.voxel.x;
+        if (x < 0 || x >= widthKm) continue;
+        i0 = std::min(i0, i);
+        i1 = i + 1;
+    }
+    tbb::parallel_for(0, field.nz, [&](int k) {
         for (int j = 0; j < field.ny; ++j) {
             double sum = 0;
-            int n = 0;
-            for (int i = 0; i < field.nx; ++i) {
-                const float x = field.origin.x + float(i) * field.voxel.x;
-                if (x < 0 || x >= widthKm) continue;
-                sum += field.values[field.index(i, j, k)];
-                ++n;
-            }
-            const float mean = n ? float(sum / n) : 0.0f;
+            const float* row = field.values.data() + field.index(0, j, k);
+            for (int i = i0; i < i1; ++i) sum += row[i];
+            const float mean = i1 > i0 ? float(sum / (i1 - i0)) : 0.0f;
             z.values[z.index(0, j, k)] = z.values[z.index(1, j, k)] = mean;
         }
+    });
     return z;
 }
 
@@ -234,6 +238,39 @@ struct MapTrack {
     }
 };
 
+// The sky light along a ray (skyLight at its points' sun angle): exact at knots 64 km apart and
+// linear between them. It depends on the sun's angle alone, which changes by 0.6 degrees over a
+// knot (the twilight fades over 8), so a ray through the cloud shell near the disk's centre
+// reads the air's table for it twice instead of at every step. (The sunlight also depends on
+// the height, steeply near the ground, so it is read at every step.)
+struct SkyTrack {
+    static constexpr float kKnotKm = 64.0f;
+    const GlobeScene& s;
+    const Ray& ray;
+    float t0, t1;
+    Vec3 sky0, sky1;
+
+    SkyTrack(const GlobeScene& scene, const Ray& r, float start) : s(scene), ray(r), t0(start), t1(start) {
+        sky1 = knot(t1);
+        advance();
+    }
+    Vec3 knot(float t) const {
+        const Vec3 p = ray.origin + ray.dir * t;
+        return skyLight(dot(p, s.sun) / length(p), s.atmosphere);
+    }
+    void advance() {
+        t0 = t1;
+        sky0 = sky1;
+        t1 = t0 + kKnotKm;
+        sky1 = knot(t1);
+    }
+    // At ray parameter t, never before the previous call's.
+    Vec3 at(float t) {
+        while (t > t1) advance();
+        return sky0 + (sky1 - sky0) * ((t - t0) / kKnotKm);
+    }
+};
+
 // Where to read the column above a cloud sample m (map space, at planet-centred p) so that it
 // approximates the optical depth along the slanted sun ray: the column half way along the ray's
 // way out of the cloud layer, shifted toward the sun (at most 150 km). A low sun then shades
@@ -303,6 +340,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
         const float dt =
             std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
         MapTrack track{s, ray, float(c0)};
+        SkyTrack sky{s, ray, float(c0)};
         for (double t = c0; t < c1 && Tc > 1e-3f; t += dt) {
             const float h = float(std::min(double(dt), c1 - t));
             const Vec3 p = ray.origin + ray.dir * float(t + 0.5 * h);
@@ -319,7 +357,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                                                  std::max(muSun, kMinSunCosine)));
             const float dT = std::exp(-sigma * h);
             const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
-            Lc = Lc + sunlight * (J * scattered) + skyLight(muSun, s.atmosphere) * (s.ambient / kPiF * scattered);
+            Lc = Lc + sunlight * (J * scattered) + sky.at(float(t + 0.5 * h)) * (s.ambient / kPiF * scattered);
             Tc *= dT;
             if (tFirst < 0 && Tc < 0.7f) tFirst = float(t);
         }
@@ -401,6 +439,10 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     result.stats.extinction = c;
     mark = result.stats.stage("extinction", mark);
 
+    if (go.atmosphere) {
+        earthTransmittance().computeAll();  // the globe reads all its altitudes (once a process)
+        mark = result.stats.stage("air's transmittance table", mark);
+    }
     MapSampler ground{groundImage};
     if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
     const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
