@@ -6,6 +6,7 @@
 #include "nephele/util/limits.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <istream>
@@ -36,12 +37,26 @@ json detailJson(const DetailField& d) {
     return {{"type", kDetailType}, {"encoding", kDetailEncoding}, {"step", kDetailStep}, {"data", base64Encode(bytes)}};
 }
 
+// A float as the double of its shortest decimal that reads back as the same float, so that the
+// file holds "1411.1871" rather than the float's exact binary value "1411.1871337890625": a
+// model's metaballs take about half the text, and read back bit for bit. (Checked: where the
+// double's rounding back to float would not give f, f's own value.)
+json floatJson(float f) {
+    char text[32];
+    const auto end = std::to_chars(text, text + sizeof text, f).ptr;
+    double d = 0;
+    std::from_chars(text, end, d);
+    return float(d) == f ? d : double(f);
+}
+
 json toJson(const CloudModel& m) {
     json background = m.synthesis.backgroundValue ? json{{"value", *m.synthesis.backgroundValue}}
                                                   : json{{"image", m.synthesis.backgroundImage}};
     json balls = json::array();
     for (const Metaball& b : m.metaballs) {
-        json ball{{"center", {b.center[0], b.center[1], b.center[2]}}, {"radius", b.radius}, {"density", b.density}};
+        json ball{{"center", {floatJson(b.center[0]), floatJson(b.center[1]), floatJson(b.center[2])}},
+                  {"radius", floatJson(b.radius)},
+                  {"density", floatJson(b.density)}};
         if (b.id != 0) ball["id"] = b.id;
         balls.push_back(std::move(ball));
     }
@@ -382,9 +397,7 @@ float detailAt(const CloudModel& model, float x, float y) {
 void writeModel(std::ostream& out, const CloudModel& model) { out << toJson(model).dump(1) << '\n'; }
 
 void writeModel(const std::string& path, const CloudModel& model) {
-    std::ostringstream ss;
-    writeModel(ss, model);
-    writeFileAtomic(path, ss.str());
+    writeFileAtomic(path, toJson(model).dump(1) + '\n');  // the text once, not copied through a stream
 }
 
 namespace {
