@@ -401,6 +401,7 @@ RenderRequest renderRequest(const py::kwargs& kw) {
         else if (k == "octaves") o.octaves = value.cast<int>();
         else if (k == "multiple_scattering") r.multipleScattering = str(value);
         else if (k == "ambient") o.ambient = value.cast<float>();
+        else if (k == "step") o.stepVoxels = value.cast<float>();
         else if (k == "exposure") o.exposureEv = value.cast<float>();
         else if (k == "vertical_exaggeration") o.verticalExaggeration = value.cast<float>();
         else if (k == "detail_noise") o.noise.amount = value.cast<float>();
@@ -413,7 +414,7 @@ RenderRequest renderRequest(const py::kwargs& kw) {
 
 const char* kRenderKeywords =
     "view, eye, target, fov, size, elevation, azimuth, sun_azimuth, sun_elevation, ground, extinction, phase, "
-    "albedo, octaves, multiple_scattering, ambient, exposure, vertical_exaggeration, voxel_size, eye_latlon, "
+    "albedo, octaves, multiple_scattering, ambient, step, exposure, vertical_exaggeration, voxel_size, eye_latlon, "
     "sun_latlon, altitude, detail_noise, detail_noise_scale, detail_noise_seed, "
     "no_atmosphere";
 

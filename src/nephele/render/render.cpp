@@ -280,6 +280,8 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     Camera cam = o.camera ? *o.camera : renderCamera(model, o);
     requireImageMemory(cam);
     if (o.octaves < 1 || o.octaves > 16) throw Error(fmt::format("octaves must be 1 to 16, got {}", o.octaves));
+    if (!(o.stepVoxels >= 0.05f && o.stepVoxels <= 2.0f))
+        throw Error(fmt::format("the march's step must be 0.05 to 2 lattice spacings, got {}", o.stepVoxels));
     RenderResult result;
     auto mark = start;
     // The lattice need not be finer than half the finest pixel footprint on the cloud's box

@@ -108,6 +108,7 @@ void checkRenderRequest(const RenderRequest& f) {
     checkFlagRange(o.ambient, 0, 10, "--ambient");
     checkFlagFinite(o.exposureEv, "--exposure");
     checkFlagRange(o.verticalExaggeration, 0.1, 100, "--vertical-exaggeration");
+    checkFlagRange(o.stepVoxels, 0.05, 2, "--step");
     if (f.voxelKm) checkFlagPositive(*f.voxelKm, "--voxel-size");
     if (o.noise.amount) checkFlagRange(*o.noise.amount, 0, 1, "--detail-noise");
     if (o.noise.scaleKm) checkFlagRange(*o.noise.scaleKm, 0.01, 1000, "--detail-noise-scale");
