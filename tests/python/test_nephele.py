@@ -85,6 +85,22 @@ def test_fit_and_render_equal_the_cli_byte_for_byte(tmp_path):
     assert np.array_equal(rad, rad2)
 
 
+def test_step_render_equals_the_cli(tmp_path):
+    # step= is --step: the same EXR as the CLI's, a picture that differs from the default step's,
+    # and the CLI's refusal of a step out of range.
+    img = clouds()
+    png = tmp_path / "a.png"
+    write_png(png, img)
+    cli("fit", png, "-o", tmp_path / "m.json", *FIT_FLAGS)
+    cli("render", tmp_path / "m.json", "-o", tmp_path / "cli.exr", "--size", "64x36", "--step", "1", "-q")
+    m = nephele.load(str(tmp_path / "m.json"))
+    rad = m.render(size=(64, 36), step=1, output=str(tmp_path / "py.exr"))
+    assert (tmp_path / "py.exr").read_bytes() == (tmp_path / "cli.exr").read_bytes()
+    assert not np.array_equal(rad, m.render(size=(64, 36)))
+    with pytest.raises(ValueError, match=r"--step must be in \[0.05, 2\], got 0"):
+        m.render(size=(64, 36), step=0)
+
+
 def test_detail_noise_render_equals_the_cli(tmp_path):
     # The noise erosion's keywords are the render flags: the same EXR as the CLI's, and a close
     # view that differs from the one without noise.
