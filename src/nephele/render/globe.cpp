@@ -232,29 +232,39 @@ Vec3 mapPoint(const GlobeScene& s, Vec3 p, float r) {
     return {u * s.volume.widthKm, (90.0f - lat) / 180.0f * s.volume.heightKm, r - float(kEarthRadiusKm)};
 }
 
-// Map coordinates along a ray: exact (asin, atan2) at knots 64 km apart and linear between
-// them (the error over a knot is ~0.3 km, far below a lattice cell); exact everywhere within
-// 15 degrees of a pole, where longitude turns fast.
+// Map coordinates and the sky light along a ray, exact at knots 64 km apart and linear between
+// them.
+// - Map coordinates (asin, atan2): the error over a knot is ~0.3 km, far below a lattice cell;
+//   exact everywhere within 15 degrees of a pole, where longitude turns fast, and on a
+//   geostationary disk.
+// - The sky light (skyLight at the points' sun angle) depends on the sun's angle alone, which
+//   changes by 0.6 degrees over a knot (the twilight fades over 8), so a ray through the cloud
+//   shell near the disk's centre reads the air's table for it twice instead of at every step.
+//   (The sunlight also depends on the height, steeply near the ground: it is read at every step.)
+// Both are asked for at ray parameters that never decrease.
 struct MapTrack {
     static constexpr float kKnotKm = 64.0f;
     const GlobeScene& s;
     const Ray& ray;
     float t0, t1;
-    Vec3 m0, m1;
+    Vec3 m0, m1, sky0, sky1;
 
     MapTrack(const GlobeScene& scene, const Ray& r, float start) : s(scene), ray(r), t0(start), t1(start) {
-        m1 = point(t1);
+        knot(t1, m1, sky1);
         advance();
     }
-    Vec3 point(float t) const {
+    void knot(float t, Vec3& m, Vec3& sky) const {
         const Vec3 p = ray.origin + ray.dir * t;
-        return mapPoint(s, p, length(p));
+        const float r = length(p);
+        m = mapPoint(s, p, r);
+        sky = skyLight(dot(p, s.sun) / r, s.atmosphere);
     }
     void advance() {
         t0 = t1;
         m0 = m1;
+        sky0 = sky1;
         t1 = t0 + kKnotKm;
-        m1 = point(t1);
+        knot(t1, m1, sky1);
         // Unwrap x across the map's edge so that the knots interpolate the short way.
         if (m1.x - m0.x > 0.5f * s.volume.widthKm) m1.x -= s.volume.widthKm;
         else if (m0.x - m1.x > 0.5f * s.volume.widthKm) m1.x += s.volume.widthKm;
@@ -270,36 +280,7 @@ struct MapTrack {
         else if (x >= s.volume.widthKm) x -= s.volume.widthKm;
         return {x, m0.y + f * (m1.y - m0.y), r - float(kEarthRadiusKm)};
     }
-};
-
-// The sky light along a ray (skyLight at its points' sun angle): exact at knots 64 km apart and
-// linear between them. It depends on the sun's angle alone, which changes by 0.6 degrees over a
-// knot (the twilight fades over 8), so a ray through the cloud shell near the disk's centre
-// reads the air's table for it twice instead of at every step. (The sunlight also depends on
-// the height, steeply near the ground, so it is read at every step.)
-struct SkyTrack {
-    static constexpr float kKnotKm = 64.0f;
-    const GlobeScene& s;
-    const Ray& ray;
-    float t0, t1;
-    Vec3 sky0, sky1;
-
-    SkyTrack(const GlobeScene& scene, const Ray& r, float start) : s(scene), ray(r), t0(start), t1(start) {
-        sky1 = knot(t1);
-        advance();
-    }
-    Vec3 knot(float t) const {
-        const Vec3 p = ray.origin + ray.dir * t;
-        return skyLight(dot(p, s.sun) / length(p), s.atmosphere);
-    }
-    void advance() {
-        t0 = t1;
-        sky0 = sky1;
-        t1 = t0 + kKnotKm;
-        sky1 = knot(t1);
-    }
-    // At ray parameter t, never before the previous call's.
-    Vec3 at(float t) {
+    Vec3 sky(float t) {
         while (t > t1) advance();
         return sky0 + (sky1 - sky0) * ((t - t0) / kKnotKm);
     }
@@ -374,7 +355,6 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
         const float dt =
             std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
         MapTrack track{s, ray, float(c0)};
-        SkyTrack sky{s, ray, float(c0)};
         for (double t = c0; t < c1 && Tc > 1e-3f; t += dt) {
             const float h = float(std::min(double(dt), c1 - t));
             const Vec3 p = ray.origin + ray.dir * float(t + 0.5 * h);
@@ -391,7 +371,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                                                  std::max(muSun, kMinSunCosine)));
             const float dT = std::exp(-sigma * h);
             const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
-            Lc = Lc + sunlight * (J * scattered) + sky.at(float(t + 0.5 * h)) * (s.ambient / kPiF * scattered);
+            Lc = Lc + sunlight * (J * scattered) + track.sky(float(t + 0.5 * h)) * (s.ambient / kPiF * scattered);
             Tc *= dT;
             if (tFirst < 0 && Tc < 0.7f) tFirst = float(t);
         }
