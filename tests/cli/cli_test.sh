@@ -56,6 +56,21 @@ no_file "$tmp/m.json"
 expect 0 "no pixel is brighter" -- "$nephele" fit "$frame" -o "$tmp/empty_model.json" --threshold 1 --quiet
 if grep -q '"metaballs": \[\]' "$tmp/empty_model.json"; then passed=$((passed + 1)); else echo "FAIL: no-cloud model"; failed=$((failed + 1)); fi
 
+# A frame of one value taken for the clear sky (the frame padded with ffmpeg's white, 235, as a
+# disk whose off-disk corners are white): the fit warns. Not for the frame itself, nor for the
+# padded one given a threshold and a background.
+if ffmpeg -loglevel error -y -i "$frame" -vf "pad=1440:960:360:240:white" -pix_fmt gray "$tmp/white_frame.png"; then
+  expect 0 "75% of the valid pixels have one value, 0.922, .* Mask it" -- "$nephele" fit "$tmp/white_frame.png" \
+    -o "$tmp/white_frame.json" --max-metaballs 50 --quiet
+  for args in "$frame" "$tmp/white_frame.png --threshold 0.5 --background-value 0.3"; do
+    # shellcheck disable=SC2086
+    err=$("$nephele" fit $args -o "$tmp/plain.json" --max-metaballs 50 --quiet 2>&1 >/dev/null)
+    if grep -q "have one value" <<<"$err"; then echo "FAIL: warned for $args: $err"; failed=$((failed + 1)); else passed=$((passed + 1)); fi
+  done
+else
+  echo "FAIL: ffmpeg could not pad the frame"; failed=$((failed + 1))
+fi
+
 # A real fit writes all four outputs and nothing else.
 if "$nephele" fit "$frame" -o "$tmp/irma.json" --pixel-size 8 --max-metaballs 200 --report "$tmp/irma_report.json" \
      --synth "$tmp/irma_synth.png" --residual "$tmp/irma_residual.png" --quiet; then

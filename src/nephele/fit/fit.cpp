@@ -574,6 +574,33 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
     if (result.cloudPixels == 0)
         spdlog::warn("{}: no pixel is brighter than the threshold {:.4f}; the model has no metaballs", inputs.imageName,
                      result.threshold);
+    // A fill of one value (a frame, no-data, space of one colour) that the defaults take for the
+    // clear sky, with much of the image darker than it: clouds only add to the clear sky, so that
+    // part cannot be fitted and the model is garbage (a disk whose corners are white: 8 dB). All
+    // three together: a fill of one value at the clear sky, 20% of the valid pixels or more, and
+    // 10% or more below the clear sky's floor. (Fills at the dark end, such as black space or a
+    // calm sea, are a right clear sky; real cloud images hold at most 15% in one value.)
+    if (result.thresholdEstimated || result.backgroundEstimated) {
+        std::vector<uint32_t> counts(65536, 0);
+        size_t darker = 0;
+        for (size_t i = 0; i < target.size(); ++i) {
+            if (!target.valid[i]) continue;
+            const float v = std::clamp(target.pixels[i], 0.0f, 1.0f);
+            ++counts[size_t(std::lround(v * 65535.0f))];
+            darker += v < clear.floor;
+        }
+        const auto top = std::max_element(counts.begin(), counts.end());
+        const float fill = float(top - counts.begin()) / 65535.0f;
+        const double valid = double(result.validPixels);
+        if (valid > 0 && double(*top) >= 0.2 * valid && double(darker) >= 0.1 * valid &&
+            std::abs(fill - clear.mode) <= 2.0f / 255.0f)
+            spdlog::warn(
+                "{}: {:.0f}% of the valid pixels have one value, {:.3f}, which the defaults take for the clear "
+                "sky, and {:.0f}% are darker than it; clouds only add to the clear sky, so those cannot be "
+                "fitted. A frame, no-data fill or space of one colour? Mask it (--mask, or transparent pixels), "
+                "or give --threshold and --background-value",
+                inputs.imageName, 100.0 * double(*top) / valid, fill, 100.0 * double(darker) / valid);
+    }
     // Sect. 3.2 stacking, bounded: tops at most at the tropopause of their row.
     std::vector<float> capPx(inputs.tropopauseKm.size());
     if (!capPx.empty() && capPx.size() != size_t(target.height))
