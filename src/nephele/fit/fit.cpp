@@ -585,7 +585,7 @@ FitResult fitMetaballs(const FitInputs& inputs, const FitOptions& requested) {
         size_t darker = 0;
         for (size_t i = 0; i < target.size(); ++i) {
             if (!target.valid[i]) continue;
-            const float v = std::clamp(target.pixels[i], 0.0f, 1.0f);
+            const float x = target.pixels[i], v = std::isfinite(x) ? std::clamp(x, 0.0f, 1.0f) : 0.0f;
             ++counts[size_t(std::lround(v * 65535.0f))];
             darker += v < clear.floor;
         }
