@@ -51,7 +51,7 @@ std::string encodePng(int width, int height, int colorType, int bitDepth, const 
         // 8-bit images (renders, frames) are written on every render: the Paeth filter alone and
         // zlib's run-length strategy encode them 4-5x faster than libpng's default (all five
         // filters tried per row, full deflate) for 5-7% more bytes (a 1024 x 1024 globe: 34 ms
-        // and 755 KB against 169 ms and 719 KB; docs/benchmarking.md).
+        // and 755 KB against 169 ms and 719 KB; README, "The user's wait").
         png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_PAETH);
         png_set_compression_strategy(png, Z_RLE);
     }
