@@ -38,9 +38,9 @@ json detailJson(const DetailField& d) {
 }
 
 // A float as the double of its shortest decimal that reads back as the same float, so that the
-// file holds "1411.1871" rather than the float's exact binary value "1411.1871337890625": a
-// model's metaballs take about half the text, and read back bit for bit. (Checked: where the
-// double's rounding back to float would not give f, f's own value.)
+// file holds "1411.1871" rather than the float's exact binary value "1411.1871337890625": the
+// Irma model's metaballs take a quarter less text (0.96 -> 0.72 MB), and read back bit for bit.
+// (Checked: where the double's rounding back to float would not give f, f's own value.)
 json floatJson(float f) {
     char text[32];
     const auto end = std::to_chars(text, text + sizeof text, f).ptr;
