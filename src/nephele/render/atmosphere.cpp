@@ -25,8 +25,6 @@ Vec3 Atmosphere::extinction(const AirDensity& d) const {
     const float m = mieExtinction * d.mie;
     return rayleigh(d) + Vec3{m, m, m} + ozoneAbsorption * d.ozone;
 }
-Vec3 Atmosphere::rayleigh(float h) const { return rayleigh(density(h)); }
-float Atmosphere::mie(float h) const { return mie(density(h)); }
 Vec3 Atmosphere::extinction(float h) const { return extinction(density(h)); }
 
 const Atmosphere& earthAtmosphere() {

@@ -31,13 +31,12 @@ struct Atmosphere {
     float groundRadiusKm = 6371.0f, topKm = 60.0f;
 
     Vec3 extinction(float heightKm) const;  // per km
-    Vec3 rayleigh(float heightKm) const;    // scattering, per km
-    float mie(float heightKm) const;        // scattering, per km
-    // The same from the profiles at a height, for a caller that needs several of them there.
+    // The profiles at a height, and from them the extinction and the scattering (per km), for a
+    // caller that needs several of them there.
     AirDensity density(float heightKm) const;
     Vec3 extinction(const AirDensity& d) const;
-    Vec3 rayleigh(const AirDensity& d) const;
-    float mie(const AirDensity& d) const;
+    Vec3 rayleigh(const AirDensity& d) const;  // scattering
+    float mie(const AirDensity& d) const;      // scattering
 };
 
 const Atmosphere& earthAtmosphere();

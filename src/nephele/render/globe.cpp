@@ -63,21 +63,20 @@ struct GlobeVolume {
         const float lat = std::abs(90.0f - 180.0f * y / heightKm);
         return std::clamp((lat - kPoleBlendFromDeg) / (kPoleBlendToDeg - kPoleBlendFromDeg), 0.0f, 1.0f);
     }
-    // Per cell (i, j)..(i + 1, j + 1) of rho's horizontal nodes, the lowest level above all its
-    // non-zero nodes (0: an empty cell): a trilinear sample from level k >= it reads zeros only.
-    // The march's samples above the cloud tops and in clear sky end here, in a table of 3 MB,
-    // instead of reading eight nodes of a lattice of 150 MB.
-    std::vector<uint16_t> cellTop;
+    // The maxima of rho's blocks of 4 x 4 x 4 cells, as the flat views skip empty space
+    // (buildMacroGrid): the march's samples in an empty block (above the cloud tops, clear sky)
+    // end here, in a table of 2 MB, instead of reading eight nodes of a lattice of 150 MB.
+    MacroGrid macro;
 
     float density(Vec3 m) const {
         if (poleWeight(m.y) > 0) return blend(rho, zonalRho, m);
-        // Lattice::sample's own cell (the same arithmetic), 0 where it reads only zeros.
+        // Lattice::sample's own cell (the same arithmetic), 0 where its block holds zeros only.
         const float fx = (m.x - rho.origin.x) / rho.voxel.x, fy = (m.y - rho.origin.y) / rho.voxel.y,
                     fz = (m.z - rho.origin.z) / rho.voxel.z;
         if (!(fx >= 0 && fy >= 0 && fz >= 0)) return 0.0f;
-        const int i = int(fx), j = int(fy);
-        if (i >= rho.nx - 1 || j >= rho.ny - 1 || int(fz) >= int(cellTop[size_t(j) * size_t(rho.nx) + size_t(i)]))
-            return 0.0f;
+        const int i = int(fx), j = int(fy), k = int(fz);
+        constexpr int B = MacroGrid::kBlock;
+        if (i >= rho.nx - 1 || j >= rho.ny - 1 || k >= rho.nz - 1 || macro.at(i / B, j / B, k / B) <= 0) return 0.0f;
         return rho.sample(m);
     }
     float densityAbove(Vec3 m) const { return blend(above, zonalAbove, m); }
@@ -180,22 +179,7 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
             for (int i = 0; i < L.nx; ++i) out[i] = float(sum[size_t(i)]);
         }
     });
-    // Each node column's lowest level above its non-zero nodes, then each cell's over its four.
-    std::vector<uint16_t> columnTop(size_t(L.nx) * size_t(L.ny), 0);
-    tbb::parallel_for(0, L.ny, [&](int j) {
-        uint16_t* top = columnTop.data() + size_t(j) * size_t(L.nx);
-        for (int k = 0; k < L.nz; ++k) {
-            const float* level = L.values.data() + L.index(0, j, k);
-            for (int i = 0; i < L.nx; ++i)
-                if (level[i] != 0.0f) top[i] = uint16_t(k + 1);
-        }
-    });
-    v.cellTop.assign(columnTop.size(), 0);
-    tbb::parallel_for(0, L.ny - 1, [&](int j) {
-        const uint16_t *a = columnTop.data() + size_t(j) * size_t(L.nx), *b = a + L.nx;
-        uint16_t* cell = v.cellTop.data() + size_t(j) * size_t(L.nx);
-        for (int i = 0; i + 1 < L.nx; ++i) cell[i] = std::max({a[i], a[i + 1], b[i], b[i + 1]});
-    });
+    v.macro = buildMacroGrid(v.rho);
     if (v.polar) {
         v.zonalRho = zonalMean(v.rho, v.widthKm);
         v.zonalAbove = zonalMean(v.above, v.widthKm);
