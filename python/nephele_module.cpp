@@ -419,7 +419,7 @@ const char* kRenderKeywords =
     "no_atmosphere";
 
 RgbImage renderGround(const Model& m, const std::string& ground) {
-    return ground.empty() ? groundFromBackground(m.backgroundImage()) : loadGround(ground);
+    return ground.empty() ? modelGround(m.model, [&] { return m.backgroundImage(); }) : loadGround(ground);
 }
 
 // ---------------------------------------------------------------------------------------------

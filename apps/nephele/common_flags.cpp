@@ -242,10 +242,7 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
 RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {
     if (f.ground == "none") return {};  // black everywhere (GroundSampler's mean of nothing)
     if (!f.ground.empty()) return loadGround(f.ground);
-    // A constant background: one texel, not an image of the model's size in one colour (4 MB of
-    // fresh pages for the Irma model, 8 ms here).
-    if (model.synthesis.backgroundValue) return groundFromBackground(makeImage(1, 1, *model.synthesis.backgroundValue));
-    return groundFromBackground(loadBackground(model, modelPath));
+    return modelGround(model, [&] { return loadBackground(model, modelPath); });
 }
 
 void addRunFlags(CLI::App& app, RunFlags& f) {

@@ -255,7 +255,7 @@ int runDemo(const DemoArgs& a) {
 
     // 3. Render the refined model: an oblique view with a low sun over a Blue Marble ground, and
     //    the satellite's view over the model's own background.
-    RgbImage ground = groundFromBackground(loadBackground(result.model, paths.model));
+    RgbImage ground = modelGround(result.model, [&] { return loadBackground(result.model, paths.model); });
     RenderOptions oblique;
     oblique.sunAzimuthDeg = 110;
     oblique.sunElevationDeg = 20;

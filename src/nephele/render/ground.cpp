@@ -19,6 +19,11 @@ RgbImage groundFromBackground(const Image& background) {
     return out;
 }
 
+RgbImage modelGround(const CloudModel& model, const std::function<Image()>& background) {
+    if (model.synthesis.backgroundValue) return groundFromBackground(makeImage(1, 1, *model.synthesis.backgroundValue));
+    return groundFromBackground(background());
+}
+
 RgbImage loadGround(const std::string& path, const LoadOptions& options) {
     RgbImage out;
     std::array<Image, 3> channels = loadImageChannels(path, options);
