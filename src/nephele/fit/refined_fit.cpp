@@ -12,6 +12,7 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 namespace nephele {
 
@@ -402,6 +403,10 @@ double refitSweep(Residual& res, std::vector<Metaball>& balls, float reach, bool
 }
 
 // The radii the greedy pass tries: delta, delta sqrt 2, delta 2, ... up to R* (and R* itself).
+// The greedy pass sums its candidate radii on two threads when the largest is at least this
+// (pixels): below it a disc's sums take less time than handing them out.
+constexpr float kParallelRadius = 8.0f;
+
 std::vector<float> greedyRadii(float delta, float maxRadius) {
     std::vector<float> radii;
     for (float r = delta; r < maxRadius * 0.999f; r *= std::sqrt(2.0f)) radii.push_back(r);
@@ -454,16 +459,28 @@ GreedyOutcome fitRefined(const Image& target, std::span<const float> base, std::
         MaxTracker tracker(w, h, res.r, candidate);
         SurfaceGrid grid(w, h, options.maxRadius);
         for (size_t k = 0; k < balls.size(); ++k) grid.insert(balls[k], uint32_t(k));
+        std::vector<std::pair<double, double>> sums(radii.size());
         while (int(balls.size()) < options.maxMetaballs && res.mse(validPixels) >= options.tolerance) {
             if ((balls.size() & 63) == 0) checkInterrupt();
             MaxTracker::Best best = tracker.best();
             if (!best.found || best.value <= 0) break;
             const int px = int(best.index % size_t(w)), py = int(best.index / size_t(w));
             const float cx = float(px) + 0.5f, cy = float(py) + 0.5f;
+            // The candidates' sums are independent: the largest radius (about half the pixels, as
+            // R^2 doubles from one to the next) on one thread, the others on another; the same
+            // sums as one loop, so the same choice.
+            auto sumsOf = [&](size_t from, size_t to) {
+                for (size_t i = from; i < to; ++i) sums[i] = whole.sums(cx, cy, radii[i]);
+            };
+            if (radii.back() >= kParallelRadius)
+                tbb::parallel_invoke([&] { sumsOf(radii.size() - 1, radii.size()); },
+                                     [&] { sumsOf(0, radii.size() - 1); });
+            else sumsOf(0, radii.size());
             double bestGain = 0, bestQ = 0;
             float bestR = 0;
-            for (float R : radii) {
-                auto [s1, s2] = whole.sums(cx, cy, R);
+            for (size_t i = 0; i < radii.size(); ++i) {
+                const float R = radii[i];
+                const auto [s1, s2] = sums[i];
                 if (s1 <= 0 || s2 <= 0) continue;
                 double decrease = s1 * s1 / s2;  // -(change of the squared error) at q = S1 / (g S2)
                 if (decrease > bestGain) {
