@@ -226,8 +226,9 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
         ->capture_default_str();
     app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")->capture_default_str();
     app.add_option("--step", o.stepVoxels,
-                   "Step of the view rays' march in the flat views, in lattice spacings along the ray's dominant axis, "
-                   "0.05-2: 1 is about 1.7x faster and loses thin features seen edge-on (docs/rendering.md)")
+                   "Longest step of the view rays' march in the flat views, in lattice spacings along the ray's "
+                   "dominant axis, 0.05-2; the march also stops at every lattice cell it crosses and steps finer in "
+                   "dense cloud (docs/rendering.md)")
         ->capture_default_str();
     app.add_option("--exposure", o.exposureEv, "Exposure in stops for PNG output")->capture_default_str();
     app.add_option("--vertical-exaggeration", o.verticalExaggeration,

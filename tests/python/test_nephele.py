@@ -92,9 +92,9 @@ def test_step_render_equals_the_cli(tmp_path):
     png = tmp_path / "a.png"
     write_png(png, img)
     cli("fit", png, "-o", tmp_path / "m.json", *FIT_FLAGS)
-    cli("render", tmp_path / "m.json", "-o", tmp_path / "cli.exr", "--size", "64x36", "--step", "1", "-q")
+    cli("render", tmp_path / "m.json", "-o", tmp_path / "cli.exr", "--size", "64x36", "--step", "0.5", "-q")
     m = nephele.load(str(tmp_path / "m.json"))
-    rad = m.render(size=(64, 36), step=1, output=str(tmp_path / "py.exr"))
+    rad = m.render(size=(64, 36), step=0.5, output=str(tmp_path / "py.exr"))
     assert (tmp_path / "py.exr").read_bytes() == (tmp_path / "cli.exr").read_bytes()
     assert not np.array_equal(rad, m.render(size=(64, 36)))
     with pytest.raises(ValueError, match=r"--step must be in \[0.05, 2\], got 0"):

@@ -54,6 +54,10 @@ struct Scene {
     float footprint0, footprintPerKm;
 };
 
+// The march's longest step in optical depth at the largest density of the cell's nodes, where
+// the ray enters the cloud (docs/rendering.md, "Acceleration" 7).
+constexpr float kStepDepth = 0.2f;
+
 // A number in [0, 1) from the bits of the ray's direction.
 float rayJitter(const Ray& r) {
     uint32_t h = 2166136261U;
@@ -145,30 +149,62 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         // scattered only into the forward peak, and the view direction's cosine (upward).
         const float pSmooth = s.ms ? phaseHG(cosTheta, s.ms->g) : 0.0f, mu = -ray.dir.z;
         const float skyIn = s.ambient * kSunIrradiance / kPi;  // isotropic sky radiance
-        const float dt = s.stepVoxels / std::max({std::abs(ray.dir.x) / rho.voxel.x, std::abs(ray.dir.y) / rho.voxel.y,
-                                                  std::abs(ray.dir.z) / rho.voxel.z});
+        // The march walks the lattice's cells along the ray (Amanatides and Woo 1987) and samples
+        // each cell's piece of the ray at the midpoints of equal steps: no cell is skipped or
+        // sampled twice by chance, so thin (one-node) features come out as well as thick ones,
+        // and a step never straddles a node, where the trilinear density bends. The steps are
+        // no longer than stepVoxels lattice spacings along the ray's dominant axis, than the
+        // noise's step, and than an optical depth of kStepDepth / sqrt(Ts) at the largest density
+        // of the cell's nodes: the midpoint rule's error in a step grows as its optical depth
+        // squared, and what the step adds is seen through Ts. So dense cloud near the ray's
+        // entry, where the light changes fast, is sampled finely, deep or thin cloud once a cell,
+        // and cells whose nodes are all 0 are passed without a sample.
+        const float unit = 1.0f / std::max({std::abs(ray.dir.x) / rho.voxel.x, std::abs(ray.dir.y) / rho.voxel.y,
+                                            std::abs(ray.dir.z) / rho.voxel.z});
+        const float dt = s.stepVoxels * unit;
+        const int cells[3] = {rho.nx - 1, rho.ny - 1, rho.nz - 1};
         const float cellX = rho.voxel.x * MacroGrid::kBlock, cellY = rho.voxel.y * MacroGrid::kBlock,
                     cellZ = rho.voxel.z * MacroGrid::kBlock;
         // The camera can be thousands of km away: keep the ray parameter in double so that
         // small steps still advance it.
         double t = t0;
-        // With the noise, the first step is cut short by a fraction that varies from ray to ray
-        // (a hash of its direction: deterministic), so its steps do not band across the image.
-        if (s.noise) t += double(rayJitter(ray)) * double(std::min(dt, s.noise->stepKm()));
-        while (t < t1 && (T > 1e-4f || Ts > 1e-4f)) {
-            Vec3 p = ray.origin + ray.dir * float(t);
+        // With the noise, the samples sit at a fraction of their step that varies from ray to ray
+        // (a hash of its direction: deterministic), so that they do not band across the image.
+        const double jitter = s.noise ? double(rayJitter(ray)) : 0.5;
+        // The walk's state: the cell, the ray parameter at its next face on each axis, and the
+        // parameter's change from face to face.
+        int cell[3] = {0, 0, 0}, dir[3] = {0, 0, 0};
+        double faceT[3] = {INFINITY, INFINITY, INFINITY}, faceStep[3] = {INFINITY, INFINITY, INFINITY};
+        // Starts the walk at parameter tt; false when the point lies clearly outside the lattice.
+        auto enter = [&](double tt) {
+            const Vec3 p = ray.origin + ray.dir * float(tt);
+            for (int a = 0; a < 3; ++a) {
+                const float f = (p[a] - rho.origin[a]) / rho.voxel[a];
+                // On the box's faces (where rays enter) the index can round to the far side:
+                // clamp it; only a point clearly outside ends the march.
+                constexpr float kSlack = 1e-3f;
+                if (!(f > -kSlack) || f > float(cells[a]) + kSlack) return false;
+                cell[a] = std::clamp(int(std::floor(f)), 0, cells[a] - 1);
+                const float d = ray.dir[a];
+                if (std::abs(d) < 1e-12f) {
+                    dir[a] = 0;
+                    faceT[a] = faceStep[a] = INFINITY;
+                    continue;
+                }
+                dir[a] = d > 0 ? 1 : -1;
+                const float face = rho.origin[a] + rho.voxel[a] * float(cell[a] + (d > 0 ? 1 : 0));
+                faceT[a] = std::max(tt, tt + double((face - p[a]) / d));
+                faceStep[a] = double(rho.voxel[a] / std::abs(d));
+            }
+            return true;
+        };
+        bool inside = enter(t);
+        while (inside && t < t1 && (T > 1e-4f || Ts > 1e-4f)) {
             // Skip blocks of the macro grid that hold no density.
-            float fi = (p.x - rho.origin.x) / cellX, fj = (p.y - rho.origin.y) / cellY,
-                  fk = (p.z - rho.origin.z) / cellZ;
-            // On the box's faces (where rays enter) the index can round to the far side:
-            // clamp it; only a point clearly outside ends the march.
-            constexpr float kSlack = 1e-3f;
-            if (!(fi > -kSlack && fj > -kSlack && fk > -kSlack) || fi > float(s.macro.bx) + kSlack ||
-                fj > float(s.macro.by) + kSlack || fk > float(s.macro.bz) + kSlack)
-                break;
-            int bi = std::clamp(int(fi), 0, s.macro.bx - 1), bj = std::clamp(int(fj), 0, s.macro.by - 1),
-                bk = std::clamp(int(fk), 0, s.macro.bz - 1);
+            const int bi = cell[0] / MacroGrid::kBlock, bj = cell[1] / MacroGrid::kBlock,
+                      bk = cell[2] / MacroGrid::kBlock;
             if (s.macro.at(bi, bj, bk) <= 0) {
+                const Vec3 p = ray.origin + ray.dir * float(t);
                 float exit = INFINITY;
                 const float lo[3] = {rho.origin.x + cellX * float(bi), rho.origin.y + cellY * float(bj),
                                      rho.origin.z + cellZ * float(bk)};
@@ -178,52 +214,77 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     if (d > 1e-12f) exit = std::min(exit, (lo[ax] + size[ax] - p[ax]) / d);
                     else if (d < -1e-12f) exit = std::min(exit, (lo[ax] - p[ax]) / d);
                 }
-                t += double(std::max(exit, 0.0f)) + 1e-3 * dt;  // exit >= 0: p lies in this block
+                t += double(std::max(exit, 0.0f)) + 1e-3 * double(unit);  // exit >= 0: p lies in this block
+                inside = enter(t);
+                continue;
+            }
+            // The largest density of this cell's nodes (the trilinear density inside lies below it).
+            const float* v = rho.values.data() + rho.index(cell[0], cell[1], cell[2]);
+            const size_t sy = size_t(rho.nx), sz = size_t(rho.nx) * size_t(rho.ny);
+            const float cellMax =
+                std::max({v[0], v[1], v[sy], v[sy + 1], v[sz], v[sz + 1], v[sz + sy], v[sz + sy + 1]});
+            // This cell's piece of the ray, and the walk's next cell.
+            int axis = faceT[0] <= faceT[1] ? 0 : 1;
+            if (faceT[2] < faceT[axis]) axis = 2;
+            const double tEnd = std::min(faceT[axis], double(t1));
+            cell[axis] += dir[axis];
+            faceT[axis] += faceStep[axis];
+            inside = cell[axis] >= 0 && cell[axis] < cells[axis];
+            if (cellMax <= 0 && !s.noise) {  // nothing here (the noise's warp can move density in)
+                t = tEnd;
                 continue;
             }
             // Noise erosion where the render's pixels are finer than the noise (core/noise.h),
             // with steps that resolve it.
             const float erosion = s.noise ? s.noise->amountAt(s.footprint0 + s.footprintPerKm * float(t)) : 0.0f;
-            const float step = erosion > 0 ? std::min(dt, s.noise->stepKm()) : dt;
-            float h = float(std::min(double(step), t1 - t));
-            Vec3 mid = ray.origin + ray.dir * float(t + 0.5 * h);
-            t += h;
-            float density = erosion > 0 ? s.noise->density(rho, mid, erosion) : rho.sample(mid);
-            if (density <= 0) continue;
-            // The noise's own shadow toward the sun.
-            const float tauNoise = erosion > 0 && s.tau ? s.noise->sunDepthOffset(rho, mid, s.sun, erosion) : 0.0f;
-            float sigma = s.extinction * density;
-            // In-scattered light J: sunlight through the optical depth toward the sun (Eq. 5),
-            // one term per octave, plus sky light.
-            float dT = std::exp(-sigma * h);
-            float scattered = T * (1.0f - dT) * s.albedo;
-            if (s.column && s.tau) {
-                // Single scattering exactly, then the light of the forward peak scattered
-                // once by the smooth part, and the diffuse field of the column (ColumnScattering),
-                // all seen through the delta-scaled optical depth toward the eye.
-                const float tauSun = std::max(0.0f, s.tau->at(mid) + tauNoise), sunT = std::exp(-tauSun);
-                const float k = s.ms->scale;
-                const float dTs = std::exp(-k * sigma * h);
-                const float beam = std::exp(-k * tauSun);  // the delta-scaled direct beam
-                const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
-                const float Jpeak = kSunIrradiance * s.ms->albedo * pSmooth * (beam - sunT);
-                // The slab is the vertical column through the point (at least as thick as the
-                // point's depth), the point at the depth mu0 k tauSun where the slab's direct beam is
-                // the 3D one toward the sun (as in the tilted column approximation).
-                const float tCol = s.ms->mu0 * k * tauSun;
-                const float tcCol = std::max(tCol, k * s.column->sampleLevel(mid.x, mid.y, 0));
-                const float Jdiffuse = s.ms->diffuseSource(tCol, tcCol, mu, beam) * (kSunIrradiance / kPi);
-                L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
-                    s.skyColour * (skyIn * scattered);
+            float hMax = std::min(dt, kStepDepth / (s.extinction * cellMax * std::sqrt(std::max(Ts, 1e-4f))));
+            if (erosion > 0) hMax = std::min(hMax, s.noise->stepKm());
+            const double length = tEnd - t;
+            const int steps = length > double(hMax) ? int(std::ceil(length / double(hMax) - 1e-6)) : 1;
+            const float h = float(length / steps);
+            for (int n = 0; n < steps && length > 0; ++n) {
+                const Vec3 mid = ray.origin + ray.dir * float(t + (double(n) + jitter) * double(h));
+                const float density = erosion > 0 ? s.noise->density(rho, mid, erosion) : rho.sample(mid);
+                if (density <= 0) continue;
+                // The noise's own shadow toward the sun.
+                const float tauNoise = erosion > 0 && s.tau ? s.noise->sunDepthOffset(rho, mid, s.sun, erosion) : 0.0f;
+                const float sigma = s.extinction * density;
+                // In-scattered light J: sunlight through the optical depth toward the sun (Eq. 5),
+                // one term per octave, plus sky light.
+                const float dT = std::exp(-sigma * h);
+                const float scattered = T * (1.0f - dT) * s.albedo;
+                if (s.column && s.tau) {
+                    // Single scattering exactly, then the light of the forward peak scattered
+                    // once by the smooth part, and the diffuse field of the column
+                    // (ColumnScattering), all seen through the delta-scaled optical depth toward
+                    // the eye.
+                    const float tauSun = std::max(0.0f, s.tau->at(mid) + tauNoise), sunT = std::exp(-tauSun);
+                    const float k = s.ms->scale;
+                    const float dTs = std::exp(-k * sigma * h);
+                    const float beam = std::exp(-k * tauSun);  // the delta-scaled direct beam
+                    const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
+                    const float Jpeak = kSunIrradiance * s.ms->albedo * pSmooth * (beam - sunT);
+                    // The slab is the vertical column through the point (at least as thick as
+                    // the point's depth), the point at the depth mu0 k tauSun where the slab's
+                    // direct beam is the 3D one toward the sun (as in the tilted column
+                    // approximation).
+                    const float tCol = s.ms->mu0 * k * tauSun;
+                    const float tcCol = std::max(tCol, k * s.column->sampleLevel(mid.x, mid.y, 0));
+                    const float Jdiffuse = s.ms->diffuseSource(tCol, tcCol, mu, beam) * (kSunIrradiance / kPi);
+                    L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
+                        s.skyColour * (skyIn * scattered);
+                    T *= dT;
+                    Ts *= dTs;
+                    continue;
+                }
+                float J = 0;
+                if (s.tau)
+                    J = octaves.inScattered(std::exp(-std::max(0.0f, s.tau->at(mid) + tauNoise))) * kSunIrradiance;
+                L = L + s.sunColour * (J * scattered) + s.skyColour * (skyIn * scattered);
                 T *= dT;
-                Ts *= dTs;
-                continue;
+                Ts = T;
             }
-            float J = 0;
-            if (s.tau) J = octaves.inScattered(std::exp(-std::max(0.0f, s.tau->at(mid) + tauNoise))) * kSunIrradiance;
-            L = L + s.sunColour * (J * scattered) + s.skyColour * (skyIn * scattered);
-            T *= dT;
-            Ts = T;
+            t = tEnd;
         }
     }
 

@@ -69,8 +69,8 @@ struct RenderOptions {
     float ambient = 0.15f;    // sky light, as a fraction of the sun's irradiance
     float exposureEv = 0.0f;  // PNG only
     VolumeOptions volume;
-    float stepVoxels = 0.5f;       // view-ray step, in voxels along the ray's dominant axis (--step; flat views)
-    NoiseOverride noise;           // noise erosion below the pixel (flat views)
+    float stepVoxels = 1.0f;  // longest view-ray step, in voxels along the ray's dominant axis (--step; flat views)
+    NoiseOverride noise;      // noise erosion below the pixel (flat views)
     std::optional<Camera> camera;  // overrides view (animations keep one camera for all frames)
     // Heights and vertical semi-axes times this (1 = true scale). Weather clouds are a thin
     // layer over thousands of km: exaggerating it shows their relief from an oblique camera.

@@ -41,6 +41,9 @@ const char* viewName(View v) {
 // the thin cloud, which then rounds to nothing (docs/viewer.md).
 constexpr double kViewerDensityQuantile = 0.999;
 
+// The page's view rays step half a lattice spacing along their dominant axis.
+constexpr float kViewerStepVoxels = 0.5f;
+
 // The renderer's lattice of one frame (Eq. 1 with the detail field), to 8 bits of its 99.9th
 // percentile over the cloud's nodes (densities above it clipped).
 struct FrameDensity {
@@ -222,7 +225,9 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
                         {"multiple_scattering", "column"},
                         {"ambient", defaults.ambient},
                         {"exposure", defaults.exposureEv},
-                        {"step_voxels", defaults.stepVoxels},
+                        // The page's march takes even steps of half a spacing (the CPU march's
+                        // walk through the cells is not in its shader).
+                        {"step_voxels", kViewerStepVoxels},
                         {"vertical_exaggeration", defaults.verticalExaggeration}};
 
     std::string script =

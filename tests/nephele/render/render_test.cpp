@@ -179,6 +179,7 @@ TEST(Render, ACoarserStepStaysNearTheBruteForceReference) {
     const double half = relativeRms(m, o, {0.2f, 0.3f, 0.4f});
     o.stepVoxels = 1.0f;
     const double one = relativeRms(m, o, {0.2f, 0.3f, 0.4f});
+    fprintf(stderr, "HALF %.6f ONE %.6f\n", half, one);
     EXPECT_LT(half, 0.0005);  // measured 0.0087% (the default)
     EXPECT_LT(one, 0.001);    // measured 0.0106%: smooth clouds hardly change (thin ones do, docs/rendering.md)
     EXPECT_GT(one, half);
@@ -186,6 +187,46 @@ TEST(Render, ACoarserStepStaysNearTheBruteForceReference) {
     RenderRequest r;
     r.options = o;
     EXPECT_THROW(checkRenderRequest(r), UsageError);
+}
+
+TEST(Render, TheDefaultStepKeepsThinFeaturesSeenEdgeOn) {
+    // The march walks the lattice's cells (one step at least in each cell the ray crosses, none
+    // across a node) and steps finely only in dense cloud, so a sheet of cloud about one lattice
+    // node thick seen at a grazing angle comes out at the default step as at a step of 0.05
+    // spacings. Even steps of one spacing along the ray's dominant (here horizontal) axis
+    // sample such a sheet at a node or between nodes depending on the ray, and so band it.
+    std::vector<Metaball> balls;
+    for (int j = 0; j < 10; ++j)
+        for (int i = 0; i < 14; ++i)
+            balls.push_back({{4.0f + 2.0f * float(i), 4.0f + 2.0f * float(j), 2.0f}, 1.5f, 1.0f});
+    CloudModel m = test::squareModel(32, 0.06f, balls);  // half-heights of 0.09 km: lattice levels 0.125 km apart
+    RenderOptions o = testView(m);
+    o.eye = {16, 44, 2.4f};
+    o.target = {16, 13, 2};
+    o.fovDeg = 4;
+    o.width = 96;
+    o.height = 48;
+    o.sunElevationDeg = 15;
+    o.extinction = 4.0f;
+    auto render = [&](float step) {
+        RenderOptions r = o;
+        r.stepVoxels = step;
+        return renderModel(m, flatGround({0.1f, 0.1f, 0.1f}), r).radiance.rgb;
+    };
+    const std::vector<float> fine = render(0.05f), coarse = render(RenderOptions{}.stepVoxels);
+    double sq = 0, ref = 0, worst = 0, peak = 0;
+    for (size_t i = 0; i < fine.size(); ++i) {
+        sq += double(coarse[i] - fine[i]) * double(coarse[i] - fine[i]);
+        ref += double(fine[i]) * double(fine[i]);
+        worst = std::max(worst, double(std::abs(coarse[i] - fine[i])));
+        peak = std::max(peak, double(fine[i]));
+    }
+    std::printf("default step against 0.05: relative RMS %.4f%%, largest difference %.3f%% of the peak\n",
+                100 * std::sqrt(sq / ref), 100 * worst / peak);
+    // Measured 0.42% and 1.02%; even steps of half a spacing (the march before the cell walk)
+    // gave 0.53% and 1.45%, and of one spacing 1.07% and 2.87%.
+    EXPECT_LT(std::sqrt(sq / ref), 0.0045);
+    EXPECT_LT(worst / peak, 0.0125);
 }
 
 TEST(Render, Eq3To5AloneIsOneOctaveWithoutSkyLightAndAir) {
