@@ -10,6 +10,7 @@
 #include <numeric>
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 namespace nephele {
 
@@ -41,8 +42,38 @@ int wrap(int i, int period) { return ((i % period) + period) % period; }
 
 float fade(float t) { return t * t * t * (t * (t * 6 - 15) + 10); }
 
-// Perlin's improved gradient noise (2002), periodic with `period` cells, in about [-1, 1].
-float perlin(float x, float y, float z, int period, uint32_t seed) {
+// One octave's lattice of `period` cells a side, periodic: at each lattice point the index of its
+// Perlin gradient, and in each cell its Worley feature point (the fractions of the cell), both
+// from hashes of the point and the seed. Made once an octave, so that the tile's 262,144 nodes
+// read them instead of hashing 35 points each.
+struct OctaveLattice {
+    int period;
+    std::vector<uint8_t> gradient;
+    std::vector<std::array<float, 3>> feature;
+
+    OctaveLattice(int cells, uint32_t seed) : period(cells) {
+        const size_t n = size_t(cells) * size_t(cells) * size_t(cells);
+        gradient.resize(n);
+        feature.resize(n);
+        for (int k = 0; k < cells; ++k)
+            for (int j = 0; j < cells; ++j)
+                for (int i = 0; i < cells; ++i) {
+                    const size_t at = index(i, j, k);
+                    gradient[at] = uint8_t(hash(i, j, k, seed, 0x51ed27U) % 12);
+                    const uint32_t h = hash(i, j, k, seed, 0x3c6ef372U);
+                    feature[at] = {float(h & 1023U) / 1024.0f, float((h >> 10) & 1023U) / 1024.0f,
+                                   float((h >> 20) & 1023U) / 1024.0f};
+                }
+    }
+    // The entry of lattice point (i, j, k), wrapped into the period.
+    size_t index(int i, int j, int k) const {
+        return (size_t(wrap(k, period)) * size_t(period) + size_t(wrap(j, period))) * size_t(period) +
+               size_t(wrap(i, period));
+    }
+};
+
+// Perlin's improved gradient noise (2002), periodic with the lattice's period, in about [-1, 1].
+float perlin(float x, float y, float z, const OctaveLattice& lattice) {
     static constexpr int8_t kGrad[12][3] = {{1, 1, 0},  {-1, 1, 0},  {1, -1, 0}, {-1, -1, 0}, {1, 0, 1},  {-1, 0, 1},
                                             {1, 0, -1}, {-1, 0, -1}, {0, 1, 1},  {0, -1, 1},  {0, 1, -1}, {0, -1, -1}};
     const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
@@ -50,8 +81,7 @@ float perlin(float x, float y, float z, int period, uint32_t seed) {
     float corner[8];
     for (int c = 0; c < 8; ++c) {
         const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
-        const int8_t* g =
-            kGrad[hash(wrap(i + di, period), wrap(j + dj, period), wrap(k + dk, period), seed, 0x51ed27U) % 12];
+        const int8_t* g = kGrad[lattice.gradient[lattice.index(i + di, j + dj, k + dk)]];
         corner[c] = float(g[0]) * (fx - float(di)) + float(g[1]) * (fy - float(dj)) + float(g[2]) * (fz - float(dk));
     }
     const float u = fade(fx), v = fade(fy), w = fade(fz);
@@ -61,18 +91,15 @@ float perlin(float x, float y, float z, int period, uint32_t seed) {
 }
 
 // Worley's cellular noise (1996): the distance to the nearest of one feature point a cell,
-// periodic with `period` cells, in cell units, clamped to [0, 1].
-float worley(float x, float y, float z, int period, uint32_t seed) {
+// periodic with the lattice's period, in cell units, clamped to [0, 1].
+float worley(float x, float y, float z, const OctaveLattice& lattice) {
     const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
     float best = 1.0f;
     for (int dk = -1; dk <= 1; ++dk)
         for (int dj = -1; dj <= 1; ++dj)
             for (int di = -1; di <= 1; ++di) {
-                const uint32_t h =
-                    hash(wrap(i + di, period), wrap(j + dj, period), wrap(k + dk, period), seed, 0x3c6ef372U);
-                const float px = float(i + di) + float(h & 1023U) / 1024.0f,
-                            py = float(j + dj) + float((h >> 10) & 1023U) / 1024.0f,
-                            pz = float(k + dk) + float((h >> 20) & 1023U) / 1024.0f;
+                const std::array<float, 3>& f = lattice.feature[lattice.index(i + di, j + dj, k + dk)];
+                const float px = float(i + di) + f[0], py = float(j + dj) + f[1], pz = float(k + dk) + f[2];
                 const float d2 = (x - px) * (x - px) + (y - py) * (y - py) + (z - pz) * (z - pz);
                 best = std::min(best, d2);
             }
@@ -92,6 +119,8 @@ const std::vector<float>& noiseTile(uint32_t seed, int& n) {
     // Perlin-Worley fBm (Schneider 2015): the Perlin fBm remapped from [-(1 - W), 1] to [0, 1],
     // where W is the fBm of inverted Worley noise; billowy cells with Perlin's wisps between.
     const size_t count = size_t(kTile) * kTile * kTile;
+    std::vector<OctaveLattice> octaves;
+    for (int o = 0; o < kOctaves; ++o) octaves.emplace_back(kCells << o, seed + uint32_t(o));
     std::vector<float> value(count);
     tbb::parallel_for(0, kTile, [&](int k) {
         for (int j = 0; j < kTile; ++j)
@@ -101,8 +130,8 @@ const std::vector<float>& noiseTile(uint32_t seed, int& n) {
                     const int cells = kCells << o;
                     const float s = float(cells) / float(kTile);
                     const float x = float(i) * s, y = float(j) * s, z = float(k) * s;
-                    p += weight * perlin(x, y, z, cells, seed + uint32_t(o));
-                    w += weight * (1.0f - worley(x, y, z, cells, seed + uint32_t(o)));
+                    p += weight * perlin(x, y, z, octaves[size_t(o)]);
+                    w += weight * (1.0f - worley(x, y, z, octaves[size_t(o)]));
                     total += weight;
                     weight *= 0.5f;
                 }
@@ -115,8 +144,9 @@ const std::vector<float>& noiseTile(uint32_t seed, int& n) {
     // Ties (none in practice) are broken by index, so the tile depends on the seed alone.
     std::vector<uint32_t> order(count);
     std::iota(order.begin(), order.end(), 0U);
-    std::sort(order.begin(), order.end(),
-              [&](uint32_t a, uint32_t b) { return value[a] < value[b] || (value[a] == value[b] && a < b); });
+    tbb::parallel_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
+        return value[a] < value[b] || (value[a] == value[b] && a < b);  // a strict total order: one result
+    });
     std::vector<float> u(count);
     for (size_t r = 0; r < count; ++r) u[order[r]] = (float(r) + 0.5f) / float(count);
     return tiles.emplace(seed, std::move(u)).first->second;
