@@ -158,7 +158,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         // of the cell's nodes: the midpoint rule's error in a step grows as its optical depth
         // squared, and what the step adds is seen through Ts. So dense cloud near the ray's
         // entry, where the light changes fast, is sampled finely, deep or thin cloud once a cell,
-        // and cells whose nodes are all 0 are passed without a sample.
+        // and cells whose nodes are all 0 are passed without a sample (unless the noise is on
+        // there: its vertical warp moves density in).
         const float unit = 1.0f / std::max({std::abs(ray.dir.x) / rho.voxel.x, std::abs(ray.dir.y) / rho.voxel.y,
                                             std::abs(ray.dir.z) / rho.voxel.z});
         const float dt = s.stepVoxels * unit;
@@ -175,16 +176,14 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         // parameter's change from face to face.
         int cell[3] = {0, 0, 0}, dir[3] = {0, 0, 0};
         double faceT[3] = {INFINITY, INFINITY, INFINITY}, faceStep[3] = {INFINITY, INFINITY, INFINITY};
-        // Starts the walk at parameter tt; false when the point lies clearly outside the lattice.
+        // Starts the walk at parameter tt, which lies in the box (t0 from clipToBox, or a point
+        // before t1 after a skip). The point itself can round to a little outside it (a camera
+        // thousands of km away): its cell is clamped into the lattice.
         auto enter = [&](double tt) {
             const Vec3 p = ray.origin + ray.dir * float(tt);
             for (int a = 0; a < 3; ++a) {
                 const float f = (p[a] - rho.origin[a]) / rho.voxel[a];
-                // On the box's faces (where rays enter) the index can round to the far side:
-                // clamp it; only a point clearly outside ends the march.
-                constexpr float kSlack = 1e-3f;
-                if (!(f > -kSlack) || f > float(cells[a]) + kSlack) return false;
-                cell[a] = std::clamp(int(std::floor(f)), 0, cells[a] - 1);
+                cell[a] = f > 0 ? std::min(int(f), cells[a] - 1) : 0;
                 const float d = ray.dir[a];
                 if (std::abs(d) < 1e-12f) {
                     dir[a] = 0;
@@ -196,9 +195,9 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                 faceT[a] = std::max(tt, tt + double((face - p[a]) / d));
                 faceStep[a] = double(rho.voxel[a] / std::abs(d));
             }
-            return true;
         };
-        bool inside = enter(t);
+        enter(t);
+        bool inside = true;  // false once the walk leaves the lattice's cells
         while (inside && t < t1 && (T > 1e-4f || Ts > 1e-4f)) {
             // Skip blocks of the macro grid that hold no density.
             const int bi = cell[0] / MacroGrid::kBlock, bj = cell[1] / MacroGrid::kBlock,
@@ -215,7 +214,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     else if (d < -1e-12f) exit = std::min(exit, (lo[ax] - p[ax]) / d);
                 }
                 t += double(std::max(exit, 0.0f)) + 1e-3 * double(unit);  // exit >= 0: p lies in this block
-                inside = enter(t);
+                enter(t);
                 continue;
             }
             // The largest density of this cell's nodes (the trilinear density inside lies below it).
@@ -230,19 +229,20 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             cell[axis] += dir[axis];
             faceT[axis] += faceStep[axis];
             inside = cell[axis] >= 0 && cell[axis] < cells[axis];
-            if (cellMax <= 0 && !s.noise) {  // nothing here (the noise's warp can move density in)
-                t = tEnd;
-                continue;
-            }
             // Noise erosion where the render's pixels are finer than the noise (core/noise.h),
             // with steps that resolve it.
             const float erosion = s.noise ? s.noise->amountAt(s.footprint0 + s.footprintPerKm * float(t)) : 0.0f;
+            if (cellMax <= 0 &&
+                !(erosion > 0)) {  // nothing here (where it is on, the noise's warp can move density in)
+                t = tEnd;
+                continue;
+            }
             float hMax = std::min(dt, kStepDepth / (s.extinction * cellMax * std::sqrt(std::max(Ts, 1e-4f))));
             if (erosion > 0) hMax = std::min(hMax, s.noise->stepKm());
             const double length = tEnd - t;
             const int steps = length > double(hMax) ? int(std::ceil(length / double(hMax) - 1e-6)) : 1;
             const float h = float(length / steps);
-            for (int n = 0; n < steps && length > 0; ++n) {
+            for (int n = 0; n < steps && length > 0 && (T > 1e-4f || Ts > 1e-4f); ++n) {
                 const Vec3 mid = ray.origin + ray.dir * float(t + (double(n) + jitter) * double(h));
                 const float density = erosion > 0 ? s.noise->density(rho, mid, erosion) : rho.sample(mid);
                 if (density <= 0) continue;

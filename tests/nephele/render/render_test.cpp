@@ -169,9 +169,9 @@ TEST(Render, OneMetaballMatchesTheBruteForceReference) {
 }
 
 TEST(Render, ACoarserStepStaysNearTheBruteForceReference) {
-    // --step: the march's step in lattice spacings. The reference integrates with fine steps of
-    // its own; the default step and a step of one spacing both stay close to it, the coarser
-    // one less so.
+    // --step: the march's longest step in lattice spacings. The reference integrates with fine
+    // steps of its own; the default step (one spacing) and half of it both stay close to it, the
+    // coarser one less so.
     CloudModel m = smallModel({{{16, 16, 4}, 8, 0.3f}, {{10, 20, 3}, 4, 0.5f}});
     RenderOptions o = testView(m);
     o.extinction = 0.8f;
@@ -179,9 +179,11 @@ TEST(Render, ACoarserStepStaysNearTheBruteForceReference) {
     const double half = relativeRms(m, o, {0.2f, 0.3f, 0.4f});
     o.stepVoxels = 1.0f;
     const double one = relativeRms(m, o, {0.2f, 0.3f, 0.4f});
-    fprintf(stderr, "HALF %.6f ONE %.6f\n", half, one);
-    EXPECT_LT(half, 0.0005);  // measured 0.0087% (the default)
-    EXPECT_LT(one, 0.001);    // measured 0.0106%: smooth clouds hardly change (thin ones do, docs/rendering.md)
+    EXPECT_EQ(o.stepVoxels, RenderOptions{}.stepVoxels);
+    // Measured 0.0084% and 0.0095% (even steps before the cell walk: 0.0087% at half a spacing,
+    // then the default, and 0.0106% at one spacing).
+    EXPECT_LT(half, 0.0002);
+    EXPECT_LT(one, 0.0002);
     EXPECT_GT(one, half);
     o.stepVoxels = 0.0f;
     RenderRequest r;
@@ -227,6 +229,34 @@ TEST(Render, TheDefaultStepKeepsThinFeaturesSeenEdgeOn) {
     // gave 0.53% and 1.45%, and of one spacing 1.07% and 2.87%.
     EXPECT_LT(std::sqrt(sq / ref), 0.0045);
     EXPECT_LT(worst / peak, 0.0125);
+}
+
+TEST(Render, ADistantCameraSeesTheCloudOnEveryRay) {
+    // A camera thousands of km away (a whole disk's oblique view): the ray parameter where a ray
+    // enters the lattice's box rounds to a point a little outside it, and the march must still
+    // take that ray into the cloud. A deck covering the field, over a black ground: every pixel
+    // inside the field's image is cloud.
+    std::vector<Metaball> balls;
+    for (int j = 0; j <= 16; ++j)
+        for (int i = 0; i <= 16; ++i) balls.push_back({{2.0f * float(i), 2.0f * float(j), 2.0f}, 3.0f, 1.0f});
+    CloudModel m = smallModel(balls);
+    RenderOptions o = testView(m);
+    o.eye = {16, 16 + 3000, 3000};
+    o.target = {16, 16, 1};
+    o.fovDeg = 0.25f;
+    o.width = 64;
+    o.height = 48;
+    o.extinction = 4.0f;
+    const RgbImage image = renderModel(m, flatGround({0, 0, 0}), o).radiance;
+    // The field's middle half in the image (its corners' projections are about a third of the
+    // frame across): its darkest pixel against its median.
+    std::vector<float> values;
+    for (int y = 3 * o.height / 8; y < 5 * o.height / 8; ++y)
+        for (int x = 3 * o.width / 8; x < 5 * o.width / 8; ++x)
+            values.push_back(image.rgb[(size_t(y) * size_t(o.width) + size_t(x)) * 3 + 1]);
+    std::sort(values.begin(), values.end());
+    std::printf("darkest %.4g, median %.4g\n", values.front(), values[values.size() / 2]);
+    EXPECT_GT(values.front(), 0.5f * values[values.size() / 2]);
 }
 
 TEST(Render, Eq3To5AloneIsOneOctaveWithoutSkyLightAndAir) {
