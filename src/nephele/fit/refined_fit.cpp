@@ -402,11 +402,11 @@ double refitSweep(Residual& res, std::vector<Metaball>& balls, float reach, bool
         [](const ResidualView& view, Metaball& b, std::vector<float>&) { return refitOne(view, b); }, reverse);
 }
 
-// The radii the greedy pass tries: delta, delta sqrt 2, delta 2, ... up to R* (and R* itself).
 // The greedy pass sums its candidate radii on two threads when the largest is at least this
 // (pixels): below it a disc's sums take less time than handing them out.
 constexpr float kParallelRadius = 8.0f;
 
+// The radii the greedy pass tries: delta, delta sqrt 2, delta 2, ... up to R* (and R* itself).
 std::vector<float> greedyRadii(float delta, float maxRadius) {
     std::vector<float> radii;
     for (float r = delta; r < maxRadius * 0.999f; r *= std::sqrt(2.0f)) radii.push_back(r);

@@ -232,8 +232,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             // Noise erosion where the render's pixels are finer than the noise (core/noise.h),
             // with steps that resolve it.
             const float erosion = s.noise ? s.noise->amountAt(s.footprint0 + s.footprintPerKm * float(t)) : 0.0f;
-            if (cellMax <= 0 &&
-                !(erosion > 0)) {  // nothing here (where it is on, the noise's warp can move density in)
+            // Nothing in this cell (where the noise is on, its warp can move density in).
+            if (cellMax <= 0 && !(erosion > 0)) {
                 t = tEnd;
                 continue;
             }

@@ -113,6 +113,17 @@ struct Reference {
 
 RgbImage flatGround(Vec3 c) { return {2, 2, {c.x, c.y, c.z, c.x, c.y, c.z, c.x, c.y, c.z, c.x, c.y, c.z}}; }
 
+// Relative RMS difference of two images' values, against the second.
+double relativeRmsBetween(const std::vector<float>& image, const std::vector<float>& reference) {
+    double num = 0, den = 0;
+    for (size_t i = 0; i < image.size(); ++i) {
+        const double d = double(image[i]) - double(reference[i]);
+        num += d * d;
+        den += double(reference[i]) * double(reference[i]);
+    }
+    return std::sqrt(num / den);
+}
+
 // Relative RMS difference of the fast render and the reference over the image.
 double relativeRmsOf(const CloudModel& model, const RenderOptions& o, Vec3 groundColour);
 double relativeRms(const CloudModel& model, const RenderOptions& o, Vec3 groundColour) {
@@ -123,19 +134,14 @@ double relativeRms(const CloudModel& model, const RenderOptions& o, Vec3 groundC
 double relativeRmsOf(const CloudModel& model, const RenderOptions& o, Vec3 groundColour) {
     RenderResult fast = renderModel(model, flatGround(groundColour), o);
     Reference ref{model, o, worldBalls(model), groundColour, fast.stats.extinction};
-    double num = 0, den = 0;
     const RgbImage& img = fast.radiance;
+    std::vector<float> reference(img.rgb.size());
     for (int y = 0; y < img.height; ++y)
         for (int x = 0; x < img.width; ++x) {
-            Vec3 r = ref.shade(generateRay(fast.camera, float(x) + 0.5f, float(y) + 0.5f));
-            const float* f = &img.rgb[(size_t(y) * img.width + x) * 3];
-            for (int c = 0; c < 3; ++c) {
-                double d = f[c] - r[c];
-                num += d * d;
-                den += double(r[c]) * r[c];
-            }
+            const Vec3 r = ref.shade(generateRay(fast.camera, float(x) + 0.5f, float(y) + 0.5f));
+            for (int c = 0; c < 3; ++c) reference[(size_t(y) * img.width + x) * 3 + size_t(c)] = r[c];
         }
-    return std::sqrt(num / den);
+    return relativeRmsBetween(img.rgb, reference);
 }
 
 CloudModel smallModel(std::vector<Metaball> balls) { return test::squareModel(32, 0.5f, std::move(balls)); }
@@ -216,18 +222,17 @@ TEST(Render, TheDefaultStepKeepsThinFeaturesSeenEdgeOn) {
         return renderModel(m, flatGround({0.1f, 0.1f, 0.1f}), r).radiance.rgb;
     };
     const std::vector<float> fine = render(0.05f), coarse = render(RenderOptions{}.stepVoxels);
-    double sq = 0, ref = 0, worst = 0, peak = 0;
+    const double rms = relativeRmsBetween(coarse, fine);
+    double worst = 0, peak = 0;
     for (size_t i = 0; i < fine.size(); ++i) {
-        sq += double(coarse[i] - fine[i]) * double(coarse[i] - fine[i]);
-        ref += double(fine[i]) * double(fine[i]);
         worst = std::max(worst, double(std::abs(coarse[i] - fine[i])));
         peak = std::max(peak, double(fine[i]));
     }
-    std::printf("default step against 0.05: relative RMS %.4f%%, largest difference %.3f%% of the peak\n",
-                100 * std::sqrt(sq / ref), 100 * worst / peak);
+    std::printf("default step against 0.05: relative RMS %.4f%%, largest difference %.3f%% of the peak\n", 100 * rms,
+                100 * worst / peak);
     // Measured 0.42% and 1.02%; even steps of half a spacing (the march before the cell walk)
     // gave 0.53% and 1.45%, and of one spacing 1.07% and 2.87%.
-    EXPECT_LT(std::sqrt(sq / ref), 0.0045);
+    EXPECT_LT(rms, 0.0045);
     EXPECT_LT(worst / peak, 0.0125);
 }
 
