@@ -14,7 +14,7 @@ grep -q '"type": "geostationary"' "$tmp/mtg.json"
 # The camera at the satellite (0 N 0 E, 35,786 km), the disk's 488 px radius over 500 px:
 # fov = 2 atan(500 tan(asin(6371 / 42157)) / 488) = 17.805 degrees; the sun over the disk.
 "$nephele" render "$tmp/mtg.json" --view globe --eye-latlon 0,0 --altitude 35786 --sun-latlon 0,0 \
-    --size 500x500 --fov 17.805 --extinction 10 --exposure -1.5 -o "$tmp/globe.png" -q
+    --size 500x500 --fov 17.805 --extinction 25 --exposure -2 -o "$tmp/globe.png" -q
 out=$($python "$root/scripts/geostationary_correlation.py" "$disk" "$tmp/globe.png" 0 500,500,488 17.805)
 echo "$out"
 $python -c "import sys; c = float('$out'.split()[1]); sys.exit(0 if c >= 0.9 else 1)" || {

@@ -56,8 +56,11 @@ rm -rf "$work/earth_viewer"
 "$nephele" view "$work/earth.json" -o "$work/earth_viewer" --ground "$bmng" --quiet
 globe_day="--view globe --eye-latlon 10,-40 --altitude 35786 --size 384x384 --sun-latlon 10,-40"
 globe_terminator="--view globe --eye-latlon 20,-30 --altitude 20000 --size 384x384 --sun-latlon 15,50"
+# The globe's other multiple scattering (the default is by columns).
+globe_octaves="--view globe --eye-latlon 10,-40 --altitude 35786 --size 384x384 --sun-latlon 20,-10 --multiple-scattering octaves"
 "$nephele" render "$work/earth.json" -o "$work/render_globe_day.png" $globe_day --ground "$bmng" --quiet
 "$nephele" render "$work/earth.json" -o "$work/render_globe_terminator.png" $globe_terminator --ground "$bmng" --quiet
+"$nephele" render "$work/earth.json" -o "$work/render_globe_octaves.png" $globe_octaves --ground "$bmng" --quiet
 to_json() {  # "--a 1 --b 2" -> {"a": "1", "b": "2"}
   local out="" key=""
   for w in $1; do
@@ -94,7 +97,9 @@ cat > "$work/cases.json" <<JSON
            {"name": "globe_day", "dir": "earth_viewer", "fragment": "size=384x384", "flags": $(to_json "$globe_day"),
             "command": "$globe_day"},
            {"name": "globe_terminator", "dir": "earth_viewer", "flags": $(to_json "$globe_terminator"),
-            "command": "$globe_terminator"}],
+            "command": "$globe_terminator"},
+           {"name": "globe_octaves", "dir": "earth_viewer", "flags": $(to_json "$globe_octaves"),
+            "command": "$globe_octaves"}],
  "broken": [["not_a_scene", "is not a nephele viewer scene"], ["no_scene", "scene.js is missing"]],
  "animation": {"dir": "viewer_anim", "models": "anim", "nephele": "$nephele", "frames": [0, 2], "compare": 1,
                "flags": $(to_json "$anim_view")}}

@@ -9,6 +9,7 @@ import { vertexShader, globeFragmentShader } from "./globe_shader.js";
 import { PARSERS, number, flagEntries, shadingFlags } from "./flags.js";
 import * as cam from "./camera.js";
 import { drawFrame } from "./frame.js";
+import { columnScattering } from "./physics.js";
 
 const $ = (id) => document.getElementById(id);
 const DEG = Math.PI / 180;
@@ -63,6 +64,7 @@ const GLOBE_PARSERS = {
   phase: PARSERS.phase,
   albedo: PARSERS.albedo,
   octaves: PARSERS.octaves,
+  "multiple-scattering": PARSERS["multiple-scattering"],
   ambient: PARSERS.ambient,
   exposure: PARSERS.exposure,
   "vertical-exaggeration": PARSERS["vertical-exaggeration"],
@@ -70,7 +72,8 @@ const GLOBE_PARSERS = {
 };
 const GLOBE_KEYS = {
   view: "view", "eye-latlon": "eyeLatLon", altitude: "altitude", "sun-latlon": "sunLatLon", fov: "fov", size: "size",
-  extinction: "extinction", phase: "g", albedo: "albedo", octaves: "octaves", ambient: "ambient", exposure: "exposure",
+  extinction: "extinction", phase: "g", albedo: "albedo", octaves: "octaves", "multiple-scattering": "multipleScattering",
+  ambient: "ambient", exposure: "exposure",
   "vertical-exaggeration": "verticalExaggeration", "no-atmosphere": "noAtmosphere",
 };
 
@@ -79,7 +82,8 @@ export function defaultGlobeOptions(meta) {
   const d = meta.defaults;
   return {
     view: "globe", eyeLatLon: [...d.eye_latlon], altitude: d.altitude, sunLatLon: [...d.sun_latlon], fov: d.fov,
-    size: null, extinction: null, g: d.g, albedo: d.albedo, octaves: d.octaves, ambient: d.ambient,
+    size: null, extinction: null, g: d.g, albedo: d.albedo, octaves: d.octaves,
+    multipleScattering: d.multiple_scattering, ambient: d.ambient,
     exposure: d.exposure, verticalExaggeration: d.vertical_exaggeration, noAtmosphere: false,
   };
 }
@@ -106,6 +110,7 @@ export function toGlobeFlags(meta, o, size) {
   if (o.fov > 0) f.push(["fov", fmt(o.fov)]);
   f.push(["size", `${size[0]}x${size[1]}`], ["sun-latlon", o.sunLatLon.map(fmt).join(",")]);
   f.push(...shadingFlags(o, d));
+  if (o.multipleScattering !== d.multipleScattering) f.push(["multiple-scattering", o.multipleScattering]);
   if (o.ambient !== d.ambient) f.push(["ambient", String(o.ambient)]);
   if (o.noAtmosphere) f.push(["no-atmosphere", ""]);
   const command = f.map(([k, v]) => (v === "" ? `--${k}` : `--${k} ${v}`)).join(" ");
@@ -272,6 +277,8 @@ export class GlobeViewer {
     uniform("octaveA", meta.constants.octave_a);
     uniform("octaveC", meta.constants.octave_c);
     uniform("octaves", 1);
+    uniform("useColumn", false);
+    for (const n of ["msScale", "msAlbedo", "msG", "msKFree"]) uniform(n, 0);
     uniform("atmosphere", true);
     uniform("imageSize", new THREE.Vector2());
     uniform("pixelScale", 1);
@@ -316,6 +323,11 @@ export class GlobeViewer {
     u.albedo.value = o.albedo;
     u.g.value = o.g;
     u.octaves.value = o.octaves;
+    // Multiple scattering by columns (globe.cpp): the constants that do not depend on the sun,
+    // whose cosine the shader takes at each point.
+    u.useColumn.value = o.octaves > 1 && o.multipleScattering === "column";
+    const ms = columnScattering(o.g, o.albedo, 1);
+    u.msScale.value = ms.scale; u.msAlbedo.value = ms.albedo; u.msG.value = ms.g; u.msKFree.value = ms.kFree;
     u.ambient.value = o.ambient;
     u.exposureScale.value = Math.pow(2, o.exposure);
     u.eye.value.set(...k.eye); u.forward.value.set(...k.forward); u.right.value.set(...k.right); u.up.value.set(...k.up);

@@ -1,7 +1,7 @@
 // globe_shader.js: the globe renderer of src/nephele/render/globe.cpp (shadeGlobe) in GLSL ES 3.0,
 // one ray a pixel: the march through the cloud shell over the density lattice in map space
-// (latitude and longitude per sample, the zonal mean toward the poles), the octaves with the
-// column above each sample read toward the sun, the sunlight through the air from the library's
+// (latitude and longitude per sample, the zonal mean toward the poles), multiple scattering by
+// radial columns (or the octaves) with the column above each sample read toward the sun, the sunlight through the air from the library's
 // transmittance table, the sky light fading through twilight, the ground map lit through the
 // clouds' shadows, the air light in front of and behind the clouds (atmosphere.cpp
 // integrateAir), then the tone mapping of tonemap.cpp (exposure, ACES, sRGB).
@@ -47,6 +47,8 @@ uniform bool atmosphere;
 uniform float extinction, albedo, g, ambient, sunIrradiance;
 uniform int octaves;
 uniform float octaveA, octaveC;
+uniform bool useColumn;                        // multiple scattering by columns (globe.cpp), else the octaves
+uniform float msScale, msAlbedo, msG, msKFree;  // ColumnScattering's constants that do not depend on the sun
 uniform float exposureScale;
 
 out vec4 fragColour;
@@ -138,6 +140,32 @@ vec3 towardSun(vec3 p, float r, vec3 m, float muSun) {
   return vec3(x, clamp(y, 0.0, heightKm), m.z);
 }
 
+// ColumnScattering::moments (shading.cpp) for the sun's cosine mu0 at this point (setSun): the
+// Eddington moments (I0, I1) at scaled depth t of a column tc thick, the direct beam there given.
+vec2 moments(float t, float tc, float beam, float mu0) {
+  float m = clamp(mu0, 1e-3, 1.0), T = max(0.0, tc), x = clamp(t, 0.0, T);
+  float eBottom = exp(-T / m);
+  if (msAlbedo > 0.9999) {
+    float b = 0.75 * msAlbedo * m;
+    float A = -b * (m + 2.0 / 3.0 + (2.0 / 3.0 - m) * eBottom) / ((1.0 - msG) * T + 4.0 / 3.0);
+    float B = b * (m + 2.0 / 3.0) + 2.0 / 3.0 * A;
+    return vec2(-b * m * beam + (1.0 - msG) * A * x + B, b * beam + A);
+  }
+  float w = msAlbedo, gg = msG, k = msKFree;
+  if (abs(k * m - 1.0) < 1e-4) k *= 1.0 + 2e-4;
+  float P = k / (1.0 - w * gg);
+  float beta = 0.75 * w * m * (1.0 + 3.0 * (1.0 - w) * gg * m * m) / (1.0 - k * k * m * m);
+  float alpha = -m * (1.0 - w * gg) * beta - 0.75 * w * gg * m * m;
+  float E = exp(-k * T), lo = 1.0 - 2.0 * P / 3.0, hi = 1.0 + 2.0 * P / 3.0;
+  float r1 = 2.0 / 3.0 * beta - alpha, r2 = -(alpha + 2.0 / 3.0 * beta) * eBottom;
+  float det = E * lo * E * lo - hi * hi;
+  float D = (r1 * E * lo - r2 * hi) / det, C = (E * lo * r2 - hi * r1) / det;
+  float upw = exp(-k * (T - x)), down = exp(-k * x);
+  return vec2(D * upw + C * down + alpha * beam, P * (D * upw - C * down) + beta * beam);
+}
+// The whole column under map point m (GlobeVolume::column).
+float columnAt(vec3 m) { return aboveAt(vec3(m.xy, rhoOrigin.z)); }
+
 // TransmittanceTable::at: bilinear on rows u = sqrt(h / top) and columns x = sign(mu) sqrt(|mu|).
 vec3 sunlightAt(float h, float mu) {
   float u = sqrt(clamp(h / atmTop, 0.0, 1.0)) * (transSize.y - 1.0);
@@ -196,7 +224,7 @@ vec3 shadeGlobe(vec3 o, vec3 d) {
 
   // The clouds: the part of the ray inside the cloud shell.
   vec3 Lc = vec3(0.0);
-  float Tc = 1.0, tFirst = -1.0;
+  float Tc = 1.0, Ts = 1.0, tFirst = -1.0;  // Ts: at the delta-scaled optical depth (columns), else Tc
   float c0, c1;
   if (intersectSphere(o, d, R + topKm, c0, c1) && c1 > 0.0) {
     c0 = max(c0, 0.0);
@@ -204,17 +232,19 @@ vec3 shadeGlobe(vec3 o, vec3 d) {
     float cosTheta = dot(sunDir, d);
     float w[16];
     float a = 1.0, gi = g;
+    int nOct = useColumn ? 1 : octaves;
     for (int i = 0; i < 16; ++i) {
-      w[i] = i < octaves ? a * phaseHG(cosTheta, gi) : 0.0;
+      w[i] = i < nOct ? a * phaseHG(cosTheta, gi) : 0.0;
       a *= octaveA;
       gi *= octaveC;
     }
+    float pSmooth = useColumn ? phaseHG(cosTheta, msG) : 0.0;
     vec3 entry = o + d * c0;
     float muView = abs(dot(d, normalize(entry)));
     float dt = clamp(0.75 * rhoVoxel.z / max(muView, 1e-3), 0.75 * rhoVoxel.z, 0.5 * rhoVoxel.x);
     for (int i = 0; i < 4096; ++i) {
       float t = c0 + float(i) * dt;
-      if (!(t < c1 && Tc > 1e-3)) break;
+      if (!(t < c1 && Ts > 1e-3)) break;
       float h = min(dt, c1 - t);
       vec3 p = o + d * (t + 0.5 * h);
       float r = length(p);
@@ -224,19 +254,43 @@ vec3 shadeGlobe(vec3 o, vec3 d) {
       float sigma = extinction * rho;
       float muSun = dot(p, sunDir) / r;
       vec3 sunlight = atmosphere ? sunlightAt(m.z, muSun) : (muSun > 0.0 ? vec3(1.0) : vec3(0.0));
-      float J = 0.0;
-      if (sunlight.x + sunlight.y + sunlight.z > 0.0) {
-        float trans = exp(-extinction * aboveAt(towardSun(p, r, m, muSun)) / max(muSun, minSunCosine));
-        for (int k = 0; k < 16; ++k) {
-          if (k >= octaves) break;
-          J += w[k] * trans;
-          trans = sqrt(trans);
-        }
-      }
+      bool sunlit = sunlight.x + sunlight.y + sunlight.z > 0.0;
       float dT = exp(-sigma * h);
       float scattered = Tc * (1.0 - dT) * albedo * sunIrradiance;
-      Lc += sunlight * (J * scattered) + skyLight(muSun) * (ambient / PI * scattered);
-      Tc *= dT;
+      vec3 sky = skyLight(muSun) * (ambient / PI * scattered);
+      if (useColumn) {
+        // As globe.cpp: single scattering, the forward peak's light scattered once by the smooth
+        // part and the column's diffuse light, seen through the delta-scaled optical depth.
+        float k = msScale, dTs = exp(-k * sigma * h);
+        if (sunlit) {
+          float mu0 = max(muSun, minSunCosine);
+          float above = extinction * aboveAt(towardSun(p, r, m, muSun));
+          float tauSun = above / mu0, sunT = exp(-tauSun), beam = exp(-k * tauSun);
+          float tCol = k * above, tcCol = max(tCol, k * extinction * columnAt(m));
+          float muEye = -dot(d, p) / r;
+          vec2 I = moments(tCol, tcCol, beam, mu0);
+          float Jss = sunIrradiance * w[0] * sunT * albedo;
+          float Jpeak = sunIrradiance * msAlbedo * pSmooth * (beam - sunT);
+          float Jdiffuse = max(0.0, msAlbedo * (I.x + msG * muEye * I.y)) * (sunIrradiance / PI);
+          Lc += sunlight * (Ts * ((1.0 - dT) * Jss + (1.0 - dTs) * (Jpeak + Jdiffuse)));
+        }
+        Lc += sky;
+        Tc *= dT;
+        Ts *= dTs;
+      } else {
+        float J = 0.0;
+        if (sunlit) {
+          float trans = exp(-extinction * aboveAt(towardSun(p, r, m, muSun)) / max(muSun, minSunCosine));
+          for (int k = 0; k < 16; ++k) {
+            if (k >= octaves) break;
+            J += w[k] * trans;
+            trans = sqrt(trans);
+          }
+        }
+        Lc += sunlight * (J * scattered) + sky;
+        Tc *= dT;
+        Ts = Tc;
+      }
       if (tFirst < 0.0 && Tc < 0.7) tFirst = t;
     }
   }
@@ -260,19 +314,26 @@ vec3 shadeGlobe(vec3 o, vec3 d) {
         }
       }
       vec3 sunlight = atmosphere ? sunlightAt(0.0, muSun) : vec3(1.0);
-      E = sunlight * (sunIrradiance * muSun * exp(-extinction * column));
+      if (useColumn) {
+        // The forward peak counts as direct light; the column's diffuse light comes down too.
+        float mu0 = max(muSun, minSunCosine), k = msScale, tc = k * extinction * columnAt(m);
+        vec2 I = moments(tc, tc, exp(-tc / clamp(mu0, 1e-3, 1.0)), mu0);
+        E = sunlight * (sunIrradiance * (muSun * exp(-k * extinction * column) + max(0.0, I.x - 2.0 / 3.0 * I.y)));
+      } else {
+        E = sunlight * (sunIrradiance * muSun * exp(-extinction * column));
+      }
     }
     E += skyLight(muSun) * (ambient * sunIrradiance);
     Lg = refl * E / PI;
   }
-  if (!atmosphere) return Lc + Lg * Tc;
+  if (!atmosphere) return Lc + Lg * Ts;
 
   // The air in front of the clouds, then behind them (Nishita et al. 1993, single scattering).
   float split = tFirst > 0.0 ? clamp(tFirst, a0, tEnd) : tEnd;
   vec3 frontT, backT;
   vec3 front = integrateAir(o, d, a0, split, 12, frontT);
   vec3 back = integrateAir(o, d, split, tEnd, 6, backT);
-  vec3 behind = (back * sunIrradiance + backT * Lg) * Tc;
+  vec3 behind = (back * sunIrradiance + backT * Lg) * Ts;
   return front * sunIrradiance + frontT * (Lc + behind);
 }
 

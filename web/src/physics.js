@@ -118,12 +118,13 @@ export function columnScattering(hgG, singleAlbedo, sunMu0) {
   const g = f32(hgG / (1 + hgG));
   const mu0 = Math.min(1, Math.max(1e-3, sunMu0));
   const w = albedo, gg = g, m = mu0;
-  let k = Math.sqrt(3 * (1 - w) * (1 - w * gg));
+  const kFree = Math.sqrt(3 * (1 - w) * (1 - w * gg));
+  let k = kFree;
   if (Math.abs(k * m - 1) < 1e-4) k *= 1 + 2e-4;
   const p = k / (1 - w * gg);
   const beta = (0.75 * w * m * (1 + 3 * (1 - w) * gg * m * m)) / (1 - k * k * m * m);
   const alpha = -m * (1 - w * gg) * beta - 0.75 * w * gg * m * m;
-  return { scale, albedo, g, mu0, k, p, beta, alpha };
+  return { scale, albedo, g, mu0, k, p, beta, alpha, kFree };
 }
 
 // A colour by the sun's elevation from one of the tables the library wrote.

@@ -80,6 +80,12 @@ struct GlobeVolume {
         return rho.sample(m);
     }
     float densityAbove(Vec3 m) const { return blend(above, zonalAbove, m); }
+    // The whole column under map point m: densityAbove at the ground, on the lattice's bottom
+    // level alone (four nodes, not eight).
+    float column(Vec3 m) const {
+        if (poleWeight(m.y) > 0) return blend(above, zonalAbove, {m.x, m.y, above.origin.z});
+        return above.sampleLevel(m.x, m.y, 0);
+    }
 
 private:
     float blend(const Lattice& field, const Lattice& zonal, Vec3 m) const {
@@ -195,6 +201,7 @@ struct GlobeScene {
     Vec3 sun;
     float extinction, albedo, g, ambient;
     int octaves;
+    bool column;  // multiple scattering by columns (radial: the map's vertical); else the octaves
     bool atmosphere;
     bool groundIsMap = true;  // geostationary: the ground is an equirectangular map, not the disk
 };
@@ -326,20 +333,27 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
 
     // Clouds: march the part of the ray inside the cloud shell.
     Vec3 Lc{0, 0, 0};
-    float Tc = 1, tFirst = -1;
+    // Tc: the transmittance toward the eye; Ts: the same at the delta-scaled optical depth with
+    // multiple scattering by columns (what lies behind the clouds is seen through it), else Tc.
+    float Tc = 1, Ts = 1, tFirst = -1;
     float c0, c1;
     const Lattice& rho = s.volume.rho;
+    // Multiple scattering by columns (the flat views' ColumnScattering): its sun is set at each
+    // point, whose local vertical is the column's.
+    ColumnScattering ms(s.g, s.albedo, 1.0f);
     if (intersectSphere(ray.origin, ray.dir, R + s.volume.topKm, c0, c1) && c1 > 0) {
         c0 = std::max(c0, 0.0f);
         c1 = std::min(c1, tEnd);
-        const Octaves octaves(dot(s.sun, ray.dir), s.g, s.octaves);
+        const float cosTheta = dot(s.sun, ray.dir);
+        const Octaves octaves(cosTheta, s.g, s.column ? 1 : s.octaves);
+        const float pSmooth = s.column ? phaseHG(cosTheta, ms.g) : 0.0f;  // the smooth part's phase
         // Step: a fraction of the vertical spacing along the vertical, at most half a horizontal one.
         const Vec3 entry = ray.origin + ray.dir * c0;
         const float muView = std::abs(dot(ray.dir, entry * (1.0f / length(entry))));
         const float dt =
             std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
         MapTrack track{s, ray, float(c0)};
-        for (double t = c0; t < c1 && Tc > 1e-3f; t += dt) {
+        for (double t = c0; t < c1 && Ts > 1e-3f; t += dt) {
             const float h = float(std::min(double(dt), c1 - t));
             const Vec3 p = ray.origin + ray.dir * float(t + 0.5 * h);
             const float r = length(p);
@@ -349,14 +363,44 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
             const float sigma = s.extinction * density;
             const float muSun = dot(p, s.sun) / r;
             Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, m.z, muSun) : (muSun > 0 ? Vec3{1, 1, 1} : Vec3{0, 0, 0});
-            float J = 0;
-            if (sunlight.x + sunlight.y + sunlight.z > 0)
-                J = octaves.inScattered(std::exp(-s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) /
-                                                 std::max(muSun, kMinSunCosine)));
+            const bool sunlit = sunlight.x + sunlight.y + sunlight.z > 0;
             const float dT = std::exp(-sigma * h);
             const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
-            Lc = Lc + sunlight * (J * scattered) + track.sky(float(t + 0.5 * h)) * (s.ambient / kPiF * scattered);
-            Tc *= dT;
+            const Vec3 sky = track.sky(float(t + 0.5 * h)) * (s.ambient / kPiF * scattered);
+            if (s.column) {
+                // As the flat views (render.cpp shade): single scattering exactly, the forward
+                // peak's light scattered once by the smooth part, and the column's diffuse light,
+                // all seen through the delta-scaled optical depth. The sun's optical depth is the
+                // column above the point read toward the sun over the sun's cosine, so the
+                // point's depth in its slab, mu0 k tauSun, is that column's scaled optical depth;
+                // the slab is the column through the point (at least as thick).
+                const float k = ms.scale, dTs = std::exp(-k * sigma * h);
+                if (sunlit) {
+                    const float mu0 = std::max(muSun, kMinSunCosine);
+                    ms.setSun(mu0);
+                    const float above = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun));
+                    const float tauSun = above / mu0, sunT = std::exp(-tauSun), beam = std::exp(-k * tauSun);
+                    const float tCol = k * above;
+                    const float tcCol = std::max(tCol, k * s.extinction * s.volume.column(m));
+                    const float muEye = -dot(ray.dir, p) / r;  // the scattered light's upward cosine
+                    const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
+                    const float Jpeak = kSunIrradiance * ms.albedo * pSmooth * (beam - sunT);
+                    const float Jdiffuse = ms.diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPiF);
+                    Lc = Lc + sunlight * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse)));
+                }
+                Lc = Lc + sky;
+                Tc *= dT;
+                Ts *= dTs;
+            } else {
+                float J = 0;
+                if (sunlit)
+                    J = octaves.inScattered(
+                        std::exp(-s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) /
+                                 std::max(muSun, kMinSunCosine)));
+                Lc = Lc + sunlight * (J * scattered) + sky;
+                Tc *= dT;
+                Ts = Tc;
+            }
             if (tFirst < 0 && Tc < 0.7f) tFirst = float(t);
         }
     }
@@ -382,18 +426,29 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                 }
             }
             const Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, 0, muSun) : Vec3{1, 1, 1};
-            E = sunlight * (kSunIrradiance * muSun * std::exp(-s.extinction * column));
+            if (s.column) {
+                // The forward peak counts as direct light, and the column's diffuse light comes
+                // down too, E (I0 - 2/3 I1) at its bottom (render.cpp's ground).
+                ms.setSun(std::max(muSun, kMinSunCosine));
+                const float k = ms.scale, tc = k * s.extinction * s.volume.column(m);
+                float I0, I1;
+                ms.moments(tc, tc, I0, I1);
+                E = sunlight * (kSunIrradiance *
+                                (muSun * std::exp(-k * s.extinction * column) + std::max(0.0f, I0 - 2.0f / 3.0f * I1)));
+            } else {
+                E = sunlight * (kSunIrradiance * muSun * std::exp(-s.extinction * column));
+            }
         }
         E = E + skyLight(muSun, s.atmosphere) * (s.ambient * kSunIrradiance);
         Lg = mul(refl, E) * (1.0f / kPiF);
     }
-    if (!s.atmosphere) return Lc + Lg * Tc;
+    if (!s.atmosphere) return Lc + Lg * Ts;
 
     // The air in front of the clouds, then behind them (Nishita et al. 1993, single scattering).
     const float split = tFirst > 0 ? std::clamp(tFirst, a0, tEnd) : tEnd;
     const AirLight front = integrateAir(s.air, ray.origin, ray.dir, a0, split, s.sun, 12);
     const AirLight back = integrateAir(s.air, ray.origin, ray.dir, split, tEnd, s.sun, 6);
-    const Vec3 behind = (back.radiance * kSunIrradiance + mul(back.transmittance, Lg)) * Tc;
+    const Vec3 behind = (back.radiance * kSunIrradiance + mul(back.transmittance, Lg)) * Ts;
     return front.radiance * kSunIrradiance + mul(front.transmittance, Lc + behind);
 }
 
@@ -445,7 +500,7 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
     const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
                            sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
-                           go.atmosphere,
+                           o.octaves > 1 && o.multipleScattering == MultipleScattering::column, go.atmosphere,
                            // A geostationary model's ground: a 2:1 map, else the disk's own pixels.
                            !model.projection.isGeostationary() ||
                                (groundImage.width > 0 && std::abs(groundImage.width - 2 * groundImage.height) <= 1)};

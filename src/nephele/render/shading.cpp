@@ -30,10 +30,17 @@ ColumnScattering::ColumnScattering(float hgG, float singleAlbedo, float sunMu0) 
     scale = 1.0f - singleAlbedo * f;
     albedo = scale > 0 ? (1.0f - f) * singleAlbedo / scale : 0.0f;
     g = hgG / (1.0f + hgG);
-    mu0 = std::clamp(sunMu0, 1e-3f, 1.0f);
     // The constants of the non-conservative solution, once per render rather than once a step.
+    const double w = albedo, gg = g;
+    kFree_ = std::sqrt(3 * (1 - w) * (1 - w * gg));
+    setSun(sunMu0);
+}
+
+void ColumnScattering::setSun(float sunMu0) {
+    mu0 = std::clamp(sunMu0, 1e-3f, 1.0f);
+    if (albedo > 0.9999f) return;  // the conservative solution takes mu0 as it is (moments)
     const double w = albedo, gg = g, m = mu0;
-    k_ = std::sqrt(3 * (1 - w) * (1 - w * gg));
+    k_ = kFree_;
     if (std::abs(k_ * m - 1) < 1e-4) k_ *= 1 + 2e-4;  // the particular solution's resonance
     p_ = k_ / (1 - w * gg);
     beta_ = 0.75 * w * m * (1 + 3 * (1 - w) * gg * m * m) / (1 - k_ * k_ * m * m);

@@ -57,6 +57,8 @@ struct ColumnScattering {
     float scale = 1, albedo = 1, g = 0, mu0 = 1;  // s, albedo', g', the sun's cosine of zenith angle
 
     ColumnScattering(float hgG, float singleAlbedo, float sunMu0);
+    // Another sun (cosine of zenith angle): the globe's changes from point to point.
+    void setSun(float sunMu0);
     // The Eddington moments (I0, I1) of the diffuse radiance, for a sun of irradiance pi (F0 = 1):
     // radiance I0 + mu I1 along direction cosine mu (from the upward vertical).
     void moments(float t, float tc, float& I0, float& I1) const {
@@ -77,6 +79,7 @@ struct ColumnScattering {
     }
 
 private:
+    double kFree_ = 0;                             // k of the albedo and g' alone, before setSun's resonance guard
     double k_ = 0, p_ = 0, beta_ = 0, alpha_ = 0;  // the two-stream solution's constants (moments)
 };
 

@@ -122,6 +122,7 @@ std::string viewerGlobeScript(const CloudModel& model, const RgbImage& ground, c
                         {"albedo", defaults.albedo},
                         {"g", defaults.g},
                         {"octaves", defaults.octaves},
+                        {"multiple_scattering", "column"},
                         {"ambient", defaults.ambient},
                         {"exposure", defaults.exposureEv},
                         {"vertical_exaggeration", defaults.verticalExaggeration}};

@@ -1,4 +1,5 @@
 #include "nephele/render/globe.h"
+#include "nephele/render/atmosphere.h"
 #include "nephele/render/render.h"
 
 #include "nephele/core/synthesis.h"
@@ -97,14 +98,29 @@ TEST(Globe, TheNightSideIsDark) {
 }
 
 TEST(Globe, CloudsAtTheTerminatorAreRedderThanAtNoon) {
-    // The same cloud seen from above: the sun overhead, then 85 degrees away (low sun).
+    // The same cloud seen from above: the sun overhead, then 85 degrees away (a 5 degree sun).
     const LatLon where{0, 0};
     CloudModel m = globeModel({where}, 6);
-    RenderResult noon = renderGlobe(m, blackGround(), globeView(where, where, true));
-    RenderResult dusk = renderGlobe(m, blackGround(), globeView(where, {0, 85}, true));
-    const Vec3 a = pixel(noon, 48, 48), b = pixel(dusk, 48, 48);
+    CloudModel clear = m;
+    clear.metaballs.clear();
+    const RenderOptions noonView = globeView(where, where, true), duskView = globeView(where, {0, 85}, true);
+    const Vec3 a = pixel(renderGlobe(m, blackGround(), noonView), 48, 48),
+               b = pixel(renderGlobe(m, blackGround(), duskView), 48, 48);
+    const Vec3 airNoon = pixel(renderGlobe(clear, blackGround(), noonView), 48, 48),
+               airDusk = pixel(renderGlobe(clear, blackGround(), duskView), 48, 48);
     ASSERT_GT(b.z, 0.0f) << a.x << " " << a.y << " " << a.z << " / " << b.x << " " << b.y << " " << b.z;
-    EXPECT_GT(b.x / b.z, 1.5f * a.x / a.z);
+    // The pixel is redder, though the blue air in front of the cloud is a third of its blue at
+    // dusk (the cloud, lit at a grazing angle, is dim).
+    EXPECT_GT(b.x / b.z, 1.1f * a.x / a.z);
+    // The cloud's own light (the pixel less the cloud-free one: the air in front taken away, and
+    // that below the cloud, which it hides) is reddened as the sunlight that reaches it: the
+    // air's transmittance at its middle (5.6 km) for the 5 degree sun over the overhead one's.
+    const Vec3 sunDusk = sunlightAt(earthTransmittance(), 5.6f, std::sin(5.0f * 3.14159265f / 180.0f)),
+               sunNoon = sunlightAt(earthTransmittance(), 5.6f, 1.0f);
+    const float reddening = (sunDusk.x / sunDusk.z) / (sunNoon.x / sunNoon.z);  // 2.5
+    const float cloudNoon = (a.x - airNoon.x) / (a.z - airNoon.z), cloudDusk = (b.x - airDusk.x) / (b.z - airDusk.z);
+    EXPECT_GT(cloudDusk / cloudNoon, 0.8f * reddening);
+    EXPECT_LT(cloudDusk / cloudNoon, 1.25f * reddening);
 }
 
 // The pixel where camera c sees point p.
@@ -162,6 +178,43 @@ TEST(Globe, CloudsCastShadowsAwayFromALowSun) {
     EXPECT_LT(ground(withCloud, -edgeDeg), 0.5f * ground(without, -edgeDeg));  // shadowed
     EXPECT_NEAR(ground(withCloud, edgeDeg), ground(without, edgeDeg), 0.01f * ground(without, edgeDeg));
     EXPECT_GT(ground(without, edgeDeg), 0.0f);
+}
+
+// Multiple scattering on the globe is the flat views' (by columns, radial ones), which the light
+// check holds against a path tracer: a wide layer seen from straight above under an overhead
+// sun has the flat satellite view's radiance; the octaves, which the globe used before, are
+// 1.3-4.5x brighter than path tracing on such cloud.
+TEST(Globe, AWideLayerIsLitByColumnsAsInTheFlatViews) {
+    CloudModel m = globeModel({});
+    for (int x = 160; x <= 200; x += 2)
+        for (int y = 70; y <= 110; y += 2) m.metaballs.push_back({{float(x), float(y), 0.05f}, 4.0f, 0.3f});
+    CloudModel flat = m;
+    flat.projection = {};
+    RenderOptions f;
+    f.view = View::satellite;
+    f.width = kW;
+    f.height = kH;
+    f.sunElevationDeg = 90;
+    f.sunlightThroughAir = false;
+    f.ambient = 0;
+    f.extinction = 0.4f;  // the layer's optical depth about 1.5: thin cloud, where the octaves err most
+    f.volume.voxelKm = float(m.pixelSizeKm) / 2;  // one lattice for both views
+    f.volume.voxelZKm = 0.25f;
+    f.stepVoxels = 0.1f;  // converged (the default step gives 0.8% less here)
+    const RenderResult flatView = renderModel(flat, blackGround(), f);
+    RenderOptions o = globeView({0, 0}, {0, 0}, false);
+    o.globe.altitudeKm = 2000;
+    o.fovDeg = 2;  // 70 km across: every ray looks straight down on the layer's middle
+    o.extinction = f.extinction;
+    o.volume = f.volume;
+    const RenderResult columns = renderGlobe(m, blackGround(), o);
+    o.multipleScattering = MultipleScattering::octaves;
+    const RenderResult octaves = renderGlobe(m, blackGround(), o);
+    const float expected = pixel(flatView, kW / 2, kH / 2).x;  // (0, 0): the map's middle
+    ASSERT_GT(expected, 0.01f);
+    const float got = pixel(columns, 48, 48).x, before = pixel(octaves, 48, 48).x;
+    EXPECT_NEAR(got, expected, 0.03f * expected) << "octaves " << before;  // measured: 1.5% above, octaves 8.3x
+    EXPECT_GT(before, 1.2f * expected);
 }
 
 TEST(Globe, ThePlanarModelIsRefused) {
