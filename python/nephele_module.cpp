@@ -418,7 +418,10 @@ const char* kRenderKeywords =
     "sun_latlon, altitude, detail_noise, detail_noise_scale, detail_noise_seed, "
     "no_atmosphere";
 
+// The ground of render(ground=...): the model's background, "none" (black, as the CLI's --ground
+// none: the clouds alone, as in the path-traced light check) or an image file.
 RgbImage renderGround(const Model& m, const std::string& ground) {
+    if (ground == "none") return {};
     return ground.empty() ? modelGround(m.model, [&] { return m.backgroundImage(); }) : loadGround(ground);
 }
 
@@ -680,7 +683,7 @@ PYBIND11_MODULE(nephele, m) {
                     if (!hasExtension(output, ".png") && !hasExtension(output, ".exr"))
                         throw UsageError("-o must name a .png (tone-mapped) or .exr (linear) file");
                     std::vector<FileRole> reads = s.reads();
-                    reads.push_back({ground, "ground (--ground)"});
+                    if (ground != "none") reads.push_back({ground, "ground (--ground)"});
                     refuseOverwrite(reads, {{output, "image"}});
                     checkOutputPath(output);
                 }

@@ -101,6 +101,22 @@ def test_step_render_equals_the_cli(tmp_path):
         m.render(size=(64, 36), step=0)
 
 
+def test_ground_none_is_the_clis(tmp_path):
+    # ground="none" is --ground none: a black ground, the same EXR as the CLI's, darker than the
+    # model's own background under the clouds' gaps; a missing file is still an error.
+    img = clouds()
+    png = tmp_path / "a.png"
+    write_png(png, img)
+    cli("fit", png, "-o", tmp_path / "m.json", *FIT_FLAGS)
+    cli("render", tmp_path / "m.json", "-o", tmp_path / "cli.exr", "--size", "64x36", "--ground", "none", "-q")
+    m = nephele.load(str(tmp_path / "m.json"))
+    rad = m.render(size=(64, 36), ground="none", output=str(tmp_path / "py.exr"))
+    assert (tmp_path / "py.exr").read_bytes() == (tmp_path / "cli.exr").read_bytes()
+    assert rad.sum() < m.render(size=(64, 36)).sum()
+    with pytest.raises(OSError, match="nothere.png"):
+        m.render(size=(64, 36), ground=str(tmp_path / "nothere.png"))
+
+
 def test_detail_noise_render_equals_the_cli(tmp_path):
     # The noise erosion's keywords are the render flags: the same EXR as the CLI's, and a close
     # view that differs from the one without noise.
