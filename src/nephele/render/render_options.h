@@ -30,7 +30,7 @@ inline constexpr Vec3 kSkyColour{0.55f, 0.70f, 1.0f};
 
 // How light scattered more than once is approximated (docs/light-check.md): by independent
 // columns in the delta-Eddington approximation (ColumnScattering, shading.h; checked against
-// Cycles' path tracing), or by the octaves of Wrenninge et al. (the globe view uses these).
+// Cycles' path tracing; on the globe the columns are radial), or by the octaves of Wrenninge et al.
 enum class MultipleScattering { column, octaves };
 
 // satellite, oblique and lookAt see a flat field; globe the whole Earth (globe.h).

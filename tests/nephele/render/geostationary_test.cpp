@@ -289,7 +289,7 @@ TEST(Geostationary, AGlobeRenderFittedBackPutsTheCloudsWhereTheyAre) {
     const double pixelKm = geoPixelSizeKm(disk);
     ASSERT_NEAR(pixelKm, 8.0, 1e-6);
     ASSERT_EQ(fit.model.projection, disk);
-    ASSERT_GE(fit.model.metaballs.size(), 3u);  // at least one a cloud (placed below)
+    ASSERT_GE(fit.model.metaballs.size(), 3u);  // at least one for each cloud (checked below)
 
     // Each cloud's place: the density-weighted mean of the fitted metaballs near it, on the
     // sphere where its pixel's line of sight reaches its height (corrected), or where it

@@ -6,6 +6,7 @@
 #include "nephele/util/error.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include <gtest/gtest.h>
 
@@ -115,6 +116,9 @@ TEST(Globe, CloudsAtTheTerminatorAreRedderThanAtNoon) {
     // The cloud's own light (the pixel less the cloud-free one: the air in front taken away, and
     // that below the cloud, which it hides) is reddened as the sunlight that reaches it: the
     // air's transmittance at its middle (5.6 km) for the 5 degree sun over the overhead one's.
+    // (Without sky light every sun term has that colour: this checks the air's tint reaches the
+    // cloud, whatever the multiple scattering; AWideLayerIsLitByColumnsAsInTheFlatViews checks
+    // the columns.)
     const Vec3 sunDusk = sunlightAt(earthTransmittance(), 5.6f, std::sin(5.0f * 3.14159265f / 180.0f)),
                sunNoon = sunlightAt(earthTransmittance(), 5.6f, 1.0f);
     const float reddening = (sunDusk.x / sunDusk.z) / (sunNoon.x / sunNoon.z);  // 2.5
@@ -181,40 +185,52 @@ TEST(Globe, CloudsCastShadowsAwayFromALowSun) {
 }
 
 // Multiple scattering on the globe is the flat views' (by columns, radial ones), which the light
-// check holds against a path tracer: a wide layer seen from straight above under an overhead
-// sun has the flat satellite view's radiance; the octaves, which the globe used before, are
-// 1.3-4.5x brighter than path tracing on such cloud.
+// check holds against a path tracer: a wide layer seen from straight above has the flat
+// satellite view's radiance, under an overhead sun over a black ground (the clouds alone) and
+// under a 30 degree sun over a grey one (the sun's cosine set at the point, the ground lit by the
+// column's diffuse light and seen through the delta-scaled transmittance); the octaves, which the
+// globe used before, are far brighter than path tracing on such thin cloud.
 TEST(Globe, AWideLayerIsLitByColumnsAsInTheFlatViews) {
     CloudModel m = globeModel({});
     for (int x = 160; x <= 200; x += 2)
         for (int y = 70; y <= 110; y += 2) m.metaballs.push_back({{float(x), float(y), 0.05f}, 4.0f, 0.3f});
     CloudModel flat = m;
     flat.projection = {};
-    RenderOptions f;
-    f.view = View::satellite;
-    f.width = kW;
-    f.height = kH;
-    f.sunElevationDeg = 90;
-    f.sunlightThroughAir = false;
-    f.ambient = 0;
-    f.extinction = 0.4f;  // the layer's optical depth about 1.5: thin cloud, where the octaves err most
-    f.volume.voxelKm = float(m.pixelSizeKm) / 2;  // one lattice for both views
-    f.volume.voxelZKm = 0.25f;
-    f.stepVoxels = 0.1f;  // converged (the default step gives 0.8% less here)
-    const RenderResult flatView = renderModel(flat, blackGround(), f);
-    RenderOptions o = globeView({0, 0}, {0, 0}, false);
-    o.globe.altitudeKm = 2000;
-    o.fovDeg = 2;  // 70 km across: every ray looks straight down on the layer's middle
-    o.extinction = f.extinction;
-    o.volume = f.volume;
-    const RenderResult columns = renderGlobe(m, blackGround(), o);
-    o.multipleScattering = MultipleScattering::octaves;
-    const RenderResult octaves = renderGlobe(m, blackGround(), o);
-    const float expected = pixel(flatView, kW / 2, kH / 2).x;  // (0, 0): the map's middle
-    ASSERT_GT(expected, 0.01f);
-    const float got = pixel(columns, 48, 48).x, before = pixel(octaves, 48, 48).x;
-    EXPECT_NEAR(got, expected, 0.03f * expected) << "octaves " << before;  // measured: 1.5% above, octaves 8.3x
-    EXPECT_GT(before, 1.2f * expected);
+    const RgbImage grey{2, 1, std::vector<float>(6, 0.5f)};
+    struct Case {
+        float sunElevationDeg;
+        const RgbImage& ground;
+    };
+    for (const Case& c : {Case{90, blackGround()}, Case{30, grey}}) {
+        RenderOptions f;
+        f.view = View::satellite;
+        f.width = kW;
+        f.height = kH;
+        f.sunElevationDeg = c.sunElevationDeg;  // the layer is uniform: the azimuth does not matter
+        f.sunlightThroughAir = false;
+        f.ambient = 0;
+        f.extinction = 0.4f;  // the layer's optical depth about 1.5: thin cloud, where the octaves err most
+        f.volume.voxelKm = float(m.pixelSizeKm) / 2;  // one lattice for both views
+        f.volume.voxelZKm = 0.25f;
+        f.stepVoxels = 0.1f;  // converged (the default step gives 0.8% less here)
+        const RenderResult flatView = renderModel(flat, c.ground, f);
+        // The sub-solar point 90 - elevation degrees east of the layer's middle at (0, 0).
+        RenderOptions o = globeView({0, 0}, {0, 90 - c.sunElevationDeg}, false);
+        o.globe.altitudeKm = 2000;
+        o.fovDeg = 2;  // 70 km across: every ray looks straight down on the layer's middle
+        o.extinction = f.extinction;
+        o.volume = f.volume;
+        const RenderResult columns = renderGlobe(m, c.ground, o);
+        o.multipleScattering = MultipleScattering::octaves;
+        const RenderResult octaves = renderGlobe(m, c.ground, o);
+        const float expected = pixel(flatView, kW / 2, kH / 2).x;  // (0, 0): the map's middle
+        ASSERT_GT(expected, 0.01f);
+        const float got = pixel(columns, 48, 48).x, before = pixel(octaves, 48, 48).x;
+        // Measured: 1.5% above at 90 degrees, the octaves 8.3x.
+        EXPECT_NEAR(got, expected, 0.03f * expected) << c.sunElevationDeg << " degrees; octaves " << before;
+        EXPECT_GT(before, 1.2f * expected) << c.sunElevationDeg << " degrees";
+        std::printf("sun %g degrees: flat %.5f, globe %.5f, octaves %.5f\n", c.sunElevationDeg, expected, got, before);
+    }
 }
 
 TEST(Globe, ThePlanarModelIsRefused) {
