@@ -53,6 +53,7 @@ export const PARSERS = {
     return v;
   },
   "multiple-scattering": (t) => {
+    if (t === "faces") throw new Error("--multiple-scattering faces is not drawn by the viewer (nephele render draws it): column or octaves");
     if (t !== "column" && t !== "octaves") throw new Error(`--multiple-scattering must be column or octaves, got '${t}'`);
     return t;
   },

@@ -202,6 +202,7 @@ struct GlobeScene {
     float extinction, albedo, g, ambient;
     int octaves;
     bool column;  // multiple scattering by columns (radial: the map's vertical); else the octaves
+    bool faces;   // the columns' slab facing the side the sunlight comes in by (SunFrame::face)
     bool atmosphere;
     bool groundIsMap = true;  // geostationary: the ground is an equirectangular map, not the disk
 };
@@ -380,9 +381,19 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                     ms.setSun(mu0);
                     const float above = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun));
                     const float tauSun = above / mu0, sunT = std::exp(-tauSun), beam = std::exp(-k * tauSun);
-                    const float tCol = k * above;
+                    const Vec3 up = p * (1.0f / r);
+                    float muFace = mu0, muEye = -dot(ray.dir, up);  // the scattered light's upward cosine
+                    if (s.faces && muSun >= kMinSunCosine) {
+                        // The face: from the depth straight up from the point (its own column
+                        // above) against that toward the sun.
+                        const LitFace face =
+                            SunFrame(s.sun, up).face(-ray.dir, s.extinction * s.volume.densityAbove(m), tauSun);
+                        muFace = face.mu0;
+                        muEye = face.muEye;
+                        ms.setSun(muFace);
+                    }
+                    const float tCol = s.faces ? muFace * k * tauSun : k * above;  // the top: k above
                     const float tcCol = std::max(tCol, k * s.extinction * s.volume.column(m));
-                    const float muEye = -dot(ray.dir, p) / r;  // the scattered light's upward cosine
                     const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
                     const float Jpeak = kSunIrradiance * ms.albedo * pSmooth * (beam - sunT);
                     const float Jdiffuse = ms.diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPiF);
@@ -500,7 +511,8 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
     const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
                            sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
-                           o.octaves > 1 && o.multipleScattering == MultipleScattering::column, go.atmosphere,
+                           o.octaves > 1 && o.multipleScattering != MultipleScattering::octaves,
+                           o.multipleScattering == MultipleScattering::faces, go.atmosphere,
                            // A geostationary model's ground: a 2:1 map, else the disk's own pixels.
                            !model.projection.isGeostationary() ||
                                (groundImage.width > 0 && std::abs(groundImage.width - 2 * groundImage.height) <= 1)};

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <numbers>
@@ -40,6 +41,8 @@ struct Scene {
     const Lattice& rho;
     const SunDepth* tau;    // null: the sun is below the horizon
     const Lattice* column;  // each column's vertical optical depth (multiple scattering by columns; one level); or null
+    const Lattice*
+        up;  // the optical depth straight up from each point (the columns' lit face, SunFrame::face); or null
     const ColumnScattering* ms;
     const MacroGrid& macro;
     const GroundSampler& ground;
@@ -57,6 +60,8 @@ struct Scene {
 // The march's longest step in optical depth at the largest density of the cell's nodes, where
 // the ray enters the cloud (docs/rendering.md, "Acceleration" 7).
 constexpr float kStepDepth = 0.2f;
+// The optical depth straight up (SunFrame::face) is kept on every kUpStride-th node horizontally.
+constexpr int kUpStride = 2;
 
 // A number in [0, 1) from the bits of the ray's direction.
 float rayJitter(const Ray& r) {
@@ -90,6 +95,33 @@ void dilateVertically(MacroGrid& g, int blocks) {
 // Each column's optical depth from the ground to the top of rho, c times the trapezoid sum of its
 // nodes (what buildSunDepth gives on its ground level for an overhead sun), on one level of rho's
 // horizontal nodes and a row and a column of zeros beyond them.
+// The optical depth straight up from each node of a lattice stride times coarser than rho
+// horizontally (its nodes on every stride-th of rho's; the same levels): c times the trapezoid
+// sum of rho's nodes above. It only orients the columns' slab (SunFrame::face), which needs no finer.
+Lattice depthAbove(const Lattice& rho, float extinction, int stride) {
+    Lattice out;
+    out.nx = (rho.nx - 1) / stride + 1;
+    out.ny = (rho.ny - 1) / stride + 1;
+    out.nz = rho.nz;
+    out.origin = rho.origin;
+    out.voxel = {rho.voxel.x * float(stride), rho.voxel.y * float(stride), rho.voxel.z};
+    out.values.resize(size_t(out.nx) * size_t(out.ny) * size_t(out.nz));
+    const double half = 0.5 * double(extinction) * double(rho.voxel.z);
+    tbb::parallel_for(0, out.ny, [&](int j) {
+        std::vector<double> sum(size_t(out.nx), 0.0);
+        for (int k = rho.nz - 1; k >= 0; --k) {
+            const float* here = rho.values.data() + rho.index(0, j * stride, k);
+            if (k < rho.nz - 1) {
+                const float* upper = rho.values.data() + rho.index(0, j * stride, k + 1);
+                for (int i = 0; i < out.nx; ++i) sum[size_t(i)] += half * double(here[i * stride] + upper[i * stride]);
+            }
+            float* dst = out.values.data() + out.index(0, j, k);
+            for (int i = 0; i < out.nx; ++i) dst[i] = float(sum[size_t(i)]);
+        }
+    });
+    return out;
+}
+
 Lattice columnOpticalDepth(const Lattice& rho, float extinction) {
     Lattice out;
     out.nx = rho.nx + 1;
@@ -148,6 +180,13 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         // Multiple scattering by columns: the smooth part's phase for the light that has been
         // scattered only into the forward peak, and the view direction's cosine (upward).
         const float pSmooth = s.ms ? phaseHG(cosTheta, s.ms->g) : 0.0f, mu = -ray.dir.z;
+        // The columns' slab at each point: its sun is set there (SunFrame::face), for this
+        // ray's direction toward the eye.
+        std::optional<ColumnScattering> ms;
+        if (s.ms) ms = *s.ms;
+        const SunFrame frame(s.sun, {0, 0, 1});
+        const Vec3 toEye = -ray.dir;
+        const float eyeUp = toEye.z, eyeToward = dot(toEye, frame.toward), eyeSun = dot(toEye, s.sun);
         const float skyIn = s.ambient * kSunIrradiance / kPi;  // isotropic sky radiance
         // The march walks the lattice's cells along the ray (Amanatides and Woo 1987) and samples
         // each cell's piece of the ray at the midpoints of equal steps: no cell is skipped or
@@ -267,10 +306,21 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     // The slab is the vertical column through the point (at least as thick as
                     // the point's depth), the point at the depth mu0 k tauSun where the slab's
                     // direct beam is the 3D one toward the sun (as in the tilted column
-                    // approximation).
-                    const float tCol = s.ms->mu0 * k * tauSun;
-                    const float tcCol = std::max(tCol, k * s.column->sampleLevel(mid.x, mid.y, 0));
-                    const float Jdiffuse = s.ms->diffuseSource(tCol, tcCol, mu, beam) * (kSunIrradiance / kPi);
+                    // approximation), mu0 that of the face the sunlight comes in by
+                    // (SunFrame::face: the top, or a sunlit side).
+                    float mu0 = s.ms->mu0, muEye = mu;
+                    const float columnDepth = s.column->sampleLevel(mid.x, mid.y, 0);
+                    // Lit by a side only where the depth up could exceed mu0 tauSun (it is at
+                    // most the column's).
+                    if (s.up && columnDepth > mu0 * tauSun) {
+                        const LitFace face = frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
+                        mu0 = face.mu0;
+                        muEye = face.muEye;
+                    }
+                    if (mu0 != ms->mu0) ms->setSun(mu0);
+                    const float tCol = mu0 * k * tauSun;
+                    const float tcCol = std::max(tCol, k * columnDepth);
+                    const float Jdiffuse = ms->diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPi);
                     L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
                         s.skyColour * (skyIn * scattered);
                     T *= dT;
@@ -376,9 +426,11 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     mark = result.stats.stage("sun's optical depth", mark);
     // Multiple scattering by columns: each column's vertical optical depth.
     std::optional<Lattice> column;
+    std::optional<Lattice> up;  // the depth straight up, for the face the sunlight comes in by (SunFrame)
     std::optional<ColumnScattering> ms;
-    if (tau && o.octaves > 1 && o.multipleScattering == MultipleScattering::column) {
+    if (tau && o.octaves > 1 && o.multipleScattering != MultipleScattering::octaves) {
         column = columnOpticalDepth(rho, c);
+        if (o.multipleScattering == MultipleScattering::faces && sun.z < 0.9999f) up = depthAbove(rho, c, kUpStride);
         ms.emplace(o.g, o.albedo, sun.z);
     }
     mark = result.stats.stage("column optical depth", mark);
@@ -407,6 +459,7 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     Scene scene{rho,
                 tau ? &*tau : nullptr,
                 column ? &*column : nullptr,
+                up ? &*up : nullptr,
                 ms ? &*ms : nullptr,
                 macro,
                 ground,

@@ -116,9 +116,9 @@ void checkRenderRequest(const RenderRequest& f) {
         throw UsageError(fmt::format("--view must be satellite, oblique or globe, got '{}'", f.view));
     if (!f.size.empty()) parseSize(f.size);
     parsePhase(f.phase);
-    if (f.multipleScattering != "column" && f.multipleScattering != "octaves")
+    if (f.multipleScattering != "column" && f.multipleScattering != "faces" && f.multipleScattering != "octaves")
         throw UsageError(
-            fmt::format("--multiple-scattering must be column or octaves, got '{}'", f.multipleScattering));
+            fmt::format("--multiple-scattering must be column, faces or octaves, got '{}'", f.multipleScattering));
 }
 
 RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
@@ -130,7 +130,9 @@ RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
         o.width = o.height = 0;  // the model's own size
     }
     o.g = parsePhase(f.phase);
-    o.multipleScattering = f.multipleScattering == "octaves" ? MultipleScattering::octaves : MultipleScattering::column;
+    o.multipleScattering = f.multipleScattering == "octaves" ? MultipleScattering::octaves
+                           : f.multipleScattering == "faces" ? MultipleScattering::faces
+                                                             : MultipleScattering::column;
     o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
     o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;
     o.globe.atmosphere = o.sunlightThroughAir = !f.noAtmosphere;

@@ -31,7 +31,9 @@ inline constexpr Vec3 kSkyColour{0.55f, 0.70f, 1.0f};
 // How light scattered more than once is approximated (docs/light-check.md): by independent
 // columns in the delta-Eddington approximation (ColumnScattering, shading.h; checked against
 // Cycles' path tracing; on the globe the columns are radial), or by the octaves of Wrenninge et al.
-enum class MultipleScattering { column, octaves };
+// faces: the columns with each point's slab facing the side the sunlight comes in by (SunFrame::face,
+// shading.h), brighter on sunlit sides under a low sun; not drawn by the browser viewer.
+enum class MultipleScattering { column, faces, octaves };
 
 // satellite, oblique and lookAt see a flat field; globe the whole Earth (globe.h).
 enum class View { satellite, oblique, lookAt, globe };

@@ -83,6 +83,56 @@ private:
     double k_ = 0, p_ = 0, beta_ = 0, alpha_ = 0;  // the two-stream solution's constants (moments)
 };
 
+// The face through which sunlight reaches a point, for the column model's slab (beyond the
+// tilted independent column approximation, whose slab always faces up): a plane whose normal n
+// leans from the vertical toward the sun by the angle alpha for which the point's depths below
+// it, straight up (tauUp) and toward the sun (tauSun), are those of a uniform medium under that
+// plane: tauUp / tauSun = (n . sun) / (n . up), so tan alpha = (tauUp / tauSun - mu0) / sin(zenith),
+// alpha from 0 (lit through the top: tauUp = mu0 tauSun, the slab as before) to the sun's zenith
+// angle (a wall facing the sun). A point under a sunlit wall's face, not under the cloud's top,
+// is lit as that face is: at the cosine n . sun, and its light leaves toward the eye at n . eye.
+// Within about a mean free path of the surface (optical depth kLitFaceDepth) the ratio of the
+// depths is taken toward the top's, (tauUp + kLitFaceDepth mu0) / (tauSun + kLitFaceDepth): there
+// a face is not defined on the scale the diffuse light sees, and both depths are small
+// differences of lattice sums.
+inline constexpr float kLitFaceDepth = 1.0f;
+struct LitFace {
+    float mu0, muEye;  // the sun's and the eye's cosines from the face's normal
+};
+// The sun against a local vertical (unit vectors): what the faces of its points share.
+struct SunFrame {
+    Vec3 up, toward;  // toward: the horizontal unit vector toward the sun
+    float mu0 = 1, sin0 = 0, tanZenith = 0;
+    bool tilts = false;  // the sun is not overhead, and above the horizon
+
+    SunFrame(Vec3 sun, Vec3 localUp) : up(localUp), mu0(dot(sun, localUp)) {
+        const Vec3 h = sun - localUp * mu0;
+        sin0 = length(h);
+        tilts = sin0 >= 1e-4f && mu0 > 0;
+        if (tilts) {
+            toward = h * (1.0f / sin0);
+            tanZenith = sin0 / mu0;
+        }
+    }
+    // The face at a point, for a view whose direction toward the eye has cosines eyeUp with the
+    // vertical, eyeToward with the horizontal toward the sun and eyeSun with the sun.
+    LitFace face(float eyeUp, float eyeToward, float eyeSun, float tauUp, float tauSun) const {
+        if (!tilts || !(tauSun > 1e-6f)) return {mu0, eyeUp};
+        const float q = (tauUp + kLitFaceDepth * mu0) / (tauSun + kLitFaceDepth);
+        if (q <= mu0) return {mu0, eyeUp};  // lit through the top (or shaded by cloud toward the sun)
+        const float tanAlpha = (q - mu0) / sin0;
+        if (tanAlpha >= tanZenith) return {1.0f, eyeSun};  // alpha at the zenith angle: facing the sun
+        // cos(zenith - alpha) = cos(alpha) (mu0 + sin0 tan(alpha)) = q cos(alpha); n = cos(alpha) (up + tan(alpha)
+        // toward).
+        const float cosAlpha = 1.0f / std::sqrt(1.0f + tanAlpha * tanAlpha);
+        return {q * cosAlpha, cosAlpha * (eyeUp + tanAlpha * eyeToward)};
+    }
+    LitFace face(Vec3 towardEye, float tauUp, float tauSun) const {
+        return face(dot(towardEye, up), dot(towardEye, toward),
+                    dot(towardEye, up) * mu0 + dot(towardEye, toward) * sin0, tauUp, tauSun);
+    }
+};
+
 // The mean colour of an image (black when it is empty).
 Vec3 meanColour(const RgbImage& image);
 

@@ -221,6 +221,10 @@ TEST(Globe, AWideLayerIsLitByColumnsAsInTheFlatViews) {
         o.extinction = f.extinction;
         o.volume = f.volume;
         const RenderResult columns = renderGlobe(m, c.ground, o);
+        // Lit through its top (a uniform layer has no sunlit side), the faces are the columns.
+        o.multipleScattering = MultipleScattering::faces;
+        EXPECT_NEAR(pixel(renderGlobe(m, c.ground, o), 48, 48).x, pixel(columns, 48, 48).x,
+                    0.005f * pixel(columns, 48, 48).x);
         o.multipleScattering = MultipleScattering::octaves;
         const RenderResult octaves = renderGlobe(m, c.ground, o);
         const float expected = pixel(flatView, kW / 2, kH / 2).x;  // (0, 0): the map's middle

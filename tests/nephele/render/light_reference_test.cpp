@@ -111,14 +111,27 @@ TEST_P(LightReference, MatchesCyclesPathTracing) {
     };
     EXPECT_TRUE(within(multiple)) << "mean ratio " << multiple.meanRatio << ", relative RMS " << multiple.relRms;
 
+    // The columns with each slab facing the side the sunlight comes in by (--multiple-scattering
+    // faces): within the same bounds, and on Teddy's towers under a 10 degree sun, lit through
+    // their sides, within 10% in mean where the columns are 21% too dark (0.794; faces 0.967).
+    o.multipleScattering = MultipleScattering::faces;
+    const Score faces = score(model, c, o, "multiple");
+    EXPECT_TRUE(within(faces)) << "mean ratio " << faces.meanRatio << ", relative RMS " << faces.relRms;
+    if (GetParam() == "teddy:above:10") {
+        EXPECT_NEAR(faces.meanRatio, 1.0, 0.1);
+    }
+
     o.multipleScattering = MultipleScattering::octaves;  // the former default fails the check
     const Score octaves = score(model, c, o, "multiple");
     EXPECT_FALSE(within(octaves)) << "mean ratio " << octaves.meanRatio << ", relative RMS " << octaves.relRms;
 
-    const bool goal = std::abs(multiple.meanRatio - 1) <= 0.05 && multiple.relRms <= 0.10;
-    std::printf("%s: %d blocks; single %.3f (rms %.3f); multiple %.3f (rms %.3f; goal %s); octaves %.3f (rms %.3f)\n",
-                GetParam().c_str(), single.blocks, single.meanRatio, single.relRms, multiple.meanRatio, multiple.relRms,
-                goal ? "met" : "not met", octaves.meanRatio, octaves.relRms);
+    const auto goal = [](const Score& sc) { return std::abs(sc.meanRatio - 1) <= 0.05 && sc.relRms <= 0.10; };
+    std::printf(
+        "%s: %d blocks; single %.3f (rms %.3f); multiple %.3f (rms %.3f; goal %s); faces %.3f (rms %.3f; goal "
+        "%s); octaves %.3f (rms %.3f)\n",
+        GetParam().c_str(), single.blocks, single.meanRatio, single.relRms, multiple.meanRatio, multiple.relRms,
+        goal(multiple) ? "met" : "not met", faces.meanRatio, faces.relRms, goal(faces) ? "met" : "not met",
+        octaves.meanRatio, octaves.relRms);
 }
 
 std::vector<std::string> caseNames() {

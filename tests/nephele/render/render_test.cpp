@@ -58,10 +58,13 @@ struct Reference {
         float T = 1, Ts = 1;
         float cosTheta = dot(sun, ray.dir);
         // Multiple scattering by columns (ColumnScattering): the point at the depth mu0 k tau of
-        // the optical depth tau toward the sun, in a slab as thick as the vertical column under it
-        // (by marching straight up from the ground), or that depth.
-        const bool columns = o.multipleScattering == MultipleScattering::column && o.octaves > 1 && sun.z > 1e-3f;
+        // the optical depth tau toward the sun, in a slab as thick as the vertical column through
+        // it (by marching straight up from the ground), or that depth; with faces, mu0 that of the
+        // face the sunlight comes in by (SunFrame::face, from the depth straight up from the point).
+        const bool columns = o.multipleScattering != MultipleScattering::octaves && o.octaves > 1 && sun.z > 1e-3f;
+        const bool faces = o.multipleScattering == MultipleScattering::faces;
         const ColumnScattering ms(o.g, o.albedo, sun.z);
+        ColumnScattering atPoint = ms;
         const Vec3 up{0, 0, 1};
         for (float t = tStart + 0.5f * viewStep; t < tGround && (T > 1e-5f || Ts > 1e-5f); t += viewStep) {
             Vec3 p = ray.origin + ray.dir * t;
@@ -77,8 +80,13 @@ struct Reference {
                 const float Jss = kSunIrradiance * phaseHG(cosTheta, o.g) * std::exp(-tau) * o.albedo;
                 const float Jpeak =
                     kSunIrradiance * ms.albedo * phaseHG(cosTheta, ms.g) * (std::exp(-k * tau) - std::exp(-tau));
-                const float tCol = ms.mu0 * k * tau, tcCol = std::max(tCol, k * sunDepth({p.x, p.y, 0}, up, zTop));
-                const float Jd = ms.diffuseSource(tCol, tcCol, -ray.dir.z) * (kSunIrradiance / kPi);
+                const LitFace face = faces && sun.z < 0.9999f
+                                         ? SunFrame(sun, up).face(-ray.dir, sunDepth(p, up, zTop), tau)
+                                         : LitFace{ms.mu0, -ray.dir.z};
+                atPoint.setSun(face.mu0);
+                const float tCol = face.mu0 * k * tau, tcCol = std::max(tCol, k * sunDepth({p.x, p.y, 0}, up, zTop));
+                const float Jd =
+                    atPoint.diffuseSource(tCol, tcCol, face.muEye, std::exp(-k * tau)) * (kSunIrradiance / kPi);
                 L = L + sunlightColour(o) * (Ts * ((1 - dT) * Jss + (1 - dTs) * (Jpeak + Jd))) +
                     skylightColour(o) * (sky * scattered);
                 T *= dT;
@@ -334,6 +342,8 @@ TEST(Render, FittedRealPatchMatchesTheBruteForceReference) {
     RenderResult fast = renderModel(fit.model, flatGround({0.1f, 0.1f, 0.1f}), o);
     ASSERT_EQ(fast.stats.voxel.z, 0.025f) << "the lattice was coarsened: raise maxNodes";
     EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);  // multiple scattering by columns
+    o.multipleScattering = MultipleScattering::faces;                // their slabs facing where the sunlight comes in
+    EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);
     o.multipleScattering = MultipleScattering::octaves;
     EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);
 }
