@@ -162,14 +162,16 @@ async function checkViews(context, page, check, errors, url) {
     if (cases.animation) await checkAnimation(context, check, errors);
     check(errors.length === 0, `no console error${errors.length ? ": " + errors.join(" | ") : ""}`);
 
-    // A bad flag in the fragment: a visible message naming it, and the default view.
-    {
+    // A bad flag in the fragment: a visible message naming it, and the default view; so is a
+    // light the page does not draw (--multiple-scattering faces, nephele render's only).
+    for (const [fragment, expect] of [["sun-elevation=high", "--sun-elevation must be a number"],
+                                      ["multiple-scattering=faces", "--multiple-scattering faces is not drawn by the viewer"]]) {
       const p = await context.newPage();
-      await p.goto(url + "#sun-elevation=high");
+      await p.goto(url + "#" + fragment);
       const ok = await p.evaluate(() => window.nephele.ready);
       const message = p.locator("#message");
       const text = (await message.isVisible()) ? await message.textContent() : "";
-      check(ok === true && text.includes("--sun-elevation must be a number"), `a bad fragment: '${text}'`);
+      check(ok === true && text.includes(expect), `a bad fragment: '${text}'`);
       await p.evaluate(() => window.nephele.full);
       await p.close();
     }

@@ -5,7 +5,7 @@
 // transmittance table, the sky light fading through twilight, the ground map lit through the
 // clouds' shadows, the air light in front of and behind the clouds (atmosphere.cpp
 // integrateAir), then the tone mapping of tonemap.cpp (exposure, ACES, sRGB).
-import { toneMapGlsl } from "./shader.js";
+import { toneMapGlsl, columnMomentsGlsl } from "./shader.js";
 export { vertexShader } from "./shader.js";
 
 export const globeFragmentShader = `
@@ -140,29 +140,9 @@ vec3 towardSun(vec3 p, float r, vec3 m, float muSun) {
   return vec3(x, clamp(y, 0.0, heightKm), m.z);
 }
 
-// ColumnScattering::moments (shading.cpp) for the sun's cosine mu0 at this point (setSun): the
-// Eddington moments (I0, I1) at scaled depth t of a column tc thick, the direct beam there given.
-vec2 moments(float t, float tc, float beam, float mu0) {
-  float m = clamp(mu0, 1e-3, 1.0), T = max(0.0, tc), x = clamp(t, 0.0, T);
-  float eBottom = exp(-T / m);
-  if (msAlbedo > 0.9999) {
-    float b = 0.75 * msAlbedo * m;
-    float A = -b * (m + 2.0 / 3.0 + (2.0 / 3.0 - m) * eBottom) / ((1.0 - msG) * T + 4.0 / 3.0);
-    float B = b * (m + 2.0 / 3.0) + 2.0 / 3.0 * A;
-    return vec2(-b * m * beam + (1.0 - msG) * A * x + B, b * beam + A);
-  }
-  float w = msAlbedo, gg = msG, k = msKFree;
-  if (abs(k * m - 1.0) < 1e-4) k *= 1.0 + 2e-4;
-  float P = k / (1.0 - w * gg);
-  float beta = 0.75 * w * m * (1.0 + 3.0 * (1.0 - w) * gg * m * m) / (1.0 - k * k * m * m);
-  float alpha = -m * (1.0 - w * gg) * beta - 0.75 * w * gg * m * m;
-  float E = exp(-k * T), lo = 1.0 - 2.0 * P / 3.0, hi = 1.0 + 2.0 * P / 3.0;
-  float r1 = 2.0 / 3.0 * beta - alpha, r2 = -(alpha + 2.0 / 3.0 * beta) * eBottom;
-  float det = E * lo * E * lo - hi * hi;
-  float D = (r1 * E * lo - r2 * hi) / det, C = (E * lo * r2 - hi * r1) / det;
-  float upw = exp(-k * (T - x)), down = exp(-k * x);
-  return vec2(D * upw + C * down + alpha * beam, P * (D * upw - C * down) + beta * beam);
-}
+${columnMomentsGlsl}
+// ColumnScattering::moments for the sun's cosine mu0 at this point (setSun).
+vec2 moments(float t, float tc, float beam, float mu0) { return columnMoments(t, tc, beam, mu0, msAlbedo, msG, msKFree); }
 // The whole column under map point m (GlobeVolume::column).
 float columnAt(vec3 m) { return aboveAt(vec3(m.xy, rhoOrigin.z)); }
 

@@ -99,7 +99,7 @@ class Viewer {
     uniform("octaveA", meta.constants.octave_a);
     uniform("octaveC", meta.constants.octave_c);
     for (const n of ["tanHalfFovY", "halfWidth", "halfHeight", "extinction", "albedo", "g", "ambient", "stepVoxels",
-      "msScale", "msAlbedo", "msG", "msMu0", "msK", "msP", "msBeta", "msAlpha", "exposureScale"])
+      "msScale", "msAlbedo", "msG", "msMu0", "msKFree", "exposureScale"])
       uniform(n, 0);
     uniform("pixelScale", 1);
     uniform("imageSize", new THREE.Vector2());
@@ -222,7 +222,7 @@ class Viewer {
     u.stepVoxels.value = this.meta.defaults.step_voxels;
     const ms = columnScattering(o.g, o.albedo, sun[2]);
     u.msScale.value = ms.scale; u.msAlbedo.value = ms.albedo; u.msG.value = ms.g; u.msMu0.value = ms.mu0;
-    u.msK.value = ms.k; u.msP.value = ms.p; u.msBeta.value = ms.beta; u.msAlpha.value = ms.alpha;
+    u.msKFree.value = ms.kFree;
     u.exposureScale.value = Math.pow(2, o.exposure);
     const k = this.camera;
     u.orthographic.value = k.projection === "orthographic";

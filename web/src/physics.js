@@ -109,7 +109,9 @@ export function buildMacroGrid(L, bytes, B) {
   return { bx, by, bz, values: out };
 }
 
-// The constants of ColumnScattering (shading.cpp) for asymmetry g, albedo and the sun's mu0.
+// The constants of ColumnScattering (shading.cpp) for asymmetry g, albedo and the sun's mu0 that
+// the shaders' columnMoments takes: the delta-scaling, albedo', g', mu0 (clamped as setSun does)
+// and the k of albedo' and g' alone (kFree_).
 export function columnScattering(hgG, singleAlbedo, sunMu0) {
   const f32 = Math.fround;
   const f = f32(hgG * hgG);
@@ -117,14 +119,8 @@ export function columnScattering(hgG, singleAlbedo, sunMu0) {
   const albedo = scale > 0 ? f32((f32(1 - f) * singleAlbedo) / scale) : 0;
   const g = f32(hgG / (1 + hgG));
   const mu0 = Math.min(1, Math.max(1e-3, sunMu0));
-  const w = albedo, gg = g, m = mu0;
-  const kFree = Math.sqrt(3 * (1 - w) * (1 - w * gg));
-  let k = kFree;
-  if (Math.abs(k * m - 1) < 1e-4) k *= 1 + 2e-4;
-  const p = k / (1 - w * gg);
-  const beta = (0.75 * w * m * (1 + 3 * (1 - w) * gg * m * m)) / (1 - k * k * m * m);
-  const alpha = -m * (1 - w * gg) * beta - 0.75 * w * gg * m * m;
-  return { scale, albedo, g, mu0, k, p, beta, alpha, kFree };
+  const kFree = Math.sqrt(3 * (1 - albedo) * (1 - albedo * g));
+  return { scale, albedo, g, mu0, kFree };
 }
 
 // A colour by the sun's elevation from one of the tables the library wrote.

@@ -17,6 +17,34 @@ vec3 toneMapped(vec3 L) {
 }
 `;
 
+// ColumnScattering::moments (shading.cpp) for the sun's cosine mu0 (setSun), for the shaders of
+// both pages: the Eddington moments (I0, I1) at scaled depth t of a column tc thick, the direct
+// beam there given; w, gg and kFree are ColumnScattering's albedo', g' and the k of the two
+// albedo and g' alone (columnScattering in physics.js).
+export const columnMomentsGlsl = `
+vec2 columnMoments(float t, float tc, float beam, float mu0, float w, float gg, float kFree) {
+  float m = clamp(mu0, 1e-3, 1.0), T = max(0.0, tc), x = clamp(t, 0.0, T);
+  float eBottom = exp(-T / m);
+  if (w > 0.9999) {
+    float b = 0.75 * w * m;
+    float A = -b * (m + 2.0 / 3.0 + (2.0 / 3.0 - m) * eBottom) / ((1.0 - gg) * T + 4.0 / 3.0);
+    float B = b * (m + 2.0 / 3.0) + 2.0 / 3.0 * A;
+    return vec2(-b * m * beam + (1.0 - gg) * A * x + B, b * beam + A);
+  }
+  float k = kFree;
+  if (abs(k * m - 1.0) < 1e-4) k *= 1.0 + 2e-4;
+  float P = k / (1.0 - w * gg);
+  float beta = 0.75 * w * m * (1.0 + 3.0 * (1.0 - w) * gg * m * m) / (1.0 - k * k * m * m);
+  float alpha = -m * (1.0 - w * gg) * beta - 0.75 * w * gg * m * m;
+  float E = exp(-k * T), lo = 1.0 - 2.0 * P / 3.0, hi = 1.0 + 2.0 * P / 3.0;
+  float r1 = 2.0 / 3.0 * beta - alpha, r2 = -(alpha + 2.0 / 3.0 * beta) * eBottom;
+  float det = E * lo * E * lo - hi * hi;
+  float D = (r1 * E * lo - r2 * hi) / det, C = (E * lo * r2 - hi * r1) / det;
+  float upw = exp(-k * (T - x)), down = exp(-k * x);
+  return vec2(D * upw + C * down + alpha * beam, P * (D * upw - C * down) + beta * beam);
+}
+`;
+
 export const vertexShader = `
 in vec3 position;
 void main() { gl_Position = vec4(position.xy, 0.0, 1.0); }
@@ -54,7 +82,7 @@ uniform bool hasSun, useColumn;
 uniform float extinction, albedo, g, ambient, stepVoxels, sunIrradiance;
 uniform int octaves;
 uniform float octaveA, octaveC;
-uniform float msScale, msAlbedo, msG, msMu0, msK, msP, msBeta, msAlpha;
+uniform float msScale, msAlbedo, msG, msMu0, msKFree;
 uniform float exposureScale;
 
 out vec4 fragColour;
@@ -85,24 +113,10 @@ float tauAt(vec3 p) { return sampleLattice(sunDepth, sunOrigin, rhoVoxel, sunSiz
 float tauGround(vec2 p) { return sampleGround(sunDepth, sunOrigin, rhoVoxel, sunSize, p); }
 float columnGround(vec2 p) { return sampleGround(columnDepth, colOrigin, rhoVoxel, colSize, p); }
 
+${columnMomentsGlsl}
 // ColumnScattering::moments: the Eddington moments (I0, I1) at scaled depth t of a column tc thick.
 vec2 moments(float t, float tc) {
-  if (msAlbedo > 0.9999) {
-    float T = max(0.0, tc), x = clamp(t, 0.0, T), m = msMu0;
-    float e = exp(-x / m), eBottom = exp(-T / m);
-    float b = 0.75 * msAlbedo * m;
-    float A = -b * (m + 2.0 / 3.0 + (2.0 / 3.0 - m) * eBottom) / ((1.0 - msG) * T + 4.0 / 3.0);
-    float B = b * (m + 2.0 / 3.0) + 2.0 / 3.0 * A;
-    return vec2(-b * m * e + (1.0 - msG) * A * x + B, b * e + A);
-  }
-  float m = msMu0, T = max(0.0, tc), x = clamp(t, 0.0, tc);
-  float e = exp(-x / m), eBottom = exp(-T / m);
-  float E = exp(-msK * T), lo = 1.0 - 2.0 * msP / 3.0, hi = 1.0 + 2.0 * msP / 3.0;
-  float r1 = 2.0 / 3.0 * msBeta - msAlpha, r2 = -(msAlpha + 2.0 / 3.0 * msBeta) * eBottom;
-  float det = E * lo * E * lo - hi * hi;
-  float D = (r1 * E * lo - r2 * hi) / det, C = (E * lo * r2 - hi * r1) / det;
-  float upw = exp(-msK * (T - x)), down = exp(-msK * x);
-  return vec2(D * upw + C * down + msAlpha * e, msP * (D * upw - C * down) + msBeta * e);
+  return columnMoments(t, tc, exp(-clamp(t, 0.0, max(0.0, tc)) / msMu0), msMu0, msAlbedo, msG, msKFree);
 }
 float diffuseSource(float t, float tc, float mu) {
   vec2 I = moments(t, tc);
