@@ -222,7 +222,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
     app.add_option("--multiple-scattering", f.multipleScattering,
                    "How light scattered more than once is approximated: column (independent columns, delta-Eddington; "
                    "checked against path tracing, docs/light-check.md), faces (the same with each slab facing the "
-                   "side the sunlight comes in by: brighter sunlit sides under a low sun; about 20% slower; not in "
+                   "side the sunlight comes in by: brighter sunlit sides under a low sun; about 19% more time in the "
+                   "rays; not in "
                    "the browser viewer) or octaves (Wrenninge et al. 2013, with --octaves N of them), in every view "
                    "(the globe's columns are radial)")
         ->capture_default_str();

@@ -381,13 +381,12 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                     ms.setSun(mu0);
                     const float above = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun));
                     const float tauSun = above / mu0, sunT = std::exp(-tauSun), beam = std::exp(-k * tauSun);
-                    const Vec3 up = p * (1.0f / r);
-                    float muFace = mu0, muEye = -dot(ray.dir, up);  // the scattered light's upward cosine
+                    float muFace = mu0, muEye = -dot(ray.dir, p) / r;  // the scattered light's upward cosine
                     if (s.faces && muSun >= kMinSunCosine) {
                         // The face: from the depth straight up from the point (its own column
                         // above) against that toward the sun.
-                        const LitFace face =
-                            SunFrame(s.sun, up).face(-ray.dir, s.extinction * s.volume.densityAbove(m), tauSun);
+                        const LitFace face = SunFrame(s.sun, p * (1.0f / r))
+                                                 .face(-ray.dir, s.extinction * s.volume.densityAbove(m), tauSun);
                         muFace = face.mu0;
                         muEye = face.muEye;
                         ms.setSun(muFace);

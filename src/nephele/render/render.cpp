@@ -92,36 +92,39 @@ void dilateVertically(MacroGrid& g, int blocks) {
             }
 }
 
-// Each column's optical depth from the ground to the top of rho, c times the trapezoid sum of its
-// nodes (what buildSunDepth gives on its ground level for an overhead sun), on one level of rho's
-// horizontal nodes and a row and a column of zeros beyond them.
 // The optical depth straight up from each node of a lattice stride times coarser than rho
-// horizontally (its nodes on every stride-th of rho's; the same levels): c times the trapezoid
-// sum of rho's nodes above. It only orients the columns' slab (SunFrame::face), which needs no finer.
+// horizontally (its nodes on every stride-th of rho's, covering all of rho: beyond rho's last
+// node the density is 0; the same levels): c times the trapezoid sum of rho's nodes above. It
+// only orients the columns' slab (SunFrame::face), which needs no finer.
 Lattice depthAbove(const Lattice& rho, float extinction, int stride) {
     Lattice out;
-    out.nx = (rho.nx - 1) / stride + 1;
-    out.ny = (rho.ny - 1) / stride + 1;
+    out.nx = (rho.nx - 1 + stride - 1) / stride + 1;
+    out.ny = (rho.ny - 1 + stride - 1) / stride + 1;
     out.nz = rho.nz;
     out.origin = rho.origin;
     out.voxel = {rho.voxel.x * float(stride), rho.voxel.y * float(stride), rho.voxel.z};
     out.values.resize(size_t(out.nx) * size_t(out.ny) * size_t(out.nz));
     const double half = 0.5 * double(extinction) * double(rho.voxel.z);
-    tbb::parallel_for(0, out.ny, [&](int j) {
-        std::vector<double> sum(size_t(out.nx), 0.0);
+    // Rho's nodes under the coarse ones (the last coarse row and column may lie beyond rho: zeros).
+    const int inX = (rho.nx - 1) / stride + 1, inY = (rho.ny - 1) / stride + 1;
+    tbb::parallel_for(0, inY, [&](int j) {
+        std::vector<double> sum(size_t(inX), 0.0);
         for (int k = rho.nz - 1; k >= 0; --k) {
             const float* here = rho.values.data() + rho.index(0, j * stride, k);
             if (k < rho.nz - 1) {
                 const float* upper = rho.values.data() + rho.index(0, j * stride, k + 1);
-                for (int i = 0; i < out.nx; ++i) sum[size_t(i)] += half * double(here[i * stride] + upper[i * stride]);
+                for (int i = 0; i < inX; ++i) sum[size_t(i)] += half * double(here[i * stride] + upper[i * stride]);
             }
             float* dst = out.values.data() + out.index(0, j, k);
-            for (int i = 0; i < out.nx; ++i) dst[i] = float(sum[size_t(i)]);
+            for (int i = 0; i < inX; ++i) dst[i] = float(sum[size_t(i)]);
         }
     });
     return out;
 }
 
+// Each column's optical depth from the ground to the top of rho, c times the trapezoid sum of its
+// nodes (what buildSunDepth gives on its ground level for an overhead sun), on one level of rho's
+// horizontal nodes and a row and a column of zeros beyond them.
 Lattice columnOpticalDepth(const Lattice& rho, float extinction) {
     Lattice out;
     out.nx = rho.nx + 1;
@@ -310,9 +313,9 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     // (SunFrame::face: the top, or a sunlit side).
                     float mu0 = s.ms->mu0, muEye = mu;
                     const float columnDepth = s.column->sampleLevel(mid.x, mid.y, 0);
-                    // Lit by a side only where the depth up could exceed mu0 tauSun (it is at
-                    // most the column's).
-                    if (s.up && columnDepth > mu0 * tauSun) {
+                    // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
+                    // most its own lattice's ground level.
+                    if (s.up && s.up->sampleLevel(mid.x, mid.y, 0) > mu0 * tauSun) {
                         const LitFace face = frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
                         mu0 = face.mu0;
                         muEye = face.muEye;

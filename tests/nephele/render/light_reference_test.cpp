@@ -9,8 +9,10 @@
 // within 16% and a relative RMS <= 18% from 30 to 90 degrees of sun elevation (worst now: 0.871,
 // 15.1%) and within 25% and <= 31% at 10 degrees (0.794, 25.8%), which the former default (the
 // octaves of Wrenninge et al., 1.3x to 4.5x too bright on thin cloud, 0.55x on thick) misses in
-// every case, so the test fails if the multiple scattering were that wrong. Whether each case
-// meets the goal is printed.
+// every case, so the test fails if the multiple scattering were that wrong. The columns with each
+// slab facing the side the sunlight comes in by (--multiple-scattering faces) are held to the same
+// bounds, and within 10% at Teddy's 10 degree sun, where the columns are 21% too dark. Whether each
+// case meets the goal is printed.
 #include "nephele/core/model.h"
 #include "nephele/render/render.h"
 #include "nephele/util/file_io.h"

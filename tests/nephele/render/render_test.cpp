@@ -342,8 +342,14 @@ TEST(Render, FittedRealPatchMatchesTheBruteForceReference) {
     RenderResult fast = renderModel(fit.model, flatGround({0.1f, 0.1f, 0.1f}), o);
     ASSERT_EQ(fast.stats.voxel.z, 0.025f) << "the lattice was coarsened: raise maxNodes";
     EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);  // multiple scattering by columns
-    o.multipleScattering = MultipleScattering::faces;                // their slabs facing where the sunlight comes in
+    // With their slabs facing where the sunlight comes in: as close, and not the columns' picture
+    // (the eye wall's sunlit side).
+    o.multipleScattering = MultipleScattering::faces;
     EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);
+    const RenderResult faces = renderModel(fit.model, flatGround({0.1f, 0.1f, 0.1f}), o);
+    const double apart = relativeRmsBetween(faces.radiance.rgb, fast.radiance.rgb);
+    std::printf("faces against the columns: relative RMS %.4f%%\n", 100 * apart);
+    EXPECT_GT(apart, 0.01);
     o.multipleScattering = MultipleScattering::octaves;
     EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);
 }
@@ -596,6 +602,40 @@ TEST(Shading, SkyLightIsDimmerAndLessBlueAtALowSun) {
     const Vec3 night = skyLight(std::sin(-6.5f * kPi / 180), true);
     EXPECT_EQ(night.x + night.y + night.z, 0.0f);
     EXPECT_EQ(skyLight(0.5f, false).z, kSkyColour.z);  // no air: the constant sky
+}
+
+// SunFrame::face against geometry: a point deep under a plane face tilted toward the sun, in a
+// uniform medium, has depths straight up and toward the sun d / (n . up) and d / (n . sun); the
+// face found from them is that plane (its sun cosine n . sun, the eye's n . eye), between the
+// top (tauUp = mu0 tauSun) and a wall facing the sun (beyond it, still facing the sun).
+TEST(Shading, TheLitFaceIsThePlaneTheDepthsCameThrough) {
+    const Vec3 sun = sunDirection(135, 20), up{0, 0, 1};
+    const Vec3 toward = normalize(Vec3{sun.x, sun.y, 0});
+    const Vec3 eye = normalize(Vec3{0.3f, -0.5f, 0.8f});
+    const SunFrame frame(sun, up);
+    const float zenith = std::acos(sun.z), d = 1e5f;
+    for (float f : {0.0f, 0.2f, 0.5f, 0.8f, 0.99f}) {
+        const float alpha = f * zenith;
+        const Vec3 n = up * std::cos(alpha) + toward * std::sin(alpha);
+        const LitFace face = frame.face(eye, d / dot(n, up), d / dot(n, sun));
+        EXPECT_NEAR(face.mu0, dot(n, sun), 1e-4f) << f;
+        EXPECT_NEAR(face.muEye, dot(n, eye), 1e-4f) << f;
+    }
+    const LitFace top = frame.face(eye, sun.z * 3.0f, 3.0f);
+    EXPECT_FLOAT_EQ(top.mu0, sun.z);
+    EXPECT_FLOAT_EQ(top.muEye, eye.z);
+    const LitFace wall = frame.face(eye, 1e6f, 1.0f);  // far beyond a wall facing the sun
+    EXPECT_FLOAT_EQ(wall.mu0, 1.0f);
+    EXPECT_NEAR(wall.muEye, dot(eye, sun), 1e-6f);
+    const LitFace shaded = frame.face(eye, 1.0f, 50.0f);  // cloud toward the sun, none above
+    EXPECT_FLOAT_EQ(shaded.mu0, sun.z);
+    const SunFrame overhead({0, 0, 1}, up);
+    EXPECT_FLOAT_EQ(overhead.face(eye, 100.0f, 1.0f).mu0, 1.0f);
+    // Near the surface (depths within a mean free path) the face leans toward the top.
+    const Vec3 n = up * std::cos(0.5f * zenith) + toward * std::sin(0.5f * zenith);
+    const float shallow = frame.face(eye, 0.1f / dot(n, up), 0.1f / dot(n, sun)).mu0;
+    EXPECT_GT(shallow, sun.z);
+    EXPECT_LT(shallow, dot(n, sun) - 0.05f);
 }
 
 TEST(Shading, ColumnScatteringConservesEnergy) {
