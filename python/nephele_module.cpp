@@ -1072,7 +1072,7 @@ each of its images; nephele.animate passes its image files.)");
             if (outDir) {
                 // The files nephele animate -o DIR writes, by the library's renderAnimation: the fitted
                 // image files' models DIR/NAME.model.json, the frames, animation.json and the video.
-                reads.push_back({ground, "ground"});
+                if (ground != "none") reads.push_back({ground, "ground"});
                 std::vector<FileRole> writes = animationOutputFiles(ao, names);
                 writes.insert(writes.end(), modelWrites.begin(), modelWrites.end());
                 refuseOverwrite(reads, writes);
