@@ -261,6 +261,35 @@ Lattice buildDensityLatticeAt(const CloudModel& model, const Spacing& spacing) {
     return L;
 }
 
+Lattice columnAbove(const Lattice& density, float scale, int stride) {
+    NEPHELE_CHECK(stride >= 1);
+    const Lattice& L = density;
+    Lattice out;
+    out.nx = (L.nx - 1 + stride - 1) / stride + 1;
+    out.ny = (L.ny - 1 + stride - 1) / stride + 1;
+    out.nz = L.nz;
+    out.origin = L.origin;
+    out.voxel = {L.voxel.x * float(stride), L.voxel.y * float(stride), L.voxel.z};
+    out.values.resize(size_t(out.nx) * size_t(out.ny) * size_t(out.nz));  // zeros (zero_alloc.h)
+    const double half = 0.5 * double(scale) * double(L.voxel.z);
+    // Density's nodes under the coarse ones. Rows in parallel, each down all its levels with a
+    // running sum per column (no barrier between levels, as buildSunDepth).
+    const int inX = (L.nx - 1) / stride + 1, inY = (L.ny - 1) / stride + 1;
+    tbb::parallel_for(0, inY, [&](int j) {
+        std::vector<double> sum(size_t(inX), 0.0);
+        for (int k = L.nz - 1; k >= 0; --k) {
+            const float* here = L.values.data() + L.index(0, j * stride, k);
+            if (k < L.nz - 1) {
+                const float* upper = L.values.data() + L.index(0, j * stride, k + 1);
+                for (int i = 0; i < inX; ++i) sum[size_t(i)] += half * double(here[i * stride] + upper[i * stride]);
+            }
+            float* dst = out.values.data() + out.index(0, j, k);
+            for (int i = 0; i < inX; ++i) dst[i] = float(sum[size_t(i)]);
+        }
+    });
+    return out;
+}
+
 SunDepth buildSunDepth(const Lattice& density, Vec3 sun, float extinction) {
     NEPHELE_CHECK(sun.z > 0);  // callers trace the sun's light only when it is above the horizon
     SunDepth out;

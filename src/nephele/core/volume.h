@@ -127,6 +127,13 @@ struct SunDepth {
 };
 SunDepth buildSunDepth(const Lattice& density, Vec3 sunDir, float extinction);
 
+// The integral of density straight up from each node to the top (the trapezoid rule on density's
+// levels, summed from the top down), times scale, on a lattice stride times coarser than density
+// horizontally: its nodes on every stride-th of density's, covering all of it (a last coarse row
+// and column beyond density's last node hold 0), the same levels. The globe's sunlight (stride 1,
+// scale 1) and the columns' lit face (render.cpp, SunFrame::face) read it.
+Lattice columnAbove(const Lattice& density, float scale, int stride = 1);
+
 // Maxima of blocks of 4 x 4 x 4 cells (nodes shared with neighbours included).
 struct MacroGrid {
     int bx = 0, by = 0, bz = 0;

@@ -162,29 +162,7 @@ GlobeVolume buildGlobeVolume(const CloudModel& model, const VolumeOptions& optio
     v.pixelKm = float(model.pixelSizeKm);
     v.topKm = v.rho.upper().z;
     v.polar = !model.projection.isGeostationary();
-    // The column integral above each node (trapezoid rule), summed level by level from the top.
-    const Lattice& L = v.rho;
-    Lattice& A = v.above;
-    A.nx = L.nx;
-    A.ny = L.ny;
-    A.nz = L.nz;
-    A.origin = L.origin;
-    A.voxel = L.voxel;
-    A.values.resize(L.values.size());
-    // Rows in parallel, each down all its levels with a running sum per column (no barrier
-    // between levels, as buildSunDepth).
-    tbb::parallel_for(0, L.ny, [&](int j) {
-        std::vector<double> sum(size_t(L.nx), 0.0);
-        for (int k = L.nz - 1; k >= 0; --k) {
-            float* out = A.values.data() + L.index(0, j, k);
-            const float* here = L.values.data() + L.index(0, j, k);
-            if (k < L.nz - 1) {
-                const float* up = L.values.data() + L.index(0, j, k + 1);
-                for (int i = 0; i < L.nx; ++i) sum[size_t(i)] += 0.5 * double(L.voxel.z) * (here[i] + up[i]);
-            }
-            for (int i = 0; i < L.nx; ++i) out[i] = float(sum[size_t(i)]);
-        }
-    });
+    v.above = columnAbove(v.rho, 1.0f);  // the column integral above each node
     v.macro = buildMacroGrid(v.rho);
     if (v.polar) {
         v.zonalRho = zonalMean(v.rho, v.widthKm);
@@ -201,8 +179,9 @@ struct GlobeScene {
     Vec3 sun;
     float extinction, albedo, g, ambient;
     int octaves;
-    bool column;  // multiple scattering by columns (radial: the map's vertical); else the octaves
-    bool faces;   // the columns' slab facing the side the sunlight comes in by (SunFrame::face)
+    bool column;               // multiple scattering by columns (radial: the map's vertical); else the octaves
+    bool faces;                // the columns' slab facing the side the sunlight comes in by (SunFrame::face)
+    ColumnScattering columns;  // the columns' constants (g, albedo); each ray copies it and sets its sun at each point
     bool atmosphere;
     bool groundIsMap = true;  // geostationary: the ground is an equirectangular map, not the disk
 };
@@ -341,7 +320,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
     const Lattice& rho = s.volume.rho;
     // Multiple scattering by columns (the flat views' ColumnScattering): its sun is set at each
     // point, whose local vertical is the column's.
-    ColumnScattering ms(s.g, s.albedo, 1.0f);
+    ColumnScattering ms = s.columns;
     if (intersectSphere(ray.origin, ray.dir, R + s.volume.topKm, c0, c1) && c1 > 0) {
         c0 = std::max(c0, 0.0f);
         c1 = std::min(c1, tEnd);
@@ -508,13 +487,13 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     }
     MapSampler ground{groundImage};
     if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
-    const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
-                           sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
-                           o.octaves > 1 && o.multipleScattering != MultipleScattering::octaves,
-                           o.multipleScattering == MultipleScattering::faces, go.atmosphere,
-                           // A geostationary model's ground: a 2:1 map, else the disk's own pixels.
-                           !model.projection.isGeostationary() ||
-                               (groundImage.width > 0 && std::abs(groundImage.width - 2 * groundImage.height) <= 1)};
+    const GlobeScene scene{
+        volume, ground, earthTransmittance(), model.projection, sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c,
+        o.albedo, o.g, o.ambient, o.octaves, o.octaves > 1 && o.multipleScattering != MultipleScattering::octaves,
+        o.multipleScattering == MultipleScattering::faces, ColumnScattering(o.g, o.albedo, 1.0f), go.atmosphere,
+        // A geostationary model's ground: a 2:1 map, else the disk's own pixels.
+        !model.projection.isGeostationary() ||
+            (groundImage.width > 0 && std::abs(groundImage.width - 2 * groundImage.height) <= 1)};
     mark = result.stats.stage("ground", mark);
     result.radiance = traceImage(result.camera, [&](const Ray& ray) { return shadeGlobe(scene, ray); });
     result.stats.stage("rays", mark);

@@ -11,7 +11,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <numbers>
@@ -44,6 +43,7 @@ struct Scene {
     const Lattice*
         up;  // the optical depth straight up from each point (the columns' lit face, SunFrame::face); or null
     const ColumnScattering* ms;
+    SunFrame frame;  // the sun against the vertical (SunFrame::face)
     const MacroGrid& macro;
     const GroundSampler& ground;
     Vec3 sun;
@@ -90,36 +90,6 @@ void dilateVertically(MacroGrid& g, int blocks) {
                     m = std::max(m, in.at(i, j, d));
                 g.maxValue[(size_t(k) * size_t(g.by) + size_t(j)) * size_t(g.bx) + size_t(i)] = m;
             }
-}
-
-// The optical depth straight up from each node of a lattice stride times coarser than rho
-// horizontally (its nodes on every stride-th of rho's, covering all of rho: beyond rho's last
-// node the density is 0; the same levels): c times the trapezoid sum of rho's nodes above. It
-// only orients the columns' slab (SunFrame::face), which needs no finer.
-Lattice depthAbove(const Lattice& rho, float extinction, int stride) {
-    Lattice out;
-    out.nx = (rho.nx - 1 + stride - 1) / stride + 1;
-    out.ny = (rho.ny - 1 + stride - 1) / stride + 1;
-    out.nz = rho.nz;
-    out.origin = rho.origin;
-    out.voxel = {rho.voxel.x * float(stride), rho.voxel.y * float(stride), rho.voxel.z};
-    out.values.resize(size_t(out.nx) * size_t(out.ny) * size_t(out.nz));
-    const double half = 0.5 * double(extinction) * double(rho.voxel.z);
-    // Rho's nodes under the coarse ones (the last coarse row and column may lie beyond rho: zeros).
-    const int inX = (rho.nx - 1) / stride + 1, inY = (rho.ny - 1) / stride + 1;
-    tbb::parallel_for(0, inY, [&](int j) {
-        std::vector<double> sum(size_t(inX), 0.0);
-        for (int k = rho.nz - 1; k >= 0; --k) {
-            const float* here = rho.values.data() + rho.index(0, j * stride, k);
-            if (k < rho.nz - 1) {
-                const float* upper = rho.values.data() + rho.index(0, j * stride, k + 1);
-                for (int i = 0; i < inX; ++i) sum[size_t(i)] += half * double(here[i * stride] + upper[i * stride]);
-            }
-            float* dst = out.values.data() + out.index(0, j, k);
-            for (int i = 0; i < inX; ++i) dst[i] = float(sum[size_t(i)]);
-        }
-    });
-    return out;
 }
 
 // Each column's optical depth from the ground to the top of rho, c times the trapezoid sum of its
@@ -187,9 +157,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         // ray's direction toward the eye.
         std::optional<ColumnScattering> ms;
         if (s.ms) ms = *s.ms;
-        const SunFrame frame(s.sun, {0, 0, 1});
         const Vec3 toEye = -ray.dir;
-        const float eyeUp = toEye.z, eyeToward = dot(toEye, frame.toward), eyeSun = dot(toEye, s.sun);
+        const float eyeUp = toEye.z, eyeToward = dot(toEye, s.frame.toward), eyeSun = dot(toEye, s.sun);
         const float skyIn = s.ambient * kSunIrradiance / kPi;  // isotropic sky radiance
         // The march walks the lattice's cells along the ray (Amanatides and Woo 1987) and samples
         // each cell's piece of the ray at the midpoints of equal steps: no cell is skipped or
@@ -316,7 +285,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
                     // most its own lattice's ground level.
                     if (s.up && s.up->sampleLevel(mid.x, mid.y, 0) > mu0 * tauSun) {
-                        const LitFace face = frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
+                        const LitFace face = s.frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
                         mu0 = face.mu0;
                         muEye = face.muEye;
                     }
@@ -433,7 +402,7 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
     std::optional<ColumnScattering> ms;
     if (tau && o.octaves > 1 && o.multipleScattering != MultipleScattering::octaves) {
         column = columnOpticalDepth(rho, c);
-        if (o.multipleScattering == MultipleScattering::faces && sun.z < 0.9999f) up = depthAbove(rho, c, kUpStride);
+        if (o.multipleScattering == MultipleScattering::faces && sun.z < 0.9999f) up = columnAbove(rho, c, kUpStride);
         ms.emplace(o.g, o.albedo, sun.z);
     }
     mark = result.stats.stage("column optical depth", mark);
@@ -464,6 +433,7 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
                 column ? &*column : nullptr,
                 up ? &*up : nullptr,
                 ms ? &*ms : nullptr,
+                SunFrame(sun, {0, 0, 1}),
                 macro,
                 ground,
                 sun,

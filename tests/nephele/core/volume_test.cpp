@@ -114,6 +114,38 @@ TEST(Volume, SunDepthWithPerLevelWeightsEqualsEachRaySummedAlone) {
     }
 }
 
+// The column above each node is the overhead sun's optical depth (buildSunDepth, summed the same
+// way) over the extinction, on every node and on every other one; a coarse lattice's last row and
+// column beyond the density's last node read 0.
+TEST(Volume, ColumnAboveIsTheOverheadSunsDepthOnEveryStrideThNode) {
+    const CloudModel m = scatteredModel();
+    const Lattice L = buildDensityLattice(m, {});
+    const float c = 3.0f;
+    const SunDepth overhead = buildSunDepth(L, {0, 0, 1}, c);
+    double largest = 0;
+    for (int stride : {1, 2, 3}) {
+        const Lattice A = columnAbove(L, c, stride);
+        ASSERT_EQ(A.nz, L.nz);
+        EXPECT_GE((A.nx - 1) * stride, L.nx - 1);
+        for (int k = 0; k < A.nz; ++k)
+            for (int j = 0; j < A.ny; ++j)
+                for (int i = 0; i < A.nx; ++i) {
+                    const float got = A.values[A.index(i, j, k)];
+                    if (i * stride >= L.nx || j * stride >= L.ny) {
+                        EXPECT_EQ(got, 0.0f);
+                        continue;
+                    }
+                    const float want = overhead.sheared.values[overhead.sheared.index(i * stride, j * stride, k)];
+                    ASSERT_NEAR(got, want, 1e-5f * std::max(1.0f, want)) << stride << " " << i << " " << j << " " << k;
+                    largest = std::max(largest, double(want));
+                    if (k == A.nz - 1) {
+                        EXPECT_EQ(got, 0.0f);  // nothing above the top
+                    }
+                }
+    }
+    EXPECT_GT(largest, 0.5);  // real columns
+}
+
 double latticeMass(const Lattice& L) {
     double sum = 0;
     for (float v : L.values) sum += double(v);
