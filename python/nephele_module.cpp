@@ -827,8 +827,10 @@ PYBIND11_MODULE(nephele, m) {
            py::object init, float detailNoise, float detailNoiseScale, uint32_t detailNoiseSeed,
            std::optional<std::string> colourTable, double colourTolerance, std::optional<double> subLon,
            std::optional<double> satHeight, std::optional<std::array<double, 3>> disk, std::optional<std::string> sweep,
-           std::optional<std::array<double, 4>> mapBounds, std::vector<std::string> backgroundImages) {
+           std::optional<std::array<double, 4>> mapBounds, std::vector<std::string> backgroundImages,
+           std::optional<std::string> surfaceMap) {
             FitCall c;
+            if (surfaceMap) c.spec.surfaceMap = *surfaceMap;
             c.backgroundImages = std::move(backgroundImages);
             // The colour table and the geostationary view, as nephele fit's flags of those names.
             if (colourTable) c.spec.colourTable = *colourTable;
@@ -891,6 +893,7 @@ PYBIND11_MODULE(nephele, m) {
         py::arg("colour_tolerance") = FitInputSpec{}.colourTolerance, py::arg("sub_lon") = py::none(),
         py::arg("sat_height") = py::none(), py::arg("disk") = py::none(), py::arg("sweep") = py::none(),
         py::arg("map_bounds") = py::none(), py::arg("background_images") = std::vector<std::string>{},
+        py::arg("surface_map") = py::none(),
         R"(Fits metaballs to one image (nephele fit; Sect. 2-3 of Dobashi et al. 1999) and returns a Model.
 
 image: a 2-D array (any dtype, strides or order; NaN and Inf masked), an xarray DataArray
@@ -936,6 +939,7 @@ each of its images; nephele.animate passes its image files.)");
                                                           "background",
                                                           "background_value",
                                                           "background_images",
+                                                          "surface_map",
                                                           "threshold",
                                                           "detail",
                                                           "tolerance",

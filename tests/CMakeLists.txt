@@ -109,3 +109,8 @@ set_tests_properties(geostationary_goesr_netcdf PROPERTIES SKIP_RETURN_CODE 77 T
 add_test(NAME geostationary_landmarks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/geostationary/landmarks_test.sh
          $<TARGET_FILE:nephele> ${PROJECT_SOURCE_DIR})
 set_tests_properties(geostationary_landmarks PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+# A sea cooler than the land around it is not cloud with --surface-map (issue 15 item 1): the
+# clear eastern Mediterranean of the MTG-I1 disk (skipped without numpy or ffmpeg).
+add_test(NAME geostationary_sea_background COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/geostationary/sea_background_test.sh
+         $<TARGET_FILE:nephele> ${PROJECT_SOURCE_DIR})
+set_tests_properties(geostationary_sea_background PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)

@@ -78,6 +78,11 @@ void addFitFlags(CLI::App& app, FitFlags& f) {
                    "Constant background intensity Ib in [0,1] (default: the image's floor, its 1st percentile: the "
                    "cloud-free ground)")
         ->excludes(bg);
+    app.add_option("--surface-map", in.surfaceMap,
+                   "With --background local on the sphere (--projection geostationary or equirectangular): an "
+                   "equirectangular map of the Earth's surface colour, 2:1 from 180 W (the Blue Marble, "
+                   "data/samples/background_nasa_bmng_august_2048x1024.png), whose dark pixels are water: water and "
+                   "land find their clear-sky surface apart, so a sea cooler than the land around it is not cloud");
     app.add_option("--threshold", o.threshold,
                    "Cloud if intensity > T, on [0,1] intensities (default: the upper edge of the clear-sky peak, "
                    "docs/fitting.md)");

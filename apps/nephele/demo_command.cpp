@@ -426,6 +426,7 @@ int runDemo(const DemoArgs& a) {
         diskSpec.mapBounds = d.mapBounds;
         diskSpec.heights = HeightsMode::ir;
         diskSpec.background = kBackgroundLocal;
+        diskSpec.surfaceMap = bmng;  // water and land find their clear-sky surface apart
         FitInputs diskInputs = loadFitInputs(diskSpec);
         FitOptions diskFit;
         diskFit.maxMetaballs = 8000;

@@ -696,6 +696,25 @@ def test_geostationary_disk_with_colour_table_equals_the_cli(tmp_path):
         nephele.fit(str(disk), colour_table="no-such-table")
 
 
+def test_surface_map_equals_the_cli(tmp_path):
+    # --background local with --surface-map (water and land apart): the Python keyword is the
+    # CLI's flag, byte for byte, background image included; without local it is refused.
+    disk = ROOT / "data/samples/mtg_i1_fci_ir_enhanced_fulldisk_20250623_1200Z.png"
+    bmng = ROOT / "data/samples/background_nasa_bmng_august_2048x1024.png"
+    flags = ["--colour-table", "geoips-infrared", "--projection", "geostationary", "--sub-lon", "0",
+             "--disk", "500,500,488", "--background", "local", "--max-metaballs", "300", "-q"]
+    cli("fit", disk, "-o", tmp_path / "cli.json", *flags, "--surface-map", bmng)
+    m = nephele.fit(str(disk), colour_table="geoips-infrared", projection="geostationary", sub_lon=0,
+                    disk=(500, 500, 488), background="local", max_metaballs=300, surface_map=str(bmng))
+    m.to_json(str(tmp_path / "py.json"))
+    # The same model but for the name of its background image, which is the same image.
+    py_text = (tmp_path / "py.json").read_text().replace("py.background.png", "cli.background.png")
+    assert py_text == (tmp_path / "cli.json").read_text()
+    assert (tmp_path / "py.background.png").read_bytes() == (tmp_path / "cli.background.png").read_bytes()
+    with pytest.raises(ValueError, match="--surface-map goes with --background local"):
+        nephele.fit(str(disk), projection="geostationary", sub_lon=0, surface_map=str(bmng))
+
+
 def test_mosaic_of_disks_equals_the_cli(tmp_path):
     # Two disks made one whole-Earth model (nephele mosaic): the real MTG-I1 disk and a map of it
     # (the GK-2A sector would do as well; this one is small) resampled into the fixed grid

@@ -46,37 +46,44 @@ Image compositeBackground(const std::vector<Image>& images, const std::vector<st
     return out;
 }
 
-Image localBackground(const Image& image, const LocalBackgroundOptions& options) {
+namespace {
+
+// The clear-sky peak of the window of 2B around each of the bx x by block centres over the
+// pixels of one surface class (water == cls; every pixel when cls < 0), or -1 where a window has
+// too few of them or its peak lies above guard (cloud covers it).
+std::vector<float> windowPeaks(const Image& image, const LocalBackgroundOptions& options, int cls, int B, int bx,
+                               int by, float guard) {
     const int W = image.width, H = image.height;
-    const ClearSky clear = estimateClearSky(image);
-    const int B = options.blockPixels > 0 ? options.blockPixels : std::max(16, std::min(W, H) / 16);
-    const int bx = (W + B - 1) / B, by = (H + B - 1) / B;
-    // The clear-sky peak (estimateClearSky) of the window of 2B around each block's centre: each
-    // window finds its own surface. A peak above `guard` is cloud that covers the window.
-    const float guard = clear.threshold + options.guardWidths * (clear.threshold - clear.mode);
     std::vector<float> block(size_t(bx) * size_t(by), -1.0f);  // -1: unknown
     tbb::parallel_for(0, by, [&](int j) {
         for (int i = 0; i < bx; ++i) {
             const int x0 = std::max(0, i * B - B / 2), x1 = std::min(W, (i + 1) * B + B / 2);
             const int y0 = std::max(0, j * B - B / 2), y1 = std::min(H, (j + 1) * B + B / 2);
             Image window = makeImage(x1 - x0, y1 - y0, 0.0f);
+            size_t ofClass = 0;
             for (int y = y0; y < y1; ++y)
                 for (int x = x0; x < x1; ++x) {
                     const size_t k = size_t(y) * size_t(W) + size_t(x),
                                  w = size_t(y - y0) * size_t(window.width) + size_t(x - x0);
+                    const bool in = cls < 0 || (*options.water)[k] == cls;
+                    ofClass += in ? 1 : 0;
                     window.pixels[w] = image.pixels[k];
-                    window.valid[w] = image.valid[k];
+                    window.valid[w] = in ? image.valid[k] : 0;
                 }
-            if (double(window.validCount()) < options.minValidShare * double(window.size())) continue;
+            const double valid = double(window.validCount());
+            if (valid < options.minValidShare * double(ofClass) || (cls >= 0 && valid < kMinClassPixels)) continue;
             const float mode = estimateClearSky(window).mode;
             if (mode <= guard) block[size_t(j) * size_t(bx) + size_t(i)] = mode;
         }
     });
-    // Blocks without enough clear sky (under wide cloud): the mean of their known neighbours,
-    // growing inward ring by ring; the clear-sky mode if none is known.
-    bool any = std::any_of(block.begin(), block.end(), [](float v) { return v >= 0; });
-    if (!any) std::fill(block.begin(), block.end(), clear.mode);
-    for (bool missing = true; missing && any;) {
+    return block;
+}
+
+// Blocks without a peak (under wide cloud): the mean of their known neighbours, growing inward
+// ring by ring. False (block unchanged) when no block is known.
+bool fillFromNeighbours(std::vector<float>& block, int bx, int by) {
+    if (std::none_of(block.begin(), block.end(), [](float v) { return v >= 0; })) return false;
+    for (bool missing = true; missing;) {
         missing = false;
         std::vector<float> next = block;
         for (int j = 0; j < by; ++j)
@@ -96,6 +103,74 @@ Image localBackground(const Image& image, const LocalBackgroundOptions& options)
             }
         block = std::move(next);
     }
+    return true;
+}
+
+// Pixels of one class's valid pixels: the image with the others masked, for its clear sky.
+Image ofClass(const Image& image, const std::vector<uint8_t>& water, int cls) {
+    Image out = image;
+    for (size_t k = 0; k < out.size(); ++k)
+        if (water[k] != cls) out.valid[k] = 0;
+    return out;
+}
+
+// Whether each pixel has a pixel of the other class within r pixels (a square): the coasts.
+std::vector<uint8_t> coastBand(const std::vector<uint8_t>& water, int W, int H, int r) {
+    // Per row, whether water and land occur within r columns; then the same over r rows.
+    std::vector<uint8_t> rowsW(water.size()), rowsL(water.size()), out(water.size());
+    tbb::parallel_for(0, H, [&](int y) {
+        for (int x = 0; x < W; ++x) {
+            uint8_t w = 0, l = 0;
+            for (int d = std::max(0, x - r); d <= std::min(W - 1, x + r); ++d) {
+                const uint8_t v = water[size_t(y) * size_t(W) + size_t(d)];
+                w |= v;
+                l |= uint8_t(!v);
+            }
+            rowsW[size_t(y) * size_t(W) + size_t(x)] = w;
+            rowsL[size_t(y) * size_t(W) + size_t(x)] = l;
+        }
+    });
+    tbb::parallel_for(0, H, [&](int y) {
+        for (int x = 0; x < W; ++x) {
+            uint8_t w = 0, l = 0;
+            for (int d = std::max(0, y - r); d <= std::min(H - 1, y + r); ++d) {
+                w |= rowsW[size_t(d) * size_t(W) + size_t(x)];
+                l |= rowsL[size_t(d) * size_t(W) + size_t(x)];
+            }
+            out[size_t(y) * size_t(W) + size_t(x)] = w && l;
+        }
+    });
+    return out;
+}
+
+}  // namespace
+
+Image localBackground(const Image& image, const LocalBackgroundOptions& options) {
+    const int W = image.width, H = image.height;
+    if (options.water && options.water->size() != image.size())
+        throw Error(
+            fmt::format("the water mask holds {} pixels but the image {}", options.water->size(), image.size()));
+    const ClearSky clear = estimateClearSky(image);
+    const int B = options.blockPixels > 0 ? options.blockPixels : std::max(16, std::min(W, H) / 16);
+    const int bx = (W + B - 1) / B, by = (H + B - 1) / B;
+    // A peak above `guard` is cloud that covers the window.
+    const float guard = clear.threshold + options.guardWidths * (clear.threshold - clear.mode);
+    std::vector<float> all = windowPeaks(image, options, -1, B, bx, by, guard);
+    if (!fillFromNeighbours(all, bx, by)) std::fill(all.begin(), all.end(), clear.mode);
+    // Water and land apart, each from its own windows (the guard is the whole image's: a class's
+    // own would be raised by a deck of low cloud over much of the sea); a class found nowhere
+    // reads all.
+    std::vector<float> classes[2];
+    std::vector<uint8_t> coast;
+    if (options.water) {
+        for (int cls = 0; cls < 2; ++cls) {
+            const Image pixels = ofClass(image, *options.water, cls);
+            if (pixels.validCount() < size_t(kMinClassPixels)) continue;
+            classes[cls] = windowPeaks(image, options, cls, B, bx, by, guard);
+            if (!fillFromNeighbours(classes[cls], bx, by)) classes[cls].clear();
+        }
+        coast = coastBand(*options.water, W, H, kCoastPixels);
+    }
     // Bilinear between the block centres, quantised as the model's 16-bit background PNG holds it.
     Image out = makeImage(W, H, 0.0f);
     out.geo = image.geo;
@@ -108,13 +183,60 @@ Image localBackground(const Image& image, const LocalBackgroundOptions& options)
             const float fx = std::clamp((float(x) + 0.5f) / float(B) - 0.5f, 0.0f, float(bx - 1));
             const int i0 = std::min(int(fx), bx - 1), i1 = std::min(i0 + 1, bx - 1);
             const float tx = fx - float(i0);
-            auto at = [&](int i, int j) { return block[size_t(j) * size_t(bx) + size_t(i)]; };
-            const float v =
-                (1 - ty) * ((1 - tx) * at(i0, j0) + tx * at(i1, j0)) + ty * ((1 - tx) * at(i0, j1) + tx * at(i1, j1));
-            out.pixels[size_t(y) * size_t(W) + size_t(x)] = quantize16(v);
+            auto read = [&](const std::vector<float>& block) {
+                auto at = [&](int i, int j) { return block[size_t(j) * size_t(bx) + size_t(i)]; };
+                return (1 - ty) * ((1 - tx) * at(i0, j0) + tx * at(i1, j0)) +
+                       ty * ((1 - tx) * at(i0, j1) + tx * at(i1, j1));
+            };
+            const size_t k = size_t(y) * size_t(W) + size_t(x);
+            float v;
+            if (!options.water) {
+                v = read(all);
+            } else {
+                const int cls = (*options.water)[k];
+                const std::vector<float>& own = classes[cls].empty() ? all : classes[cls];
+                const std::vector<float>& other = classes[1 - cls].empty() ? all : classes[1 - cls];
+                v = coast[k] ? std::max(read(own), read(other)) : read(own);
+            }
+            out.pixels[k] = quantize16(v);
         }
     });
     return out;
+}
+
+std::vector<uint8_t> waterFromSurfaceMap(const std::array<Image, 3>& map, const MapProjection& projection, int width,
+                                         int height) {
+    const int mw = map[0].width, mh = map[0].height;
+    if (mw <= 1 || std::abs(mw - 2 * mh) > 1)
+        throw Error(
+            fmt::format("is {}x{} pixels: a surface map is an equirectangular map of the whole Earth, twice "
+                        "as wide as high (from 180 W and 90 N, as the Blue Marble)",
+                        mw, mh));
+    if (!projection.onSphere())
+        throw Error(
+            "a surface map needs each pixel's latitude and longitude: fit a full disk with --projection "
+            "geostationary or a whole-Earth map with --projection equirectangular");
+    std::vector<uint8_t> water(size_t(width) * size_t(height), 0);
+    tbb::parallel_for(0, height, [&](int y) {
+        for (int x = 0; x < width; ++x) {
+            LatLon ll;
+            if (projection.isGeostationary()) {
+                double p[3];
+                if (!geoPointFromPixel(projection, x + 0.5, y + 0.5, 0.0, p)) continue;  // off the disk
+                ll = latLonFromEcef({float(p[0]), float(p[1]), float(p[2])});
+            } else {
+                ll = latLonFromMap(projection, width, height, x + 0.5, y + 0.5);
+            }
+            double u = (ll.lonDeg + 180.0) / 360.0;
+            u -= std::floor(u);
+            const int i = std::clamp(int(u * mw), 0, mw - 1);
+            const int j = std::clamp(int((90.0 - ll.latDeg) / 180.0 * mh), 0, mh - 1);
+            const size_t m = size_t(j) * size_t(mw) + size_t(i);
+            water[size_t(y) * size_t(width) + size_t(x)] =
+                map[0].pixels[m] + map[1].pixels[m] + map[2].pixels[m] < kWaterSum ? 1 : 0;
+        }
+    });
+    return water;
 }
 
 }  // namespace nephele

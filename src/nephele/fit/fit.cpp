@@ -126,6 +126,13 @@ void checkFitInputSpec(const FitInputSpec& s) {
         if (!s.background.empty() && s.background != kBackgroundLocal)
             throw UsageError("--map-bounds takes --background local, not a file (it would be in the map's pixels)");
     }
+    if (!s.surfaceMap.empty() && s.background != kBackgroundLocal)
+        throw UsageError(
+            "--surface-map goes with --background local (water and land find their clear-sky surface apart)");
+    if (!s.surfaceMap.empty() && !s.projection.onSphere())
+        throw UsageError(
+            "--surface-map needs each pixel's latitude and longitude: fit a full disk with --projection geostationary "
+            "or a whole-Earth map with --projection equirectangular");
     if (s.sweep && *s.sweep != "x" && *s.sweep != "y")
         throw UsageError(fmt::format("--sweep must be x or y, got '{}'", *s.sweep));
     if (!geos && s.projection.satHeightKm != kGeostationaryHeightKm)
@@ -409,8 +416,25 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
         applyMask(in.target, *mask, spec.mask);
     }
     if (spec.background == kBackgroundLocal) {
-        in.background = localBackground(in.target);
-        in.backgroundName = "local (the image's clear-sky surface around each pixel)";
+        LocalBackgroundOptions local;
+        std::vector<uint8_t> water;
+        if (!spec.surfaceMap.empty()) {
+            const std::array<Image, 3> map = loadImageChannels(spec.surfaceMap, spec.load);
+            try {
+                water = waterFromSurfaceMap(map, spec.projection.isGeostationary() ? in.projection : spec.projection,
+                                            in.target.width, in.target.height);
+            } catch (const Error& e) {
+                throw fileError(spec.surfaceMap, e.what());
+            }
+            local.water = &water;
+        }
+        in.background = localBackground(in.target, local);
+        in.backgroundName = spec.surfaceMap.empty()
+                                ? "local (the image's clear-sky surface around each pixel)"
+                                : fmt::format(
+                                      "local (the image's clear-sky surface around each pixel, water and land "
+                                      "apart by {})",
+                                      spec.surfaceMap);
     } else if (!spec.background.empty()) {
         in.backgroundName = spec.background;
         LoadOptions bgLoad = spec.load;
@@ -861,7 +885,8 @@ std::vector<FileRole> fitInputFiles(const FitInputSpec& spec) {
         {fileOfImageName(spec.mask), "mask"},
         {spec.background == kBackgroundAuto || spec.background == kBackgroundLocal ? ""
                                                                                    : fileOfImageName(spec.background),
-         "background"}};
+         "background"},
+        {fileOfImageName(spec.surfaceMap), "surface map (--surface-map)"}};
 }
 
 std::vector<FileRole> fitOutputFiles(const FitOutputPaths& paths, const FitInputSpec& spec) {

@@ -32,10 +32,14 @@ struct FitInputSpec {
     // fitted with the infrared rule (cold = bright). Otherwise the image is fitted as it is.
     std::string ir;
     InfraredOptions infrared;
-    TropopauseOptions tropopause;       // the cap on cloud tops, in either heights mode
-    std::string image;                  // the satellite image (any GDAL raster name)
-    std::string mask;                   // optional: non-zero pixels are ignored (--mask)
-    std::string background;             // optional: a cloud-free image, resampled to fit
+    TropopauseOptions tropopause;  // the cap on cloud tops, in either heights mode
+    std::string image;             // the satellite image (any GDAL raster name)
+    std::string mask;              // optional: non-zero pixels are ignored (--mask)
+    std::string background;        // optional: a cloud-free image, resampled to fit
+    // --surface-map: with --background local on the sphere, an equirectangular map of the Earth's
+    // surface colour whose dark pixels are water (waterFromSurfaceMap): water and land find their
+    // clear-sky surface apart.
+    std::string surfaceMap;
     std::optional<double> pixelSizeKm;  // --pixel-size; overrides the file's georeferencing
     LoadOptions load;
     MapProjection projection;  // equirectangular: a whole-Earth map (--projection)

@@ -1,4 +1,5 @@
 #include "nephele/fit/background.h"
+#include "nephele/fit/classify.h"
 
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
@@ -7,6 +8,7 @@
 #include "test_util.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <tuple>
 
@@ -138,6 +140,93 @@ TEST(Background, LocalFindsEachSurfaceAndSeesUnderClouds) {
     std::printf("local background: PSNR %.2f dB against %.2f dB with the constant one\n", local.error.psnrDb,
                 constant.error.psnrDb);
     EXPECT_GT(local.error.psnrDb, constant.error.psnrDb + 3.0);
+}
+
+// Hot land (0.10) around a narrow cool sea (0.13, 24 px wide: a third of each 64 px window, so
+// every window's peak over all its pixels is the land's), with pixel noise (+-0.015), and thin
+// clouds (0.24) over both. water is the sea, shifted right by `shift` pixels (a coarse map). The
+// sea lies within the guard (as the Mediterranean beside the Sahara in the bundled MTG-I1 disk:
+// 35 of 255 against a guard of 38.6); a surface above it is taken for cloud, classes or not.
+struct CoolSea {
+    Image image = makeImage(256, 192, 0.0f);
+    std::vector<uint8_t> water = std::vector<uint8_t>(256 * 192, 0);
+    static bool sea(int x) { return x >= 116 && x < 140; }
+    explicit CoolSea(int shift) {
+        uint32_t h = 777;
+        for (int y = 0; y < 192; ++y)
+            for (int x = 0; x < 256; ++x) {
+                h = h * 1664525U + 1013904223U;
+                float v = (sea(x) ? 0.13f : 0.10f) + 0.03f * (float(h >> 8) / 16777216.0f - 0.5f);
+                for (auto [cx, cy] : {std::pair{128, 40}, std::pair{60, 150}})
+                    if ((x - cx) * (x - cx) + (y - cy) * (y - cy) < 36) v = 0.24f;
+                image.pixels[size_t(y) * 256 + size_t(x)] = v;
+                water[size_t(y) * 256 + size_t(x)] = sea(x - shift) ? 1 : 0;
+            }
+    }
+};
+
+TEST(Background, LocalWithWaterKeepsACoolSeaBesideHotLandOutOfTheCloud) {
+    const CoolSea scene(0);
+    const ClearSky clear = estimateClearSky(scene.image);
+    ASSERT_LT(0.13f, clear.threshold + 2.0f * (clear.threshold - clear.mode));
+    LocalBackgroundOptions o{32, 2.0f, 0.25f};
+    // Without the classes the sea stands 0.03 above its surface: a wide thin cloud to the fit.
+    const Image plain = localBackground(scene.image, o);
+    EXPECT_NEAR(plain.at(128, 120), 0.10f, 0.015f);
+    o.water = &scene.water;
+    const Image bg = localBackground(scene.image, o);
+    EXPECT_NEAR(bg.at(128, 120), 0.13f, 0.01f);  // the sea's own surface
+    EXPECT_NEAR(bg.at(30, 100), 0.10f, 0.01f);   // the land's
+    EXPECT_NEAR(bg.at(200, 20), 0.10f, 0.01f);
+    // The thin clouds stand out over either surface.
+    EXPECT_GT(scene.image.at(128, 40) - bg.at(128, 40), 0.09f);
+    EXPECT_GT(scene.image.at(60, 150) - bg.at(60, 150), 0.12f);
+    // No pixel of the sea, up to its shores, is left above its surface by more than its noise (0.015)
+    // and the quantisation: without the classes most are 0.02-0.045 above it.
+    for (int y = 0; y < 192; ++y)
+        for (int x = 116; x < 140; ++x)
+            if ((x - 128) * (x - 128) + (y - 40) * (y - 40) >= 64) {
+                ASSERT_LT(scene.image.at(x, y) - bg.at(x, y), 0.025f) << x << " " << y;
+            }
+}
+
+TEST(Background, ACoarseWaterMaskLeavesNoLineOfCloudAlongTheCoast) {
+    // The map's coast 2 px off the image's (kCoastPixels): the two columns of sea taken for land
+    // take the higher surface, the sea's, not the land's (which would leave them 0.03 above it:
+    // a line of thin cloud along the coast).
+    for (int shift : {-2, 2}) {
+        const CoolSea scene(shift);
+        LocalBackgroundOptions o{32, 2.0f, 0.25f};
+        o.water = &scene.water;
+        const Image bg = localBackground(scene.image, o);
+        // The mean of image - background over two columns (rows 60 on, below the cloud).
+        auto excess = [&](int x0) {
+            double sum = 0;
+            for (int y = 60; y < 192; ++y)
+                for (int x = x0; x < x0 + 2; ++x) sum += scene.image.at(x, y) - bg.at(x, y);
+            return sum / (2 * 132);
+        };
+        const int x0 = shift > 0 ? 116 : 138;                           // the sea's pixels the map calls land
+        EXPECT_LT(std::abs(excess(x0) - excess(127)), 0.005) << shift;  // as the sea's middle
+    }
+}
+
+TEST(Background, WaterFromTheBlueMarble) {
+    // Dark pixels are water; the map's size and the projection are checked.
+    std::array<Image, 3> map;
+    for (Image& c : map) c = makeImage(8, 4, 0.5f);
+    for (Image& c : map) c.pixels[size_t(1) * 8 + 6] = 0.02f;  // 0 to 45 N, 90 to 135 E: a dark sea
+    MapProjection equirect;
+    equirect.kind = MapProjection::Kind::equirectangular;
+    const std::vector<uint8_t> water = waterFromSurfaceMap(map, equirect, 16, 8);
+    for (int y = 0; y < 8; ++y)
+        for (int x = 0; x < 16; ++x)
+            EXPECT_EQ(water[size_t(y) * 16 + size_t(x)], (y == 2 || y == 3) && (x == 12 || x == 13) ? 1 : 0)
+                << x << " " << y;
+    std::array<Image, 3> square;
+    for (Image& c : square) c = makeImage(4, 4, 0.5f);
+    EXPECT_THROW(waterFromSurfaceMap(square, equirect, 16, 8), Error);
+    EXPECT_THROW(waterFromSurfaceMap(map, MapProjection{}, 16, 8), Error);
 }
 
 }  // namespace
