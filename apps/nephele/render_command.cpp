@@ -5,6 +5,7 @@
 #include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
 #include "nephele/io/image_io.h"
+#include "nephele/render/ground.h"
 #include "nephele/render/render.h"
 #include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
@@ -79,8 +80,11 @@ int runRender(RenderArgs& a) {
         spdlog::debug("{} {:.3f} s", what, std::chrono::duration<double>(now - mark).count());
         mark = now;
     };
-    // A ground image given: GDAL loads while the model is read.
-    const auto gdal = a.render.ground.empty() || a.render.ground == "none" ? std::future<void>() : preloadImageReader();
+    // A ground image given: it is read (GDAL loaded, the file decoded) while the model is read.
+    const bool groundFile = !a.render.ground.empty() && a.render.ground != "none";
+    std::future<RgbImage> groundRead =
+        groundFile ? std::async(std::launch::async, [path = a.render.ground] { return loadGround(path); })
+                   : std::future<RgbImage>();
     CloudModel model = readModel(a.model);
     lap("read model");
     refuseOverwrite({{a.model, "model"},
@@ -94,7 +98,7 @@ int runRender(RenderArgs& a) {
         checkOutputPath(a.scene);
     }
     RenderOptions o = toRenderOptions(a.render, model);
-    RgbImage ground = loadRenderGround(a.render, model, a.model);
+    RgbImage ground = groundFile ? groundRead.get() : loadRenderGround(a.render, model, a.model);
     lap("options and ground");
     RenderResult r;
     try {

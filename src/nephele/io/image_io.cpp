@@ -11,7 +11,6 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <future>
 #include <memory>
 
 #include <fmt/format.h>
@@ -368,15 +367,6 @@ Image loadImageFromRaster(const RasterView& raster, const std::string& name, con
     if (api().write(ds.get(), 1, type, raster.data) != 0)
         throw fileError(name, "cannot read pixels: " + errors.message());
     return loadDataset(ds.get(), name, options, false);
-}
-
-std::future<void> preloadImageReader() {
-    return std::async(std::launch::async, [] {
-        try {
-            (void)api();
-        } catch (...) {  // the read that needs the module reports it
-        }
-    });
 }
 
 std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options) {

@@ -6,7 +6,6 @@
 
 #include <array>
 #include <cstdint>
-#include <future>
 #include <optional>
 #include <span>
 #include <string>
@@ -49,10 +48,6 @@ Image loadImageFromRaster(const RasterView& raster, const std::string& name, con
 // colours; grey replicated; 8-bit v/255, 16-bit v/65535; float data mapped as loadImage does).
 // Used for colour ground textures. Throws Error naming the file.
 std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options = {});
-// Loads GDAL (the module behind every read above) on another thread, for a command that reads an
-// image after other work: its ~110 libraries take 0.1 s to load on this project's machine. The
-// future waits for it when destroyed. A failure to load is left to the read, which reports it.
-std::future<void> preloadImageReader();
 
 // One band's physical values (scale and offset applied) with NaN, Inf and NoData masked, and
 // its units from the file's metadata ("" when it states none). For calibrated data such as

@@ -58,15 +58,16 @@ Vec3 opticalDepthToTop(const Atmosphere& a, float h, float mu, int steps) {
     const double top = a.groundRadiusKm + a.topKm;
     const double length =
         -double(r) * mu + std::sqrt(std::max(0.0, double(r) * r * (double(mu) * mu - 1.0) + top * top));
+    steps += steps % 2;  // Simpson's rule pairs the steps
     const double dx = length / steps;
     Vec3 sum{0, 0, 0};
     for (int i = 0; i <= steps; ++i) {
         const double t = i * dx;
         const double ri = std::sqrt(t * t + 2.0 * r * mu * t + double(r) * r);
-        const float w = (i == 0 || i == steps) ? 0.5f : 1.0f;
+        const float w = (i == 0 || i == steps) ? 1.0f : (i % 2 == 1 ? 4.0f : 2.0f);
         sum = sum + a.extinction(float(ri - a.groundRadiusKm)) * w;
     }
-    return sum * float(dx);
+    return sum * float(dx / 3.0);
 }
 
 // Rows: altitude with u = sqrt(h / top) (finer near the ground); columns: x in [-1, 1] with
@@ -80,7 +81,7 @@ const Vec3* TransmittanceTable::row(int i) const {
         const float u = float(i) / float(kH - 1), h = u * u * a.topKm;
         for (int j = 0; j < kMu; ++j) {
             const float x = -1.0f + 2.0f * float(j) / float(kMu - 1), mu = x * std::abs(x);
-            const Vec3 tau = opticalDepthToTop(a, h, mu, 256);
+            const Vec3 tau = opticalDepthToTop(a, h, mu, kTransmittanceSteps);
             table_[size_t(i) * kMu + size_t(j)] = std::isfinite(tau.x) ? expV(tau) : Vec3{0, 0, 0};
         }
     });
