@@ -531,7 +531,8 @@ std::unique_ptr<Model> runFit(FitCall& c) {
         });
         inputs = {{maskIsPath ? c.spec.mask : "", "mask"},
                   {irIsPath ? c.spec.ir : "", "infrared image (ir)"},
-                  {c.spec.background == kBackgroundLocal ? "" : c.spec.background, "background"}};
+                  {c.spec.background == kBackgroundLocal ? "" : c.spec.background, "background"},
+                  {c.spec.surfaceMap, "surface map (surface_map)"}};
     }
     if (composite) {
         if (composite->width != inputsRead.target.width || composite->height != inputsRead.target.height)

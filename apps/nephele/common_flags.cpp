@@ -248,7 +248,14 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
         "pixels span 8 or more of it, docs/rendering.md)");
 }
 
-RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {
+std::future<RgbImage> startGroundRead(const RenderFlags& f) {
+    if (f.ground.empty() || f.ground == "none") return {};
+    return std::async(std::launch::async, [path = f.ground] { return loadGround(path); });
+}
+
+RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath,
+                          std::future<RgbImage>* started) {
+    if (started && started->valid()) return started->get();
     if (f.ground == "none") return {};  // black everywhere (GroundSampler's mean of nothing)
     if (!f.ground.empty()) return loadGround(f.ground);
     return modelGround(model, [&] { return loadBackground(model, modelPath); });

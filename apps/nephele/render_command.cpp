@@ -5,7 +5,6 @@
 #include "nephele/core/synthesis.h"
 #include "nephele/io/background_file.h"
 #include "nephele/io/image_io.h"
-#include "nephele/render/ground.h"
 #include "nephele/render/render.h"
 #include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
@@ -81,10 +80,7 @@ int runRender(RenderArgs& a) {
         mark = now;
     };
     // A ground image given: it is read (GDAL loaded, the file decoded) while the model is read.
-    const bool groundFile = !a.render.ground.empty() && a.render.ground != "none";
-    std::future<RgbImage> groundRead =
-        groundFile ? std::async(std::launch::async, [path = a.render.ground] { return loadGround(path); })
-                   : std::future<RgbImage>();
+    std::future<RgbImage> groundRead = startGroundRead(a.render);
     CloudModel model = readModel(a.model);
     lap("read model");
     refuseOverwrite({{a.model, "model"},
@@ -98,7 +94,7 @@ int runRender(RenderArgs& a) {
         checkOutputPath(a.scene);
     }
     RenderOptions o = toRenderOptions(a.render, model);
-    RgbImage ground = groundFile ? groundRead.get() : loadRenderGround(a.render, model, a.model);
+    RgbImage ground = loadRenderGround(a.render, model, a.model, &groundRead);
     lap("options and ground");
     RenderResult r;
     try {

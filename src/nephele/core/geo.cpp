@@ -42,6 +42,16 @@ void mapFromLatLon(const MapProjection& projection, int width, int height, LatLo
 
 double mapPixelSizeKm(int width) { return 2.0 * kPi * kEarthRadiusKm / width; }
 
+std::optional<LatLon> latLonOfPixel(const MapProjection& projection, int width, int height, double x, double y) {
+    if (projection.isGeostationary()) {
+        double p[3];
+        if (!geoPointFromPixel(projection, x, y, 0.0, p)) return std::nullopt;
+        return latLonFromEcef({float(p[0]), float(p[1]), float(p[2])});
+    }
+    if (projection.wraps()) return latLonFromMap(projection, width, height, x, y);
+    return std::nullopt;
+}
+
 void footprintExtentKm(int width, int height, double y, double radiusPx, double& eastWestKm, double& northSouthKm) {
     const double lat = (90.0 - 180.0 * y / height) * kDeg;
     northSouthKm = 2.0 * radiusPx * mapPixelSizeKm(width);

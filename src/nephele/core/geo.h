@@ -4,6 +4,7 @@
 
 #include "nephele/util/vec3.h"
 
+#include <optional>
 #include <string>
 
 namespace nephele {
@@ -87,6 +88,11 @@ LatLon latLonFromMap(const MapProjection& projection, int width, int height, dou
 void mapFromLatLon(const MapProjection& projection, int width, int height, LatLon p, double& x, double& y);
 // Ground size of a map pixel along the meridian (and along the equator), km: 2 pi R / width.
 double mapPixelSizeKm(int width);
+
+// The latitude and longitude of the point (x, y) (pixels; a pixel's centre is + 0.5) of a
+// width x height image in projection: on a geostationary disk where that line of sight meets the
+// ground (none off the disk), on an equirectangular map latLonFromMap; none for a planar image.
+std::optional<LatLon> latLonOfPixel(const MapProjection& projection, int width, int height, double x, double y);
 // Ground extent (km) east-west and north-south of a footprint of radius R pixels at row y:
 // 2 R px cos(lat) and 2 R px. Footprints are round in the map, so they narrow toward the poles.
 void footprintExtentKm(int width, int height, double y, double radiusPx, double& eastWestKm, double& northSouthKm);

@@ -106,15 +106,8 @@ bool fillFromNeighbours(std::vector<float>& block, int bx, int by) {
     return true;
 }
 
-// Pixels of one class's valid pixels: the image with the others masked, for its clear sky.
-Image ofClass(const Image& image, const std::vector<uint8_t>& water, int cls) {
-    Image out = image;
-    for (size_t k = 0; k < out.size(); ++k)
-        if (water[k] != cls) out.valid[k] = 0;
-    return out;
-}
-
-// Whether each pixel has a pixel of the other class within r pixels (a square): the coasts.
+// Whether each pixel has both a water and a land pixel within r pixels (a square): the coasts.
+// Pixels of no surface (off a disk) are neither.
 std::vector<uint8_t> coastBand(const std::vector<uint8_t>& water, int W, int H, int r) {
     // Per row, whether water and land occur within r columns; then the same over r rows.
     std::vector<uint8_t> rowsW(water.size()), rowsL(water.size()), out(water.size());
@@ -123,8 +116,8 @@ std::vector<uint8_t> coastBand(const std::vector<uint8_t>& water, int W, int H, 
             uint8_t w = 0, l = 0;
             for (int d = std::max(0, x - r); d <= std::min(W - 1, x + r); ++d) {
                 const uint8_t v = water[size_t(y) * size_t(W) + size_t(d)];
-                w |= v;
-                l |= uint8_t(!v);
+                w |= uint8_t(v == kWater);
+                l |= uint8_t(v == kLand);
             }
             rowsW[size_t(y) * size_t(W) + size_t(x)] = w;
             rowsL[size_t(y) * size_t(W) + size_t(x)] = l;
@@ -163,13 +156,14 @@ Image localBackground(const Image& image, const LocalBackgroundOptions& options)
     std::vector<float> classes[2];
     std::vector<uint8_t> coast;
     if (options.water) {
-        for (int cls = 0; cls < 2; ++cls) {
-            const Image pixels = ofClass(image, *options.water, cls);
-            if (pixels.validCount() < size_t(kMinClassPixels)) continue;
+        for (int cls : {kLand, kWater}) {
+            size_t count = 0;
+            for (size_t k = 0; k < image.size(); ++k) count += image.valid[k] && (*options.water)[k] == cls ? 1 : 0;
+            if (count < size_t(kMinClassPixels)) continue;
             classes[cls] = windowPeaks(image, options, cls, B, bx, by, guard);
             if (!fillFromNeighbours(classes[cls], bx, by)) classes[cls].clear();
         }
-        coast = coastBand(*options.water, W, H, kCoastPixels);
+        coast = coastBand(*options.water, W, H, std::max(0, options.coastPixels));
     }
     // Bilinear between the block centres, quantised as the model's 16-bit background PNG holds it.
     Image out = makeImage(W, H, 0.0f);
@@ -192,6 +186,8 @@ Image localBackground(const Image& image, const LocalBackgroundOptions& options)
             float v;
             if (!options.water) {
                 v = read(all);
+            } else if ((*options.water)[k] != kWater && (*options.water)[k] != kLand) {
+                v = read(all);  // no surface (off a disk)
             } else {
                 const int cls = (*options.water)[k];
                 const std::vector<float>& own = classes[cls].empty() ? all : classes[cls];
@@ -212,28 +208,21 @@ std::vector<uint8_t> waterFromSurfaceMap(const std::array<Image, 3>& map, const 
             fmt::format("is {}x{} pixels: a surface map is an equirectangular map of the whole Earth, twice "
                         "as wide as high (from 180 W and 90 N, as the Blue Marble)",
                         mw, mh));
-    if (!projection.onSphere())
-        throw Error(
-            "a surface map needs each pixel's latitude and longitude: fit a full disk with --projection "
-            "geostationary or a whole-Earth map with --projection equirectangular");
-    std::vector<uint8_t> water(size_t(width) * size_t(height), 0);
+    if (!projection.onSphere()) throw Error("a surface map is for an image on the sphere, not a planar one");
+    std::vector<uint8_t> water(size_t(width) * size_t(height), kNoSurface);
+    MapProjection from180W;  // the map's frame: from 180 W and 90 N
+    from180W.kind = MapProjection::Kind::equirectangular;
     tbb::parallel_for(0, height, [&](int y) {
         for (int x = 0; x < width; ++x) {
-            LatLon ll;
-            if (projection.isGeostationary()) {
-                double p[3];
-                if (!geoPointFromPixel(projection, x + 0.5, y + 0.5, 0.0, p)) continue;  // off the disk
-                ll = latLonFromEcef({float(p[0]), float(p[1]), float(p[2])});
-            } else {
-                ll = latLonFromMap(projection, width, height, x + 0.5, y + 0.5);
-            }
-            double u = (ll.lonDeg + 180.0) / 360.0;
-            u -= std::floor(u);
-            const int i = std::clamp(int(u * mw), 0, mw - 1);
-            const int j = std::clamp(int((90.0 - ll.latDeg) / 180.0 * mh), 0, mh - 1);
-            const size_t m = size_t(j) * size_t(mw) + size_t(i);
-            water[size_t(y) * size_t(width) + size_t(x)] =
-                map[0].pixels[m] + map[1].pixels[m] + map[2].pixels[m] < kWaterSum ? 1 : 0;
+            const std::optional<LatLon> at = latLonOfPixel(projection, width, height, x + 0.5, y + 0.5);
+            if (!at) continue;  // off the disk
+            double mx = 0, my = 0;
+            mapFromLatLon(from180W, mw, mh, *at, mx, my);
+            const size_t m =
+                size_t(std::clamp(int(my), 0, mh - 1)) * size_t(mw) + size_t(std::clamp(int(mx), 0, mw - 1));
+            // A map pixel without data (alpha, NoData) is land: no water surface is assumed there.
+            const bool dark = map[0].valid[m] && map[0].pixels[m] + map[1].pixels[m] + map[2].pixels[m] < kWaterSum;
+            water[size_t(y) * size_t(width) + size_t(x)] = dark ? kWater : kLand;
         }
     });
     return water;

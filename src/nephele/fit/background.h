@@ -7,7 +7,6 @@
 
 #include <array>
 #include <cstdint>
-
 #include <string>
 #include <vector>
 
@@ -37,32 +36,36 @@ Image compositeBackground(const std::vector<Image>& images, const std::vector<st
 // between the block centres and quantised
 // to 16 bits (as the model's background PNG holds them). Defined on masked pixels too.
 //
-// With water (each pixel's surface, 1 water and 0 land: waterFromSurfaceMap), water and land find
-// their surface apart: each window's peak over its water pixels and over its land pixels (each
-// class with at least kMinClassPixels valid pixels there, under the same guard), filled and
-// interpolated per class, and each pixel reads its own class's.
+// With water (each pixel's surface: waterFromSurfaceMap), water and land find their surface
+// apart: each window's peak over its water pixels and over its land pixels (each class with at
+// least kMinClassPixels valid pixels there, and minValidShare of the class's pixels there valid,
+// under the same guard), filled and interpolated per class, and each pixel reads its own class's
+// (a pixel of no surface, off a disk, reads the peaks over all pixels, as without water).
 // In infrared a sea is often cooler than the land around it (by day in summer, the Mediterranean
 // beside the Sahara): a window of mostly land puts the sea above the surface, and the fit models it
-// as a wide thin cloud. Within kCoastPixels of the other class (the map is coarser than the image,
-// so coasts are uncertain) a pixel takes the higher of the two surfaces: a pixel of the wrong class
-// then loses thin cloud rather than showing the other surface's excess as a line of cloud.
+// as a wide thin cloud. Within coastPixels of the other class (the map's coasts are as uncertain
+// as its pixels, in the image's pixels) a pixel takes the higher of the two surfaces: a pixel of
+// the wrong class then loses thin cloud rather than showing the other surface's excess as a line
+// of cloud.
+inline constexpr uint8_t kLand = 0, kWater = 1, kNoSurface = 2;
+inline constexpr int kMinClassPixels = 64;
+inline constexpr int kCoastPixels = 2;
 struct LocalBackgroundOptions {
     int blockPixels = 0;       // 0: a sixteenth of the image's smaller side, at least 16
     float guardWidths = 2.0f;  // the highest surface: threshold + 2 (threshold - mode)
     float minValidShare = 0.25f;
-    const std::vector<uint8_t>* water = nullptr;  // optional: the image's size, 1 water, 0 land
+    const std::vector<uint8_t>* water = nullptr;  // optional: the image's size, kWater, kLand or kNoSurface
+    int coastPixels = kCoastPixels;               // the coasts' band: the map's pixel in the image's, at least 2
 };
-inline constexpr int kMinClassPixels = 64;
-inline constexpr int kCoastPixels = 2;
 Image localBackground(const Image& image, const LocalBackgroundOptions& options = {});
 
-// Water (1) or land (0) under each pixel of a width x height image in projection (geostationary:
-// the disk's pixels; equirectangular: a whole-Earth map), from an equirectangular map of the
-// Earth's surface colour (red, green, blue in [0, 1]; twice as wide as high, from 180 W and 90 N,
-// as NASA's Blue Marble): water where it is dark, the channels' sum below kWaterSum (the Blue
-// Marble's seas and lakes are 5-31 of 765 8-bit levels, its darkest land, forest, 70 and more).
-// Pixels off a disk are land. Throws Error (no file named: the caller names it) when the map is not
-// 2:1 or the projection has no latitude and longitude per pixel (planar).
+// kWater or kLand under each pixel of a width x height image in projection (geostationary: the
+// disk's pixels; equirectangular: a whole-Earth map), from an equirectangular map of the Earth's
+// surface colour (red, green, blue in [0, 1]; twice as wide as high, from 180 W and 90 N, as
+// NASA's Blue Marble): water where it is dark, the channels' sum below kWaterSum (the Blue
+// Marble's seas and lakes are 5-31 of 765 8-bit levels, its darkest land, forest, 70 and more),
+// land where it is brighter or has no data. Pixels off a disk are kNoSurface. Throws Error (no
+// file named: the caller names it) when the map is not 2:1 or the projection is planar.
 inline constexpr float kWaterSum = 40.0f / 255.0f;
 std::vector<uint8_t> waterFromSurfaceMap(const std::array<Image, 3>& map, const MapProjection& projection, int width,
                                          int height);

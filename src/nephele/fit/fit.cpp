@@ -389,10 +389,8 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
         for (int y = 0; y < H; ++y) {
             const double yc = std::clamp(y + 0.5, in.projection.diskCy - 0.999 * in.projection.diskRadiusPx,
                                          in.projection.diskCy + 0.999 * in.projection.diskRadiusPx);
-            double p[3];
-            rowLat.push_back(geoPointFromPixel(in.projection, in.projection.diskCx, yc, 0.0, p)
-                                 ? latLonFromEcef({float(p[0]), float(p[1]), float(p[2])}).latDeg
-                                 : 0.0);
+            const std::optional<LatLon> at = latLonOfPixel(in.projection, in.target.width, H, in.projection.diskCx, yc);
+            rowLat.push_back(at ? at->latDeg : 0.0);
         }
     }
     // The tropopause by row: a whole-Earth map's latitudes, else the rows' (the file's or the
@@ -427,6 +425,10 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
                 throw fileError(spec.surfaceMap, e.what());
             }
             local.water = &water;
+            // The map's coasts are uncertain by its pixel: that many of the image's pixels, at least 2.
+            const double imageKm =
+                spec.projection.isGeostationary() ? geoPixelSizeKm(in.projection) : mapPixelSizeKm(in.target.width);
+            local.coastPixels = std::max(kCoastPixels, int(std::ceil(mapPixelSizeKm(map[0].width) / imageKm)));
         }
         in.background = localBackground(in.target, local);
         in.backgroundName = spec.surfaceMap.empty()

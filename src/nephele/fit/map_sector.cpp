@@ -99,9 +99,9 @@ SectorLookup sectorLookup(const MapProjection& grid, int mapW, int mapH, const s
     const double spanLon = b[2] - b[0], spanLat = b[3] - b[1];
     tbb::parallel_for(0, L.height, [&](int y) {
         for (int x = 0; x < L.width; ++x) {
-            double p[3];
-            if (!geoPointFromPixel(grid, x + 0.5, y + 0.5, 0.0, p)) continue;  // off the Earth
-            const LatLon ll = latLonFromEcef({float(p[0]), float(p[1]), float(p[2])});
+            const std::optional<LatLon> at = latLonOfPixel(grid, L.width, L.height, x + 0.5, y + 0.5);
+            if (!at) continue;  // off the Earth
+            const LatLon ll = *at;
             double u = (ll.lonDeg - b[0]) / 360.0;
             u -= std::floor(u);  // the map's longitudes from its west edge, east
             const double mx = u * 360.0 / spanLon * mapW, my = (b[3] - ll.latDeg) / spanLat * mapH;

@@ -50,10 +50,11 @@ float miePhase(float cosTheta, float g);
 // ground. The reference the table is tested against (with 20,000 steps).
 Vec3 opticalDepthToTop(const Atmosphere& atmosphere, float heightKm, float mu, int steps);
 
-// The table's steps per entry: Simpson's rule with 64 steps is within 1.3e-4 of the transmittance
-// of 20,000 steps at every node (the trapezoid rule with 256, used before, 6.7e-5), at a quarter
-// of the cost (the globe's table: 0.10 -> 0.03 s on 2 cores).
-inline constexpr int kTransmittanceSteps = 64;
+// The table's steps per entry: Simpson's rule with 128 steps is within 9.0e-5 of the
+// transmittance of 20,000 steps at every node (the trapezoid rule with 256, used before: 6.9e-5;
+// the worst node of both a ray grazing the top of the atmosphere through the ozone profile's
+// corners), at half the cost.
+inline constexpr int kTransmittanceSteps = 128;
 
 // Transmittance to the top of the atmosphere, tabulated over altitude and mu (0 below the
 // horizon: the Earth's shadow), read with bilinear interpolation. Each altitude row is computed

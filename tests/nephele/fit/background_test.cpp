@@ -218,15 +218,55 @@ TEST(Background, WaterFromTheBlueMarble) {
     for (Image& c : map) c.pixels[size_t(1) * 8 + 6] = 0.02f;  // 0 to 45 N, 90 to 135 E: a dark sea
     MapProjection equirect;
     equirect.kind = MapProjection::Kind::equirectangular;
-    const std::vector<uint8_t> water = waterFromSurfaceMap(map, equirect, 16, 8);
-    for (int y = 0; y < 8; ++y)
-        for (int x = 0; x < 16; ++x)
-            EXPECT_EQ(water[size_t(y) * 16 + size_t(x)], (y == 2 || y == 3) && (x == 12 || x == 13) ? 1 : 0)
-                << x << " " << y;
+    // A 12 x 6 image (30 degree pixels, not a multiple of the map's 45): its pixels' centres
+    // decide. The sea holds those at 105 E, 45 and 15 N; 135 E is the next map pixel's west edge,
+    // out (with the pixels' corners instead, 120 E would be in and 60 N out).
+    const std::vector<uint8_t> water = waterFromSurfaceMap(map, equirect, 12, 6);
+    for (int y = 0; y < 6; ++y)
+        for (int x = 0; x < 12; ++x) {
+            const bool sea = (y == 1 || y == 2) && x == 9;
+            EXPECT_EQ(water[size_t(y) * 12 + size_t(x)], sea ? kWater : kLand) << x << " " << y;
+        }
+    // A map pixel without data is land.
+    map[0].valid[size_t(1) * 8 + 6] = 0;
+    EXPECT_EQ(waterFromSurfaceMap(map, equirect, 12, 6)[size_t(2) * 12 + 9], kLand);
     std::array<Image, 3> square;
     for (Image& c : square) c = makeImage(4, 4, 0.5f);
-    EXPECT_THROW(waterFromSurfaceMap(square, equirect, 16, 8), Error);
-    EXPECT_THROW(waterFromSurfaceMap(map, MapProjection{}, 16, 8), Error);
+    EXPECT_THROW(waterFromSurfaceMap(square, equirect, 12, 6), Error);
+    EXPECT_THROW(waterFromSurfaceMap(map, MapProjection{}, 12, 6), Error);
+}
+
+TEST(Background, WaterOnAGeostationaryDisk) {
+    // A disk over 60 E: its centre sees 0 N 60 E, its corners no Earth. The map is water from
+    // 40 to 80 E (all latitudes), land elsewhere.
+    std::array<Image, 3> map;
+    for (Image& c : map) c = makeImage(36, 18, 0.5f);  // 10 degree pixels
+    for (Image& c : map)
+        for (int y = 0; y < 18; ++y)
+            for (int x = 22; x < 26; ++x) c.pixels[size_t(y) * 36 + size_t(x)] = 0.0f;  // 40 to 80 E
+    MapProjection disk;
+    disk.kind = MapProjection::Kind::geostationary;
+    disk.subLonDeg = 60;
+    disk.diskCx = disk.diskCy = 50;
+    disk.diskRadiusPx = 48;
+    const std::vector<uint8_t> water = waterFromSurfaceMap(map, disk, 100, 100);
+    EXPECT_EQ(water[size_t(50) * 100 + 50], kWater);  // 0 N 60 E
+    EXPECT_EQ(water[size_t(50) * 100 + 10], kLand);   // well west of 40 E
+    EXPECT_EQ(water[0], kNoSurface);                  // a corner: space
+}
+
+TEST(Background, AnAllLandMaskIsNoMask) {
+    // One class everywhere: the same surface as without classes, to the bit; and a class with no
+    // pixel anywhere reads the surface of all pixels.
+    const CoolSea scene(0);
+    LocalBackgroundOptions o{32, 2.0f, 0.25f};
+    const Image plain = localBackground(scene.image, o);
+    const std::vector<uint8_t> land(scene.water.size(), kLand);
+    o.water = &land;
+    EXPECT_EQ(localBackground(scene.image, o).pixels, plain.pixels);
+    const std::vector<uint8_t> none(scene.water.size(), kNoSurface);
+    o.water = &none;
+    EXPECT_EQ(localBackground(scene.image, o).pixels, plain.pixels);
 }
 
 }  // namespace

@@ -1,9 +1,11 @@
 #include "nephele/render/atmosphere.h"
 
+#include <atomic>
 #include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
+#include <tbb/parallel_for.h>
 
 namespace nephele {
 namespace {
@@ -37,6 +39,35 @@ TEST(Atmosphere, TransmittanceTableMatchesNumericalIntegration) {
         ++checked;
     }
     EXPECT_GT(checked, 200);
+}
+
+TEST(Atmosphere, TheTablesNodesAreSimpsonsRuleConverged) {
+    // The table's integral at every node against 4,000 steps (converged: within 1e-8 of 20,000 on
+    // these nodes; the closed form above checks the rule itself): within 1.2e-4 in transmittance
+    // (measured: 9.0e-5 at most, a ray grazing the top through the ozone profile's corners; 64
+    // steps give 2.95e-4 and fail, and so does the trapezoid rule with these 128). The step count
+    // is rounded up to even for Simpson's pairs.
+    const Atmosphere& a = earthAtmosphere();
+    const TransmittanceTable& table = earthTransmittance();
+    table.computeAll();
+    std::atomic<int> checked{0}, outside{0};
+    tbb::parallel_for(0, TransmittanceTable::kAltitudes, [&](int i) {
+        for (int j = 0; j < TransmittanceTable::kDirections; ++j) {
+            const float u = float(i) / float(TransmittanceTable::kAltitudes - 1), h = u * u * a.topKm;
+            const float x = -1.0f + 2.0f * float(j) / float(TransmittanceTable::kDirections - 1), mu = x * std::abs(x);
+            const Vec3 tau = opticalDepthToTop(a, h, mu, 4000);
+            if (!std::isfinite(tau.x)) continue;
+            const Vec3 node = table.node(i, j);
+            for (int c = 0; c < 3; ++c) outside += std::abs(node[c] - std::exp(-tau[c])) > 1.2e-4f ? 1 : 0;
+            ++checked;
+        }
+    });
+    EXPECT_EQ(outside.load(), 0);
+    EXPECT_GT(checked.load(), 30000);
+    const Vec3 odd = opticalDepthToTop(a, 3, 0.2f, kTransmittanceSteps - 1),
+               even = opticalDepthToTop(a, 3, 0.2f, kTransmittanceSteps);
+    EXPECT_EQ(odd.x, even.x);
+    EXPECT_EQ(odd.z, even.z);
 }
 
 TEST(Atmosphere, LowSunIsRedderThanHighSun) {
