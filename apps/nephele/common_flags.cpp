@@ -253,9 +253,7 @@ std::future<RgbImage> startGroundRead(const RenderFlags& f) {
     return std::async(std::launch::async, [path = f.ground] { return loadGround(path); });
 }
 
-RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath,
-                          std::future<RgbImage>* started) {
-    if (started && started->valid()) return started->get();
+RgbImage loadRenderGround(const RenderFlags& f, const CloudModel& model, const std::string& modelPath) {
     if (f.ground == "none") return {};  // black everywhere (GroundSampler's mean of nothing)
     if (!f.ground.empty()) return loadGround(f.ground);
     return modelGround(model, [&] { return loadBackground(model, modelPath); });

@@ -36,14 +36,12 @@ struct RenderFlags : RenderRequest {
     std::string ground;
 };
 void addRenderFlags(CLI::App& app, RenderFlags& flags);
-// The ground: --ground FILE, else the model's background (read relative to modelPath).
-// A --ground file read on another thread, started now (the render command reads the model
-// meanwhile); an empty future for none and the model's background.
+// The ground: none (black), --ground FILE, else the model's background (read relative to
+// modelPath).
+RgbImage loadRenderGround(const RenderFlags& flags, const CloudModel& model, const std::string& modelPath);
+// The --ground FILE read on another thread, started now (the render command reads the model
+// meanwhile); an empty future where the ground is none or the model's background.
 std::future<RgbImage> startGroundRead(const RenderFlags& flags);
-// The ground of a render: started's image when it holds one, else none (black), the --ground file
-// or the model's background.
-RgbImage loadRenderGround(const RenderFlags& flags, const CloudModel& model, const std::string& modelPath,
-                          std::future<RgbImage>* started = nullptr);
 
 // --threads N, --quiet, --verbose and --memory-budget, shared by every command.
 struct RunFlags {

@@ -94,7 +94,7 @@ int runRender(RenderArgs& a) {
         checkOutputPath(a.scene);
     }
     RenderOptions o = toRenderOptions(a.render, model);
-    RgbImage ground = loadRenderGround(a.render, model, a.model, &groundRead);
+    RgbImage ground = groundRead.valid() ? groundRead.get() : loadRenderGround(a.render, model, a.model);
     lap("options and ground");
     RenderResult r;
     try {

@@ -52,4 +52,33 @@ void applyMask(Image& image, const Image& mask, const std::string& maskName) {
         if (mask.pixels[i] > 0.0f) image.valid[i] = 0;
 }
 
+std::vector<uint8_t> dilatedSquare(const std::vector<uint8_t>& mask, int width, int height, int radius) {
+    // Running counts of set pixels, so each pixel costs the same whatever the radius: along each
+    // row a window of 2 radius + 1 columns, then down the columns a window of as many rows.
+    const size_t W = size_t(std::max(0, width));
+    const int r = std::max(0, radius);
+    std::vector<uint8_t> rows(mask.size(), 0), out(mask.size(), 0);
+    for (int y = 0; y < height; ++y) {
+        const uint8_t* in = mask.data() + size_t(y) * W;
+        int count = 0;
+        for (int x = 0; x < std::min(width, r); ++x) count += in[x] != 0;
+        for (int x = 0; x < width; ++x) {
+            if (x + r < width) count += in[x + r] != 0;
+            if (x - r - 1 >= 0) count -= in[x - r - 1] != 0;
+            rows[size_t(y) * W + size_t(x)] = count > 0;
+        }
+    }
+    std::vector<int> count(W, 0);
+    for (int y = 0; y < std::min(height, r); ++y)
+        for (size_t x = 0; x < W; ++x) count[x] += rows[size_t(y) * W + x];
+    for (int y = 0; y < height; ++y) {
+        if (y + r < height)
+            for (size_t x = 0; x < W; ++x) count[x] += rows[size_t(y + r) * W + x];
+        if (y - r - 1 >= 0)
+            for (size_t x = 0; x < W; ++x) count[x] -= rows[size_t(y - r - 1) * W + x];
+        for (size_t x = 0; x < W; ++x) out[size_t(y) * W + x] = count[x] > 0;
+    }
+    return out;
+}
+
 }  // namespace nephele

@@ -52,6 +52,11 @@ std::string fileOfImageName(const std::string& name);
 // maskName when the sizes differ.
 void applyMask(Image& image, const Image& mask, const std::string& maskName);
 
+// A width x height mask (non-zero: set) dilated by a square of side 2 radius + 1: a pixel is set
+// where any pixel within radius of it (in x and in y) is; clamped at the edges, no wrap. Separable:
+// rows, then columns.
+std::vector<uint8_t> dilatedSquare(const std::vector<uint8_t>& mask, int width, int height, int radius);
+
 // A linear RGB image, 3 floats a pixel, row-major.
 struct RgbImage {
     int width = 0, height = 0;

@@ -106,36 +106,6 @@ bool fillFromNeighbours(std::vector<float>& block, int bx, int by) {
     return true;
 }
 
-// Whether each pixel has both a water and a land pixel within r pixels (a square): the coasts.
-// Pixels of no surface (off a disk) are neither.
-std::vector<uint8_t> coastBand(const std::vector<uint8_t>& water, int W, int H, int r) {
-    // Per row, whether water and land occur within r columns; then the same over r rows.
-    std::vector<uint8_t> rowsW(water.size()), rowsL(water.size()), out(water.size());
-    tbb::parallel_for(0, H, [&](int y) {
-        for (int x = 0; x < W; ++x) {
-            uint8_t w = 0, l = 0;
-            for (int d = std::max(0, x - r); d <= std::min(W - 1, x + r); ++d) {
-                const uint8_t v = water[size_t(y) * size_t(W) + size_t(d)];
-                w |= uint8_t(v == kWater);
-                l |= uint8_t(v == kLand);
-            }
-            rowsW[size_t(y) * size_t(W) + size_t(x)] = w;
-            rowsL[size_t(y) * size_t(W) + size_t(x)] = l;
-        }
-    });
-    tbb::parallel_for(0, H, [&](int y) {
-        for (int x = 0; x < W; ++x) {
-            uint8_t w = 0, l = 0;
-            for (int d = std::max(0, y - r); d <= std::min(H - 1, y + r); ++d) {
-                w |= rowsW[size_t(d) * size_t(W) + size_t(x)];
-                l |= rowsL[size_t(d) * size_t(W) + size_t(x)];
-            }
-            out[size_t(y) * size_t(W) + size_t(x)] = w && l;
-        }
-    });
-    return out;
-}
-
 }  // namespace
 
 Image localBackground(const Image& image, const LocalBackgroundOptions& options) {
@@ -163,7 +133,18 @@ Image localBackground(const Image& image, const LocalBackgroundOptions& options)
             classes[cls] = windowPeaks(image, options, cls, B, bx, by, guard);
             if (!fillFromNeighbours(classes[cls], bx, by)) classes[cls].clear();
         }
-        coast = coastBand(*options.water, W, H, std::max(0, options.coastPixels));
+        // The coasts: pixels with both a water and a land pixel within coastPixels (a square;
+        // pixels of no surface are neither).
+        std::vector<uint8_t> water(image.size()), land(image.size());
+        for (size_t k = 0; k < image.size(); ++k) {
+            water[k] = (*options.water)[k] == kWater;
+            land[k] = (*options.water)[k] == kLand;
+        }
+        const int r = std::max(0, options.coastPixels);
+        water = dilatedSquare(water, W, H, r);
+        land = dilatedSquare(land, W, H, r);
+        coast.resize(image.size());
+        for (size_t k = 0; k < image.size(); ++k) coast[k] = water[k] && land[k];
     }
     // Bilinear between the block centres, quantised as the model's 16-bit background PNG holds it.
     Image out = makeImage(W, H, 0.0f);

@@ -418,16 +418,16 @@ FitInputs fitInputsFromImages(Image target, std::optional<PhysicalBand> temperat
         std::vector<uint8_t> water;
         if (!spec.surfaceMap.empty()) {
             const std::array<Image, 3> map = loadImageChannels(spec.surfaceMap, spec.load);
+            const bool geos = spec.projection.isGeostationary();  // in.projection holds the disk's frame
             try {
-                water = waterFromSurfaceMap(map, spec.projection.isGeostationary() ? in.projection : spec.projection,
-                                            in.target.width, in.target.height);
+                water =
+                    waterFromSurfaceMap(map, geos ? in.projection : spec.projection, in.target.width, in.target.height);
             } catch (const Error& e) {
                 throw fileError(spec.surfaceMap, e.what());
             }
             local.water = &water;
             // The map's coasts are uncertain by its pixel: that many of the image's pixels, at least 2.
-            const double imageKm =
-                spec.projection.isGeostationary() ? geoPixelSizeKm(in.projection) : mapPixelSizeKm(in.target.width);
+            const double imageKm = geos ? geoPixelSizeKm(in.projection) : mapPixelSizeKm(in.target.width);
             local.coastPixels = std::max(kCoastPixels, int(std::ceil(mapPixelSizeKm(map[0].width) / imageKm)));
         }
         in.background = localBackground(in.target, local);

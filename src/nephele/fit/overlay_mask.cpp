@@ -61,16 +61,12 @@ Image makeOverlayMask(const std::vector<std::string>& paths, const OverlayMaskOp
     for (int y = 0; y < h; ++y)
         if (y < options.topRows || y >= h - options.bottomRows)
             std::fill(mask.pixels.begin() + size_t(y) * w, mask.pixels.begin() + size_t(y + 1) * w, 1.0f);
-    // Grow by a square structuring element, one pixel per pass.
-    for (int pass = 0; pass < options.grow; ++pass) {
-        std::vector<float> grown = mask.pixels;
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-                if (mask.pixels[size_t(y) * w + x] == 0.0f) continue;
-                for (int j = std::max(0, y - 1); j <= std::min(h - 1, y + 1); ++j)
-                    for (int i = std::max(0, x - 1); i <= std::min(w - 1, x + 1); ++i) grown[size_t(j) * w + i] = 1.0f;
-            }
-        mask.pixels = std::move(grown);
+    // Grow by a square structuring element, options.grow pixels each way.
+    if (options.grow > 0) {
+        std::vector<uint8_t> set(mask.pixels.size());
+        for (size_t i = 0; i < set.size(); ++i) set[i] = mask.pixels[i] != 0.0f;
+        set = dilatedSquare(set, w, h, options.grow);
+        for (size_t i = 0; i < set.size(); ++i) mask.pixels[i] = set[i] ? 1.0f : 0.0f;
     }
     return mask;
 }

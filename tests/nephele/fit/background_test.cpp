@@ -211,6 +211,30 @@ TEST(Background, ACoarseWaterMaskLeavesNoLineOfCloudAlongTheCoast) {
     }
 }
 
+TEST(Background, TheSquareDilationIsTheBruteForceOne) {
+    // dilatedSquare (core/image, also --mask's --grow) against the definition, for random masks of
+    // a few densities, radii 0 to 12 and sizes smaller and larger than the window.
+    uint32_t h = 99;
+    for (auto [w, ht] : {std::pair{37, 23}, std::pair{5, 3}, std::pair{1, 40}})
+        for (int radius : {0, 1, 2, 5, 12})
+            for (uint32_t density : {2u, 20u, 200u}) {
+                std::vector<uint8_t> mask(size_t(w) * size_t(ht));
+                for (uint8_t& m : mask) {
+                    h = h * 1664525U + 1013904223U;
+                    m = (h >> 24) < density ? 1 : 0;
+                }
+                const std::vector<uint8_t> got = dilatedSquare(mask, w, ht, radius);
+                for (int y = 0; y < ht; ++y)
+                    for (int x = 0; x < w; ++x) {
+                        uint8_t any = 0;
+                        for (int j = std::max(0, y - radius); j <= std::min(ht - 1, y + radius); ++j)
+                            for (int i = std::max(0, x - radius); i <= std::min(w - 1, x + radius); ++i)
+                                any |= mask[size_t(j) * size_t(w) + size_t(i)];
+                        ASSERT_EQ(got[size_t(y) * size_t(w) + size_t(x)], any) << w << "x" << ht << " r " << radius;
+                    }
+            }
+}
+
 TEST(Background, WaterFromTheBlueMarble) {
     // Dark pixels are water; the map's size and the projection are checked.
     std::array<Image, 3> map;
