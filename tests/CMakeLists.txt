@@ -8,6 +8,7 @@ add_executable(nephele_tests
   nephele/util/flag_check_test.cpp
   nephele/util/max_tracker_test.cpp
   nephele/util/module_test.cpp
+  nephele/util/simd_test.cpp
   nephele/core/geo_test.cpp
   nephele/core/metaball_test.cpp
   nephele/core/model_test.cpp

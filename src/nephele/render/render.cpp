@@ -5,6 +5,7 @@
 #include "nephele/render/globe.h"
 #include "nephele/render/shading.h"
 #include "nephele/util/error.h"
+#include "nephele/util/simd.h"
 
 #include <algorithm>
 #include <array>
@@ -135,6 +136,52 @@ bool clipToBox(const Ray& r, Vec3 lo, Vec3 hi, float& t0, float& t1) {
     return t0 < t1;
 }
 
+// The march's samples in cloud, shaded kBatch at a time.
+constexpr int kBatch = 2 * simd::kLanes;
+struct Pending {
+    int count = 0;
+    std::array<float, kBatch> density{}, h{}, tauSun{}, column{};  // column: the vertical column's optical depth
+    std::array<Vec3, kBatch> at{};
+};
+
+// The default light of the pending samples, simd::kLanes at a time: single scattering exactly,
+// the light of the forward peak scattered once by the smooth part and the conservative
+// column's diffuse field (ColumnScattering, each slab lit through its top), all seen through
+// the delta-scaled optical depth toward the eye, as shade's scalar path (there line by line,
+// with the reasons); then the sums along the ray in order. phaseSingle: the phase function
+// toward the eye, pSmooth the smooth part's, mu the view's upward cosine, skyIn the sky's radiance.
+void shadeColumns(const Scene& s, const ColumnScattering& ms, float phaseSingle, float pSmooth, float mu, float skyIn,
+                  Pending& p, Vec3& L, float& T, float& Ts) {
+    using simd::F;
+    const int lanes = (p.count + simd::kLanes - 1) / simd::kLanes * simd::kLanes;
+    for (int i = p.count; i < lanes; ++i)
+        p.density[size_t(i)] = p.h[size_t(i)] = p.tauSun[size_t(i)] = p.column[size_t(i)] = 0;
+    const float k = ms.scale, m = ms.mu0, b = 0.75f * ms.albedo * m;
+    const float cSingle = kSunIrradiance * phaseSingle * s.albedo, cPeak = kSunIrradiance * ms.albedo * pSmooth;
+    std::array<float, kBatch> emitted, dT, dTs;
+    for (int i = 0; i < lanes; i += simd::kLanes) {
+        const size_t at = size_t(i);
+        const F sigmaH = s.extinction * simd::load(&p.density[at]) * simd::load(&p.h[at]);
+        const F tauSun = simd::load(&p.tauSun[at]);
+        const F stepT = simd::exp(-sigmaH), stepTs = simd::exp(-k * sigmaH);
+        const F sunT = simd::exp(-tauSun), beam = simd::exp(-k * tauSun);
+        const F tCol = m * k * tauSun;
+        const F tcCol = simd::max(tCol, k * simd::load(&p.column[at]));
+        F I0, I1;
+        conservativeMoments(tCol, tcCol, beam, simd::exp(-tcCol / m), m, b, ms.g, I0, I1);
+        const F diffuse = simd::max(simd::splat(0.0f), ms.albedo * (I0 + ms.g * mu * I1)) * (kSunIrradiance / kPi);
+        simd::store(&emitted[at],
+                    (1.0f - stepT) * (cSingle * sunT) + (1.0f - stepTs) * (cPeak * (beam - sunT) + diffuse));
+        simd::store(&dT[at], stepT);
+        simd::store(&dTs[at], stepTs);
+    }
+    for (size_t i = 0; i < size_t(p.count); ++i) {
+        L = L + s.sunColour * (Ts * emitted[i]) + s.skyColour * (skyIn * (T * (1.0f - dT[i]) * s.albedo));
+        T *= dT[i];
+        Ts *= dTs[i];
+    }
+}
+
 Vec3 shade(const Scene& s, const Ray& ray) {
     Vec3 L{0, 0, 0};
     float T = 1.0f;
@@ -208,6 +255,69 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             }
         };
         enter(t);
+        // The samples in cloud wait in `pending` and are shaded kBatch at a time (flush): the
+        // default light four at a time (shadeColumns), the others one by one. The march's
+        // termination and its steps' depth read T and Ts as of the last flush, at most kBatch - 1
+        // samples behind: the steps come out finer, never coarser, and what a batch adds past
+        // T < 1e-4 is below that.
+        Pending pending;
+        const bool batched = s.column && s.tau && !s.up && ms->albedo > kConservativeAlbedo;
+        auto flush = [&] {
+            if (batched) {
+                shadeColumns(s, *ms, octaves.weight[0], pSmooth, mu, skyIn, pending, L, T, Ts);
+                pending.count = 0;
+                return;
+            }
+            for (int i = 0; i < pending.count; ++i) {
+                const float density = pending.density[i], h = pending.h[i], tauSun = pending.tauSun[i];
+                const Vec3 mid = pending.at[i];
+                const float sigma = s.extinction * density;
+                // In-scattered light J: sunlight through the optical depth toward the sun (Eq. 5),
+                // one term per octave, plus sky light.
+                const float dT = std::exp(-sigma * h);
+                const float scattered = T * (1.0f - dT) * s.albedo;
+                if (s.column && s.tau) {
+                    // Single scattering exactly, then the light of the forward peak scattered
+                    // once by the smooth part, and the diffuse field of the column
+                    // (ColumnScattering), all seen through the delta-scaled optical depth toward
+                    // the eye.
+                    const float sunT = std::exp(-tauSun);
+                    const float k = s.ms->scale;
+                    const float dTs = std::exp(-k * sigma * h);
+                    const float beam = std::exp(-k * tauSun);  // the delta-scaled direct beam
+                    const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
+                    const float Jpeak = kSunIrradiance * s.ms->albedo * pSmooth * (beam - sunT);
+                    // The slab is the vertical column through the point (at least as thick as
+                    // the point's depth), the point at the depth mu0 k tauSun where the slab's
+                    // direct beam is the 3D one toward the sun (as in the tilted column
+                    // approximation), mu0 that of the face the sunlight comes in by
+                    // (SunFrame::face: the top, or a sunlit side).
+                    float mu0 = s.ms->mu0, muEye = mu;
+                    const float columnDepth = pending.column[i];
+                    // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
+                    // most its own lattice's ground level.
+                    if (s.up && s.up->sampleLevel(mid.x, mid.y, 0) > mu0 * tauSun) {
+                        const LitFace face = s.frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
+                        mu0 = face.mu0;
+                        muEye = face.muEye;
+                    }
+                    if (mu0 != ms->mu0) ms->setSun(mu0);
+                    const float tCol = mu0 * k * tauSun;
+                    const float tcCol = std::max(tCol, k * columnDepth);
+                    const float Jdiffuse = ms->diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPi);
+                    L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
+                        s.skyColour * (skyIn * scattered);
+                    T *= dT;
+                    Ts *= dTs;
+                    continue;
+                }
+                const float J = s.tau ? octaves.inScattered(std::exp(-tauSun)) * kSunIrradiance : 0.0f;
+                L = L + s.sunColour * (J * scattered) + s.skyColour * (skyIn * scattered);
+                T *= dT;
+                Ts = T;
+            }
+            pending.count = 0;
+        };
         bool inside = true;  // false once the walk leaves the lattice's cells
         while (inside && t < t1 && (T > 1e-4f || Ts > 1e-4f)) {
             // Skip blocks of the macro grid that hold no density.
@@ -259,55 +369,17 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                 if (density <= 0) continue;
                 // The noise's own shadow toward the sun.
                 const float tauNoise = erosion > 0 && s.tau ? s.noise->sunDepthOffset(rho, mid, s.sun, erosion) : 0.0f;
-                const float sigma = s.extinction * density;
-                // In-scattered light J: sunlight through the optical depth toward the sun (Eq. 5),
-                // one term per octave, plus sky light.
-                const float dT = std::exp(-sigma * h);
-                const float scattered = T * (1.0f - dT) * s.albedo;
-                if (s.column && s.tau) {
-                    // Single scattering exactly, then the light of the forward peak scattered
-                    // once by the smooth part, and the diffuse field of the column
-                    // (ColumnScattering), all seen through the delta-scaled optical depth toward
-                    // the eye.
-                    const float tauSun = std::max(0.0f, s.tau->at(mid) + tauNoise), sunT = std::exp(-tauSun);
-                    const float k = s.ms->scale;
-                    const float dTs = std::exp(-k * sigma * h);
-                    const float beam = std::exp(-k * tauSun);  // the delta-scaled direct beam
-                    const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
-                    const float Jpeak = kSunIrradiance * s.ms->albedo * pSmooth * (beam - sunT);
-                    // The slab is the vertical column through the point (at least as thick as
-                    // the point's depth), the point at the depth mu0 k tauSun where the slab's
-                    // direct beam is the 3D one toward the sun (as in the tilted column
-                    // approximation), mu0 that of the face the sunlight comes in by
-                    // (SunFrame::face: the top, or a sunlit side).
-                    float mu0 = s.ms->mu0, muEye = mu;
-                    const float columnDepth = s.column->sampleLevel(mid.x, mid.y, 0);
-                    // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
-                    // most its own lattice's ground level.
-                    if (s.up && s.up->sampleLevel(mid.x, mid.y, 0) > mu0 * tauSun) {
-                        const LitFace face = s.frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
-                        mu0 = face.mu0;
-                        muEye = face.muEye;
-                    }
-                    if (mu0 != ms->mu0) ms->setSun(mu0);
-                    const float tCol = mu0 * k * tauSun;
-                    const float tcCol = std::max(tCol, k * columnDepth);
-                    const float Jdiffuse = ms->diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPi);
-                    L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
-                        s.skyColour * (skyIn * scattered);
-                    T *= dT;
-                    Ts *= dTs;
-                    continue;
-                }
-                float J = 0;
-                if (s.tau)
-                    J = octaves.inScattered(std::exp(-std::max(0.0f, s.tau->at(mid) + tauNoise))) * kSunIrradiance;
-                L = L + s.sunColour * (J * scattered) + s.skyColour * (skyIn * scattered);
-                T *= dT;
-                Ts = T;
+                const int i = pending.count++;
+                pending.density[i] = density;
+                pending.h[i] = h;
+                pending.tauSun[i] = s.tau ? std::max(0.0f, s.tau->at(mid) + tauNoise) : 0.0f;
+                pending.column[i] = s.column ? s.column->sampleLevel(mid.x, mid.y, 0) : 0.0f;
+                pending.at[i] = mid;
+                if (pending.count == kBatch) flush();
             }
             t = tEnd;
         }
+        flush();
     }
 
     // The ground, lit by the sun through the clouds (their shadows) and by the sky (Eq. 3's Ib).

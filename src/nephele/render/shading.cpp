@@ -38,7 +38,7 @@ ColumnScattering::ColumnScattering(float hgG, float singleAlbedo, float sunMu0) 
 
 void ColumnScattering::setSun(float sunMu0) {
     mu0 = std::clamp(sunMu0, 1e-3f, 1.0f);
-    if (albedo > 0.9999f) return;  // the conservative solution takes mu0 as it is (moments)
+    if (albedo > kConservativeAlbedo) return;  // the conservative solution takes mu0 as it is (moments)
     const double w = albedo, gg = g, m = mu0;
     k_ = kFree_;
     if (std::abs(k_ * m - 1) < 1e-4) k_ *= 1 + 2e-4;  // the particular solution's resonance
@@ -51,15 +51,10 @@ void ColumnScattering::moments(float t, float tc, float beam, float& I0, float& 
     // I1' = 3 (1 - w) I0 - 3/4 w e, I0' = (1 - w g) I1 + 3/4 w g mu0 e, e = exp(-t / mu0),
     // with I0 - 2/3 I1 = 0 at the top (t = 0) and I0 + 2/3 I1 = 0 at the bottom (t = tc); the
     // caller's beam is e at t (0 <= t <= tc).
-    if (albedo > 0.9999f) {
+    if (albedo > kConservativeAlbedo) {
         // Conservative: I1 = b e + A, I0 = -b mu0 e + (1 - g) A t + B (float: once a march step).
         const float T = std::max(0.0f, tc), x = std::clamp(t, 0.0f, T), m = mu0;
-        const float e = beam, eBottom = std::exp(-T / m);
-        const float b = 0.75f * albedo * m;
-        const float A = -b * (m + 2.0f / 3.0f + (2.0f / 3.0f - m) * eBottom) / ((1 - g) * T + 4.0f / 3.0f);
-        const float B = b * (m + 2.0f / 3.0f) + 2.0f / 3.0f * A;
-        I1 = b * e + A;
-        I0 = -b * m * e + (1 - g) * A * x + B;
+        conservativeMoments(x, T, beam, std::exp(-T / m), m, 0.75f * albedo * m, g, I0, I1);
         return;
     }
     const double m = mu0, T = std::max(0.0f, tc), x = std::clamp(t, 0.0f, tc);

@@ -53,6 +53,21 @@ static_assert(kOctaveB == 0.5f, "Octaves::inScattered takes exp(-b^i tau) by rep
 // column's top in a column of scaled optical thickness tc. The renderer places a point at the
 // depth t = mu0 s tau_sun whose direct beam exp(-t / mu0) is the 3D one along the sun (as in the
 // tilted independent column approximation) in a slab as thick as its vertical column, or t.
+// Above this (delta-scaled) albedo the column's two-stream solution is the conservative one.
+inline constexpr float kConservativeAlbedo = 0.9999f;
+
+// The conservative two-stream moments at scaled depth x in a slab of scaled thickness T, for V
+// float or four of them at once (simd::F, the flat views' march): e = exp(-x / m) and
+// eBottom = exp(-T / m) the direct beam there and at the bottom, m the sun's cosine,
+// b = 3/4 albedo' m, g = g' (ColumnScattering::moments).
+template <class V>
+inline void conservativeMoments(V x, V T, V e, V eBottom, float m, float b, float g, V& I0, V& I1) {
+    const V A = -b * (m + 2.0f / 3.0f + (2.0f / 3.0f - m) * eBottom) / ((1 - g) * T + 4.0f / 3.0f);
+    const V B = b * (m + 2.0f / 3.0f) + 2.0f / 3.0f * A;
+    I1 = b * e + A;
+    I0 = -b * m * e + (1 - g) * A * x + B;
+}
+
 struct ColumnScattering {
     float scale = 1, albedo = 1, g = 0, mu0 = 1;  // s, albedo', g', the sun's cosine of zenith angle
 
