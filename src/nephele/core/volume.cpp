@@ -13,17 +13,6 @@
 
 namespace nephele {
 
-float Lattice::sampleLevel(float x, float y, int k) const {
-    float fx = (x - origin.x) / voxel.x, fy = (y - origin.y) / voxel.y;
-    if (!(fx >= 0 && fy >= 0) || k < 0 || k >= nz) return 0.0f;
-    int i = int(fx), j = int(fy);
-    if (i >= nx - 1 || j >= ny - 1) return 0.0f;
-    float tx = fx - float(i), ty = fy - float(j);
-    const float* v = values.data() + index(i, j, k);
-    float c0 = v[0] + tx * (v[1] - v[0]), c1 = v[nx] + tx * (v[nx + 1] - v[nx]);
-    return c0 + ty * (c1 - c0);
-}
-
 std::vector<WorldBall> worldBalls(const CloudModel& model) {
     const float px = float(model.pixelSizeKm);
     std::vector<WorldBall> out;

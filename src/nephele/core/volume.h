@@ -42,7 +42,11 @@ struct Lattice {
     // Trilinear value at p; 0 outside the lattice (no cloud there). Inline: the renderer's
     // march takes three a step.
     float sample(Vec3 p) const {
-        const float fx = (p.x - origin.x) / voxel.x, fy = (p.y - origin.y) / voxel.y, fz = (p.z - origin.z) / voxel.z;
+        return sampleNodes((p.x - origin.x) / voxel.x, (p.y - origin.y) / voxel.y, (p.z - origin.z) / voxel.z);
+    }
+    // The same at node coordinates (fx, fy, fz) = (p - origin) / voxel (a march computes them
+    // along its ray without a division a sample).
+    float sampleNodes(float fx, float fy, float fz) const {
         if (!(fx >= 0 && fy >= 0 && fz >= 0)) return 0.0f;
         const int i = int(fx), j = int(fy), k = int(fz);
         if (i >= nx - 1 || j >= ny - 1 || k >= nz - 1) return 0.0f;
@@ -55,7 +59,19 @@ struct Lattice {
         return c0 + tz * (c1 - c0);
     }
     // Bilinear value at (x, y) on node level k; 0 outside.
-    float sampleLevel(float x, float y, int k) const;
+    float sampleLevel(float x, float y, int k) const {
+        return sampleLevelNodes((x - origin.x) / voxel.x, (y - origin.y) / voxel.y, k);
+    }
+    // The same at node coordinates (fx, fy) = ((x, y) - origin) / voxel.
+    float sampleLevelNodes(float fx, float fy, int k) const {
+        if (!(fx >= 0 && fy >= 0) || k < 0 || k >= nz) return 0.0f;
+        const int i = int(fx), j = int(fy);
+        if (i >= nx - 1 || j >= ny - 1) return 0.0f;
+        const float tx = fx - float(i), ty = fy - float(j);
+        const float* v = values.data() + index(i, j, k);
+        const float c0 = v[0] + tx * (v[1] - v[0]), c1 = v[nx] + tx * (v[nx + 1] - v[nx]);
+        return c0 + ty * (c1 - c0);
+    }
     Vec3 upper() const {
         return origin + Vec3{voxel.x * float(nx - 1), voxel.y * float(ny - 1), voxel.z * float(nz - 1)};
     }

@@ -141,8 +141,26 @@ constexpr int kBatch = 2 * simd::kLanes;
 struct Pending {
     int count = 0;
     std::array<float, kBatch> density{}, h{}, tauSun{}, column{};  // column: the vertical column's optical depth
-    std::array<Vec3, kBatch> at{};
+    std::array<float, kBatch> t{};                                 // the ray's parameter at the sample
 };
+
+// A lattice's node coordinates along a ray, a + b t on each axis: (p - origin) / voxel without a
+// division a sample.
+struct NodeLine {
+    Vec3 a, b;
+    Vec3 at(float t) const { return a + b * t; }
+};
+NodeLine nodeLine(const Lattice& l, Vec3 origin, Vec3 dir) {
+    return {
+        {(origin.x - l.origin.x) / l.voxel.x, (origin.y - l.origin.y) / l.voxel.y, (origin.z - l.origin.z) / l.voxel.z},
+        {dir.x / l.voxel.x, dir.y / l.voxel.y, dir.z / l.voxel.z}};
+}
+// The same for the sun's sheared lattice (SunDepth::at): its x, y are the ground point of the
+// sun ray through p.
+NodeLine nodeLine(const SunDepth& d, Vec3 origin, Vec3 dir) {
+    return nodeLine(d.sheared, {origin.x - origin.z * d.shearX, origin.y - origin.z * d.shearY, origin.z},
+                    {dir.x - dir.z * d.shearX, dir.y - dir.z * d.shearY, dir.z});
+}
 
 // The default light of the pending samples, simd::kLanes at a time: single scattering exactly,
 // the light of the forward peak scattered once by the smooth part and the conservative
@@ -261,6 +279,10 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         // samples behind: the steps come out finer, never coarser, and what a batch adds past
         // T < 1e-4 is below that.
         Pending pending;
+        // The lattices' node coordinates along the ray.
+        const NodeLine rhoNodes = nodeLine(rho, ray.origin, ray.dir);
+        const NodeLine sunNodes = s.tau ? nodeLine(*s.tau, ray.origin, ray.dir) : NodeLine{};
+        const NodeLine columnNodes = s.column ? nodeLine(*s.column, ray.origin, ray.dir) : NodeLine{};
         const bool batched = s.column && s.tau && !s.up && ms->albedo > kConservativeAlbedo;
         auto flush = [&] {
             if (batched) {
@@ -270,7 +292,6 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             }
             for (int i = 0; i < pending.count; ++i) {
                 const float density = pending.density[i], h = pending.h[i], tauSun = pending.tauSun[i];
-                const Vec3 mid = pending.at[i];
                 const float sigma = s.extinction * density;
                 // In-scattered light J: sunlight through the optical depth toward the sun (Eq. 5),
                 // one term per octave, plus sky light.
@@ -296,6 +317,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     const float columnDepth = pending.column[i];
                     // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
                     // most its own lattice's ground level.
+                    const Vec3 mid = ray.origin + ray.dir * pending.t[i];
                     if (s.up && s.up->sampleLevel(mid.x, mid.y, 0) > mu0 * tauSun) {
                         const LitFace face = s.frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
                         mu0 = face.mu0;
@@ -364,17 +386,30 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             const int steps = length > double(hMax) ? int(std::ceil(length / double(hMax) - 1e-6)) : 1;
             const float h = float(length / steps);
             for (int n = 0; n < steps && length > 0 && (T > 1e-4f || Ts > 1e-4f); ++n) {
-                const Vec3 mid = ray.origin + ray.dir * float(t + (double(n) + jitter) * double(h));
-                const float density = erosion > 0 ? s.noise->density(rho, mid, erosion) : rho.sample(mid);
+                const float tm = float(t + (double(n) + jitter) * double(h));  // the step's midpoint
+                float density, tauNoise = 0;
+                if (erosion > 0) {
+                    const Vec3 mid = ray.origin + ray.dir * tm;
+                    density = s.noise->density(rho, mid, erosion);
+                    // The noise's own shadow toward the sun.
+                    if (density > 0 && s.tau) tauNoise = s.noise->sunDepthOffset(rho, mid, s.sun, erosion);
+                } else {
+                    const Vec3 f = rhoNodes.at(tm);
+                    density = rho.sampleNodes(f.x, f.y, f.z);
+                }
                 if (density <= 0) continue;
-                // The noise's own shadow toward the sun.
-                const float tauNoise = erosion > 0 && s.tau ? s.noise->sunDepthOffset(rho, mid, s.sun, erosion) : 0.0f;
-                const int i = pending.count++;
+                const size_t i = size_t(pending.count++);
                 pending.density[i] = density;
                 pending.h[i] = h;
-                pending.tauSun[i] = s.tau ? std::max(0.0f, s.tau->at(mid) + tauNoise) : 0.0f;
-                pending.column[i] = s.column ? s.column->sampleLevel(mid.x, mid.y, 0) : 0.0f;
-                pending.at[i] = mid;
+                if (s.tau) {
+                    const Vec3 f = sunNodes.at(tm);
+                    pending.tauSun[i] = std::max(0.0f, s.tau->sheared.sampleNodes(f.x, f.y, f.z) + tauNoise);
+                }
+                if (s.column) {
+                    const Vec3 f = columnNodes.at(tm);
+                    pending.column[i] = s.column->sampleLevelNodes(f.x, f.y, 0);
+                }
+                pending.t[i] = tm;
                 if (pending.count == kBatch) flush();
             }
             t = tEnd;
