@@ -7,6 +7,7 @@
 #include "nephele/util/error.h"
 #include "nephele/util/interrupt.h"
 #include "nephele/util/limits.h"
+#include "nephele/util/simd.h"
 
 #include <algorithm>
 #include <array>
@@ -300,6 +301,51 @@ Vec3 groundAt(const GlobeScene& s, Vec3 p, Vec3 m) {
     return s.ground.at(m.x / s.volume.widthKm, m.y / s.volume.heightKm);
 }
 
+// The march's samples in cloud under the default light, shaded kGlobeBatch at a time.
+constexpr int kGlobeBatch = 2 * simd::kLanes;
+struct GlobeBatch {
+    int count = 0;
+    // Per sample: sigma h; the step's start t; the sun's cosine mu0 (clamped as setSun does);
+    // the optical depth of the column above toward the sun (the slab's top, unscaled: tauSun mu0)
+    // and of the whole column; the eye's upward cosine; the sunlight and the sky light there.
+    std::array<float, kGlobeBatch> sigmaH{}, t{}, mu0{}, above{}, column{}, muEye{};
+    std::array<Vec3, kGlobeBatch> sunlight{}, sky{};
+};
+
+// shadeGlobe's column light for the batch's samples, simd::kLanes at a time (columnLight, as the
+// flat views' shadeColumns, with the sun's and the eye's cosines a lane), then the sums along
+// the ray in order, stopping where shadeGlobe's march stops (Ts <= 1e-3): true there.
+bool shadeGlobeColumns(const GlobeScene& s, const ColumnScattering& ms, float phaseSingle, float pSmooth, GlobeBatch& p,
+                       Vec3& L, float& Tc, float& Ts, float& tFirst) {
+    using simd::F;
+    const int lanes = (p.count + simd::kLanes - 1) / simd::kLanes * simd::kLanes;
+    for (size_t i = size_t(p.count); i < size_t(lanes); ++i) {
+        p.sigmaH[i] = p.above[i] = p.column[i] = p.muEye[i] = 0;
+        p.mu0[i] = 1;
+    }
+    const float cSingle = kSunIrradiance * phaseSingle * s.albedo, cPeak = kSunIrradiance * ms.albedo * pSmooth;
+    std::array<float, kGlobeBatch> emitted, dT, dTs;
+    for (int i = 0; i < lanes; i += simd::kLanes) {
+        const size_t at = size_t(i);
+        const F m = simd::load(&p.mu0[at]);
+        F stepT, stepTs;
+        simd::store(&emitted[at],
+                    columnLight(ms, simd::load(&p.sigmaH[at]), simd::load(&p.above[at]) / m, simd::load(&p.column[at]),
+                                m, simd::load(&p.muEye[at]), cSingle, cPeak, stepT, stepTs));
+        simd::store(&dT[at], stepT);
+        simd::store(&dTs[at], stepTs);
+    }
+    for (size_t i = 0; i < size_t(p.count); ++i) {
+        if (Ts <= 1e-3f) return true;
+        L = L + p.sunlight[i] * (Ts * emitted[i]) +
+            p.sky[i] * (s.ambient / kPiF * (Tc * (1.0f - dT[i]) * s.albedo * kSunIrradiance));
+        Tc *= dT[i];
+        Ts *= dTs[i];
+        if (tFirst < 0 && Tc < 0.7f) tFirst = p.t[i];
+    }
+    return false;
+}
+
 // Sky light on the day side, fading out through twilight.
 
 Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
@@ -333,7 +379,16 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
         const float dt =
             std::clamp(0.75f * rho.voxel.z / std::max(muView, 1e-3f), 0.75f * rho.voxel.z, 0.5f * rho.voxel.x);
         MapTrack track{s, ray, float(c0)};
-        for (double t = c0; t < c1 && Ts > 1e-3f; t += dt) {
+        // The default light (columns lit through their tops, conservative scattering) shades the
+        // samples kGlobeBatch at a time (GlobeBatch); the rest one at a time below.
+        const bool batched = s.column && !s.faces && ms.albedo > kConservativeAlbedo;
+        GlobeBatch batch;
+        bool opaque = false;  // the batch's sums reached Ts <= 1e-3, where the march stops
+        auto flush = [&] {
+            opaque = shadeGlobeColumns(s, ms, octaves.weight[0], pSmooth, batch, Lc, Tc, Ts, tFirst);
+            batch.count = 0;
+        };
+        for (double t = c0; t < c1 && Ts > 1e-3f && !opaque; t += dt) {
             const float h = float(std::min(double(dt), c1 - t));
             const Vec3 p = ray.origin + ray.dir * float(t + 0.5 * h);
             const float r = length(p);
@@ -344,6 +399,25 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
             const float muSun = dot(p, s.sun) / r;
             Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, m.z, muSun) : (muSun > 0 ? Vec3{1, 1, 1} : Vec3{0, 0, 0});
             const bool sunlit = sunlight.x + sunlight.y + sunlight.z > 0;
+            if (batched) {
+                const size_t i = size_t(batch.count++);
+                batch.sigmaH[i] = sigma * h;
+                batch.t[i] = float(t);
+                batch.sunlight[i] = sunlight;
+                batch.sky[i] = track.sky(float(t + 0.5 * h));
+                batch.muEye[i] = -dot(ray.dir, p) / r;
+                batch.column[i] = s.extinction * s.volume.column(m);
+                if (sunlit) {
+                    // ColumnScattering::setSun's clamp of the sun's cosine.
+                    batch.mu0[i] = std::clamp(std::max(muSun, kMinSunCosine), 1e-3f, 1.0f);
+                    batch.above[i] = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun));
+                } else {
+                    batch.mu0[i] = 1;  // no sunlight: what it gives is multiplied by 0
+                    batch.above[i] = 0;
+                }
+                if (batch.count == kGlobeBatch) flush();
+                continue;
+            }
             const float dT = std::exp(-sigma * h);
             const float scattered = Tc * (1.0f - dT) * s.albedo * kSunIrradiance;
             const Vec3 sky = track.sky(float(t + 0.5 * h)) * (s.ambient / kPiF * scattered);
@@ -392,6 +466,7 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
             }
             if (tFirst < 0 && Tc < 0.7f) tFirst = float(t);
         }
+        if (batched && !opaque) flush();
     }
 
     // The ground: the map's reflectance lit by the sun through the air and the clouds above.

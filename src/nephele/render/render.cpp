@@ -162,34 +162,24 @@ NodeLine nodeLine(const SunDepth& d, Vec3 origin, Vec3 dir) {
                     {dir.x - dir.z * d.shearX, dir.y - dir.z * d.shearY, dir.z});
 }
 
-// The default light of the pending samples, simd::kLanes at a time: single scattering exactly,
-// the light of the forward peak scattered once by the smooth part and the conservative
-// column's diffuse field (ColumnScattering, each slab lit through its top), all seen through
-// the delta-scaled optical depth toward the eye, as shade's scalar path (there line by line,
-// with the reasons); then the sums along the ray in order. phaseSingle: the phase function
-// toward the eye, pSmooth the smooth part's, mu the view's upward cosine, skyIn the sky's radiance.
+// The default light of the pending samples, simd::kLanes at a time (columnLight, shading.h: as
+// shade's scalar path, there line by line with the reasons); then the sums along the ray in
+// order. phaseSingle: the phase function toward the eye, pSmooth the smooth part's, mu the
+// view's upward cosine, skyIn the sky's radiance.
 void shadeColumns(const Scene& s, const ColumnScattering& ms, float phaseSingle, float pSmooth, float mu, float skyIn,
                   Pending& p, Vec3& L, float& T, float& Ts) {
     using simd::F;
     const int lanes = (p.count + simd::kLanes - 1) / simd::kLanes * simd::kLanes;
     for (int i = p.count; i < lanes; ++i)
         p.density[size_t(i)] = p.h[size_t(i)] = p.tauSun[size_t(i)] = p.column[size_t(i)] = 0;
-    const float k = ms.scale, m = ms.mu0, b = 0.75f * ms.albedo * m;
     const float cSingle = kSunIrradiance * phaseSingle * s.albedo, cPeak = kSunIrradiance * ms.albedo * pSmooth;
     std::array<float, kBatch> emitted, dT, dTs;
     for (int i = 0; i < lanes; i += simd::kLanes) {
         const size_t at = size_t(i);
-        const F sigmaH = s.extinction * simd::load(&p.density[at]) * simd::load(&p.h[at]);
-        const F tauSun = simd::load(&p.tauSun[at]);
-        const F stepT = simd::exp(-sigmaH), stepTs = simd::exp(-k * sigmaH);
-        const F sunT = simd::exp(-tauSun), beam = simd::exp(-k * tauSun);
-        const F tCol = m * k * tauSun;
-        const F tcCol = simd::max(tCol, k * simd::load(&p.column[at]));
-        F I0, I1;
-        conservativeMoments(tCol, tcCol, beam, simd::exp(-tcCol / m), m, b, ms.g, I0, I1);
-        const F diffuse = simd::max(simd::splat(0.0f), ms.albedo * (I0 + ms.g * mu * I1)) * (kSunIrradiance / kPi);
-        simd::store(&emitted[at],
-                    (1.0f - stepT) * (cSingle * sunT) + (1.0f - stepTs) * (cPeak * (beam - sunT) + diffuse));
+        F stepT, stepTs;
+        simd::store(&emitted[at], columnLight(ms, s.extinction * simd::load(&p.density[at]) * simd::load(&p.h[at]),
+                                              simd::load(&p.tauSun[at]), simd::load(&p.column[at]), simd::splat(ms.mu0),
+                                              simd::splat(mu), cSingle, cPeak, stepT, stepTs));
         simd::store(&dT[at], stepT);
         simd::store(&dTs[at], stepTs);
     }

@@ -8,11 +8,13 @@
 #include "nephele/core/model.h"
 #include "nephele/render/camera.h"
 #include "nephele/render/render_options.h"
+#include "nephele/util/simd.h"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <functional>
+#include <numbers>
 
 namespace nephele {
 
@@ -59,9 +61,10 @@ inline constexpr float kConservativeAlbedo = 0.9999f;
 // The conservative two-stream moments at scaled depth x in a slab of scaled thickness T, for V
 // float or four of them at once (simd::F, the flat views' march): e = exp(-x / m) and
 // eBottom = exp(-T / m) the direct beam there and at the bottom, m the sun's cosine,
-// b = 3/4 albedo' m, g = g' (ColumnScattering::moments).
-template <class V>
-inline void conservativeMoments(V x, V T, V e, V eBottom, float m, float b, float g, V& I0, V& I1) {
+// b = 3/4 albedo' m, g = g' (ColumnScattering::moments); m and b one for all (M float) or one
+// a lane (M simd::F, the globe's march, whose sun's cosine changes from point to point).
+template <class V, class M = float>
+inline void conservativeMoments(V x, V T, V e, V eBottom, M m, M b, float g, V& I0, V& I1) {
     const V A = -b * (m + 2.0f / 3.0f + (2.0f / 3.0f - m) * eBottom) / ((1 - g) * T + 4.0f / 3.0f);
     const V B = b * (m + 2.0f / 3.0f) + 2.0f / 3.0f * A;
     I1 = b * e + A;
@@ -97,6 +100,32 @@ private:
     double kFree_ = 0;                             // k of the albedo and g' alone, before setSun's resonance guard
     double k_ = 0, p_ = 0, beta_ = 0, alpha_ = 0;  // the two-stream solution's constants (moments)
 };
+
+// The default light of four samples of a march at once (the flat views' shade and the globe's
+// shadeGlobe batch their samples for it): single scattering exactly, the forward peak's light
+// scattered once by the smooth part and the conservative column's diffuse field (each slab lit
+// through its top, at the depth m k tauSun where its direct beam is the one toward the sun),
+// all seen through the delta-scaled optical depth toward the eye. Per lane: sigmaH the step's
+// optical depth, tauSun the optical depth toward the sun, column the vertical column's, m the
+// sun's cosine (clamped as setSun does), mu the eye's upward cosine; cSingle and cPeak the
+// constant factors of the single-scattered and the peak's light. Gives the light the step
+// emits toward the eye per unit sunlight, seen through the transmittance Ts before it, and the
+// step's transmittance stepT and delta-scaled stepTs. ms must be conservative
+// (albedo > kConservativeAlbedo).
+inline simd::F columnLight(const ColumnScattering& ms, simd::F sigmaH, simd::F tauSun, simd::F column, simd::F m,
+                           simd::F mu, float cSingle, float cPeak, simd::F& stepT, simd::F& stepTs) {
+    const float k = ms.scale;
+    stepT = simd::exp(-sigmaH);
+    stepTs = simd::exp(-k * sigmaH);
+    const simd::F sunT = simd::exp(-tauSun), beam = simd::exp(-k * tauSun);
+    const simd::F tCol = m * k * tauSun;
+    const simd::F tcCol = simd::max(tCol, k * column);
+    simd::F I0, I1;
+    conservativeMoments(tCol, tcCol, beam, simd::exp(-tcCol / m), m, 0.75f * ms.albedo * m, ms.g, I0, I1);
+    const simd::F diffuse =
+        simd::max(simd::splat(0.0f), ms.albedo * (I0 + ms.g * mu * I1)) * (kSunIrradiance / std::numbers::pi_v<float>);
+    return (1.0f - stepT) * (cSingle * sunT) + (1.0f - stepTs) * (cPeak * (beam - sunT) + diffuse);
+}
 
 // The face through which sunlight reaches a point, for the column model's slab (beyond the
 // tilted independent column approximation, whose slab always faces up): a plane whose normal n

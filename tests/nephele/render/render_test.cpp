@@ -670,6 +670,33 @@ TEST(Shading, ColumnScatteringConservesEnergy) {
         }
 }
 
+// The marches' four-at-a-time light (columnLight) is the scalar ColumnScattering's, lane by lane,
+// with a different sun and eye cosine in each lane (the globe's march) and a slab deeper than the
+// column's own (its top read toward the sun).
+TEST(Shading, ColumnLightIsTheScalarColumnsLightInEachLane) {
+    const ColumnScattering base(0.8f, 1.0f, 1.0f);
+    const float k = base.scale, cSingle = 0.7f, cPeak = 0.3f;
+    const float sigmaH[4] = {0.01f, 0.3f, 2.0f, 0.05f}, tauSun[4] = {0.0f, 0.8f, 12.0f, 40.0f},
+                column[4] = {0.5f, 0.2f, 30.0f, 60.0f}, m[4] = {1.0f, 0.5f, 0.17f, 0.02f},
+                mu[4] = {1.0f, 0.3f, -0.4f, 0.9f};
+    simd::F stepT, stepTs;
+    const simd::F emitted = columnLight(base, simd::load(sigmaH), simd::load(tauSun), simd::load(column), simd::load(m),
+                                        simd::load(mu), cSingle, cPeak, stepT, stepTs);
+    for (int i = 0; i < 4; ++i) {
+        ColumnScattering ms = base;
+        ms.setSun(m[i]);
+        const float dT = std::exp(-sigmaH[i]), dTs = std::exp(-k * sigmaH[i]);
+        const float sunT = std::exp(-tauSun[i]), beam = std::exp(-k * tauSun[i]);
+        const float tCol = m[i] * k * tauSun[i];
+        const float diffuse = ms.diffuseSource(tCol, std::max(tCol, k * column[i]), mu[i], beam) * kSunIrradiance / kPi;
+        const float expected = (1 - dT) * cSingle * sunT + (1 - dTs) * (cPeak * (beam - sunT) + diffuse);
+        EXPECT_NEAR(emitted[i], expected, 2e-6f * std::abs(expected) + 1e-9f) << "lane " << i;
+        EXPECT_NEAR(stepT[i], dT, 2e-7f) << "lane " << i;
+        EXPECT_NEAR(stepTs[i], dTs, 2e-7f) << "lane " << i;
+        EXPECT_GT(expected, 0.0f) << "lane " << i;
+    }
+}
+
 // One octave loop serves both renderers: it is the sum of a^i p(cos; c^i g) exp(-b^i tau).
 TEST(Shading, OctavesSumTheirTermsAsWrenningeEtAlWriteThem) {
     const float cosTheta = 0.4f, g = 0.8f, tau = 2.5f;
