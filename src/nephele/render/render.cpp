@@ -263,11 +263,12 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             }
         };
         enter(t);
-        // The samples in cloud wait in `pending` and are shaded kBatch at a time (flush): the
-        // default light four at a time (shadeColumns), the others one by one. The march's
-        // termination and its steps' depth read T and Ts as of the last flush, at most kBatch - 1
-        // samples behind: the steps come out finer, never coarser, and what a batch adds past
-        // T < 1e-4 is below that.
+        // The samples in cloud of the default light wait in `pending` and are shaded kBatch at
+        // a time, four at once (flush, shadeColumns); the march's termination and its steps'
+        // depth then read T and Ts as of the last flush, at most kBatch - 1 samples behind: the
+        // steps come out finer, never coarser, and what a batch adds past T < 1e-4 is below
+        // that. The other lights shade each sample as it is taken (a batch of one), so their
+        // steps and their stop are those of the unbatched march.
         Pending pending;
         // The lattices' node coordinates along the ray.
         const NodeLine rhoNodes = nodeLine(rho, ray.origin, ray.dir);
@@ -400,7 +401,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     pending.column[i] = s.column->sampleLevelNodes(f.x, f.y, 0);
                 }
                 pending.t[i] = tm;
-                if (pending.count == kBatch) flush();
+                if (pending.count == kBatch || !batched) flush();
             }
             t = tEnd;
         }

@@ -61,10 +61,9 @@ inline constexpr float kConservativeAlbedo = 0.9999f;
 // The conservative two-stream moments at scaled depth x in a slab of scaled thickness T, for V
 // float or four of them at once (simd::F, the flat views' march): e = exp(-x / m) and
 // eBottom = exp(-T / m) the direct beam there and at the bottom, m the sun's cosine,
-// b = 3/4 albedo' m, g = g' (ColumnScattering::moments); m and b one for all (M float) or one
-// a lane (M simd::F, the globe's march, whose sun's cosine changes from point to point).
-template <class V, class M = float>
-inline void conservativeMoments(V x, V T, V e, V eBottom, M m, M b, float g, V& I0, V& I1) {
+// b = 3/4 albedo' m, g = g' (ColumnScattering::moments; for simd::F, columnLight: m and b a lane).
+template <class V>
+inline void conservativeMoments(V x, V T, V e, V eBottom, V m, V b, float g, V& I0, V& I1) {
     const V A = -b * (m + 2.0f / 3.0f + (2.0f / 3.0f - m) * eBottom) / ((1 - g) * T + 4.0f / 3.0f);
     const V B = b * (m + 2.0f / 3.0f) + 2.0f / 3.0f * A;
     I1 = b * e + A;

@@ -27,7 +27,7 @@ inline void store(float* p, F v) { std::memcpy(p, &v, sizeof v); }
 inline F max(F a, F b) { return a > b ? a : b; }
 inline F min(F a, F b) { return a < b ? a : b; }
 
-// e^x with a relative error below 1e-7 for x in [-87, 88] (libm's expf: 0.5 ulp, 6e-8); x is
+// e^x with a relative error below 1.5e-7 for x in [-87, 88] (libm's expf: 0.5 ulp, 6e-8); x is
 // clamped to that range, so below -87 it gives about 1.6e-38 instead of 0 (what it multiplies
 // is then negligible) and no infinity above; a NaN is clamped to -87 too.
 inline F exp(F x) {

@@ -10,7 +10,7 @@ namespace {
 
 // The march's exponential against double-precision exp over the whole range it is used in: the
 // relative error is what libm's expf has to within a few times (its 0.5 ulp is 6e-8).
-TEST(Simd, ExpIsWithinOneTenMillionthOfLibm) {
+TEST(Simd, ExpIsWithin1p5e7OfLibm) {
     double worst = 0;
     for (int n = 0; n < 400000; n += simd::kLanes) {
         simd::F x;
