@@ -284,4 +284,124 @@ float NoiseErosion::sunDepthOffset(const Lattice& rho, Vec3 p, Vec3 sun, float a
     return extinctionScale_ * (density(rho, q, a) - rho.sample(q));
 }
 
+// Four points at once: tilePoint, lookupFactor, erode, warp and density as above, lane by lane
+// in the same order of operations.
+namespace {
+
+struct TilePoints {
+    simd::I i, j, k;
+    simd::F tx, ty, tz;
+};
+
+// floor(v) for |v| < 2^31 (the conversion truncates toward 0; one less where that rounded up).
+simd::F floorLanes(simd::F v) {
+    const simd::F t = __builtin_convertvector(__builtin_convertvector(v, simd::I), simd::F);
+    return t > v ? t - 1.0f : t;
+}
+
+// False where a lane's tile coordinates are too large for the conversion (then the caller goes
+// one lane at a time).
+bool tilePoints(simd::F px, simd::F py, simd::F pz, float scaleKm, TilePoints& t) {
+    const float toTile = float(kTile) / (float(kCells) * scaleKm);
+    const simd::F x = (R[0][0] * px + R[0][1] * py + R[0][2] * pz) * toTile;
+    const simd::F y = (R[1][0] * px + R[1][1] * py + R[1][2] * pz) * toTile;
+    const simd::F z = (R[2][0] * px + R[2][1] * py + R[2][2] * pz) * toTile;
+    constexpr float kMax = 1073741824.0f;  // 2^30
+    for (int l = 0; l < simd::kLanes; ++l)
+        if (!(std::abs(x[l]) < kMax && std::abs(y[l]) < kMax && std::abs(z[l]) < kMax)) return false;
+    const simd::F fx = floorLanes(x), fy = floorLanes(y), fz = floorLanes(z);
+    t.i = __builtin_convertvector(fx, simd::I) & (kTile - 1);
+    t.j = __builtin_convertvector(fy, simd::I) & (kTile - 1);
+    t.k = __builtin_convertvector(fz, simd::I) & (kTile - 1);
+    t.tx = x - fx;
+    t.ty = y - fy;
+    t.tz = z - fz;
+    return true;
+}
+
+// The tile's values at index (i, j, k) of each lane.
+simd::F gather(const float* u, simd::I i, simd::I j, simd::I k) {
+    simd::F v;
+    for (int l = 0; l < simd::kLanes; ++l) v[l] = u[(size_t(k[l]) * kTile + size_t(j[l])) * kTile + size_t(i[l])];
+    return v;
+}
+
+}  // namespace
+
+simd::F NoiseErosion::lookupFactor(simd::F x, simd::F y, simd::F z, simd::F k) const {
+    TilePoints t;
+    tilePoints(x, y, z, scale_, t);  // the caller checked the range (density)
+    const simd::I i1 = (t.i + 1) & (kTile - 1), j1 = (t.j + 1) & (kTile - 1), k1 = (t.k + 1) & (kTile - 1);
+    auto f = [&](simd::I i, simd::I j, simd::I kk) {
+        return simd::max(simd::splat(0.0f), 1.0f - k * gather(tile_, i, j, kk));
+    };
+    const simd::F f000 = f(t.i, t.j, t.k), f100 = f(i1, t.j, t.k), f010 = f(t.i, j1, t.k), f110 = f(i1, j1, t.k);
+    const simd::F f001 = f(t.i, t.j, k1), f101 = f(i1, t.j, k1), f011 = f(t.i, j1, k1), f111 = f(i1, j1, k1);
+    const simd::F c00 = f000 + t.tx * (f100 - f000), c10 = f010 + t.tx * (f110 - f010);
+    const simd::F c01 = f001 + t.tx * (f101 - f001), c11 = f011 + t.tx * (f111 - f011);
+    const simd::F c0 = c00 + t.ty * (c10 - c00), c1 = c01 + t.ty * (c11 - c01);
+    return c0 + t.tz * (c1 - c0);
+}
+
+simd::F NoiseErosion::erode(simd::F rho, simd::F x, simd::F y, simd::F z, simd::F a) const {
+    const simd::F thin = 1.0f - simd::exp(-extinctionScale_ * rho);
+    const simd::F k = 2.0f * a * (1.0f - thin);
+    const simd::F mean = k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / simd::max(k, simd::splat(1.0f));
+    const simd::F fa = lookupFactor(x, y, z, k);
+    const simd::F fb = lookupFactor(y * kSecondScale + 17.3f * scale_, z * kSecondScale + 5.1f * scale_,
+                                    x * kSecondScale + 11.7f * scale_, k);
+    const simd::F eroded = rho * fa * fb / (mean * mean);
+    return a > 0.0f && rho > 0.0f && k > 1e-6f ? eroded : rho;
+}
+
+simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F z, simd::F a) const {
+    TilePoints t;
+    const float big = kWarpScale * scale_, shift = 0.5f * float(kCells) * big;
+    const float toTile = float(kTile) / (float(kCells) * scale_);
+    // The erosion's lookups lie within 4 s (kUnrepeat / 2) and 17.3 s of these (times
+    // kSecondScale), the warp's at a quarter of the scale: a rotated coordinate is at most
+    // sqrt(3) times the largest of these, so this bound covers every lookup of the four lanes.
+    const float reach = (kUnrepeat + 17.3f) * kSecondScale * scale_;
+    const simd::F far =
+        simd::max(simd::max(x > 0 ? x : -x, y > 0 ? y : -y), z > 0 ? z : -z) * (2.0f * kSecondScale) + reach;
+    bool near = tile_ != nullptr;
+    for (int l = 0; l < simd::kLanes; ++l) near = near && far[l] * toTile < 1073741824.0f && a[l] > 0;
+    if (!near || !tilePoints(x + shift, y + shift, z, big, t)) {
+        simd::F out;
+        for (int l = 0; l < simd::kLanes; ++l) out[l] = density(rho, {x[l], y[l], z[l]}, a[l]);
+        return out;
+    }
+    // The warp (warp()): the value and its gradient in tile units.
+    simd::F v = simd::splat(0.0f), gx = v, gy = v, gz = v;
+    for (int c = 0; c < 8; ++c) {
+        const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
+        const simd::F wx = di ? t.tx : 1.0f - t.tx, wy = dj ? t.ty : 1.0f - t.ty, wz = dk ? t.tz : 1.0f - t.tz;
+        const simd::F node =
+            gather(tile_, (t.i + di) & (kTile - 1), (t.j + dj) & (kTile - 1), (t.k + dk) & (kTile - 1));
+        v += wx * wy * wz * node;
+        gx += (di ? 1.0f : -1.0f) * wy * wz * node;
+        gy += (dj ? 1.0f : -1.0f) * wx * wz * node;
+        gz += (dk ? 1.0f : -1.0f) * wx * wy * node;
+    }
+    const float warpToTile = float(kTile) / (float(kCells) * big);
+    const simd::F dvdz = warpToTile * (R[0][2] * gx + R[1][2] * gy + R[2][2] * gz);
+    const simd::F A = kWarpAmplitude * a * scale_;
+    const simd::F slope = simd::max(simd::splat(kMinWarpSlope), 1.0f + A * dvdz);
+    const simd::F w = z + A * (v - 0.5f);
+    simd::F base;
+    for (int l = 0; l < simd::kLanes; ++l) base[l] = rho.sample({x[l], y[l], w[l]}) * slope[l];
+    const simd::F moved = kUnrepeat * scale_ * (v - 0.5f);
+    return erode(base, x + moved, y - moved, z, a);
+}
+
+simd::F NoiseErosion::sunDepthOffset(const Lattice& rho, simd::F x, simd::F y, simd::F z, Vec3 sun, simd::F a) const {
+    const Vec3 d = sun * (0.5f * scale_);
+    const simd::F qx = x + d.x, qy = y + d.y, qz = z + d.z;
+    const simd::F noisy = density(rho, qx, qy, qz, a);
+    simd::F out;
+    for (int l = 0; l < simd::kLanes; ++l)
+        out[l] = tile_ && a[l] > 0 ? extinctionScale_ * (noisy[l] - rho.sample({qx[l], qy[l], qz[l]})) : 0.0f;
+    return out;
+}
+
 }  // namespace nephele

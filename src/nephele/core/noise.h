@@ -25,6 +25,7 @@
 
 #include "nephele/core/model.h"
 #include "nephele/core/volume.h"
+#include "nephele/util/simd.h"
 #include "nephele/util/vec3.h"
 
 #include <cstdint>
@@ -62,9 +63,18 @@ public:
     float sunDepthOffset(const Lattice& rho, Vec3 p, Vec3 sun, float a) const;
     // The erosion factor g for thinness x = 1 - exp(-c rho s), uniform value u and amount a.
     static float factor(float x, float u, float a);
+    // density and sunDepthOffset at four points at once (p = (x, y, z), one a lane, each with its
+    // amount a > 0; the flat views' march). The same arithmetic in the same order, lane by lane,
+    // but for the exponential (simd::exp, within 1.5e-7 of libm's): equal to the scalar ones
+    // within float rounding. Points further than 2^30 tile nodes from the origin (beyond any
+    // model) are done one at a time by the scalar ones.
+    simd::F density(const Lattice& rho, simd::F x, simd::F y, simd::F z, simd::F a) const;
+    simd::F sunDepthOffset(const Lattice& rho, simd::F x, simd::F y, simd::F z, Vec3 sun, simd::F a) const;
 
 private:
     float lookupFactor(Vec3 q, float k) const;
+    simd::F lookupFactor(simd::F x, simd::F y, simd::F z, simd::F k) const;
+    simd::F erode(simd::F rho, simd::F x, simd::F y, simd::F z, simd::F a) const;
     const float* tile_ = nullptr;             // noiseTile(seed): kTile^3 values of u, cached for the process
     float amount_, scale_, extinctionScale_;  // extinctionScale_ = c s
 };

@@ -190,6 +190,9 @@ void shadeColumns(const Scene& s, const ColumnScattering& ms, float phaseSingle,
     }
 }
 
+// One ray. Compiled twice, with and without the noise (kNoise, s.noise set or not): the march
+// without it keeps its registers for the lattices' reads.
+template <bool kNoise>
 Vec3 shade(const Scene& s, const Ray& ray) {
     Vec3 L{0, 0, 0};
     float T = 1.0f;
@@ -331,6 +334,49 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             }
             pending.count = 0;
         };
+        // A sample taken: into the batch if in cloud, tauNoise the noise's own shadow.
+        auto add = [&](float tm, float h, float density, float tauNoise) {
+            if (density <= 0) return;
+            const size_t i = size_t(pending.count++);
+            pending.density[i] = density;
+            pending.h[i] = h;
+            if (s.tau) {
+                const Vec3 f = sunNodes.at(tm);
+                pending.tauSun[i] = std::max(0.0f, s.tau->sheared.sampleNodes(f.x, f.y, f.z) + tauNoise);
+            }
+            if (s.column) {
+                const Vec3 f = columnNodes.at(tm);
+                pending.column[i] = s.column->sampleLevelNodes(f.x, f.y, 0);
+            }
+            pending.t[i] = tm;
+            if (pending.count == kBatch || !batched) flush();
+        };
+        // With the noise and the default light, the samples wait in `noisy` for their density
+        // and the noise's shadow, four at a time (NoiseErosion's simd::F overloads); then they
+        // are added in order. Padding lanes repeat the first sample and are dropped.
+        struct {
+            int count = 0;
+            std::array<float, simd::kLanes> t{}, h{}, erosion{};
+        } noisy;
+        auto addNoisy = [&] {
+            if (noisy.count == 0) return;
+            for (size_t i = size_t(noisy.count); i < size_t(simd::kLanes); ++i) {
+                noisy.t[i] = noisy.t[0];
+                noisy.erosion[i] = noisy.erosion[0];
+            }
+            simd::F x, y, z;
+            for (size_t i = 0; i < size_t(simd::kLanes); ++i) {
+                const Vec3 mid = ray.origin + ray.dir * noisy.t[i];
+                x[i] = mid.x;
+                y[i] = mid.y;
+                z[i] = mid.z;
+            }
+            const simd::F a = simd::load(noisy.erosion.data());
+            const simd::F density = s.noise->density(rho, x, y, z, a);
+            const simd::F tauNoise = s.tau ? s.noise->sunDepthOffset(rho, x, y, z, s.sun, a) : simd::splat(0.0f);
+            for (size_t i = 0; i < size_t(noisy.count); ++i) add(noisy.t[i], noisy.h[i], density[i], tauNoise[i]);
+            noisy.count = 0;
+        };
         bool inside = true;  // false once the walk leaves the lattice's cells
         while (inside && t < t1 && (T > 1e-4f || Ts > 1e-4f)) {
             // Skip blocks of the macro grid that hold no density.
@@ -365,7 +411,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             inside = cell[axis] >= 0 && cell[axis] < cells[axis];
             // Noise erosion where the render's pixels are finer than the noise (core/noise.h),
             // with steps that resolve it.
-            const float erosion = s.noise ? s.noise->amountAt(s.footprint0 + s.footprintPerKm * float(t)) : 0.0f;
+            const float erosion =
+                kNoise && s.noise ? s.noise->amountAt(s.footprint0 + s.footprintPerKm * float(t)) : 0.0f;
             // Nothing in this cell (where the noise is on, its warp can move density in).
             if (cellMax <= 0 && !(erosion > 0)) {
                 t = tEnd;
@@ -378,6 +425,16 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             const float h = float(length / steps);
             for (int n = 0; n < steps && length > 0 && (T > 1e-4f || Ts > 1e-4f); ++n) {
                 const float tm = float(t + (double(n) + jitter) * double(h));  // the step's midpoint
+                if (erosion > 0 && batched) {
+                    // The noise four samples at once (noisy, addNoisy).
+                    const size_t i = size_t(noisy.count++);
+                    noisy.t[i] = tm;
+                    noisy.h[i] = h;
+                    noisy.erosion[i] = erosion;
+                    if (noisy.count == simd::kLanes) addNoisy();
+                    continue;
+                }
+                if (kNoise && noisy.count > 0) addNoisy();  // the noisy samples before, in order along the ray
                 float density, tauNoise = 0;
                 if (erosion > 0) {
                     const Vec3 mid = ray.origin + ray.dir * tm;
@@ -388,23 +445,11 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     const Vec3 f = rhoNodes.at(tm);
                     density = rho.sampleNodes(f.x, f.y, f.z);
                 }
-                if (density <= 0) continue;
-                const size_t i = size_t(pending.count++);
-                pending.density[i] = density;
-                pending.h[i] = h;
-                if (s.tau) {
-                    const Vec3 f = sunNodes.at(tm);
-                    pending.tauSun[i] = std::max(0.0f, s.tau->sheared.sampleNodes(f.x, f.y, f.z) + tauNoise);
-                }
-                if (s.column) {
-                    const Vec3 f = columnNodes.at(tm);
-                    pending.column[i] = s.column->sampleLevelNodes(f.x, f.y, 0);
-                }
-                pending.t[i] = tm;
-                if (pending.count == kBatch || !batched) flush();
+                add(tm, h, density, tauNoise);
             }
             t = tEnd;
         }
+        if (kNoise) addNoisy();
         flush();
     }
 
@@ -547,7 +592,8 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
                 footprint0,
                 cam.projection == Projection::perspective ? 2.0f * cam.tanHalfFovY / float(cam.height) : 0.0f};
     mark = result.stats.stage("ground and noise", mark);
-    result.radiance = traceImage(cam, [&](const Ray& ray) { return shade(scene, ray); });
+    result.radiance = traceImage(
+        cam, [&](const Ray& ray) { return scene.noise ? shade<true>(scene, ray) : shade<false>(scene, ray); });
     result.stats.stage("rays", mark);
     result.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return result;

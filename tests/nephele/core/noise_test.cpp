@@ -131,6 +131,50 @@ TEST(Noise, WarpKeepsEveryColumnsIntegral) {
     std::printf("warp: largest column change %.2e, largest |moved| %.3f of the column\n", worst, moved);
 }
 
+// The four-lane density and shadow (the march's) are the scalar ones lane by lane, to float
+// rounding (their exponential is simd::exp), at points in and around a cloud with a different
+// amount in each lane; and they are not trivially so: the noise does change the density there.
+TEST(Noise, FourLanesAreTheScalarNoiseInEachLane) {
+    const Lattice L = blobLattice();
+    DetailNoise settings{1.0f, 1.5f, 9};
+    NoiseErosion noise(settings, settings.scaleKm, 2.0f);
+    const Vec3 sun = normalize(Vec3{0.3f, -0.5f, 0.6f});
+    const std::vector<Vec3> points = randomPoints(4000, 40.0f, 5);
+    double worstDensity = 0, worstShadow = 0, changed = 0;
+    int inCloud = 0;
+    for (size_t n = 0; n + 4 <= points.size(); n += 4) {
+        simd::F x, y, z, a;
+        for (int l = 0; l < 4; ++l) {
+            const Vec3 p = points[n + size_t(l)];
+            x[l] = p.x;
+            y[l] = p.y;
+            z[l] = p.z * 0.3f;  // the cloud's 12 km
+            a[l] = 0.25f + 0.25f * float(l);
+        }
+        const simd::F d4 = noise.density(L, x, y, z, a), s4 = noise.sunDepthOffset(L, x, y, z, sun, a);
+        for (int l = 0; l < 4; ++l) {
+            const Vec3 p{x[l], y[l], z[l]};
+            const float d = noise.density(L, p, a[l]), s = noise.sunDepthOffset(L, p, sun, a[l]);
+            worstDensity = std::max(worstDensity, double(std::abs(d4[l] - d)) / (std::abs(d) + 1e-3));
+            worstShadow = std::max(worstShadow, double(std::abs(s4[l] - s)) / (std::abs(s) + 1e-3));
+            if (L.sample(p) > 0) {
+                ++inCloud;
+                changed += std::abs(d - L.sample(p));
+            }
+        }
+    }
+    EXPECT_LT(worstDensity, 1e-5);
+    EXPECT_LT(worstShadow, 1e-5);
+    ASSERT_GT(inCloud, 500);
+    EXPECT_GT(changed / inCloud, 0.02);
+    // A lane too far for the lanes' integer tile coordinates (5e7 km: 1.7e9 tile nodes with its
+    // lookups' reach) sends all four one at a time, with the scalar results.
+    const simd::F far{5e7f, 20.0f, 21.0f, 22.0f}, mid = simd::splat(20.0f), one = simd::splat(1.0f);
+    const simd::F d4 = noise.density(L, far, mid, simd::splat(4.0f), one);
+    for (int l = 0; l < 4; ++l) EXPECT_EQ(d4[l], noise.density(L, {far[l], 20.0f, 4.0f}, 1.0f)) << "lane " << l;
+    EXPECT_GT(d4[1], 0.0f);
+}
+
 TEST(Noise, AmountFadesWithThePixelFootprint) {
     DetailNoise settings{0.8f, 2.0f, 1};
     NoiseErosion noise(settings, settings.scaleKm, 1.0f);
