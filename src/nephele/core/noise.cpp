@@ -38,7 +38,13 @@ uint32_t hash(int i, int j, int k, uint32_t seed, uint32_t salt) {
     return mix(uint32_t(i) * 0x8da6b343U ^ mix(uint32_t(j) * 0xd8163841U ^ mix(uint32_t(k) * 0xcb1ab31fU ^ seed)) ^
                salt);
 }
-int wrap(int i, int period) { return ((i % period) + period) % period; }
+// i modulo period in [0, period). The tile's lookups lie within a period of it: no division there.
+int wrap(int i, int period) {
+    if (i >= 0 && i < period) return i;
+    if (i < 0 && i >= -period) return i + period;
+    if (i >= period && i < 2 * period) return i - period;
+    return ((i % period) + period) % period;
+}
 
 float fade(float t) { return t * t * t * (t * (t * 6 - 15) + 10); }
 
