@@ -394,8 +394,14 @@ simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F 
     const simd::F A = kWarpAmplitude * a * scale_;
     const simd::F slope = simd::max(simd::splat(kMinWarpSlope), 1.0f + A * dvdz);
     const simd::F w = z + A * (v - 0.5f);
+    // rho.sample at (x, y, w), its node coordinates four at a time.
+    const simd::F fx = (x - rho.origin.x) / rho.voxel.x, fy = (y - rho.origin.y) / rho.voxel.y,
+                  fz = (w - rho.origin.z) / rho.voxel.z;
     simd::F base;
-    for (int l = 0; l < simd::kLanes; ++l) base[l] = rho.sample({x[l], y[l], w[l]}) * slope[l];
+    for (int l = 0; l < simd::kLanes; ++l) base[l] = rho.sampleNodes(fx[l], fy[l], fz[l]) * slope[l];
+    bool any = false;  // erode leaves no cloud as it is
+    for (int l = 0; l < simd::kLanes; ++l) any = any || base[l] > 0;
+    if (!any) return base;
     const simd::F moved = kUnrepeat * scale_ * (v - 0.5f);
     return erode(base, x + moved, y - moved, z, a);
 }
@@ -404,9 +410,11 @@ simd::F NoiseErosion::sunDepthOffset(const Lattice& rho, simd::F x, simd::F y, s
     const Vec3 d = sun * (0.5f * scale_);
     const simd::F qx = x + d.x, qy = y + d.y, qz = z + d.z;
     const simd::F noisy = density(rho, qx, qy, qz, a);
+    const simd::F fx = (qx - rho.origin.x) / rho.voxel.x, fy = (qy - rho.origin.y) / rho.voxel.y,
+                  fz = (qz - rho.origin.z) / rho.voxel.z;
     simd::F out;
     for (int l = 0; l < simd::kLanes; ++l)
-        out[l] = tile_ && a[l] > 0 ? extinctionScale_ * (noisy[l] - rho.sample({qx[l], qy[l], qz[l]})) : 0.0f;
+        out[l] = tile_ && a[l] > 0 ? extinctionScale_ * (noisy[l] - rho.sampleNodes(fx[l], fy[l], fz[l])) : 0.0f;
     return out;
 }
 

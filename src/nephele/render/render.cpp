@@ -373,7 +373,9 @@ Vec3 shade(const Scene& s, const Ray& ray) {
             }
             const simd::F a = simd::load(noisy.erosion.data());
             const simd::F density = s.noise->density(rho, x, y, z, a);
-            const simd::F tauNoise = s.tau ? s.noise->sunDepthOffset(rho, x, y, z, s.sun, a) : simd::splat(0.0f);
+            bool any = false;  // the shadow is only needed in cloud
+            for (size_t i = 0; i < size_t(noisy.count); ++i) any = any || density[i] > 0;
+            const simd::F tauNoise = s.tau && any ? s.noise->sunDepthOffset(rho, x, y, z, s.sun, a) : simd::splat(0.0f);
             for (size_t i = 0; i < size_t(noisy.count); ++i) add(noisy.t[i], noisy.h[i], density[i], tauNoise[i]);
             noisy.count = 0;
         };
