@@ -336,7 +336,7 @@ simd::F gather(const float* u, simd::I i, simd::I j, simd::I k) {
 
 simd::F NoiseErosion::lookupFactor(simd::F x, simd::F y, simd::F z, simd::F k) const {
     TilePoints t;
-    tilePoints(x, y, z, scale_, t);  // the caller checked the range (density)
+    tilePoints(x, y, z, scale_, t);  // in range: density() checked every lookup of its lanes first
     const simd::I i1 = (t.i + 1) & (kTile - 1), j1 = (t.j + 1) & (kTile - 1), k1 = (t.k + 1) & (kTile - 1);
     auto f = [&](simd::I i, simd::I j, simd::I kk) {
         return simd::max(simd::splat(0.0f), 1.0f - k * gather(tile_, i, j, kk));
@@ -364,9 +364,12 @@ simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F 
     TilePoints t;
     const float big = kWarpScale * scale_, shift = 0.5f * float(kCells) * big;
     const float toTile = float(kTile) / (float(kCells) * scale_);
-    // The erosion's lookups lie within 4 s (kUnrepeat / 2) and 17.3 s of these (times
-    // kSecondScale), the warp's at a quarter of the scale: a rotated coordinate is at most
-    // sqrt(3) times the largest of these, so this bound covers every lookup of the four lanes.
+    // Every lookup's tile coordinates stay below 2^30 when this does: the erosion's second
+    // reading is the furthest, at most kSecondScale (M + kUnrepeat s / 2) + 17.3 s from the
+    // origin on each axis (M the largest |coordinate|), and a rotated coordinate is at most the
+    // largest row sum of |R| (1.641) times that, under 2 kSecondScale M + this reach; the warp's
+    // reading (a 4x coarser tile, shifted by 8 s) is well within it. tilePoints' own check below
+    // catches a NaN, which the maxima here drop. lookupFactor relies on this check.
     const float reach = (kUnrepeat + 17.3f) * kSecondScale * scale_;
     const simd::F far =
         simd::max(simd::max(x > 0 ? x : -x, y > 0 ? y : -y), z > 0 ? z : -z) * (2.0f * kSecondScale) + reach;

@@ -66,8 +66,9 @@ public:
     // density and sunDepthOffset at four points at once (p = (x, y, z), one a lane, each with its
     // amount a > 0; the flat views' march). The same arithmetic in the same order, lane by lane,
     // but for the exponential (simd::exp, within 1.5e-7 of libm's): equal to the scalar ones
-    // within float rounding. Points further than 2^30 tile nodes from the origin (beyond any
-    // model) are done one at a time by the scalar ones.
+    // within float rounding. Where a lane's lookups could pass 2^30 tile nodes (points about
+    // 3e8 nodes from the origin: beyond any model), or a coordinate is not finite, the four are
+    // done one at a time by the scalar ones.
     simd::F density(const Lattice& rho, simd::F x, simd::F y, simd::F z, simd::F a) const;
     simd::F sunDepthOffset(const Lattice& rho, simd::F x, simd::F y, simd::F z, Vec3 sun, simd::F a) const;
 

@@ -268,7 +268,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         enter(t);
         // The samples in cloud of the default light wait in `pending` and are shaded kBatch at
         // a time, four at once (flush, shadeColumns); the march's termination and its steps'
-        // depth then read T and Ts as of the last flush, at most kBatch - 1 samples behind: the
+        // depth then read T and Ts as of the last flush, at most kBatch - 1 samples behind
+        // (kBatch + simd::kLanes - 2 with the noise, whose samples also wait in fours): the
         // steps come out finer, never coarser, and what a batch adds past T < 1e-4 is below
         // that. The other lights shade each sample as it is taken (a batch of one), so their
         // steps and their stop are those of the unbatched march.
