@@ -469,6 +469,43 @@ TEST(Render, DetailNoiseIsSeenUpCloseNotFromTheSatellite) {
     EXPECT_EQ(renderModel(m, {}, o).radiance.rgb, fine.radiance.rgb);
 }
 
+// The march queues the noise's samples in fours for the default light (albedo 1; render.cpp,
+// docs/rendering.md "Acceleration" 10) and takes them one at a time for the others: an albedo
+// just below kConservativeAlbedo takes the other path with nearly the same light. The two must
+// differ with the noise as they do without it: a sample lost, doubled or misplaced by the queue
+// shows as a larger difference.
+TEST(Render, TheNoisesQueueKeepsEverySample) {
+    // Cloud down to the ground, seen from above through it: the last samples of a ray (the last
+    // four in the queue) are in cloud and seen.
+    CloudModel m = smallModel({{{16, 16, 1}, 10, 0.3f}, {{10, 20, 3}, 4, 0.5f}, {{22, 10, 1}, 5, 0.6f}});
+    RenderOptions o = testView(m);
+    o.width = 96;
+    o.height = 64;
+    o.eye = {16, 30, 25};
+    o.target = {16, 16, 0};
+    o.extinction = 0.4f;
+    o.noise.scaleKm = 1.0f;
+    auto difference = [&](float amount) {
+        o.noise.amount = amount;
+        o.albedo = 1.0f;
+        const RenderResult queued = renderModel(m, flatGround({0, 0, 0}), o);
+        o.albedo = 0.99985f;
+        const RenderResult single = renderModel(m, flatGround({0, 0, 0}), o);
+        return relativeRmsBetween(queued.radiance.rgb, single.radiance.rgb);
+    };
+    const double plain = difference(0.0f), noisy = difference(1.0f);
+    o.albedo = 1.0f;
+    o.noise.amount = 0.0f;
+    const RenderResult flat = renderModel(m, flatGround({0, 0, 0}), o);
+    o.noise.amount = 1.0f;
+    const RenderResult eroded = renderModel(m, flatGround({0, 0, 0}), o);
+    const double noise = relativeRmsBetween(eroded.radiance.rgb, flat.radiance.rgb);
+    std::printf("albedo 1 against 0.99985: %.4f%% without the noise, %.4f%% with it (the noise itself: %.2f%%)\n",
+                100 * plain, 100 * noisy, 100 * noise);
+    EXPECT_GT(noise, 0.02);  // the noise is on
+    EXPECT_LT(noisy, 2 * plain + 1e-4);
+}
+
 TEST(Camera, SatelliteRaysLandOnTheirPixels) {
     Camera c = makeSatelliteCamera(FieldExtent{80, 40}, 40, 20, 10);  // 40 x 20 pixels of 2 km
     Ray r = generateRay(c, 3.5f, 7.5f);
