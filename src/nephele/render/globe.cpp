@@ -78,7 +78,7 @@ struct GlobeVolume {
         const int i = int(fx), j = int(fy), k = int(fz);
         constexpr int B = MacroGrid::kBlock;
         if (i >= rho.nx - 1 || j >= rho.ny - 1 || k >= rho.nz - 1 || macro.at(i / B, j / B, k / B) <= 0) return 0.0f;
-        return rho.sample(m);
+        return rho.sampleNodes(fx, fy, fz);  // the node coordinates once, not again in sample()
     }
     float densityAbove(Vec3 m) const { return blend(above, zonalAbove, m); }
     // The whole column under map point m: densityAbove at the ground, on the lattice's bottom
