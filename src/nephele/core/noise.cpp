@@ -24,6 +24,9 @@ constexpr int kOctaves = 3;  // 4, 8 and 16 cells a side
 constexpr float kWarpScale = 4.0f, kWarpAmplitude = 0.5f, kMinWarpSlope = 0.1f;
 constexpr float kUnrepeat = 8.0f;          // the erosion's lookup moved by up to +-4 s by the warp's value
 constexpr float kSecondScale = 1.618034f;  // the second reading's coordinates times this
+// Tile nodes per km for a reading at scale s (the tile's period is kCells s): NoiseErosion keeps
+// it for its two scales, toTile_ and warpToTile_.
+float tileScale(float scaleKm) { return float(kTile) / (float(kCells) * scaleKm); }
 
 // A 32-bit integer hash (the "lowbias32" mixer of C. Wellons), of a lattice point and the seed.
 uint32_t mix(uint32_t x) {
@@ -161,6 +164,8 @@ const std::vector<float>& noiseTile(uint32_t seed, int& n) {
 NoiseErosion::NoiseErosion(const DetailNoise& settings, float scaleKm, float extinction)
     : amount_(std::clamp(settings.amount, 0.0f, 1.0f)), scale_(scaleKm), extinctionScale_(extinction * scaleKm) {
     NEPHELE_CHECK(!(amount_ > 0) || (scaleKm > 0 && std::isfinite(scaleKm)));
+    toTile_ = tileScale(scale_);
+    warpToTile_ = tileScale(kWarpScale * scale_);
     int n = 0;
     if (amount_ > 0) tile_ = noiseTile(settings.seed, n).data();  // the cached tile, never freed
 }
@@ -199,8 +204,8 @@ constexpr float R[3][3] = {{0.7840387f, -0.5233918f, 0.3336830f},
                            {0.5809814f, 0.8080344f, -0.0976777f},
                            {-0.2185036f, 0.2704467f, 0.9376112f}};
 
-TilePoint tilePoint(Vec3 p, float scaleKm) {
-    const float toTile = float(kTile) / (float(kCells) * scaleKm);
+// toTile: tileScale of the scale read.
+TilePoint tilePoint(Vec3 p, float toTile) {
     const float x = (R[0][0] * p.x + R[0][1] * p.y + R[0][2] * p.z) * toTile;
     const float y = (R[1][0] * p.x + R[1][1] * p.y + R[1][2] * p.z) * toTile;
     const float z = (R[2][0] * p.x + R[2][1] * p.y + R[2][2] * p.z) * toTile;
@@ -218,7 +223,7 @@ TilePoint tilePoint(Vec3 p, float scaleKm) {
 float NoiseErosion::lookupFactor(Vec3 q, float k) const {
     // The factor at the tile's 8 nodes around q, interpolated: each node's u is uniform, so the
     // interpolated factor has the expectation of f exactly (interpolating u first would not).
-    const TilePoint t = tilePoint(q, scale_);
+    const TilePoint t = tilePoint(q, toTile_);
     const float* u = tile_;
     const size_t i0 = size_t(t.i), i1 = size_t((t.i + 1) & (kTile - 1));
     const size_t j0 = size_t(t.j) * kTile, j1 = size_t((t.j + 1) & (kTile - 1)) * kTile;
@@ -252,7 +257,7 @@ float NoiseErosion::warp(Vec3 p, float a, float& slope, float& value) const {
     if (!(a > 0) || !tile_) return p.z;
     // v at 4 times the scale, from a point shifted by half a period (another part of the tile).
     const float big = kWarpScale * scale_, shift = 0.5f * float(kCells) * big;
-    const TilePoint t = tilePoint({p.x + shift, p.y + shift, p.z}, big);
+    const TilePoint t = tilePoint({p.x + shift, p.y + shift, p.z}, warpToTile_);
     const float* u = tile_;
     float v = 0, gx = 0, gy = 0, gz = 0;  // the value and its gradient in tile units
     for (int c = 0; c < 8; ++c) {
@@ -265,8 +270,7 @@ float NoiseErosion::warp(Vec3 p, float a, float& slope, float& value) const {
         gy += (dj ? 1.0f : -1.0f) * wx * wz * node;
         gz += (dk ? 1.0f : -1.0f) * wx * wy * node;
     }
-    const float toTile = float(kTile) / (float(kCells) * big);
-    const float dvdz = toTile * (R[0][2] * gx + R[1][2] * gy + R[2][2] * gz);
+    const float dvdz = warpToTile_ * (R[0][2] * gx + R[1][2] * gy + R[2][2] * gz);
     const float A = kWarpAmplitude * a * scale_;
     slope = std::max(kMinWarpSlope, 1.0f + A * dvdz);
     value = v;
@@ -307,8 +311,7 @@ simd::F floorLanes(simd::F v) {
 
 // False where a lane's tile coordinates are too large for the conversion (then the caller goes
 // one lane at a time).
-bool tilePoints(simd::F px, simd::F py, simd::F pz, float scaleKm, TilePoints& t) {
-    const float toTile = float(kTile) / (float(kCells) * scaleKm);
+bool tilePoints(simd::F px, simd::F py, simd::F pz, float toTile, TilePoints& t) {
     const simd::F x = (R[0][0] * px + R[0][1] * py + R[0][2] * pz) * toTile;
     const simd::F y = (R[1][0] * px + R[1][1] * py + R[1][2] * pz) * toTile;
     const simd::F z = (R[2][0] * px + R[2][1] * py + R[2][2] * pz) * toTile;
@@ -336,7 +339,7 @@ simd::F gather(const float* u, simd::I i, simd::I j, simd::I k) {
 
 simd::F NoiseErosion::lookupFactor(simd::F x, simd::F y, simd::F z, simd::F k) const {
     TilePoints t;
-    tilePoints(x, y, z, scale_, t);  // in range: density() checked every lookup of its lanes first
+    tilePoints(x, y, z, toTile_, t);  // in range: density() checked every lookup of its lanes first
     const simd::I i1 = (t.i + 1) & (kTile - 1), j1 = (t.j + 1) & (kTile - 1), k1 = (t.k + 1) & (kTile - 1);
     auto f = [&](simd::I i, simd::I j, simd::I kk) {
         return simd::max(simd::splat(0.0f), 1.0f - k * gather(tile_, i, j, kk));
@@ -363,7 +366,6 @@ simd::F NoiseErosion::erode(simd::F rho, simd::F x, simd::F y, simd::F z, simd::
 simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F z, simd::F a) const {
     TilePoints t;
     const float big = kWarpScale * scale_, shift = 0.5f * float(kCells) * big;
-    const float toTile = float(kTile) / (float(kCells) * scale_);
     // Every lookup's tile coordinates stay below 2^30 when this does: the erosion's second
     // reading is the furthest, at most kSecondScale (M + kUnrepeat s / 2) + 17.3 s from the
     // origin on each axis (M the largest |coordinate|), and a rotated coordinate is at most the
@@ -374,8 +376,8 @@ simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F 
     const simd::F far =
         simd::max(simd::max(x > 0 ? x : -x, y > 0 ? y : -y), z > 0 ? z : -z) * (2.0f * kSecondScale) + reach;
     bool near = tile_ != nullptr;
-    for (int l = 0; l < simd::kLanes; ++l) near = near && far[l] * toTile < 1073741824.0f && a[l] > 0;
-    if (!near || !tilePoints(x + shift, y + shift, z, big, t)) {
+    for (int l = 0; l < simd::kLanes; ++l) near = near && far[l] * toTile_ < 1073741824.0f && a[l] > 0;
+    if (!near || !tilePoints(x + shift, y + shift, z, warpToTile_, t)) {
         simd::F out;
         for (int l = 0; l < simd::kLanes; ++l) out[l] = density(rho, {x[l], y[l], z[l]}, a[l]);
         return out;
@@ -392,8 +394,7 @@ simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F 
         gy += (dj ? 1.0f : -1.0f) * wx * wz * node;
         gz += (dk ? 1.0f : -1.0f) * wx * wy * node;
     }
-    const float warpToTile = float(kTile) / (float(kCells) * big);
-    const simd::F dvdz = warpToTile * (R[0][2] * gx + R[1][2] * gy + R[2][2] * gz);
+    const simd::F dvdz = warpToTile_ * (R[0][2] * gx + R[1][2] * gy + R[2][2] * gz);
     const simd::F A = kWarpAmplitude * a * scale_;
     const simd::F slope = simd::max(simd::splat(kMinWarpSlope), 1.0f + A * dvdz);
     const simd::F w = z + A * (v - 0.5f);

@@ -78,6 +78,7 @@ private:
     simd::F erode(simd::F rho, simd::F x, simd::F y, simd::F z, simd::F a) const;
     const float* tile_ = nullptr;             // noiseTile(seed): kTile^3 values of u, cached for the process
     float amount_, scale_, extinctionScale_;  // extinctionScale_ = c s
+    float toTile_ = 0, warpToTile_ = 0;       // tile nodes per km at the erosion's and the warp's scale
 };
 
 // The tile of rank-transformed Perlin-Worley fBm for seed (n^3 values, periodic), made once per
