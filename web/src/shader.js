@@ -2,17 +2,21 @@
 // pixel: extinction, single scattering with the optical depth toward the sun, the column
 // scattering (delta-Eddington) or the octaves, sky light, the ground lit through the clouds'
 // shadows, then the tone mapping of tonemap.cpp (exposure, ACES, sRGB).
-// The tone mapping of render/tonemap.cpp (ACES filmic per channel, then sRGB), for the shaders
-// of both pages: toneMapped(linear radiance times the exposure) is the pixel's colour.
+// The tone mapping of render/tonemap.cpp (the ACES filmic curve on the luminance, the channels
+// scaled by the same factor and, where one would pass 1, moved toward the grey of that luminance;
+// then sRGB), for the shaders of both pages: toneMapped(linear radiance times the exposure) is
+// the pixel's colour.
 export const toneMapGlsl = `
 float linearToSrgb(float v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055; }
 vec3 toneMapped(vec3 L) {
+  vec3 c = max(L, vec3(0.0));
+  float y = dot(c, vec3(0.2126, 0.7152, 0.0722));
+  float fy = clamp((y * (2.51 * y + 0.03)) / (y * (2.43 * y + 0.59) + 0.14), 0.0, 1.0);
+  c *= y > 0.0 ? fy / y : 0.0;
+  float m = max(c.r, max(c.g, c.b));
+  float keep = m > 1.0 ? (1.0 - fy) / (m - fy) : 1.0;
   vec3 outc;
-  for (int c = 0; c < 3; ++c) {
-    float x = max(0.0, L[c]);
-    float mapped = clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
-    outc[c] = linearToSrgb(mapped);
-  }
+  for (int i = 0; i < 3; ++i) outc[i] = linearToSrgb(clamp(fy + keep * (c[i] - fy), 0.0, 1.0));
   return outc;
 }
 `;

@@ -552,6 +552,50 @@ TEST(Render, WritesPngAndExr) {
     EXPECT_THROW(writeRender(dir.file("a.bmp"), img, 0), Error);
 }
 
+// The tone map keeps each pixel's colour: decoded back to linear light, a gold pixel's luminance
+// is the curve's value of its radiance's luminance, its hue is the radiance's and, while no
+// channel reaches 1, so are its red/green/blue ratios (within the 8-bit rounding); at 3x, where
+// red would pass 1, red is 1 and the pixel keeps more of its colour than the curve on each channel
+// alone gave it. A grey is the curve's value, and the exposure is 2^ev.
+TEST(Render, ToneMapKeepsEachPixelsColour) {
+    const float gold[3] = {1.0f, 0.72f, 0.45f};
+    const std::vector<float> levels = {0.1f, 0.3f, 1.0f, 3.0f};
+    RgbImage img{int(levels.size()), 1, {}};
+    for (float L : levels)
+        for (float c : gold) img.rgb.push_back(L * c);
+    const std::vector<uint8_t> out = toneMap(img, 0);
+    const float hue = (gold[1] - gold[2]) / (gold[0] - gold[2]);
+    float lastLuma = 0;
+    for (size_t i = 0; i < levels.size(); ++i) {
+        const float r = srgbToLinear(out[3 * i] / 255.0f), g = srgbToLinear(out[3 * i + 1] / 255.0f),
+                    b = srgbToLinear(out[3 * i + 2] / 255.0f);
+        const float L = levels[i], luma = 0.2126f * r + 0.7152f * g + 0.0722f * b;
+        const float want = acesFilmic(L * (0.2126f * gold[0] + 0.7152f * gold[1] + 0.0722f * gold[2]));
+        EXPECT_NEAR(luma, want, 0.02f * want) << L;
+        EXPECT_GT(luma, lastLuma) << L;
+        lastLuma = luma;
+        EXPECT_NEAR((g - b) / (r - b), hue, 0.04f) << L;
+        if (L <= 1.0f) {
+            EXPECT_NEAR(g / r, gold[1], gold[1] * 0.03f) << L;
+            EXPECT_NEAR(b / r, gold[2], gold[2] * 0.03f) << L;
+        } else {
+            EXPECT_EQ(out[3 * i], 255);
+            EXPECT_LT(b / r, 0.97f * acesFilmic(L * gold[2]) / acesFilmic(L * gold[0])) << L;
+        }
+    }
+    // Greys: the curve itself; the exposure doubles the radiance per stop.
+    RgbImage grey{2, 1, {0.25f, 0.25f, 0.25f, 0.5f, 0.5f, 0.5f}};
+    const std::vector<uint8_t> g0 = toneMap(grey, 0), g1 = toneMap(grey, 1);
+    for (int c = 0; c < 3; ++c) {
+        EXPECT_EQ(g0[size_t(c)], std::lround(linearToSrgb(acesFilmic(0.25f)) * 255.0f));
+        EXPECT_EQ(g1[size_t(c)], g0[size_t(3 + c)]);
+    }
+    // Black and negative radiance (never from the renderer) map to 0.
+    RgbImage dark{1, 1, {0.0f, -1.0f, 0.0f}};
+    const std::vector<uint8_t> d = toneMap(dark, 0);
+    EXPECT_EQ(d[0] + d[1] + d[2], 0);
+}
+
 }  // namespace
 }  // namespace nephele
 
