@@ -8,6 +8,7 @@
 #include <map>
 #include <mutex>
 #include <numeric>
+#include <type_traits>
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
@@ -178,10 +179,22 @@ float NoiseErosion::amountAt(float footprintKm) const { return fadedAmount(amoun
 
 float NoiseErosion::maxWarpKm() const { return 0.5f * kWarpAmplitude * amount_ * scale_; }
 
+// The noise's arithmetic below is written once for one point (float, with int tile indices) and
+// for four (simd::F, simd::I: the flat views' march), in the same order of operations. What
+// differs by type: the exponential (libm's or simd::exp), the floor and range check of the tile
+// coordinates, and where the work stops early (one point returns; four select at the end).
 namespace {
 
+float maxOf(float a, float b) { return std::max(a, b); }
+simd::F maxOf(simd::F a, simd::F b) { return simd::max(a, b); }
+float expOf(float v) { return std::exp(v); }
+simd::F expOf(simd::F v) { return simd::exp(v); }
+
 // E[max(0, 1 - k u)] for u uniform on (0, 1).
-float meanFactor(float k) { return k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / k; }
+template <class T>
+T meanFactor(T k) {
+    return k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / maxOf(k, T{} + 1.0f);
+}
 
 }  // namespace
 
@@ -194,21 +207,32 @@ float NoiseErosion::factor(float x, float u, float a) {
 namespace {
 
 // Tile coordinates of p: a rotation (so the period's lattice is not aligned with the view or the
-// ground) and a scale of kTile nodes to 4 s.
-struct TilePoint {
-    int i, j, k;
-    float tx, ty, tz;
+// ground) and a scale of kTile nodes to 4 s; the node (i, j, k) below p and p's fractions
+// (tx, ty, tz) within its cell.
+template <class T, class Idx>
+struct TileCoords {
+    Idx i, j, k;
+    T tx, ty, tz;
 };
+using TilePoint = TileCoords<float, int>;
+using TilePoints = TileCoords<simd::F, simd::I>;
+
 // Rotation by 0.7 rad about the unit axis (2, 3, 6) / 7.
 constexpr float R[3][3] = {{0.7840387f, -0.5233918f, 0.3336830f},
                            {0.5809814f, 0.8080344f, -0.0976777f},
                            {-0.2185036f, 0.2704467f, 0.9376112f}};
 
-// toTile: tileScale of the scale read.
-TilePoint tilePoint(Vec3 p, float toTile) {
-    const float x = (R[0][0] * p.x + R[0][1] * p.y + R[0][2] * p.z) * toTile;
-    const float y = (R[1][0] * p.x + R[1][1] * p.y + R[1][2] * p.z) * toTile;
-    const float z = (R[2][0] * p.x + R[2][1] * p.y + R[2][2] * p.z) * toTile;
+// (x, y, z) rotated and scaled by toTile (tileScale of the scale read).
+template <class T>
+void rotated(T px, T py, T pz, float toTile, T& x, T& y, T& z) {
+    x = (R[0][0] * px + R[0][1] * py + R[0][2] * pz) * toTile;
+    y = (R[1][0] * px + R[1][1] * py + R[1][2] * pz) * toTile;
+    z = (R[2][0] * px + R[2][1] * py + R[2][2] * pz) * toTile;
+}
+
+TilePoint tilePoint(float px, float py, float pz, float toTile) {
+    float x, y, z;
+    rotated(px, py, pz, toTile, x, y, z);
     const float fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
     return {int(int64_t(fx) & (kTile - 1)),
             int(int64_t(fy) & (kTile - 1)),
@@ -218,37 +242,118 @@ TilePoint tilePoint(Vec3 p, float toTile) {
             z - fz};
 }
 
+// floor(v) for |v| < 2^31 (the conversion truncates toward 0; one less where that rounded up).
+simd::F floorLanes(simd::F v) {
+    const simd::F t = __builtin_convertvector(__builtin_convertvector(v, simd::I), simd::F);
+    return t > v ? t - 1.0f : t;
+}
+
+// False where a lane's tile coordinates are too large for the conversion (then the caller goes
+// one lane at a time).
+bool tilePoints(simd::F px, simd::F py, simd::F pz, float toTile, TilePoints& t) {
+    simd::F x, y, z;
+    rotated(px, py, pz, toTile, x, y, z);
+    constexpr float kMax = 1073741824.0f;  // 2^30
+    for (int l = 0; l < simd::kLanes; ++l)
+        if (!(std::abs(x[l]) < kMax && std::abs(y[l]) < kMax && std::abs(z[l]) < kMax)) return false;
+    const simd::F fx = floorLanes(x), fy = floorLanes(y), fz = floorLanes(z);
+    t.i = __builtin_convertvector(fx, simd::I) & (kTile - 1);
+    t.j = __builtin_convertvector(fy, simd::I) & (kTile - 1);
+    t.k = __builtin_convertvector(fz, simd::I) & (kTile - 1);
+    t.tx = x - fx;
+    t.ty = y - fy;
+    t.tz = z - fz;
+    return true;
+}
+
+// The tile's value at node (i, j, k), of each lane for four.
+float tileValue(const float* u, int i, int j, int k) { return u[(size_t(k) * kTile + size_t(j)) * kTile + size_t(i)]; }
+simd::F tileValue(const float* u, simd::I i, simd::I j, simd::I k) {
+    simd::F v;
+    for (int l = 0; l < simd::kLanes; ++l) v[l] = tileValue(u, i[l], j[l], k[l]);
+    return v;
+}
+
+// The erosion factor max(0, 1 - k u) at the tile's 8 nodes around t, interpolated: each node's u
+// is uniform, so the interpolated factor has the expectation of f exactly (interpolating u first
+// would not).
+template <class T, class Idx>
+T factorAt(const float* u, const TileCoords<T, Idx>& t, T k) {
+    const Idx i1 = (t.i + 1) & (kTile - 1), j1 = (t.j + 1) & (kTile - 1), k1 = (t.k + 1) & (kTile - 1);
+    auto f = [&](Idx i, Idx j, Idx kk) { return maxOf(T{}, 1.0f - k * tileValue(u, i, j, kk)); };
+    const T f000 = f(t.i, t.j, t.k), f100 = f(i1, t.j, t.k), f010 = f(t.i, j1, t.k), f110 = f(i1, j1, t.k);
+    const T f001 = f(t.i, t.j, k1), f101 = f(i1, t.j, k1), f011 = f(t.i, j1, k1), f111 = f(i1, j1, k1);
+    const T c00 = f000 + t.tx * (f100 - f000), c10 = f010 + t.tx * (f110 - f010);
+    const T c01 = f001 + t.tx * (f101 - f001), c11 = f011 + t.tx * (f111 - f011);
+    const T c0 = c00 + t.ty * (c10 - c00), c1 = c01 + t.ty * (c11 - c01);
+    return c0 + t.tz * (c1 - c0);
+}
+
+// The warp's reading of the tile at t: its value v and gradient (in tile units), trilinear.
+template <class T>
+struct WarpReading {
+    T v, gx, gy, gz;
+};
+template <class T, class Idx>
+WarpReading<T> warpReading(const float* u, const TileCoords<T, Idx>& t) {
+    WarpReading<T> r{};
+    for (int c = 0; c < 8; ++c) {
+        const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
+        const T wx = di ? t.tx : 1.0f - t.tx, wy = dj ? t.ty : 1.0f - t.ty, wz = dk ? t.tz : 1.0f - t.tz;
+        const T node = tileValue(u, (t.i + di) & (kTile - 1), (t.j + dj) & (kTile - 1), (t.k + dk) & (kTile - 1));
+        r.v += wx * wy * wz * node;
+        r.gx += (di ? 1.0f : -1.0f) * wy * wz * node;
+        r.gy += (dj ? 1.0f : -1.0f) * wx * wz * node;
+        r.gz += (dk ? 1.0f : -1.0f) * wx * wy * node;
+    }
+    return r;
+}
+
+// The vertical warp from its reading: the height w whose base density appears at height z and
+// the slope dw/dz, for amount a at scale s (warpToTile: the warp's tile nodes per km).
+template <class T>
+void warpFrom(const WarpReading<T>& r, T z, T a, float s, float warpToTile, T& w, T& slope) {
+    const T dvdz = warpToTile * (R[0][2] * r.gx + R[1][2] * r.gy + R[2][2] * r.gz);
+    const T A = kWarpAmplitude * a * s;
+    slope = maxOf(T{} + kMinWarpSlope, 1.0f + A * dvdz);
+    w = z + A * (r.v - 0.5f);
+}
+
 }  // namespace
 
-float NoiseErosion::lookupFactor(Vec3 q, float k) const {
-    // The factor at the tile's 8 nodes around q, interpolated: each node's u is uniform, so the
-    // interpolated factor has the expectation of f exactly (interpolating u first would not).
-    const TilePoint t = tilePoint(q, toTile_);
-    const float* u = tile_;
-    const size_t i0 = size_t(t.i), i1 = size_t((t.i + 1) & (kTile - 1));
-    const size_t j0 = size_t(t.j) * kTile, j1 = size_t((t.j + 1) & (kTile - 1)) * kTile;
-    const size_t k0 = size_t(t.k) * kTile * kTile, k1 = size_t((t.k + 1) & (kTile - 1)) * kTile * kTile;
-    auto f = [&](size_t index) { return std::max(0.0f, 1.0f - k * u[index]); };
-    const float c00 = f(k0 + j0 + i0) + t.tx * (f(k0 + j0 + i1) - f(k0 + j0 + i0));
-    const float c10 = f(k0 + j1 + i0) + t.tx * (f(k0 + j1 + i1) - f(k0 + j1 + i0));
-    const float c01 = f(k1 + j0 + i0) + t.tx * (f(k1 + j0 + i1) - f(k1 + j0 + i0));
-    const float c11 = f(k1 + j1 + i0) + t.tx * (f(k1 + j1 + i1) - f(k1 + j1 + i0));
-    const float c0 = c00 + t.ty * (c10 - c00), c1 = c01 + t.ty * (c11 - c01);
-    return c0 + t.tz * (c1 - c0);
+template <class T>
+T NoiseErosion::eroded(T rho, T x, T y, T z, T k) const {
+    // Two readings of the tile, the second at 0.618 times the scale along other axes: their
+    // product has no period (a single tile repeats every 4 s), and as the two are independent
+    // its expectation is E[f]^2.
+    const T mean = meanFactor(k);
+    TileCoords<T, std::conditional_t<std::is_same_v<T, float>, int, simd::I>> ta, tb;
+    if constexpr (std::is_same_v<T, float>) {
+        ta = tilePoint(x, y, z, toTile_);
+        tb = tilePoint(y * kSecondScale + 17.3f * scale_, z * kSecondScale + 5.1f * scale_,
+                       x * kSecondScale + 11.7f * scale_, toTile_);
+    } else {
+        // In range: density() checked every lookup of its lanes first.
+        tilePoints(x, y, z, toTile_, ta);
+        tilePoints(y * kSecondScale + 17.3f * scale_, z * kSecondScale + 5.1f * scale_,
+                   x * kSecondScale + 11.7f * scale_, toTile_, tb);
+    }
+    const T fa = factorAt(tile_, ta, k);
+    const T fb = factorAt(tile_, tb, k);
+    return rho * fa * fb / (mean * mean);
+}
+
+template <class T>
+T NoiseErosion::strength(T rho, T a) const {
+    const T thin = 1.0f - expOf(-extinctionScale_ * rho);
+    return 2.0f * a * (1.0f - thin);
 }
 
 float NoiseErosion::erode(float rho, Vec3 p, float a) const {
     if (!(a > 0) || !(rho > 0) || !tile_) return rho;
-    const float x = 1.0f - std::exp(-extinctionScale_ * rho);
-    const float k = 2.0f * a * (1.0f - x);
+    const float k = strength(rho, a);
     if (!(k > 1e-6f)) return rho;
-    // Two readings of the tile, the second at 0.618 times the scale along other axes: their
-    // product has no period (a single tile repeats every 4 s), and as the two are independent
-    // its expectation is E[f]^2.
-    const float mean = meanFactor(k);
-    const float fa = lookupFactor(p, k);
-    const float fb = lookupFactor(Vec3{p.y, p.z, p.x} * kSecondScale + Vec3{17.3f, 5.1f, 11.7f} * scale_, k);
-    return rho * fa * fb / (mean * mean);
+    return eroded(rho, p.x, p.y, p.z, k);
 }
 
 float NoiseErosion::warp(Vec3 p, float a, float& slope, float& value) const {
@@ -257,24 +362,11 @@ float NoiseErosion::warp(Vec3 p, float a, float& slope, float& value) const {
     if (!(a > 0) || !tile_) return p.z;
     // v at 4 times the scale, from a point shifted by half a period (another part of the tile).
     const float big = kWarpScale * scale_, shift = 0.5f * float(kCells) * big;
-    const TilePoint t = tilePoint({p.x + shift, p.y + shift, p.z}, warpToTile_);
-    const float* u = tile_;
-    float v = 0, gx = 0, gy = 0, gz = 0;  // the value and its gradient in tile units
-    for (int c = 0; c < 8; ++c) {
-        const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
-        const float wx = di ? t.tx : 1 - t.tx, wy = dj ? t.ty : 1 - t.ty, wz = dk ? t.tz : 1 - t.tz;
-        const float node = u[(size_t((t.k + dk) & (kTile - 1)) * kTile + size_t((t.j + dj) & (kTile - 1))) * kTile +
-                             size_t((t.i + di) & (kTile - 1))];
-        v += wx * wy * wz * node;
-        gx += (di ? 1.0f : -1.0f) * wy * wz * node;
-        gy += (dj ? 1.0f : -1.0f) * wx * wz * node;
-        gz += (dk ? 1.0f : -1.0f) * wx * wy * node;
-    }
-    const float dvdz = warpToTile_ * (R[0][2] * gx + R[1][2] * gy + R[2][2] * gz);
-    const float A = kWarpAmplitude * a * scale_;
-    slope = std::max(kMinWarpSlope, 1.0f + A * dvdz);
-    value = v;
-    return p.z + A * (v - 0.5f);
+    const WarpReading<float> r = warpReading(tile_, tilePoint(p.x + shift, p.y + shift, p.z, warpToTile_));
+    float w;
+    warpFrom(r, p.z, a, scale_, warpToTile_, w, slope);
+    value = r.v;
+    return w;
 }
 
 float NoiseErosion::density(const Lattice& rho, Vec3 p, float a) const {
@@ -294,73 +386,10 @@ float NoiseErosion::sunDepthOffset(const Lattice& rho, Vec3 p, Vec3 sun, float a
     return extinctionScale_ * (density(rho, q, a) - rho.sample(q));
 }
 
-// Four points at once: tilePoint, lookupFactor, erode, warp and density as above, lane by lane
-// in the same order of operations.
-namespace {
-
-struct TilePoints {
-    simd::I i, j, k;
-    simd::F tx, ty, tz;
-};
-
-// floor(v) for |v| < 2^31 (the conversion truncates toward 0; one less where that rounded up).
-simd::F floorLanes(simd::F v) {
-    const simd::F t = __builtin_convertvector(__builtin_convertvector(v, simd::I), simd::F);
-    return t > v ? t - 1.0f : t;
-}
-
-// False where a lane's tile coordinates are too large for the conversion (then the caller goes
-// one lane at a time).
-bool tilePoints(simd::F px, simd::F py, simd::F pz, float toTile, TilePoints& t) {
-    const simd::F x = (R[0][0] * px + R[0][1] * py + R[0][2] * pz) * toTile;
-    const simd::F y = (R[1][0] * px + R[1][1] * py + R[1][2] * pz) * toTile;
-    const simd::F z = (R[2][0] * px + R[2][1] * py + R[2][2] * pz) * toTile;
-    constexpr float kMax = 1073741824.0f;  // 2^30
-    for (int l = 0; l < simd::kLanes; ++l)
-        if (!(std::abs(x[l]) < kMax && std::abs(y[l]) < kMax && std::abs(z[l]) < kMax)) return false;
-    const simd::F fx = floorLanes(x), fy = floorLanes(y), fz = floorLanes(z);
-    t.i = __builtin_convertvector(fx, simd::I) & (kTile - 1);
-    t.j = __builtin_convertvector(fy, simd::I) & (kTile - 1);
-    t.k = __builtin_convertvector(fz, simd::I) & (kTile - 1);
-    t.tx = x - fx;
-    t.ty = y - fy;
-    t.tz = z - fz;
-    return true;
-}
-
-// The tile's values at index (i, j, k) of each lane.
-simd::F gather(const float* u, simd::I i, simd::I j, simd::I k) {
-    simd::F v;
-    for (int l = 0; l < simd::kLanes; ++l) v[l] = u[(size_t(k[l]) * kTile + size_t(j[l])) * kTile + size_t(i[l])];
-    return v;
-}
-
-}  // namespace
-
-simd::F NoiseErosion::lookupFactor(simd::F x, simd::F y, simd::F z, simd::F k) const {
-    TilePoints t;
-    tilePoints(x, y, z, toTile_, t);  // in range: density() checked every lookup of its lanes first
-    const simd::I i1 = (t.i + 1) & (kTile - 1), j1 = (t.j + 1) & (kTile - 1), k1 = (t.k + 1) & (kTile - 1);
-    auto f = [&](simd::I i, simd::I j, simd::I kk) {
-        return simd::max(simd::splat(0.0f), 1.0f - k * gather(tile_, i, j, kk));
-    };
-    const simd::F f000 = f(t.i, t.j, t.k), f100 = f(i1, t.j, t.k), f010 = f(t.i, j1, t.k), f110 = f(i1, j1, t.k);
-    const simd::F f001 = f(t.i, t.j, k1), f101 = f(i1, t.j, k1), f011 = f(t.i, j1, k1), f111 = f(i1, j1, k1);
-    const simd::F c00 = f000 + t.tx * (f100 - f000), c10 = f010 + t.tx * (f110 - f010);
-    const simd::F c01 = f001 + t.tx * (f101 - f001), c11 = f011 + t.tx * (f111 - f011);
-    const simd::F c0 = c00 + t.ty * (c10 - c00), c1 = c01 + t.ty * (c11 - c01);
-    return c0 + t.tz * (c1 - c0);
-}
-
 simd::F NoiseErosion::erode(simd::F rho, simd::F x, simd::F y, simd::F z, simd::F a) const {
-    const simd::F thin = 1.0f - simd::exp(-extinctionScale_ * rho);
-    const simd::F k = 2.0f * a * (1.0f - thin);
-    const simd::F mean = k <= 1.0f ? 1.0f - 0.5f * k : 0.5f / simd::max(k, simd::splat(1.0f));
-    const simd::F fa = lookupFactor(x, y, z, k);
-    const simd::F fb = lookupFactor(y * kSecondScale + 17.3f * scale_, z * kSecondScale + 5.1f * scale_,
-                                    x * kSecondScale + 11.7f * scale_, k);
-    const simd::F eroded = rho * fa * fb / (mean * mean);
-    return a > 0.0f && rho > 0.0f && k > 1e-6f ? eroded : rho;
+    const simd::F k = strength(rho, a);
+    const simd::F out = eroded(rho, x, y, z, k);
+    return a > 0.0f && rho > 0.0f && k > 1e-6f ? out : rho;
 }
 
 simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F z, simd::F a) const {
@@ -371,7 +400,7 @@ simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F 
     // origin on each axis (M the largest |coordinate|), and a rotated coordinate is at most the
     // largest row sum of |R| (1.641) times that, under 2 kSecondScale M + this reach; the warp's
     // reading (a 4x coarser tile, shifted by 8 s) is well within it. tilePoints' own check below
-    // catches a NaN, which the maxima here drop. lookupFactor relies on this check.
+    // catches a NaN, which the maxima here drop. eroded() relies on this check.
     const float reach = (kUnrepeat + 17.3f) * kSecondScale * scale_;
     const simd::F far =
         simd::max(simd::max(x > 0 ? x : -x, y > 0 ? y : -y), z > 0 ? z : -z) * (2.0f * kSecondScale) + reach;
@@ -382,22 +411,9 @@ simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F 
         for (int l = 0; l < simd::kLanes; ++l) out[l] = density(rho, {x[l], y[l], z[l]}, a[l]);
         return out;
     }
-    // The warp (warp()): the value and its gradient in tile units.
-    simd::F v = simd::splat(0.0f), gx = v, gy = v, gz = v;
-    for (int c = 0; c < 8; ++c) {
-        const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
-        const simd::F wx = di ? t.tx : 1.0f - t.tx, wy = dj ? t.ty : 1.0f - t.ty, wz = dk ? t.tz : 1.0f - t.tz;
-        const simd::F node =
-            gather(tile_, (t.i + di) & (kTile - 1), (t.j + dj) & (kTile - 1), (t.k + dk) & (kTile - 1));
-        v += wx * wy * wz * node;
-        gx += (di ? 1.0f : -1.0f) * wy * wz * node;
-        gy += (dj ? 1.0f : -1.0f) * wx * wz * node;
-        gz += (dk ? 1.0f : -1.0f) * wx * wy * node;
-    }
-    const simd::F dvdz = warpToTile_ * (R[0][2] * gx + R[1][2] * gy + R[2][2] * gz);
-    const simd::F A = kWarpAmplitude * a * scale_;
-    const simd::F slope = simd::max(simd::splat(kMinWarpSlope), 1.0f + A * dvdz);
-    const simd::F w = z + A * (v - 0.5f);
+    const WarpReading<simd::F> r = warpReading(tile_, t);
+    simd::F w, slope;
+    warpFrom(r, z, a, scale_, warpToTile_, w, slope);
     // rho.sample at (x, y, w), its node coordinates four at a time.
     const simd::F fx = (x - rho.origin.x) / rho.voxel.x, fy = (y - rho.origin.y) / rho.voxel.y,
                   fz = (w - rho.origin.z) / rho.voxel.z;
@@ -406,7 +422,7 @@ simd::F NoiseErosion::density(const Lattice& rho, simd::F x, simd::F y, simd::F 
     bool any = false;  // erode leaves no cloud as it is
     for (int l = 0; l < simd::kLanes; ++l) any = any || base[l] > 0;
     if (!any) return base;
-    const simd::F moved = kUnrepeat * scale_ * (v - 0.5f);
+    const simd::F moved = kUnrepeat * scale_ * (r.v - 0.5f);
     return erode(base, x + moved, y - moved, z, a);
 }
 

@@ -73,9 +73,13 @@ public:
     simd::F sunDepthOffset(const Lattice& rho, simd::F x, simd::F y, simd::F z, Vec3 sun, simd::F a) const;
 
 private:
-    float lookupFactor(Vec3 q, float k) const;
-    simd::F lookupFactor(simd::F x, simd::F y, simd::F z, simd::F k) const;
     simd::F erode(simd::F rho, simd::F x, simd::F y, simd::F z, simd::F a) const;
+    // The erosion's strength k = 2 a (1 - x) for the thinness x of rho, and rho eroded at (x, y, z)
+    // for k > 0: one point (float) or four (simd::F), the same code (noise.cpp).
+    template <class T>
+    T strength(T rho, T a) const;
+    template <class T>
+    T eroded(T rho, T x, T y, T z, T k) const;
     const float* tile_ = nullptr;             // noiseTile(seed): kTile^3 values of u, cached for the process
     float amount_, scale_, extinctionScale_;  // extinctionScale_ = c s
     float toTile_ = 0, warpToTile_ = 0;       // tile nodes per km at the erosion's and the warp's scale
