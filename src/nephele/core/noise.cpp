@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <numeric>
@@ -50,7 +51,10 @@ int wrap(int i, int period) {
     return ((i % period) + period) % period;
 }
 
-float fade(float t) { return t * t * t * (t * (t * 6 - 15) + 10); }
+template <class T>
+T fade(T t) {
+    return t * t * t * (t * (t * 6.0f - 15.0f) + 10.0f);
+}
 
 // One octave's lattice of `period` cells a side, periodic: at each lattice point the index of its
 // Perlin gradient, and in each cell its Worley feature point (the fractions of the cell), both
@@ -82,38 +86,40 @@ struct OctaveLattice {
     }
 };
 
-// Perlin's improved gradient noise (2002), periodic with the lattice's period, in about [-1, 1].
-float perlin(float x, float y, float z, const OctaveLattice& lattice) {
-    static constexpr int8_t kGrad[12][3] = {{1, 1, 0},  {-1, 1, 0},  {1, -1, 0}, {-1, -1, 0}, {1, 0, 1},  {-1, 0, 1},
-                                            {1, 0, -1}, {-1, 0, -1}, {0, 1, 1},  {0, -1, 1},  {0, 1, -1}, {0, -1, -1}};
-    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
-    const float fx = x - float(i), fy = y - float(j), fz = z - float(k);
-    float corner[8];
+constexpr int8_t kGrad[12][3] = {{1, 1, 0},  {-1, 1, 0},  {1, -1, 0}, {-1, -1, 0}, {1, 0, 1},  {-1, 0, 1},
+                                 {1, 0, -1}, {-1, 0, -1}, {0, 1, 1},  {0, -1, 1},  {0, 1, -1}, {0, -1, -1}};
+
+// Perlin's improved gradient noise (2002), periodic with the lattice's period, in about [-1, 1],
+// at (x, y, z) in cell (i, j, k) = floor of it, whose 8 corners' gradients are grad; x for one
+// four nodes along x at once.
+simd::F perlin(simd::F x, float y, float z, int i, int j, int k, const int8_t* const grad[8]) {
+    using T = simd::F;
+    const T fx = x - float(i);
+    const float fy = y - float(j), fz = z - float(k);
+    T corner[8];
     for (int c = 0; c < 8; ++c) {
         const int di = c & 1, dj = (c >> 1) & 1, dk = c >> 2;
-        const int8_t* g = kGrad[lattice.gradient[lattice.index(i + di, j + dj, k + dk)]];
+        const int8_t* g = grad[c];
         corner[c] = float(g[0]) * (fx - float(di)) + float(g[1]) * (fy - float(dj)) + float(g[2]) * (fz - float(dk));
     }
-    const float u = fade(fx), v = fade(fy), w = fade(fz);
-    auto lerp = [](float a, float b, float t) { return a + t * (b - a); };
+    const T u = fade(fx);
+    const float v = fade(fy), w = fade(fz);
+    auto lerp = [](T a, T b, auto t) { return a + t * (b - a); };
     return lerp(lerp(lerp(corner[0], corner[1], u), lerp(corner[2], corner[3], u), v),
                 lerp(lerp(corner[4], corner[5], u), lerp(corner[6], corner[7], u), v), w);
 }
 
 // Worley's cellular noise (1996): the distance to the nearest of one feature point a cell,
-// periodic with the lattice's period, in cell units, clamped to [0, 1].
-float worley(float x, float y, float z, const OctaveLattice& lattice) {
-    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
-    float best = 1.0f;
-    for (int dk = -1; dk <= 1; ++dk)
-        for (int dj = -1; dj <= 1; ++dj)
-            for (int di = -1; di <= 1; ++di) {
-                const std::array<float, 3>& f = lattice.feature[lattice.index(i + di, j + dj, k + dk)];
-                const float px = float(i + di) + f[0], py = float(j + dj) + f[1], pz = float(k + dk) + f[2];
-                const float d2 = (x - px) * (x - px) + (y - py) * (y - py) + (z - pz) * (z - pz);
-                best = std::min(best, d2);
-            }
-    return std::min(1.0f, std::sqrt(best));
+// periodic with the lattice's period, in cell units, clamped to [0, 1]; fp: the feature points
+// of the 27 cells around (x, y, z)'s. Four nodes along x, as perlin.
+simd::F worley(simd::F x, float y, float z, const float (&fp)[27][3]) {
+    simd::F best = simd::splat(1.0f);
+    for (const float* f : fp) {
+        const simd::F d2 = (x - f[0]) * (x - f[0]) + (y - f[1]) * (y - f[1]) + (z - f[2]) * (z - f[2]);
+        best = simd::min(best, d2);
+    }
+    for (int l = 0; l < simd::kLanes; ++l) best[l] = std::min(1.0f, std::sqrt(best[l]));
+    return best;
 }
 
 }  // namespace
@@ -131,34 +137,61 @@ const std::vector<float>& noiseTile(uint32_t seed, int& n) {
     const size_t count = size_t(kTile) * kTile * kTile;
     std::vector<OctaveLattice> octaves;
     for (int o = 0; o < kOctaves; ++o) octaves.emplace_back(kCells << o, seed + uint32_t(o));
-    std::vector<float> value(count);
-    tbb::parallel_for(0, kTile, [&](int k) {
-        for (int j = 0; j < kTile; ++j)
-            for (int i = 0; i < kTile; ++i) {
-                float p = 0, w = 0, weight = 1, total = 0;
-                for (int o = 0; o < kOctaves; ++o) {
-                    const int cells = kCells << o;
-                    const float s = float(cells) / float(kTile);
-                    const float x = float(i) * s, y = float(j) * s, z = float(k) * s;
-                    p += weight * perlin(x, y, z, octaves[size_t(o)]);
-                    w += weight * (1.0f - worley(x, y, z, octaves[size_t(o)]));
-                    total += weight;
-                    weight *= 0.5f;
-                }
-                const float perlin01 = std::clamp(0.5f + 0.5f * p / total, 0.0f, 1.0f), W = w / total;
-                value[(size_t(k) * kTile + size_t(j)) * kTile + size_t(i)] =
-                    std::clamp((perlin01 + (1.0f - W)) / (2.0f - W), 0.0f, 1.0f);
+    // Each octave's Perlin gradients and Worley feature points around a cell are the same for
+    // every node in it: they are gathered once a cell (the lowest octave's cell holds 16^3 nodes).
+    std::vector<float> p(count, 0.0f), w(count, 0.0f);
+    float weight = 1, total = 0;
+    for (int o = 0; o < kOctaves; ++o) {
+        const OctaveLattice& lattice = octaves[size_t(o)];
+        const int cells = kCells << o, per = kTile / cells;  // nodes a side of a cell
+        const float s = float(cells) / float(kTile);
+        tbb::parallel_for(0, cells * cells * cells, [&](int cell) {
+            const int ci = cell % cells, cj = (cell / cells) % cells, ck = cell / (cells * cells);
+            const int8_t* grad[8];
+            for (int c = 0; c < 8; ++c)
+                grad[c] = kGrad[lattice.gradient[lattice.index(ci + (c & 1), cj + ((c >> 1) & 1), ck + (c >> 2))]];
+            float fp[27][3];
+            for (int m = 0; m < 27; ++m) {
+                const int di = m % 3 - 1, dj = (m / 3) % 3 - 1, dk = m / 9 - 1;
+                const std::array<float, 3>& f = lattice.feature[lattice.index(ci + di, cj + dj, ck + dk)];
+                fp[m][0] = float(ci + di) + f[0];
+                fp[m][1] = float(cj + dj) + f[1];
+                fp[m][2] = float(ck + dk) + f[2];
             }
-    });
+            for (int k = ck * per; k < (ck + 1) * per; ++k)
+                for (int j = cj * per; j < (cj + 1) * per; ++j)
+                    for (int i = ci * per; i < (ci + 1) * per; i += simd::kLanes) {  // per >= 4
+                        const simd::F x = simd::F{float(i), float(i + 1), float(i + 2), float(i + 3)} * s;
+                        const float y = float(j) * s, z = float(k) * s;
+                        const simd::F pv = perlin(x, y, z, ci, cj, ck, grad), wv = 1.0f - worley(x, y, z, fp);
+                        const size_t at = (size_t(k) * kTile + size_t(j)) * kTile + size_t(i);
+                        for (int l = 0; l < simd::kLanes; ++l) {
+                            p[at + size_t(l)] += weight * pv[l];
+                            w[at + size_t(l)] += weight * wv[l];
+                        }
+                    }
+        });
+        total += weight;
+        weight *= 0.5f;
+    }
+    std::vector<float> value(count);
+    for (size_t at = 0; at < count; ++at) {
+        const float perlin01 = std::clamp(0.5f + 0.5f * p[at] / total, 0.0f, 1.0f), W = w[at] / total;
+        value[at] = std::clamp((perlin01 + (1.0f - W)) / (2.0f - W), 0.0f, 1.0f);
+    }
     // Rank transform: u uniform in (0, 1), so that the erosion's expectation has a closed form.
-    // Ties (none in practice) are broken by index, so the tile depends on the seed alone.
-    std::vector<uint32_t> order(count);
-    std::iota(order.begin(), order.end(), 0U);
-    tbb::parallel_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) {
-        return value[a] < value[b] || (value[a] == value[b] && a < b);  // a strict total order: one result
-    });
+    // Ties (none in practice) are broken by index, so the tile depends on the seed alone: each
+    // key is the value's bits (in [0, 1], ordered as the values) over the node's index.
+    std::vector<uint64_t> order(count);
+    for (size_t at = 0; at < count; ++at) {
+        const float v = value[at] + 0.0f;  // -0 as +0
+        uint32_t bits;
+        std::memcpy(&bits, &v, sizeof bits);
+        order[at] = uint64_t(bits) << 32 | uint64_t(at);
+    }
+    tbb::parallel_sort(order.begin(), order.end());
     std::vector<float> u(count);
-    for (size_t r = 0; r < count; ++r) u[order[r]] = (float(r) + 0.5f) / float(count);
+    for (size_t r = 0; r < count; ++r) u[order[r] & 0xffffffffU] = (float(r) + 0.5f) / float(count);
     return tiles.emplace(seed, std::move(u)).first->second;
 }
 

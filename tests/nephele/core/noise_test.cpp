@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -49,6 +50,17 @@ TEST(Noise, TileIsUniformAndDependsOnTheSeedAlone) {
     double step = 0;
     for (int i = 0; i + 1 < n; ++i) step += std::abs(a[size_t(i) + 1] - a[size_t(i)]);
     EXPECT_LT(step / (n - 1), 0.15);
+    // Pinned: the tile of seed 7, FNV-1a of its bytes. On 2026-12-25 the tile's build was
+    // restructured (a cell's gradients and feature points gathered once, four nodes at a time,
+    // the rank by integer keys); the code before gave this same hash. A change here changes every
+    // render with --detail-noise: make it on purpose, and say so.
+    uint64_t fnv = 14695981039346656037ULL;
+    for (float v : a) {
+        uint32_t bits;
+        std::memcpy(&bits, &v, sizeof bits);
+        for (int byte = 0; byte < 4; ++byte) fnv = (fnv ^ ((bits >> (8 * byte)) & 0xffU)) * 1099511628211ULL;
+    }
+    EXPECT_EQ(fnv, 0xd64e5833b9b48d6dULL) << std::hex << fnv;
 }
 
 TEST(Noise, ErosionPreservesTheMeanDensityEverywhere) {
