@@ -87,7 +87,10 @@ void flipRows(std::vector<T>& values, std::vector<uint8_t>& valid, int w) {
 }
 
 // georef: look for the file's georeferencing (none for rasters made in memory).
-Image loadDataset(void* ds, const std::string& name, const LoadOptions& options, bool georef = true) {
+// The checks of a dataset's header before any pixel is read: it has a band, a size within
+// options.maxPixels, and the memory to decode it (up to 4 bands read as float plus the
+// intensities and the valid mask).
+void checkDataset(void* ds, const std::string& name, const LoadOptions& options) {
     const gdal::DatasetSize size = sizeOf(ds);
     const int srcW = size.width, srcH = size.height;
     if (size.bands == 0) {
@@ -105,8 +108,13 @@ Image loadDataset(void* ds, const std::string& name, const LoadOptions& options,
         throw fileError(name, fmt::format("image is {}x{} pixels ({:.1f} Mpx), over the limit of {:.1f} Mpx; "
                                           "raise it with --max-pixels",
                                           srcW, srcH, srcPixels / 1e6, options.maxPixels / 1e6));
-    // The decoded bands (up to 4 read as float) plus the intensities and the valid mask.
     requireMemory(fmt::format("reading {} ({} x {} pixels)", name, srcW, srcH), uint64_t(srcPixels) * 21);
+}
+
+Image loadDataset(void* ds, const std::string& name, const LoadOptions& options, bool georef = true) {
+    checkDataset(ds, name, options);
+    const gdal::DatasetSize size = sizeOf(ds);
+    const int srcW = size.width, srcH = size.height;
     const int w = srcW, h = srcH;
     auto read = [&](int band, bool mask, NepheleGdalType type, void* out) {
         ErrorCapture errors;
@@ -416,6 +424,28 @@ std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOption
         for (float& x : v) x /= range;
     }
     return out;
+}
+
+bool loadImageRgb8(const std::string& path, const LoadOptions& options, int& width, int& height,
+                   std::array<std::vector<uint8_t>, 3>& rgb) {
+    if (options.resampleTo) return false;
+    checkImageFile(path);
+    DatasetPtr ds = openDataset(path, path);
+    checkDataset(ds.get(), path, options);
+    const BandSet bands = pickBands(ds.get(), path);
+    if (!bands.red || bandInfo(ds.get(), bands.red).type != NG_U8) return false;
+    const gdal::DatasetSize size = sizeOf(ds.get());
+    const int ids[3] = {bands.red, bands.green, bands.blue};
+    for (int c = 0; c < 3; ++c) {
+        ErrorCapture errors;
+        std::vector<uint8_t>& v = rgb[size_t(c)];
+        v.resize(size_t(size.width) * size_t(size.height));
+        if (api().read(ds.get(), ids[c], 0, NG_U8, v.data(), size.width, size.height, 0) != 0)
+            throw fileError(path, "cannot read pixels: " + errors.message());
+    }
+    width = size.width;
+    height = size.height;
+    return true;
 }
 
 PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& options) {

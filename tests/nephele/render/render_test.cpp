@@ -7,6 +7,7 @@
 #include "nephele/fit/fit.h"
 #include "nephele/fit/overlay_mask.h"
 #include "nephele/io/image_io.h"
+#include "nephele/io/png.h"
 #include "nephele/render/ground.h"
 #include "nephele/render/shading.h"
 #include "nephele/render/tonemap.h"
@@ -550,6 +551,57 @@ TEST(Render, WritesPngAndExr) {
     in.readPixels(box.min.y, box.max.y);
     EXPECT_NEAR(float(px[5].g), 0.5f, 1e-3);  // linear radiance, not tone-mapped
     EXPECT_THROW(writeRender(dir.file("a.bmp"), img, 0), Error);
+}
+
+// A ground texture of 8-bit RGB is decoded from its 8-bit values (loadImageRgb8 and a table of the
+// 256 values): exactly the linear reflectance the float channels give (loadImageChannels, v / 255,
+// then sRGB decoding), for every value of every channel;
+// a grey file, which the fast path declines, its grey in all three channels.
+TEST(Render, GroundOf8BitRgbIsTheFloatChannelsDecoded) {
+    test::TempDir dir;
+    const int w = 256, h = 2;
+    std::vector<uint8_t> rgb(size_t(w) * h * 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            uint8_t* px = &rgb[(size_t(y) * w + size_t(x)) * 3];
+            px[0] = uint8_t(x);
+            px[1] = uint8_t(255 - x);
+            px[2] = uint8_t((x * 7 + y * 101) % 256);
+        }
+    writePngRgb(dir.file("rgb.png"), w, h, rgb);
+    int fw = 0, fh = 0;
+    std::array<std::vector<uint8_t>, 3> planes;
+    ASSERT_TRUE(loadImageRgb8(dir.file("rgb.png"), {}, fw, fh, planes));
+    EXPECT_EQ(fw, w);
+    EXPECT_EQ(fh, h);
+    const RgbImage fast = loadGround(dir.file("rgb.png"));
+    const std::array<Image, 3> channels = loadImageChannels(dir.file("rgb.png"));
+    ASSERT_EQ(fast.rgb.size(), channels[0].size() * 3);
+    size_t differ = 0;
+    for (size_t i = 0; i < channels[0].size(); ++i)
+        for (size_t c = 0; c < 3; ++c) {
+            const float want = srgbToLinear(std::clamp(channels[c].pixels[i], 0.0f, 1.0f));
+            differ += fast.rgb[3 * i + c] != want;
+            EXPECT_EQ(float(rgb[3 * i + c]) / 255.0f, channels[c].pixels[i]);
+        }
+    EXPECT_EQ(differ, 0u);
+    EXPECT_FLOAT_EQ(fast.rgb[3 * 255], 1.0f);  // red 255: white reflectance
+    EXPECT_EQ(fast.rgb[0], 0.0f);
+    // A grey file: not 8-bit RGB, so loadImageChannels; its grey replicated.
+    Image grey = makeImage(4, 1, 0.0f);
+    for (int x = 0; x < 4; ++x) grey.pixels[size_t(x)] = float(x * 60) / 255.0f;
+    writePng(dir.file("grey.png"), grey);
+    EXPECT_FALSE(loadImageRgb8(dir.file("grey.png"), {}, fw, fh, planes));
+    const RgbImage g = loadGround(dir.file("grey.png"));
+    ASSERT_EQ(g.rgb.size(), 12u);
+    for (int x = 0; x < 4; ++x) {
+        EXPECT_NEAR(g.rgb[size_t(3 * x)], srgbToLinear(float(x * 60) / 255.0f), 1e-6f);
+        EXPECT_EQ(g.rgb[size_t(3 * x)], g.rgb[size_t(3 * x + 2)]);
+    }
+    // Resampling asked for: the fast path declines.
+    LoadOptions resample;
+    resample.resampleTo = std::pair{128, 1};
+    EXPECT_FALSE(loadImageRgb8(dir.file("rgb.png"), resample, fw, fh, planes));
 }
 
 // The tone map keeps each pixel's colour: decoded back to linear light, a gold pixel's luminance
