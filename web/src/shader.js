@@ -11,7 +11,9 @@ float linearToSrgb(float v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v,
 vec3 toneMapped(vec3 L) {
   vec3 c = max(L, vec3(0.0));
   float y = dot(c, vec3(0.2126, 0.7152, 0.0722));
-  float fy = clamp((y * (2.51 * y + 0.03)) / (y * (2.43 * y + 0.59) + 0.14), 0.0, 1.0);
+  // The curve passes 1 at 7.24; beyond, y * y could overflow.
+  float fy = y < 8.0 ? clamp((y * (2.51 * y + 0.03)) / (y * (2.43 * y + 0.59) + 0.14), 0.0, 1.0) : 1.0;
+  if (fy >= 1.0) return vec3(1.0);
   c *= y > 0.0 ? fy / y : 0.0;
   float m = max(c.r, max(c.g, c.b));
   float keep = m > 1.0 ? (1.0 - fy) / (m - fy) : 1.0;

@@ -21,6 +21,9 @@ namespace {
 constexpr int kTile = 64;    // nodes a side of the periodic tile
 constexpr int kCells = 4;    // the lowest octave's cells a side of the tile: the period is 4 s
 constexpr int kOctaves = 3;  // 4, 8 and 16 cells a side
+// noiseTile computes four nodes along x at once, within one cell of every octave.
+static_assert(simd::kLanes == 4 && (kTile / (kCells << (kOctaves - 1))) % simd::kLanes == 0,
+              "every octave's cell a multiple of four nodes wide");
 // The vertical warp: v read at 4 times the scale, tops moved by up to +-A/2 with A = 0.5 a s;
 // its slope dw/dz stays above 0.1 (it is above 0.4 for this tile: the change of variables holds).
 constexpr float kWarpScale = 4.0f, kWarpAmplitude = 0.5f, kMinWarpSlope = 0.1f;
@@ -160,7 +163,7 @@ const std::vector<float>& noiseTile(uint32_t seed, int& n) {
             }
             for (int k = ck * per; k < (ck + 1) * per; ++k)
                 for (int j = cj * per; j < (cj + 1) * per; ++j)
-                    for (int i = ci * per; i < (ci + 1) * per; i += simd::kLanes) {  // per >= 4
+                    for (int i = ci * per; i < (ci + 1) * per; i += simd::kLanes) {
                         const simd::F x = simd::F{float(i), float(i + 1), float(i + 2), float(i + 3)} * s;
                         const float y = float(j) * s, z = float(k) * s;
                         const simd::F pv = perlin(x, y, z, ci, cj, ck, grad), wv = 1.0f - worley(x, y, z, fp);

@@ -86,7 +86,6 @@ void flipRows(std::vector<T>& values, std::vector<uint8_t>& valid, int w) {
     }
 }
 
-// georef: look for the file's georeferencing (none for rasters made in memory).
 // The checks of a dataset's header before any pixel is read: it has a band, a size within
 // options.maxPixels, and the memory to decode it (up to 4 bands read as float plus the
 // intensities and the valid mask).
@@ -111,6 +110,7 @@ void checkDataset(void* ds, const std::string& name, const LoadOptions& options)
     requireMemory(fmt::format("reading {} ({} x {} pixels)", name, srcW, srcH), uint64_t(srcPixels) * 21);
 }
 
+// georef: look for the file's georeferencing (none for rasters made in memory).
 Image loadDataset(void* ds, const std::string& name, const LoadOptions& options, bool georef = true) {
     checkDataset(ds, name, options);
     const gdal::DatasetSize size = sizeOf(ds);
@@ -433,9 +433,16 @@ bool loadImageRgb8(const std::string& path, const LoadOptions& options, int& wid
     DatasetPtr ds = openDataset(path, path);
     checkDataset(ds.get(), path, options);
     const BandSet bands = pickBands(ds.get(), path);
-    if (!bands.red || bandInfo(ds.get(), bands.red).type != NG_U8) return false;
-    const gdal::DatasetSize size = sizeOf(ds.get());
+    if (!bands.red) return false;
     const int ids[3] = {bands.red, bands.green, bands.blue};
+    // What loadImageChannels reads as v / 255 with nothing else to check: three 8-bit bands, no
+    // scale or offset (loadDataset refuses those as float colour) and no mask (it reads one).
+    for (int id : ids) {
+        const NepheleGdalBand info = bandInfo(ds.get(), id);
+        const bool scaled = (info.hasScale && info.scale != 1.0) || (info.hasOffset && info.offset != 0.0);
+        if (info.type != NG_U8 || scaled || !info.allValid) return false;
+    }
+    const gdal::DatasetSize size = sizeOf(ds.get());
     for (int c = 0; c < 3; ++c) {
         ErrorCapture errors;
         std::vector<uint8_t>& v = rgb[size_t(c)];

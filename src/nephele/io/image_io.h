@@ -48,9 +48,10 @@ Image loadImageFromRaster(const RasterView& raster, const std::string& name, con
 // colours; grey replicated; 8-bit v/255, 16-bit v/65535; float data mapped as loadImage does).
 // Used for colour ground textures. Throws Error naming the file.
 std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOptions& options = {});
-// The same for an 8-bit RGB(A) file without a palette, kept as its 8-bit values (loadImageChannels
-// would give v / 255): three planes of width x height, and true. False, having read no pixel, for
-// any other file or with options.resampleTo (then loadImageChannels). The file is checked as
+// The same for an 8-bit RGB file without a palette, a mask (alpha, NoData), a scale or an offset,
+// kept as its 8-bit values (loadImageChannels would give v / 255): three planes of width x
+// height, and true. False, having read no pixel, for any other file or with options.resampleTo
+// (then loadImageChannels). The file is checked as
 // loadImage checks it. A ground texture is 8-bit RGB; its values then take a quarter of the
 // memory (each MB touched for the first time is slow on a virtual machine). Throws Error naming
 // the file.

@@ -20,6 +20,7 @@ float linearToSrgb(float v) { return v <= 0.0031308f ? 12.92f * v : 1.055f * std
 
 float acesFilmic(float x) {
     x = std::max(0.0f, x);
+    if (!(x < 8.0f)) return 1.0f;  // the curve passes 1 at 7.24; beyond, x^2 could overflow
     return std::clamp((x * (2.51f * x + 0.03f)) / (x * (2.43f * x + 0.59f) + 0.14f), 0.0f, 1.0f);
 }
 
@@ -38,6 +39,10 @@ std::vector<uint8_t> toneMap(const RgbImage& radiance, float exposureEv) {
             // the grey of that luminance only as far as needed to bring the largest to 1.
             const float y = kLumaR * c[0] + kLumaG * c[1] + kLumaB * c[2];
             const float fy = acesFilmic(y), k = y > 0.0f ? fy / y : 0.0f;
+            if (fy >= 1.0f) {  // white (keep below is 0), also for an infinite radiance
+                for (int ch = 0; ch < 3; ++ch) out[3 * p + size_t(ch)] = 255;
+                continue;
+            }
             for (float& v : c) v *= k;
             const float m = std::max({c[0], c[1], c[2]});
             const float keep = m > 1.0f ? (1.0f - fy) / (m - fy) : 1.0f;

@@ -25,7 +25,7 @@ float acesFilmic(float x);
 // a channel would pass 1, the colour moves toward the grey of the same luminance just enough to
 // bring it to 1 (its hue and luminance kept). The curve applied to each channel on its own
 // pushed every bright channel toward 1, so a cloud lit gold by a low sun came out nearly white
-// (docs/rendering.md, "Tone mapping"). A grey is mapped as before.
+// (docs/rendering.md, "Tone mapping"). A grey is mapped as before, within float rounding.
 std::vector<uint8_t> toneMap(const RgbImage& radiance, float exposureEv);
 
 // Writes the render: .png tone-mapped, .exr linear (half-float RGBA). Atomic; Error on failure.

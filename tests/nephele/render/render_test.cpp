@@ -646,6 +646,12 @@ TEST(Render, ToneMapKeepsEachPixelsColour) {
     RgbImage dark{1, 1, {0.0f, -1.0f, 0.0f}};
     const std::vector<uint8_t> d = toneMap(dark, 0);
     EXPECT_EQ(d[0] + d[1] + d[2], 0);
+    // Where the curve reaches 1 (luminance 7.24) the pixel is white, however coloured; and so is
+    // a radiance whose square would overflow, or an infinite one, not black or NaN.
+    RgbImage bright{3, 1, {20.0f, 14.4f, 9.0f, 1e30f, 7e29f, 4e29f, INFINITY, 1.0f, 0.5f}};
+    for (uint8_t v : toneMap(bright, 0)) EXPECT_EQ(v, 255);
+    EXPECT_EQ(acesFilmic(1e30f), 1.0f);
+    EXPECT_EQ(acesFilmic(INFINITY), 1.0f);
 }
 
 }  // namespace
