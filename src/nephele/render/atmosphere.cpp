@@ -1,5 +1,7 @@
 #include "nephele/render/atmosphere.h"
 
+#include "nephele/util/simd.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -113,6 +115,7 @@ const TransmittanceTable& earthTransmittance() {
 }
 
 AirLight integrateAir(const TransmittanceTable& table, Vec3 o, Vec3 d, float t0, float t1, Vec3 sun, int steps) {
+    using simd::F;
     AirLight out;
     if (!(t1 > t0)) return out;
     const Atmosphere& a = table.atmosphere();
@@ -120,19 +123,44 @@ AirLight integrateAir(const TransmittanceTable& table, Vec3 o, Vec3 d, float t0,
     const float pr = rayleighPhase(cosTheta), pm = miePhase(cosTheta, a.mieG);
     const float dt = (t1 - t0) / float(steps);
     Vec3 depth{0, 0, 0};  // optical depth from t0 to the current point
-    for (int i = 0; i < steps; ++i) {
-        const float t = t0 + (float(i) + 0.5f) * dt;
-        const Vec3 p = o + d * t;
-        const float r = length(p), h = r - a.groundRadiusKm;
-        // The two density profiles once each: extinction and scattering share them (the values of
-        // Atmosphere::extinction, rayleigh and mie exactly, in half the exponentials).
-        const AirDensity air = a.density(h);
-        const Vec3 ext = a.extinction(air);
-        const Vec3 half = depth + ext * (0.5f * dt);  // to the sample's midpoint
-        const Vec3 sunT = table.at(h, dot(p, sun) / r);
-        const Vec3 scatter = a.rayleigh(air) * pr + Vec3{1, 1, 1} * (a.mie(air) * pm);
-        out.radiance = out.radiance + mul(mul(expV(half), sunT), scatter) * dt;
-        depth = depth + ext * dt;
+    // Four samples at a time: their heights, the two density profiles (Atmosphere::density's
+    // values, its exponentials four at once) and the transmittance from t0 to each midpoint;
+    // the optical depth and the light are summed in order along the ray, one sample at a time.
+    for (int first = 0; first < steps; first += simd::kLanes) {
+        const int lanes = std::min(simd::kLanes, steps - first);
+        const F index = F{float(first), float(first + 1), float(first + 2), float(first + 3)};
+        const F t = t0 + (index + 0.5f) * dt;
+        const F px = o.x + d.x * t, py = o.y + d.y * t, pz = o.z + d.z * t;
+        const F r2 = px * px + py * py + pz * pz;
+        F r;
+        for (int l = 0; l < simd::kLanes; ++l) r[l] = std::sqrt(r2[l]);
+        const F h = r - a.groundRadiusKm, above = simd::max(h, F{});
+        const F rayleigh = simd::exp(-above / a.rayleighScaleKm), mie = simd::exp(-above / a.mieScaleKm);
+        const F off = h - a.ozoneCentreKm;
+        const F ozone = simd::max(F{}, 1.0f - (off > 0.0f ? off : -off) / a.ozoneHalfWidthKm);
+        const F mieExt = a.mieExtinction * mie;
+        const F ext[3] = {a.rayleighScattering.x * rayleigh + mieExt + a.ozoneAbsorption.x * ozone,
+                          a.rayleighScattering.y * rayleigh + mieExt + a.ozoneAbsorption.y * ozone,
+                          a.rayleighScattering.z * rayleigh + mieExt + a.ozoneAbsorption.z * ozone};
+        // The optical depth to each midpoint, in order.
+        float half[3][simd::kLanes];
+        for (int l = 0; l < simd::kLanes; ++l) {
+            const Vec3 e{ext[0][l], ext[1][l], ext[2][l]};
+            const Vec3 mid = depth + e * (0.5f * dt);
+            half[0][l] = mid.x;
+            half[1][l] = mid.y;
+            half[2][l] = mid.z;
+            if (l < lanes) depth = depth + e * dt;
+        }
+        const F toMid[3] = {simd::exp(-simd::load(half[0])), simd::exp(-simd::load(half[1])),
+                            simd::exp(-simd::load(half[2]))};
+        for (int l = 0; l < lanes; ++l) {
+            const Vec3 p{px[l], py[l], pz[l]};
+            const Vec3 sunT = table.at(h[l], dot(p, sun) / r[l]);
+            const Vec3 scatter =
+                a.rayleighScattering * rayleigh[l] * pr + Vec3{1, 1, 1} * (a.mieScattering * mie[l] * pm);
+            out.radiance = out.radiance + mul(mul(Vec3{toMid[0][l], toMid[1][l], toMid[2][l]}, sunT), scatter) * dt;
+        }
     }
     out.transmittance = expV(depth);
     return out;

@@ -1,7 +1,9 @@
 #include "nephele/render/atmosphere.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -88,6 +90,56 @@ TEST(Atmosphere, TheSkyOverheadIsBluerThanTheSunAtTheHorizon) {
     const Vec3 sunAtHorizon = table.at(0, 0.01f);
     EXPECT_GT(sky.radiance.z / sky.radiance.x, 4 * sunAtHorizon.z / sunAtHorizon.x);
     EXPECT_GT(sunAtHorizon.x, sunAtHorizon.z);  // the setting sun is red
+}
+
+// integrateAir takes its samples four at a time: it is the midpoint rule written one sample at a
+// time (the code before 2026-12-25, here with Atmosphere's own functions) within float rounding
+// and the exponential's 1.5e-7, for step counts that fill four lanes, leave some empty, or use one.
+TEST(Atmosphere, AirIntegralIsTheMidpointRuleOneSampleAtATime) {
+    const TransmittanceTable& table = earthTransmittance();
+    const Atmosphere& a = table.atmosphere();
+    auto reference = [&](Vec3 o, Vec3 d, float t0, float t1, Vec3 sun, int steps) {
+        AirLight out;
+        const float c = dot(d, sun), pr = rayleighPhase(c), pm = miePhase(c, a.mieG), dt = (t1 - t0) / float(steps);
+        Vec3 depth{0, 0, 0};
+        for (int i = 0; i < steps; ++i) {
+            const Vec3 p = o + d * (t0 + (float(i) + 0.5f) * dt);
+            const float r = length(p), h = r - a.groundRadiusKm;
+            const AirDensity air = a.density(h);
+            const Vec3 ext = a.extinction(air), half = depth + ext * (0.5f * dt);
+            const Vec3 sunT = table.at(h, dot(p, sun) / r);
+            const Vec3 scatter = a.rayleigh(air) * pr + Vec3{1, 1, 1} * (a.mie(air) * pm);
+            const Vec3 T{std::exp(-half.x), std::exp(-half.y), std::exp(-half.z)};
+            out.radiance =
+                out.radiance + Vec3{T.x * sunT.x * scatter.x, T.y * sunT.y * scatter.y, T.z * sunT.z * scatter.z} * dt;
+            depth = depth + ext * dt;
+        }
+        out.transmittance = {std::exp(-depth.x), std::exp(-depth.y), std::exp(-depth.z)};
+        return out;
+    };
+    const Vec3 sun = normalize(Vec3{0.3f, -1, 0.4f});  // behind the eye: the day side
+    const Vec3 eye{0, -42157.0f, 0};                   // geostationary, looking at the Earth and its limb
+    double worst = 0;
+    for (float aim : {0.0f, 0.1f, 0.14f, 0.151f, 0.154f})  // the last one through the limb, above the ground
+        for (int steps : {1, 3, 4, 6, 7, 12, 13}) {
+            const Vec3 d = normalize(Vec3{aim, 1, 0.05f});
+            float t0 = 0, t1 = 0;
+            if (!intersectSphere(eye, d, 6371.0f + 60, t0, t1)) continue;
+            float g0 = 0, g1 = 0;
+            if (intersectSphere(eye, d, 6371.0f, g0, g1)) t1 = g0;  // to the ground
+            const AirLight got = integrateAir(table, eye, d, t0, t1, sun, steps);
+            const AirLight want = reference(eye, d, t0, t1, sun, steps);
+            for (int ch = 0; ch < 3; ++ch) {
+                const float g = ch == 0 ? got.radiance.x : ch == 1 ? got.radiance.y : got.radiance.z;
+                const float w = ch == 0 ? want.radiance.x : ch == 1 ? want.radiance.y : want.radiance.z;
+                const float gt = ch == 0 ? got.transmittance.x : ch == 1 ? got.transmittance.y : got.transmittance.z;
+                const float wt = ch == 0 ? want.transmittance.x : ch == 1 ? want.transmittance.y : want.transmittance.z;
+                ASSERT_GT(w, 0.0f) << aim << " " << steps;
+                worst = std::max({worst, std::abs(double(g) / w - 1), std::abs(double(gt) - wt)});
+            }
+        }
+    EXPECT_LT(worst, 2e-6);
+    std::printf("integrateAir against one sample at a time: worst relative difference %.2e\n", worst);
 }
 
 TEST(Atmosphere, NoDirectSunlightOnTheNightSide) {
