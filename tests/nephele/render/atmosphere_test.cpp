@@ -94,7 +94,8 @@ TEST(Atmosphere, TheSkyOverheadIsBluerThanTheSunAtTheHorizon) {
 
 // integrateAir takes its samples four at a time: it is the midpoint rule written one sample at a
 // time (the code before 2026-12-25, here with Atmosphere's own functions) within float rounding
-// and the exponential's 1.5e-7, for step counts that fill four lanes, leave some empty, or use one.
+// and simd::exp's error (about 2e-7 on these rays, growing with the optical depth; bound 2e-6),
+// for step counts that fill four lanes, leave some empty, or use one.
 TEST(Atmosphere, AirIntegralIsTheMidpointRuleOneSampleAtATime) {
     const TransmittanceTable& table = earthTransmittance();
     const Atmosphere& a = table.atmosphere();
@@ -120,13 +121,20 @@ TEST(Atmosphere, AirIntegralIsTheMidpointRuleOneSampleAtATime) {
     const Vec3 sun = normalize(Vec3{0.3f, -1, 0.4f});  // behind the eye: the day side
     const Vec3 eye{0, -42157.0f, 0};                   // geostationary, looking at the Earth and its limb
     double worst = 0;
-    for (float aim : {0.0f, 0.1f, 0.14f, 0.151f, 0.154f})  // the last one through the limb, above the ground
+    int groundRays = 0, limbRays = 0;
+    // Three rays to the ground; two through the limb (passing 28 and 51 km above the ground).
+    for (float aim : {0.0f, 0.1f, 0.14f, 0.1452f, 0.1458f})
         for (int steps : {1, 3, 4, 6, 7, 12, 13}) {
             const Vec3 d = normalize(Vec3{aim, 1, 0.05f});
             float t0 = 0, t1 = 0;
-            if (!intersectSphere(eye, d, 6371.0f + 60, t0, t1)) continue;
+            ASSERT_TRUE(intersectSphere(eye, d, 6371.0f + 60, t0, t1)) << aim;
             float g0 = 0, g1 = 0;
-            if (intersectSphere(eye, d, 6371.0f, g0, g1)) t1 = g0;  // to the ground
+            if (intersectSphere(eye, d, 6371.0f, g0, g1)) {
+                t1 = g0;  // to the ground
+                ++groundRays;
+            } else {
+                ++limbRays;
+            }
             const AirLight got = integrateAir(table, eye, d, t0, t1, sun, steps);
             const AirLight want = reference(eye, d, t0, t1, sun, steps);
             for (int ch = 0; ch < 3; ++ch) {
@@ -138,6 +146,8 @@ TEST(Atmosphere, AirIntegralIsTheMidpointRuleOneSampleAtATime) {
                 worst = std::max({worst, std::abs(double(g) / w - 1), std::abs(double(gt) - wt)});
             }
         }
+    EXPECT_EQ(groundRays, 3 * 7);
+    EXPECT_EQ(limbRays, 2 * 7);
     EXPECT_LT(worst, 2e-6);
     std::printf("integrateAir against one sample at a time: worst relative difference %.2e\n", worst);
 }
