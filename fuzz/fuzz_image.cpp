@@ -32,7 +32,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     } scratch;
     const std::string& path = scratch.path;
     if (std::FILE* f = std::fopen(path.c_str(), "wb")) {
-        const bool written = std::fwrite(data, 1, size, f) == size;
+        const bool written = size == 0 || std::fwrite(data, 1, size, f) == size;  // data may be null when empty
         std::fclose(f);
         if (written) {
             try {
