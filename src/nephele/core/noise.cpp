@@ -9,7 +9,6 @@
 #include <map>
 #include <mutex>
 #include <numeric>
-#include <type_traits>
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
@@ -121,8 +120,7 @@ simd::F worley(simd::F x, float y, float z, const float (&fp)[27][3]) {
         const simd::F d2 = (x - f[0]) * (x - f[0]) + (y - f[1]) * (y - f[1]) + (z - f[2]) * (z - f[2]);
         best = simd::min(best, d2);
     }
-    for (int l = 0; l < simd::kLanes; ++l) best[l] = std::min(1.0f, std::sqrt(best[l]));
-    return best;
+    return simd::min(simd::splat(1.0f), simd::sqrt(best));
 }
 
 }  // namespace
@@ -302,6 +300,15 @@ bool tilePoints(simd::F px, simd::F py, simd::F pz, float toTile, TilePoints& t)
     return true;
 }
 
+// The same for four points known to be in range (NoiseErosion::density checks every lookup of its
+// lanes first), so that the erosion reads the tile with one call for either type.
+TilePoints tilePoint(simd::F px, simd::F py, simd::F pz, float toTile) {
+    TilePoints t;
+    const bool inRange = tilePoints(px, py, pz, toTile, t);
+    NEPHELE_CHECK(inRange);
+    return t;
+}
+
 // The tile's value at node (i, j, k), of each lane for four.
 float tileValue(const float* u, int i, int j, int k) { return u[(size_t(k) * kTile + size_t(j)) * kTile + size_t(i)]; }
 simd::F tileValue(const float* u, simd::I i, simd::I j, simd::I k) {
@@ -363,17 +370,9 @@ T NoiseErosion::eroded(T rho, T x, T y, T z, T k) const {
     // product has no period (a single tile repeats every 4 s), and as the two are independent
     // its expectation is E[f]^2.
     const T mean = meanFactor(k);
-    TileCoords<T, std::conditional_t<std::is_same_v<T, float>, int, simd::I>> ta, tb;
-    if constexpr (std::is_same_v<T, float>) {
-        ta = tilePoint(x, y, z, toTile_);
-        tb = tilePoint(y * kSecondScale + 17.3f * scale_, z * kSecondScale + 5.1f * scale_,
-                       x * kSecondScale + 11.7f * scale_, toTile_);
-    } else {
-        // In range: density() checked every lookup of its lanes first.
-        tilePoints(x, y, z, toTile_, ta);
-        tilePoints(y * kSecondScale + 17.3f * scale_, z * kSecondScale + 5.1f * scale_,
-                   x * kSecondScale + 11.7f * scale_, toTile_, tb);
-    }
+    const auto ta = tilePoint(x, y, z, toTile_);
+    const auto tb = tilePoint(y * kSecondScale + 17.3f * scale_, z * kSecondScale + 5.1f * scale_,
+                              x * kSecondScale + 11.7f * scale_, toTile_);
     const T fa = factorAt(tile_, ta, k);
     const T fb = factorAt(tile_, tb, k);
     return rho * fa * fb / (mean * mean);

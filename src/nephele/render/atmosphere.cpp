@@ -131,9 +131,7 @@ AirLight integrateAir(const TransmittanceTable& table, Vec3 o, Vec3 d, float t0,
         const F index = F{float(first), float(first + 1), float(first + 2), float(first + 3)};
         const F t = t0 + (index + 0.5f) * dt;
         const F px = o.x + d.x * t, py = o.y + d.y * t, pz = o.z + d.z * t;
-        const F r2 = px * px + py * py + pz * pz;
-        F r;
-        for (int l = 0; l < simd::kLanes; ++l) r[l] = std::sqrt(r2[l]);
+        const F r = simd::sqrt(px * px + py * py + pz * pz);
         const F h = r - a.groundRadiusKm, above = simd::max(h, F{});
         const F rayleigh = simd::exp(-above / a.rayleighScaleKm), mie = simd::exp(-above / a.mieScaleKm);
         const F off = h - a.ozoneCentreKm;

@@ -8,6 +8,7 @@
 // about half as much per value; tests/nephele/util/simd_test.cpp checks its accuracy.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -26,6 +27,11 @@ inline F load(const float* p) {
 inline void store(float* p, F v) { std::memcpy(p, &v, sizeof v); }
 inline F max(F a, F b) { return a > b ? a : b; }
 inline F min(F a, F b) { return a < b ? a : b; }
+// The square root of each lane (std::sqrt's, correctly rounded).
+inline F sqrt(F v) {
+    for (int l = 0; l < kLanes; ++l) v[l] = std::sqrt(v[l]);
+    return v;
+}
 
 // e^x with a relative error below 1.5e-7 for x in [-87, 88] (libm's expf: 0.5 ulp, 6e-8); x is
 // clamped to that range, so below -87 it gives about 1.6e-38 instead of 0 (what it multiplies
