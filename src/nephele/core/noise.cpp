@@ -8,7 +8,6 @@
 #include <cstring>
 #include <map>
 #include <mutex>
-#include <numeric>
 
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
@@ -92,8 +91,8 @@ constexpr int8_t kGrad[12][3] = {{1, 1, 0},  {-1, 1, 0},  {1, -1, 0}, {-1, -1, 0
                                  {1, 0, -1}, {-1, 0, -1}, {0, 1, 1},  {0, -1, 1},  {0, 1, -1}, {0, -1, -1}};
 
 // Perlin's improved gradient noise (2002), periodic with the lattice's period, in about [-1, 1],
-// at (x, y, z) in cell (i, j, k) = floor of it, whose 8 corners' gradients are grad; x for one
-// four nodes along x at once.
+// at (x, y, z) in cell (i, j, k) = floor of it, whose 8 corners' gradients are grad: four
+// nodes along x at once.
 simd::F perlin(simd::F x, float y, float z, int i, int j, int k, const int8_t* const grad[8]) {
     using T = simd::F;
     const T fx = x - float(i);

@@ -51,10 +51,9 @@ std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOption
 // The same for an 8-bit RGB file without a palette, a mask (alpha, NoData), a scale or an offset,
 // kept as its 8-bit values (loadImageChannels would give v / 255): three planes of width x
 // height, and true. False, having read no pixel, for any other file or with options.resampleTo
-// (then loadImageChannels). The file is checked as
-// loadImage checks it. A ground texture is 8-bit RGB; its values then take a quarter of the
-// memory (each MB touched for the first time is slow on a virtual machine). Throws Error naming
-// the file.
+// (then loadImageChannels). The file is checked as loadImage checks it. A ground texture is
+// 8-bit RGB; its values then take a quarter of the memory (each MB touched for the first time
+// is slow on a virtual machine). Throws Error naming the file.
 bool loadImageRgb8(const std::string& path, const LoadOptions& options, int& width, int& height,
                    std::array<std::vector<uint8_t>, 3>& rgb);
 
