@@ -1,6 +1,7 @@
 # The CLI: parse, validate, call one library function, write the result.
 add_executable(nephele
   main.cpp
+  huge_pages.h huge_pages.cpp
   commands.h
   common_flags.h common_flags.cpp
   fit_command.cpp

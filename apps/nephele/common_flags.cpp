@@ -1,4 +1,5 @@
 #include "common_flags.h"
+#include "huge_pages.h"
 
 #include "commands.h"
 
@@ -274,6 +275,7 @@ std::shared_ptr<void> applyRunFlags(const RunFlags& f) {
     checkRunOptions(f.threads, f.memoryBudgetGiB);
     spdlog::set_level(f.quiet ? spdlog::level::warn : f.verbose ? spdlog::level::debug : spdlog::level::info);
     setMemoryBudget(uint64_t(f.memoryBudgetGiB * double(kGiB)));
+    spdlog::debug("memory: {}", hugePageMallocStatus());
     if (f.threads > 0)
         return std::make_shared<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(f.threads));
     return nullptr;

@@ -1,5 +1,6 @@
 // nephele: volumetric metaball clouds from satellite images. Dispatches to one subcommand.
 #include "commands.h"
+#include "huge_pages.h"
 
 #include "nephele/util/error.h"
 #include "nephele/util/interrupt.h"
@@ -14,6 +15,7 @@
 
 int main(int argc, char** argv) {
     using namespace nephele::cli;
+    restartWithHugePageMalloc(argv);  // first: it may run this program again
     auto logger = spdlog::stderr_color_mt("nephele");
     logger->set_pattern("%^%l%$: %v");
     spdlog::set_default_logger(logger);

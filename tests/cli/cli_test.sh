@@ -308,5 +308,40 @@ done
 grep -q '"method": "grid"' "$tmp/grid.json" && ! cmp -s "$tmp/walk.json" "$tmp/grid.json" && passed=$((passed + 1)) ||
   { echo "FAIL: --method grid"; failed=$((failed + 1)); }
 
+# The heap on transparent huge pages (apps/nephele/huge_pages.h): where the kernel's mode is
+# madvise, nephele runs itself again with glibc.malloc.hugetlb=1 and says so at --verbose; a
+# user's own hugetlb setting is kept; and what nephele starts (here a gnuplot that writes its
+# environment down) sees the user's environment, not the one nephele ran itself with.
+thp_mode=$(sed -n 's/.*\[\(.*\)\].*/\1/p' /sys/kernel/mm/transparent_hugepage/enabled 2>/dev/null)
+mkdir -p "$tmp/fakebin"
+printf '#!/bin/sh\nenv > "%s/child_env.txt"\nexit 1\n' "$tmp" >"$tmp/fakebin/gnuplot"
+chmod +x "$tmp/fakebin/gnuplot"
+# thp_run TUNABLES: the fit with --plot and --verbose, GLIBC_TUNABLES set to TUNABLES ("-": unset).
+thp_run() {
+  rm -f "$tmp/child_env.txt"
+  local set=(-u GLIBC_TUNABLES)
+  [ "$1" != "-" ] && set=(GLIBC_TUNABLES="$1")
+  env "${set[@]}" PATH="$tmp/fakebin:$PATH" NEPHELE_TEST_VALUE=kept "$nephele" fit "$frame" --max-metaballs 20 \
+    -o "$tmp/thp.json" --plot "$tmp/thp_plot.png" --verbose 2>&1 >/dev/null
+}
+thp_check() {  # NAME COMMAND...: counts COMMAND's success
+  local name=$1
+  shift
+  if "$@"; then passed=$((passed + 1)); else echo "FAIL: huge pages: $name"; failed=$((failed + 1)); fi
+}
+if [ "$thp_mode" = madvise ]; then thp_want="malloc on transparent huge pages \(glibc.malloc.hugetlb=1\)"
+else thp_want="malloc on the kernel's default pages \(transparent huge pages: "; fi
+err=$(thp_run -)
+thp_check "unset: says '$thp_want'" grep -qE "$thp_want" <<<"$err"
+thp_check "unset: the child sees the user's variables" grep -q "^NEPHELE_TEST_VALUE=kept$" "$tmp/child_env.txt"
+thp_check "unset: the child has no GLIBC_TUNABLES" bash -c "! grep -q '^GLIBC_TUNABLES=' '$tmp/child_env.txt'"
+thp_check "unset: the child has no marker" bash -c "! grep -q '^NEPHELE_GLIBC_TUNABLES_BEFORE=' '$tmp/child_env.txt'"
+err=$(thp_run glibc.malloc.tcache_count=5)
+thp_check "another tunable: says '$thp_want'" grep -qE "$thp_want" <<<"$err"
+thp_check "another tunable: the child's GLIBC_TUNABLES is the user's" grep -q "^GLIBC_TUNABLES=glibc.malloc.tcache_count=5$" "$tmp/child_env.txt"
+err=$(thp_run glibc.malloc.hugetlb=0)
+thp_check "hugetlb=0 is kept" grep -qE "malloc as GLIBC_TUNABLES says \(glibc.malloc.hugetlb=0\)" <<<"$err"
+thp_check "hugetlb=0: the child's GLIBC_TUNABLES is the user's" grep -q "^GLIBC_TUNABLES=glibc.malloc.hugetlb=0$" "$tmp/child_env.txt"
+
 echo "cli: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]
