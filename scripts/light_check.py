@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """nephele's light against a path tracer (docs/light-check.md).
 
-    python3 scripts/light_check.py [--nephele build/apps/nephele] [--out light-check] [--samples N]
-        [--cases NAME,...] [--reference-out tests/data/light] [--skip-cycles]
+    python3 scripts/light_check.py [--nephele build/apps/nephele] [--out light-check] [--samples-scale S]
+        [--cases NAME,...] [--reference-out tests/data/light [--merge]] [--models-from DIR] [--skip-cycles]
 
 Real crops are fitted (800 metaballs), exported to OpenVDB (extinction in 1/km, the renderer's
 lattice) and rendered by nephele (linear EXR, no ground, no sky light, no air:
@@ -15,7 +15,10 @@ The comparison is on 4x4 blocks of pixels that are all cloud (the reference's ra
 RMS sqrt(mean(((nephele - Cycles) / Cycles)^2)); the Cycles reference is rendered twice with
 different seeds and the RMS of their blocks' relative difference / 2 is reported as its Monte
 Carlo noise. Writes OUT/table.md, OUT/results.json and, with --reference-out, the models and the
-Cycles block averages for the ctest `light_reference` (tests/nephele/render/light_reference_test.cpp).
+Cycles block averages for the ctest `light_reference` (tests/nephele/render/light_reference_test.cpp);
+--merge replaces only this run's cases there (each case records its own samples_scale), and
+--models-from DIR renders the models DIR holds (DIR/CROP_model.json, such as tests/data/light)
+instead of fitting the crops again, so that merged cases share the stored cases' models.
 Needs numpy, gdal_translate (gdal-bin) and blender (3.4, Cycles).
 """
 import argparse
@@ -126,6 +129,8 @@ def main():
     ap.add_argument("--cases", default="", help="comma-separated crop:view:elevation to run (default all)")
     ap.add_argument("--reference-out", default="", help="write the models and Cycles blocks for the ctest here")
     ap.add_argument("--skip-cycles", action="store_true", help="reuse the Cycles renders already in --out")
+    ap.add_argument("--merge", action="store_true", help="with --reference-out: keep the stored cases not run here")
+    ap.add_argument("--models-from", default="", help="render DIR/CROP_model.json instead of fitting the crops")
     ap.add_argument("--nephele-flags", default="", help="extra flags for nephele's multiple-scattering renders")
     args = ap.parse_args()
     nephele = os.path.abspath(args.nephele)
@@ -141,6 +146,11 @@ def main():
                 if wanted and key not in wanted:
                     continue
                 if d is None:
+                    if args.models_from:
+                        stored = os.path.join(os.path.abspath(args.models_from), f"{crop}_model.json")
+                        os.makedirs(os.path.join(out, crop), exist_ok=True)
+                        with open(stored) as f, open(os.path.join(out, crop, "model.json"), "w") as g:
+                            g.write(f.read())
                     d, model, vdb, extinction = prepare(crop, out, nephele)
                 stem = os.path.join(d, f"{view}_{el}")
                 base = [nephele, "render", model] + VIEWS[view][0] + ["--extinction", extinction,
@@ -165,7 +175,8 @@ def main():
                 jobs.append((key, crop, view, el, stem, model, secs))
                 refs[key] = {"model": f"{crop}_model.json", "view": view, "size": VIEWS[view][0][3],
                              "oblique_elevation": 35 if view == "oblique" else None,
-                             "sun_elevation": el, "sun_azimuth": 135, "extinction": float(extinction)}
+                             "sun_elevation": el, "sun_azimuth": 135, "extinction": float(extinction),
+                             "samples_scale": args.samples_scale}
     exr_to_npy(to_convert)
     for key, crop, view, el, stem, model, secs in jobs:
         load = lambda s: np.load(f"{stem}_{s}.npy")
@@ -218,12 +229,21 @@ def main():
                 model_text = f.read()
             with open(os.path.join(ro, f"{crop}_model.json"), "w") as f:
                 f.write(model_text)
-        with open(os.path.join(ro, "cycles_blocks.json"), "w") as f:
+        path = os.path.join(ro, "cycles_blocks.json")
+        cases = refs
+        if args.merge and os.path.exists(path):
+            with open(path) as f:
+                stored = json.load(f)
+            cases = stored["cases"]
+            for key, case in cases.items():  # a case stored before cases recorded their own
+                case.setdefault("samples_scale", stored.get("samples_scale", 1.0))
+            cases.update(refs)
+        with open(path, "w") as f:
             json.dump({"format": "nephele.light-reference", "block": BLOCK, "cloud": CLOUD,
-                       "samples_scale": args.samples_scale, "seeds": 2, "volume_bounces": 128,
-                       "views": VIEWS, "sun_azimuth": 135,
-                       "command": "python3 scripts/light_check.py --reference-out tests/data/light",
-                       "cases": refs}, f, indent=0)
+                       "seeds": 2, "volume_bounces": 128, "views": VIEWS, "sun_azimuth": 135,
+                       "command": "python3 scripts/light_check.py --reference-out tests/data/light "
+                                  "(each case's samples_scale: its --samples-scale)",
+                       "cases": cases}, f, indent=0)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,17 @@
 // nephele's light against Blender Cycles' path tracing, without Blender: the Cycles block
 // averages are stored in tests/data/light/cycles_blocks.json with the models they were rendered
 // from (made by `python3 scripts/light_check.py --reference-out tests/data/light`, which
-// also runs Cycles live; docs/light-check.md). Each case is rendered again here and compared on
-// 4x4 blocks of cloud pixels: single scattering (--octaves 1) within 2% mean ratio (the goal of
-// issue 15). The default multiple scattering (independent columns, delta-Eddington) does NOT
-// reach the goal in every case (mean ratio within 5%, relative RMS <= 10%; docs/light-check.md
-// has the table): it is held to what it reaches today with about a fifth of margin, a mean ratio
-// within 16% and a relative RMS <= 18% from 30 to 90 degrees of sun elevation (worst now: 0.871,
-// 15.1%) and within 25% and <= 31% at 10 degrees (0.794, 25.8%), which the former default (the
-// octaves of Wrenninge et al., 1.3x to 4.5x too bright on thin cloud, 0.55x on thick) misses in
-// every case, so the test fails if the multiple scattering were that wrong. The columns with each
+// also runs Cycles live; docs/light-check.md; each case records its samples: 8x the script's
+// base, 16x at a 10 degree sun, Monte Carlo noise 1.1-2.7%). Each case is rendered again here
+// and compared on 4x4 blocks of cloud pixels: single scattering (--octaves 1) within 2% mean
+// ratio (the goal of issue 15). The default multiple scattering (independent columns,
+// delta-Eddington) does NOT reach the goal in every case (mean ratio within 5%, relative RMS
+// <= 10%; docs/light-check.md has the table): it is held to what it reaches today with some
+// margin, a mean ratio within 16% and a relative RMS <= 18% from 30 to 90 degrees of sun
+// elevation (worst now: 0.879, 13.9%) and within 25% and <= 31% at 10 degrees (0.792, 24.5%),
+// which the former default (the octaves of Wrenninge et al., 1.3x to 4.5x too bright on thin
+// cloud, 0.55x on thick) misses in every case, so the test fails if the multiple scattering were
+// that wrong. The columns with each
 // slab facing the side the sunlight comes in by (--multiple-scattering faces) are held to the same
 // bounds, and within 10% at Teddy's 10 degree sun, where the columns are 21% too dark. Whether each
 // case meets the goal is printed.
@@ -115,7 +117,7 @@ TEST_P(LightReference, MatchesCyclesPathTracing) {
 
     // The columns with each slab facing the side the sunlight comes in by (--multiple-scattering
     // faces): within the same bounds, and on Teddy's towers under a 10 degree sun, lit through
-    // their sides, within 10% in mean where the columns are 21% too dark (0.794; faces 0.967).
+    // their sides, within 10% in mean where the columns are 21% too dark (0.792; faces 0.951).
     o.multipleScattering = MultipleScattering::faces;
     const Score faces = score(model, c, o, "multiple");
     EXPECT_TRUE(within(faces)) << "mean ratio " << faces.meanRatio << ", relative RMS " << faces.relRms;
@@ -129,7 +131,7 @@ TEST_P(LightReference, MatchesCyclesPathTracing) {
 
     const auto goal = [](const Score& sc) { return std::abs(sc.meanRatio - 1) <= 0.05 && sc.relRms <= 0.10; };
     std::printf(
-        "%s: %d blocks; single %.3f (rms %.3f); multiple %.3f (rms %.3f; goal %s); faces %.3f (rms %.3f; goal "
+        "%s: %d blocks; single %.4f (rms %.4f); multiple %.4f (rms %.4f; goal %s); faces %.4f (rms %.4f; goal "
         "%s); octaves %.3f (rms %.3f)\n",
         GetParam().c_str(), single.blocks, single.meanRatio, single.relRms, multiple.meanRatio, multiple.relRms,
         goal(multiple) ? "met" : "not met", faces.meanRatio, faces.relRms, goal(faces) ? "met" : "not met",
