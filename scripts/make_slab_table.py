@@ -19,8 +19,9 @@ Henyey-Greenstein phase function); exact_1 the single scattering in closed form;
 model's single scattering (seen through the delta-scaled transmittance, as render.cpp does);
 model_column its column terms, integrated along the view ray through the slab. Writes the table
 as a C++ include and as a JavaScript module (the renderer and the viewer's shader of the experiment
-on branch slab-renderer read them as src/nephele/render/slab_table.inc and web/src/slab_table.js;
-the default renderer does not use the table: docs/light-check.md says why), with the Monte Carlo's
+on a branch slab-renderer, not kept in this repository, read them as src/nephele/render/slab_table.inc
+and web/src/slab_table.js; the default renderer does not use the table: docs/light-check.md says
+why), with the Monte Carlo's
 largest and median standard error of a factor in a comment. Needs numpy; 5-10 minutes on 2 cores.
 """
 import argparse
