@@ -94,6 +94,32 @@ void writeGeoTiff(const std::string& path, int width, int height, double lon0, d
     copyTo(ds, path, "GTiff");
 }
 
+void writeNetcdfRgb(const std::string& path, int width, int height, const std::vector<uint8_t>& planes,
+                    const std::vector<double>& latRows) {
+    GDALAllRegister();
+    GDALDriver* drv = GetGDALDriverManager()->GetDriverByName("netCDF");
+    if (!drv) throw std::runtime_error("GDAL has no netCDF driver");
+    GDALDataset* ds = drv->CreateMultiDimensional(path.c_str(), nullptr, nullptr);
+    if (!ds) throw std::runtime_error("cannot create " + path);
+    {
+        auto root = ds->GetRootGroup();
+        auto channel = root->CreateDimension("channel", "", "", 3);
+        auto y = root->CreateDimension("y", "", "", GUInt64(height));
+        auto x = root->CreateDimension("x", "", "", GUInt64(width));
+        auto rgb = root->CreateMDArray("rgb", {channel, y, x}, GDALExtendedDataType::Create(GDT_Byte));
+        auto lat = root->CreateMDArray("lat", {y, x}, GDALExtendedDataType::Create(GDT_Float64));
+        if (!rgb || !lat) throw std::runtime_error("cannot create the variables of " + path);
+        const GUInt64 start3[3] = {0, 0, 0}, start2[2] = {0, 0};
+        const size_t count3[3] = {3, size_t(height), size_t(width)}, count2[2] = {size_t(height), size_t(width)};
+        std::vector<double> latGrid(size_t(width) * size_t(height));
+        for (size_t i = 0; i < latGrid.size(); ++i) latGrid[i] = latRows[i / size_t(width)];
+        if (!rgb->Write(start3, count3, nullptr, nullptr, GDALExtendedDataType::Create(GDT_Byte), planes.data()) ||
+            !lat->Write(start2, count2, nullptr, nullptr, GDALExtendedDataType::Create(GDT_Float64), latGrid.data()))
+            throw std::runtime_error("cannot write " + path);
+    }
+    GDALClose(ds);
+}
+
 FitInputs maskedIrmaFrame() {
     const OverlayMaskOptions mo = noaaSectorOverlays();
     const std::string frame = sample("irma_goes13_ir_20170907_1215Z.png");

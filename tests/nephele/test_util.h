@@ -36,6 +36,13 @@ void writeRaster(const std::string& path, int width, int height, int bands, cons
 // A GeoTIFF with a geographic (EPSG:4326) geotransform of degPerPixel at the given corner.
 void writeGeoTiff(const std::string& path, int width, int height, double lon0, double lat0, double degPerPixel);
 
+// A NetCDF-4 file (GDAL's multidimensional API) with a variable "rgb" of 3 x height x width
+// bytes (planes: 3 planes of width * height, row 0 first as stored) and a 2D "lat" of
+// height x width (latRows: one latitude a stored row). GDAL's raster view of it is
+// NETCDF:"path":rgb, 3 bands; without a 1D y coordinate GDAL shows the stored rows bottom-up.
+void writeNetcdfRgb(const std::string& path, int width, int height, const std::vector<uint8_t>& planes,
+                    const std::vector<double>& latRows);
+
 // The bundled Irma frame 1215Z as the demo fits it: overlays (palette 0-9, the 13-row label
 // bar) masked, 8 km pixels.
 FitInputs maskedIrmaFrame();

@@ -395,11 +395,17 @@ std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOption
     std::vector<float> greyPixels = std::move(grey.pixels);
     grey.pixels.clear();
     std::array<Image, 3> out{grey, grey, grey};
+    // A south-up NetCDF's rows are turned as loadDataset turned grey's and its mask.
+    const bool flip = netcdfRowsSouthUp(path, w, h);
     auto read = [&](int band, std::vector<float>& v) {
         ErrorCapture errors;
         v.resize(size_t(w) * size_t(h));
         if (api().read(ds.get(), band, 0, NG_F32, v.data(), w, h, 0) != 0)
             throw fileError(path, "cannot read pixels: " + errors.message());
+        if (flip) {
+            std::vector<uint8_t> unused(v.size());
+            flipRows(v, unused, w);
+        }
     };
     if (entries >= 0) {
         std::vector<float> v;
@@ -443,12 +449,17 @@ bool loadImageRgb8(const std::string& path, const LoadOptions& options, int& wid
         if (info.type != NG_U8 || scaled || !info.allValid) return false;
     }
     const gdal::DatasetSize size = sizeOf(ds.get());
+    const bool flip = netcdfRowsSouthUp(path, size.width, size.height);  // north at row 0, as loadImage
     for (int c = 0; c < 3; ++c) {
         ErrorCapture errors;
         std::vector<uint8_t>& v = rgb[size_t(c)];
         v.resize(size_t(size.width) * size_t(size.height));
         if (api().read(ds.get(), ids[c], 0, NG_U8, v.data(), size.width, size.height, 0) != 0)
             throw fileError(path, "cannot read pixels: " + errors.message());
+        if (flip) {
+            std::vector<uint8_t> unused(v.size());
+            flipRows(v, unused, size.width);
+        }
     }
     width = size.width;
     height = size.height;

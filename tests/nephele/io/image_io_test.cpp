@@ -103,6 +103,44 @@ TEST(LoadImage, NetCdfVariableWithNaNMaskedAndLatLonSpacing) {
     EXPECT_NEAR(*img.geo.pixelSizeKm, 10.0, 1.0);
 }
 
+// A south-up NetCDF of three byte channels (its latitude rising down GDAL's rows): loadImage
+// turns its rows north up, and the colour channels turn with them (loadImageChannels, and
+// loadImageRgb8, the ground's 8-bit reader), so each pixel's colour stays with its grey and its
+// mask. Before, the channels kept GDAL's rows: upside down against the grey.
+TEST(LoadImage, SouthUpNetcdfColourRowsTurnWithTheGrey) {
+    TempDir dir;
+    const int w = 4, h = 3;
+    std::vector<uint8_t> planes(size_t(3 * w * h));
+    for (int c = 0; c < 3; ++c)
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) planes[size_t((c * h + y) * w + x)] = uint8_t(20 * y + x + 1);  // grey
+    // Stored latitudes falling (12, 11, 10 N): GDAL shows the stored rows bottom-up, so its rows'
+    // latitudes rise (south up) and nephele turns them back: row 0 is the stored row 0, 12 N.
+    const std::string file = dir.file("rgb.nc");
+    test::writeNetcdfRgb(file, w, h, planes, {12, 11, 10});
+    const std::string name = "NETCDF:\"" + file + "\":rgb";
+    const Image grey = loadImage(name);
+    const std::array<Image, 3> channels = loadImageChannels(name);
+    ASSERT_EQ(grey.width, w);
+    ASSERT_EQ(grey.height, h);
+    for (int c = 0; c < 3; ++c) {
+        ASSERT_EQ(channels[size_t(c)].pixels.size(), grey.pixels.size());
+        for (size_t i = 0; i < grey.pixels.size(); ++i) {
+            EXPECT_FLOAT_EQ(channels[size_t(c)].pixels[i], float(planes[i]) / 255.0f)
+                << "channel " << c << ", pixel " << i;
+            EXPECT_NEAR(grey.pixels[i], channels[size_t(c)].pixels[i], 1e-6) << "channel " << c << ", pixel " << i;
+        }
+    }
+    int fw = 0, fh = 0;
+    std::array<std::vector<uint8_t>, 3> bytes;
+    ASSERT_TRUE(loadImageRgb8(name, {}, fw, fh, bytes));
+    ASSERT_EQ(fw, w);
+    ASSERT_EQ(fh, h);
+    for (int c = 0; c < 3; ++c)
+        for (size_t i = 0; i < planes.size() / 3; ++i)
+            EXPECT_EQ(bytes[size_t(c)][i], planes[i]) << "channel " << c << ", pixel " << i;
+}
+
 TEST(LoadImage, NetCdfWithoutVariableListsThem) {
     std::string file = test::testData("real/goes16_abi_ir_bt_latlon_20200918_1950Z.nc");
     expectLoadError(file, "Infrared");
