@@ -13,7 +13,7 @@ namespace {
 
 constexpr const char* kTunable = "glibc.malloc.hugetlb";
 constexpr const char* kSetting = "glibc.malloc.hugetlb=1";
-// Set for the second process: the user's GLIBC_TUNABLES before ours ("-" where it was unset).
+// Set for the second process: the user's GLIBC_TUNABLES before ours, as "set:VALUE" or "unset".
 constexpr const char* kMarker = "NEPHELE_GLIBC_TUNABLES_BEFORE";
 
 std::string& status() {
@@ -35,8 +35,8 @@ std::string thpMode() {
 void restartWithHugePageMalloc(char** argv) {
     if (const char* before = std::getenv(kMarker)) {
         // The second process: glibc has read the tunable; the environment goes back as it was.
-        if (std::strcmp(before, "-") == 0) unsetenv("GLIBC_TUNABLES");
-        else setenv("GLIBC_TUNABLES", before, 1);
+        if (std::strncmp(before, "set:", 4) == 0) setenv("GLIBC_TUNABLES", before + 4, 1);
+        else unsetenv("GLIBC_TUNABLES");
         unsetenv(kMarker);
         status() = std::string("malloc on transparent huge pages (") + kSetting + ")";
         return;
@@ -52,12 +52,12 @@ void restartWithHugePageMalloc(char** argv) {
                    (mode.empty() ? std::string("unknown") : mode) + ")";
         return;
     }
-    const std::string before = tunables ? tunables : "-";
+    const std::string before = tunables ? std::string("set:") + tunables : std::string("unset");
     const std::string with = tunables && *tunables ? std::string(tunables) + ":" + kSetting : std::string(kSetting);
     if (setenv(kMarker, before.c_str(), 1) != 0 || setenv("GLIBC_TUNABLES", with.c_str(), 1) != 0) return;
     execv("/proc/self/exe", argv);
     // The exec failed (no /proc): carry on as we are, the environment as it was.
-    if (tunables) setenv("GLIBC_TUNABLES", before.c_str(), 1);
+    if (tunables) setenv("GLIBC_TUNABLES", before.c_str() + 4, 1);
     else unsetenv("GLIBC_TUNABLES");
     unsetenv(kMarker);
     status() = "malloc on the kernel's default pages (could not run /proc/self/exe again)";

@@ -339,6 +339,9 @@ thp_check "unset: the child has no marker" bash -c "! grep -q '^NEPHELE_GLIBC_TU
 err=$(thp_run glibc.malloc.tcache_count=5)
 thp_check "another tunable: says '$thp_want'" grep -qE "$thp_want" <<<"$err"
 thp_check "another tunable: the child's GLIBC_TUNABLES is the user's" grep -q "^GLIBC_TUNABLES=glibc.malloc.tcache_count=5$" "$tmp/child_env.txt"
+err=$(thp_run "")
+thp_check "set but empty: says '$thp_want'" grep -qE "$thp_want" <<<"$err"
+thp_check "set but empty: the child's GLIBC_TUNABLES is empty" grep -q "^GLIBC_TUNABLES=$" "$tmp/child_env.txt"
 err=$(thp_run glibc.malloc.hugetlb=0)
 thp_check "hugetlb=0 is kept" grep -qE "malloc as GLIBC_TUNABLES says \(glibc.malloc.hugetlb=0\)" <<<"$err"
 thp_check "hugetlb=0: the child's GLIBC_TUNABLES is the user's" grep -q "^GLIBC_TUNABLES=glibc.malloc.hugetlb=0$" "$tmp/child_env.txt"
