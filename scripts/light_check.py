@@ -24,6 +24,7 @@ Needs numpy, gdal_translate (gdal-bin) and blender (3.4, Cycles).
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -149,8 +150,7 @@ def main():
                     if args.models_from:
                         stored = os.path.join(os.path.abspath(args.models_from), f"{crop}_model.json")
                         os.makedirs(os.path.join(out, crop), exist_ok=True)
-                        with open(stored) as f, open(os.path.join(out, crop, "model.json"), "w") as g:
-                            g.write(f.read())
+                        shutil.copyfile(stored, os.path.join(out, crop, "model.json"))
                     d, model, vdb, extinction = prepare(crop, out, nephele)
                 stem = os.path.join(d, f"{view}_{el}")
                 base = [nephele, "render", model] + VIEWS[view][0] + ["--extinction", extinction,

@@ -74,16 +74,18 @@ BandSet pickBands(void* ds, const std::string& name) {
 
 Image resampleImage(const Image& src, int w, int h);
 
-// Reverses the order of the rows of a row-major raster of width w (and of its mask).
+// Reverses the order of the rows of a row-major raster of width w; the second, of its mask too.
 template <typename T>
-void flipRows(std::vector<T>& values, std::vector<uint8_t>& valid, int w) {
+void flipRows(std::vector<T>& values, int w) {
     const size_t width = size_t(w), rows = values.size() / width;
-    for (size_t y = 0; y < rows / 2; ++y) {
+    for (size_t y = 0; y < rows / 2; ++y)
         std::swap_ranges(values.begin() + ptrdiff_t(y * width), values.begin() + ptrdiff_t((y + 1) * width),
                          values.begin() + ptrdiff_t((rows - 1 - y) * width));
-        std::swap_ranges(valid.begin() + ptrdiff_t(y * width), valid.begin() + ptrdiff_t((y + 1) * width),
-                         valid.begin() + ptrdiff_t((rows - 1 - y) * width));
-    }
+}
+template <typename T>
+void flipRows(std::vector<T>& values, std::vector<uint8_t>& valid, int w) {
+    flipRows(values, w);
+    flipRows(valid, w);
 }
 
 // The checks of a dataset's header before any pixel is read: it has a band, a size within
@@ -110,8 +112,10 @@ void checkDataset(void* ds, const std::string& name, const LoadOptions& options)
     requireMemory(fmt::format("reading {} ({} x {} pixels)", name, srcW, srcH), uint64_t(srcPixels) * 21);
 }
 
-// georef: look for the file's georeferencing (none for rasters made in memory).
-Image loadDataset(void* ds, const std::string& name, const LoadOptions& options, bool georef = true) {
+// georef: look for the file's georeferencing (none for rasters made in memory); southUp, if given:
+// whether the rows were turned north up (a south-up NetCDF).
+Image loadDataset(void* ds, const std::string& name, const LoadOptions& options, bool georef = true,
+                  bool* southUp = nullptr) {
     checkDataset(ds, name, options);
     const gdal::DatasetSize size = sizeOf(ds);
     const int srcW = size.width, srcH = size.height;
@@ -218,7 +222,9 @@ Image loadDataset(void* ds, const std::string& name, const LoadOptions& options,
         if (!std::isfinite(img.pixels[i])) img.valid[i] = 0, img.pixels[i] = 0;
 
     if (georef) {
-        if (netcdfRowsSouthUp(name, srcW, srcH)) flipRows(img.pixels, img.valid, w);  // north at row 0
+        const bool turn = netcdfRowsSouthUp(name, srcW, srcH);
+        if (turn) flipRows(img.pixels, img.valid, w);  // north at row 0
+        if (southUp) *southUp = turn;
         NepheleGdalGeo geo{};
         api().geo(ds, &geo);
         img.geo = geoFromTransform(geo, srcW, srcH);
@@ -382,7 +388,8 @@ std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOption
     // colour bands, so that GDAL decodes the file once (its block cache holds the rows).
     checkImageFile(path);
     DatasetPtr ds = openDataset(path, path);
-    Image grey = loadDataset(ds.get(), path, options);
+    bool flip = false;  // a south-up NetCDF: its rows are turned as loadDataset turned grey's and its mask
+    Image grey = loadDataset(ds.get(), path, options, true, &flip);
     BandSet bands = pickBands(ds.get(), path);
     const gdal::DatasetSize size = sizeOf(ds.get());
     const int w = size.width, h = size.height;
@@ -395,17 +402,12 @@ std::array<Image, 3> loadImageChannels(const std::string& path, const LoadOption
     std::vector<float> greyPixels = std::move(grey.pixels);
     grey.pixels.clear();
     std::array<Image, 3> out{grey, grey, grey};
-    // A south-up NetCDF's rows are turned as loadDataset turned grey's and its mask.
-    const bool flip = netcdfRowsSouthUp(path, w, h);
     auto read = [&](int band, std::vector<float>& v) {
         ErrorCapture errors;
         v.resize(size_t(w) * size_t(h));
         if (api().read(ds.get(), band, 0, NG_F32, v.data(), w, h, 0) != 0)
             throw fileError(path, "cannot read pixels: " + errors.message());
-        if (flip) {
-            std::vector<uint8_t> unused(v.size());
-            flipRows(v, unused, w);
-        }
+        if (flip) flipRows(v, w);
     };
     if (entries >= 0) {
         std::vector<float> v;
@@ -456,10 +458,7 @@ bool loadImageRgb8(const std::string& path, const LoadOptions& options, int& wid
         v.resize(size_t(size.width) * size_t(size.height));
         if (api().read(ds.get(), ids[c], 0, NG_U8, v.data(), size.width, size.height, 0) != 0)
             throw fileError(path, "cannot read pixels: " + errors.message());
-        if (flip) {
-            std::vector<uint8_t> unused(v.size());
-            flipRows(v, unused, size.width);
-        }
+        if (flip) flipRows(v, size.width);
     }
     width = size.width;
     height = size.height;
@@ -481,10 +480,8 @@ PhysicalBand loadPhysicalBand(const std::string& path, const LoadOptions& option
     const int hasScale = info.hasScale, hasOffset = info.hasOffset;
     const double scale = info.scale, offset = info.offset;
     for (double& v : out.values) v = v * (hasScale ? scale : 1.0) + (hasOffset ? offset : 0.0);
-    if (netcdfRowsSouthUp(path, out.width, out.height)) {  // as loadImage does: north at row 0
-        std::vector<uint8_t> unused(out.values.size());
-        flipRows(out.values, unused, out.width);
-    }
+    if (netcdfRowsSouthUp(path, out.width, out.height))
+        flipRows(out.values, out.width);  // as loadImage: north at row 0
     out.valid = mask.valid;
     out.geo = mask.geo;
     if (mask.width != out.width) out.valid.assign(out.values.size(), 1);
