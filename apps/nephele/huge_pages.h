@@ -6,11 +6,11 @@
 namespace nephele::cli {
 
 // Where the kernel gives transparent huge pages only to memory that asks for them
-// (/sys/kernel/mm/transparent_hugepage/enabled is "madvise", Debian's default), runs this same
-// program again (/proc/self/exe, the same arguments) with glibc's malloc asking for them
-// (GLIBC_TUNABLES=glibc.malloc.hugetlb=1, glibc 2.35 and later); in that second process, puts
-// GLIBC_TUNABLES back as it was, so that what nephele starts (ffmpeg, gnuplot) sees the user's
-// environment. Does nothing where the user's GLIBC_TUNABLES already names
+// (/sys/kernel/mm/transparent_hugepage/enabled is "madvise", as on this project's machine),
+// runs this same program again (/proc/self/exe, the same arguments) with glibc's malloc asking
+// for them (GLIBC_TUNABLES=glibc.malloc.hugetlb=1, glibc 2.35 and later); in that second
+// process, puts GLIBC_TUNABLES back as it was, so that what nephele starts (ffmpeg, gnuplot)
+// sees the user's environment. Does nothing where the user's GLIBC_TUNABLES already names
 // glibc.malloc.hugetlb (=0 turns this off), under another mode, or where the exec fails.
 //
 // Why: on a virtual machine a page fault is dear (about 8 us a 4 KiB page here), and a render's
