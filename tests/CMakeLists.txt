@@ -33,6 +33,7 @@ add_executable(nephele_tests
   nephele/render/geostationary_test.cpp
   nephele/render/render_test.cpp
   nephele/render/light_reference_test.cpp
+  nephele/render/slab_factor_test.cpp
   nephele/render/viewer_export_test.cpp
   nephele/animate/animate_test.cpp
   nephele/animate/coherent_test.cpp

@@ -226,12 +226,12 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                    "--multiple-scattering octaves)")
         ->capture_default_str();
     app.add_option("--multiple-scattering", f.multipleScattering,
-                   "How light scattered more than once is approximated: column (independent columns, delta-Eddington; "
-                   "checked against path tracing, docs/light-check.md), faces (the same with each slab facing the "
-                   "side the sunlight comes in by: brighter sunlit sides under a low sun; about 19% more time in the "
-                   "rays; not in "
-                   "the browser viewer) or octaves (Wrenninge et al. 2013, with --octaves N of them), in every view "
-                   "(the globe's columns are radial)")
+                   "How light scattered more than once is approximated: faces (independent columns, delta-Eddington, "
+                   "each slab facing the side the sunlight comes in by, made exact for one slab by a Monte Carlo "
+                   "table; checked against path tracing, docs/light-check.md), column (the same with every slab lit "
+                   "through its top: faster, darker sunlit sides under a low sun; what the browser viewer draws) or "
+                   "octaves (Wrenninge et al. 2013, with --octaves N of them), in every view (the globe's columns are "
+                   "radial)")
         ->capture_default_str();
     app.add_option("--ambient", o.ambient, "Sky light as a fraction of the sun's irradiance")->capture_default_str();
     app.add_option("--step", o.stepVoxels,

@@ -55,6 +55,7 @@ add_library(nephele_lib STATIC
   render/render_options.h render/render_options.cpp
   render/camera.h     render/camera.cpp
   render/shading.h    render/shading.cpp
+  render/slab_factor.h render/slab_factor.cpp
   render/tonemap.h    render/tonemap.cpp
   render/ground.h     render/ground.cpp
   render/atmosphere.h render/atmosphere.cpp

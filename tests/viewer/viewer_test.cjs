@@ -163,7 +163,7 @@ async function checkViews(context, page, check, errors, url) {
     check(errors.length === 0, `no console error${errors.length ? ": " + errors.join(" | ") : ""}`);
 
     // A bad flag in the fragment: a visible message naming it, and the default view; so is a
-    // light the page does not draw (--multiple-scattering faces, nephele render's only).
+    // light the page does not draw (--multiple-scattering faces, nephele render's default).
     for (const [fragment, expect] of [["sun-elevation=high", "--sun-elevation must be a number"],
                                       ["multiple-scattering=faces", "--multiple-scattering faces is not drawn by the viewer"]]) {
       const p = await context.newPage();

@@ -29,16 +29,18 @@ if [ "$mode" = load ]; then
   NODE_PATH=$modules exec node "$here/viewer_test.cjs" "$work" load
 fi
 
-# The views compared: each as the page's flags and as `nephele render`'s.
-satellite="--view satellite --size 480x320 --sun-azimuth 135 --sun-elevation 60"
-oblique="--view oblique --size 640x360 --sun-azimuth 110 --sun-elevation 10 --vertical-exaggeration 3 --exposure 1"
+# The views compared: each as the page's flags and as `nephele render`'s. The page draws the
+# columns (`column`), not render's default lit faces (`faces`): its flags line names them.
+ms="--multiple-scattering column"
+satellite="--view satellite --size 480x320 --sun-azimuth 135 --sun-elevation 60 $ms"
+oblique="--view oblique --size 640x360 --sun-azimuth 110 --sun-elevation 10 --vertical-exaggeration 3 --exposure 1 $ms"
 # A camera found by dragging in the page, as its render-flags line gave it.
-lookat="--eye 5217.601,6000.632,1694.631 --target 3430.736,1987.268,8.25 --size 640x360 --sun-azimuth 135 --sun-elevation 15"
+lookat="--eye 5217.601,6000.632,1694.631 --target 3430.736,1987.268,8.25 --size 640x360 --sun-azimuth 135 --sun-elevation 15 $ms"
 # The other paths of the shading: the octaves, the sun below the horizon, and (a folder without a
 # ground) an albedo below 1 (the column moments' non-conservative branch) with another phase.
 octaves="--view oblique --size 480x270 --multiple-scattering octaves --sun-elevation 25"
-night="--view oblique --size 480x270 --sun-elevation -3 --exposure 3"
-no_ground="--view satellite --size 360x240 --sun-elevation 45 --albedo 0.9 --phase hg:0.6"
+night="--view oblique --size 480x270 --sun-elevation -3 --exposure 3 $ms"
+no_ground="--view satellite --size 360x240 --sun-elevation 45 --albedo 0.9 --phase hg:0.6 $ms"
 rm -rf "$work/viewer_no_ground"
 "$nephele" view "$work/irma.json" -o "$work/viewer_no_ground" --ground none --quiet
 "$nephele" render "$work/irma.json" -o "$work/render_octaves.png" $octaves --quiet
@@ -54,9 +56,9 @@ bmng=$samples/background_nasa_bmng_august_2048x1024.png
   --max-metaballs 2000 -o "$work/earth.json" --quiet
 rm -rf "$work/earth_viewer"
 "$nephele" view "$work/earth.json" -o "$work/earth_viewer" --ground "$bmng" --quiet
-globe_day="--view globe --eye-latlon 10,-40 --altitude 35786 --size 384x384 --sun-latlon 10,-40"
-globe_terminator="--view globe --eye-latlon 20,-30 --altitude 20000 --size 384x384 --sun-latlon 15,50"
-# The globe's other multiple scattering (the default is by columns).
+globe_day="--view globe --eye-latlon 10,-40 --altitude 35786 --size 384x384 --sun-latlon 10,-40 $ms"
+globe_terminator="--view globe --eye-latlon 20,-30 --altitude 20000 --size 384x384 --sun-latlon 15,50 $ms"
+# The globe's other multiple scattering.
 globe_octaves="--view globe --eye-latlon 10,-40 --altitude 35786 --size 384x384 --sun-latlon 20,-10 --multiple-scattering octaves"
 "$nephele" render "$work/earth.json" -o "$work/render_globe_day.png" $globe_day --ground "$bmng" --quiet
 "$nephele" render "$work/earth.json" -o "$work/render_globe_terminator.png" $globe_terminator --ground "$bmng" --quiet

@@ -53,7 +53,7 @@ export const PARSERS = {
     return v;
   },
   "multiple-scattering": (t) => {
-    if (t === "faces") throw new Error("--multiple-scattering faces is not drawn by the viewer (nephele render draws it): column or octaves");
+    if (t === "faces") throw new Error("--multiple-scattering faces is not drawn by the viewer (it is nephele render's default): column or octaves");
     if (t !== "column" && t !== "octaves") throw new Error(`--multiple-scattering must be column or octaves, got '${t}'`);
     return t;
   },
@@ -63,13 +63,18 @@ export const PARSERS = {
   "no-atmosphere": (t) => t === "" || t === "1" || t === "true",
 };
 
+// The page draws `column` where nephele's default is `faces` (the lit faces are not in its
+// shaders); its flags line then names `column`.
+export const drawnMultipleScattering = (name) => (name === "faces" ? "column" : name);
+
 // The render options of `nephele render MODEL` with no flags (the library's defaults, meta.defaults).
 export function defaultOptions(meta) {
   const d = meta.defaults;
   return {
     view: d.view, eye: null, target: null, fov: d.fov, size: null,
     elevation: d.elevation, azimuth: d.azimuth, sunAzimuth: d.sun_azimuth, sunElevation: d.sun_elevation,
-    extinction: null, g: d.g, albedo: d.albedo, octaves: d.octaves, multipleScattering: d.multiple_scattering,
+    extinction: null, g: d.g, albedo: d.albedo, octaves: d.octaves,
+    multipleScattering: drawnMultipleScattering(d.multiple_scattering),
     ambient: d.ambient, exposure: d.exposure, verticalExaggeration: d.vertical_exaggeration, noAtmosphere: false,
     frame: meta.first_frame,
   };
@@ -158,7 +163,8 @@ export function toFlags(meta, o, size) {
   f.push(["size", `${size[0]}x${size[1]}`]);
   f.push(["sun-azimuth", fmt(o.sunAzimuth)], ["sun-elevation", fmt(o.sunElevation)]);
   f.push(...shadingFlags(o, d));
-  if (o.multipleScattering !== d.multipleScattering) f.push(["multiple-scattering", o.multipleScattering]);
+  // Against nephele's default, which the page may not draw (drawnMultipleScattering).
+  if (o.multipleScattering !== meta.defaults.multiple_scattering) f.push(["multiple-scattering", o.multipleScattering]);
   if (o.ambient !== d.ambient) f.push(["ambient", String(o.ambient)]);
   if (o.noAtmosphere) f.push(["no-atmosphere", ""]);
   const sequence = meta.animation && o.extinction === null

@@ -6,10 +6,11 @@
 // move the sun. main.js draws it through the same interface as the flat viewer.
 import * as THREE from "three";
 import { vertexShader, globeFragmentShader } from "./globe_shader.js";
-import { PARSERS, number, flagEntries, shadingFlags } from "./flags.js";
+import { PARSERS, number, flagEntries, shadingFlags, drawnMultipleScattering } from "./flags.js";
 import * as cam from "./camera.js";
 import { drawFrame } from "./frame.js";
 import { columnScattering } from "./physics.js";
+import { slabUniforms, slabApplies } from "./slab.js";
 
 const $ = (id) => document.getElementById(id);
 const DEG = Math.PI / 180;
@@ -83,7 +84,7 @@ export function defaultGlobeOptions(meta) {
   return {
     view: "globe", eyeLatLon: [...d.eye_latlon], altitude: d.altitude, sunLatLon: [...d.sun_latlon], fov: d.fov,
     size: null, extinction: null, g: d.g, albedo: d.albedo, octaves: d.octaves,
-    multipleScattering: d.multiple_scattering, ambient: d.ambient,
+    multipleScattering: drawnMultipleScattering(d.multiple_scattering), ambient: d.ambient,
     exposure: d.exposure, verticalExaggeration: d.vertical_exaggeration, noAtmosphere: false,
   };
 }
@@ -110,7 +111,8 @@ export function toGlobeFlags(meta, o, size) {
   if (o.fov > 0) f.push(["fov", fmt(o.fov)]);
   f.push(["size", `${size[0]}x${size[1]}`], ["sun-latlon", o.sunLatLon.map(fmt).join(",")]);
   f.push(...shadingFlags(o, d));
-  if (o.multipleScattering !== d.multipleScattering) f.push(["multiple-scattering", o.multipleScattering]);
+  // Against nephele's default, which the page may not draw (drawnMultipleScattering).
+  if (o.multipleScattering !== meta.defaults.multiple_scattering) f.push(["multiple-scattering", o.multipleScattering]);
   if (o.ambient !== d.ambient) f.push(["ambient", String(o.ambient)]);
   if (o.noAtmosphere) f.push(["no-atmosphere", ""]);
   const command = f.map(([k, v]) => (v === "" ? `--${k}` : `--${k} ${v}`)).join(" ");
@@ -279,6 +281,7 @@ export class GlobeViewer {
     uniform("octaves", 1);
     uniform("useColumn", false);
     for (const n of ["msScale", "msAlbedo", "msG", "msKFree"]) uniform(n, 0);
+    Object.assign(u, slabUniforms(meta.slab, this.floatLinear));
     uniform("atmosphere", true);
     uniform("imageSize", new THREE.Vector2());
     uniform("pixelScale", 1);
@@ -328,6 +331,7 @@ export class GlobeViewer {
     u.useColumn.value = o.octaves > 1 && o.multipleScattering === "column";
     const ms = columnScattering(o.g, o.albedo, 1);
     u.msScale.value = ms.scale; u.msAlbedo.value = ms.albedo; u.msG.value = ms.g; u.msKFree.value = ms.kFree;
+    u.useSlab.value = slabApplies(this.meta.slab, o.g, o.albedo);
     u.ambient.value = o.ambient;
     u.exposureScale.value = Math.pow(2, o.exposure);
     u.eye.value.set(...k.eye); u.forward.value.set(...k.forward); u.right.value.set(...k.right); u.up.value.set(...k.up);

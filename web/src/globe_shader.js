@@ -6,6 +6,7 @@
 // clouds' shadows, the air light in front of and behind the clouds (atmosphere.cpp
 // integrateAir), then the tone mapping of tonemap.cpp (exposure, ACES, sRGB).
 import { toneMapGlsl, columnMomentsGlsl } from "./shader.js";
+import { slabGlsl } from "./slab.js";
 export { vertexShader } from "./shader.js";
 
 export const globeFragmentShader = `
@@ -141,6 +142,7 @@ vec3 towardSun(vec3 p, float r, vec3 m, float muSun) {
 }
 
 ${columnMomentsGlsl}
+${slabGlsl}
 // ColumnScattering::moments for the sun's cosine mu0 at this point (setSun).
 vec2 moments(float t, float tc, float beam, float mu0) { return columnMoments(t, tc, beam, mu0, msAlbedo, msG, msKFree); }
 // The whole column under map point m (GlobeVolume::column).
@@ -252,7 +254,9 @@ vec3 shadeGlobe(vec3 o, vec3 d) {
           float Jss = sunIrradiance * w[0] * sunT * albedo;
           float Jpeak = sunIrradiance * msAlbedo * pSmooth * (beam - sunT);
           float Jdiffuse = max(0.0, msAlbedo * (I.x + msG * muEye * I.y)) * (sunIrradiance / PI);
-          Lc += sunlight * (Ts * ((1.0 - dT) * Jss + (1.0 - dTs) * (Jpeak + Jdiffuse)));
+          // Made exact for one slab (slab.js), the slab's sun and view at this point's vertical.
+          float slab = slabFactor(clamp(mu0, 1e-3, 1.0), muEye, slabCosPhi(-d, sunDir, p / r), tcCol / k);
+          Lc += sunlight * (Ts * ((1.0 - dT) * Jss + (1.0 - dTs) * slab * (Jpeak + Jdiffuse)));
         }
         Lc += sky;
         Tc *= dT;

@@ -8,6 +8,7 @@ import { vertexShader, fragmentShader } from "./shader.js";
 import * as cam from "./camera.js";
 import { buildSunDepth, buildColumnTotals, buildMacroGrid, columnScattering, sunlightColour, skylightColour } from "./physics.js";
 import { parseFlags, toFlags } from "./flags.js";
+import { slabUniforms, slabApplies } from "./slab.js";
 import { GlobeViewer, attachGlobeControls, parseGlobeFlags } from "./globe.js";
 import { drawFrame } from "./frame.js";
 
@@ -79,6 +80,7 @@ class Viewer {
       uniform(n, new THREE.Vector3());
     uniform("sunDepth", null);
     uniform("columnDepth", null);
+    Object.assign(u, slabUniforms(meta.slab, this.floatLinear));
     uniform("shear", new THREE.Vector2());
     const G = meta.ground;
     let groundTexture = null;
@@ -223,6 +225,7 @@ class Viewer {
     const ms = columnScattering(o.g, o.albedo, sun[2]);
     u.msScale.value = ms.scale; u.msAlbedo.value = ms.albedo; u.msG.value = ms.g; u.msMu0.value = ms.mu0;
     u.msKFree.value = ms.kFree;
+    u.useSlab.value = slabApplies(this.meta.slab, o.g, o.albedo);
     u.exposureScale.value = Math.pow(2, o.exposure);
     const k = this.camera;
     u.orthographic.value = k.projection === "orthographic";

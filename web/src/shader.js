@@ -2,6 +2,8 @@
 // pixel: extinction, single scattering with the optical depth toward the sun, the column
 // scattering (delta-Eddington) or the octaves, sky light, the ground lit through the clouds'
 // shadows, then the tone mapping of tonemap.cpp (exposure, ACES, sRGB).
+import { slabGlsl } from "./slab.js";
+
 // The tone mapping of render/tonemap.cpp (the ACES filmic curve on the luminance, the channels
 // scaled by the same factor and, where one would pass 1, moved toward the grey of that luminance;
 // then sRGB), for the shaders of both pages: toneMapped(linear radiance times the exposure) is
@@ -120,6 +122,7 @@ float tauGround(vec2 p) { return sampleGround(sunDepth, sunOrigin, rhoVoxel, sun
 float columnGround(vec2 p) { return sampleGround(columnDepth, colOrigin, rhoVoxel, colSize, p); }
 
 ${columnMomentsGlsl}
+${slabGlsl}
 // ColumnScattering::moments: the Eddington moments (I0, I1) at scaled depth t of a column tc thick.
 vec2 moments(float t, float tc) {
   return columnMoments(t, tc, exp(-clamp(t, 0.0, max(0.0, tc)) / msMu0), msMu0, msAlbedo, msG, msKFree);
@@ -163,6 +166,7 @@ vec3 shade(vec3 origin, vec3 dir) {
     int nOct = useColumn ? 1 : octaves;
     float pSmooth = useColumn ? phaseHG(cosTheta, msG) : 0.0, mu = -dir.z;
     float skyIn = ambient * sunIrradiance / PI;
+    float cosPhi = slabCosPhi(-dir, sunDir, vec3(0.0, 0.0, 1.0));  // the exact-slab factor's azimuth
     float dt = stepVoxels / max(max(abs(dir.x) / rhoVoxel.x, abs(dir.y) / rhoVoxel.y), abs(dir.z) / rhoVoxel.z);
     vec3 cell = rhoVoxel * 4.0;
     float w0 = phaseHG(cosTheta, g);
@@ -201,9 +205,10 @@ vec3 shade(vec3 origin, vec3 dir) {
         float Jss = sunIrradiance * w0 * sunT * albedo;
         float Jpeak = sunIrradiance * msAlbedo * pSmooth * (exp(-k * tauSun) - sunT);
         // As render.cpp: the point at the depth mu0 k tauSun of its vertical column's slab.
-        float tCol = msMu0 * k * tauSun;
-        float Jdiffuse = diffuseSource(tCol, max(tCol, k * columnGround(mid.xy)), mu) * (sunIrradiance / PI);
-        L += sunColour * (Ts * ((1.0 - dT) * Jss + (1.0 - dTs) * (Jpeak + Jdiffuse))) + skyColour * (skyIn * scattered);
+        float tCol = msMu0 * k * tauSun, tcCol = max(tCol, k * columnGround(mid.xy));
+        float Jdiffuse = diffuseSource(tCol, tcCol, mu) * (sunIrradiance / PI);
+        float slab = slabFactor(msMu0, mu, cosPhi, tcCol / k);  // made exact for one slab (slab.js)
+        L += sunColour * (Ts * ((1.0 - dT) * Jss + (1.0 - dTs) * slab * (Jpeak + Jdiffuse))) + skyColour * (skyIn * scattered);
         T *= dT;
         Ts *= dTs;
         continue;

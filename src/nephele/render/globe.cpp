@@ -183,6 +183,7 @@ struct GlobeScene {
     bool column;               // multiple scattering by columns (radial: the map's vertical); else the octaves
     bool faces;                // the columns' slab facing the side the sunlight comes in by (SunFrame::face)
     ColumnScattering columns;  // the columns' constants (g, albedo); each ray copies it and sets its sun at each point
+    bool slab;                 // the exact-slab factors apply to the columns' optics (slab_factor.h)
     bool atmosphere;
     bool groundIsMap = true;  // geostationary: the ground is an equirectangular map, not the disk
 };
@@ -301,14 +302,18 @@ Vec3 groundAt(const GlobeScene& s, Vec3 p, Vec3 m) {
     return s.ground.at(m.x / s.volume.widthKm, m.y / s.volume.heightKm);
 }
 
+// How far the sun's cosine may move along a ray before its exact-slab row is read again.
+constexpr float kSlabRowMu0 = 0.02f;
+
 // The march's samples in cloud under the default light, shaded kGlobeBatch at a time.
 constexpr int kGlobeBatch = 2 * simd::kLanes;
 struct GlobeBatch {
     int count = 0;
-    // Per sample: sigma h; the step's start t; the sun's cosine mu0 (clamped as setSun does);
-    // the optical depth of the column above toward the sun (the slab's top, unscaled: tauSun mu0)
-    // and of the whole column; the eye's upward cosine; the sunlight and the sky light there.
-    std::array<float, kGlobeBatch> sigmaH{}, t{}, mu0{}, above{}, column{}, muEye{};
+    // Per sample: sigma h; the step's start t; the slab's sun cosine mu0 (the local vertical's
+    // or, with faces, the lit face's; clamped as setSun does) and the eye's; the optical depth
+    // toward the sun (the column above read toward the sun over the sun's cosine) and of the
+    // whole column; the exact-slab factor; the sunlight and the sky light there.
+    std::array<float, kGlobeBatch> sigmaH{}, t{}, mu0{}, muEye{}, tauSun{}, column{}, factor{};
     std::array<Vec3, kGlobeBatch> sunlight{}, sky{};
 };
 
@@ -320,18 +325,18 @@ bool shadeGlobeColumns(const GlobeScene& s, const ColumnScattering& ms, float ph
     using simd::F;
     const int lanes = (p.count + simd::kLanes - 1) / simd::kLanes * simd::kLanes;
     for (size_t i = size_t(p.count); i < size_t(lanes); ++i) {
-        p.sigmaH[i] = p.above[i] = p.column[i] = p.muEye[i] = 0;
-        p.mu0[i] = 1;
+        p.sigmaH[i] = p.tauSun[i] = p.column[i] = p.muEye[i] = 0;
+        p.mu0[i] = p.factor[i] = 1;
     }
     const float cSingle = kSunIrradiance * phaseSingle * s.albedo, cPeak = kSunIrradiance * ms.albedo * pSmooth;
     std::array<float, kGlobeBatch> emitted, dT, dTs;
     for (int i = 0; i < lanes; i += simd::kLanes) {
         const size_t at = size_t(i);
-        const F m = simd::load(&p.mu0[at]);
         F stepT, stepTs;
         simd::store(&emitted[at],
-                    columnLight(ms, simd::load(&p.sigmaH[at]), simd::load(&p.above[at]) / m, simd::load(&p.column[at]),
-                                m, simd::load(&p.muEye[at]), cSingle, cPeak, stepT, stepTs));
+                    columnLight(ms, simd::load(&p.sigmaH[at]), simd::load(&p.tauSun[at]), simd::load(&p.column[at]),
+                                simd::load(&p.mu0[at]), simd::load(&p.muEye[at]), simd::load(&p.factor[at]), cSingle,
+                                cPeak, stepT, stepTs));
         simd::store(&dT[at], stepT);
         simd::store(&dTs[at], stepTs);
     }
@@ -381,12 +386,27 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
         MapTrack track{s, ray, float(c0)};
         // The default light (columns lit through their tops, conservative scattering) shades the
         // samples kGlobeBatch at a time (GlobeBatch); the rest one at a time below.
-        const bool batched = s.column && !s.faces && ms.albedo > kConservativeAlbedo;
+        const bool batched = s.column && ms.albedo > kConservativeAlbedo;
         GlobeBatch batch;
         bool opaque = false;  // the batch's sums reached Ts <= 1e-3, where the march stops
+        // The exact-slab factors (slab_factor.h) of the ray's slabs lit through their tops, read
+        // at its first sunlit sample in cloud, and again where the sun's cosine there has moved
+        // by more than kSlabRowMu0 (the shell is thin: a ray crosses it within a few degrees of
+        // arc).
+        SlabRow slab;
+        float slabMu0 = -1;
         auto flush = [&] {
             opaque = shadeGlobeColumns(s, ms, octaves.weight[0], pSmooth, batch, Lc, Tc, Ts, tFirst);
             batch.count = 0;
+        };
+        auto slabFor = [&](Vec3 p, float r, float muSun) {
+            if (!s.slab || (slabMu0 >= 0 && std::abs(muSun - slabMu0) <= kSlabRowMu0)) return;
+            const Vec3 up = p * (1.0f / r), toEye = -ray.dir;
+            const SunFrame frame(s.sun, up);
+            const float eyeUp = dot(toEye, up);
+            slab = slabRow(std::max(muSun, kMinSunCosine), eyeUp,
+                           frame.cosAzimuthFromBeam(eyeUp, frame.tilts ? dot(toEye, frame.toward) : 0.0f));
+            slabMu0 = muSun;
         };
         for (double t = c0; t < c1 && Ts > 1e-3f && !opaque; t += dt) {
             const float h = float(std::min(double(dt), c1 - t));
@@ -400,21 +420,41 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
             Vec3 sunlight = s.atmosphere ? sunlightAt(s.air, m.z, muSun) : (muSun > 0 ? Vec3{1, 1, 1} : Vec3{0, 0, 0});
             const bool sunlit = sunlight.x + sunlight.y + sunlight.z > 0;
             if (batched) {
+                // The scalar path's light below, its slab found per sample and shaded later.
                 const size_t i = size_t(batch.count++);
                 batch.sigmaH[i] = sigma * h;
                 batch.t[i] = float(t);
                 batch.sunlight[i] = sunlight;
                 batch.sky[i] = track.sky(float(t + 0.5 * h));
-                batch.muEye[i] = -dot(ray.dir, p) / r;
-                batch.column[i] = s.extinction * s.volume.column(m);
+                const float column = s.extinction * s.volume.column(m);
+                batch.column[i] = column;
+                float muEye = -dot(ray.dir, p) / r;
                 if (sunlit) {
+                    slabFor(p, r, muSun);
+                    const float mu0 = std::max(muSun, kMinSunCosine);
+                    const float tauSun = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) / mu0;
+                    float muSlab = mu0, cosPhi = 1;
+                    bool tilted = false;
+                    if (s.faces && muSun >= kMinSunCosine) {
+                        const LitFace face = SunFrame(s.sun, p * (1.0f / r))
+                                                 .face(-ray.dir, s.extinction * s.volume.densityAbove(m), tauSun);
+                        muSlab = face.mu0;
+                        muEye = face.muEye;
+                        tilted = face.tilted;
+                        cosPhi = face.cosPhi;
+                    }
                     // ColumnScattering::setSun's clamp of the sun's cosine.
-                    batch.mu0[i] = std::clamp(std::max(muSun, kMinSunCosine), 1e-3f, 1.0f);
-                    batch.above[i] = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun));
+                    batch.mu0[i] = std::clamp(muSlab, 1e-3f, 1.0f);
+                    batch.tauSun[i] = tauSun;
+                    const float tc = std::max(batch.mu0[i] * tauSun, column);  // the slab, unscaled
+                    batch.factor[i] = !s.slab  ? 1.0f
+                                      : tilted ? slabFactor(batch.mu0[i], muEye, cosPhi, tc)
+                                               : slab.at(tc);
                 } else {
-                    batch.mu0[i] = 1;  // no sunlight: what it gives is multiplied by 0
-                    batch.above[i] = 0;
+                    batch.mu0[i] = batch.factor[i] = 1;  // no sunlight: what it gives is multiplied by 0
+                    batch.tauSun[i] = 0;
                 }
+                batch.muEye[i] = muEye;
                 if (batch.count == kGlobeBatch) flush();
                 continue;
             }
@@ -435,6 +475,9 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                     const float above = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun));
                     const float tauSun = above / mu0, sunT = std::exp(-tauSun), beam = std::exp(-k * tauSun);
                     float muFace = mu0, muEye = -dot(ray.dir, p) / r;  // the scattered light's upward cosine
+                    slabFor(p, r, muSun);
+                    bool tilted = false;  // a lit face's slab: its own exact-slab factor
+                    float cosPhi = 1;
                     if (s.faces && muSun >= kMinSunCosine) {
                         // The face: from the depth straight up from the point (its own column
                         // above) against that toward the sun.
@@ -443,13 +486,18 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                         muFace = face.mu0;
                         muEye = face.muEye;
                         ms.setSun(muFace);
+                        tilted = face.tilted;
+                        cosPhi = face.cosPhi;
                     }
                     const float tCol = s.faces ? muFace * k * tauSun : k * above;  // the top: k above
                     const float tcCol = std::max(tCol, k * s.extinction * s.volume.column(m));
                     const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
                     const float Jpeak = kSunIrradiance * ms.albedo * pSmooth * (beam - sunT);
                     const float Jdiffuse = ms.diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPiF);
-                    Lc = Lc + sunlight * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse)));
+                    const float factor = !s.slab  ? 1.0f
+                                         : tilted ? slabFactor(muFace, muEye, cosPhi, tcCol / k)
+                                                  : slab.at(tcCol / k);
+                    Lc = Lc + sunlight * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * factor * (Jpeak + Jdiffuse)));
                 }
                 Lc = Lc + sky;
                 Tc *= dT;
@@ -562,13 +610,14 @@ RenderResult renderGlobe(const CloudModel& model, const RgbImage& groundImage, c
     }
     MapSampler ground{groundImage};
     if (!groundImage.rgb.empty()) ground.mean = meanColour(groundImage);
-    const GlobeScene scene{
-        volume, ground, earthTransmittance(), model.projection, sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c,
-        o.albedo, o.g, o.ambient, o.octaves, o.octaves > 1 && o.multipleScattering != MultipleScattering::octaves,
-        o.multipleScattering == MultipleScattering::faces, ColumnScattering(o.g, o.albedo, 1.0f), go.atmosphere,
-        // A geostationary model's ground: a 2:1 map, else the disk's own pixels.
-        !model.projection.isGeostationary() ||
-            (groundImage.width > 0 && std::abs(groundImage.width - 2 * groundImage.height) <= 1)};
+    const GlobeScene scene{volume, ground, earthTransmittance(), model.projection,
+                           sunFromSubsolar({go.sunLatDeg, go.sunLonDeg}), c, o.albedo, o.g, o.ambient, o.octaves,
+                           o.octaves > 1 && o.multipleScattering != MultipleScattering::octaves,
+                           o.multipleScattering == MultipleScattering::faces, ColumnScattering(o.g, o.albedo, 1.0f),
+                           slabTableApplies(o.g, o.albedo), go.atmosphere,
+                           // A geostationary model's ground: a 2:1 map, else the disk's own pixels.
+                           !model.projection.isGeostationary() ||
+                               (groundImage.width > 0 && std::abs(groundImage.width - 2 * groundImage.height) <= 1)};
     mark = result.stats.stage("ground", mark);
     result.radiance = traceImage(result.camera, [&](const Ray& ray) { return shadeGlobe(scene, ray); });
     result.stats.stage("rays", mark);

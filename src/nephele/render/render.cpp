@@ -44,6 +44,7 @@ struct Scene {
     const Lattice*
         up;  // the optical depth straight up from each point (the columns' lit face, SunFrame::face); or null
     const ColumnScattering* ms;
+    bool slab;       // the exact-slab factors apply to ms's optics (slab_factor.h)
     SunFrame frame;  // the sun against the vertical (SunFrame::face)
     const MacroGrid& macro;
     const GroundSampler& ground;
@@ -162,24 +163,59 @@ NodeLine nodeLine(const SunDepth& d, Vec3 origin, Vec3 dir) {
                     {dir.x - dir.z * d.shearX, dir.y - dir.z * d.shearY, dir.z});
 }
 
+// A ray as the default light's batches see it: its origin and direction, the direction toward
+// the eye's cosines with the vertical (mu), the horizontal toward the sun and the sun
+// (SunFrame::face), and the exact-slab factors of its slabs lit through their tops.
+struct ColumnRay {
+    const Ray& ray;
+    float mu, eyeToward, eyeSun;
+    const SlabRow& slab;
+};
+
 // The default light of the pending samples, simd::kLanes at a time (columnLight, shading.h: as
 // shade's scalar path, there line by line with the reasons); then the sums along the ray in
-// order. phaseSingle: the phase function toward the eye, pSmooth the smooth part's, mu the
-// view's upward cosine, skyIn the sky's radiance.
-void shadeColumns(const Scene& s, const ColumnScattering& ms, float phaseSingle, float pSmooth, float mu, float skyIn,
-                  Pending& p, Vec3& L, float& T, float& Ts) {
+// order. Each sample's slab first: lit through the top (the sun's cosine ms.mu0, the eye's mu)
+// or, with faces (s.up), through the face SunFrame::face finds, and its exact-slab factor.
+// phaseSingle: the phase function toward the eye, pSmooth the smooth part's, skyIn the sky's
+// radiance.
+void shadeColumns(const Scene& s, const ColumnScattering& ms, const ColumnRay& r, float phaseSingle, float pSmooth,
+                  float skyIn, Pending& p, Vec3& L, float& T, float& Ts) {
     using simd::F;
     const int lanes = (p.count + simd::kLanes - 1) / simd::kLanes * simd::kLanes;
     for (int i = p.count; i < lanes; ++i)
         p.density[size_t(i)] = p.h[size_t(i)] = p.tauSun[size_t(i)] = p.column[size_t(i)] = 0;
     const float cSingle = kSunIrradiance * phaseSingle * s.albedo, cPeak = kSunIrradiance * ms.albedo * pSmooth;
-    std::array<float, kBatch> emitted, dT, dTs;
+    std::array<float, kBatch> emitted, dT, dTs, factor, sunMu, eyeMu;
+    for (size_t i = 0; i < size_t(lanes); ++i) {
+        float m = ms.mu0, me = r.mu;
+        bool tilted = false;
+        float cosPhi = 1;
+        // Lit by a side only where the depth up could exceed mu0 tauSun: it is at most the
+        // whole column's.
+        if (s.up && i < size_t(p.count) && p.column[i] > m * p.tauSun[i]) {
+            const Vec3 mid = r.ray.origin + r.ray.dir * p.t[i];
+            {
+                const LitFace face = s.frame.face(r.mu, r.eyeToward, r.eyeSun, s.up->sample(mid), p.tauSun[i]);
+                m = std::clamp(face.mu0, 1e-3f, 1.0f);  // ColumnScattering::setSun's clamp
+                me = face.muEye;
+                tilted = face.tilted;
+                cosPhi = face.cosPhi;
+            }
+        }
+        sunMu[i] = m;
+        eyeMu[i] = me;
+        // The exact-slab factor at the sample's slab thickness (unscaled: its column, at least
+        // the depth m tauSun).
+        const float tc = std::max(m * p.tauSun[i], p.column[i]);
+        factor[i] = !s.slab ? 1.0f : tilted ? slabFactor(m, me, cosPhi, tc) : r.slab.at(tc);
+    }
     for (int i = 0; i < lanes; i += simd::kLanes) {
         const size_t at = size_t(i);
         F stepT, stepTs;
-        simd::store(&emitted[at], columnLight(ms, s.extinction * simd::load(&p.density[at]) * simd::load(&p.h[at]),
-                                              simd::load(&p.tauSun[at]), simd::load(&p.column[at]), simd::splat(ms.mu0),
-                                              simd::splat(mu), cSingle, cPeak, stepT, stepTs));
+        simd::store(&emitted[at],
+                    columnLight(ms, s.extinction * simd::load(&p.density[at]) * simd::load(&p.h[at]),
+                                simd::load(&p.tauSun[at]), simd::load(&p.column[at]), simd::load(&sunMu[at]),
+                                simd::load(&eyeMu[at]), simd::load(&factor[at]), cSingle, cPeak, stepT, stepTs));
         simd::store(&dT[at], stepT);
         simd::store(&dTs[at], stepTs);
     }
@@ -217,6 +253,9 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         if (s.ms) ms = *s.ms;
         const Vec3 toEye = -ray.dir;
         const float eyeUp = toEye.z, eyeToward = dot(toEye, s.frame.toward), eyeSun = dot(toEye, s.sun);
+        // The exact-slab factors of the ray's slabs lit through their tops (slab_factor.h); a
+        // face's own below.
+        const SlabRow slab = s.slab ? slabRow(s.ms->mu0, mu, s.frame.cosAzimuthFromBeam(eyeUp, eyeToward)) : SlabRow{};
         const float skyIn = s.ambient * kSunIrradiance / kPi;  // isotropic sky radiance
         // The march walks the lattice's cells along the ray (Amanatides and Woo 1987) and samples
         // each cell's piece of the ray at the midpoints of equal steps: no cell is skipped or
@@ -278,10 +317,11 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         const NodeLine rhoNodes = nodeLine(rho, ray.origin, ray.dir);
         const NodeLine sunNodes = s.tau ? nodeLine(*s.tau, ray.origin, ray.dir) : NodeLine{};
         const NodeLine columnNodes = s.column ? nodeLine(*s.column, ray.origin, ray.dir) : NodeLine{};
-        const bool batched = s.column && s.tau && !s.up && ms->albedo > kConservativeAlbedo;
+        const bool batched = s.column && s.tau && ms->albedo > kConservativeAlbedo;
+        const ColumnRay columnRay{ray, mu, eyeToward, eyeSun, slab};
         auto flush = [&] {
             if (batched) {
-                shadeColumns(s, *ms, octaves.weight[0], pSmooth, mu, skyIn, pending, L, T, Ts);
+                shadeColumns(s, *ms, columnRay, octaves.weight[0], pSmooth, skyIn, pending, L, T, Ts);
                 pending.count = 0;
                 return;
             }
@@ -309,6 +349,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     // approximation), mu0 that of the face the sunlight comes in by
                     // (SunFrame::face: the top, or a sunlit side).
                     float mu0 = s.ms->mu0, muEye = mu;
+                    bool tilted = false;  // a lit face's slab: its own exact-slab factor
+                    float cosPhi = 1;
                     const float columnDepth = pending.column[i];
                     // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
                     // most its own lattice's ground level.
@@ -317,12 +359,17 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                         const LitFace face = s.frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
                         mu0 = face.mu0;
                         muEye = face.muEye;
+                        tilted = face.tilted;
+                        cosPhi = face.cosPhi;
                     }
                     if (mu0 != ms->mu0) ms->setSun(mu0);
                     const float tCol = mu0 * k * tauSun;
                     const float tcCol = std::max(tCol, k * columnDepth);
                     const float Jdiffuse = ms->diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPi);
-                    L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * (Jpeak + Jdiffuse))) +
+                    const float factor = !s.slab  ? 1.0f
+                                         : tilted ? slabFactor(mu0, muEye, cosPhi, tcCol / k)
+                                                  : slab.at(tcCol / k);
+                    L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * factor * (Jpeak + Jdiffuse))) +
                         s.skyColour * (skyIn * scattered);
                     T *= dT;
                     Ts *= dTs;
@@ -579,6 +626,7 @@ RenderResult renderModel(const CloudModel& source, const RgbImage& groundImage, 
                 column ? &*column : nullptr,
                 up ? &*up : nullptr,
                 ms ? &*ms : nullptr,
+                ms && slabTableApplies(o.g, o.albedo),
                 SunFrame(sun, {0, 0, 1}),
                 macro,
                 ground,

@@ -67,7 +67,7 @@ struct RenderOptions {
     float albedo = 1.0f;  // single-scattering albedo of cloud droplets
     float g = 0.8f;       // Henyey-Greenstein asymmetry of the phase function
     int octaves = 6;      // 1: single scattering only (Eq. 4); more: multiple scattering
-    MultipleScattering multipleScattering = MultipleScattering::column;  // octaves: with `octaves` octaves
+    MultipleScattering multipleScattering = MultipleScattering::faces;  // octaves: with `octaves` octaves
     float ambient = 0.15f;    // sky light, as a fraction of the sun's irradiance
     float exposureEv = 0.0f;  // PNG only
     VolumeOptions volume;
@@ -142,7 +142,7 @@ struct RenderResult {
 // ("satellite", "oblique" or "globe"), --eye and --target "X,Y,Z" in km, --size "WxH",
 // --phase "hg:G", --eye-latlon and --sun-latlon "LAT,LON"; the rest in options.
 struct RenderRequest {
-    std::string view = "oblique", eye, target, size, phase = "hg:0.8", multipleScattering = "column";
+    std::string view = "oblique", eye, target, size, phase = "hg:0.8", multipleScattering = "faces";
     std::string eyeLatLon, sunLatLon;
     std::optional<float> voxelKm, fov;
     bool noAtmosphere = false;

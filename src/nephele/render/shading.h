@@ -8,6 +8,7 @@
 #include "nephele/core/model.h"
 #include "nephele/render/camera.h"
 #include "nephele/render/render_options.h"
+#include "nephele/render/slab_factor.h"
 #include "nephele/util/simd.h"
 
 #include <algorithm>
@@ -109,10 +110,11 @@ private:
 // sun's cosine (clamped as setSun does), mu the eye's upward cosine; cSingle and cPeak the
 // constant factors of the single-scattered and the peak's light. Gives the light the step
 // emits toward the eye per unit sunlight, seen through the transmittance Ts before it, and the
-// step's transmittance stepT and delta-scaled stepTs. ms must be conservative
-// (albedo > kConservativeAlbedo).
+// step's transmittance stepT and delta-scaled stepTs. slab: the exact-slab factor of the
+// multiply scattered terms (SlabRow, slab_factor.h; 1 where the table does not apply). ms must be
+// conservative (albedo > kConservativeAlbedo).
 inline simd::F columnLight(const ColumnScattering& ms, simd::F sigmaH, simd::F tauSun, simd::F column, simd::F m,
-                           simd::F mu, float cSingle, float cPeak, simd::F& stepT, simd::F& stepTs) {
+                           simd::F mu, simd::F slab, float cSingle, float cPeak, simd::F& stepT, simd::F& stepTs) {
     const float k = ms.scale;
     stepT = simd::exp(-sigmaH);
     stepTs = simd::exp(-k * sigmaH);
@@ -123,7 +125,7 @@ inline simd::F columnLight(const ColumnScattering& ms, simd::F sigmaH, simd::F t
     conservativeMoments(tCol, tcCol, beam, simd::exp(-tcCol / m), m, 0.75f * ms.albedo * m, ms.g, I0, I1);
     const simd::F diffuse =
         simd::max(simd::splat(0.0f), ms.albedo * (I0 + ms.g * mu * I1)) * (kSunIrradiance / std::numbers::pi_v<float>);
-    return (1.0f - stepT) * (cSingle * sunT) + (1.0f - stepTs) * (cPeak * (beam - sunT) + diffuse);
+    return (1.0f - stepT) * (cSingle * sunT) + (1.0f - stepTs) * (slab * (cPeak * (beam - sunT) + diffuse));
 }
 
 // The face through which sunlight reaches a point, for the column model's slab (beyond the
@@ -141,6 +143,10 @@ inline simd::F columnLight(const ColumnScattering& ms, simd::F sigmaH, simd::F t
 inline constexpr float kLitFaceDepth = 1.0f;
 struct LitFace {
     float mu0, muEye;  // the sun's and the eye's cosines from the face's normal
+    // Whether the face leans from the top, and then the cosine of the azimuth between the
+    // direction toward the eye and the sun's beam on the face's plane (SlabRow's cosPhi).
+    bool tilted = false;
+    float cosPhi = 1;
 };
 // The sun against a local vertical (unit vectors): what the faces of its points share.
 struct SunFrame {
@@ -157,6 +163,14 @@ struct SunFrame {
             tanZenith = sin0 / mu0;
         }
     }
+    // The cosine of the azimuth between a direction toward the eye (cosines eyeUp with the
+    // vertical, eyeToward with the horizontal toward the sun) and the sun's beam, on the
+    // horizontal plane (SlabRow's cosPhi for a slab lit through its top); 1 where either is
+    // vertical.
+    float cosAzimuthFromBeam(float eyeUp, float eyeToward) const {
+        const float side = std::sqrt(std::max(0.0f, 1.0f - eyeUp * eyeUp));
+        return tilts && side > 1e-6f ? std::clamp(-eyeToward / side, -1.0f, 1.0f) : 1.0f;
+    }
     // The face at a point, for a view whose direction toward the eye has cosines eyeUp with the
     // vertical, eyeToward with the horizontal toward the sun and eyeSun with the sun.
     LitFace face(float eyeUp, float eyeToward, float eyeSun, float tauUp, float tauSun) const {
@@ -164,11 +178,15 @@ struct SunFrame {
         const float q = (tauUp + kLitFaceDepth * mu0) / (tauSun + kLitFaceDepth);
         if (q <= mu0) return {mu0, eyeUp};  // lit through the top (or shaded by cloud toward the sun)
         const float tanAlpha = (q - mu0) / sin0;
-        if (tanAlpha >= tanZenith) return {1.0f, eyeSun};  // alpha at the zenith angle: facing the sun
+        if (tanAlpha >= tanZenith) return {1.0f, eyeSun, true, 1.0f};  // alpha at the zenith angle: facing the sun
         // cos(zenith - alpha) = cos(alpha) (mu0 + sin0 tan(alpha)) = q cos(alpha); n = cos(alpha) (up + tan(alpha)
-        // toward).
+        // toward). On the face's plane the sun lies along t = cos(alpha) (toward - tan(alpha) up),
+        // so the beam along -t.
         const float cosAlpha = 1.0f / std::sqrt(1.0f + tanAlpha * tanAlpha);
-        return {q * cosAlpha, cosAlpha * (eyeUp + tanAlpha * eyeToward)};
+        const float muEye = cosAlpha * (eyeUp + tanAlpha * eyeToward);
+        const float eyeT = cosAlpha * (eyeToward - tanAlpha * eyeUp);
+        const float side = std::sqrt(std::max(0.0f, 1.0f - muEye * muEye));
+        return {q * cosAlpha, muEye, true, side > 1e-6f ? std::clamp(-eyeT / side, -1.0f, 1.0f) : 1.0f};
     }
     LitFace face(Vec3 towardEye, float tauUp, float tauSun) const {
         return face(dot(towardEye, up), dot(towardEye, toward),

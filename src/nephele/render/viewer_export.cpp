@@ -203,6 +203,7 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
     meta["first_frame"] = animation ? options.firstFrame : 0;
     meta["frames"] = frameMeta;
     meta["ground"] = {{"width", ground.width}, {"height", ground.height}, {"mean", jsonVec(meanColour(ground))}};
+    meta["slab"] = slabTableJson();
     meta["sunlight"] = {{"from_deg", kElevationTableFromDeg}, {"step_deg", kElevationTableStepDeg}, {"rgb", sunlight}};
     meta["skylight"] = {{"from_deg", kElevationTableFromDeg}, {"step_deg", kElevationTableStepDeg}, {"rgb", sky}};
     meta["constants"] = {{"sun_irradiance", kSunIrradiance},
@@ -222,7 +223,7 @@ std::string viewerSceneScript(std::span<const CloudModel> frames, const RgbImage
                         {"albedo", defaults.albedo},
                         {"g", defaults.g},
                         {"octaves", defaults.octaves},
-                        {"multiple_scattering", "column"},
+                        {"multiple_scattering", multipleScatteringName(defaults.multipleScattering)},
                         {"ambient", defaults.ambient},
                         {"exposure", defaults.exposureEv},
                         // The page's march takes even steps of half a spacing (the CPU march's

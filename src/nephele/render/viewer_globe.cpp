@@ -111,6 +111,7 @@ std::string viewerGlobeScript(const CloudModel& model, const RgbImage& ground, c
                         {"step_deg", kElevationTableStepDeg},
                         {"rgb", skyAir},
                         {"rgb_no_air", skyNoAir}};
+    meta["slab"] = slabTableJson();
     meta["constants"] = {{"sun_irradiance", kSunIrradiance}, {"octave_a", kOctaveA}, {"octave_c", kOctaveC}};
     meta["defaults"] = {{"view", "globe"},
                         {"width", 1024},
@@ -122,7 +123,7 @@ std::string viewerGlobeScript(const CloudModel& model, const RgbImage& ground, c
                         {"albedo", defaults.albedo},
                         {"g", defaults.g},
                         {"octaves", defaults.octaves},
-                        {"multiple_scattering", "column"},
+                        {"multiple_scattering", multipleScatteringName(defaults.multipleScattering)},
                         {"ambient", defaults.ambient},
                         {"exposure", defaults.exposureEv},
                         {"vertical_exaggeration", defaults.verticalExaggeration}};

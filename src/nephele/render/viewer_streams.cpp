@@ -1,5 +1,6 @@
 #include "nephele/render/viewer_streams.h"
 
+#include "nephele/render/slab_factor.h"
 #include "nephele/render/tonemap.h"
 #include "nephele/util/base64.h"
 #include "nephele/util/error.h"
@@ -38,5 +39,21 @@ std::vector<uint8_t> densityBytes(std::span<const float> values, float scale) {
 }
 
 nlohmann::json jsonVec(Vec3 v) { return nlohmann::json::array({v.x, v.y, v.z}); }
+
+nlohmann::json slabTableJson() {
+    const SlabTable t = slabTable();
+    return {{"g", t.g},
+            {"albedo", t.albedo},
+            {"log2_tc_min", t.log2TcMin},
+            {"tc_count", t.tcCount},
+            {"phi_count", t.phiCount},
+            {"mu0", t.mu0},
+            {"mu", t.mu},
+            {"factors", t.factors}};
+}
+
+const char* multipleScatteringName(MultipleScattering m) {
+    return m == MultipleScattering::octaves ? "octaves" : m == MultipleScattering::faces ? "faces" : "column";
+}
 
 }  // namespace nephele

@@ -5,16 +5,19 @@
 // base, 16x at a 10 degree sun, Monte Carlo noise 1.1-2.7%). Each case is rendered again here
 // and compared on 4x4 blocks of cloud pixels: single scattering (--octaves 1) within 2% mean
 // ratio (the goal of issue 15). The default multiple scattering (independent columns,
-// delta-Eddington) does NOT reach the goal in every case (mean ratio within 5%, relative RMS
-// <= 10%; docs/light-check.md has the table): it is held to what it reaches today with some
-// margin, a mean ratio within 16% and a relative RMS <= 18% from 30 to 90 degrees of sun
-// elevation (worst now: 0.879, 13.9%) and within 25% and <= 31% at 10 degrees (0.792, 24.5%),
-// which the former default (the octaves of Wrenninge et al., 1.3x to 4.5x too bright on thin
-// cloud, 0.55x on thick) misses in every case, so the test fails if the multiple scattering were
-// that wrong. The columns with each
-// slab facing the side the sunlight comes in by (--multiple-scattering faces) are held to the same
-// bounds, and within 10% at Teddy's 10 degree sun, where the columns are 21% too dark. Whether each
-// case meets the goal is printed.
+// delta-Eddington, each slab facing the side the sunlight comes in by, made exact for one
+// homogeneous slab by the Monte Carlo table of slab_factor.h: --multiple-scattering faces) meets
+// the goal (mean ratio within 5%, relative RMS <= 10%; docs/light-check.md has the table) in 9 of
+// the 10 cases; it is held to what it reaches today with some margin: within 6% and <= 11%, and on
+// the thick cloud (1.088, 11.3%: light leaving thick towers through their sides, which no column
+// sees) within 10% and <= 13%. The columns lit through their tops (--multiple-scattering column,
+// with the same table; what the browser viewer draws) are held to the former default's bounds, a
+// mean ratio within 16% and a relative RMS <= 18% from 30 to 90 degrees of sun elevation and
+// within 25% and <= 31% at 10 degrees, except on Teddy's towers under a 10 degree sun, lit
+// through their sides, where they are 0.74: there they must be at least 15% darker than the
+// default (why faces is the default). The former default (the octaves of Wrenninge et al., 1.3x
+// to 4.5x too bright on thin cloud, 0.55x on thick) misses those bounds in every case, so the test
+// fails if the multiple scattering were that wrong. Whether each case meets the goal is printed.
 #include "nephele/core/model.h"
 #include "nephele/render/render.h"
 #include "nephele/util/file_io.h"
@@ -108,21 +111,26 @@ TEST_P(LightReference, MatchesCyclesPathTracing) {
 
     o.octaves = RenderOptions{}.octaves;  // the default multiple scattering against 128 bounces
     const Score multiple = score(model, c, o, "multiple");
+    const bool thick = GetParam() == "teddy_thick:above:60";
+    EXPECT_LE(std::abs(multiple.meanRatio - 1), thick ? 0.10 : 0.06)
+        << "mean ratio " << multiple.meanRatio << ", relative RMS " << multiple.relRms;
+    EXPECT_LE(multiple.relRms, thick ? 0.13 : 0.11)
+        << "mean ratio " << multiple.meanRatio << ", relative RMS " << multiple.relRms;
+
+    // The former default's bounds, which the columns lit through their tops keep and the octaves
+    // miss.
     const bool lowSun = o.sunElevationDeg < 20;
     const double meanBound = lowSun ? 0.25 : 0.16, rmsBound = lowSun ? 0.31 : 0.18;
     const auto within = [&](const Score& sc) {
         return std::abs(sc.meanRatio - 1) <= meanBound && sc.relRms <= rmsBound;
     };
-    EXPECT_TRUE(within(multiple)) << "mean ratio " << multiple.meanRatio << ", relative RMS " << multiple.relRms;
-
-    // The columns with each slab facing the side the sunlight comes in by (--multiple-scattering
-    // faces): within the same bounds, and on Teddy's towers under a 10 degree sun, lit through
-    // their sides, within 10% in mean where the columns are 21% too dark (0.792; faces 0.951).
-    o.multipleScattering = MultipleScattering::faces;
-    const Score faces = score(model, c, o, "multiple");
-    EXPECT_TRUE(within(faces)) << "mean ratio " << faces.meanRatio << ", relative RMS " << faces.relRms;
+    o.multipleScattering = MultipleScattering::column;
+    const Score column = score(model, c, o, "multiple");
     if (GetParam() == "teddy:above:10") {
-        EXPECT_NEAR(faces.meanRatio, 1.0, 0.1);
+        EXPECT_LT(column.meanRatio, 0.85 * multiple.meanRatio)
+            << "the columns " << column.meanRatio << ", the default " << multiple.meanRatio;
+    } else {
+        EXPECT_TRUE(within(column)) << "mean ratio " << column.meanRatio << ", relative RMS " << column.relRms;
     }
 
     o.multipleScattering = MultipleScattering::octaves;  // the former default fails the check
@@ -131,10 +139,10 @@ TEST_P(LightReference, MatchesCyclesPathTracing) {
 
     const auto goal = [](const Score& sc) { return std::abs(sc.meanRatio - 1) <= 0.05 && sc.relRms <= 0.10; };
     std::printf(
-        "%s: %d blocks; single %.4f (rms %.4f); multiple %.4f (rms %.4f; goal %s); faces %.4f (rms %.4f; goal "
-        "%s); octaves %.3f (rms %.3f)\n",
+        "%s: %d blocks; single %.4f (rms %.4f); default (faces) %.4f (rms %.4f; goal %s); column %.4f (rms %.4f; "
+        "goal %s); octaves %.3f (rms %.3f)\n",
         GetParam().c_str(), single.blocks, single.meanRatio, single.relRms, multiple.meanRatio, multiple.relRms,
-        goal(multiple) ? "met" : "not met", faces.meanRatio, faces.relRms, goal(faces) ? "met" : "not met",
+        goal(multiple) ? "met" : "not met", column.meanRatio, column.relRms, goal(column) ? "met" : "not met",
         octaves.meanRatio, octaves.relRms);
 }
 

@@ -88,7 +88,13 @@ struct Reference {
                 const float tCol = face.mu0 * k * tau, tcCol = std::max(tCol, k * sunDepth({p.x, p.y, 0}, up, zTop));
                 const float Jd =
                     atPoint.diffuseSource(tCol, tcCol, face.muEye, std::exp(-k * tau)) * (kSunIrradiance / kPi);
-                L = L + sunlightColour(o) * (Ts * ((1 - dT) * Jss + (1 - dTs) * (Jpeak + Jd))) +
+                // The exact-slab factor (slab_factor.h) of the face's slab, or the top's.
+                const SunFrame frame(sun, up);
+                const float cosPhi =
+                    face.tilted ? face.cosPhi : frame.cosAzimuthFromBeam(-ray.dir.z, dot(-ray.dir, frame.toward));
+                const float slab =
+                    slabTableApplies(o.g, o.albedo) ? slabFactor(face.mu0, face.muEye, cosPhi, tcCol / k) : 1.0f;
+                L = L + sunlightColour(o) * (Ts * ((1 - dT) * Jss + (1 - dTs) * slab * (Jpeak + Jd))) +
                     skylightColour(o) * (sky * scattered);
                 T *= dT;
                 Ts *= dTs;
@@ -340,11 +346,12 @@ TEST(Render, FittedRealPatchMatchesTheBruteForceReference) {
     o.volume.voxelZKm = 0.025f;
     o.volume.maxNodes = 60'000'000;
     o.stepVoxels = 0.25f;
+    o.multipleScattering = MultipleScattering::column;
     RenderResult fast = renderModel(fit.model, flatGround({0.1f, 0.1f, 0.1f}), o);
     ASSERT_EQ(fast.stats.voxel.z, 0.025f) << "the lattice was coarsened: raise maxNodes";
     EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);  // multiple scattering by columns
-    // With their slabs facing where the sunlight comes in: as close, and not the columns' picture
-    // (the eye wall's sunlit side).
+    // With their slabs facing where the sunlight comes in (the default): as close, and not the
+    // columns' picture (the eye wall's sunlit side).
     o.multipleScattering = MultipleScattering::faces;
     EXPECT_LT(relativeRms(fit.model, o, {0.1f, 0.1f, 0.1f}), 0.01);
     const RenderResult faces = renderModel(fit.model, flatGround({0.1f, 0.1f, 0.1f}), o);
@@ -811,16 +818,17 @@ TEST(Shading, ColumnScatteringConservesEnergy) {
 
 // The marches' four-at-a-time light (columnLight) is the scalar ColumnScattering's, lane by lane,
 // with a different sun and eye cosine in each lane (the globe's march) and a slab deeper than the
-// column's own (its top read toward the sun).
+// column's own (its top read toward the sun), and the exact-slab factor of each lane on the
+// multiply scattered terms alone.
 TEST(Shading, ColumnLightIsTheScalarColumnsLightInEachLane) {
     const ColumnScattering base(0.8f, 1.0f, 1.0f);
     const float k = base.scale, cSingle = 0.7f, cPeak = 0.3f;
     const float sigmaH[4] = {0.01f, 0.3f, 2.0f, 0.05f}, tauSun[4] = {0.0f, 0.8f, 12.0f, 40.0f},
                 column[4] = {0.5f, 0.2f, 30.0f, 60.0f}, m[4] = {1.0f, 0.5f, 0.17f, 0.02f},
-                mu[4] = {1.0f, 0.3f, -0.4f, 0.9f};
+                mu[4] = {1.0f, 0.3f, -0.4f, 0.9f}, slab[4] = {1.0f, 0.8f, 1.3f, 2.0f};
     simd::F stepT, stepTs;
     const simd::F emitted = columnLight(base, simd::load(sigmaH), simd::load(tauSun), simd::load(column), simd::load(m),
-                                        simd::load(mu), cSingle, cPeak, stepT, stepTs);
+                                        simd::load(mu), simd::load(slab), cSingle, cPeak, stepT, stepTs);
     for (int i = 0; i < 4; ++i) {
         ColumnScattering ms = base;
         ms.setSun(m[i]);
@@ -828,7 +836,7 @@ TEST(Shading, ColumnLightIsTheScalarColumnsLightInEachLane) {
         const float sunT = std::exp(-tauSun[i]), beam = std::exp(-k * tauSun[i]);
         const float tCol = m[i] * k * tauSun[i];
         const float diffuse = ms.diffuseSource(tCol, std::max(tCol, k * column[i]), mu[i], beam) * kSunIrradiance / kPi;
-        const float expected = (1 - dT) * cSingle * sunT + (1 - dTs) * (cPeak * (beam - sunT) + diffuse);
+        const float expected = (1 - dT) * cSingle * sunT + (1 - dTs) * slab[i] * (cPeak * (beam - sunT) + diffuse);
         EXPECT_NEAR(emitted[i], expected, 2e-6f * std::abs(expected) + 1e-9f) << "lane " << i;
         EXPECT_NEAR(stepT[i], dT, 2e-7f) << "lane " << i;
         EXPECT_NEAR(stepTs[i], dTs, 2e-7f) << "lane " << i;
