@@ -170,6 +170,7 @@ struct ColumnRay {
     const Ray& ray;
     float mu, eyeToward, eyeSun;
     const SlabRow& slab;
+    NodeLine upNodes;  // the depth-up lattice's node coordinates along the ray (with faces)
 };
 
 // The default light of the pending samples, simd::kLanes at a time (columnLight, shading.h: as
@@ -193,9 +194,10 @@ void shadeColumns(const Scene& s, const ColumnScattering& ms, const ColumnRay& r
         // Lit by a side only where the depth up could exceed mu0 tauSun: it is at most the
         // whole column's.
         if (s.up && i < size_t(p.count) && p.column[i] > m * p.tauSun[i]) {
-            const Vec3 mid = r.ray.origin + r.ray.dir * p.t[i];
+            const Vec3 f = r.upNodes.at(p.t[i]);
             {
-                const LitFace face = s.frame.face(r.mu, r.eyeToward, r.eyeSun, s.up->sample(mid), p.tauSun[i]);
+                const LitFace face =
+                    s.frame.face(r.mu, r.eyeToward, r.eyeSun, s.up->sampleNodes(f.x, f.y, f.z), p.tauSun[i]);
                 m = std::clamp(face.mu0, 1e-3f, 1.0f);  // ColumnScattering::setSun's clamp
                 me = face.muEye;
                 tilted = face.tilted;
@@ -318,7 +320,7 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         const NodeLine sunNodes = s.tau ? nodeLine(*s.tau, ray.origin, ray.dir) : NodeLine{};
         const NodeLine columnNodes = s.column ? nodeLine(*s.column, ray.origin, ray.dir) : NodeLine{};
         const bool batched = s.column && s.tau && ms->albedo > kConservativeAlbedo;
-        const ColumnRay columnRay{ray, mu, eyeToward, eyeSun, slab};
+        const ColumnRay columnRay{ray, mu, eyeToward, eyeSun, slab, s.up ? nodeLine(*s.up, ray.origin, ray.dir) : NodeLine{}};
         auto flush = [&] {
             if (batched) {
                 shadeColumns(s, *ms, columnRay, octaves.weight[0], pSmooth, skyIn, pending, L, T, Ts);

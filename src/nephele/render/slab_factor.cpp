@@ -95,12 +95,23 @@ SlabRow slabRow(float mu0, float mu, float cosPhi) {
 float slabFactor(float mu0, float mu, float cosPhi, float tc) {
     if (!(mu > 0)) return 1.0f;
     const SlabCell c = slabCell(mu0, mu, cosPhi);
-    const float l = std::log2(std::max(tc, 1e-30f)) - float(kSlabLog2TcMin);
-    if (!(l > 0)) return slabAt(c, 0);
-    if (l >= float(kSlabTcCount - 1)) return slabAt(c, kSlabTcCount - 1);
-    const int j = int(l);
+    const float l = std::clamp(std::log2(std::max(tc, 1e-30f)) - float(kSlabLog2TcMin), 0.0f, float(kSlabTcCount - 1));
+    const int j = std::min(int(l), kSlabTcCount - 2);
     const float f = l - float(j);
-    return slabAt(c, j) + f * (slabAt(c, j + 1) - slabAt(c, j));
+    // The eight corners around (sun, view, azimuth), each linear in log2 tc between j and j + 1.
+    const float w[2][2][2] = {{{(1 - c.fi) * (1 - c.fk) * (1 - c.fa), (1 - c.fi) * (1 - c.fk) * c.fa},
+                               {(1 - c.fi) * c.fk * (1 - c.fa), (1 - c.fi) * c.fk * c.fa}},
+                              {{c.fi * (1 - c.fk) * (1 - c.fa), c.fi * (1 - c.fk) * c.fa},
+                               {c.fi * c.fk * (1 - c.fa), c.fi * c.fk * c.fa}}};
+    float v = 0;
+    for (int di = 0; di < 2; ++di)
+        for (int dk = 0; dk < 2; ++dk)
+            for (int da = 0; da < 2; ++da) {
+                const float lo = kSlabFactor[c.i + di][j][c.k + dk][c.a + da];
+                const float hi = kSlabFactor[c.i + di][j + 1][c.k + dk][c.a + da];
+                v += w[di][dk][da] * (lo + f * (hi - lo));
+            }
+    return 1.0f + c.blend * (v - 1.0f);
 }
 
 SlabTable slabTable() {
