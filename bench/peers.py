@@ -8,7 +8,8 @@
 Runs, each --reps times, at the same size and from the same camera, and times each whole
 command (the user's wait, start-up and file reading included):
   nephele        `nephele render M.json --view oblique --size WxH`: the default render (multiple
-                 scattering by columns, sky light, ground, air's tint);
+                 scattering by columns with lit faces and the exact-slab table, sky light,
+                 ground, air's tint);
   nephele single the same with --octaves 1 --ambient 0 --no-atmosphere --ground none: single
                  scattering of white sunlight over a black ground, the physics of the two peers;
   vdb_render     OpenVDB's renderer (libopenvdb-tools) on `nephele export --voxel-size KM` (it

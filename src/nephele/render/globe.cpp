@@ -435,7 +435,9 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                     const float tauSun = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) / mu0;
                     float muSlab = mu0, cosPhi = 1;
                     bool tilted = false;
-                    if (s.faces && muSun >= kMinSunCosine) {
+                    // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
+                    // most the whole column's.
+                    if (s.faces && muSun >= kMinSunCosine && column > mu0 * tauSun) {
                         const LitFace face = SunFrame(s.sun, p * (1.0f / r))
                                                  .face(-ray.dir, s.extinction * s.volume.densityAbove(m), tauSun);
                         muSlab = face.mu0;

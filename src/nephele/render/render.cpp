@@ -320,7 +320,8 @@ Vec3 shade(const Scene& s, const Ray& ray) {
         const NodeLine sunNodes = s.tau ? nodeLine(*s.tau, ray.origin, ray.dir) : NodeLine{};
         const NodeLine columnNodes = s.column ? nodeLine(*s.column, ray.origin, ray.dir) : NodeLine{};
         const bool batched = s.column && s.tau && ms->albedo > kConservativeAlbedo;
-        const ColumnRay columnRay{ray, mu, eyeToward, eyeSun, slab, s.up ? nodeLine(*s.up, ray.origin, ray.dir) : NodeLine{}};
+        const ColumnRay columnRay{ray,    mu,   eyeToward,
+                                  eyeSun, slab, s.up ? nodeLine(*s.up, ray.origin, ray.dir) : NodeLine{}};
         auto flush = [&] {
             if (batched) {
                 shadeColumns(s, *ms, columnRay, octaves.weight[0], pSmooth, skyIn, pending, L, T, Ts);

@@ -14,22 +14,14 @@ constexpr int kSlabPhiCount = int(sizeof(kSlabFactor[0][0][0]) / sizeof(float));
 constexpr float kSlabPhiStepDeg = 180.0f / float(kSlabPhiCount - 1);
 
 // Where x lies in the increasing knots: the lower index and the fraction toward the next, clamped
-// to the ends.
+// to the ends. Without a branch on the knots (a lit face's slab reads the table at every sample,
+// and a search's branches mispredict there).
 template <size_t N>
 void bracket(const std::array<float, N>& knots, float x, int& i, float& f) {
-    if (x <= knots[0]) {
-        i = 0;
-        f = 0;
-        return;
-    }
-    if (x >= knots[N - 1]) {
-        i = int(N) - 2;
-        f = 1;
-        return;
-    }
+    x = std::clamp(x, knots[0], knots[N - 1]);
     i = 0;
-    while (knots[size_t(i) + 1] < x) ++i;
-    f = (x - knots[size_t(i)]) / (knots[size_t(i) + 1] - knots[size_t(i)]);
+    for (size_t n = 1; n + 1 < N; ++n) i += knots[n] < x ? 1 : 0;
+    f = std::clamp((x - knots[size_t(i)]) / (knots[size_t(i) + 1] - knots[size_t(i)]), 0.0f, 1.0f);
 }
 }  // namespace
 
@@ -99,10 +91,10 @@ float slabFactor(float mu0, float mu, float cosPhi, float tc) {
     const int j = std::min(int(l), kSlabTcCount - 2);
     const float f = l - float(j);
     // The eight corners around (sun, view, azimuth), each linear in log2 tc between j and j + 1.
-    const float w[2][2][2] = {{{(1 - c.fi) * (1 - c.fk) * (1 - c.fa), (1 - c.fi) * (1 - c.fk) * c.fa},
-                               {(1 - c.fi) * c.fk * (1 - c.fa), (1 - c.fi) * c.fk * c.fa}},
-                              {{c.fi * (1 - c.fk) * (1 - c.fa), c.fi * (1 - c.fk) * c.fa},
-                               {c.fi * c.fk * (1 - c.fa), c.fi * c.fk * c.fa}}};
+    const float w[2][2][2] = {
+        {{(1 - c.fi) * (1 - c.fk) * (1 - c.fa), (1 - c.fi) * (1 - c.fk) * c.fa},
+         {(1 - c.fi) * c.fk * (1 - c.fa), (1 - c.fi) * c.fk * c.fa}},
+        {{c.fi * (1 - c.fk) * (1 - c.fa), c.fi * (1 - c.fk) * c.fa}, {c.fi * c.fk * (1 - c.fa), c.fi * c.fk * c.fa}}};
     float v = 0;
     for (int di = 0; di < 2; ++di)
         for (int dk = 0; dk < 2; ++dk)
