@@ -1,14 +1,15 @@
 // slab_factor.h: the exact-slab correction of the column model's multiple scattering
 // (docs/light-check.md, "The exact-slab table"). The two-stream (Eddington) column is right in
-// its fluxes but not in the angular shape of the light it sends toward the eye: a homogeneous
-// slab's radiance leaving its top is 0.86-0.93x the exact one toward the zenith under a 10
-// degree sun and 1.05-1.2x too dark at 30-90 degrees, and off the zenith it depends on the
-// view's azimuth from the sun. The table holds, for the default optics (Henyey-Greenstein
-// g = 0.8, albedo 1), the factor by which the column terms (the forward peak's light scattered by
-// the smooth part and the column's diffuse source; not single scattering, which is exact) must be
-// multiplied for one homogeneous slab's radiance toward the eye to be the Monte Carlo one
-// (scripts/slab_mc.cpp, scripts/make_slab_table.py), over the sun's cosine, the slab's optical
-// thickness, the view's cosine and its azimuth. Other optics, and views from below, get 1.
+// its fluxes but not in the angular shape of the light it sends toward the eye: toward the
+// zenith a homogeneous slab's column terms must be multiplied by 0.86-0.93 under a 10 degree sun
+// (too bright) and by 1.05-1.2 at 30-90 degrees (too dark) to be exact, and off the zenith the
+// factor depends on the view's azimuth from the sun. The table holds, for the default optics
+// (Henyey-Greenstein g = 0.8, albedo 1), the factor by which the column terms (the forward peak's
+// light scattered by the smooth part and the column's diffuse source; not single scattering,
+// which is exact) must be multiplied for one homogeneous slab's radiance toward the eye to be the
+// Monte Carlo one (scripts/slab_mc.cpp, scripts/make_slab_table.py), over the sun's cosine, the
+// slab's optical thickness, the view's cosine and its azimuth. Other optics, and views from
+// below, get 1.
 #pragma once
 
 #include <array>
