@@ -14,7 +14,7 @@ set(page_dir ${CMAKE_CURRENT_BINARY_DIR}/page)
 set(NEPHELE_VIEWER_NODE_MODULES ${npm_dir}/node_modules PARENT_SCOPE)
 set(NEPHELE_VIEWER_NODE ${NEPHELE_NODE} PARENT_SCOPE)
 
-set(sources src/main.js src/shader.js src/camera.js src/physics.js src/flags.js src/globe.js src/globe_shader.js src/frame.js
+set(sources src/main.js src/shader.js src/camera.js src/physics.js src/flags.js src/globe.js src/globe_shader.js src/frame.js src/slab.js src/textures.js
     index.html
     package.json package-lock.json
     build-page.sh)

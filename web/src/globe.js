@@ -11,6 +11,7 @@ import * as cam from "./camera.js";
 import { drawFrame } from "./frame.js";
 import { columnScattering } from "./physics.js";
 import { slabUniforms, slabApplies } from "./slab.js";
+import { texture3d } from "./textures.js";
 
 const $ = (id) => document.getElementById(id);
 const DEG = Math.PI / 180;
@@ -181,17 +182,6 @@ export class GlobeViewer {
       for (let i = 0; i < values.length; ++i) half[i] = THREE.DataUtils.toHalfFloat(values[i]);
       return { data: half, type: THREE.HalfFloatType };
     };
-    const texture3d = (data, type) => {
-      const t = new THREE.Data3DTexture(data, L.nx, L.ny, L.nz);
-      t.format = THREE.RedFormat;
-      t.type = type;
-      t.minFilter = t.magFilter = THREE.LinearFilter;
-      t.wrapS = t.wrapT = t.wrapR = THREE.ClampToEdgeWrapping;
-      t.unpackAlignment = 1;
-      t.generateMipmaps = false;
-      t.needsUpdate = true;
-      return t;
-    };
     const texture2d = (values, width, height, format) => {
       const f = floats(values);
       const t = new THREE.DataTexture(f.data, width, height, format, f.type);
@@ -225,8 +215,8 @@ export class GlobeViewer {
 
     const u = {};
     const uniform = (name, value) => (u[name] = { value });
-    uniform("density", texture3d(density, THREE.UnsignedByteType));
-    uniform("above", texture3d(above.data, above.type));
+    uniform("density", texture3d(density, L.nx, L.ny, L.nz, THREE.UnsignedByteType, THREE.LinearFilter));
+    uniform("above", texture3d(above.data, L.nx, L.ny, L.nz, above.type, THREE.LinearFilter));
     uniform("zonalRho", texture2d(columns.zonalRho, L.ny, L.nz, THREE.RedFormat));
     uniform("zonalAbove", texture2d(columns.zonalAbove, L.ny, L.nz, THREE.RedFormat));
     uniform("rhoOrigin", new THREE.Vector3(...L.origin));

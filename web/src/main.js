@@ -9,6 +9,7 @@ import * as cam from "./camera.js";
 import { buildSunDepth, buildColumnTotals, buildMacroGrid, columnScattering, sunlightColour, skylightColour } from "./physics.js";
 import { parseFlags, toFlags } from "./flags.js";
 import { slabUniforms, slabApplies } from "./slab.js";
+import { texture3d } from "./textures.js";
 import { GlobeViewer, attachGlobeControls, parseGlobeFlags } from "./globe.js";
 import { drawFrame } from "./frame.js";
 
@@ -37,17 +38,6 @@ async function inflate(base64) {
   return new Uint8Array(await new Response(stream).arrayBuffer());
 }
 
-function texture3d(data, nx, ny, nz, type, filter) {
-  const t = new THREE.Data3DTexture(data, nx, ny, nz);
-  t.format = THREE.RedFormat;
-  t.type = type;
-  t.minFilter = t.magFilter = filter;
-  t.wrapS = t.wrapT = t.wrapR = THREE.ClampToEdgeWrapping;
-  t.unpackAlignment = 1;
-  t.generateMipmaps = false;
-  t.needsUpdate = true;
-  return t;
-}
 
 // Frame i's density bytes (times its density_scale / 255), checked against its lattice.
 async function frameDensity(scene, i) {

@@ -5,6 +5,7 @@
 // view's cosine and the azimuth's angle (the texture's filtering), and in the sun's cosine (two
 // reads); 1 for views from below and for optics other than the table's.
 import * as THREE from "three";
+import { texture3d } from "./textures.js";
 
 // The table's shape, fixed by src/nephele/render/slab_table.inc; slabUniforms refuses another.
 export const SLAB_SHAPE = { mu0: 12, mu: 6, tc: 9, phi: 5 };
@@ -53,15 +54,7 @@ export function slabTexture(slab, floatLinear) {
     data = Uint16Array.from(slab.factors, (v) => THREE.DataUtils.toHalfFloat(v));
     type = THREE.HalfFloatType;
   }
-  const t = new THREE.Data3DTexture(data, slab.tc_count, slab.mu.length, slab.mu0.length * slab.phi_count);
-  t.format = THREE.RedFormat;
-  t.type = type;
-  t.minFilter = t.magFilter = THREE.LinearFilter;
-  t.wrapS = t.wrapT = t.wrapR = THREE.ClampToEdgeWrapping;
-  t.unpackAlignment = 1;
-  t.generateMipmaps = false;
-  t.needsUpdate = true;
-  return t;
+  return texture3d(data, slab.tc_count, slab.mu.length, slab.mu0.length * slab.phi_count, type, THREE.LinearFilter);
 }
 
 // The scene's table, checked against the shape the shaders were built for, and its uniforms
