@@ -305,6 +305,12 @@ Vec3 groundAt(const GlobeScene& s, Vec3 p, Vec3 m) {
 // How far the sun's cosine may move along a ray before its exact-slab row is read again.
 constexpr float kSlabRowMu0 = 0.02f;
 
+// A sample's slab for the column light (as render.cpp's sampleSlab): the sun's and the eye's
+// cosines from its normal, and its exact-slab factor.
+struct GlobeSlab {
+    float mu0, muEye, factor;
+};
+
 // The march's samples in cloud under the default light, shaded kGlobeBatch at a time.
 constexpr int kGlobeBatch = 2 * simd::kLanes;
 struct GlobeBatch {
@@ -408,6 +414,30 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                            frame.cosAzimuthFromBeam(eyeUp, frame.tilts ? dot(toEye, frame.toward) : 0.0f));
             slabMu0 = muSun;
         };
+        // The slab of a sunlit sample at p (map point m): lit through the top at mu0 or, with
+        // faces, through the face found from the column above the point against the depth
+        // toward the sun, tauSun; column the whole column's optical depth.
+        auto sampleSlab = [&](Vec3 p, float r, Vec3 m, float muSun, float mu0, float tauSun, float column) {
+            GlobeSlab out{std::clamp(mu0, 1e-3f, 1.0f), -dot(ray.dir, p) / r, 1.0f};  // setSun's clamp
+            bool tilted = false;
+            float cosPhi = 1;
+            // Lit by a side only where the depth up could exceed mu0 tauSun: it is at most the
+            // whole column's.
+            if (s.faces && muSun >= kMinSunCosine && column > mu0 * tauSun) {
+                const LitFace face =
+                    SunFrame(s.sun, p * (1.0f / r)).face(-ray.dir, s.extinction * s.volume.densityAbove(m), tauSun);
+                out.mu0 = std::clamp(face.mu0, 1e-3f, 1.0f);
+                out.muEye = face.muEye;
+                tilted = face.tilted;
+                cosPhi = face.cosPhi;
+            }
+            if (s.slab) {
+                slabFor(p, r, muSun);
+                const float tc = std::max(out.mu0 * tauSun, column);  // the slab's thickness, unscaled
+                out.factor = tilted ? slabFactor(out.mu0, out.muEye, cosPhi, tc) : slab.at(tc);
+            }
+            return out;
+        };
         for (double t = c0; t < c1 && Ts > 1e-3f && !opaque; t += dt) {
             const float h = float(std::min(double(dt), c1 - t));
             const Vec3 p = ray.origin + ray.dir * float(t + 0.5 * h);
@@ -428,35 +458,19 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                 batch.sky[i] = track.sky(float(t + 0.5 * h));
                 const float column = s.extinction * s.volume.column(m);
                 batch.column[i] = column;
-                float muEye = -dot(ray.dir, p) / r;
                 if (sunlit) {
-                    slabFor(p, r, muSun);
                     const float mu0 = std::max(muSun, kMinSunCosine);
                     const float tauSun = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun)) / mu0;
-                    float muSlab = mu0, cosPhi = 1;
-                    bool tilted = false;
-                    // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
-                    // most the whole column's.
-                    if (s.faces && muSun >= kMinSunCosine && column > mu0 * tauSun) {
-                        const LitFace face = SunFrame(s.sun, p * (1.0f / r))
-                                                 .face(-ray.dir, s.extinction * s.volume.densityAbove(m), tauSun);
-                        muSlab = face.mu0;
-                        muEye = face.muEye;
-                        tilted = face.tilted;
-                        cosPhi = face.cosPhi;
-                    }
-                    // ColumnScattering::setSun's clamp of the sun's cosine.
-                    batch.mu0[i] = std::clamp(muSlab, 1e-3f, 1.0f);
+                    const GlobeSlab here = sampleSlab(p, r, m, muSun, mu0, tauSun, column);
+                    batch.mu0[i] = here.mu0;
+                    batch.muEye[i] = here.muEye;
                     batch.tauSun[i] = tauSun;
-                    const float tc = std::max(batch.mu0[i] * tauSun, column);  // the slab, unscaled
-                    batch.factor[i] = !s.slab  ? 1.0f
-                                      : tilted ? slabFactor(batch.mu0[i], muEye, cosPhi, tc)
-                                               : slab.at(tc);
+                    batch.factor[i] = here.factor;
                 } else {
                     batch.mu0[i] = batch.factor[i] = 1;  // no sunlight: what it gives is multiplied by 0
+                    batch.muEye[i] = -dot(ray.dir, p) / r;
                     batch.tauSun[i] = 0;
                 }
-                batch.muEye[i] = muEye;
                 if (batch.count == kGlobeBatch) flush();
                 continue;
             }
@@ -473,32 +487,18 @@ Vec3 shadeGlobe(const GlobeScene& s, const Ray& ray) {
                 const float k = ms.scale, dTs = std::exp(-k * sigma * h);
                 if (sunlit) {
                     const float mu0 = std::max(muSun, kMinSunCosine);
-                    ms.setSun(mu0);
                     const float above = s.extinction * s.volume.densityAbove(towardSun(s, p, r, m, muSun));
                     const float tauSun = above / mu0, sunT = std::exp(-tauSun), beam = std::exp(-k * tauSun);
-                    float muFace = mu0, muEye = -dot(ray.dir, p) / r;  // the scattered light's upward cosine
-                    slabFor(p, r, muSun);
-                    bool tilted = false;  // a lit face's slab: its own exact-slab factor
-                    float cosPhi = 1;
-                    if (s.faces && muSun >= kMinSunCosine) {
-                        // The face: from the depth straight up from the point (its own column
-                        // above) against that toward the sun.
-                        const LitFace face = SunFrame(s.sun, p * (1.0f / r))
-                                                 .face(-ray.dir, s.extinction * s.volume.densityAbove(m), tauSun);
-                        muFace = face.mu0;
-                        muEye = face.muEye;
-                        ms.setSun(muFace);
-                        tilted = face.tilted;
-                        cosPhi = face.cosPhi;
-                    }
-                    const float tCol = s.faces ? muFace * k * tauSun : k * above;  // the top: k above
-                    const float tcCol = std::max(tCol, k * s.extinction * s.volume.column(m));
+                    // The slab: its top's or, with faces, its lit face's.
+                    const float column = s.extinction * s.volume.column(m);
+                    const GlobeSlab here = sampleSlab(p, r, m, muSun, mu0, tauSun, column);
+                    ms.setSun(here.mu0);
+                    const float tCol = here.mu0 * k * tauSun;  // lit through the top: k above
+                    const float tcCol = std::max(tCol, k * column);
                     const float Jss = kSunIrradiance * octaves.weight[0] * sunT * s.albedo;
                     const float Jpeak = kSunIrradiance * ms.albedo * pSmooth * (beam - sunT);
-                    const float Jdiffuse = ms.diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPiF);
-                    const float factor = !s.slab  ? 1.0f
-                                         : tilted ? slabFactor(muFace, muEye, cosPhi, tcCol / k)
-                                                  : slab.at(tcCol / k);
+                    const float Jdiffuse = ms.diffuseSource(tCol, tcCol, here.muEye, beam) * (kSunIrradiance / kPiF);
+                    const float factor = here.factor;
                     Lc = Lc + sunlight * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * factor * (Jpeak + Jdiffuse)));
                 }
                 Lc = Lc + sky;

@@ -173,10 +173,37 @@ struct ColumnRay {
     NodeLine upNodes;  // the depth-up lattice's node coordinates along the ray (with faces)
 };
 
+// A sample's slab for the column light: the sun's and the eye's cosines from its normal, and its
+// exact-slab factor. Lit through the top (the sun's cosine mu0, the eye's r.mu) or, with faces
+// (s.up), through the face SunFrame::face finds from the depth straight up at the ray's
+// parameter t; tauSun the optical depth toward the sun, column the vertical column's.
+struct SampleSlab {
+    float mu0, muEye, factor;
+};
+SampleSlab sampleSlab(const Scene& s, const ColumnRay& r, float mu0, float tauSun, float column, float t) {
+    SampleSlab out{mu0, r.mu, 1.0f};
+    bool tilted = false;
+    float cosPhi = 1;
+    // Lit by a side only where the depth up could exceed mu0 tauSun: it is at most the whole
+    // column's.
+    if (s.up && column > mu0 * tauSun) {
+        const Vec3 f = r.upNodes.at(t);
+        const LitFace face = s.frame.face(r.mu, r.eyeToward, r.eyeSun, s.up->sampleNodes(f.x, f.y, f.z), tauSun);
+        out.mu0 = std::clamp(face.mu0, 1e-3f, 1.0f);  // ColumnScattering::setSun's clamp
+        out.muEye = face.muEye;
+        tilted = face.tilted;
+        cosPhi = face.cosPhi;
+    }
+    if (s.slab) {
+        const float tc = std::max(out.mu0 * tauSun, column);  // the slab's thickness, unscaled
+        out.factor = tilted ? slabFactor(out.mu0, out.muEye, cosPhi, tc) : r.slab.at(tc);
+    }
+    return out;
+}
+
 // The default light of the pending samples, simd::kLanes at a time (columnLight, shading.h: as
 // shade's scalar path, there line by line with the reasons); then the sums along the ray in
-// order. Each sample's slab first: lit through the top (the sun's cosine ms.mu0, the eye's mu)
-// or, with faces (s.up), through the face SunFrame::face finds, and its exact-slab factor.
+// order. Each sample's slab first (sampleSlab).
 // phaseSingle: the phase function toward the eye, pSmooth the smooth part's, skyIn the sky's
 // radiance.
 void shadeColumns(const Scene& s, const ColumnScattering& ms, const ColumnRay& r, float phaseSingle, float pSmooth,
@@ -188,28 +215,12 @@ void shadeColumns(const Scene& s, const ColumnScattering& ms, const ColumnRay& r
     const float cSingle = kSunIrradiance * phaseSingle * s.albedo, cPeak = kSunIrradiance * ms.albedo * pSmooth;
     std::array<float, kBatch> emitted, dT, dTs, factor, sunMu, eyeMu;
     for (size_t i = 0; i < size_t(lanes); ++i) {
-        float m = ms.mu0, me = r.mu;
-        bool tilted = false;
-        float cosPhi = 1;
-        // Lit by a side only where the depth up could exceed mu0 tauSun: it is at most the
-        // whole column's.
-        if (s.up && i < size_t(p.count) && p.column[i] > m * p.tauSun[i]) {
-            const Vec3 f = r.upNodes.at(p.t[i]);
-            {
-                const LitFace face =
-                    s.frame.face(r.mu, r.eyeToward, r.eyeSun, s.up->sampleNodes(f.x, f.y, f.z), p.tauSun[i]);
-                m = std::clamp(face.mu0, 1e-3f, 1.0f);  // ColumnScattering::setSun's clamp
-                me = face.muEye;
-                tilted = face.tilted;
-                cosPhi = face.cosPhi;
-            }
-        }
-        sunMu[i] = m;
-        eyeMu[i] = me;
-        // The exact-slab factor at the sample's slab thickness (unscaled: its column, at least
-        // the depth m tauSun).
-        const float tc = std::max(m * p.tauSun[i], p.column[i]);
-        factor[i] = !s.slab ? 1.0f : tilted ? slabFactor(m, me, cosPhi, tc) : r.slab.at(tc);
+        // The lanes past the batch's samples: their light is multiplied by 0.
+        const SampleSlab here = i < size_t(p.count) ? sampleSlab(s, r, ms.mu0, p.tauSun[i], p.column[i], p.t[i])
+                                                    : SampleSlab{ms.mu0, r.mu, 1.0f};
+        sunMu[i] = here.mu0;
+        eyeMu[i] = here.muEye;
+        factor[i] = here.factor;
     }
     for (int i = 0; i < lanes; i += simd::kLanes) {
         const size_t at = size_t(i);
@@ -351,28 +362,13 @@ Vec3 shade(const Scene& s, const Ray& ray) {
                     // direct beam is the 3D one toward the sun (as in the tilted column
                     // approximation), mu0 that of the face the sunlight comes in by
                     // (SunFrame::face: the top, or a sunlit side).
-                    float mu0 = s.ms->mu0, muEye = mu;
-                    bool tilted = false;  // a lit face's slab: its own exact-slab factor
-                    float cosPhi = 1;
-                    const float columnDepth = pending.column[i];
-                    // Lit by a side only where the depth up could exceed mu0 tauSun: it is at
-                    // most its own lattice's ground level.
-                    const Vec3 mid = ray.origin + ray.dir * pending.t[i];
-                    if (s.up && s.up->sampleLevel(mid.x, mid.y, 0) > mu0 * tauSun) {
-                        const LitFace face = s.frame.face(eyeUp, eyeToward, eyeSun, s.up->sample(mid), tauSun);
-                        mu0 = face.mu0;
-                        muEye = face.muEye;
-                        tilted = face.tilted;
-                        cosPhi = face.cosPhi;
-                    }
-                    if (mu0 != ms->mu0) ms->setSun(mu0);
-                    const float tCol = mu0 * k * tauSun;
-                    const float tcCol = std::max(tCol, k * columnDepth);
-                    const float Jdiffuse = ms->diffuseSource(tCol, tcCol, muEye, beam) * (kSunIrradiance / kPi);
-                    const float factor = !s.slab  ? 1.0f
-                                         : tilted ? slabFactor(mu0, muEye, cosPhi, tcCol / k)
-                                                  : slab.at(tcCol / k);
-                    L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * factor * (Jpeak + Jdiffuse))) +
+                    const SampleSlab here =
+                        sampleSlab(s, columnRay, s.ms->mu0, tauSun, pending.column[i], pending.t[i]);
+                    if (here.mu0 != ms->mu0) ms->setSun(here.mu0);
+                    const float tCol = here.mu0 * k * tauSun;
+                    const float tcCol = std::max(tCol, k * pending.column[i]);
+                    const float Jdiffuse = ms->diffuseSource(tCol, tcCol, here.muEye, beam) * (kSunIrradiance / kPi);
+                    L = L + s.sunColour * (Ts * ((1.0f - dT) * Jss + (1.0f - dTs) * here.factor * (Jpeak + Jdiffuse))) +
                         s.skyColour * (skyIn * scattered);
                     T *= dT;
                     Ts *= dTs;

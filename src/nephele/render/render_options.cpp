@@ -121,6 +121,10 @@ void checkRenderRequest(const RenderRequest& f) {
             fmt::format("--multiple-scattering must be column, faces or octaves, got '{}'", f.multipleScattering));
 }
 
+const char* multipleScatteringName(MultipleScattering m) {
+    return m == MultipleScattering::octaves ? "octaves" : m == MultipleScattering::faces ? "faces" : "column";
+}
+
 RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
     checkRenderRequest(f);
     RenderOptions o = f.options;
@@ -130,9 +134,8 @@ RenderOptions toRenderOptions(const RenderRequest& f, const CloudModel& model) {
         o.width = o.height = 0;  // the model's own size
     }
     o.g = parsePhase(f.phase);
-    o.multipleScattering = f.multipleScattering == "octaves" ? MultipleScattering::octaves
-                           : f.multipleScattering == "faces" ? MultipleScattering::faces
-                                                             : MultipleScattering::column;
+    for (MultipleScattering m : {MultipleScattering::column, MultipleScattering::faces, MultipleScattering::octaves})
+        if (f.multipleScattering == multipleScatteringName(m)) o.multipleScattering = m;
     o.view = f.view == "satellite" ? View::satellite : f.view == "globe" ? View::globe : View::oblique;
     o.fovDeg = f.fov ? *f.fov : o.view == View::globe ? 0.0f : 40.0f;
     o.globe.atmosphere = o.sunlightThroughAir = !f.noAtmosphere;

@@ -34,6 +34,8 @@ inline constexpr Vec3 kSkyColour{0.55f, 0.70f, 1.0f};
 // faces: the columns with each point's slab facing the side the sunlight comes in by (SunFrame::face,
 // shading.h), brighter on sunlit sides under a low sun; not drawn by the browser viewer.
 enum class MultipleScattering { column, faces, octaves };
+// Its name as --multiple-scattering takes it.
+const char* multipleScatteringName(MultipleScattering m);
 
 // satellite, oblique and lookAt see a flat field; globe the whole Earth (globe.h).
 enum class View { satellite, oblique, lookAt, globe };

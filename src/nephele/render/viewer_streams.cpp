@@ -52,8 +52,4 @@ nlohmann::json slabTableJson() {
             {"factors", t.factors}};
 }
 
-const char* multipleScatteringName(MultipleScattering m) {
-    return m == MultipleScattering::octaves ? "octaves" : m == MultipleScattering::faces ? "faces" : "column";
-}
-
 }  // namespace nephele

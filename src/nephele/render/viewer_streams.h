@@ -4,7 +4,6 @@
 #pragma once
 
 #include "nephele/core/image.h"
-#include "nephele/render/render_options.h"
 #include "nephele/util/vec3.h"
 
 #include <cstdint>
@@ -24,11 +23,8 @@ std::vector<uint8_t> srgbaBytes(const RgbImage& image);
 std::vector<uint8_t> densityBytes(std::span<const float> values, float scale);
 // A vector as a JSON array [x, y, z].
 nlohmann::json jsonVec(Vec3 v);
-// The exact-slab table of the column model (slab_factor.h's slabTable) for the pages' shaders,
-// and the name of the library's default multiple scattering (`nephele render`'s
-// --multiple-scattering; the pages draw `column` for `faces`, and say so in their flags line).
+// The exact-slab table of the column model (slab_factor.h's slabTable) for the pages' shaders.
 nlohmann::json slabTableJson();
-const char* multipleScatteringName(MultipleScattering m);
 
 // The tables by the sun's elevation both scenes write (sunlight, sky light): from -90 degrees
 // every 0.25 degrees to 90.
